@@ -1,0 +1,100 @@
+"""Exception hierarchy of ftsmc_pin.
+
+Every error the package raises on purpose derives from :class:`FtsmcError`; each subclass also
+derives from the matching builtin so that ``except ValueError`` keeps working. Messages say what
+is wrong *and* how to fix it.
+"""
+
+from __future__ import annotations
+
+
+class FtsmcError(Exception):
+    """Root of every error raised by ftsmc_pin."""
+
+
+class InvalidParameter(FtsmcError, ValueError):
+    """A gain or option violates a constraint of the paper (or a physical one).
+
+    Attributes:
+        name: name of the offending parameter.
+        value: the value given.
+    """
+
+    def __init__(self, name: str, value: object, reason: str) -> None:
+        self.name = name
+        self.value = value
+        super().__init__(f"invalid {name} = {value!r}: {reason}")
+
+
+class RobotNotFound(FtsmcError, FileNotFoundError):
+    """A robot source (folder, URDF path or example-robot-data name) does not exist."""
+
+    def __init__(self, source: str, available: list[str] | tuple[str, ...] = ()) -> None:
+        self.source = source
+        self.available = tuple(available)
+        hint = ""
+        if self.available:
+            hint = " Valid names: " + ", ".join(sorted(self.available)) + "."
+        super().__init__(
+            f"robot {source!r} not found: give a folder under robots/, a path to a .urdf file, "
+            f"or an example-robot-data name.{hint}"
+        )
+
+
+class UrdfError(FtsmcError, ValueError):
+    """A URDF file could not be parsed or references files that do not exist."""
+
+
+class MeshNotFound(FtsmcError, FileNotFoundError):
+    """A mesh referenced by a URDF (package:// or relative path) cannot be resolved."""
+
+
+class JointNotFound(FtsmcError, KeyError):
+    """A joint name is not in the model.
+
+    Attributes:
+        joint: the requested name.
+        available: the joint names the model has.
+    """
+
+    def __init__(self, joint: str, available: list[str] | tuple[str, ...]) -> None:
+        self.joint = joint
+        self.available = tuple(available)
+        super().__init__(
+            f"joint {joint!r} not found; the model's joints are: {', '.join(self.available)}"
+        )
+
+    def __str__(self) -> str:  # KeyError quotes its message otherwise
+        return str(self.args[0])
+
+
+class StateError(FtsmcError, ValueError):
+    """A state, torque or reference vector has the wrong shape or is not finite."""
+
+
+class PerturbationError(FtsmcError, ValueError):
+    """A perturbation makes the plant non-physical (negative mass, indefinite inertia...)."""
+
+
+class ScenarioError(FtsmcError, ValueError):
+    """A scenario file is malformed: unknown key, wrong type, missing field, bad value."""
+
+
+class SimulationDiverged(FtsmcError, RuntimeError):
+    """A closed-loop run produced NaN or blew up. The partial result is attached.
+
+    Attributes:
+        result: the :class:`~ftsmc_pin.result.Result` computed up to the failure.
+    """
+
+    def __init__(self, message: str, result: object = None) -> None:
+        self.result = result
+        super().__init__(message)
+
+
+class ViewerError(FtsmcError, RuntimeError):
+    """The meshcat viewer could not start or connect (busy port, unreachable server)."""
+
+
+class SweepError(FtsmcError, ValueError):
+    """A sweep grid or random set is empty or malformed."""
