@@ -1,0 +1,142 @@
+"""The typed result of one closed-loop run, saved as one ``.npz`` per controller.
+
+Metrics, plots and the viewer read a :class:`Result`, never the simulator's internals, so a
+saved run can be re-plotted or re-animated later.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+
+import numpy as np
+
+from .errors import StateError
+from .interfaces import FloatArray
+
+#: Names of the per-sample arrays, each of shape (N,) for ``t`` and (N, nv) otherwise.
+ARRAY_FIELDS = (
+    "t",
+    "q",
+    "v",
+    "q_des",
+    "v_des",
+    "a_des",
+    "tau",
+    "tau_cmd",
+    "tau_d",
+    "a",
+    "s",
+    "d_hat",
+    "d_true",
+    "obs_error",
+)
+
+
+@dataclass
+class Result:
+    """Logged signals of one run, sampled at every control instant.
+
+    Attributes:
+        t: sample times [s], shape (N,).
+        q, v: true joint positions [rad] and velocities [rad/s] of the plant, (N, nv).
+        q_des, v_des, a_des: reference y_des, ẏ_des, ÿ_des, (N, nv).
+        tau: torque applied to the plant after saturation [N·m], (N, nv).
+        tau_cmd: torque commanded by the controller before saturation [N·m], (N, nv).
+        tau_d: external disturbance torque τ_d(t) [N·m], (N, nv).
+        a: true joint acceleration q̈ at the sample instant [rad/s²], (N, nv).
+        s: sliding variable (NaN for controllers without one), (N, nv).
+        d_hat: observer estimate D̂a [rad/s²] (NaN without an observer), (N, nv).
+        d_true: exact lumped disturbance D_a = q̈ − g(x) − h(x)τ [rad/s²], (N, nv).
+        obs_error: observer error Θ̃1 [rad/s] (NaN without an observer), (N, nv).
+        controller: controller name.
+        scenario: scenario name.
+        joint_names: names of the controlled joints.
+        dt: control period [s].
+        status: ``"completed"``, ``"diverged"`` or ``"interrupted"``.
+        message: why a run stopped early (empty when completed).
+        wall_time: wall-clock time of the simulation [s].
+        meta: free-form JSON-serializable facts about the run (robot source, options...).
+    """
+
+    t: FloatArray
+    q: FloatArray
+    v: FloatArray
+    q_des: FloatArray
+    v_des: FloatArray
+    a_des: FloatArray
+    tau: FloatArray
+    tau_cmd: FloatArray
+    tau_d: FloatArray
+    a: FloatArray
+    s: FloatArray
+    d_hat: FloatArray
+    d_true: FloatArray
+    obs_error: FloatArray
+    controller: str = ""
+    scenario: str = ""
+    joint_names: tuple[str, ...] = ()
+    dt: float = 0.0
+    status: str = "completed"
+    message: str = ""
+    wall_time: float = 0.0
+    meta: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        n = len(self.t)
+        for name in ARRAY_FIELDS[1:]:
+            arr = getattr(self, name)
+            if arr.ndim != 2 or arr.shape[0] != n:
+                raise StateError(
+                    f"Result.{name} must have shape (N={n}, nv), got {arr.shape}"
+                )
+
+    @property
+    def nv(self) -> int:
+        """Number of joints."""
+        return int(self.q.shape[1])
+
+    @property
+    def n_samples(self) -> int:
+        """Number of logged control instants."""
+        return int(len(self.t))
+
+    @property
+    def error(self) -> FloatArray:
+        """Tracking error Ξ1 = y − y_des [rad], (N, nv)."""
+        return self.q - self.q_des
+
+    @property
+    def error_rate(self) -> FloatArray:
+        """Tracking error rate Ξ2 = ẏ − ẏ_des [rad/s], (N, nv)."""
+        return self.v - self.v_des
+
+    @property
+    def completed(self) -> bool:
+        """Whether the run reached its final time."""
+        return self.status == "completed"
+
+    def save(self, path: str | Path) -> Path:
+        """Write the result to ``path`` (``.npz``); returns the path written."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        header = {
+            f.name: getattr(self, f.name) for f in fields(self) if f.name not in ARRAY_FIELDS
+        }
+        header["joint_names"] = list(self.joint_names)
+        arrays = {name: getattr(self, name) for name in ARRAY_FIELDS}
+        np.savez_compressed(path, header=np.array(json.dumps(header)), **arrays)
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path) -> Result:
+        """Read a result written by :meth:`save`."""
+        path = Path(path)
+        if not path.is_file():
+            raise FileNotFoundError(f"result file {path} does not exist")
+        with np.load(path, allow_pickle=False) as data:
+            header = json.loads(str(data["header"]))
+            arrays = {name: np.array(data[name]) for name in ARRAY_FIELDS}
+        header["joint_names"] = tuple(header.get("joint_names", ()))
+        return cls(**arrays, **header)
