@@ -1,0 +1,160 @@
+"""Performance metrics of one run, computed from a :class:`~ftsmc_pin.result.Result` only."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from .interfaces import FloatArray
+from .result import Result
+
+
+@dataclass(frozen=True)
+class Metrics:
+    """Metrics of one controller on one run (JSON-friendly: NaN becomes ``None``).
+
+    Attributes:
+        status: ``completed``, ``diverged`` or ``interrupted``.
+        settling_time_s: first time after which max_j |Ξ1_j| stays below ``band_rad`` until the
+            end [s]; None if it never does.
+        band_rad: the settling band [rad].
+        rms_error_rad: RMS of Ξ1 over all joints for t ≥ T/2 [rad].
+        max_error_rad: max |Ξ1| over all joints for t ≥ T/2 [rad].
+        rms_error_per_joint_rad: RMS of Ξ1 per joint for t ≥ T/2 [rad].
+        max_torque_nm: max |τ| applied [N·m].
+        rms_torque_nm: RMS of τ over all joints and the whole run [N·m].
+        chattering: total variation of τ per second, summed over joints, whole run [N·m/s].
+        chattering_steady: the same over t ≥ T/2 [N·m/s].
+        saturated_fraction: fraction of samples where some joint's command exceeded its limit.
+        observer_convergence_time_s: first time after which max_j |Θ̃1_j| stays below
+            ``observer_band`` [s]; None without an observer or if it never does.
+        dhat_rms_error: RMS of D̂a − D_a at the same instant, per joint, for t ≥ T_Obs [rad/s²].
+        dhat_rms_error_lagged: RMS of D̂a[k] − D_a[k−1] (the instant the finite-difference
+            acceleration refers to), per joint, for t ≥ T_Obs [rad/s²].
+        d_true_rms: RMS of D_a per joint for t ≥ T_Obs [rad/s²] (the scale of the two above).
+        assumption1_violations: number of samples where |h(x)| < b (when monitored).
+        assumption1_first_time_s: first such instant [s].
+        wall_time_s: wall-clock time of the simulation [s].
+        simulated_time_s: simulated time reached [s].
+    """
+
+    status: str
+    settling_time_s: float | None
+    band_rad: float
+    rms_error_rad: float | None
+    max_error_rad: float | None
+    rms_error_per_joint_rad: list[float | None]
+    max_torque_nm: float | None
+    rms_torque_nm: float | None
+    chattering: float | None
+    chattering_steady: float | None
+    saturated_fraction: float
+    observer_convergence_time_s: float | None
+    dhat_rms_error: list[float | None] | None
+    dhat_rms_error_lagged: list[float | None] | None
+    d_true_rms: list[float | None] | None
+    assumption1_violations: int | None
+    assumption1_first_time_s: float | None
+    wall_time_s: float
+    simulated_time_s: float
+
+    def as_dict(self) -> dict:
+        """A JSON-serializable dict."""
+        return asdict(self)
+
+
+def _num(x: float) -> float | None:
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def _nums(x: FloatArray) -> list[float | None]:
+    return [_num(v) for v in np.asarray(x).ravel()]
+
+
+def settling_time(t: FloatArray, error: FloatArray, band: float) -> float:
+    """First time after which max over joints of |error| stays below ``band`` [s].
+
+    NaN if the last sample is outside the band (or the arrays are empty).
+    """
+    if len(t) == 0:
+        return math.nan
+    worst = np.max(np.abs(error), axis=1) if error.ndim == 2 else np.abs(error)
+    outside = ~(worst < band)  # NaN counts as outside
+    if outside[-1]:
+        return math.nan
+    idx = np.flatnonzero(outside)
+    return float(t[0] if idx.size == 0 else t[idx[-1] + 1])
+
+
+def compute_metrics(result: Result, band: float = 1e-3, observer_band: float = 1e-3) -> Metrics:
+    """All metrics of a run.
+
+    Args:
+        result: the run.
+        band: settling band of the tracking error [rad].
+        observer_band: settling band of the observer error Θ̃1 [rad/s].
+    """
+    t = result.t
+    duration = float(result.meta.get("duration", t[-1] if len(t) else 0.0))
+    steady = t >= 0.5 * duration
+    err = result.error
+    if len(t) == 0:
+        raise ValueError("the result holds no sample")
+    completed_steady = steady.any() and result.completed
+    e_s = err[steady] if completed_steady else np.full((1, result.nv), np.nan)
+
+    tau = result.tau
+    span = float(t[-1] - t[0]) if len(t) > 1 else math.nan
+    tv = np.sum(np.abs(np.diff(tau, axis=0)))
+    tau_s = tau[steady]
+    span_s = float(t[steady][-1] - t[steady][0]) if np.count_nonzero(steady) > 1 else math.nan
+    tv_s = np.sum(np.abs(np.diff(tau_s, axis=0))) if tau_s.shape[0] > 1 else math.nan
+
+    limit = result.meta.get("torque_limit")
+    if limit is None:
+        saturated = 0.0
+    else:
+        lim = np.asarray(limit, dtype=float)
+        saturated = float(np.mean(np.any(np.abs(result.tau_cmd) > lim, axis=1)))
+
+    has_observer = bool(np.any(np.isfinite(result.d_hat)))
+    obs_time = None
+    dhat_err = dhat_lag = d_rms = None
+    if has_observer:
+        obs_time = _num(settling_time(t, result.obs_error, observer_band))
+        t_obs = result.meta.get("t_obs") or 0.0
+        after = t >= t_obs
+        if np.count_nonzero(after) > 1:
+            diff = result.d_hat[after] - result.d_true[after]
+            dhat_err = _nums(np.sqrt(np.mean(diff**2, axis=0)))
+            idx = np.flatnonzero(after)
+            idx = idx[idx >= 1]
+            lag = result.d_hat[idx] - result.d_true[idx - 1]
+            dhat_lag = _nums(np.sqrt(np.mean(lag**2, axis=0)))
+            d_rms = _nums(np.sqrt(np.mean(result.d_true[after] ** 2, axis=0)))
+
+    a1_times = result.meta.get("assumption1_violation_times")
+    return Metrics(
+        status=result.status,
+        settling_time_s=_num(settling_time(t, err, band)) if result.completed else None,
+        band_rad=band,
+        rms_error_rad=_num(np.sqrt(np.mean(e_s**2))),
+        max_error_rad=_num(np.max(np.abs(e_s))),
+        rms_error_per_joint_rad=_nums(np.sqrt(np.mean(e_s**2, axis=0))),
+        max_torque_nm=_num(np.max(np.abs(tau))),
+        rms_torque_nm=_num(np.sqrt(np.mean(tau**2))),
+        chattering=_num(tv / span) if span > 0 else None,
+        chattering_steady=_num(tv_s / span_s) if span_s > 0 else None,
+        saturated_fraction=saturated,
+        observer_convergence_time_s=obs_time,
+        dhat_rms_error=dhat_err,
+        dhat_rms_error_lagged=dhat_lag,
+        d_true_rms=d_rms,
+        assumption1_violations=None if a1_times is None else len(a1_times),
+        assumption1_first_time_s=(float(a1_times[0]) if a1_times else None),
+        wall_time_s=float(result.wall_time),
+        simulated_time_s=float(t[-1]),
+    )

@@ -1,0 +1,332 @@
+"""Sampled-data closed-loop simulation, as on a real robot.
+
+Every control period ``dt`` the controller reads the measured state (optionally noisy), its
+torque is saturated and held (zero-order hold) while the true plant plus the external torque
+τ_d(t) is integrated by fixed-step RK4 (``substeps`` steps per period; one step of 1 ms is the
+paper's setting). The simulator owns time, hold, integration, noise, saturation, the NaN and
+blow-up guard and logging; it knows nothing of the paper's mathematics.
+
+A run that produces NaN, blows up or is interrupted (Ctrl-C) stops early and returns what it
+computed so far, with ``Result.status`` saying why.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .controllers.base import Controller
+from .errors import InvalidParameter, StateError
+from .interfaces import ControlModel, FloatArray, Measurement, Plant, Reference
+from .result import Result
+
+#: A progress callback ``(k, n)``: called every few hundred steps with the step index and count.
+ProgressCallback = Callable[[int, int], None]
+
+
+class _ZeroSignal:
+    """τ_d(t) = 0."""
+
+    def __init__(self, nv: int) -> None:
+        self._zero = np.zeros(nv)
+
+    def value(self, t: float) -> FloatArray:
+        return self._zero
+
+
+@dataclass(frozen=True)
+class SimulationOptions:
+    """Options of a closed-loop run.
+
+    Attributes:
+        duration: simulated time [s].
+        dt: control period [s] (the paper: 1 ms).
+        substeps: RK4 steps per control period (1 = the paper's fixed 1 ms step).
+        torque_limit: symmetric actuator limit per joint [N·m] (scalar or (nv,)); None = none.
+        noise_q: standard deviation of the position measurement noise [rad].
+        noise_v: standard deviation of the velocity measurement noise [rad/s].
+        seed: seed of the measurement-noise generator.
+        accelerometer: hand the controller the true acceleration at the end of the previous
+            period (an ideal accelerometer; the algebraic loop is broken by that one-period
+            delay) instead of nothing (the observer then differences the measured velocity).
+        blowup: a state component beyond this magnitude counts as a blow-up [rad, rad/s].
+        input_gain_floor: b of Assumption 1; when set, the run records the instants where
+            the smallest |eigenvalue| of h(x) falls below it (the pendulum's cos x1 → 0).
+        progress_every: call the progress callback every this many steps.
+    """
+
+    duration: float
+    dt: float = 1e-3
+    substeps: int = 1
+    torque_limit: float | tuple[float, ...] | None = None
+    noise_q: float = 0.0
+    noise_v: float = 0.0
+    seed: int = 0
+    accelerometer: bool = False
+    blowup: float = 1e6
+    input_gain_floor: float | None = None
+    progress_every: int = 200
+    extra: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if not (self.duration > 0 and math.isfinite(self.duration)):
+            raise InvalidParameter("duration", self.duration, "must be a finite time > 0 s")
+        if not (self.dt > 0 and self.dt <= self.duration):
+            raise InvalidParameter(
+                "dt", self.dt, f"the control period must be > 0 and <= duration ({self.duration} s)"
+            )
+        if int(self.substeps) != self.substeps or self.substeps < 1:
+            raise InvalidParameter("substeps", self.substeps, "must be an integer >= 1")
+        if self.noise_q < 0 or self.noise_v < 0:
+            raise InvalidParameter(
+                "noise", (self.noise_q, self.noise_v), "noise standard deviations must be >= 0"
+            )
+        if self.torque_limit is not None:
+            lim = np.atleast_1d(np.asarray(self.torque_limit, dtype=float))
+            if np.any(~(lim > 0)):
+                raise InvalidParameter(
+                    "torque_limit", self.torque_limit, "every torque limit must be > 0 N·m"
+                )
+        if not self.blowup > 0:
+            raise InvalidParameter("blowup", self.blowup, "must be > 0")
+
+    @property
+    def n_steps(self) -> int:
+        """Number of control periods."""
+        return int(round(self.duration / self.dt))
+
+
+def _check_vector(name: str, x: object, nv: int) -> FloatArray:
+    arr = np.asarray(x, dtype=float).reshape(-1)
+    if arr.shape != (nv,):
+        raise StateError(f"{name} must have {nv} entries (one per controlled joint), got {arr.size}")
+    if not np.all(np.isfinite(arr)):
+        raise StateError(f"{name} must be finite, got {arr.tolist()}")
+    return arr
+
+
+def simulate(
+    plant: Plant,
+    model: ControlModel,
+    controller: Controller,
+    reference: Reference,
+    q0: FloatArray,
+    v0: FloatArray,
+    options: SimulationOptions,
+    disturbance: object | None = None,
+    progress: ProgressCallback | None = None,
+    scenario: str = "",
+    joint_names: tuple[str, ...] = (),
+) -> Result:
+    """Run one closed loop and log it.
+
+    Args:
+        plant: the true system (perturbed robot or analytic plant).
+        model: the nominal model the controller believes (also used to compute the exact D_a).
+        controller: the controller; it is reset before the run.
+        reference: the desired trajectory.
+        q0: initial joint positions [rad].
+        v0: initial joint velocities [rad/s].
+        options: timing, noise, saturation.
+        disturbance: external torque τ_d(t) with a ``value(t) -> (nv,)`` method [N·m];
+            None = zero.
+        progress: optional progress callback.
+        scenario: scenario name stored in the result.
+        joint_names: joint names stored in the result.
+
+    Returns:
+        The :class:`~ftsmc_pin.result.Result`; ``status`` is ``"completed"``, ``"diverged"``
+        (NaN or blow-up: ``message`` says when and what) or ``"interrupted"``.
+    """
+    nv = plant.nv
+    if model.nv != nv or controller.nv != nv or reference.nv != nv:
+        raise StateError(
+            f"dimension mismatch: plant has {nv} joints, model {model.nv}, controller "
+            f"{controller.nv}, reference {reference.nv}"
+        )
+    if abs(controller.dt - options.dt) > 1e-12:
+        raise InvalidParameter(
+            "dt", options.dt, f"the controller was built for dt = {controller.dt} s"
+        )
+    q = _check_vector("initial q", q0, nv).copy()
+    v = _check_vector("initial v", v0, nv).copy()
+    tau_d_signal = disturbance if disturbance is not None else _ZeroSignal(nv)
+    if options.torque_limit is None:
+        limit = None
+    else:
+        limit = np.broadcast_to(np.asarray(options.torque_limit, dtype=float), (nv,)).copy()
+    rng = np.random.default_rng(options.seed)
+    noisy = options.noise_q > 0 or options.noise_v > 0
+
+    n = options.n_steps
+    dt = options.dt
+    h_sub = dt / options.substeps
+    log = {name: np.full((n + 1, nv), np.nan) for name in _LOGGED}
+    t_log = np.arange(n + 1) * dt
+    gain_floor = options.input_gain_floor
+    low_gain_times: list[float] = []
+
+    controller.reset()
+    tau_applied = np.zeros(nv)
+    a_prev: FloatArray | None = None
+    status, message = "completed", ""
+    last = -1
+    start = time.perf_counter()
+    with np.errstate(all="ignore"):
+        try:
+            for k in range(n + 1):
+                t = k * dt
+                if noisy:
+                    q_meas = q + rng.normal(0.0, options.noise_q, nv)
+                    v_meas = v + rng.normal(0.0, options.noise_v, nv)
+                else:
+                    q_meas, v_meas = q, v
+                ref = reference.sample(t)
+                meas = Measurement(
+                    t=t,
+                    q=q_meas,
+                    v=v_meas,
+                    tau_applied=tau_applied,
+                    a=a_prev if options.accelerometer else None,
+                )
+                tau_cmd = np.asarray(controller.update(meas, ref, model), dtype=float)
+                tau = tau_cmd if limit is None else np.clip(tau_cmd, -limit, limit)
+                tau_d = tau_d_signal.value(t)
+                a = plant.forward_dynamics(q, v, tau + tau_d)
+                terms = model.terms(q, v)
+                sig = controller.signals
+                log["q"][k] = q
+                log["v"][k] = v
+                log["q_des"][k] = ref.q
+                log["v_des"][k] = ref.v
+                log["a_des"][k] = ref.a
+                log["tau"][k] = tau
+                log["tau_cmd"][k] = tau_cmd
+                log["tau_d"][k] = tau_d
+                log["a"][k] = a
+                log["d_true"][k] = a - terms.g - terms.h @ tau
+                log["s"][k] = sig.s
+                log["d_hat"][k] = sig.d_hat
+                log["obs_error"][k] = sig.obs_error
+                last = k
+                if gain_floor is not None and _min_gain(terms.h) < gain_floor:
+                    low_gain_times.append(t)
+                if not (np.all(np.isfinite(tau)) and np.all(np.isfinite(a))):
+                    status = "diverged"
+                    message = f"non-finite torque or acceleration at t = {t:.4f} s"
+                    break
+                if k == n:
+                    break
+                q, v = _rk4_hold(plant, tau_d_signal, q, v, tau, t, h_sub, options.substeps, a)
+                if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+                    status = "diverged"
+                    message = f"state became NaN/inf during the period after t = {t:.4f} s"
+                    break
+                if np.max(np.abs(q)) > options.blowup or np.max(np.abs(v)) > options.blowup:
+                    status = "diverged"
+                    message = (
+                        f"blow-up after t = {t:.4f} s: |state| exceeded {options.blowup:g} "
+                        f"(max |q| = {np.max(np.abs(q)):.3g} rad, max |v| = "
+                        f"{np.max(np.abs(v)):.3g} rad/s)"
+                    )
+                    break
+                if options.accelerometer:
+                    a_prev = plant.forward_dynamics(q, v, tau + tau_d_signal.value(t + dt))
+                tau_applied = tau
+                if progress is not None and k % options.progress_every == 0:
+                    progress(k, n)
+        except KeyboardInterrupt:
+            status = "interrupted"
+            message = f"interrupted by the user at t = {(last + 1) * dt:.4f} s"
+    wall = time.perf_counter() - start
+    if progress is not None:
+        progress(last if status != "completed" else n, n)
+    keep = last + 1
+    meta = {
+        "t_obs": getattr(controller, "t_obs", None),
+        "controller_label": getattr(controller, "label", controller.name),
+        "duration": options.duration,
+        "substeps": options.substeps,
+        "torque_limit": None if limit is None else limit.tolist(),
+        "noise_q": options.noise_q,
+        "noise_v": options.noise_v,
+        "accelerometer": options.accelerometer,
+    }
+    if gain_floor is not None:
+        meta["input_gain_floor"] = gain_floor
+        meta["assumption1_violation_times"] = low_gain_times
+    meta.update(options.extra)
+    return Result(
+        t=t_log[:keep],
+        **{name: arr[:keep] for name, arr in log.items()},
+        controller=controller.name,
+        scenario=scenario,
+        joint_names=tuple(joint_names),
+        dt=dt,
+        status=status,
+        message=message,
+        wall_time=wall,
+        meta=meta,
+    )
+
+
+_LOGGED = (
+    "q",
+    "v",
+    "q_des",
+    "v_des",
+    "a_des",
+    "tau",
+    "tau_cmd",
+    "tau_d",
+    "a",
+    "s",
+    "d_hat",
+    "d_true",
+    "obs_error",
+)
+
+
+def _min_gain(h: FloatArray) -> float:
+    """Smallest |eigenvalue| of the input gain h(x) (|h| for one joint)."""
+    if h.shape == (1, 1):
+        return abs(float(h[0, 0]))
+    return float(np.min(np.abs(np.linalg.eigvals(h))))
+
+
+def _rk4_hold(
+    plant: Plant,
+    tau_d_signal: object,
+    q: FloatArray,
+    v: FloatArray,
+    tau: FloatArray,
+    t: float,
+    h: float,
+    substeps: int,
+    a0: FloatArray,
+) -> tuple[FloatArray, FloatArray]:
+    """Integrate the plant over one control period with the torque held (classical RK4).
+
+    ``a0`` is the acceleration already computed at (t, q, v), reused as the first stage.
+    """
+    fd = plant.forward_dynamics
+    value = tau_d_signal.value
+    for i in range(substeps):
+        ti = t + i * h
+        a1 = a0 if i == 0 else fd(q, v, tau + value(ti))
+        q2 = q + 0.5 * h * v
+        v2 = v + 0.5 * h * a1
+        a2 = fd(q2, v2, tau + value(ti + 0.5 * h))
+        q3 = q + 0.5 * h * v2
+        v3 = v + 0.5 * h * a2
+        a3 = fd(q3, v3, tau + value(ti + 0.5 * h))
+        q4 = q + h * v3
+        v4 = v + h * a3
+        a4 = fd(q4, v4, tau + value(ti + h))
+        q = q + (h / 6.0) * (v + 2.0 * v2 + 2.0 * v3 + v4)
+        v = v + (h / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+    return q, v
