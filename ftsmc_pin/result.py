@@ -88,9 +88,7 @@ class Result:
         for name in ARRAY_FIELDS[1:]:
             arr = getattr(self, name)
             if arr.ndim != 2 or arr.shape[0] != n:
-                raise StateError(
-                    f"Result.{name} must have shape (N={n}, nv), got {arr.shape}"
-                )
+                raise StateError(f"Result.{name} must have shape (N={n}, nv), got {arr.shape}")
 
     @property
     def nv(self) -> int:
@@ -121,9 +119,7 @@ class Result:
         """Write the result to ``path`` (``.npz``); returns the path written."""
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        header = {
-            f.name: getattr(self, f.name) for f in fields(self) if f.name not in ARRAY_FIELDS
-        }
+        header = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ARRAY_FIELDS}
         header["joint_names"] = list(self.joint_names)
         arrays = {name: getattr(self, name) for name in ARRAY_FIELDS}
         np.savez_compressed(path, header=np.array(json.dumps(header)), **arrays)

@@ -103,7 +103,9 @@ class SimulationOptions:
 def _check_vector(name: str, x: object, nv: int) -> FloatArray:
     arr = np.asarray(x, dtype=float).reshape(-1)
     if arr.shape != (nv,):
-        raise StateError(f"{name} must have {nv} entries (one per controlled joint), got {arr.size}")
+        raise StateError(
+            f"{name} must have {nv} entries (one per controlled joint), got {arr.size}"
+        )
     if not np.all(np.isfinite(arr)):
         raise StateError(f"{name} must be finite, got {arr.tolist()}")
     return arr

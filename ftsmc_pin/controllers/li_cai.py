@@ -1,0 +1,170 @@
+"""Li & Cai's fixed-time sliding mode controller, as printed in Example 1 (Eq. 43–45).
+
+With Ξ1 = y − y_des, Ξ2 = ẏ − ẏ_des, G(x) = g(x) − ÿ_des and z = Ξ2 + ā1 sig(Ξ1)^b1:
+
+    s = sig(Ξ1)^b1 + ā2 b2 / (2 b2 − 1) · sig(z)^(2 − 1/b2)                          (Eq. 43)
+    u = −h(x)⁻¹ [G(x) + ā1 b1 |Ξ1|^(b1−1) (φ̄/ā1 + Ξ2)
+                 + c1 sig(s)^o1 + c2 sig(s)^o2 + k' (e^(ρ̄s) − 1)/(e^(ρ̄s) + 1)]       (Eq. 44)
+    φ̄ = (1/ā2) sig(z)^(1/b2) + ā1 b2 / (2 b2 − 1) · z                                  (Eq. 45)
+
+The last fraction equals tanh(ρ̄ s / 2), which is what the code evaluates (no overflow of e^(ρ̄s)).
+
+Check of the printed law (no fix needed). Since ā2 b2/(2b2 − 1) · (2 − 1/b2) = ā2,
+ṡ = b1|Ξ1|^(b1−1) Ξ2 + ā2 |z|^(1−1/b2) ż with ż = G + h u + D_a + ā1 b1 |Ξ1|^(b1−1) Ξ2.
+Substituting Eq. 44–45 gives exactly
+
+    ṡ = −ā1 b1 |Ξ1|^(b1−1) s + ā2 |z|^(1−1/b2) [D_a − R(s)],
+
+R(s) = c1 sig(s)^o1 + c2 sig(s)^o2 + k' tanh(ρ̄ s/2), a stable law: signs and exponents as
+printed are consistent. b1 ≥ 1 and b2 ≥ 1 keep every power non-singular at Ξ1 = 0, z = 0.
+No disturbance estimate is used; the k' term (k' ≥ |D_a|) rejects D_a up to its boundary layer.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, fields
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ..errors import InvalidParameter
+from ..functions import sig
+from ..interfaces import ControlModel, FloatArray, Measurement, ReferenceSample
+from .base import Controller
+
+
+def smooth_reaching(
+    s: ArrayLike, c1: float, c2: float, o1: float, o2: float, k: float, rho: float
+) -> FloatArray:
+    """R(s) = c1 sig(s)^o1 + c2 sig(s)^o2 + k' tanh(ρ̄ s / 2), the reaching part of Eq. 44 and 47.
+
+    k' (e^(ρ̄s) − 1)/(e^(ρ̄s) + 1) = k' tanh(ρ̄s/2) exactly; tanh never overflows.
+    """
+    s = np.asarray(s, dtype=float)
+    return c1 * sig(s, o1) + c2 * sig(s, o2) + k * np.tanh(0.5 * rho * s)
+
+
+def check_reaching_gains(c1: float, c2: float, o1: float, o2: float, k: float, rho: float) -> None:
+    """Validate the gains of :func:`smooth_reaching` (shared by Eq. 44 and Eq. 47)."""
+    for name, value in (("c1", c1), ("c2", c2), ("rho", rho)):
+        _check_positive(name, value)
+    _check_number("k", k)
+    if k < 0:
+        raise InvalidParameter("k", k, "k' must be >= 0 (choose k' >= the bound of |D_a|)")
+    _check_number("o1", o1)
+    if not o1 > 1:
+        raise InvalidParameter("o1", o1, "o1 must be > 1 (the fast far-field term)")
+    _check_number("o2", o2)
+    if not 0 < o2 < 1:
+        raise InvalidParameter("o2", o2, "o2 must lie in (0, 1) (the finite-time near term)")
+
+
+def _check_number(name: str, value: object) -> None:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise InvalidParameter(name, value, "must be a finite real number")
+
+
+def _check_positive(name: str, value: object) -> None:
+    _check_number(name, value)
+    if not value > 0:  # type: ignore[operator]
+        raise InvalidParameter(name, value, "must be > 0")
+
+
+@dataclass(frozen=True)
+class LiCaiParams:
+    """Gains of Eq. 43–45; defaults are Example 1's.
+
+    Attributes:
+        a1: ā1 > 0, weight of sig(Ξ1)^b1 in z.
+        a2: ā2 > 0, weight of the z term in s.
+        b1: b1 >= 1 (|Ξ1|^(b1−1) must stay bounded at Ξ1 = 0).
+        b2: b2 >= 1 (|z|^(1−1/b2) must stay bounded at z = 0).
+        c1, c2: reaching gains > 0.
+        o1: exponent > 1 of the far-field reaching term.
+        o2: exponent in (0, 1) of the near-field reaching term.
+        k: k' >= 0, gain of the smoothed switching term [rad/s²].
+        rho: ρ̄ > 0, steepness of the smoothed sign.
+    """
+
+    a1: float = 3.0
+    a2: float = 0.1
+    b1: float = 1.1
+    b2: float = 1.1
+    c1: float = 1.0
+    c2: float = 1.0
+    o1: float = 5.0 / 3.0
+    o2: float = 5.0 / 9.0
+    k: float = 2.0
+    rho: float = 100.0
+
+    def __post_init__(self) -> None:
+        _check_positive("a1", self.a1)
+        _check_positive("a2", self.a2)
+        for name in ("b1", "b2"):
+            value = getattr(self, name)
+            _check_number(name, value)
+            if not value >= 1:
+                raise InvalidParameter(
+                    name, value, "must be >= 1, or Eq. 44 is singular at zero error"
+                )
+        check_reaching_gains(self.c1, self.c2, self.o1, self.o2, self.k, self.rho)
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, object]) -> LiCaiParams:
+        """Build from a mapping (a scenario table); unknown keys are an error."""
+        valid = {f.name for f in fields(cls)}
+        for key in data:
+            if key not in valid:
+                raise InvalidParameter(
+                    key, data[key], f"unknown li_cai key; valid keys: {', '.join(sorted(valid))}"
+                )
+        return cls(**data)  # type: ignore[arg-type]
+
+
+class LiCai(Controller):
+    """Li & Cai's fixed-time SMC (Eq. 43–45), joint by joint for nv >= 1.
+
+    Args:
+        nv: number of controlled joints.
+        dt: control period [s] (the law is static; dt is kept for the common interface).
+        params: gains; Example 1's by default.
+    """
+
+    name = "li_cai"
+    label = "Li & Cai (fixed-time)"
+
+    def __init__(self, nv: int, dt: float, params: LiCaiParams | None = None) -> None:
+        super().__init__(nv, dt)
+        self.params = params if params is not None else LiCaiParams()
+
+    def reset(self) -> None:
+        """No internal state: only clears the logged signals."""
+        self.signals.s[:] = np.nan
+
+    def sliding_variable(self, xi1: FloatArray, xi2: FloatArray) -> FloatArray:
+        """s of Eq. 43 for errors Ξ1 [rad] and Ξ2 [rad/s]."""
+        p = self.params
+        z = xi2 + p.a1 * sig(xi1, p.b1)
+        return sig(xi1, p.b1) + p.a2 * p.b2 / (2.0 * p.b2 - 1.0) * sig(z, 2.0 - 1.0 / p.b2)
+
+    def update(
+        self, measurement: Measurement, reference: ReferenceSample, model: ControlModel
+    ) -> FloatArray:
+        """u of Eq. 44 [N·m] (for the pendulum: cart force [N])."""
+        p = self.params
+        terms = model.terms(measurement.q, measurement.v)
+        xi1 = measurement.q - reference.q
+        xi2 = measurement.v - reference.v
+        drift = terms.g - reference.a  # G(x)
+        z = xi2 + p.a1 * sig(xi1, p.b1)
+        s = sig(xi1, p.b1) + p.a2 * p.b2 / (2.0 * p.b2 - 1.0) * sig(z, 2.0 - 1.0 / p.b2)
+        phi_bar = sig(z, 1.0 / p.b2) / p.a2 + p.a1 * p.b2 / (2.0 * p.b2 - 1.0) * z  # Eq. 45
+        bracket = (
+            drift
+            + p.a1 * p.b1 * np.abs(xi1) ** (p.b1 - 1.0) * (phi_bar / p.a1 + xi2)
+            + smooth_reaching(s, p.c1, p.c2, p.o1, p.o2, p.k, p.rho)
+        )
+        self.signals.s = s
+        return -(terms.h_inv @ bracket)

@@ -1,0 +1,164 @@
+"""Yang & Yang's finite-time (non-singular fast terminal) sliding mode controller (Eq. 46–47).
+
+With Ξ1 = y − y_des, Ξ2 = ẏ − ẏ_des and G(x) = g(x) − ÿ_des:
+
+    s = Ξ1 + ā1 sig(Ξ1)^b1 + ā2 sig(Ξ2)^b2                                             (Eq. 46)
+    u = −h(x)⁻¹ [G(x) − 1/(ā2 b2) · sig(Ξ2 (1 + ā1 b1 |Ξ1|^(b1−1)))^(2−b2)
+                 + c1 sig(s)^o1 + c2 sig(s)^o2 + k' (e^(ρ̄s) − 1)/(e^(ρ̄s) + 1)]        (Eq. 47, printed)
+
+Check of the printed equivalent term (PAPER-NOTES item 6). Differentiating Eq. 46,
+
+    ṡ = Ξ2 (1 + ā1 b1 |Ξ1|^(b1−1)) + ā2 b2 |Ξ2|^(b2−1) Ξ̇2,
+
+and ṡ = −ā2 b2 |Ξ2|^(b2−1) R(s) requires h u = −G − D_a − R(s) − eq with
+
+    eq = + 1/(ā2 b2) · sig(Ξ2)^(2−b2) · (1 + ā1 b1 |Ξ1|^(b1−1))                        (derived)
+
+(Ξ2/|Ξ2|^(b2−1) = sig(Ξ2)^(2−b2)). The printed term differs twice: its sign is − instead of +,
+and the power 2 − b2 is applied to the factor (1 + ā1 b1 |Ξ1|^(b1−1)) as well. With the printed
+sign, ṡ = 2 Ξ2 (1 + …) + … instead of 0: the equivalent term doubles the drift of s instead of
+cancelling it (positive feedback on Ξ2 with gain 1/(ā2 b2) ≈ 9.1).
+
+Fix (the default, ``as_printed=False``): the derived term above, the one of the
+non-singular fast terminal sliding mode law Eq. 46 comes from. ``as_printed=True`` keeps
+Eq. 47 exactly as printed so both can be reported. R(s) is
+:func:`~ftsmc_pin.controllers.li_cai.smooth_reaching` with k'(e^(ρ̄s) − 1)/(e^(ρ̄s) + 1) =
+k' tanh(ρ̄s/2). b1 ≥ 1 and 1 ≤ b2 < 2 keep every power non-singular.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from ..errors import InvalidParameter
+from ..functions import sig
+from ..interfaces import ControlModel, FloatArray, Measurement, ReferenceSample
+from .base import Controller
+from .li_cai import check_reaching_gains, smooth_reaching
+
+
+def _check_number(name: str, value: object) -> None:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise InvalidParameter(name, value, "must be a finite real number")
+
+
+@dataclass(frozen=True)
+class YangYangParams:
+    """Gains of Eq. 46–47; defaults are Example 1's.
+
+    Attributes:
+        a1: ā1 > 0, weight of sig(Ξ1)^b1 in s.
+        a2: ā2 > 0, weight of sig(Ξ2)^b2 in s.
+        b1: b1 >= 1 (|Ξ1|^(b1−1) must stay bounded at Ξ1 = 0).
+        b2: b2 in [1, 2) (1/|Ξ2|^(b2−1) must not appear and 2 − b2 must be > 0).
+        c1, c2: reaching gains > 0.
+        o1: exponent > 1 of the far-field reaching term.
+        o2: exponent in (0, 1) of the near-field reaching term.
+        k: k' >= 0, gain of the smoothed switching term [rad/s²].
+        rho: ρ̄ > 0, steepness of the smoothed sign.
+        as_printed: use Eq. 47's equivalent term exactly as printed (sign −, power on the
+            whole product) instead of the one derived from Eq. 46 (see the module docstring).
+    """
+
+    a1: float = 5.0
+    a2: float = 0.1
+    b1: float = 1.1
+    b2: float = 1.1
+    c1: float = 1.0
+    c2: float = 1.0
+    o1: float = 5.0 / 3.0
+    o2: float = 5.0 / 9.0
+    k: float = 2.0
+    rho: float = 100.0
+    as_printed: bool = False
+
+    def __post_init__(self) -> None:
+        for name in ("a1", "a2"):
+            value = getattr(self, name)
+            _check_number(name, value)
+            if not value > 0:
+                raise InvalidParameter(name, value, "must be > 0")
+        _check_number("b1", self.b1)
+        if not self.b1 >= 1:
+            raise InvalidParameter(
+                "b1", self.b1, "must be >= 1, or Eq. 47 is singular at Ξ1 = 0"
+            )
+        _check_number("b2", self.b2)
+        if not 1 <= self.b2 < 2:
+            raise InvalidParameter(
+                "b2", self.b2, "must lie in [1, 2): the terminal power 2 − b2 must be in (0, 1]"
+            )
+        check_reaching_gains(self.c1, self.c2, self.o1, self.o2, self.k, self.rho)
+        if not isinstance(self.as_printed, bool):
+            raise InvalidParameter("as_printed", self.as_printed, "must be True or False")
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, object]) -> YangYangParams:
+        """Build from a mapping (a scenario table); unknown keys are an error."""
+        valid = {f.name for f in fields(cls)}
+        for key in data:
+            if key not in valid:
+                raise InvalidParameter(
+                    key,
+                    data[key],
+                    f"unknown yang_yang key; valid keys: {', '.join(sorted(valid))}",
+                )
+        return cls(**data)  # type: ignore[arg-type]
+
+
+class YangYang(Controller):
+    """Yang & Yang's finite-time SMC (Eq. 46–47), joint by joint for nv >= 1.
+
+    Args:
+        nv: number of controlled joints.
+        dt: control period [s] (the law is static; dt is kept for the common interface).
+        params: gains; Example 1's, with the derived equivalent term, by default.
+    """
+
+    name = "yang_yang"
+    label = "Yang & Yang (finite-time)"
+
+    def __init__(self, nv: int, dt: float, params: YangYangParams | None = None) -> None:
+        super().__init__(nv, dt)
+        self.params = params if params is not None else YangYangParams()
+        if self.params.as_printed:
+            self.label = "Yang & Yang (finite-time, Eq. 47 as printed)"
+
+    def reset(self) -> None:
+        """No internal state: only clears the logged signals."""
+        self.signals.s[:] = np.nan
+
+    def sliding_variable(self, xi1: FloatArray, xi2: FloatArray) -> FloatArray:
+        """s of Eq. 46 for errors Ξ1 [rad] and Ξ2 [rad/s]."""
+        p = self.params
+        return xi1 + p.a1 * sig(xi1, p.b1) + p.a2 * sig(xi2, p.b2)
+
+    def equivalent_term(self, xi1: FloatArray, xi2: FloatArray) -> FloatArray:
+        """The equivalent-control term of Eq. 47 [rad/s²]: derived (default) or as printed."""
+        p = self.params
+        slope = 1.0 + p.a1 * p.b1 * np.abs(xi1) ** (p.b1 - 1.0)  # ∂s/∂Ξ1
+        if p.as_printed:
+            return -sig(xi2 * slope, 2.0 - p.b2) / (p.a2 * p.b2)
+        return sig(xi2, 2.0 - p.b2) * slope / (p.a2 * p.b2)
+
+    def update(
+        self, measurement: Measurement, reference: ReferenceSample, model: ControlModel
+    ) -> FloatArray:
+        """u of Eq. 47 [N·m] (for the pendulum: cart force [N])."""
+        p = self.params
+        terms = model.terms(measurement.q, measurement.v)
+        xi1 = measurement.q - reference.q
+        xi2 = measurement.v - reference.v
+        s = self.sliding_variable(xi1, xi2)
+        bracket = (
+            terms.g
+            - reference.a
+            + self.equivalent_term(xi1, xi2)
+            + smooth_reaching(s, p.c1, p.c2, p.o1, p.o2, p.k, p.rho)
+        )
+        self.signals.s = s
+        return -(terms.h_inv @ bracket)

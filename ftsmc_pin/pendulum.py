@@ -1,0 +1,182 @@
+"""The single inverted pendulum of Example 1 (Eq. 42), as an analytic plant and nominal model.
+
+The classic cart–pole pendulum reduced to its angle (PAPER-NOTES, "The pendulum"): cart mass
+m_c = 1 kg, pole mass m_p = 0.1 kg, pole half-length l = 0.5 m, gravity 9.8 m/s², so that
+1.1 = m_c + m_p and 0.05 = m_p·l in Eq. 42:
+
+    g(x) = [9.8 sin x1 − 0.05 sin x1 cos x1 x2² / 1.1] / (0.5 [4/3 − 0.1 cos² x1 / 1.1])
+    h(x) = [cos x1 / 1.1] / (0.5 [4/3 − 0.1 cos² x1 / 1.1])
+    D_a  = sin(10 x1) + cos(x2)                                                  (Eq. 42)
+
+x1 [rad] is the pole angle from the upright position, x2 = ẋ1 [rad/s], and the input u is the
+force on the cart [N] (the interfaces call it "torque"; for this plant it is a force).
+:meth:`Pendulum.terms` is the nominal model a controller may know (g, h); the true plant
+integrated by a simulator (:meth:`Pendulum.forward_dynamics`) adds the lumped disturbance D_a.
+
+**Assumption 1 fails** (PAPER-NOTES item 2): h(x) ∝ cos x1 vanishes at x1 = ±π/2 (mod π) and is
+negative beyond, so no b > 0 with h(x) > b for all x exists. IV2 = (3, 0) and IV3 = (5, 1) must
+cross a zero of h to reach y_des = sin(πt/2) ∈ [−1, 1]. Behaviour chosen here:
+
+* :meth:`Pendulum.terms` returns h⁻¹ = 1/h unclipped. For every finite double x1, cos x1 is
+  never exactly 0 (its smallest magnitude near π/2 is about 6e-17), so h⁻¹ is finite, if huge
+  (≈1e16) next to the zero; an exact zero (impossible from cos, kept for safety) gives ±inf
+  without ZeroDivisionError. Controllers then command a huge force; the simulator's torque
+  limit and NaN/blow-up guard act on it. Nothing is hidden by a clip.
+* :meth:`Pendulum.assumption1_violated` reports |h(x)| < b (the singularity of u = −h⁻¹(…)),
+  or, with ``strict=True``, the letter of Assumption 1, h(x) < b (also true wherever h < 0).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, fields
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from .errors import InvalidParameter, StateError
+from .interfaces import FloatArray, NominalTerms
+
+#: Initial values of Example 1 (x1 [rad], x2 [rad/s]), paper §4.1 and Figures 7–8.
+IV1: tuple[float, float] = (1.0, 0.5)
+IV2: tuple[float, float] = (3.0, 0.0)
+IV3: tuple[float, float] = (5.0, 1.0)
+
+
+@dataclass(frozen=True)
+class PendulumParams:
+    """Physical constants of the cart–pole pendulum of Eq. 42.
+
+    Attributes:
+        cart_mass: m_c [kg] (Eq. 42: 1.1 − 0.1 = 1).
+        pole_mass: m_p [kg] (Eq. 42: 0.1).
+        half_length: l, the pole's half-length [m] (Eq. 42: 0.5).
+        gravity: gravitational acceleration [m/s²] (Eq. 42: 9.8).
+        disturbance: add D_a = sin(10 x1) + cos(x2) of Eq. 42 [rad/s²] to the true plant's
+            acceleration (the nominal :meth:`Pendulum.terms` never includes it).
+    """
+
+    cart_mass: float = 1.0
+    pole_mass: float = 0.1
+    half_length: float = 0.5
+    gravity: float = 9.8
+    disturbance: bool = True
+
+    def __post_init__(self) -> None:
+        for name in ("cart_mass", "pole_mass", "half_length"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise InvalidParameter(name, value, "must be a finite number > 0")
+        if not (isinstance(self.gravity, (int, float)) and math.isfinite(self.gravity)):
+            raise InvalidParameter("gravity", self.gravity, "must be a finite number [m/s²]")
+        if not isinstance(self.disturbance, bool):
+            raise InvalidParameter("disturbance", self.disturbance, "must be True or False")
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, object]) -> PendulumParams:
+        """Build from a mapping (a scenario table); unknown keys are an error."""
+        valid = {f.name for f in fields(cls)}
+        for key in data:
+            if key not in valid:
+                raise InvalidParameter(
+                    key, data[key], f"unknown pendulum key; valid keys: {', '.join(sorted(valid))}"
+                )
+        return cls(**data)  # type: ignore[arg-type]
+
+
+def _scalar(x: ArrayLike, what: str) -> float:
+    """The single coordinate of a length-1 state vector (or a scalar)."""
+    a = np.asarray(x, dtype=float)
+    if a.size != 1:
+        raise StateError(f"the pendulum has one joint: {what} must have shape (1,), got {a.shape}")
+    value = float(a.reshape(-1)[0])
+    if not math.isfinite(value):
+        raise StateError(f"{what} must be finite, got {value}")
+    return value
+
+
+class Pendulum:
+    """Single inverted pendulum of Eq. 42: a :class:`~ftsmc_pin.interfaces.ControlModel` and a
+    :class:`~ftsmc_pin.interfaces.Plant` with nv = 1.
+
+    Args:
+        params: physical constants; the defaults are Eq. 42's.
+    """
+
+    def __init__(self, params: PendulumParams | None = None) -> None:
+        self.params = params if params is not None else PendulumParams()
+        p = self.params
+        self._total_mass = p.cart_mass + p.pole_mass  # 1.1 in Eq. 42 [kg]
+        self._pole_moment = p.pole_mass * p.half_length  # 0.05 in Eq. 42 [kg·m]
+
+    @property
+    def nv(self) -> int:
+        """One joint: the pole angle."""
+        return 1
+
+    def _denominator(self, x1: float) -> float:
+        """l·[4/3 − m_p cos² x1 / (m_c + m_p)] of Eq. 42 [m] (> 0 for every x1)."""
+        p = self.params
+        return p.half_length * (4.0 / 3.0 - p.pole_mass * math.cos(x1) ** 2 / self._total_mass)
+
+    def drift(self, q: ArrayLike, v: ArrayLike) -> float:
+        """g(x) of Eq. 42 [rad/s²] at angle ``q`` [rad] and rate ``v`` [rad/s]."""
+        x1, x2 = _scalar(q, "q"), _scalar(v, "v")
+        s1, c1 = math.sin(x1), math.cos(x1)
+        numerator = (
+            self.params.gravity * s1 - self._pole_moment * s1 * c1 * x2 * x2 / self._total_mass
+        )
+        return numerator / self._denominator(x1)
+
+    def input_gain(self, q: ArrayLike) -> float:
+        """h(x) of Eq. 42 [rad/(s²·N)] at angle ``q`` [rad]; zero at x1 = ±π/2 (mod π)."""
+        x1 = _scalar(q, "q")
+        return (math.cos(x1) / self._total_mass) / self._denominator(x1)
+
+    def lumped_disturbance(self, q: ArrayLike, v: ArrayLike) -> FloatArray:
+        """D_a = sin(10 x1) + cos(x2) of Eq. 42 [rad/s²], shape (1,) (zero if disabled)."""
+        x1, x2 = _scalar(q, "q"), _scalar(v, "v")
+        if not self.params.disturbance:
+            return np.zeros(1)
+        return np.array([math.sin(10.0 * x1) + math.cos(x2)])
+
+    def terms(self, q: FloatArray, v: FloatArray) -> NominalTerms:
+        """Nominal g(x), h(x), h(x)⁻¹ of Eq. 42, shapes (1,), (1, 1), (1, 1).
+
+        h⁻¹ = 1/h is not clipped: huge (but finite for every finite x1) next to |x1| = π/2,
+        ±inf only if h were exactly 0 (see the module docstring).
+        """
+        g = self.drift(q, v)
+        h = self.input_gain(q)
+        with np.errstate(divide="ignore"):
+            h_inv = np.float64(1.0) / np.float64(h)
+        return NominalTerms(g=np.array([g]), h=np.array([[h]]), h_inv=np.array([[h_inv]]))
+
+    def forward_dynamics(self, q: FloatArray, v: FloatArray, tau: FloatArray) -> FloatArray:
+        """True ẍ1 = g(x) + h(x)·u + D_a (Eq. 1–2 with Eq. 42) [rad/s²], shape (1,).
+
+        Args:
+            q: angle x1 [rad], shape (1,).
+            v: rate x2 [rad/s], shape (1,).
+            tau: cart force u [N], shape (1,).
+        """
+        u = _scalar(tau, "tau")
+        acc = self.drift(q, v) + self.input_gain(q) * u
+        return self.lumped_disturbance(q, v) + acc
+
+    def assumption1_violated(self, q: ArrayLike, b: float, strict: bool = False) -> bool:
+        """Whether Assumption 1 fails at angle ``q`` [rad] for the bound ``b`` > 0.
+
+        Args:
+            q: angle x1 [rad].
+            b: the lower bound b of Assumption 1 [rad/(s²·N)].
+            strict: ``False`` tests |h(x)| < b, where u = −h⁻¹(…) becomes singular (a
+                negative h only flips the sign of h⁻¹ and is harmless to the control laws);
+                ``True`` tests the letter of Assumption 1, h(x) < b (true for all
+                |x1| > π/2 mod 2π).
+        """
+        if not (math.isfinite(b) and b > 0):
+            raise InvalidParameter("b", b, "the bound of Assumption 1 must be a finite number > 0")
+        h = self.input_gain(q)
+        return bool(h < b) if strict else bool(abs(h) < b)

@@ -1,0 +1,520 @@
+"""Scenario files (TOML): everything a run needs, validated before anything is simulated.
+
+A scenario names the system (a robot and its perturbed plant, or the analytic pendulum), the
+external torque τ_d(t), the reference, the initial state, the controllers with their parameters
+and the timing. Unknown keys are errors, never silently ignored. See
+``examples/scenarios/paper_example2.toml`` for a commented example.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field, fields, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .controllers.base import Controller
+from .errors import FtsmcError, InvalidParameter, ScenarioError
+from .interfaces import ControlModel, Plant, Reference
+from .simulate import ProgressCallback, SimulationOptions, simulate
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+#: Folder of the scenarios shipped with the repository.
+SCENARIO_DIR = Path(__file__).resolve().parents[1] / "examples" / "scenarios"
+
+_TOP_KEYS = {
+    "name",
+    "description",
+    "duration",
+    "dt",
+    "substeps",
+    "system",
+    "disturbance",
+    "reference",
+    "initial",
+    "controllers",
+    "simulation",
+    "metrics",
+}
+_SYSTEM_KEYS = {
+    "kind",
+    "source",
+    "joints",
+    "lock",
+    "locked_configuration",
+    "package_dirs",
+    "perturbation",
+}
+_INITIAL_KEYS = {"q", "v"}
+_SIM_KEYS = {
+    "torque_limit",
+    "noise_q",
+    "noise_v",
+    "seed",
+    "accelerometer",
+    "blowup",
+    "input_gain_floor",
+}
+_METRIC_KEYS = {"band", "observer_band"}
+
+
+def _check_keys(table: Mapping[str, Any], allowed: set[str], where: str) -> None:
+    if not isinstance(table, Mapping):
+        raise ScenarioError(f"[{where}] must be a table, got {type(table).__name__}")
+    unknown = sorted(set(table) - allowed)
+    if unknown:
+        raise ScenarioError(
+            f"unknown key(s) {', '.join(map(repr, unknown))} in [{where}]; valid keys are: "
+            f"{', '.join(sorted(allowed))}"
+        )
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """One controller of a scenario: its type, an optional display name and its options."""
+
+    type: str
+    name: str
+    options: Mapping[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario.
+
+    Attributes:
+        name: scenario name (file stem by default).
+        description: one paragraph saying what it reproduces.
+        system: the [system] table (kind = "robot" or "pendulum").
+        disturbance: the [disturbance] table (τ_d(t)).
+        reference: the [reference] table.
+        q0: initial joint positions [rad].
+        v0: initial joint velocities [rad/s].
+        controllers: the controllers to run, in order.
+        options: timing, noise and saturation.
+        band: settling band of the metrics [rad].
+        observer_band: settling band of the observer error [rad/s].
+        path: the file it was read from (None if built in code).
+    """
+
+    name: str
+    description: str
+    system: Mapping[str, Any]
+    disturbance: Mapping[str, Any]
+    reference: Mapping[str, Any]
+    q0: tuple[float, ...] | None
+    v0: tuple[float, ...] | None
+    controllers: tuple[ControllerSpec, ...]
+    options: SimulationOptions
+    band: float = 1e-3
+    observer_band: float = 1e-3
+    path: Path | None = None
+
+    @property
+    def controller_names(self) -> tuple[str, ...]:
+        """Names of the scenario's controllers, in order."""
+        return tuple(c.name for c in self.controllers)
+
+    def with_duration(self, duration: float) -> Scenario:
+        """The same scenario with another duration [s]."""
+        opts = SimulationOptions(**{**_options_dict(self.options), "duration": duration})
+        return _replace(self, options=opts)
+
+
+def _replace(sc: Scenario, **changes: Any) -> Scenario:
+    return replace(sc, **changes)
+
+
+def _options_dict(opts: SimulationOptions) -> dict[str, Any]:
+    return {f.name: getattr(opts, f.name) for f in fields(opts)}
+
+
+def resolve_scenario_path(name_or_path: str | Path) -> Path:
+    """A scenario file from a path or the name of a shipped scenario."""
+    p = Path(name_or_path)
+    if p.is_file():
+        return p
+    shipped = SCENARIO_DIR / f"{p.stem if p.suffix == '.toml' else name_or_path}.toml"
+    if shipped.is_file():
+        return shipped
+    available = sorted(f.stem for f in SCENARIO_DIR.glob("*.toml"))
+    raise ScenarioError(
+        f"scenario {str(name_or_path)!r} not found: give a path to a .toml file or one of the "
+        f"shipped scenarios: {', '.join(available)}"
+    )
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """Read and validate a scenario file (a path or a shipped scenario's name)."""
+    path = resolve_scenario_path(name_or_path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{path}: not valid TOML: {exc}") from exc
+    try:
+        sc = parse_scenario(data, default_name=path.stem)
+    except FtsmcError as exc:
+        raise ScenarioError(f"{path.name}: {exc}") from exc
+    return _replace(sc, path=path)
+
+
+def _floats(x: Any, where: str) -> tuple[float, ...]:
+    try:
+        arr = np.atleast_1d(np.asarray(x, dtype=float))
+    except (TypeError, ValueError) as exc:
+        raise ScenarioError(f"{where} must be a number or a list of numbers, got {x!r}") from exc
+    if arr.ndim != 1 or not np.all(np.isfinite(arr)):
+        raise ScenarioError(f"{where} must be a flat list of finite numbers, got {x!r}")
+    return tuple(float(v) for v in arr)
+
+
+def parse_scenario(data: Mapping[str, Any], default_name: str = "scenario") -> Scenario:
+    """Validate a scenario given as a dict (the parsed TOML)."""
+    _check_keys(data, _TOP_KEYS, "top level")
+    for key in ("system", "reference", "controllers", "duration"):
+        if key not in data:
+            raise ScenarioError(f"missing required key {key!r} at the top level")
+    system = dict(data["system"])
+    _check_keys(system, _SYSTEM_KEYS, "system")
+    kind = system.get("kind", "robot")
+    if kind not in ("robot", "pendulum"):
+        raise ScenarioError(f"[system] kind must be 'robot' or 'pendulum', got {kind!r}")
+    if kind == "robot" and "source" not in system:
+        raise ScenarioError("[system] needs a 'source' (robots/ folder, URDF path or name)")
+    initial = dict(data.get("initial", {}))
+    _check_keys(initial, _INITIAL_KEYS, "initial")
+    sim = dict(data.get("simulation", {}))
+    _check_keys(sim, _SIM_KEYS, "simulation")
+    metrics = dict(data.get("metrics", {}))
+    _check_keys(metrics, _METRIC_KEYS, "metrics")
+    ctrl_tables = data["controllers"]
+    if not isinstance(ctrl_tables, list) or not ctrl_tables:
+        raise ScenarioError("'controllers' must be a non-empty array of tables [[controllers]]")
+    specs = []
+    for i, table in enumerate(ctrl_tables):
+        if not isinstance(table, Mapping) or "type" not in table:
+            raise ScenarioError(
+                f"[[controllers]] #{i + 1} needs a 'type' ({', '.join(CONTROLLERS)})"
+            )
+        ctype = table["type"]
+        if ctype not in CONTROLLERS:
+            raise ScenarioError(
+                f"unknown controller type {ctype!r}; valid types: {', '.join(CONTROLLERS)}"
+            )
+        opts = {k: v for k, v in table.items() if k not in ("type", "name")}
+        specs.append(ControllerSpec(type=ctype, name=str(table.get("name", ctype)), options=opts))
+    names = [s.name for s in specs]
+    if len(set(names)) != len(names):
+        raise ScenarioError(f"controller names must be unique, got {names}; set 'name = ...'")
+    torque_limit = sim.get("torque_limit")
+    if torque_limit is not None and not isinstance(torque_limit, str):
+        torque_limit = _floats(torque_limit, "[simulation] torque_limit")
+        torque_limit = torque_limit[0] if len(torque_limit) == 1 else torque_limit
+    try:
+        options = SimulationOptions(
+            duration=float(data["duration"]),
+            dt=float(data.get("dt", 1e-3)),
+            substeps=int(data.get("substeps", 1)),
+            torque_limit=torque_limit,
+            noise_q=float(sim.get("noise_q", 0.0)),
+            noise_v=float(sim.get("noise_v", 0.0)),
+            seed=int(sim.get("seed", 0)),
+            accelerometer=bool(sim.get("accelerometer", False)),
+            blowup=float(sim.get("blowup", 1e6)),
+            input_gain_floor=(
+                None if sim.get("input_gain_floor") is None else float(sim["input_gain_floor"])
+            ),
+        )
+    except InvalidParameter as exc:
+        raise ScenarioError(str(exc)) from exc
+    sc = Scenario(
+        name=str(data.get("name", default_name)),
+        description=str(data.get("description", "")),
+        system=system,
+        disturbance=dict(data.get("disturbance", {"type": "zero"})),
+        reference=dict(data["reference"]),
+        q0=_floats(initial["q"], "[initial] q") if "q" in initial else None,
+        v0=_floats(initial["v"], "[initial] v") if "v" in initial else None,
+        controllers=tuple(specs),
+        options=options,
+        band=float(metrics.get("band", 1e-3)),
+        observer_band=float(metrics.get("observer_band", 1e-3)),
+    )
+    return sc
+
+
+# --------------------------------------------------------------------------------------------
+# Building the objects of a scenario
+
+
+@dataclass
+class System:
+    """The objects a scenario builds: nominal model, true plant, reference, τ_d.
+
+    Attributes:
+        model: the nominal model the controllers believe.
+        plant: the true system the simulator integrates.
+        reference: the desired trajectory.
+        disturbance: τ_d(t) (``value(t)``) or None.
+        q0, v0: initial state [rad], [rad/s].
+        joint_names: controlled joints.
+        robot: the nominal Robot (None for the pendulum), for the viewer.
+        kind: "robot" or "pendulum".
+    """
+
+    model: ControlModel
+    plant: Plant
+    reference: Reference
+    disturbance: Any
+    q0: np.ndarray
+    v0: np.ndarray
+    joint_names: tuple[str, ...]
+    robot: Any = None
+    kind: str = "robot"
+    torque_limit: Any = None
+
+
+def build_system(sc: Scenario) -> System:
+    """Build the nominal model, the plant, the reference and τ_d of a scenario."""
+    from .errors import StateError
+    from .reference import reference_from_dict, signal_from_dict
+
+    system = dict(sc.system)
+    kind = system.get("kind", "robot")
+    if kind == "pendulum":
+        from .pendulum import Pendulum
+
+        unknown = set(system) - {"kind"}
+        if unknown:
+            raise ScenarioError(
+                f"[system] keys {sorted(unknown)} do not apply to the pendulum (only 'kind')"
+            )
+        pend = Pendulum()
+        model = plant = pend
+        robot = None
+        joint_names = ("x1",)
+        limits = None
+        effort = None
+    else:
+        from .robot import Perturbation, load_robot
+
+        robot = load_robot(
+            system["source"],
+            joints=system.get("joints"),
+            lock=system.get("lock"),
+            locked_configuration=system.get("locked_configuration"),
+            package_dirs=system.get("package_dirs"),
+        )
+        pert = system.get("perturbation", "default")
+        if pert == "default":
+            perturbation = robot.default_perturbation
+        elif pert in ("none", None):
+            perturbation = None
+        elif isinstance(pert, Mapping):
+            perturbation = Perturbation.from_dict(dict(pert))
+        else:
+            raise ScenarioError(
+                f"[system] perturbation must be 'default', 'none' or a table, got {pert!r}"
+            )
+        plant = robot.perturbed(perturbation) if perturbation is not None else robot.perturbed()
+        model = robot
+        joint_names = tuple(robot.joint_names)
+        limits = robot.position_limits
+        effort = robot.effort_limit
+    nv = model.nv
+    reference = reference_from_dict(dict(sc.reference), nv=nv, robot_limits=limits)
+    disturbance = signal_from_dict(dict(sc.disturbance), nv=nv)
+    if sc.q0 is None:
+        q0 = reference.sample(0.0).q.copy()
+    else:
+        q0 = np.asarray(sc.q0, dtype=float)
+    v0 = np.zeros(nv) if sc.v0 is None else np.asarray(sc.v0, dtype=float)
+    for label, vec in (("[initial] q", q0), ("[initial] v", v0)):
+        if vec.shape != (nv,):
+            raise StateError(
+                f"{label} has {vec.size} entries but the system has {nv} controlled joints "
+                f"({', '.join(joint_names)})"
+            )
+    torque_limit = sc.options.torque_limit
+    if torque_limit == "urdf":
+        if effort is None or not np.all(np.isfinite(effort)):
+            raise ScenarioError("torque_limit = 'urdf' but the URDF gives no effort limit")
+        torque_limit = tuple(float(e) for e in effort)
+    return System(
+        model=model,
+        plant=plant,
+        reference=reference,
+        disturbance=disturbance,
+        q0=q0,
+        v0=v0,
+        joint_names=joint_names,
+        robot=robot,
+        kind=kind,
+        torque_limit=torque_limit,
+    )
+
+
+def _ftsmc(spec: ControllerSpec, nv: int, dt: float) -> Controller:
+    from . import params as P
+    from .controllers.ftsmc import FTSMC
+
+    opts = dict(spec.options)
+    _check_keys(
+        opts, {"preset", "observer", "sliding", "acceleration", "t_obs"}, f"controllers.{spec.name}"
+    )
+    preset = opts.get("preset", "example2")
+    presets: dict[str, Callable[[], tuple[Any, Any]]] = {
+        "example1": P.example1,
+        "example2": P.example2,
+        "example2_printed": lambda: P.example2(printed_omega=True),
+    }
+    if preset not in presets:
+        raise ScenarioError(f"unknown FTSMC preset {preset!r}; valid: {', '.join(presets)}")
+    obs, sld = presets[preset]()
+    if "observer" in opts:
+        obs = obs.with_overrides(**dict(opts["observer"]))
+    if "sliding" in opts:
+        sld = sld.with_overrides(**dict(opts["sliding"]))
+    ctrl = FTSMC(
+        nv,
+        dt,
+        observer=obs,
+        sliding=sld,
+        acceleration=opts.get("acceleration", "finite_difference"),
+        t_obs=opts.get("t_obs"),
+    )
+    return ctrl
+
+
+def _simple(
+    module: str, cls: str, params_cls: str
+) -> Callable[[ControllerSpec, int, float], Controller]:
+    def build(spec: ControllerSpec, nv: int, dt: float) -> Controller:
+        import importlib
+
+        mod = importlib.import_module(f".controllers.{module}", __package__)
+        params = getattr(mod, params_cls).from_dict(dict(spec.options))
+        return getattr(mod, cls)(nv, dt, params)
+
+    return build
+
+
+#: Controller types a scenario may name, with their builders.
+CONTROLLERS: dict[str, Callable[[ControllerSpec, int, float], Controller]] = {
+    "ftsmc": _ftsmc,
+    "boukattaya": _simple("boukattaya", "Boukattaya", "BoukattayaParams"),
+    "computed_torque": _simple("computed_torque", "ComputedTorquePD", "ComputedTorqueParams"),
+    "li_cai": _simple("li_cai", "LiCai", "LiCaiParams"),
+    "yang_yang": _simple("yang_yang", "YangYang", "YangYangParams"),
+    "ve_standin": _simple("variable_exponent", "VariableExponentStandIn", "VariableExponentParams"),
+}
+
+
+def build_controller(spec: ControllerSpec, nv: int, dt: float) -> Controller:
+    """Instantiate one controller of a scenario (parameters validated here)."""
+    try:
+        ctrl = CONTROLLERS[spec.type](spec, nv, dt)
+    except ScenarioError:
+        raise
+    except FtsmcError as exc:
+        raise ScenarioError(f"controller {spec.name!r}: {exc}") from exc
+    ctrl.name = spec.name
+    return ctrl
+
+
+@dataclass
+class Prepared:
+    """A scenario with everything built and validated, ready to simulate."""
+
+    scenario: Scenario
+    system: System
+    controllers: dict[str, Controller]
+    options: SimulationOptions
+
+
+def prepare(
+    sc: Scenario, controllers: list[str] | None = None, duration: float | None = None
+) -> Prepared:
+    """Build and validate everything before the first step is simulated.
+
+    Args:
+        sc: the scenario.
+        controllers: names (or types) of the controllers to run; None = all of the scenario's.
+        duration: override of the duration [s].
+    """
+    if duration is not None:
+        sc = sc.with_duration(duration)
+    specs = list(sc.controllers)
+    if controllers:
+        chosen = []
+        for name in controllers:
+            match = [s for s in specs if s.name == name] or [s for s in specs if s.type == name]
+            if not match:
+                if name in CONTROLLERS:
+                    match = [ControllerSpec(type=name, name=name)]
+                else:
+                    raise ScenarioError(
+                        f"unknown controller {name!r}: the scenario has "
+                        f"{', '.join(sc.controller_names)}; other types: {', '.join(CONTROLLERS)}"
+                    )
+            chosen.extend(match)
+        specs = chosen
+    system = build_system(sc)
+    ctrls = {s.name: build_controller(s, system.model.nv, sc.options.dt) for s in specs}
+    opts = sc.options
+    if system.torque_limit is not opts.torque_limit:
+        opts = SimulationOptions(**{**_options_dict(opts), "torque_limit": system.torque_limit})
+    return Prepared(scenario=sc, system=system, controllers=ctrls, options=opts)
+
+
+def run_prepared(
+    prep: Prepared,
+    name: str,
+    progress: ProgressCallback | None = None,
+    q0: np.ndarray | None = None,
+    v0: np.ndarray | None = None,
+):
+    """Simulate one controller of a prepared scenario; returns its Result."""
+    system = prep.system
+    ctrl = prep.controllers[name]
+    extra = {"scenario_path": str(prep.scenario.path) if prep.scenario.path else None}
+    if system.robot is not None:
+        extra["robot"] = system.robot.name
+    extra["kind"] = system.kind
+    opts = SimulationOptions(**{**_options_dict(prep.options), "extra": extra})
+    return simulate(
+        system.plant,
+        system.model,
+        ctrl,
+        system.reference,
+        system.q0 if q0 is None else q0,
+        system.v0 if v0 is None else v0,
+        opts,
+        disturbance=system.disturbance,
+        progress=progress,
+        scenario=prep.scenario.name,
+        joint_names=system.joint_names,
+    )
+
+
+__all__ = [
+    "CONTROLLERS",
+    "ControllerSpec",
+    "Prepared",
+    "SCENARIO_DIR",
+    "Scenario",
+    "System",
+    "build_controller",
+    "build_system",
+    "load_scenario",
+    "parse_scenario",
+    "prepare",
+    "run_prepared",
+]
