@@ -241,6 +241,15 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--workers", type=int, default=None, help="processes (default: CPUs)")
     sweep.add_argument("--controller", action="append", metavar="NAME")
     sweep.add_argument("--duration", type=float, metavar="S")
+    sweep.add_argument(
+        "--mode",
+        choices=["auto", "log", "uniform"],
+        default="auto",
+        help="log: error size log-uniform (pendulum default); uniform: q(0) "
+        "uniform over the joint range (robot default)",
+    )
+    sweep.add_argument("--min-error", type=float, default=1e-2, help="[rad] (log mode)")
+    sweep.add_argument("--max-error", type=float, default=10.0, help="[rad] (log mode)")
     sweep.add_argument("--out", metavar="DIR")
     sweep.set_defaults(func=_cmd_sweep)
     return parser

@@ -1,0 +1,405 @@
+"""Tests of ftsmc_pin.plots: every figure writes a PNG and draws exactly the Result's data."""
+
+from __future__ import annotations
+
+import struct
+from pathlib import Path
+
+import numpy as np
+import pytest
+from matplotlib.figure import Figure
+
+from ftsmc_pin import plots
+from ftsmc_pin.errors import InvalidParameter
+from ftsmc_pin.result import Result
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+def make_result(
+    controller: str = "ftsmc",
+    *,
+    observer: bool = True,
+    n: int = 2000,
+    dt: float = 0.005,
+    e0: tuple[float, float] = (0.5, -0.2),
+    rate: float = 1.5,
+    status: str = "completed",
+    meta: dict | None = None,
+) -> Result:
+    """A synthetic two-joint run built from analytic signals.
+
+    Reference y_des = sin(πt/2) (Example 1), error Ξ1 = e0·exp(−rate·t), true disturbance
+    D_a = sin(t), and an estimate D̂a = D_a + exp(−3t) when ``observer``.
+    """
+    t = dt * np.arange(n)
+    tt = t[:, None]
+    w = np.pi / 2
+    q_des = np.sin(w * tt) * np.array([1.0, 0.5])
+    v_des = w * np.cos(w * tt) * np.array([1.0, 0.5])
+    a_des = -(w**2) * np.sin(w * tt) * np.array([1.0, 0.5])
+    err = np.array(e0) * np.exp(-rate * tt)
+    q = q_des + err
+    v = v_des - rate * err
+    tau = np.hstack([np.cos(3 * tt), 2.0 * np.sin(tt)])
+    d_true = np.hstack([np.sin(tt), 0.5 * np.cos(tt)])
+    nan = np.full((n, 2), np.nan)
+    d_hat = d_true + np.exp(-3 * tt) if observer else nan
+    return Result(
+        t=t,
+        q=q,
+        v=v,
+        q_des=q_des,
+        v_des=v_des,
+        a_des=a_des,
+        tau=tau,
+        tau_cmd=tau.copy(),
+        tau_d=np.zeros((n, 2)),
+        a=a_des + rate**2 * err,
+        s=nan.copy(),
+        d_hat=d_hat,
+        d_true=d_true,
+        obs_error=nan.copy(),
+        controller=controller,
+        scenario="synthetic",
+        joint_names=("shoulder", "elbow"),
+        dt=dt,
+        status=status,
+        meta=meta or {},
+    )
+
+
+def make_diverged(controller: str = "li_cai") -> Result:
+    """A run stopped early: 700 samples, the error blowing up to inf and then NaN."""
+    r = make_result(controller, observer=False, n=700)
+    r.q[600:, 0] = r.q_des[600:, 0] + np.geomspace(1.0, 1e12, 100)
+    r.q[690:, 0] = np.inf
+    r.q[695:, :] = np.nan
+    r.tau[600:, :] = 1e9
+    r.status = "diverged"
+    r.message = "state not finite at t = 3.475 s"
+    return r
+
+
+def png_size(path: Path) -> tuple[int, int]:
+    """Width and height of a PNG file [px], read from its IHDR chunk."""
+    data = path.read_bytes()
+    width, height = struct.unpack(">II", data[16:24])
+    return width, height
+
+
+def assert_png(path: Path) -> None:
+    """``path`` is a non-empty, well-formed PNG file of a plausible size."""
+    assert path.is_file(), path
+    data = path.read_bytes()
+    assert data[:8] == PNG_SIGNATURE, path
+    width, height = png_size(path)
+    # At dpi 120 a 9-inch-wide figure is 1080 px; anything under 300 px would be unreadable.
+    assert width >= 300 and height >= 300, (path, width, height)
+    # A figure with axes, text and curves compresses to well over 10 kB; a blank one does not.
+    assert len(data) > 10_000, (path, len(data))
+
+
+def line_by_label(ax, label: str):
+    """The unique Line2D of ``ax`` carrying ``label``."""
+    lines = [ln for ln in ax.get_lines() if ln.get_label() == label]
+    assert len(lines) == 1, [ln.get_label() for ln in ax.get_lines()]
+    return lines[0]
+
+
+@pytest.fixture(scope="module")
+def results() -> list[Result]:
+    """An FTSMC run with an observer and a baseline without one."""
+    return [
+        make_result("ftsmc"),
+        make_result("boukattaya", observer=False, e0=(0.3, 0.4), rate=0.8),
+    ]
+
+
+def test_tracking_figure_draws_the_result_data(results):
+    """Each joint's axes hold the reference and every controller's q, sample for sample."""
+    fig = plots.tracking_figure(results, "position")
+    axes = fig.axes
+    assert len(axes) == 2
+    for j, ax in enumerate(axes):
+        assert ax.get_title(loc="left") == results[0].joint_names[j]
+        assert "[rad]" in ax.get_ylabel()
+        ref = line_by_label(ax, "reference")
+        np.testing.assert_array_equal(ref.get_xdata(), results[0].t)
+        np.testing.assert_array_equal(ref.get_ydata(), results[0].q_des[:, j])
+        for r in results:
+            line = line_by_label(ax, plots.DEFAULT_LABELS[r.controller])
+            np.testing.assert_array_equal(line.get_ydata(), r.q[:, j])
+
+
+def test_velocity_tracking_figure_draws_v_and_v_des(results):
+    """The velocity variant draws v against v_des with a [rad/s] axis label."""
+    fig = plots.tracking_figure(results, "velocity")
+    ax = fig.axes[1]
+    assert "[rad/s]" in ax.get_ylabel()
+    np.testing.assert_array_equal(
+        line_by_label(ax, "reference").get_ydata(), results[0].v_des[:, 1]
+    )
+    ftsmc = line_by_label(ax, plots.DEFAULT_LABELS["ftsmc"])
+    np.testing.assert_array_equal(ftsmc.get_ydata(), results[0].v[:, 1])
+
+
+def test_error_figure_linear_and_log_panels_match_xi1(results):
+    """Left panels draw Ξ1 = q − q_des, right panels |Ξ1| on a log axis with the band line."""
+    fig = plots.error_figure(results, "position", band=1e-3, markers={"T_Obs": 4.92})
+    lin, log = fig.axes[0], fig.axes[1]
+    assert log.get_yscale() == "log" and lin.get_yscale() == "linear"
+    label = plots.DEFAULT_LABELS["boukattaya"]
+    np.testing.assert_allclose(line_by_label(lin, label).get_ydata(), results[1].error[:, 0])
+    np.testing.assert_allclose(
+        line_by_label(log, label).get_ydata(), np.abs(results[1].error[:, 0])
+    )
+    band = line_by_label(log, "band 0.001 rad")
+    np.testing.assert_array_equal(band.get_ydata(), [1e-3, 1e-3])
+    marker = line_by_label(lin, "T_Obs = 4.92 s")
+    np.testing.assert_array_equal(marker.get_xdata(), [4.92, 4.92])
+
+
+def test_velocity_error_figure_matches_xi2(results):
+    """The velocity error panels draw Ξ2 = v − v_des."""
+    fig = plots.error_figure(results, "velocity", band=None)
+    ax = fig.axes[2]  # joint 2, linear panel
+    line = line_by_label(ax, plots.DEFAULT_LABELS["ftsmc"])
+    np.testing.assert_allclose(line.get_ydata(), results[0].error_rate[:, 1])
+
+
+def test_disturbance_figure_draws_d_true_d_hat_and_log_error(results):
+    """Top row D_a and D̂a, bottom row |D̂a − D_a| on a log axis, per joint."""
+    r = results[0]
+    fig = plots.disturbance_figure(r)
+    axes = np.array(fig.axes).reshape(2, 2)
+    for j in range(2):
+        top, bottom = axes[0, j], axes[1, j]
+        np.testing.assert_array_equal(
+            line_by_label(top, r"$D_a$ (true)").get_ydata(), r.d_true[:, j]
+        )
+        np.testing.assert_array_equal(line_by_label(top, r"$\hat{D}_a$").get_ydata(), r.d_hat[:, j])
+        assert bottom.get_yscale() == "log"
+        err = line_by_label(bottom, r"$|\hat{D}_a - D_a|$").get_ydata()
+        # D̂a − D_a = exp(−3t) by construction; rounding of d_true + exp(−3t) − d_true.
+        np.testing.assert_allclose(err, np.exp(-3 * r.t), rtol=0, atol=1e-15)
+
+
+def test_disturbance_figure_rejects_a_result_without_observer(results):
+    """Asking for the disturbance figure of an observer-less run is a PlotError."""
+    with pytest.raises(plots.PlotError, match="no observer"):
+        plots.disturbance_figure(results[1])
+
+
+def test_plot_disturbance_skips_controllers_without_observer(results, tmp_path):
+    """Only the controller whose d_hat is not all NaN gets a disturbance figure."""
+    paths = plots.plot_disturbance(results, tmp_path)
+    assert [p.name for p in paths] == ["disturbance_ftsmc.png"]
+    assert_png(paths[0])
+    assert plots.plot_disturbance([results[1]], tmp_path / "none") == []
+
+
+def test_torque_figure_shows_commanded_only_under_saturation():
+    """τ_cmd is drawn only where it differs from the applied τ (saturation)."""
+    r = make_result()
+    fig = plots.torque_figure(r)
+    assert [ln.get_label() for ln in fig.axes[0].get_lines()] == ["applied"]
+    np.testing.assert_array_equal(fig.axes[1].get_lines()[0].get_ydata(), r.tau[:, 1])
+    r.tau_cmd[:, 0] = 3.0 * r.tau[:, 0]
+    r.tau[:, 0] = np.clip(r.tau_cmd[:, 0], -1.0, 1.0)
+    fig = plots.torque_figure(r)
+    commanded = line_by_label(fig.axes[0], "commanded")
+    np.testing.assert_array_equal(commanded.get_ydata(), r.tau_cmd[:, 0])
+    assert "N·m" in fig.axes[0].get_ylabel()
+
+
+def test_overlay_figure_holds_every_controller(results):
+    """The comparison has |Ξ1| (log) and τ of every controller for every joint."""
+    fig = plots.overlay_figure(results)
+    axes = np.array(fig.axes).reshape(2, 2)
+    for r in results:
+        label = plots.DEFAULT_LABELS[r.controller]
+        for j in range(2):
+            err = line_by_label(axes[j, 0], label).get_ydata()
+            np.testing.assert_allclose(err, np.abs(r.error[:, j]))
+            np.testing.assert_array_equal(line_by_label(axes[j, 1], label).get_ydata(), r.tau[:, j])
+
+
+def test_each_plot_function_writes_non_empty_pngs(results, tmp_path):
+    """Every plot_* function writes the files it returns, each a real PNG."""
+    ivs = {f"IV{i}": make_result("ftsmc", e0=(e, -e)) for i, e in enumerate((1.0, 3.0, 5.0), 1)}
+    records = [
+        {"controller": "ftsmc", "initial_error": x, "settling_time_s": 2.0 + 0.1 * k}
+        for k, x in enumerate(np.geomspace(0.01, 10.0, 5))
+    ]
+    written = {
+        "tracking": plots.plot_tracking(results, tmp_path),
+        "errors": plots.plot_errors(results, tmp_path, markers={"T_Obs": 4.92}),
+        "torques": plots.plot_torques(results, tmp_path),
+        "overlay": plots.plot_overlay(results, tmp_path),
+        "ic": plots.plot_initial_conditions(ivs, tmp_path),
+        "sweep": plots.plot_sweep(records, tmp_path, bound=3.3),
+    }
+    counts = {key: len(paths) for key, paths in written.items()}
+    assert counts == {"tracking": 2, "errors": 2, "torques": 2, "overlay": 1, "ic": 2, "sweep": 1}
+    for paths in written.values():
+        for p in paths:
+            assert_png(p)
+    width, _ = png_size(written["tracking"][0])
+    assert width == round(plots.ARM_STYLE.width * plots.ARM_STYLE.dpi)
+
+
+def test_plot_all_returns_every_file_it_wrote(results, tmp_path):
+    """plot_all returns exactly the PNG files present in the output folder."""
+    paths = plots.plot_all(results, tmp_path / "arm", kind="arm", markers={"T_Obs": 4.92})
+    on_disk = sorted((tmp_path / "arm").glob("*.png"))
+    assert sorted(paths) == on_disk
+    assert {p.name for p in paths} == {
+        "tracking_position.png",
+        "tracking_velocity.png",
+        "error_position.png",
+        "error_velocity.png",
+        "disturbance_ftsmc.png",
+        "torque_ftsmc.png",
+        "torque_boukattaya.png",
+        "comparison.png",
+    }
+    for p in paths:
+        assert_png(p)
+
+
+def test_plot_all_pendulum_labels_the_input_as_a_force(tmp_path):
+    """kind='pendulum' labels the input u [N] and adds the IV and sweep figures when given."""
+    r = make_result("ftsmc")
+    ivs = {"IV1": r, "IV2": make_result("ftsmc", e0=(2.0, 1.0))}
+    sweep = [{"controller": "ftsmc", "initial_error": 1.0, "settling_time_s": 2.0}]
+    paths = plots.plot_all([r], tmp_path, kind="pendulum", initial_conditions=ivs, sweep=sweep)
+    names = {p.name for p in paths}
+    assert {"ic_error_position.png", "ic_error_velocity.png", "sweep_settling_time.png"} <= names
+    fig = plots.torque_figure(r, style=plots.PENDULUM_STYLE)
+    assert fig.axes[0].get_ylabel() == "u [N]"
+
+
+def test_plot_all_rejects_an_unknown_kind(results, tmp_path):
+    """An unknown kind is an InvalidParameter naming the valid ones."""
+    with pytest.raises(InvalidParameter, match="'arm'"):
+        plots.plot_all(results, tmp_path, kind="hexapod")
+
+
+def test_partial_diverged_result_still_plots(results, tmp_path):
+    """A diverged, shorter run with inf/NaN plots; its label says where it stopped."""
+    bad = make_diverged()
+    mixed = [results[0], bad]
+    paths = plots.plot_all(mixed, tmp_path)
+    for p in paths:
+        assert_png(p)
+    fig = plots.tracking_figure(mixed)
+    labels = [ln.get_label() for ln in fig.axes[0].get_lines()]
+    assert "Li & Cai (diverged at t = 3.5 s)" in labels
+    line = line_by_label(fig.axes[0], "Li & Cai (diverged at t = 3.5 s)")
+    assert len(line.get_xdata()) == 700
+    # inf is drawn as a gap (NaN), never as an infinite coordinate.
+    assert not np.isinf(line.get_ydata()).any()
+    # The blown-up run does not decide the scale: the axis fits the completed run.
+    lo, hi = fig.axes[0].get_ylim()
+    ref = np.concatenate([results[0].q[:, 0], results[0].q_des[:, 0]])
+    assert hi < 2.0 * np.abs(ref).max()
+
+
+def test_mark_events_merges_consecutive_samples_into_spans():
+    """Consecutive sample times become one shaded span; an isolated time becomes a line."""
+    fig = Figure()
+    ax = fig.add_subplot()
+    dt = 0.001
+    times = np.concatenate([1.0 + dt * np.arange(50), [3.0], 4.0 + dt * np.arange(10)])
+    artists = plots.mark_events(ax, times, "|h(x)| < b")
+    assert len(artists) == 3
+    # First span: [1.0, 1.049] s; rounding of 1.0 + 49·dt.
+    x = np.asarray(artists[0].get_xy())[:, 0]
+    np.testing.assert_allclose([x.min(), x.max()], [1.0, 1.049], atol=1e-12)
+    assert [a.get_label() for a in artists] == ["|h(x)| < b", "_nolegend_", "_nolegend_"]
+    assert plots.mark_events(ax, [], "none") == []
+
+
+def test_assumption1_violations_from_meta_are_shaded(tmp_path):
+    """Times in meta['assumption1_violation_times'] appear as a shaded span on tracking axes."""
+    times = list(1.0 + 0.005 * np.arange(40))
+    r = make_result("ftsmc", meta={plots.ASSUMPTION1_KEY: times})
+    fig = plots.tracking_figure([r])
+    spans = [p for p in fig.axes[0].patches if p.get_label().startswith("|h(x)| < b")]
+    assert len(spans) == 1
+    x = np.asarray(spans[0].get_xy())[:, 0]
+    np.testing.assert_allclose([x.min(), x.max()], [times[0], times[-1]], atol=1e-12)
+    err = plots.error_figure([r])
+    assert any(p.get_label().startswith("|h(x)| < b") for p in err.axes[1].patches)
+
+
+def test_sweep_figure_puts_non_converged_runs_at_the_top():
+    """Settled runs are plotted at their time, unsettled ones as crosses at the axes top."""
+    records = [
+        {"controller": "ftsmc", "initial_error": 10.0, "settling_time_s": None},
+        {"controller": "ftsmc", "initial_error": 0.1, "settling_time_s": 2.5},
+        {"controller": "ftsmc", "initial_error": 1.0, "settling_time_s": 2.8},
+        {"controller": "li_cai", "initial_error": 1.0, "settling_time_s": float("nan")},
+    ]
+    fig = plots.sweep_figure(records, bound=3.3)
+    ax = fig.axes[0]
+    assert ax.get_xscale() == "log"
+    ftsmc = line_by_label(ax, plots.DEFAULT_LABELS["ftsmc"])
+    np.testing.assert_array_equal(ftsmc.get_xdata(), [0.1, 1.0, 10.0])  # sorted by x
+    np.testing.assert_array_equal(ftsmc.get_ydata(), [2.5, 2.8, np.nan])
+    crosses = line_by_label(ax, "Li & Cai: did not settle")
+    np.testing.assert_array_equal(crosses.get_xdata(), [1.0])
+    np.testing.assert_array_equal(crosses.get_ydata(), [0.97])  # axes fraction
+    bound = line_by_label(ax, "bound T' = 3.3 s")
+    np.testing.assert_array_equal(bound.get_ydata(), [3.3, 3.3])
+    assert ax.get_ylim()[1] > 3.3
+
+
+def test_sweep_accepts_objects_and_rejects_bad_records():
+    """Records may be objects with attributes; a missing key or a non-positive x is an error."""
+
+    class Rec:
+        def __init__(self, x: float) -> None:
+            self.controller, self.initial_error, self.settling_time_s = "ftsmc", x, 1.0
+
+    plots.sweep_figure([Rec(0.5), Rec(5.0)])
+    with pytest.raises(plots.PlotError, match="settling_time_s"):
+        plots.sweep_figure([{"controller": "ftsmc", "initial_error": 1.0}])
+    with pytest.raises(plots.PlotError, match="> 0"):
+        plots.sweep_figure([Rec(0.0)])
+
+
+def test_results_of_different_robots_cannot_share_axes():
+    """Mixing joint counts, or passing nothing, is a PlotError that says why."""
+    one_joint = make_result()
+    one_joint = Result(
+        **{name: getattr(one_joint, name)[:, :1] for name in ("q", "v", "q_des", "v_des")},
+        **{
+            name: getattr(one_joint, name)[:, :1]
+            for name in ("a_des", "tau", "tau_cmd", "tau_d", "a", "s", "d_hat", "d_true")
+        },
+        obs_error=one_joint.obs_error[:, :1],
+        t=one_joint.t,
+        controller="pendulum_ftsmc",
+    )
+    with pytest.raises(plots.PlotError, match="different joint counts"):
+        plots.tracking_figure([make_result(), one_joint])
+    with pytest.raises(plots.PlotError, match="at least one"):
+        plots.tracking_figure([])
+
+
+def test_custom_labels_and_missing_joint_names():
+    """plot labels come from the style's mapping; joints without names get 'joint i'."""
+    r = make_result("my_ctrl")
+    r.joint_names = ()
+    style = plots.PlotStyle(labels={"my_ctrl": "My controller"})
+    fig = plots.tracking_figure([r], style=style)
+    assert fig.axes[1].get_title(loc="left") == "joint 2"
+    line_by_label(fig.axes[0], "My controller")
+
+
+def test_plot_style_validates_dpi():
+    """A dpi outside [20, 1200] is rejected with the valid range in the message."""
+    with pytest.raises(InvalidParameter, match="1200"):
+        plots.PlotStyle(dpi=5)
