@@ -28,6 +28,7 @@ temporaries, about 1 µs in all), so one object may be shared between threads.
 
 from __future__ import annotations
 
+import bisect
 import csv
 import math
 from abc import ABC, abstractmethod
@@ -598,6 +599,7 @@ class QuinticWaypoints(_Trajectory):
         self._start = t[:-1]
         self._duration = np.diff(t)
         self._delta = np.diff(p, axis=0)
+        self._times_list = t.tolist()
         for arr in (self.times, self.waypoints, self._start, self._duration, self._delta):
             arr.setflags(write=False)
 
@@ -611,7 +613,7 @@ class QuinticWaypoints(_Trajectory):
             return ReferenceSample(self.waypoints[0].copy(), np.zeros(self.nv), np.zeros(self.nv))
         if t >= times[-1]:
             return ReferenceSample(self.waypoints[-1].copy(), np.zeros(self.nv), np.zeros(self.nv))
-        k = int(np.searchsorted(times, t, side="right")) - 1
+        k = bisect.bisect_right(self._times_list, t) - 1
         T = self._duration[k]
         tau = (t - self._start[k]) / T
         tau2 = tau * tau
@@ -739,6 +741,7 @@ class CsvTrajectory(_Trajectory):
         # Per segment (4, nv) blocks, contiguous, so sample() slices one row of this array.
         self._c_seg = np.ascontiguousarray(self._c.transpose(1, 0, 2))
         self._last = self._c.shape[1] - 1
+        self._times_list = t.tolist()  # bisect on a list beats np.searchsorted for one scalar
         for arr in (self.times, self.positions, self._c, self._c_seg):
             arr.setflags(write=False)
         self._zeros = np.zeros(self.nv)
@@ -759,13 +762,17 @@ class CsvTrajectory(_Trajectory):
                 return ReferenceSample(
                     self.positions[-1].copy(), self._zeros.copy(), self._zeros.copy()
                 )
-        k = min(max(int(np.searchsorted(times, t, side="right")) - 1, 0), self._last)
-        h = t - times[k]
-        c0, c1, c2, c3 = self._c_seg[k]
-        q = self.positions[-1].copy() if t == times[-1] else ((c0 * h + c1) * h + c2) * h + c3
-        v = (3.0 * c0 * h + 2.0 * c1) * h + c2
-        a = 6.0 * c0 * h + 2.0 * c1
-        return ReferenceSample(q, v, a)
+        k = min(max(bisect.bisect_right(self._times_list, t) - 1, 0), self._last)
+        h = t - self._times_list[k]
+        h2 = h * h
+        # Rows: d^n/dh^n of [h³, h², h, 1] for n = 0, 1, 2; one (3, 4) @ (4, nv) product.
+        powers = np.array(
+            [[h2 * h, h2, h, 1.0], [3.0 * h2, 2.0 * h, 1.0, 0.0], [6.0 * h, 2.0, 0.0, 0.0]]
+        )
+        out = powers @ self._c_seg[k]
+        if t == self._times_list[-1]:
+            out[0] = self.positions[-1]  # the last node exactly, not via rounding
+        return ReferenceSample(out[0], out[1], out[2])
 
     def sample_many(self, t: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
         t = np.asarray(t, dtype=float).reshape(-1)

@@ -107,6 +107,14 @@ def line_by_label(ax, label: str):
     return lines[0]
 
 
+def span_x(patch) -> list[float]:
+    """[start, end] of an axvspan patch in data x [s] (a Rectangle in matplotlib >= 3.9)."""
+    if hasattr(patch, "get_width"):
+        return [patch.get_x(), patch.get_x() + patch.get_width()]
+    x = np.asarray(patch.get_xy())[:, 0]
+    return [x.min(), x.max()]
+
+
 @pytest.fixture(scope="module")
 def results() -> list[Result]:
     """An FTSMC run with an observer and a baseline without one."""
@@ -315,8 +323,7 @@ def test_mark_events_merges_consecutive_samples_into_spans():
     artists = plots.mark_events(ax, times, "|h(x)| < b")
     assert len(artists) == 3
     # First span: [1.0, 1.049] s; rounding of 1.0 + 49·dt.
-    x = np.asarray(artists[0].get_xy())[:, 0]
-    np.testing.assert_allclose([x.min(), x.max()], [1.0, 1.049], atol=1e-12)
+    np.testing.assert_allclose(span_x(artists[0]), [1.0, 1.049], atol=1e-12)
     assert [a.get_label() for a in artists] == ["|h(x)| < b", "_nolegend_", "_nolegend_"]
     assert plots.mark_events(ax, [], "none") == []
 
@@ -328,8 +335,7 @@ def test_assumption1_violations_from_meta_are_shaded(tmp_path):
     fig = plots.tracking_figure([r])
     spans = [p for p in fig.axes[0].patches if p.get_label().startswith("|h(x)| < b")]
     assert len(spans) == 1
-    x = np.asarray(spans[0].get_xy())[:, 0]
-    np.testing.assert_allclose([x.min(), x.max()], [times[0], times[-1]], atol=1e-12)
+    np.testing.assert_allclose(span_x(spans[0]), [times[0], times[-1]], atol=1e-12)
     err = plots.error_figure([r])
     assert any(p.get_label().startswith("|h(x)| < b") for p in err.axes[1].patches)
 
