@@ -198,7 +198,7 @@ def _new_figure(n_rows: int, n_cols: int, style: PlotStyle, title: str) -> tuple
 
 
 def _legend(fig: Figure, axes: Iterable[Axes]) -> None:
-    """One legend for the whole figure, above the axes so it never covers data."""
+    """One legend for the whole figure, below the axes so it never covers data."""
     handles, labels, seen = [], [], set()
     for ax in axes:
         for h, lab in zip(*ax.get_legend_handles_labels(), strict=True):
@@ -210,7 +210,7 @@ def _legend(fig: Figure, axes: Iterable[Axes]) -> None:
         fig.legend(
             handles,
             labels,
-            loc="outside upper center",
+            loc="outside lower center",
             ncols=min(len(labels), 3),
             fontsize="small",
             frameon=False,
@@ -225,10 +225,11 @@ def _save(fig: Figure, path: Path, style: PlotStyle) -> Path:
 
 
 def _clip_to_completed(ax: Axes, series: Sequence[_Series], ys: Sequence[FloatArray]) -> None:
-    """Fit a linear y-range to the completed runs when an unfinished one overshoots it.
+    """Fit the y-range to the completed runs when an unfinished one overshoots it.
 
     A run that diverged can reach values orders of magnitude beyond the others; it is still
-    drawn (up to the axis edge) but no longer decides the scale.
+    drawn (up to the axis edge) but no longer decides the scale. Linear axes fit the
+    completed runs' range; log axes stop three decades above their maximum.
     """
     done = [y for s, y in zip(series, ys, strict=True) if s.result.completed]
     if not done or len(done) == len(ys):
@@ -236,6 +237,12 @@ def _clip_to_completed(ax: Axes, series: Sequence[_Series], ys: Sequence[FloatAr
     finite = np.concatenate([y[np.isfinite(y)] for y in done])
     everything = np.concatenate([y[np.isfinite(y)] for y in ys])
     if finite.size == 0 or everything.size == 0:
+        return
+    if ax.get_yscale() == "log":
+        finite, everything = finite[finite > 0], everything[everything > 0]
+        if finite.size and everything.size and everything.max() > 1e3 * finite.max():
+            # Three decades above the completed runs still show the blow-up's onset.
+            ax.set_ylim(top=1e3 * float(finite.max()))
         return
     lo, hi = float(finite.min()), float(finite.max())
     span = max(hi - lo, 1e-12)
@@ -420,6 +427,7 @@ def _error_from_series(
             lin.plot(s.result.t, y, color=s.color, lw=1.1, label=s.label)
             log.semilogy(s.result.t, np.abs(y), color=s.color, lw=1.1, label=s.label)
         _clip_to_completed(lin, series, ys)
+        _clip_to_completed(log, series, [np.abs(y) for y in ys])
         lin.axhline(0.0, color="0.6", lw=0.8, label="_nolegend_")
         if band is not None:
             log.axhline(band, color="0.4", ls="--", lw=1.0, label=f"band {band:g} {unit}")
@@ -564,18 +572,15 @@ def overlay_figure(
     unit = style.position_unit
     for j, name in enumerate(names):
         err_ax, tau_ax = axes[j, 0], axes[j, 1]
-        taus = []
+        errs, taus = [], []
         for s in series:
-            err_ax.semilogy(
-                s.result.t,
-                np.abs(_finite(s.result.error[:, j])),
-                color=s.color,
-                lw=1.0,
-                label=s.label,
-            )
+            err = np.abs(_finite(s.result.error[:, j]))
+            errs.append(err)
+            err_ax.semilogy(s.result.t, err, color=s.color, lw=1.0, label=s.label)
             tau = _finite(s.result.tau[:, j])
             taus.append(tau)
             tau_ax.plot(s.result.t, tau, color=s.color, lw=0.8, alpha=0.85, label=s.label)
+        _clip_to_completed(err_ax, series, errs)
         _clip_to_completed(tau_ax, series, taus)
         if band is not None:
             err_ax.axhline(band, color="0.4", ls="--", lw=1.0, label=f"band {band:g} {unit}")

@@ -861,19 +861,19 @@ def _read_model_toml(path: Path) -> _ModelConfig:
             gravity = tuple(float(x) for x in array)
     armature = data.get("armature")
     if armature is not None:
-        values = armature.values() if isinstance(armature, Mapping) else armature
-        if not isinstance(values, (list, type({}.values()))) or not all(
-            isinstance(x, (int, float)) and not isinstance(x, bool) and x >= 0 for x in values
+        values = list(armature.values()) if isinstance(armature, Mapping) else armature
+        if not isinstance(values, list) or not all(
+            isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) and x >= 0
+            for x in values
         ):
             raise ModelConfigError(
                 f"{path}: armature must be a list of one value ≥ 0 per joint [kg·m²] or a table "
                 f"joint name -> value, got {armature!r}"
             )
-        armature = (
-            MappingProxyType({k: float(x) for k, x in armature.items()})
-            if isinstance(armature, Mapping)
-            else tuple(float(x) for x in armature)
-        )
+        if isinstance(armature, Mapping):
+            armature = MappingProxyType({str(k): float(x) for k, x in armature.items()})
+        else:
+            armature = tuple(float(x) for x in armature)
     tables = data.get("perturbations", {})
     if not isinstance(tables, Mapping):
         raise ModelConfigError(f"{path}: [perturbations] must be a table of named tables")

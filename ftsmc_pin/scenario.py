@@ -52,7 +52,7 @@ _SYSTEM_KEYS = {
     "package_dirs",
     "perturbation",
 }
-_INITIAL_KEYS = {"q", "v"}
+_INITIAL_KEYS = {"q", "v", "offset"}
 _SIM_KEYS = {
     "torque_limit",
     "noise_q",
@@ -95,8 +95,8 @@ class Scenario:
         system: the [system] table (kind = "robot" or "pendulum").
         disturbance: the [disturbance] table (τ_d(t)).
         reference: the [reference] table.
-        q0: initial joint positions [rad].
-        v0: initial joint velocities [rad/s].
+        q0: initial joint positions [rad] (None: y_des(0) + q0_offset).
+        v0: initial joint velocities [rad/s] (None: zero).
         controllers: the controllers to run, in order.
         options: timing, noise and saturation.
         band: settling band of the metrics [rad].
@@ -116,6 +116,8 @@ class Scenario:
     band: float = 1e-3
     observer_band: float = 1e-3
     path: Path | None = None
+    q0_offset: tuple[float, ...] = (0.0,)
+    torque_limit_from_urdf: bool = False
 
     @property
     def controller_names(self) -> tuple[str, ...]:
@@ -214,7 +216,14 @@ def parse_scenario(data: Mapping[str, Any], default_name: str = "scenario") -> S
     if len(set(names)) != len(names):
         raise ScenarioError(f"controller names must be unique, got {names}; set 'name = ...'")
     torque_limit = sim.get("torque_limit")
-    if torque_limit is not None and not isinstance(torque_limit, str):
+    urdf_limit = torque_limit == "urdf"
+    if isinstance(torque_limit, str):
+        if not urdf_limit:
+            raise ScenarioError(
+                f"[simulation] torque_limit must be a number, a list or 'urdf', got {torque_limit!r}"
+            )
+        torque_limit = None
+    elif torque_limit is not None:
         torque_limit = _floats(torque_limit, "[simulation] torque_limit")
         torque_limit = torque_limit[0] if len(torque_limit) == 1 else torque_limit
     try:
@@ -246,7 +255,11 @@ def parse_scenario(data: Mapping[str, Any], default_name: str = "scenario") -> S
         options=options,
         band=float(metrics.get("band", 1e-3)),
         observer_band=float(metrics.get("observer_band", 1e-3)),
+        q0_offset=_floats(initial.get("offset", 0.0), "[initial] offset"),
+        torque_limit_from_urdf=urdf_limit,
     )
+    if sc.q0 is not None and "offset" in initial:
+        raise ScenarioError("[initial] takes either 'q' or 'offset' (from y_des(0)), not both")
     return sc
 
 
@@ -332,7 +345,10 @@ def build_system(sc: Scenario) -> System:
     reference = reference_from_dict(dict(sc.reference), nv=nv, robot_limits=limits)
     disturbance = signal_from_dict(dict(sc.disturbance), nv=nv)
     if sc.q0 is None:
-        q0 = reference.sample(0.0).q.copy()
+        offset = np.asarray(sc.q0_offset, dtype=float)
+        if offset.size not in (1, nv):
+            raise StateError(f"[initial] offset needs 1 or {nv} entries, got {offset.size}")
+        q0 = reference.sample(0.0).q + offset
     else:
         q0 = np.asarray(sc.q0, dtype=float)
     v0 = np.zeros(nv) if sc.v0 is None else np.asarray(sc.v0, dtype=float)
@@ -343,7 +359,7 @@ def build_system(sc: Scenario) -> System:
                 f"({', '.join(joint_names)})"
             )
     torque_limit = sc.options.torque_limit
-    if torque_limit == "urdf":
+    if sc.torque_limit_from_urdf:
         if effort is None or not np.all(np.isfinite(effort)):
             raise ScenarioError("torque_limit = 'urdf' but the URDF gives no effort limit")
         torque_limit = tuple(float(e) for e in effort)
@@ -504,7 +520,52 @@ def run_prepared(
     )
 
 
+def robot_scenario(source: str, lock: list[str] | None = None, duration: float = 10.0) -> Scenario:
+    """The default tracking scenario for any fixed-base robot (``ftsmc-pin run --robot``).
+
+    Controlled joints: all actuated joints except ``lock`` (Panda's fingers are locked by
+    default). Reference: per-joint sums of sinusoids around the middle of the joint range that
+    stay inside the limits. Plant: a 1 kg payload on the end effector, joint viscous friction
+    0.5 N·m·s/rad and Coulomb friction 0.2 N·m. Start 0.1 rad off the reference. Torques are
+    limited to the URDF's effort limits when it has them. Controllers: the FTSMC with
+    Example 2's gains (in acceleration units, so they carry over to any arm once multiplied by
+    M0) and a computed-torque PD for reference.
+    """
+    from .robot import load_robot
+
+    if lock is None and str(source).lower() == "panda":
+        lock = ["panda_finger_joint1", "panda_finger_joint2"]
+    robot = load_robot(source, lock=lock)
+    effort = robot.effort_limit
+    has_effort = effort is not None and bool(np.all(np.isfinite(effort)) and np.all(effort > 0))
+    stem = Path(str(source)).stem if str(source).endswith(".urdf") else str(source)
+    data: dict[str, Any] = {
+        "name": f"{stem}_tracking",
+        "description": f"FTSMC tracking on {robot.name}: sinusoids within the joint limits, "
+        "1 kg payload and joint friction in the plant.",
+        "duration": duration,
+        "dt": 1e-3,
+        "system": {
+            "kind": "robot",
+            "source": str(source),
+            "lock": list(lock or []),
+            "perturbation": {
+                "payload_mass": 1.0,
+                "viscous_friction": 0.5,
+                "coulomb_friction": 0.2,
+            },
+        },
+        "reference": {"type": "within_limits", "amplitude": 0.3, "periods": [8.0, 3.0]},
+        "disturbance": {"type": "zero"},
+        "initial": {"offset": 0.1},
+        "controllers": [{"type": "ftsmc", "preset": "example2"}, {"type": "computed_torque"}],
+        "simulation": {"torque_limit": "urdf"} if has_effort else {},
+    }
+    return parse_scenario(data)
+
+
 __all__ = [
+    "robot_scenario",
     "CONTROLLERS",
     "ControllerSpec",
     "Prepared",

@@ -19,9 +19,16 @@ and the power 2 − b2 is applied to the factor (1 + ā1 b1 |Ξ1|^(b1−1)) as w
 sign, ṡ = 2 Ξ2 (1 + …) + … instead of 0: the equivalent term doubles the drift of s instead of
 cancelling it (positive feedback on Ξ2 with gain 1/(ā2 b2) ≈ 9.1).
 
-Fix (the default, ``as_printed=False``): the derived term above, the one of the
-non-singular fast terminal sliding mode law Eq. 46 comes from. ``as_printed=True`` keeps
-Eq. 47 exactly as printed so both can be reported. R(s) is
+Variants (``YangYangParams.variant``), all reachable so that each can be reported:
+
+* ``"derived"`` (default, the fix): the derived term above, that of the non-singular fast
+  terminal sliding mode law Eq. 46 belongs to;
+* ``"as_printed"``: Eq. 47 exactly as printed (diverges on the pendulum, see the tests);
+* ``"sign_fixed"``: the printed term with only its sign flipped (the one-character fix); it
+  leaves ṡ a residual Ξ2 (1 + A)(1 − (1 + A)^(−b2+1)), A = ā1 b1 |Ξ1|^(b1−1), unjustified by
+  Eq. 46, so it is offered for comparison only.
+
+ R(s) is
 :func:`~ftsmc_pin.controllers.li_cai.smooth_reaching` with k'(e^(ρ̄s) − 1)/(e^(ρ̄s) + 1) =
 k' tanh(ρ̄s/2). b1 ≥ 1 and 1 ≤ b2 < 2 keep every power non-singular.
 """
@@ -39,6 +46,10 @@ from ..functions import sig
 from ..interfaces import ControlModel, FloatArray, Measurement, ReferenceSample
 from .base import Controller
 from .li_cai import check_reaching_gains, smooth_reaching
+
+
+#: The equivalent terms offered for Eq. 47 (module docstring).
+VARIANTS = ("derived", "as_printed", "sign_fixed")
 
 
 def _check_number(name: str, value: object) -> None:
@@ -60,8 +71,8 @@ class YangYangParams:
         o2: exponent in (0, 1) of the near-field reaching term.
         k: k' >= 0, gain of the smoothed switching term [rad/s²].
         rho: ρ̄ > 0, steepness of the smoothed sign.
-        as_printed: use Eq. 47's equivalent term exactly as printed (sign −, power on the
-            whole product) instead of the one derived from Eq. 46 (see the module docstring).
+        variant: equivalent term of Eq. 47: ``"derived"`` (from Eq. 46, the default),
+            ``"as_printed"`` or ``"sign_fixed"`` (see the module docstring).
     """
 
     a1: float = 5.0
@@ -74,7 +85,7 @@ class YangYangParams:
     o2: float = 5.0 / 9.0
     k: float = 2.0
     rho: float = 100.0
-    as_printed: bool = False
+    variant: str = "derived"
 
     def __post_init__(self) -> None:
         for name in ("a1", "a2"):
@@ -93,8 +104,10 @@ class YangYangParams:
                 "b2", self.b2, "must lie in [1, 2): the terminal power 2 − b2 must be in (0, 1]"
             )
         check_reaching_gains(self.c1, self.c2, self.o1, self.o2, self.k, self.rho)
-        if not isinstance(self.as_printed, bool):
-            raise InvalidParameter("as_printed", self.as_printed, "must be True or False")
+        if self.variant not in VARIANTS:
+            raise InvalidParameter(
+                "variant", self.variant, f"must be one of {', '.join(map(repr, VARIANTS))}"
+            )
 
     @classmethod
     def from_dict(cls, data: Mapping[str, object]) -> YangYangParams:
@@ -125,8 +138,8 @@ class YangYang(Controller):
     def __init__(self, nv: int, dt: float, params: YangYangParams | None = None) -> None:
         super().__init__(nv, dt)
         self.params = params if params is not None else YangYangParams()
-        if self.params.as_printed:
-            self.label = "Yang & Yang (finite-time, Eq. 47 as printed)"
+        if self.params.variant != "derived":
+            self.label = f"Yang & Yang (finite-time, Eq. 47 {self.params.variant.replace('_', ' ')})"
 
     def reset(self) -> None:
         """No internal state: only clears the logged signals."""
@@ -138,11 +151,13 @@ class YangYang(Controller):
         return xi1 + p.a1 * sig(xi1, p.b1) + p.a2 * sig(xi2, p.b2)
 
     def equivalent_term(self, xi1: FloatArray, xi2: FloatArray) -> FloatArray:
-        """The equivalent-control term of Eq. 47 [rad/s²]: derived (default) or as printed."""
+        """The equivalent-control term of Eq. 47 [rad/s²] for the chosen variant."""
         p = self.params
         slope = 1.0 + p.a1 * p.b1 * np.abs(xi1) ** (p.b1 - 1.0)  # ∂s/∂Ξ1
-        if p.as_printed:
+        if p.variant == "as_printed":
             return -sig(xi2 * slope, 2.0 - p.b2) / (p.a2 * p.b2)
+        if p.variant == "sign_fixed":
+            return sig(xi2 * slope, 2.0 - p.b2) / (p.a2 * p.b2)
         return sig(xi2, 2.0 - p.b2) * slope / (p.a2 * p.b2)
 
     def update(
