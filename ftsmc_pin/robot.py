@@ -498,16 +498,24 @@ def _link_table(model: pin.Model) -> dict[str, _Link]:
             if abs(params[0]) <= 1e-12 * max(1.0, model.inertias[joint_id].mass):
                 inertia = pin.Inertia.Zero()
             else:
-                inertia = pin.Inertia.FromDynamicParameters(params)
+                inertia = _psd_rounded(pin.Inertia.FromDynamicParameters(params))
             table[frame.name] = _Link(joint_id, -1, pin.SE3.Identity(), inertia)
     return table
 
 
-def _check_physical(link: str, inertia: pin.Inertia) -> None:
-    """Mass ≥ 0, rotational inertia symmetric PSD, principal moments satisfy the triangle inequality."""
-    if not (inertia.mass >= 0.0 and math.isfinite(inertia.mass)):
-        raise PerturbationError(f"link {link!r}: perturbed mass {inertia.mass} kg is not physical (must be ≥ 0)")
-    moments = np.linalg.eigvalsh(0.5 * (inertia.inertia + inertia.inertia.T))
+def _psd_rounded(inertia: pin.Inertia) -> pin.Inertia:
+    """``inertia`` with rounding-level negative principal moments (from a subtraction) set to 0."""
+    moments, axes = np.linalg.eigh(0.5 * (inertia.inertia + inertia.inertia.T))
+    tolerance = 1e-12 * max(1.0, inertia.mass * float(inertia.lever @ inertia.lever))
+    moments = np.where(np.abs(moments) <= tolerance, 0.0, moments)
+    return pin.Inertia(inertia.mass, inertia.lever, axes @ np.diag(moments) @ axes.T)
+
+
+def _check_physical(link: str, mass: float, rotational: FloatArray) -> None:
+    """Mass > 0, rotational inertia symmetric PSD, principal moments satisfy the triangle inequality."""
+    if not (mass > 0.0 and math.isfinite(mass)):
+        raise PerturbationError(f"link {link!r}: perturbed mass {mass} kg is not physical (must be > 0)")
+    moments = np.linalg.eigvalsh(0.5 * (rotational + rotational.T))
     tolerance = 1e-12 * max(1.0, float(np.sum(np.abs(moments))))  # rounding of eigvalsh
     if moments[0] < -tolerance:
         raise PerturbationError(
@@ -521,14 +529,15 @@ def _check_physical(link: str, inertia: pin.Inertia) -> None:
         )
 
 
-def _random_inertia(inertia: pin.Inertia, percent: float, rng: np.random.Generator) -> pin.Inertia:
+def _random_inertia(
+    mass: float, lever: FloatArray, rotational: FloatArray, percent: float, rng: np.random.Generator
+) -> tuple[float, FloatArray, FloatArray]:
     """Each of m, c_x, c_y, c_z and the three principal second moments times (1 + u), |u| ≤ x %."""
     u = rng.uniform(-percent / 100.0, percent / 100.0, size=7)
-    moments, axes = np.linalg.eigh(0.5 * (inertia.inertia + inertia.inertia.T))
+    moments, axes = np.linalg.eigh(0.5 * (rotational + rotational.T))
     second = np.maximum(0.5 * moments.sum() - moments, 0.0) * (1.0 + u[4:])
     new_moments = second.sum() - second
-    rotational = axes @ np.diag(new_moments) @ axes.T
-    return pin.Inertia(inertia.mass * (1.0 + u[0]), inertia.lever * (1.0 + u[1:4]), rotational)
+    return mass * (1.0 + u[0]), lever * (1.0 + u[1:4]), axes @ np.diag(new_moments) @ axes.T
 
 
 def _per_joint(name: str, value: float | tuple[float, ...], joint_names: tuple[str, ...]) -> FloatArray:
@@ -711,10 +720,15 @@ class PerturbedRobot(_RigidBody):
             if old.mass <= 0.0:
                 continue
             offset = np.asarray(perturbation.com_offset.get(link, (0.0, 0.0, 0.0)))
-            new = pin.Inertia(old.mass * mass_scale[link], old.lever + offset, old.inertia * inertia_scale[link])
+            mass = old.mass * mass_scale[link]
+            lever = old.lever + offset
+            rotational = old.inertia * inertia_scale[link]
             if perturbation.random_percent > 0.0:
-                new = _random_inertia(new, perturbation.random_percent, rng)
-            _check_physical(link, new)
+                mass, lever, rotational = _random_inertia(
+                    mass, lever, rotational, perturbation.random_percent, rng
+                )
+            _check_physical(link, mass, rotational)
+            new = pin.Inertia(mass, lever, rotational)
             delta = (
                 entry.placement.act(new).toDynamicParameters() - entry.placement.act(old).toDynamicParameters()
             )

@@ -220,7 +220,8 @@ def parse_scenario(data: Mapping[str, Any], default_name: str = "scenario") -> S
     if isinstance(torque_limit, str):
         if not urdf_limit:
             raise ScenarioError(
-                f"[simulation] torque_limit must be a number, a list or 'urdf', got {torque_limit!r}"
+                "[simulation] torque_limit must be a number, a list or 'urdf', got "
+                f"{torque_limit!r}"
             )
         torque_limit = None
     elif torque_limit is not None:
