@@ -21,16 +21,19 @@ class _ProgressBar:
         self.width = width
         self.stream = stream if stream is not None else sys.stderr
         self._last = -1.0
+        self._tty = bool(getattr(self.stream, "isatty", lambda: False)())
 
     def __call__(self, k: int, n: int) -> None:
         frac = 1.0 if n <= 0 else min(max(k / n, 0.0), 1.0)
-        if frac - self._last < 0.01 and frac < 1.0:
+        step = 0.01 if self._tty else 0.25  # a log file gets a few lines, a terminal a bar
+        if frac - self._last < step and frac < 1.0:
             return
         self._last = frac
         filled = int(round(frac * self.width))
         bar = "#" * filled + "-" * (self.width - filled)
-        self.stream.write(f"\r  {self.label:<18} [{bar}] {100 * frac:5.1f}%")
-        if frac >= 1.0:
+        lead = "\r" if self._tty else ""
+        self.stream.write(f"{lead}  {self.label:<18} [{bar}] {100 * frac:5.1f}%")
+        if frac >= 1.0 or not self._tty:
             self.stream.write("\n")
         self.stream.flush()
 
@@ -108,7 +111,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
         from .plots import plot_all
 
         markers = _markers(results)
-        written += plot_all(list(results.values()), out, kind=prep.system.kind, markers=markers)
+        kind = "pendulum" if prep.system.kind == "pendulum" else "arm"
+        written += plot_all(list(results.values()), out, kind=kind, markers=markers)
     if not args.no_html:
         from .viewer import export_animation
 

@@ -250,6 +250,15 @@ def _clip_to_completed(ax: Axes, series: Sequence[_Series], ys: Sequence[FloatAr
         ax.set_ylim(lo - 0.1 * span, hi + 0.1 * span)
 
 
+def _ensure_log_range(ax: Axes, ys: Sequence[FloatArray]) -> None:
+    """Give a log axis a default range [1e-6, 1] when it has no positive finite data.
+
+    An empty run (diverged at its first step) otherwise leaves matplotlib a singular range.
+    """
+    if not any(np.any(np.isfinite(y) & (y > 0)) for y in ys):
+        ax.set_ylim(1e-6, 1.0)
+
+
 def _event_intervals(times: Any) -> list[tuple[float, float]]:
     """Times [s] (or ``[start, end]`` pairs) as closed intervals; consecutive samples merge."""
     arr = np.asarray(times, dtype=float)
@@ -428,6 +437,7 @@ def _error_from_series(
             log.semilogy(s.result.t, np.abs(y), color=s.color, lw=1.1, label=s.label)
         _clip_to_completed(lin, series, ys)
         _clip_to_completed(log, series, [np.abs(y) for y in ys])
+        _ensure_log_range(log, [np.abs(y) for y in ys])
         lin.axhline(0.0, color="0.6", lw=0.8, label="_nolegend_")
         if band is not None:
             log.axhline(band, color="0.4", ls="--", lw=1.0, label=f"band {band:g} {unit}")
@@ -581,6 +591,7 @@ def overlay_figure(
             taus.append(tau)
             tau_ax.plot(s.result.t, tau, color=s.color, lw=0.8, alpha=0.85, label=s.label)
         _clip_to_completed(err_ax, series, errs)
+        _ensure_log_range(err_ax, errs)
         _clip_to_completed(tau_ax, series, taus)
         if band is not None:
             err_ax.axhline(band, color="0.4", ls="--", lw=1.0, label=f"band {band:g} {unit}")
@@ -656,7 +667,8 @@ def sweep_figure(
 
     Fixed-time stability (Eq. 24) predicts a settling time below T' whatever the initial
     error; PAPER-NOTES §9 explains why a sampled loop loses this far away. Runs that did not
-    settle (settling time NaN/None) are drawn as crosses at the top edge of the axes.
+    settle (settling time NaN/None) are drawn as crosses near the top edge of the axes, at
+    0.97, 0.945, 0.92, 0.895 of its height for the 1st..4th controller (then repeating).
 
     Args:
         records: mappings or objects with ``controller``, ``initial_error`` (> 0) and
@@ -698,7 +710,7 @@ def sweep_figure(
         if (~ok).any():
             ax.plot(
                 xs[~ok],
-                np.full((~ok).sum(), 0.97),
+                np.full((~ok).sum(), 0.97 - 0.025 * (i % 4)),
                 "x",
                 color=_color(i),
                 ms=8,
@@ -711,7 +723,8 @@ def sweep_figure(
         ax.axhline(bound, color="k", ls="--", lw=1.0, label=f"bound T' = {bound:.3g} s")
         finite_y.append(bound)
     ax.set_xscale("log")
-    # Leave the top 12 % of the axes free for the "did not settle" crosses.
+    # Leave the top 15 % of the axes free for the "did not settle" crosses (staggered by
+    # controller so that coincident ones stay visible).
     ymax = max(finite_y) if finite_y else 1.0
     ax.set_ylim(0.0, ymax / 0.85 if ymax > 0 else 1.0)
     ax.set_xlabel(x_label)

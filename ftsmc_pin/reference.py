@@ -49,6 +49,7 @@ __all__ = [
     "QuinticWaypoints",
     "SineTerm",
     "Sinusoids",
+    "Trajectory",
     "TrajectoryError",
     "TrajectoryFileNotFound",
     "UNBOUNDED_LIMIT",
@@ -122,8 +123,10 @@ def _fmt(x: float) -> str:
 # base
 
 
-class _Trajectory(ABC):
-    """Shared part of every reference: the Reference protocol plus plotting and CSV output."""
+class Trajectory(ABC):
+    """Base of every reference here: the :class:`~ftsmc_pin.interfaces.Reference` protocol
+    (``nv``, ``sample``) plus ``sample_many`` (plots, the viewer's ghost), ``describe`` and
+    ``to_csv``."""
 
     @property
     @abstractmethod
@@ -152,7 +155,7 @@ class _Trajectory(ABC):
         :meth:`CsvTrajectory.from_csv`.
 
         The header is ``t`` then one column per joint (``joint_names`` or ``q0, q1, ...``);
-        numbers are written with 17 significant digits, so reading the file back gives the
+        numbers are written as Python float repr (shortest exact form), so reading it back gives the
         same nodes bit for bit.
 
         Returns:
@@ -206,7 +209,7 @@ class SineTerm:
                 raise InvalidParameter(name, value, "a sine term needs a finite number")
 
 
-class Sinusoids(_Trajectory):
+class Sinusoids(Trajectory):
     r"""Per joint i: y_i(t) = c_i + Σ_k a_ik sin(ω_ik t + φ_ik).
 
     Derivatives are exact: ẏ_i = Σ a ω cos(ω t + φ), ÿ_i = −Σ a ω² sin(ω t + φ). The terms of
@@ -550,7 +553,7 @@ def sinusoids_within_limits(
 # quintic waypoints
 
 
-class QuinticWaypoints(_Trajectory):
+class QuinticWaypoints(Trajectory):
     r"""Minimum-jerk segments through waypoints, at rest at each waypoint.
 
     On [t_k, t_{k+1}], with T = t_{k+1} − t_k and τ = (t − t_k)/T:
@@ -660,7 +663,7 @@ class QuinticWaypoints(_Trajectory):
 # CSV trajectory
 
 
-class CsvTrajectory(_Trajectory):
+class CsvTrajectory(Trajectory):
     r"""A sampled trajectory, interpolated by a C2 cubic spline per joint.
 
     y(t) is the cubic spline through the nodes (t_j, y_j) (``scipy.interpolate.CubicSpline``,
@@ -722,8 +725,8 @@ class CsvTrajectory(_Trajectory):
         if np.any(steps <= 0.0):
             k = int(np.flatnonzero(steps <= 0.0)[0])
             raise TrajectoryError(
-                f"{source}: time must be strictly increasing, but t[{k}] = {t[k]!r} >= "
-                f"t[{k + 1}] = {t[k + 1]!r} (data rows {k} and {k + 1}, 0-based)"
+                f"{source}: time must be strictly increasing, but t[{k}] = {float(t[k])!r} >= "
+                f"t[{k + 1}] = {float(t[k + 1])!r} (data rows {k} and {k + 1}, 0-based)"
             )
         if bc_type not in self.BC_TYPES:
             raise TrajectoryError(f"bc_type = {bc_type!r}: use one of {', '.join(self.BC_TYPES)}")
@@ -887,7 +890,8 @@ class CsvTrajectory(_Trajectory):
             i = int(np.flatnonzero(steps <= 0.0)[0])
             raise TrajectoryError(
                 f"{path}:{rows[2 + i][0]}: time must be strictly increasing, but "
-                f"t = {data[i + 1, 0]!r} follows t = {data[i, 0]!r} (line {rows[1 + i][0]})"
+                f"t = {float(data[i + 1, 0])!r} follows t = {float(data[i, 0])!r} "
+                f"(line {rows[1 + i][0]})"
             )
         return cls(
             data[:, 0],
@@ -903,7 +907,7 @@ class CsvTrajectory(_Trajectory):
 # constant
 
 
-class ConstantReference(_Trajectory):
+class ConstantReference(Trajectory):
     """Regulation: y_des = q*, ẏ_des = ÿ_des = 0.
 
     Args:
@@ -967,7 +971,7 @@ def reference_from_dict(
     *,
     home: ArrayLike | None = None,
     base_dir: str | Path | None = None,
-) -> _Trajectory:
+) -> Trajectory:
     """Build a reference from a scenario table keyed by ``type``.
 
     Types and their keys (anything else is an error that lists the valid keys):
@@ -995,7 +999,7 @@ def reference_from_dict(
     kind, rest = _split_type(d, "reference", REFERENCE_TYPES)
     where = f"reference (type {kind!r})"
     try:
-        ref: _Trajectory
+        ref: Trajectory
         if kind == "sinusoids":
             ref = Sinusoids.from_dict(rest, nv=nv)
         elif kind in ("paper_eq51", "paper_example1"):

@@ -78,11 +78,15 @@ DEFAULT_LOCKED_JOINTS: Mapping[str, tuple[str, ...]] = MappingProxyType(
 """Joints locked by default for some example-robot-data robots (when neither ``joints`` nor
 ``lock`` is given): the Panda's gripper fingers are not arm joints."""
 
-_REVOLUTE = frozenset({"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"})
+_REVOLUTE = frozenset(
+    {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"}
+)
 _CONTINUOUS = frozenset(
     {"JointModelRUBX", "JointModelRUBY", "JointModelRUBZ", "JointModelRevoluteUnboundedUnaligned"}
 )
-_PRISMATIC = frozenset({"JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned"})
+_PRISMATIC = frozenset(
+    {"JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned"}
+)
 _NO_LIMIT = 1e300  # Pinocchio writes ±max(double) for an absent limit: treat |x| ≥ this as ±inf.
 
 
@@ -97,7 +101,9 @@ class FrameNotFound(FtsmcError, KeyError):
     def __init__(self, frame: str, available: Sequence[str]) -> None:
         self.frame = frame
         self.available = tuple(available)
-        super().__init__(f"frame {frame!r} not found; the model's frames are: {', '.join(self.available)}")
+        super().__init__(
+            f"frame {frame!r} not found; the model's frames are: {', '.join(self.available)}"
+        )
 
     def __str__(self) -> str:  # KeyError quotes its message otherwise
         return str(self.args[0])
@@ -143,10 +149,14 @@ def _scalar_or_mapping(name: str, value: object, positive: bool) -> float | Mapp
     return number
 
 
-def _scalar_or_sequence(name: str, value: object, minimum: float, strict: bool) -> float | tuple[float, ...]:
+def _scalar_or_sequence(
+    name: str, value: object, minimum: float, strict: bool
+) -> float | tuple[float, ...]:
     """A float or a tuple of floats, each ≥ minimum (> minimum if ``strict``)."""
     if isinstance(value, (list, tuple, np.ndarray)):
-        return tuple(_scalar_or_sequence(f"{name}[{i}]", v, minimum, strict) for i, v in enumerate(value))  # type: ignore[misc]
+        return tuple(
+            _scalar_or_sequence(f"{name}[{i}]", v, minimum, strict) for i, v in enumerate(value)
+        )  # type: ignore[misc]
     number = _finite_float(name, value)
     if number < minimum or (strict and number == minimum):
         relation = ">" if strict else "≥"
@@ -157,7 +167,9 @@ def _scalar_or_sequence(name: str, value: object, minimum: float, strict: bool) 
 def _vector3(name: str, value: object) -> tuple[float, float, float]:
     array = np.asarray(value, dtype=float) if not isinstance(value, (str, bytes)) else None
     if array is None or array.shape != (3,) or not np.all(np.isfinite(array)):
-        raise PerturbationError(f"{name} must be three finite numbers [x, y, z] in metres, got {value!r}")
+        raise PerturbationError(
+            f"{name} must be three finite numbers [x, y, z] in metres, got {value!r}"
+        )
     return (float(array[0]), float(array[1]), float(array[2]))
 
 
@@ -196,9 +208,11 @@ class Perturbation:
             [N·m·s/rad] (N·s/m for prismatic joints).
         coulomb_friction: Coulomb friction torque, one for all or one per joint [N·m].
         coulomb_smoothing: velocity scale ε of tanh(q̇/ε) replacing sign(q̇) [rad/s]; 0 means
-            the discontinuous sign(q̇). The default 1e-2 keeps the friction's stiffness
-            coulomb/(ε·λ_min(M)) small enough for RK4 at 1 ms on the two-link arm
-            (0.2/(0.01·3) ≈ 7 s⁻¹ ≪ 2.8/dt).
+            the discontinuous sign(q̇). Near q̇ = 0 the friction acts like a damper of rate
+            up to (viscous + coulomb/ε)/λ_min(M) (:meth:`PerturbedRobot.friction_rate`), and
+            RK4 with step dt is stable while dt·rate < 2.78. The default 0.05 rad/s keeps
+            Coulomb 0.2 N·m below that at 1 ms even for the Panda's wrist (λ_min(M) ≈ 0.0045
+            kg·m²: rate ≈ 0.9 /ms); the two-link arm (λ_min ≈ 5 kg·m²) can use 0.01.
         random_percent: amplitude x of the uniform relative error on every inertial
             parameter [%], 0 ≤ x < 100.
         seed: seed of the random inertial error (same seed, same plant).
@@ -214,7 +228,7 @@ class Perturbation:
     armature_scale: float | tuple[float, ...] = 1.0
     viscous_friction: float | tuple[float, ...] = 0.0
     coulomb_friction: float | tuple[float, ...] = 0.0
-    coulomb_smoothing: float = 1e-2
+    coulomb_smoothing: float = 0.05
     random_percent: float = 0.0
     seed: int = 0
 
@@ -223,7 +237,11 @@ class Perturbation:
         if not isinstance(self.name, str):
             raise PerturbationError(f"name must be a string, got {self.name!r}")
         set_(self, "mass_scale", _scalar_or_mapping("mass_scale", self.mass_scale, positive=True))
-        set_(self, "inertia_scale", _scalar_or_mapping("inertia_scale", self.inertia_scale, positive=True))
+        set_(
+            self,
+            "inertia_scale",
+            _scalar_or_mapping("inertia_scale", self.inertia_scale, positive=True),
+        )
         if not isinstance(self.com_offset, Mapping):
             raise PerturbationError(
                 f"com_offset must be a mapping link name -> [x, y, z] [m], got {self.com_offset!r}"
@@ -231,21 +249,31 @@ class Perturbation:
         set_(
             self,
             "com_offset",
-            MappingProxyType({str(k): _vector3(f"com_offset[{k!r}]", v) for k, v in self.com_offset.items()}),
+            MappingProxyType(
+                {str(k): _vector3(f"com_offset[{k!r}]", v) for k, v in self.com_offset.items()}
+            ),
         )
         payload = _finite_float("payload_mass", self.payload_mass)
         if payload < 0.0:
             raise PerturbationError(f"payload_mass = {payload} kg must be ≥ 0 (0 for no payload)")
         set_(self, "payload_mass", payload)
         if self.payload_frame is not None and not isinstance(self.payload_frame, str):
-            raise PerturbationError(f"payload_frame must be a frame name or None, got {self.payload_frame!r}")
+            raise PerturbationError(
+                f"payload_frame must be a frame name or None, got {self.payload_frame!r}"
+            )
         set_(self, "payload_offset", _vector3("payload_offset", self.payload_offset))
-        set_(self, "armature_scale", _scalar_or_sequence("armature_scale", self.armature_scale, 0.0, strict=False))
+        set_(
+            self,
+            "armature_scale",
+            _scalar_or_sequence("armature_scale", self.armature_scale, 0.0, strict=False),
+        )
         for name in ("viscous_friction", "coulomb_friction"):
             set_(self, name, _scalar_or_sequence(name, getattr(self, name), 0.0, strict=False))
         smoothing = _finite_float("coulomb_smoothing", self.coulomb_smoothing)
         if smoothing < 0.0:
-            raise PerturbationError(f"coulomb_smoothing = {smoothing} rad/s must be ≥ 0 (0: exact sign)")
+            raise PerturbationError(
+                f"coulomb_smoothing = {smoothing} rad/s must be ≥ 0 (0: exact sign)"
+            )
         set_(self, "coulomb_smoothing", smoothing)
         percent = _finite_float("random_percent", self.random_percent)
         if not 0.0 <= percent < 100.0:
@@ -253,7 +281,11 @@ class Perturbation:
                 f"random_percent = {percent} must be in [0, 100): at 100 % a mass can reach zero"
             )
         set_(self, "random_percent", percent)
-        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
+        if (
+            isinstance(self.seed, bool)
+            or not isinstance(self.seed, (int, np.integer))
+            or self.seed < 0
+        ):
             raise PerturbationError(f"seed must be a non-negative integer, got {self.seed!r}")
         set_(self, "seed", int(self.seed))
 
@@ -271,17 +303,45 @@ class Perturbation:
         unknown = sorted(set(data) - known)
         if unknown:
             raise PerturbationError(
-                f"unknown perturbation key(s) {', '.join(unknown)}; valid keys: {', '.join(sorted(known))}"
+                f"unknown perturbation key(s) {', '.join(unknown)}; "
+                f"valid keys: {', '.join(sorted(known))}"
             )
         values = dict(data)
         if name is not None:
             values.setdefault("name", name)
         return cls(**values)
 
+    def to_dict(self) -> dict[str, Any]:
+        """Plain TOML/JSON-friendly fields (inverse of :meth:`from_dict`)."""
+        out: dict[str, Any] = {}
+        for item in fields(self):
+            value = getattr(self, item.name)
+            if isinstance(value, Mapping):
+                value = {k: list(v) if isinstance(v, tuple) else v for k, v in value.items()}
+            elif isinstance(value, tuple):
+                value = list(value)
+            if value is not None:
+                out[item.name] = value
+        return out
+
+    def __hash__(self) -> int:
+        items = []
+        for key, value in self.to_dict().items():
+            if isinstance(value, dict):
+                value = tuple(
+                    sorted((k, tuple(v) if isinstance(v, list) else v) for k, v in value.items())
+                )
+            elif isinstance(value, list):
+                value = tuple(value)
+            items.append((key, value))
+        return hash(tuple(items))
+
     @property
     def is_identity(self) -> bool:
         """True when the plant equals the nominal model (no inertial change, no friction)."""
-        return self == Perturbation(name=self.name, coulomb_smoothing=self.coulomb_smoothing, seed=self.seed)
+        return self == Perturbation(
+            name=self.name, coulomb_smoothing=self.coulomb_smoothing, seed=self.seed
+        )
 
 
 # --------------------------------------------------------------------------------------------
@@ -303,22 +363,31 @@ def _joint_kind(joint: pin.JointModel) -> str:
 def _as_vector(name: str, value: object, size: int, unit: str) -> FloatArray:
     """``value`` as a finite float array of shape (size,), else :class:`StateError`."""
     try:
-        array = np.asarray(value, dtype=float)
+        array = value if type(value) is np.ndarray else np.asarray(value, dtype=float)
+        if array.dtype != np.float64:
+            array = array.astype(float)
     except (TypeError, ValueError) as error:
-        raise StateError(f"{name} must be a numeric vector of length {size} [{unit}]: {error}") from None
+        raise StateError(
+            f"{name} must be a numeric vector of length {size} [{unit}]: {error}"
+        ) from None
     if array.shape != (size,):
         raise StateError(
-            f"{name} must have shape ({size},) — one entry per joint [{unit}] — got shape {array.shape}"
+            f"{name} must have shape ({size},) — one entry per joint [{unit}] — "
+            f"got shape {array.shape}"
         )
-    if not np.all(np.isfinite(array)):
-        raise StateError(f"{name} must be finite, got {array} (NaN or inf: check the integrator or input)")
+    if not np.isfinite(array).all():
+        raise StateError(
+            f"{name} must be finite, got {array} (NaN or inf: check the integrator or input)"
+        )
     return array
 
 
 class _RigidBody:
-    """Pinocchio model + data, with every method in nv joint coordinates (shared by both classes)."""
+    """Pinocchio model + data, every method in nv joint coordinates (base of both classes)."""
 
-    def __init__(self, model: pin.Model, joint_names: tuple[str, ...], end_effector_frame: str) -> None:
+    def __init__(
+        self, model: pin.Model, joint_names: tuple[str, ...], end_effector_frame: str
+    ) -> None:
         self.model = model
         self.data = model.createData()
         self.joint_names = joint_names
@@ -335,6 +404,13 @@ class _RigidBody:
         self._simple_v = np.array(simple_v, dtype=int)
         self._cont_q = np.array(cont_q, dtype=int)
         self._cont_v = np.array(cont_v, dtype=int)
+        self._lower = np.tril_indices(model.nv, -1)
+
+    def _symmetric(self, upper: FloatArray) -> FloatArray:
+        """Copy of a matrix of which Pinocchio filled the upper triangle, mirrored below."""
+        out = upper.copy()
+        out[self._lower] = out.T[self._lower]
+        return out
 
     @property
     def nv(self) -> int:
@@ -358,6 +434,8 @@ class _RigidBody:
         A continuous joint at angle θ becomes (cos θ, sin θ); other joints are copied.
         """
         q = _as_vector("q", q, self.nv, "rad or m")
+        if not self._cont_q.size:
+            return q.copy()
         q_pin = np.empty(self.nq)
         q_pin[self._simple_q] = q[self._simple_v]
         angles = q[self._cont_v]
@@ -394,10 +472,10 @@ class _RigidBody:
     def mass_matrix(self, q: FloatArray) -> FloatArray:
         """Joint-space inertia matrix M(q) (nv, nv) [kg·m²], armature included (``pin.crba``)."""
         mass = pin.crba(self.model, self.data, self.configuration(q))
-        return np.triu(mass) + np.triu(mass, 1).T
+        return self._symmetric(mass)
 
     def coriolis_matrix(self, q: FloatArray, v: FloatArray) -> FloatArray:
-        """Coriolis/centrifugal matrix C(q, q̇) (nv, nv) [N·m·s/rad] (Christoffel form, Ṁ − 2C skew)."""
+        """Coriolis matrix C(q, q̇) (nv, nv) [N·m·s/rad], Christoffel form (Ṁ − 2C skew)."""
         v = _as_vector("v", v, self.nv, "rad/s or m/s")
         return pin.computeCoriolisMatrix(self.model, self.data, self.configuration(q), v).copy()
 
@@ -426,7 +504,7 @@ class _RigidBody:
         q_pin = self.configuration(q)
         v = _as_vector("v", v, self.nv, "rad/s or m/s")
         mass = pin.crba(self.model, self.data, q_pin)
-        mass = np.triu(mass) + np.triu(mass, 1).T
+        mass = self._symmetric(mass)
         nle = pin.nonLinearEffects(self.model, self.data, q_pin, v)
         pin.cholesky.decompose(self.model, self.data)
         mass_inv = pin.cholesky.computeMinv(self.model, self.data).copy()
@@ -437,7 +515,7 @@ class _RigidBody:
         return self.terms(q, v).g
 
     def h(self, q: FloatArray, v: FloatArray) -> FloatArray:
-        """Input gain h(x) = M⁻¹ (nv, nv) [1/(kg·m²)]; ``v`` is accepted for the signature of Eq. 2."""
+        """Input gain h(x) = M⁻¹ (nv, nv) [1/(kg·m²)]; ``v`` only for the signature of Eq. 2."""
         _as_vector("v", v, self.nv, "rad/s or m/s")
         return self.terms(q, np.zeros(self.nv)).h
 
@@ -463,43 +541,61 @@ class _RigidBody:
 
 @dataclass(frozen=True)
 class _Link:
-    """Where one URDF link's inertia lives in a Pinocchio model.
+    """One URDF link of a (possibly reduced) model: its own inertia and where it is attached.
 
-    ``frame_id`` is the FIXED_JOINT frame that carries it (links attached by a fixed or a
-    locked joint), or -1 for the child link of a moving joint, whose inertia is the joint's
-    inertia minus those of the fixed-joint frames on the same joint.
+    Attributes:
+        joint_id: joint that carries it.
+        placement: its body frame in that joint's frame.
+        inertia: its own inertia (URDF ``<inertial>``), in its body frame.
     """
 
     joint_id: int
-    frame_id: int
     placement: pin.SE3
     inertia: pin.Inertia
 
 
-def _link_table(model: pin.Model) -> dict[str, _Link]:
-    """Inertia of every link that moves with a joint (links on the fixed base are left out)."""
-    carried: dict[int, np.ndarray] = {}
+def _link_inertias(model: pin.Model) -> dict[str, pin.Inertia]:
+    """Each moving link's own inertia, in its body frame, from a model fresh from the URDF parser.
+
+    Pinocchio's URDF parser adds the inertia of a link attached by a fixed joint to the parent
+    joint's inertia and keeps a copy on the FIXED_JOINT frame; the child link of a moving joint
+    is the joint's inertia minus those copies. (``buildReducedModel`` breaks this convention:
+    a locked joint's frame carries the whole subtree, so this must run before reduction.)
+    """
+    carried: dict[int, FloatArray] = {}
     for frame in model.frames:
         if frame.type == pin.FrameType.FIXED_JOINT and frame.parentJoint > 0:
             params = frame.placement.act(frame.inertia).toDynamicParameters()
             carried[frame.parentJoint] = carried.get(frame.parentJoint, 0.0) + params
-    table: dict[str, _Link] = {}
+    out: dict[str, pin.Inertia] = {}
     for frame in model.frames:
         if frame.type != pin.FrameType.BODY or frame.parentJoint == 0:
             continue
         previous = model.frames[frame.parentFrame]
         joint_id = int(frame.parentJoint)
         if previous.type == pin.FrameType.FIXED_JOINT:
-            table[frame.name] = _Link(
-                joint_id, int(frame.parentFrame), pin.SE3(previous.placement), pin.Inertia(previous.inertia)
-            )
+            in_joint = previous.placement.act(previous.inertia)
         else:
             params = model.inertias[joint_id].toDynamicParameters() - carried.get(joint_id, 0.0)
             if abs(params[0]) <= 1e-12 * max(1.0, model.inertias[joint_id].mass):
-                inertia = pin.Inertia.Zero()
-            else:
-                inertia = _psd_rounded(pin.Inertia.FromDynamicParameters(params))
-            table[frame.name] = _Link(joint_id, -1, pin.SE3.Identity(), inertia)
+                out[frame.name] = pin.Inertia.Zero()
+                continue
+            in_joint = pin.Inertia.FromDynamicParameters(params)
+        if in_joint.mass <= 0.0:
+            out[frame.name] = pin.Inertia.Zero()
+        else:
+            out[frame.name] = _psd_rounded(frame.placement.actInv(in_joint))
+    return out
+
+
+def _link_table(model: pin.Model, inertias: Mapping[str, pin.Inertia]) -> dict[str, _Link]:
+    """Links of ``model`` that move with a joint (those on the fixed base are left out)."""
+    table: dict[str, _Link] = {}
+    for frame in model.frames:
+        if frame.type == pin.FrameType.BODY and frame.parentJoint > 0 and frame.name in inertias:
+            table[frame.name] = _Link(
+                int(frame.parentJoint), pin.SE3(frame.placement), inertias[frame.name]
+            )
     return table
 
 
@@ -512,9 +608,11 @@ def _psd_rounded(inertia: pin.Inertia) -> pin.Inertia:
 
 
 def _check_physical(link: str, mass: float, rotational: FloatArray) -> None:
-    """Mass > 0, rotational inertia symmetric PSD, principal moments satisfy the triangle inequality."""
+    """Mass > 0, rotational inertia PSD, principal moments satisfy the triangle inequality."""
     if not (mass > 0.0 and math.isfinite(mass)):
-        raise PerturbationError(f"link {link!r}: perturbed mass {mass} kg is not physical (must be > 0)")
+        raise PerturbationError(
+            f"link {link!r}: perturbed mass {mass} kg is not physical (must be > 0)"
+        )
     moments = np.linalg.eigvalsh(0.5 * (rotational + rotational.T))
     tolerance = 1e-12 * max(1.0, float(np.sum(np.abs(moments))))  # rounding of eigvalsh
     if moments[0] < -tolerance:
@@ -540,7 +638,9 @@ def _random_inertia(
     return mass * (1.0 + u[0]), lever * (1.0 + u[1:4]), axes @ np.diag(new_moments) @ axes.T
 
 
-def _per_joint(name: str, value: float | tuple[float, ...], joint_names: tuple[str, ...]) -> FloatArray:
+def _per_joint(
+    name: str, value: float | tuple[float, ...], joint_names: tuple[str, ...]
+) -> FloatArray:
     if isinstance(value, tuple):
         if len(value) != len(joint_names):
             raise PerturbationError(
@@ -551,12 +651,15 @@ def _per_joint(name: str, value: float | tuple[float, ...], joint_names: tuple[s
     return np.full(len(joint_names), float(value))
 
 
-def _per_link(name: str, value: float | Mapping[str, float], table: Mapping[str, _Link]) -> dict[str, float]:
+def _per_link(
+    name: str, value: float | Mapping[str, float], table: Mapping[str, _Link]
+) -> dict[str, float]:
     if isinstance(value, Mapping):
         unknown = sorted(set(value) - set(table))
         if unknown:
             raise PerturbationError(
-                f"{name}: unknown link(s) {', '.join(unknown)}; the moving links are: {', '.join(table)}"
+                f"{name}: unknown link(s) {', '.join(unknown)}; "
+                f"the moving links are: {', '.join(table)}"
             )
         return {link: float(value.get(link, 1.0)) for link in table}
     return dict.fromkeys(table, float(value))
@@ -587,6 +690,10 @@ class Robot(_RigidBody):
         end_effector_frame: frame traced by :meth:`frame_position` by default.
         perturbations: named perturbations of ``model.toml``.
         default_perturbation: the ``model.toml`` default, or ``None``.
+
+    The constructor takes a model fresh from Pinocchio's URDF parser; for a reduced model, pass
+    ``link_inertias`` (each link's own inertia, computed before the reduction) so that per-link
+    perturbations stay exact. The model is not copied: do not share it.
     """
 
     def __init__(
@@ -601,6 +708,7 @@ class Robot(_RigidBody):
         end_effector_frame: str | None = None,
         perturbations: Mapping[str, Perturbation] | None = None,
         default_perturbation: str | None = None,
+        link_inertias: Mapping[str, pin.Inertia] | None = None,
     ) -> None:
         _check_supported(model, name)
         joint_names = tuple(model.names[1:])
@@ -611,7 +719,9 @@ class Robot(_RigidBody):
         super().__init__(model, joint_names, end_effector_frame)
         self.name = name
         self.visual_model = visual_model if visual_model is not None else pin.GeometryModel()
-        self.collision_model = collision_model if collision_model is not None else pin.GeometryModel()
+        self.collision_model = (
+            collision_model if collision_model is not None else pin.GeometryModel()
+        )
         self.urdf_path = urdf_path
         self.package_dirs = tuple(package_dirs)
         self.perturbations: Mapping[str, Perturbation] = MappingProxyType(dict(perturbations or {}))
@@ -621,7 +731,9 @@ class Robot(_RigidBody):
                 f"perturbations: {', '.join(self.perturbations) or '(none)'}"
             )
         self._default_perturbation = default_perturbation
-        self._links = _link_table(model)
+        if link_inertias is None:
+            link_inertias = _link_inertias(model)
+        self._links = _link_table(model, link_inertias)
         lower = np.full(self.nv, -np.inf)
         upper = np.full(self.nv, np.inf)
         for joint in model.joints[1:]:
@@ -631,8 +743,12 @@ class Robot(_RigidBody):
         lower[lower <= -_NO_LIMIT] = -np.inf
         upper[upper >= _NO_LIMIT] = np.inf
         self.position_limits: tuple[FloatArray, FloatArray] = (lower, upper)
-        self.velocity_limit = np.where(np.abs(model.velocityLimit) >= _NO_LIMIT, np.inf, model.velocityLimit)
-        self.effort_limit = np.where(np.abs(model.effortLimit) >= _NO_LIMIT, np.inf, model.effortLimit)
+        self.velocity_limit = np.where(
+            np.abs(model.velocityLimit) >= _NO_LIMIT, np.inf, model.velocityLimit
+        )
+        self.effort_limit = np.where(
+            np.abs(model.effortLimit) >= _NO_LIMIT, np.inf, model.effortLimit
+        )
 
     def __repr__(self) -> str:
         return f"Robot({self.name!r}, nv={self.nv}, joints={list(self.joint_names)})"
@@ -649,7 +765,9 @@ class Robot(_RigidBody):
             return None
         return self.perturbations[self._default_perturbation]
 
-    def perturbed(self, perturbation: Perturbation | str | None = None, **changes: Any) -> PerturbedRobot:
+    def perturbed(
+        self, perturbation: Perturbation | str | None = None, **changes: Any
+    ) -> PerturbedRobot:
         """The true plant: an independent copy of this model with ``perturbation`` applied.
 
         Args:
@@ -669,7 +787,9 @@ class Robot(_RigidBody):
         elif perturbation is None:
             perturbation = Perturbation(name="nominal" if not changes else "custom")
         elif not isinstance(perturbation, Perturbation):
-            raise PerturbationError(f"perturbation must be a Perturbation or a name, got {perturbation!r}")
+            raise PerturbationError(
+                f"perturbation must be a Perturbation or a name, got {perturbation!r}"
+            )
         if changes:
             unknown = sorted(set(changes) - {f.name for f in fields(Perturbation)})
             if unknown:
@@ -682,7 +802,7 @@ class Robot(_RigidBody):
 
 
 class PerturbedRobot(_RigidBody):
-    """The true plant M, C, G of Eq. (48), with joint friction: a :class:`~ftsmc_pin.interfaces.Plant`.
+    """True plant M, C, G of Eq. (48) with joint friction: a :class:`~ftsmc_pin.interfaces.Plant`.
 
     Attributes:
         nominal_name: name of the nominal robot it was built from.
@@ -700,7 +820,8 @@ class PerturbedRobot(_RigidBody):
         unknown = sorted(set(perturbation.com_offset) - set(links))
         if unknown:
             raise PerturbationError(
-                f"com_offset: unknown link(s) {', '.join(unknown)}; the moving links are: {', '.join(links)}"
+                f"com_offset: unknown link(s) {', '.join(unknown)}; "
+                f"the moving links are: {', '.join(links)}"
             )
         explicit = set(perturbation.com_offset)
         for field_name in ("mass_scale", "inertia_scale"):
@@ -710,8 +831,8 @@ class PerturbedRobot(_RigidBody):
         for link in sorted(explicit):
             if links[link].inertia.mass <= 0.0:
                 raise PerturbationError(
-                    f"link {link!r} has no mass, so a change of its mass, inertia or centre of mass "
-                    f"has no effect; links with mass: "
+                    f"link {link!r} has no mass, so a change of its mass, inertia or centre of "
+                    f"mass has no effect; links with mass: "
                     f"{', '.join(k for k, v in links.items() if v.inertia.mass > 0.0)}"
                 )
         rng = np.random.default_rng(perturbation.seed)
@@ -730,29 +851,32 @@ class PerturbedRobot(_RigidBody):
             _check_physical(link, mass, rotational)
             new = pin.Inertia(mass, lever, rotational)
             delta = (
-                entry.placement.act(new).toDynamicParameters() - entry.placement.act(old).toDynamicParameters()
+                entry.placement.act(new).toDynamicParameters()
+                - entry.placement.act(old).toDynamicParameters()
             )
             joint_params = model.inertias[entry.joint_id].toDynamicParameters() + delta
             model.inertias[entry.joint_id] = pin.Inertia.FromDynamicParameters(joint_params)
-            if entry.frame_id >= 0:
-                model.frames[entry.frame_id].inertia = new
         if perturbation.payload_mass > 0.0:
             frame_name = perturbation.payload_frame or nominal.end_effector_frame
             if not model.existFrame(frame_name):
                 raise PerturbationError(
-                    f"payload_frame {frame_name!r} not found; frames: {', '.join(f.name for f in model.frames)}"
+                    f"payload_frame {frame_name!r} not found; "
+                    f"frames: {', '.join(f.name for f in model.frames)}"
                 )
             frame = model.frames[model.getFrameId(frame_name)]
             if frame.parentJoint == 0:
                 raise PerturbationError(
-                    f"payload_frame {frame_name!r} is on the fixed base: a payload there changes nothing"
+                    f"payload_frame {frame_name!r} is on the fixed base: "
+                    "a payload there changes nothing"
                 )
             at = frame.placement * pin.SE3(np.eye(3), np.asarray(perturbation.payload_offset))
             payload = pin.Inertia(perturbation.payload_mass, np.zeros(3), np.zeros((3, 3)))
             joint_params = model.inertias[frame.parentJoint].toDynamicParameters()
             joint_params = joint_params + at.act(payload).toDynamicParameters()
             model.inertias[frame.parentJoint] = pin.Inertia.FromDynamicParameters(joint_params)
-        model.armature = model.armature * _per_joint("armature_scale", perturbation.armature_scale, names)
+        model.armature = model.armature * _per_joint(
+            "armature_scale", perturbation.armature_scale, names
+        )
         super().__init__(model, names, nominal.end_effector_frame)
         self.nominal_name = nominal.name
         self.perturbation = perturbation
@@ -776,6 +900,24 @@ class PerturbedRobot(_RigidBody):
         else:
             direction = np.sign(v)
         return -self.viscous_friction * v - self.coulomb_friction * direction
+
+    def friction_rate(self, q: FloatArray) -> float:
+        """Largest eigenvalue of M⁻¹·diag(viscous + coulomb/ε) at ``q`` [1/s].
+
+        The rate at which friction alone damps q̇ near q̇ = 0 (the linearization of
+        tanh(q̇/ε) there); inf for exact sign (ε = 0) with Coulomb friction. An explicit
+        integrator of step dt needs dt·rate below its stability limit (2.78 for RK4).
+        """
+        with np.errstate(divide="ignore"):
+            coulomb = np.where(
+                self.coulomb_friction > 0.0, self.coulomb_friction / self.coulomb_smoothing, 0.0
+            )
+        damping = self.viscous_friction + coulomb
+        if not np.all(np.isfinite(damping)):
+            return math.inf
+        root = np.sqrt(damping)  # M⁻¹D is similar to the symmetric D½ M⁻¹ D½
+        symmetric = root[:, None] * self.terms(q, np.zeros(self.nv)).h * root[None, :]
+        return float(np.linalg.eigvalsh(symmetric)[-1])
 
     def forward_dynamics(self, q: FloatArray, v: FloatArray, tau: FloatArray) -> FloatArray:
         """True q̈ = M⁻¹(τ + τ_f − C q̇ − G) (nv,) [rad/s²] by ``pin.aba`` (armature included).
@@ -808,7 +950,8 @@ class PerturbedRobot(_RigidBody):
             raise InvalidParameter(
                 "nominal",
                 nominal.name,
-                f"its joints {list(nominal.joint_names)} differ from the plant's {list(self.joint_names)}",
+                f"its joints {list(nominal.joint_names)} differ from the plant's "
+                f"{list(self.joint_names)}",
             )
         tau = _as_vector("tau", tau, self.nv, "N·m or N")
         tau_d = _as_vector("tau_d", tau_d, self.nv, "N·m or N")
@@ -820,13 +963,17 @@ def _check_supported(model: pin.Model, name: str) -> None:
     if model.njoints <= 1:
         raise UnsupportedJoint(f"robot {name!r} has no moving joint: nothing to control")
     for joint_id in range(1, model.njoints):
-        joint = model.joints[joint_id]
-        kind = _joint_kind(joint)
-        if kind not in ("revolute", "continuous", "prismatic"):
-            hint = " (a floating base: only fixed-base robots are supported)" if "FreeFlyer" in kind else ""
+        kind = _joint_kind(model.joints[joint_id])
+        joint = model.names[joint_id]
+        if "FreeFlyer" in kind:
             raise UnsupportedJoint(
-                f"robot {name!r}: joint {model.names[joint_id]!r} is a {kind}{hint}; only revolute, "
-                "continuous and prismatic joints are supported — lock the others with lock=[...]"
+                f"robot {name!r}: joint {joint!r} is a {kind} (a floating base); only "
+                "fixed-base robots are supported"
+            )
+        if kind not in ("revolute", "continuous", "prismatic"):
+            raise UnsupportedJoint(
+                f"robot {name!r}: joint {joint!r} is a {kind}; only revolute, continuous and "
+                "prismatic joints are supported — lock it with lock=[...]"
             )
 
 
@@ -861,17 +1008,23 @@ def _read_model_toml(path: Path) -> _ModelConfig:
     known = {f.name for f in fields(_ModelConfig)}
     unknown = sorted(set(data) - known)
     if unknown:
-        raise ModelConfigError(f"{path}: unknown key(s) {', '.join(unknown)}; valid keys: {', '.join(sorted(known))}")
+        raise ModelConfigError(
+            f"{path}: unknown key(s) {', '.join(unknown)}; valid keys: {', '.join(sorted(known))}"
+        )
     gravity = data.get("gravity")
     if gravity is not None:
         if isinstance(gravity, (int, float)) and not isinstance(gravity, bool):
             if not gravity > 0:
-                raise ModelConfigError(f"{path}: gravity = {gravity} must be a magnitude > 0 [m/s²] (along −z)")
+                raise ModelConfigError(
+                    f"{path}: gravity = {gravity} must be a magnitude > 0 [m/s²] (along −z)"
+                )
             gravity = (0.0, 0.0, -float(gravity))
         else:
             array = np.asarray(gravity, dtype=float)
             if array.shape != (3,) or not np.all(np.isfinite(array)):
-                raise ModelConfigError(f"{path}: gravity must be a magnitude [m/s²] or [gx, gy, gz], got {gravity!r}")
+                raise ModelConfigError(
+                    f"{path}: gravity must be a magnitude [m/s²] or [gx, gy, gz], got {gravity!r}"
+                )
             gravity = tuple(float(x) for x in array)
     armature = data.get("armature")
     if armature is not None:
@@ -892,7 +1045,9 @@ def _read_model_toml(path: Path) -> _ModelConfig:
     if not isinstance(tables, Mapping):
         raise ModelConfigError(f"{path}: [perturbations] must be a table of named tables")
     try:
-        perturbations = {key: Perturbation.from_dict(value, name=key) for key, value in tables.items()}
+        perturbations = {
+            key: Perturbation.from_dict(value, name=key) for key, value in tables.items()
+        }
     except PerturbationError as error:
         raise ModelConfigError(f"{path}: {error}") from None
     default = data.get("default_perturbation")
@@ -917,7 +1072,7 @@ def _read_model_toml(path: Path) -> _ModelConfig:
 
 
 def default_robots_dirs() -> tuple[Path, ...]:
-    """Folders searched for robot folders: ``$FTSMC_PIN_ROBOTS`` entries, then the repo's robots/."""
+    """Folders searched for robot folders: ``$FTSMC_PIN_ROBOTS`` entries, then robots/."""
     import ftsmc_pin
 
     extra = [Path(p) for p in os.environ.get(ROBOTS_ENV_VAR, "").split(os.pathsep) if p]
@@ -957,7 +1112,7 @@ def _resolve_mesh(filename: str, urdf_dir: Path, package_dirs: Sequence[Path]) -
 
 
 def _check_urdf(urdf: Path, package_dirs: Sequence[Path]) -> None:
-    """Parse the XML (clear error on malformed files) and resolve every mesh before Pinocchio does."""
+    """Parse the XML (clear error if malformed) and resolve every mesh before Pinocchio does."""
     try:
         root = ET.parse(urdf).getroot()
     except ET.ParseError as error:
@@ -975,7 +1130,7 @@ def _check_urdf(urdf: Path, package_dirs: Sequence[Path]) -> None:
 
 
 def _pin_package_dirs(package_dirs: Sequence[Path]) -> list[str]:
-    """Pinocchio looks for package://pkg/x at dir/pkg/x: also give the parent of a package folder."""
+    """Pinocchio looks for package://pkg/x at dir/pkg/x: also give each folder's parent."""
     out: list[str] = []
     for folder in package_dirs:
         for candidate in (folder, folder.parent):
@@ -984,7 +1139,9 @@ def _pin_package_dirs(package_dirs: Sequence[Path]) -> list[str]:
     return out
 
 
-def _load_urdf(urdf: Path, package_dirs: Sequence[Path] | None) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel, tuple[Path, ...]]:
+def _load_urdf(
+    urdf: Path, package_dirs: Sequence[Path] | None
+) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel, tuple[Path, ...]]:
     urdf = urdf.resolve()
     if package_dirs is None:
         dirs = (urdf.parent, *urdf.parents[1:])
@@ -1000,14 +1157,20 @@ def _load_urdf(urdf: Path, package_dirs: Sequence[Path] | None) -> tuple[pin.Mod
         raise UrdfError(f"{urdf}: Pinocchio cannot build a model: {error}") from None
     pin_dirs = _pin_package_dirs(dirs)
     try:
-        visual = pin.buildGeomFromUrdf(model, str(urdf), pin.GeometryType.VISUAL, package_dirs=pin_dirs)
-        collision = pin.buildGeomFromUrdf(model, str(urdf), pin.GeometryType.COLLISION, package_dirs=pin_dirs)
+        visual = pin.buildGeomFromUrdf(
+            model, str(urdf), pin.GeometryType.VISUAL, package_dirs=pin_dirs
+        )
+        collision = pin.buildGeomFromUrdf(
+            model, str(urdf), pin.GeometryType.COLLISION, package_dirs=pin_dirs
+        )
     except ValueError as error:
         raise MeshNotFound(f"{urdf}: {error}; pass package_dirs=[...]") from None
     return model, visual, collision, dirs
 
 
-def _set_joint_value(model: pin.Model, q_pin: FloatArray, joint_id: int, value: float, name: str) -> None:
+def _set_joint_value(
+    model: pin.Model, q_pin: FloatArray, joint_id: int, value: float, name: str
+) -> None:
     joint = model.joints[joint_id]
     kind = _joint_kind(joint)
     if kind == "continuous":
@@ -1038,13 +1201,17 @@ def _reduce(
             raise InvalidParameter("joints", list(joints), "select at least one joint to control")
         both = to_lock & set(joints)
         if both:
-            raise InvalidParameter("lock", sorted(both), "these joints are both selected (joints=) and locked")
+            raise InvalidParameter(
+                "lock", sorted(both), "these joints are both selected (joints=) and locked"
+            )
         to_lock |= set(names) - set(joints)
     if locked_configuration:
         free = sorted(set(locked_configuration) - to_lock)
         if free:
             raise InvalidParameter(
-                "locked_configuration", free, "these joints are not locked: their value is the state's"
+                "locked_configuration",
+                free,
+                "these joints are not locked: their value is the state's",
             )
     if not to_lock:
         return model, geometry
@@ -1090,12 +1257,20 @@ def load_robot(
         if not path.is_file():
             raise RobotNotFound(text)
         urdf, name = path, path.stem
-    elif path.is_dir() or (not path.is_absolute() and any((d / text).is_dir() for d in default_robots_dirs())):
-        folder = path if path.is_dir() else next(d / text for d in default_robots_dirs() if (d / text).is_dir())
+    elif path.is_dir() or (
+        not path.is_absolute() and any((d / text).is_dir() for d in default_robots_dirs())
+    ):
+        folder = (
+            path
+            if path.is_dir()
+            else next(d / text for d in default_robots_dirs() if (d / text).is_dir())
+        )
         urdfs = sorted(folder.glob("*.urdf"))
         if len(urdfs) != 1:
             found = ", ".join(p.name for p in urdfs) or "none"
-            raise UrdfError(f"robot folder {folder} must hold exactly one .urdf file (found: {found})")
+            raise UrdfError(
+                f"robot folder {folder} must hold exactly one .urdf file (found: {found})"
+            )
         urdf, name = urdfs[0], folder.name
         if (folder / "model.toml").is_file():
             config = _read_model_toml(folder / "model.toml")
@@ -1134,7 +1309,10 @@ def load_robot(
     if config.gravity is not None:
         model.gravity = pin.Motion(np.array([*config.gravity, 0.0, 0.0, 0.0]))
 
-    model, (visual, collision) = _reduce(model, [visual, collision], joints, lock, locked_configuration)
+    link_inertias = _link_inertias(model)
+    model, (visual, collision) = _reduce(
+        model, [visual, collision], joints, lock, locked_configuration
+    )
     return Robot(
         model,
         visual,
@@ -1145,4 +1323,5 @@ def load_robot(
         end_effector_frame=config.end_effector_frame,
         perturbations=config.perturbations,
         default_perturbation=config.default_perturbation,
+        link_inertias=link_inertias,
     )

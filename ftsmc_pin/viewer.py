@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import atexit
 import base64
-import colorsys
+import errno
 import io
 import math
 import os
@@ -140,7 +140,13 @@ bridge.run()
 def _free_port(host: str) -> int:
     """A TCP port that is free on ``host`` right now (the OS picks it)."""
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
-        sock.bind((host, 0))
+        try:
+            sock.bind((host, 0))
+        except OSError as exc:
+            raise ViewerError(
+                f"the meshcat server could not start: cannot bind {host!r} ({exc}); give an "
+                f"address of this machine, e.g. host='127.0.0.1'"
+            ) from exc
         return int(sock.getsockname()[1])
 
 
@@ -150,6 +156,10 @@ def _check_port_free(host: str, port: int, what: str) -> None:
         try:
             sock.bind((host, port))
         except OSError as exc:
+            if exc.errno != errno.EADDRINUSE:
+                raise ViewerError(
+                    f"the meshcat server could not start: cannot bind {host}:{port} ({exc})"
+                ) from exc
             raise ViewerError(
                 f"{what} port {port} on {host} is busy ({exc.strerror}): choose another port, "
                 f"or leave it unset to use a free one"
@@ -201,7 +211,9 @@ class _TimedWindow(meshcat.visualizer.ViewerWindow):
         try:
             return super().get_scene()
         except zmq.Again as exc:
-            raise ViewerError(f"the meshcat server at {self.zmq_url} did not send its scene") from exc
+            raise ViewerError(
+                f"the meshcat server at {self.zmq_url} did not send its scene"
+            ) from exc
 
     def close(self) -> None:
         self.zmq_socket.close(linger=0)
@@ -413,13 +425,11 @@ class _SceneRecorder:
             "<!DOCTYPE html>\n<html>\n<head><meta charset=utf-8><title>"
             + title
             + "</title>\n<style>body{margin:0}#meshcat-pane{width:100vw;height:100vh;"
-            "overflow:hidden}</style></head>\n<body>\n<div id=\"meshcat-pane\"></div>\n<script>\n"
+            'overflow:hidden}</style></head>\n<body>\n<div id="meshcat-pane"></div>\n<script>\n'
             + main_js
             + "\n</script>\n<script>\n"
             'var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));\n'
-            "var ftsmcCommands = [\n"
-            + blobs
-            + "];\n"
+            "var ftsmcCommands = [\n" + blobs + "\n];\n"
             "ftsmcCommands.forEach(function (s) {\n"
             "  var b = atob(s), a = new Uint8Array(b.length);\n"
             "  for (var i = 0; i < b.length; i++) a[i] = b.charCodeAt(i);\n"
@@ -521,9 +531,7 @@ class RobotBody(_Body):
         pin.computeJointJacobians(self.model, self.data, q0)
         jac = np.asarray(self.data.J)
         # planar in x–z: only ω_y and v_x, v_z appear in the joint motion subspaces.
-        self.planar = bool(
-            np.allclose(jac[[1, 3, 5], :], 0.0, atol=1e-9) if jac.size else False
-        )
+        self.planar = bool(np.allclose(jac[[1, 3, 5], :], 0.0, atol=1e-9) if jac.size else False)
         reach = sum(
             float(np.linalg.norm(self.model.jointPlacements[j].translation))
             for j in range(1, self.model.njoints)
@@ -572,3 +580,554 @@ class RobotBody(_Body):
         pin.forwardKinematics(self.model, self.data, self.robot.configuration(q))
         pin.updateFramePlacement(self.model, self.data, self._ee_id)
         return np.array(self.data.oMf[self._ee_id].translation)
+
+
+class _RotatedCylinder(mg.Cylinder):
+    """meshcat's cylinder runs along y; this one runs along z (as in URDF and Pinocchio)."""
+
+    def intrinsic_transform(self) -> FloatArray:
+        return np.array([[1.0, 0, 0, 0], [0, 0, -1.0, 0], [0, 1.0, 0, 0], [0, 0, 0, 1.0]])
+
+
+class PendulumBody(_Body):
+    """The inverted pendulum of Example 1, drawn as a cart and a pole.
+
+    The state is the single angle x1 [rad] from the upright; the cart does not move (the
+    paper reduces the cart–pole to its angle). The pole (length 2 × 0.5 m, Example 1's
+    half-length) rotates about the top of the cart about +y: its tip is at
+    pivot + l (sin x1, 0, cos x1).
+    """
+
+    #: pole length [m] (Example 1: half-length 0.5 m).
+    POLE_LENGTH = 1.0
+    #: cart size (x, y, z) [m].
+    CART_SIZE = (0.4, 0.25, 0.15)
+
+    def __init__(self) -> None:
+        self.name = "pendulum"
+        self.nv = 1
+        self.planar = True
+        self.reach = self.POLE_LENGTH + self.CART_SIZE[2]
+        self.base_bottom = 0.0
+        self._pivot = np.array([0.0, 0.0, self.CART_SIZE[2]])
+
+    def load(self, vis: meshcat.Visualizer, rgba: Sequence[float] | None) -> None:
+        def material(rgb: Sequence[float]) -> mg.MeshPhongMaterial:
+            if rgba is None:
+                return mg.MeshPhongMaterial(color=_rgba_int(rgb))
+            return mg.MeshPhongMaterial(color=_rgba_int(rgba), opacity=float(rgba[3]))
+
+        if rgba is None:  # the ghost shows the desired pole only
+            cart = vis["cart"]
+            cart.set_object(mg.Box(self.CART_SIZE), material((0.35, 0.35, 0.38)))
+            cart.set_transform(_translation([0.0, 0.0, self.CART_SIZE[2] / 2]))
+            for side in (-1, 1):
+                wheel = vis[f"wheel_{'left' if side < 0 else 'right'}"]
+                wheel.set_object(mg.Cylinder(0.27, 0.04), material((0.1, 0.1, 0.1)))
+                wheel.set_transform(_translation([0.12 * side, 0.0, 0.0]))
+        vis["pole/rod"].set_object(
+            _RotatedCylinder(self.POLE_LENGTH, 0.02), material((0.20, 0.45, 0.80))
+        )
+        vis["pole/rod"].set_transform(_translation([0.0, 0.0, self.POLE_LENGTH / 2]))
+        vis["pole/bob"].set_object(mg.Sphere(0.06), material((0.15, 0.15, 0.15)))
+        vis["pole/bob"].set_transform(_translation([0.0, 0.0, self.POLE_LENGTH]))
+
+    def poses(self, q: FloatArray) -> dict[str, FloatArray]:
+        angle = float(np.asarray(q).reshape(-1)[0])
+        c, s = math.cos(angle), math.sin(angle)
+        transform = np.eye(4)
+        transform[:3, :3] = [[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]]  # R_y(x1)
+        transform[:3, 3] = self._pivot
+        return {"pole": transform}
+
+    def tip(self, q: FloatArray) -> FloatArray:
+        angle = float(np.asarray(q).reshape(-1)[0])
+        return self._pivot + self.POLE_LENGTH * np.array([math.sin(angle), 0.0, math.cos(angle)])
+
+
+def _as_body(robot: RobotLike | _Body | None) -> _Body:
+    if robot is None:
+        return PendulumBody()
+    if isinstance(robot, _Body):
+        return robot
+    return RobotBody(robot)
+
+
+# --------------------------------------------------------------------------------------------
+# Scene
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class CameraPreset:
+    """A camera looking at ``target`` from ``eye`` (world frame, z up) [m]."""
+
+    target: tuple[float, float, float]
+    eye: tuple[float, float, float]
+
+    @staticmethod
+    def framing(
+        center: FloatArray, radius: float, azimuth_deg: float, elevation_deg: float
+    ) -> CameraPreset:
+        """A camera at the distance that fits a sphere of ``radius`` [m] about ``center``.
+
+        azimuth 0° looks along +y (camera on the −y side); positive azimuths move the camera
+        towards +x; elevation is above the horizontal.
+        """
+        half_fov = math.radians(_CAMERA_FOV_DEG) / 2
+        distance = radius / math.tan(half_fov)  # the sphere fills the view's height
+        az, el = math.radians(azimuth_deg), math.radians(elevation_deg)
+        direction = np.array(
+            [math.cos(el) * math.sin(az), -math.cos(el) * math.cos(az), math.sin(el)]
+        )
+        eye = np.asarray(center, dtype=float) + distance * direction
+        return CameraPreset(tuple(map(float, center)), tuple(map(float, eye)))
+
+
+def _label_png(text: str, rgb: Sequence[float]) -> tuple[bytes, float]:
+    """A PNG of ``text`` on a translucent dark card, and its aspect ratio (width / height)."""
+    from PIL import Image, ImageDraw, ImageFont
+
+    try:
+        font = ImageFont.load_default(size=48)
+    except TypeError:  # Pillow < 10.1 has only the small bitmap font
+        font = ImageFont.load_default()
+    left, top, right, bottom = font.getbbox(text)
+    pad = 16
+    width, height = right - left + 2 * pad, bottom - top + 2 * pad
+    image = Image.new("RGBA", (width, height), (20, 20, 30, 170))
+    draw = ImageDraw.Draw(image)
+    draw.text((pad - left, pad - top), text, font=font, fill=tuple(int(255 * c) for c in rgb))
+    buffer = io.BytesIO()
+    image.save(buffer, format="PNG")
+    return buffer.getvalue(), width / height
+
+
+class _SpriteMaterial(mg.GenericMaterial):
+    _type = "SpriteMaterial"
+
+
+class _Sprite(mg.Object):
+    """A camera-facing quad (three.js Sprite); meshcat 0.3.2 has no text object."""
+
+    _type = "Sprite"
+
+
+def _safe_label(label: str, used: set[str]) -> str:
+    name = re.sub(r"[^A-Za-z0-9_.+-]+", "_", label).strip("_") or "actor"
+    base, k = name, 2
+    while name in used:
+        name, k = f"{base}_{k}", k + 1
+    used.add(name)
+    return name
+
+
+def _polyline_segments(points: FloatArray) -> FloatArray:
+    """Vertices (3, 2(N−1)) of the segments joining consecutive points (N, 3)."""
+    pts = np.asarray(points, dtype=np.float32)
+    pts = pts[np.all(np.isfinite(pts), axis=1)]
+    if len(pts) < 2:
+        pts = np.vstack([pts, pts]) if len(pts) else np.zeros((2, 3), np.float32)
+    return np.repeat(pts, 2, axis=0)[1:-1].T.copy()
+
+
+class Scene:
+    """Actors (one per controller) placed side by side, their ghosts and traces.
+
+    Built by :func:`build_scene`; works on a live viewer or on an HTML recorder alike.
+
+    Attributes:
+        labels: controller names, in actor order.
+        paths: meshcat node name of each actor (under ``/meshcat/ftsmc``).
+        offsets: position of each actor's base [m], (n, 3).
+        body: what each actor draws.
+        camera: the camera preset used.
+    """
+
+    def __init__(
+        self,
+        vis: meshcat.Visualizer,
+        body: _Body,
+        labels: Sequence[str],
+        ghosts: bool,
+        bounds: tuple[FloatArray, FloatArray] | None = None,
+    ) -> None:
+        if not labels:
+            raise ViewerError("a scene needs at least one actor (label, robot)")
+        self.vis = vis
+        self.body = body
+        self.labels = tuple(labels)
+        used: set[str] = set()
+        self.paths = tuple(_safe_label(label, used) for label in self.labels)
+        self.ghosts = ghosts
+        n = len(self.labels)
+        spacing = 0.7 if body.planar else 2.2 * body.reach
+        self.offsets = np.array([[0.0, k * spacing, 0.0] for k in range(n)])
+        if bounds is None:
+            r = body.reach
+            lo, hi = np.array([-r, -0.2, -0.2 * r]), np.array([r, 0.2, r])
+        else:
+            lo, hi = (np.asarray(b, dtype=float) for b in bounds)
+        lo = np.minimum(lo, [0.0, 0.0, body.base_bottom])
+        hi = np.maximum(hi, 0.0) + [0.0, (n - 1) * spacing, 0.0]
+        center = (lo + hi) / 2
+        radius = max(0.5 * float(np.linalg.norm(hi - lo)), 0.3)
+        if body.planar:
+            azimuth = 0.0 if n == 1 else 35.0
+            self.camera = CameraPreset.framing(center, radius, azimuth, 10.0)
+        else:
+            self.camera = CameraPreset.framing(center, radius, 50.0, 25.0)
+        self._build()
+
+    def _actor(self, k: int) -> meshcat.Visualizer:
+        return self.vis[f"{_ROOT}/{self.paths[k]}"]
+
+    def _build(self) -> None:
+        vis = self.vis
+        target = np.asarray(self.camera.target)
+        eye = np.asarray(self.camera.eye) - target
+        # meshcat 0.3.2's orbit controls always look at the world origin: move the scene so
+        # that the target is there, and the grid with it.
+        vis[_ROOT].set_transform(_translation(-target))
+        vis["/Grid"].set_transform(_translation([0.0, 0.0, self.body.base_bottom - target[2]]))
+        vis["/Axes"].set_property("visible", False)
+        vis["/Cameras/default"].set_transform(np.eye(4))
+        vis["/Cameras/default/rotated/<object>"].set_property(
+            "position", [float(eye[0]), float(eye[2]), float(-eye[1])]
+        )
+        for k, label in enumerate(self.labels):
+            rgb = ACTOR_COLORS[k % len(ACTOR_COLORS)]
+            actor = self._actor(k)
+            actor.set_transform(_translation(self.offsets[k]))
+            plate = 0.5 if self.body.planar else 0.6 * self.body.reach
+            actor["plate"].set_object(
+                mg.Box([plate, plate, 0.01]), mg.MeshPhongMaterial(color=_rgba_int(rgb))
+            )
+            actor["plate"].set_transform(_translation([0.0, 0.0, self.body.base_bottom - 0.006]))
+            png, aspect = _label_png(label, rgb)
+            texture = mg.ImageTexture(mg.PngImage(png))
+            actor["label"].set_object(
+                _Sprite(
+                    mg.Box([1, 1, 1]),
+                    _SpriteMaterial(map=texture, transparent=True, depthTest=False),
+                )
+            )
+            height = 0.12 if self.body.planar else 0.08 * max(self.body.reach, 1.0)
+            scale = np.diag([height * aspect, height, 1.0, 1.0])
+            actor["label"].set_transform(
+                _translation([0.0, -plate / 2, self.body.base_bottom - 1.5 * height]) @ scale
+            )
+            self.body.load(actor["robot"], None)
+            if self.ghosts:
+                self.body.load(actor["ghost"], (*rgb, GHOST_OPACITY))
+
+    def set_traces(self, k: int, actual: FloatArray | None, desired: FloatArray | None) -> None:
+        """Draw actor k's end-effector paths [m], (N, 3) each, in the actor's frame."""
+        actor = self._actor(k)
+        rgb = ACTOR_COLORS[k % len(ACTOR_COLORS)]
+        for name, points, color in (
+            ("trace_desired", desired, DESIRED_TRACE_RGB),
+            ("trace_actual", actual, rgb),
+        ):
+            if points is None:
+                continue
+            actor[name].set_object(
+                mg.LineSegments(
+                    mg.PointsGeometry(_polyline_segments(points)),
+                    mg.LineBasicMaterial(color=_rgba_int(color), linewidth=2),
+                )
+            )
+
+    def display(self, k: int, q: FloatArray, q_des: FloatArray | None = None) -> None:
+        """Place actor k at joint coordinates q [rad] (and its ghost at q_des) now."""
+        actor = self._actor(k)
+        for path, transform in self.body.poses(q).items():
+            actor[f"robot/{path}"].set_transform(transform)
+        if self.ghosts and q_des is not None:
+            for path, transform in self.body.poses(q_des).items():
+                actor[f"ghost/{path}"].set_transform(transform)
+
+    def animation(
+        self, fps: float, q: Sequence[FloatArray], q_des: Sequence[FloatArray | None]
+    ) -> Animation:
+        """A meshcat animation: frame i of actor k is q[k][i] (and its ghost q_des[k][i])."""
+        animation = Animation(default_framerate=fps)
+        for k in range(len(self.labels)):
+            for part, samples in (("robot", q[k]), ("ghost", q_des[k])):
+                if samples is None or (part == "ghost" and not self.ghosts):
+                    continue
+                for i, qi in enumerate(samples):
+                    with animation.at_frame(self._actor(k)[part], i) as frame:
+                        for path, transform in self.body.poses(qi).items():
+                            frame[path].set_transform(transform)
+        return animation
+
+
+def build_scene(
+    vis: meshcat.Visualizer,
+    actors: Sequence[tuple[str, RobotLike | _Body | None]],
+    ghosts: bool = True,
+    bounds: tuple[FloatArray, FloatArray] | None = None,
+) -> Scene:
+    """Build the scene for ``actors`` = [(label, robot)], one robot per controller.
+
+    All actors must share one robot (``None`` = the pendulum of Example 1). ``bounds`` =
+    (lower, upper) corners [m] of the box one actor moves in, in its base frame, which the
+    camera frames (default: a box of the robot's reach). Returns the
+    :class:`Scene`, whose :meth:`Scene.display` moves an actor.
+    """
+    if not actors:
+        raise ViewerError("build_scene needs at least one (label, robot) actor")
+    robots = {id(robot) for _, robot in actors}
+    if len(robots) != 1:
+        raise ViewerError("all actors of a scene must show the same robot (one per controller)")
+    body = _as_body(actors[0][1])
+    return Scene(vis, body, [label for label, _ in actors], ghosts, bounds)
+
+
+# --------------------------------------------------------------------------------------------
+# Results → frames
+# --------------------------------------------------------------------------------------------
+
+
+def _check_results(results: Sequence[Result], body: _Body) -> None:
+    if not results:
+        raise ViewerError("no result to show: pass at least one Result")
+    for result in results:
+        if result.q.shape[1] != body.nv or result.q_des.shape[1] != body.nv:
+            raise ViewerError(
+                f"result {result.controller!r} has {result.q.shape[1]} joints but the robot "
+                f"{body.name!r} has {body.nv}: show it with the robot it was run on"
+            )
+        if result.n_samples == 0:
+            raise ViewerError(f"result {result.controller!r} has no sample to show")
+
+
+def _resample(t: FloatArray, x: FloatArray, times: FloatArray) -> FloatArray:
+    """x (N, nv) sampled at t, linearly interpolated at ``times``; held past the last finite."""
+    finite = np.all(np.isfinite(x), axis=1)
+    if not finite.any():
+        return np.full((len(times), x.shape[1]), np.nan)
+    last = int(np.nonzero(finite)[0][-1]) + 1
+    t, x = np.asarray(t[:last], float), np.asarray(x[:last], float)
+    keep = finite[:last]
+    t, x = t[keep], x[keep]
+    return np.column_stack([np.interp(times, t, x[:, j]) for j in range(x.shape[1])])
+
+
+def _frames(
+    results: Sequence[Result], fps: float
+) -> tuple[FloatArray, list[FloatArray], list[FloatArray]]:
+    """Common frame times [s] and each result's q, q_des [rad] at them."""
+    if not (fps > 0 and math.isfinite(fps)):
+        raise ViewerError(f"fps = {fps!r} must be a positive frame rate [1/s]")
+    t0 = min(float(r.t[0]) for r in results)
+    t1 = max(float(r.t[-1]) for r in results)
+    # frame i at t0 + i / fps; the last frame is at or past t1 and holds the last sample
+    times = t0 + np.arange(int(math.ceil((t1 - t0) * fps - 1e-9)) + 1) / fps
+    qs = [_resample(r.t, r.q, times) for r in results]
+    qds = [_resample(r.t, r.q_des, times) for r in results]
+    for r, q in zip(results, qs, strict=True):
+        if not np.isfinite(q).all():
+            raise ViewerError(f"result {r.controller!r} has no finite joint position to show")
+    return times, qs, qds
+
+
+def _tips(body: _Body, samples: FloatArray) -> FloatArray:
+    return np.array([body.tip(q) if np.isfinite(q).all() else np.full(3, np.nan) for q in samples])
+
+
+def _labels(results: Sequence[Result]) -> list[str]:
+    return [r.controller or f"run {k + 1}" for k, r in enumerate(results)]
+
+
+def _result_scene(
+    vis: meshcat.Visualizer, results: Sequence[Result], body: _Body, tips: Sequence[FloatArray]
+) -> Scene:
+    """The scene of ``results``, framed on the end-effector paths ``tips`` [m]."""
+    points = np.vstack([np.zeros((1, 3)), *tips])
+    points = points[np.all(np.isfinite(points), axis=1)]
+    margin = 0.15 * max(body.reach, 0.5)  # room for the links around the end effector
+    bounds = (points.min(axis=0) - margin, points.max(axis=0) + margin)
+    return Scene(vis, body, _labels(results), ghosts=True, bounds=bounds)
+
+
+# --------------------------------------------------------------------------------------------
+# What the CLI calls
+# --------------------------------------------------------------------------------------------
+
+
+def play(
+    viewer: MeshcatViewer,
+    results: Sequence[Result],
+    robot: RobotLike | None,
+    speed: float = 1.0,
+    fps: float = 30.0,
+) -> Scene:
+    """Build the scene in ``viewer`` and play the runs live at ``speed`` × real time.
+
+    Args:
+        viewer: an open :class:`MeshcatViewer`.
+        results: one result per controller, all of the same robot.
+        robot: the robot they ran on (``None``: the pendulum of Example 1).
+        speed: playback rate (2 = twice real time); > 0.
+        fps: frames sent per second of wall time [1/s].
+
+    The desired end-effector path is drawn at once, the actual one grows as the run plays.
+    Returns the scene (left showing the last frame).
+    """
+    if not (speed > 0 and math.isfinite(speed)):
+        raise ViewerError(f"speed = {speed!r} must be > 0 (1 = real time)")
+    body = _as_body(robot)
+    _check_results(results, body)
+    times, qs, qds = _frames(results, fps / speed)
+    tips = [_tips(body, q) for q in qs]
+    tips_des = [_tips(body, qd) for qd in qds]
+    scene = _result_scene(viewer.visualizer, results, body, tips + tips_des)
+    for k, tip_des in enumerate(tips_des):
+        scene.set_traces(k, None, tip_des)
+    start = time.monotonic()
+    trace_every = max(1, int(round(0.25 * fps)))
+    for i, t in enumerate(times):
+        delay = start + (t - times[0]) / speed - time.monotonic()
+        if delay > 0:
+            time.sleep(delay)
+        for k in range(len(results)):
+            scene.display(k, qs[k][i], qds[k][i])
+            if i % trace_every == 0 or i == len(times) - 1:
+                scene.set_traces(k, tips[k][: i + 1], None)
+    return scene
+
+
+def record_html(
+    results: Sequence[Result],
+    robot: RobotLike | None,
+    path: str | Path,
+    fps: float = 25.0,
+) -> Path:
+    """Write a self-contained HTML animation of the runs (no server, works offline).
+
+    The runs are resampled at ``fps`` [1/s] (linear interpolation of q and q_des), which keeps
+    the file small; the end-effector paths are drawn from the full-rate samples. The page plays
+    once on opening; ``animation.html#t=2.5`` opens it paused at t = 2.5 s. Returns the path.
+    """
+    body = _as_body(robot)
+    _check_results(results, body)
+    times, qs, qds = _frames(results, fps)
+    recorder = _SceneRecorder()
+    vis = meshcat.Visualizer(window=recorder)
+    paths = []
+    for result in results:
+        step = max(1, len(result.t) // 2000)  # ≤ 2000 points per path
+        paths.append((_tips(body, result.q[::step]), _tips(body, result.q_des[::step])))
+    scene = _result_scene(vis, results, body, [p for pair in paths for p in pair])
+    for k, (actual, desired) in enumerate(paths):
+        scene.set_traces(k, actual, desired)
+        scene.display(k, qs[k][0], qds[k][0])
+    vis.set_animation(scene.animation(fps, qs, qds), play=True, repetitions=1)
+    path = Path(path)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(recorder.html(title=f"ftsmc_pin: {body.name}"), encoding="utf-8")
+    except OSError as exc:
+        raise ViewerError(f"cannot write the animation to {path}: {exc.strerror}") from exc
+    return path
+
+
+def show(
+    viewer: MeshcatViewer | meshcat.Visualizer, robot: RobotLike, q: FloatArray | None = None
+) -> Scene:
+    """Show ``robot`` at joint coordinates ``q`` [rad] (default: neutral) in ``viewer``."""
+    vis = viewer.visualizer if isinstance(viewer, MeshcatViewer) else viewer
+    body = _as_body(robot)
+    q = np.asarray(robot.neutral() if q is None else q, dtype=float)
+    if q.shape != (body.nv,):
+        raise ViewerError(f"q has shape {q.shape}, the robot {body.name!r} needs ({body.nv},)")
+    scene = Scene(vis, body, [body.name], ghosts=False)
+    scene.display(0, q)
+    return scene
+
+
+def export_animation(
+    results: Sequence[Result],
+    robot: RobotLike | None,
+    path: str | Path,
+    fps: float = 25.0,
+    kind: str = "robot",
+) -> Path:
+    """CLI entry: write ``path`` (an ``animation.html``); ``kind="pendulum"`` for Example 1."""
+    if kind not in ("robot", "pendulum"):
+        raise ViewerError(f"kind = {kind!r}: use 'robot' or 'pendulum'")
+    if kind == "robot" and robot is None:
+        raise ViewerError("export_animation(kind='robot') needs the robot the runs were made on")
+    return record_html(results, None if kind == "pendulum" else robot, path, fps)
+
+
+def watch_live(
+    results: Sequence[Result],
+    robot: RobotLike | None,
+    speed: float = 1.0,
+    zmq_url: str | None = None,
+    open_browser: bool = False,
+    wait_for_browser: bool = True,
+    hold: bool = True,
+) -> None:
+    """CLI entry: start (or connect to) a viewer, print its URL, play the runs live.
+
+    With ``wait_for_browser`` the playback starts once a page is connected; with ``hold`` the
+    server stays up after playback until Ctrl-C. The server we started is stopped on return.
+    """
+    with MeshcatViewer(zmq_url=zmq_url, open_browser=open_browser) as viewer:
+        print(f"meshcat viewer: {viewer.url}", flush=True)
+        if wait_for_browser:
+            print("waiting for a browser to open that page (Ctrl-C to stop)...", flush=True)
+            viewer.wait_for_browser()
+        play(viewer, results, robot, speed=speed)
+        if hold:
+            _hold()
+
+
+def view_robot(
+    source_robot: str | RobotLike,
+    zmq_url: str | None = None,
+    block: bool = True,
+    open_browser: bool = False,
+) -> MeshcatViewer | None:
+    """CLI entry of ``ftsmc-pin view SOURCE``: show a robot at its neutral configuration.
+
+    ``source_robot`` is a robot source (for :func:`ftsmc_pin.robot.load_robot`) or a Robot.
+    With ``block`` it prints the URL and waits for Ctrl-C, then stops the server; otherwise it
+    returns the open viewer (close it).
+    """
+    if isinstance(source_robot, str):
+        from .robot import load_robot
+
+        robot = load_robot(source_robot)
+    else:
+        robot = source_robot
+    viewer = MeshcatViewer(zmq_url=zmq_url, open_browser=open_browser)
+    try:
+        show(viewer, robot)
+        print(f"meshcat viewer: {viewer.url}", flush=True)
+        if not block:
+            return viewer
+        _hold()
+    except BaseException:
+        viewer.close()
+        raise
+    viewer.close()
+    return None
+
+
+def _hold() -> None:
+    print("press Ctrl-C to stop the viewer", flush=True)
+    try:
+        while True:
+            time.sleep(1.0)
+    except KeyboardInterrupt:
+        pass
+
+
+def actor_color(k: int) -> tuple[float, float, float]:
+    """RGB [0, 1] of actor k (the plate, label, ghost and actual trace of controller k)."""
+    return ACTOR_COLORS[k % len(ACTOR_COLORS)]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import struct
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -356,7 +357,8 @@ def test_sweep_figure_puts_non_converged_runs_at_the_top():
     np.testing.assert_array_equal(ftsmc.get_ydata(), [2.5, 2.8, np.nan])
     crosses = line_by_label(ax, "Li & Cai: did not settle")
     np.testing.assert_array_equal(crosses.get_xdata(), [1.0])
-    np.testing.assert_array_equal(crosses.get_ydata(), [0.97])  # axes fraction
+    # Axes fraction, staggered 0.025 below the first controller's row of crosses.
+    np.testing.assert_allclose(crosses.get_ydata(), [0.945], rtol=0, atol=1e-15)
     bound = line_by_label(ax, "bound T' = 3.3 s")
     np.testing.assert_array_equal(bound.get_ydata(), [3.3, 3.3])
     assert ax.get_ylim()[1] > 3.3
@@ -409,3 +411,18 @@ def test_plot_style_validates_dpi():
     """A dpi outside [20, 1200] is rejected with the valid range in the message."""
     with pytest.raises(InvalidParameter, match="1200"):
         plots.PlotStyle(dpi=5)
+
+
+def test_run_that_diverged_at_its_first_step_plots_without_warnings(tmp_path):
+    """A zero-sample diverged run (alone, beside another run, or as an IV) plots cleanly."""
+    empty = make_result("li_cai", observer=False, n=0)
+    empty.status = "diverged"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a singular axis range would warn
+        paths = plots.plot_all([make_result(), empty], tmp_path / "pair")
+        paths += plots.plot_all([empty], tmp_path / "alone", initial_conditions={"IV1": empty})
+    # pair: 2 tracking, 2 error, 1 disturbance, 2 torque, 1 comparison; alone: no disturbance,
+    # 1 torque, plus 2 initial-condition figures.
+    assert len(paths) == 8 + 6 + 2
+    for p in paths:
+        assert p.is_file() and p.read_bytes()[:8] == PNG_SIGNATURE

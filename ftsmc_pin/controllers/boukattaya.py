@@ -80,12 +80,12 @@ class BoukattayaParams:
         beta: β' ∈ (1, 2), exponent of the velocity error in Eq. 55.
         b1: b'_1 > 0, weight of |q'_1|^α' in Eq. 55.
         b2: b'_2 > 0, weight of |q'_2|^β' in Eq. 55.
-        k: k' > 0, linear reaching gain [1/s · rad/s² per unit s].
+        k: k' > 0, linear reaching gain [1/s²] (s is in rad).
         xi: ξ > 0, constant margin of the switching gain [rad/s²].
         lambda0, lambda1, lambda2: λ_0, λ_1, λ_2 ≥ 0, adaptation rates of Eq. 57
             (0 freezes that gain at its initial value).
         b0_init, b1_init, b2_init: initial adaptive gains b̂_0(0), b̂_1(0), b̂_2(0) ≥ 0.
-        boundary_layer: ε ≥ 0 of tanh(s/ε) in place of sign(s) (ε = 0: exact sign).
+        boundary_layer: ε ≥ 0 [rad] of tanh(s/ε) in place of sign(s) (ε = 0: exact sign).
             The paper gives none; 0.001 matches ν_1 of the proposed controller (Eq. 54).
     """
 
@@ -130,7 +130,7 @@ class BoukattayaParams:
             raise InvalidParameter(
                 "boundary_layer",
                 self.boundary_layer,
-                "the tanh(s/ε) width must be >= 0 s (0 selects the exact sign)",
+                "the tanh(s/ε) width must be >= 0 (0 selects the exact sign)",
             )
 
     @classmethod

@@ -27,7 +27,9 @@ from .base import Controller
 
 def _positive_tuple(name: str, value: object) -> tuple[float, ...]:
     """``value`` (a number or a sequence of numbers) as a tuple of finite positive floats."""
-    items = value if isinstance(value, (Sequence, np.ndarray)) else (value,)
+    if isinstance(value, np.ndarray):
+        value = tuple(value.ravel().tolist())
+    items = value if isinstance(value, Sequence) else (value,)
     if isinstance(value, str) or len(items) == 0:
         raise InvalidParameter(name, value, "must be a number or a non-empty list of numbers")
     out = []

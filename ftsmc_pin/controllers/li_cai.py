@@ -18,6 +18,9 @@ Substituting Eq. 44–45 gives exactly
 R(s) = c1 sig(s)^o1 + c2 sig(s)^o2 + k' tanh(ρ̄ s/2), a stable law: signs and exponents as
 printed are consistent. b1 ≥ 1 and b2 ≥ 1 keep every power non-singular at Ξ1 = 0, z = 0.
 No disturbance estimate is used; the k' term (k' ≥ |D_a|) rejects D_a up to its boundary layer.
+Measured on the pendulum (1 ms sampling, IV1, 10 s): |Ξ1| < 2e-2 rad from 1.08 s on, RMS 6.5e-3
+rad over t ≥ 5 s; |Ξ1| < 1e-3 is never held under D_a (the tanh boundary layer), but is from
+1.38 s on with D_a = 0 (tests/test_li_cai.py).
 """
 
 from __future__ import annotations
@@ -145,9 +148,14 @@ class LiCai(Controller):
 
     def sliding_variable(self, xi1: FloatArray, xi2: FloatArray) -> FloatArray:
         """s of Eq. 43 for errors Ξ1 [rad] and Ξ2 [rad/s]."""
+        return self._surface(xi1, xi2)[1]
+
+    def _surface(self, xi1: FloatArray, xi2: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """(z, s) with z = Ξ2 + ā1 sig(Ξ1)^b1 and s of Eq. 43."""
         p = self.params
         z = xi2 + p.a1 * sig(xi1, p.b1)
-        return sig(xi1, p.b1) + p.a2 * p.b2 / (2.0 * p.b2 - 1.0) * sig(z, 2.0 - 1.0 / p.b2)
+        s = sig(xi1, p.b1) + p.a2 * p.b2 / (2.0 * p.b2 - 1.0) * sig(z, 2.0 - 1.0 / p.b2)
+        return z, s
 
     def update(
         self, measurement: Measurement, reference: ReferenceSample, model: ControlModel
@@ -157,12 +165,11 @@ class LiCai(Controller):
         terms = model.terms(measurement.q, measurement.v)
         xi1 = measurement.q - reference.q
         xi2 = measurement.v - reference.v
-        drift = terms.g - reference.a  # G(x)
-        z = xi2 + p.a1 * sig(xi1, p.b1)
-        s = sig(xi1, p.b1) + p.a2 * p.b2 / (2.0 * p.b2 - 1.0) * sig(z, 2.0 - 1.0 / p.b2)
+        z, s = self._surface(xi1, xi2)
         phi_bar = sig(z, 1.0 / p.b2) / p.a2 + p.a1 * p.b2 / (2.0 * p.b2 - 1.0) * z  # Eq. 45
         bracket = (
-            drift
+            terms.g
+            - reference.a  # G(x) = g(x) − ÿ_des
             + p.a1 * p.b1 * np.abs(xi1) ** (p.b1 - 1.0) * (phi_bar / p.a1 + xi2)
             + smooth_reaching(s, p.c1, p.c2, p.o1, p.o2, p.k, p.rho)
         )

@@ -4,19 +4,19 @@ With Ξ1 = y − y_des, Ξ2 = ẏ − ẏ_des and G(x) = g(x) − ÿ_des:
 
     s = Ξ1 + ā1 sig(Ξ1)^b1 + ā2 sig(Ξ2)^b2                                             (Eq. 46)
     u = −h(x)⁻¹ [G(x) − 1/(ā2 b2) · sig(Ξ2 (1 + ā1 b1 |Ξ1|^(b1−1)))^(2−b2)
-                 + c1 sig(s)^o1 + c2 sig(s)^o2 + k' (e^(ρ̄s) − 1)/(e^(ρ̄s) + 1)]        (Eq. 47, printed)
+                 + c1 sig(s)^o1 + c2 sig(s)^o2 + k' (e^(ρ̄s) − 1)/(e^(ρ̄s) + 1)]   (Eq. 47 as printed)
 
 Check of the printed equivalent term (PAPER-NOTES item 6). Differentiating Eq. 46,
 
     ṡ = Ξ2 (1 + ā1 b1 |Ξ1|^(b1−1)) + ā2 b2 |Ξ2|^(b2−1) Ξ̇2,
 
-and ṡ = −ā2 b2 |Ξ2|^(b2−1) R(s) requires h u = −G − D_a − R(s) − eq with
+and ṡ = ā2 b2 |Ξ2|^(b2−1) [D_a − R(s)] requires h u = −G − eq − R(s) with
 
     eq = + 1/(ā2 b2) · sig(Ξ2)^(2−b2) · (1 + ā1 b1 |Ξ1|^(b1−1))                        (derived)
 
 (Ξ2/|Ξ2|^(b2−1) = sig(Ξ2)^(2−b2)). The printed term differs twice: its sign is − instead of +,
 and the power 2 − b2 is applied to the factor (1 + ā1 b1 |Ξ1|^(b1−1)) as well. With the printed
-sign, ṡ = 2 Ξ2 (1 + …) + … instead of 0: the equivalent term doubles the drift of s instead of
+sign, ṡ ≈ 2 Ξ2 (1 + …) + … instead of 0: the equivalent term doubles the drift of s instead of
 cancelling it (positive feedback on Ξ2 with gain 1/(ā2 b2) ≈ 9.1).
 
 Variants (``YangYangParams.variant``), all reachable so that each can be reported:
@@ -28,9 +28,12 @@ Variants (``YangYangParams.variant``), all reachable so that each can be reporte
   leaves ṡ a residual Ξ2 (1 + A)(1 − (1 + A)^(−b2+1)), A = ā1 b1 |Ξ1|^(b1−1), unjustified by
   Eq. 46, so it is offered for comparison only.
 
- R(s) is
-:func:`~ftsmc_pin.controllers.li_cai.smooth_reaching` with k'(e^(ρ̄s) − 1)/(e^(ρ̄s) + 1) =
+R(s) is :func:`~ftsmc_pin.controllers.li_cai.smooth_reaching` with k'(e^(ρ̄s) − 1)/(e^(ρ̄s) + 1) =
 k' tanh(ρ̄s/2). b1 ≥ 1 and 1 ≤ b2 < 2 keep every power non-singular.
+
+Measured on the pendulum (1 ms sampling, tests/test_yang_yang.py): as printed it diverges from
+IV1, IV2, IV3 (at 2.64 s, 0.24 s, 0.42 s); derived, it converges but slowly (|Ξ1(10 s)| = 0.029
+rad, |Ξ1| < 2e-2 from 10.2 s on): the reaching rate ā2 b2 |Ξ2|^(b2−1) R(s) is small with ā2 = 0.1.
 """
 
 from __future__ import annotations
@@ -46,7 +49,6 @@ from ..functions import sig
 from ..interfaces import ControlModel, FloatArray, Measurement, ReferenceSample
 from .base import Controller
 from .li_cai import check_reaching_gains, smooth_reaching
-
 
 #: The equivalent terms offered for Eq. 47 (module docstring).
 VARIANTS = ("derived", "as_printed", "sign_fixed")
@@ -95,9 +97,7 @@ class YangYangParams:
                 raise InvalidParameter(name, value, "must be > 0")
         _check_number("b1", self.b1)
         if not self.b1 >= 1:
-            raise InvalidParameter(
-                "b1", self.b1, "must be >= 1, or Eq. 47 is singular at Ξ1 = 0"
-            )
+            raise InvalidParameter("b1", self.b1, "must be >= 1, or Eq. 47 is singular at Ξ1 = 0")
         _check_number("b2", self.b2)
         if not 1 <= self.b2 < 2:
             raise InvalidParameter(
@@ -139,7 +139,9 @@ class YangYang(Controller):
         super().__init__(nv, dt)
         self.params = params if params is not None else YangYangParams()
         if self.params.variant != "derived":
-            self.label = f"Yang & Yang (finite-time, Eq. 47 {self.params.variant.replace('_', ' ')})"
+            self.label = (
+                f"Yang & Yang (finite-time, Eq. 47 {self.params.variant.replace('_', ' ')})"
+            )
 
     def reset(self) -> None:
         """No internal state: only clears the logged signals."""

@@ -1,0 +1,501 @@
+"""Typed, validated gains of the FVECDO observer (Eq. 8–10) and of the FTSMC law (Eq. 16–30).
+
+Every gain is a scalar (the same for every joint) or a tuple with one value per joint, and
+:meth:`ObserverParams.broadcast` / :meth:`SlidingParams.broadcast` turn them into arrays of
+length ``nv``. ``__post_init__`` checks the constraints the paper's proofs need and raises
+:class:`~ftsmc_pin.errors.InvalidParameter` with a message naming the constraint and why it
+matters.
+
+Presets :func:`example1` and :func:`example2` return the gains printed in §4 of the paper
+(identical for both examples, except Ω; see :func:`example2`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, fields, replace
+from typing import Any, ClassVar, Literal, TypeVar, Union
+
+import numpy as np
+
+from .errors import InvalidParameter
+from .interfaces import FloatArray
+
+#: A gain: one value for every joint, or one value per joint.
+Gain = Union[float, tuple[float, ...]]
+
+ReachingLaw = Literal["eq30", "eq22"]
+REACHING_LAWS: tuple[str, ...] = ("eq30", "eq22")
+
+_P = TypeVar("_P", bound="_GainSet")
+
+
+def _as_gain(name: str, value: object) -> Gain:
+    """Normalize a gain to a float or a tuple of floats, rejecting non-finite values."""
+    if isinstance(value, bool):
+        raise InvalidParameter(name, value, "a gain must be a number, not a boolean")
+    if isinstance(value, (list, tuple, np.ndarray)):
+        items = tuple(float(v) for v in np.asarray(value, dtype=float).ravel())
+        if len(items) == 0:
+            raise InvalidParameter(name, value, "give a number or one number per joint")
+        if not all(math.isfinite(v) for v in items):
+            raise InvalidParameter(name, value, "every value must be finite")
+        return items[0] if len(items) == 1 else items
+    try:
+        number = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise InvalidParameter(
+            name, value, "a gain must be a number or a list of numbers (one per joint)"
+        ) from None
+    if not math.isfinite(number):
+        raise InvalidParameter(name, value, "a gain must be finite")
+    return number
+
+
+def _values(gain: Gain) -> FloatArray:
+    return np.atleast_1d(np.asarray(gain, dtype=float))
+
+
+class _GainSet:
+    """Shared machinery: normalization, dict construction, overrides, broadcasting."""
+
+    #: Names of the numeric gain fields (scalar or per joint).
+    _gain_fields: ClassVar[tuple[str, ...]] = ()
+
+    def _normalize(self) -> None:
+        lengths = set()
+        for name in self._gain_fields:
+            gain = _as_gain(name, getattr(self, name))
+            object.__setattr__(self, name, gain)
+            if isinstance(gain, tuple):
+                lengths.add(len(gain))
+        if len(lengths) > 1:
+            per_joint = {
+                n: len(getattr(self, n))
+                for n in self._gain_fields
+                if isinstance(getattr(self, n), tuple)
+            }
+            raise InvalidParameter(
+                "per-joint gains",
+                per_joint,
+                "every per-joint gain must have the same length (one value per joint)",
+            )
+
+    def _check(self, name: str, ok: bool, reason: str) -> None:
+        if not ok:
+            raise InvalidParameter(name, getattr(self, name), reason)
+
+    @property
+    def n_joints(self) -> int | None:
+        """Length of the per-joint gains, or ``None`` when every gain is a scalar."""
+        for name in self._gain_fields:
+            gain = getattr(self, name)
+            if isinstance(gain, tuple):
+                return len(gain)
+        return None
+
+    def vector(self, name: str, nv: int) -> FloatArray:
+        """Gain ``name`` as an array of shape (nv,)."""
+        if name not in self._gain_fields:
+            raise InvalidParameter(
+                "gain name", name, "valid gains are: " + ", ".join(self._gain_fields)
+            )
+        values = _values(getattr(self, name))
+        if values.size == 1:
+            return np.full(nv, values[0])
+        if values.size != nv:
+            raise InvalidParameter(
+                name,
+                getattr(self, name),
+                f"has {values.size} per-joint values but the system has nv = {nv} joints",
+            )
+        return values.copy()
+
+    @classmethod
+    def field_names(cls) -> tuple[str, ...]:
+        """Names accepted by :meth:`from_dict` and :meth:`with_overrides`."""
+        return tuple(f.name for f in fields(cls))  # type: ignore[arg-type]
+
+    @classmethod
+    def _reject_unknown(cls, keys: object) -> None:
+        valid = cls.field_names()
+        unknown = sorted(set(keys) - set(valid))  # type: ignore[call-overload]
+        if unknown:
+            raise InvalidParameter(
+                f"{cls.__name__} key(s)",
+                unknown,
+                "unknown; valid keys are: " + ", ".join(valid),
+            )
+
+    @classmethod
+    def from_dict(cls: type[_P], data: Mapping[str, Any]) -> _P:
+        """Build from a mapping (e.g. a scenario-file table); unknown keys are an error.
+
+        Missing keys take the defaults (the gains printed in the paper).
+        """
+        cls._reject_unknown(data.keys())
+        return cls(**dict(data))
+
+    def with_overrides(self: _P, **changes: Any) -> _P:
+        """A copy with some fields changed (validated again); unknown names are an error."""
+        self._reject_unknown(changes.keys())
+        return replace(self, **changes)  # type: ignore[type-var]
+
+    def as_dict(self) -> dict[str, Any]:
+        """Field values as plain Python (tuples become lists), suitable for JSON/TOML."""
+        out: dict[str, Any] = {}
+        for name in self.field_names():
+            value = getattr(self, name)
+            out[name] = list(value) if isinstance(value, tuple) else value
+        return out
+
+
+@dataclass(frozen=True)
+class ObserverArrays:
+    """:class:`ObserverParams` broadcast to arrays of shape (nv,)."""
+
+    l1: FloatArray
+    l2: FloatArray
+    l3: FloatArray
+    alpha1: FloatArray
+    alpha2: FloatArray
+    alpha3: FloatArray
+    p1: FloatArray
+    lambda1: FloatArray
+    mu1: FloatArray
+    upsilon: FloatArray
+
+
+@dataclass(frozen=True)
+class ObserverParams(_GainSet):
+    r"""Gains of the FVECDO, Eq. (8)–(10). Defaults: the values printed in §4 (both examples).
+
+    Attributes:
+        l1: ℓ1 > 0, pole of the auxiliary system Eq. (8) [1/s].
+        l2: ℓ2 > 0, output gain Θ2 = ℓ2 Θ1, Eq. (9) [-].
+        l3: ℓ3 > 0; ℓ2ℓ3 is the linear gain of the error dynamics [1/s].
+        alpha1: α1 > 0, gain of the variable-exponent term χ(Θ̃1)^φ(Θ̃1) sign(Θ̃1) [rad/s²].
+        alpha2: α2 > 0, linear gain [1/s].
+        alpha3: α3 > 0, gain of sig(Θ̃1)^Υ.
+        p1: p1 > 1, exponent of φ at the origin.
+        lambda1: λ1 > 0 with λ1 > p1 μ1 (so φ ≥ p1; φ → λ1/μ1 far away).
+        mu1: μ1 > 0.
+        upsilon: Υ ∈ (0, 1), the finite-time exponent.
+    """
+
+    l1: Gain = 0.03
+    l2: Gain = 12.0
+    l3: Gain = 21.0
+    alpha1: Gain = 1.0
+    alpha2: Gain = 1.0
+    alpha3: Gain = 1.0
+    p1: Gain = 1.3
+    lambda1: Gain = 0.4
+    mu1: Gain = 0.1
+    upsilon: Gain = 0.6
+
+    _gain_fields: ClassVar[tuple[str, ...]] = (
+        "l1",
+        "l2",
+        "l3",
+        "alpha1",
+        "alpha2",
+        "alpha3",
+        "p1",
+        "lambda1",
+        "mu1",
+        "upsilon",
+    )
+
+    def __post_init__(self) -> None:
+        self._normalize()
+        for name in ("l1", "l2", "l3", "alpha1", "alpha2", "alpha3", "lambda1", "mu1"):
+            self._check(
+                name,
+                bool(np.all(_values(getattr(self, name)) > 0)),
+                "must be > 0 (Eq. 8–10): every observer gain enters the Lyapunov bound Eq. 12 "
+                "with a positive sign",
+            )
+        ups = _values(self.upsilon)
+        self._check(
+            "upsilon",
+            bool(np.all((ups > 0) & (ups < 1))),
+            "needs 0 < Υ < 1 (Eq. 10): the sig(Θ̃1)^Υ term gives finite-time convergence near "
+            "the origin and the ln term of T_Obs (Eq. 13) requires Υ < 1",
+        )
+        self._check(
+            "p1",
+            bool(np.all(_values(self.p1) > 1)),
+            "needs p1 > 1 (after Eq. 10): the 2/(β1(p1 − 1)) term of T_Obs (Eq. 13) is the "
+            "fixed-time part and is infinite for p1 ≤ 1",
+        )
+        lam, p, mu = _values(self.lambda1), _values(self.p1), _values(self.mu1)
+        self._check(
+            "lambda1",
+            bool(np.all(lam > p * mu)),
+            f"needs λ1 > p1·μ1 (= {np.max(p * mu):g}) (after Eq. 10): otherwise φ(Θ̃1) drops "
+            "below p1 away from the origin and the step φ ≥ p1 of Eq. 12 fails",
+        )
+
+    def broadcast(self, nv: int) -> ObserverArrays:
+        """All gains as arrays of shape (nv,)."""
+        return ObserverArrays(**{n: self.vector(n, nv) for n in self._gain_fields})
+
+
+@dataclass(frozen=True)
+class SlidingArrays:
+    """Numeric gains of :class:`SlidingParams` broadcast to arrays of shape (nv,)."""
+
+    theta1: FloatArray
+    theta2: FloatArray
+    omega: FloatArray
+    nu1: FloatArray
+    alpha4: FloatArray
+    alpha5: FloatArray
+    alpha6_star: FloatArray
+    p2: FloatArray
+    lambda2: FloatArray
+    mu2: FloatArray
+    c1: FloatArray
+    c2: FloatArray
+    c3: FloatArray
+    c4: FloatArray
+    eta: FloatArray
+
+
+@dataclass(frozen=True)
+class SlidingParams(_GainSet):
+    r"""Gains of the sliding variable (Eq. 16) and the reaching law (Eq. 18–22, 30).
+
+    Defaults: Example 1 as printed in §4, with η = 2 (see :func:`example1`).
+
+    Attributes:
+        theta1: ϑ1 > 0, gain of sig(Ξ1)^Ω in s (Eq. 16) [1/s].
+        theta2: ϑ2 > 0, gain of tanh(Ξ1/ν1) in s [rad/s].
+        omega: Ω > 1, exponent of Eq. 16.
+        nu1: ν1 ∈ (0, 1), boundary-layer width of tanh in Eq. 16 and Eq. 30 [rad, rad/s].
+        alpha4: α4 > 0, gain of χ(s)^φ(s) sign(s) in the Eq. 22 form only (Eq. 30 replaces
+            it by ψ(s)). The paper gives none (its lists are for Eq. 30); the default 1.0 is
+            a neutral unit gain like α5. Set α4 = c1·c4 (ψ's lower bound ι) to compare the
+            Eq. 22 and Eq. 30 bounds like for like.
+        alpha5: α5 > 0, linear gain of the reaching law [1/s].
+        alpha6_star: α6* > 0, switching gain after T_Obs (Eq. 19) [rad/s²].
+        p2: p2 > 1, exponent of φ(s) at the origin.
+        lambda2: λ2 > 0 with λ2 > p2 μ2.
+        mu2: μ2 > 0.
+        c1: c1 ∈ (0, 1/c4) so that ψ(0) = c1·c4 ∈ (0, 1) (Eq. 30).
+        c2: c2 > 0 (Eq. 30).
+        c3: c3 > 0 (Eq. 30).
+        c4: c4 > 1 (Eq. 30).
+        eta: η ≥ 0, bound of the lumped disturbance |D_a| ≤ η (Assumption 2), added to α6
+            before T_Obs (Eq. 19) [rad/s²]. Not given by the paper (PAPER-NOTES item 3).
+        reaching_law: ``"eq30"`` (default, the law the paper simulates:
+            ψ(s)χ(s)^φ(s) sign(s) + α5 s + α6 tanh(s/ν1)) or ``"eq22"`` (the form the proofs
+            use: α4 χ(s)^φ(s) sign(s) + α5 s + α6 sign(s)).
+        smooth_sign: with ``"eq30"``, also replace the first term's sign(s) by tanh(s/ν1)
+            (PAPER-NOTES item 8: the printed law keeps a jump of ≈ 2 c1 c4 at s = 0). A
+            variant offered beside the printed law; ``False`` is as printed.
+        high_degree_limit: optional saturation L > 1 of χ(s)^φ(s), which grows like
+            |s|^(λ2/μ2) far away and makes the sampled loop overshoot beyond some |s(0)|
+            (PAPER-NOTES item 9). ``None`` (default) is as printed. Saturating keeps
+            convergence but the fixed-time bounds then hold only while χ^φ ≤ L.
+        allow_omega_below_one: explicit opt-in to Ω ≤ 1 (the printed Ω = 0.4 of Example 2).
+    """
+
+    theta1: Gain = 1.5
+    theta2: Gain = 0.3
+    omega: Gain = 1.2
+    nu1: Gain = 0.001
+    alpha4: Gain = 1.0
+    alpha5: Gain = 1.0
+    alpha6_star: Gain = 0.6
+    p2: Gain = 1.25
+    lambda2: Gain = 0.25
+    mu2: Gain = 0.1
+    c1: Gain = 0.4
+    c2: Gain = 5.0
+    c3: Gain = 0.5
+    c4: Gain = 1.5
+    eta: Gain = 2.0
+    reaching_law: ReachingLaw = "eq30"
+    smooth_sign: bool = False
+    high_degree_limit: float | None = None
+    allow_omega_below_one: bool = False
+
+    _gain_fields: ClassVar[tuple[str, ...]] = (
+        "theta1",
+        "theta2",
+        "omega",
+        "nu1",
+        "alpha4",
+        "alpha5",
+        "alpha6_star",
+        "p2",
+        "lambda2",
+        "mu2",
+        "c1",
+        "c2",
+        "c3",
+        "c4",
+        "eta",
+    )
+
+    def __post_init__(self) -> None:
+        self._normalize()
+        if self.reaching_law not in REACHING_LAWS:
+            raise InvalidParameter(
+                "reaching_law",
+                self.reaching_law,
+                "must be 'eq30' (ψ(s) and tanh, the simulated law) or 'eq22' (α4 and sign, "
+                "the law of the proofs)",
+            )
+        for name in ("smooth_sign", "allow_omega_below_one"):
+            if not isinstance(getattr(self, name), bool):
+                raise InvalidParameter(name, getattr(self, name), "must be true or false")
+        if self.high_degree_limit is not None:
+            limit = self.high_degree_limit
+            if isinstance(limit, bool) or not isinstance(limit, (int, float)):
+                raise InvalidParameter("high_degree_limit", limit, "must be a number or None")
+            if not (math.isfinite(limit) and limit > 1):
+                raise InvalidParameter(
+                    "high_degree_limit",
+                    limit,
+                    "must be a finite number > 1 (χ(s)^φ(s) ≥ 1 for s ≠ 0, so a limit ≤ 1 "
+                    "would replace the whole term by a constant); use None for the printed law",
+                )
+            object.__setattr__(self, "high_degree_limit", float(limit))
+
+        positive = (
+            "theta1",
+            "theta2",
+            "alpha4",
+            "alpha5",
+            "alpha6_star",
+            "lambda2",
+            "mu2",
+        )
+        for name in positive:
+            self._check(
+                name,
+                bool(np.all(_values(getattr(self, name)) > 0)),
+                "must be > 0 (Eq. 16–19): every gain of the sliding variable and of the "
+                "reaching law enters the Lyapunov bounds Eq. 27/29 with a positive sign",
+            )
+        nu = _values(self.nu1)
+        self._check(
+            "nu1",
+            bool(np.all((nu > 0) & (nu < 1))),
+            "needs 0 < ν1 < 1 (after Eq. 16): ν1 is the width of the tanh boundary layer; the "
+            "residual set grows with ϑ2·ϖ·ν1 (Eq. 29) and α6·ϖ·ν1 (Eq. 31)",
+        )
+        omega = _values(self.omega)
+        if not self.allow_omega_below_one:
+            self._check(
+                "omega",
+                bool(np.all(omega > 1)),
+                "needs Ω > 1 (after Eq. 16): the term ϑ1·Ω·|Ξ1|^(Ω−1)·Ξ2 of u_a (Eq. 21/53) is "
+                "unbounded as Ξ1 → 0 when Ω < 1 (the singularity the design avoids) and the "
+                "fixed-time term 2/(κ1(Ω − 1)) of T'_s is infinite at Ω = 1. Use Ω > 1 (Example "
+                "1 uses 1.2); to reproduce the printed Example 2 value 0.4 anyway, set "
+                "allow_omega_below_one = true",
+            )
+        else:
+            self._check("omega", bool(np.all(omega > 0)), "must be > 0 even with the opt-in")
+        self._check(
+            "p2",
+            bool(np.all(_values(self.p2) > 1)),
+            "needs p2 > 1 (after Eq. 18): the 2/(β4(p2 − 1)) term of T'_r (Eq. 23) is the "
+            "fixed-time part and is infinite for p2 ≤ 1",
+        )
+        lam, p, mu = _values(self.lambda2), _values(self.p2), _values(self.mu2)
+        self._check(
+            "lambda2",
+            bool(np.all(lam > p * mu)),
+            f"needs λ2 > p2·μ2 (= {np.max(p * mu):g}) (after Eq. 18): otherwise φ(s) drops "
+            "below p2 away from the origin and the step φ ≥ p2 of Eq. 26/32 fails",
+        )
+        for name in ("c2", "c3"):
+            self._check(
+                name,
+                bool(np.all(_values(getattr(self, name)) > 0)),
+                "must be > 0 (after Eq. 30): ψ(s) must rise from c1·c4 at s = 0 to "
+                "(1 + c1)·c4 far away",
+            )
+        c4 = _values(self.c4)
+        self._check(
+            "c4",
+            bool(np.all(c4 > 1)),
+            "needs c4 > 1 (after Eq. 30): far from s = 0, ψ → (1 + c1)·c4 > 1 speeds up the "
+            "reaching phase",
+        )
+        c1 = _values(self.c1)
+        self._check(
+            "c1",
+            bool(np.all(c1 > 0)),
+            "needs c1 > 0 (Eq. 30): ψ(0) = ι = c1·c4 must be positive, it is the gain κ3 of "
+            "the bounds Eq. 33–41",
+        )
+        self._check(
+            "c1",
+            bool(np.all(c1 < 1.0 / c4)),
+            f"needs c1 < 1/c4 (= {np.min(1.0 / c4):g}) (after Eq. 30): near s = 0, "
+            "ψ → ι = c1·c4 < 1 is what reduces the chattering",
+        )
+        self._check(
+            "eta",
+            bool(np.all(_values(self.eta) >= 0)),
+            "needs η ≥ 0: η bounds |D_a| (Assumption 2) and is added to α6 before T_Obs "
+            "(Eq. 19)",
+        )
+
+    def broadcast(self, nv: int) -> SlidingArrays:
+        """All numeric gains as arrays of shape (nv,)."""
+        return SlidingArrays(**{n: self.vector(n, nv) for n in self._gain_fields})
+
+
+def example1() -> tuple[ObserverParams, SlidingParams]:
+    """Gains of Example 1 (single inverted pendulum, §4.1), as printed.
+
+    η is not printed (PAPER-NOTES item 3). The default η = 2 rad/s² is the exact supremum
+    of Example 1's lumped disturbance D_a = sin(10 x1) + cos(x2) (Eq. 42), so Assumption 2
+    holds with no slack. α4 (Eq. 22 form only) keeps its neutral default 1.0.
+    """
+    return ObserverParams(), SlidingParams(eta=2.0)
+
+
+def example2(printed_omega: bool = False) -> tuple[ObserverParams, SlidingParams]:
+    """Gains of Example 2 (two-link arm, §4.2), per joint the same as Example 1.
+
+    Ω: the paper prints Ω = 0.4, which violates its own constraint Ω > 1 (Eq. 16) and
+    makes the term ϑ1·Ω·|Ξ1|^(Ω−1)·Ξ2 of Eq. 53 unbounded as Ξ1 → 0 (PAPER-NOTES item 1).
+    This preset therefore uses Ω = 1.2, Example 1's value; ``printed_omega=True`` returns
+    the printed 0.4 with the explicit opt-in ``allow_omega_below_one=True``.
+
+    η is not printed (PAPER-NOTES item 3). The default η = 2 rad/s²: the external torque of
+    Eq. 50 maps to |M0⁻¹ τ_d| ≤ 1.43 rad/s² (joint 1) and 1.13 rad/s² (joint 2) over all
+    q2 and t (computed from Eq. 49's nominal M0), and the remaining ≈ 0.6 rad/s² is a
+    margin for the model error ΔM, ΔZ, ΔG, which the paper does not give (item 4). η only
+    acts before T_Obs (Eq. 19).
+
+    Args:
+        printed_omega: return Ω = 0.4 as printed (with the opt-in) instead of 1.2.
+    """
+    observer = ObserverParams()
+    if printed_omega:
+        return observer, SlidingParams(omega=0.4, eta=2.0, allow_omega_below_one=True)
+    return observer, SlidingParams(omega=1.2, eta=2.0)
+
+
+#: Presets by name, for the CLI and scenario files.
+PRESETS = {"example1": example1, "example2": example2}
+
+
+def preset(name: str) -> tuple[ObserverParams, SlidingParams]:
+    """Gains of a named preset (``"example1"`` or ``"example2"``)."""
+    try:
+        return PRESETS[name]()
+    except KeyError:
+        raise InvalidParameter(
+            "preset", name, "unknown preset; valid names are: " + ", ".join(PRESETS)
+        ) from None

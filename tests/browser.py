@@ -1,0 +1,65 @@
+"""Headless-Chromium screenshots of local HTML pages, for the viewer tests.
+
+Software WebGL (SwiftShader) so it runs without a GPU; a fresh profile per shot; no network.
+"""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+CHROMIUM_CANDIDATES = ("/usr/bin/chromium", "/usr/bin/chromium-browser")
+
+
+def chromium_path() -> str | None:
+    """Path of a Chromium binary, or None when none is installed."""
+    for candidate in CHROMIUM_CANDIDATES:
+        if Path(candidate).is_file():
+            return candidate
+    return shutil.which("chromium")
+
+
+def screenshot(
+    url: str,
+    out: Path,
+    size: tuple[int, int] = (800, 600),
+    budget_ms: int = 3000,
+    timeout: float = 60.0,
+) -> Path:
+    """Load ``url`` in headless Chromium and save a PNG of the window to ``out``.
+
+    ``budget_ms`` is Chromium's virtual time budget: how long the page may run (timers,
+    animation frames) before the shot.
+    """
+    binary = chromium_path()
+    if binary is None:
+        raise FileNotFoundError("no chromium binary: apt-get install -y chromium")
+    out = Path(out)
+    with tempfile.TemporaryDirectory(prefix="ftsmc-chromium-") as profile:
+        args = [
+            binary,
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--enable-unsafe-swiftshader",
+            "--use-angle=swiftshader",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            "--no-first-run",
+            "--hide-scrollbars",
+            f"--user-data-dir={profile}",
+            f"--window-size={size[0]},{size[1]}",
+            f"--virtual-time-budget={budget_ms}",
+            f"--screenshot={out}",
+            url,
+        ]
+        proc = subprocess.run(args, capture_output=True, timeout=timeout, check=False)
+    if not out.is_file():
+        raise RuntimeError(
+            f"chromium wrote no screenshot (exit {proc.returncode}):\n"
+            + proc.stderr.decode(errors="replace")[-2000:]
+        )
+    return out
