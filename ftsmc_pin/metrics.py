@@ -28,8 +28,10 @@ class Metrics:
         chattering: total variation of τ per second, summed over joints, whole run [N·m/s].
         chattering_steady: the same over t ≥ T/2 [N·m/s].
         saturated_fraction: fraction of samples where some joint's command exceeded its limit.
-        observer_convergence_time_s: first time after which max_j |Θ̃1_j| stays below
-            ``observer_band`` [s]; None without an observer or if it never does.
+        observer_convergence_time_s: first time after which, on every joint, the estimate
+            D̂a[k] stays within ``observer_band`` × RMS(D_a) of D_a[k−1], the instant its
+            finite-difference acceleration signal refers to [s]; None without an observer or
+            if it never does.
         dhat_rms_error: RMS of D̂a − D_a at the same instant, per joint, for t ≥ T_Obs [rad/s²].
         dhat_rms_error_lagged: RMS of D̂a[k] − D_a[k−1] (the instant the finite-difference
             acceleration refers to), per joint, for t ≥ T_Obs [rad/s²].
@@ -89,13 +91,14 @@ def settling_time(t: FloatArray, error: FloatArray, band: float) -> float:
     return float(t[0] if idx.size == 0 else t[idx[-1] + 1])
 
 
-def compute_metrics(result: Result, band: float = 1e-3, observer_band: float = 1e-3) -> Metrics:
+def compute_metrics(result: Result, band: float = 1e-3, observer_band: float = 5e-2) -> Metrics:
     """All metrics of a run.
 
     Args:
         result: the run.
         band: settling band of the tracking error [rad].
-        observer_band: settling band of the observer error Θ̃1 [rad/s].
+        observer_band: relative settling band of the disturbance estimate (fraction of the
+            RMS of D_a on each joint).
     """
     t = result.t
     duration = float(result.meta.get("duration", t[-1] if len(t) else 0.0))
@@ -124,7 +127,11 @@ def compute_metrics(result: Result, band: float = 1e-3, observer_band: float = 1
     obs_time = None
     dhat_err = dhat_lag = d_rms = None
     if has_observer:
-        obs_time = _num(settling_time(t, result.obs_error, observer_band))
+        if len(t) > 1:
+            scale = np.sqrt(np.mean(result.d_true**2, axis=0))
+            scale = np.where(scale > 0, scale, 1.0)
+            rel = (result.d_hat[1:] - result.d_true[:-1]) / scale
+            obs_time = _num(settling_time(t[1:], rel, observer_band))
         t_obs = result.meta.get("t_obs") or 0.0
         after = t >= t_obs
         if np.count_nonzero(after) > 1:

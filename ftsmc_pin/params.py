@@ -445,8 +445,7 @@ class SlidingParams(_GainSet):
         self._check(
             "eta",
             bool(np.all(_values(self.eta) >= 0)),
-            "needs η ≥ 0: η bounds |D_a| (Assumption 2) and is added to α6 before T_Obs "
-            "(Eq. 19)",
+            "needs η ≥ 0: η bounds |D_a| (Assumption 2) and is added to α6 before T_Obs (Eq. 19)",
         )
 
     def broadcast(self, nv: int) -> SlidingArrays:

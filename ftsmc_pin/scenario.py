@@ -100,7 +100,7 @@ class Scenario:
         controllers: the controllers to run, in order.
         options: timing, noise and saturation.
         band: settling band of the metrics [rad].
-        observer_band: settling band of the observer error [rad/s].
+        observer_band: relative settling band of the disturbance estimate (see metrics).
         path: the file it was read from (None if built in code).
     """
 
@@ -114,7 +114,7 @@ class Scenario:
     controllers: tuple[ControllerSpec, ...]
     options: SimulationOptions
     band: float = 1e-3
-    observer_band: float = 1e-3
+    observer_band: float = 5e-2
     path: Path | None = None
     q0_offset: tuple[float, ...] = (0.0,)
     torque_limit_from_urdf: bool = False
@@ -255,7 +255,7 @@ def parse_scenario(data: Mapping[str, Any], default_name: str = "scenario") -> S
         controllers=tuple(specs),
         options=options,
         band=float(metrics.get("band", 1e-3)),
-        observer_band=float(metrics.get("observer_band", 1e-3)),
+        observer_band=float(metrics.get("observer_band", 5e-2)),
         q0_offset=_floats(initial.get("offset", 0.0), "[initial] offset"),
         torque_limit_from_urdf=urdf_limit,
     )

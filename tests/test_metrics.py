@@ -69,17 +69,19 @@ def test_steady_rms_max_and_chattering():
 
 
 def test_observer_metrics_after_t_obs():
-    """D̂a errors are measured after T_Obs only, same-instant and one sample lagged."""
+    """D̂a errors are measured after T_Obs only, same-instant and one sample lagged; the
+    convergence time is when D̂a[k] stays within 1 % of RMS(D_a) of D_a[k−1]."""
     t = np.linspace(0, 10, 10001)
     d_true = np.sin(t)[:, None]
-    d_hat = np.r_[[[5.0]], d_true[:-1]]  # exactly one sample late, wrong at t = 0
-    obs = np.where(t[:, None] < 2.0, 1.0, 0.0)
-    m = compute_metrics(
-        make_result(t, np.zeros_like(d_true), d_hat=d_hat, d_true=d_true, obs=obs, t_obs=1.0)
+    d_hat = np.r_[[[5.0]], d_true[:-1]]  # exactly one sample late...
+    d_hat[t < 2.0] += 0.5  # ...and off by 0.5 until t = 2 s
+    res = make_result(
+        t, np.zeros_like(d_true), d_hat=d_hat, d_true=d_true, obs=np.zeros_like(d_true), t_obs=2.5
     )
+    m = compute_metrics(res)
     assert m.dhat_rms_error_lagged[0] < 1e-15
     assert 0 < m.dhat_rms_error[0] < 2e-3  # |sin(t) − sin(t − 1 ms)| ≤ 1e-3
-    assert abs(m.observer_convergence_time_s - 2.0) < 1e-3
+    assert abs(m.observer_convergence_time_s - 2.0) < 1.5e-3  # one sample
 
 
 def test_diverged_run_has_no_steady_metrics():

@@ -1,0 +1,142 @@
+"""Tests of scenario files (ftsmc_pin.scenario): validation before anything is simulated."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ftsmc_pin.errors import FtsmcError, ScenarioError, StateError
+from ftsmc_pin.scenario import (
+    SCENARIO_DIR,
+    load_scenario,
+    parse_scenario,
+    prepare,
+    robot_scenario,
+    run_prepared,
+)
+
+EXAMPLE2 = SCENARIO_DIR / "paper_example2.toml"
+
+
+def write(tmp_path, text, name="s.toml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def example2_text(**replace):
+    text = EXAMPLE2.read_text()
+    for old, new in replace.items():
+        assert old in text, old
+        text = text.replace(old, new)
+    return text
+
+
+def test_shipped_scenarios_load():
+    """Every shipped scenario parses and names its controllers."""
+    files = sorted(SCENARIO_DIR.glob("*.toml"))
+    assert {f.stem for f in files} >= {"paper_example1", "paper_example2"}
+    for f in files:
+        sc = load_scenario(f)
+        assert sc.controllers and sc.options.duration > 0
+
+
+def test_example2_is_the_paper_setting():
+    """paper_example2: 20 s at 1 ms, q(0) = (1, 0.2), q̇(0) = 0, FTSMC and Boukattaya."""
+    sc = load_scenario("paper_example2")
+    assert sc.options.duration == 20.0 and sc.options.dt == 1e-3
+    assert sc.q0 == (1.0, 0.2) and sc.v0 == (0.0, 0.0)
+    assert sc.controller_names == ("ftsmc", "boukattaya")
+    prep = prepare(sc)
+    ref0 = prep.system.reference.sample(0.0)
+    # Eq. 51 at t = 0: 0.2 + 0.2 cos(−0.2) and 0.2 cos(−0.2) − 0.2
+    np.testing.assert_allclose(ref0.q, [0.2 + 0.2 * np.cos(0.2), 0.2 * np.cos(0.2) - 0.2])
+    np.testing.assert_allclose(prep.system.disturbance.value(0.0), [2.0, 5.0])  # Eq. 50, t = 0
+
+
+def test_unknown_key_is_an_error(tmp_path):
+    """An unknown key anywhere is an error that names it and lists the valid ones."""
+    path = write(tmp_path, example2_text(**{"substeps = 1": "substeps = 1\ndurashun = 3"}))
+    with pytest.raises(ScenarioError, match=r"unknown key\(s\) 'durashun'.*valid keys"):
+        load_scenario(path)
+    path = write(tmp_path, example2_text(**{'kind = "robot"': 'kind = "robot"\ncolour = 1'}))
+    with pytest.raises(ScenarioError, match=r"'colour' in \[system\]"):
+        load_scenario(path)
+
+
+def test_wrong_length_initial_state_fails_before_simulating(tmp_path):
+    """q(0) with three entries for a two-joint arm fails in prepare(), naming the joints."""
+    path = write(tmp_path, example2_text(**{"q = [1.0, 0.2]": "q = [1.0, 0.2, 0.3]"}))
+    sc = load_scenario(path)
+    with pytest.raises(StateError, match="3 entries but the system has 2 controlled joints"):
+        prepare(sc)
+
+
+def test_printed_omega_is_rejected_unless_opted_in(tmp_path):
+    """Ω = 0.4 (Example 2 as printed) is rejected with the reason; the opt-in preset accepts it."""
+    text = example2_text(
+        **{'preset = "example2"': 'preset = "example2"\n[controllers.sliding]\nomega = 0.4'}
+    )
+    with pytest.raises(ScenarioError, match=r"(?i)omega.*0\.4"):
+        prepare(load_scenario(write(tmp_path, text)))
+    text = example2_text(**{'preset = "example2"': 'preset = "example2_printed"'})
+    prep = prepare(load_scenario(write(tmp_path, text)))
+    assert "ftsmc" in prep.controllers
+
+
+def test_unknown_controller_and_scenario_names():
+    """Unknown names list the valid ones."""
+    with pytest.raises(ScenarioError, match="shipped scenarios: .*paper_example2"):
+        load_scenario("no_such_scenario")
+    with pytest.raises(ScenarioError, match="unknown controller 'pid'"):
+        prepare(load_scenario("paper_example2"), controllers=["pid"])
+
+
+def test_bad_controller_parameter_names_the_controller(tmp_path):
+    """A misspelled gain fails with the controller's name and the valid keys."""
+    text = example2_text(**{'type = "boukattaya"': 'type = "boukattaya"\nkay = 3'})
+    with pytest.raises(FtsmcError, match="kay"):
+        prepare(load_scenario(write(tmp_path, text)))
+
+
+def test_absurd_gain_blows_up_and_keeps_partial_result(tmp_path):
+    """An absurd gain makes the run diverge; the partial result is returned and saves."""
+    text = example2_text(
+        **{'preset = "example2"': 'preset = "example2"\n[controllers.sliding]\nalpha5 = 1e7'}
+    )
+    prep = prepare(load_scenario(write(tmp_path, text)), controllers=["ftsmc"], duration=2.0)
+    res = run_prepared(prep, "ftsmc")
+    assert res.status == "diverged", res.message
+    assert 0 < res.n_samples < 2001
+    saved = res.save(tmp_path / "ftsmc.npz")
+    assert saved.stat().st_size > 0
+
+
+def test_pendulum_scenario_prepares_all_four_controllers():
+    """paper_example1: the pendulum with the FTSMC and the three baselines, IV1."""
+    prep = prepare(load_scenario("paper_example1"))
+    assert list(prep.controllers) == ["ftsmc", "li_cai", "yang_yang", "ve_standin"]
+    np.testing.assert_allclose(prep.system.q0, [1.0])
+    np.testing.assert_allclose(prep.system.v0, [0.5])
+
+
+def test_initial_offset_and_torque_limit_from_urdf():
+    """The default robot scenario starts 0.1 rad off y_des(0) and limits torques to the URDF's."""
+    sc = robot_scenario("ur5")
+    prep = prepare(sc, duration=0.01)
+    ref0 = prep.system.reference.sample(0.0)
+    np.testing.assert_allclose(prep.system.q0 - ref0.q, 0.1)
+    np.testing.assert_allclose(prep.options.torque_limit, prep.system.robot.effort_limit)
+
+
+def test_q_and_offset_together_are_rejected():
+    """[initial] takes q or offset, not both."""
+    data = {
+        "duration": 1.0,
+        "system": {"kind": "pendulum"},
+        "reference": {"type": "paper_example1"},
+        "initial": {"q": [1.0], "offset": 0.1},
+        "controllers": [{"type": "li_cai"}],
+    }
+    with pytest.raises(ScenarioError, match="either 'q' or 'offset'"):
+        parse_scenario(data)
