@@ -1,0 +1,51 @@
+"""The paper's Example 2 end to end: the acceptance tests of the main job."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ftsmc_pin import bounds
+from ftsmc_pin.metrics import compute_metrics
+from ftsmc_pin.params import example2
+from ftsmc_pin.scenario import load_scenario, prepare, run_prepared
+
+
+@pytest.fixture(scope="module")
+def ftsmc_run():
+    prep = prepare(load_scenario("paper_example2"), controllers=["ftsmc"])
+    return run_prepared(prep, "ftsmc")
+
+
+def test_ftsmc_settles_within_the_bound(ftsmc_run):
+    """FTSMC: max |Ξ1| < 1e-3 rad within T' (Eq. 24, derived T'_s) and steady RMS < 1e-4 rad."""
+    m = compute_metrics(ftsmc_run, band=1e-3)
+    assert m.status == "completed"
+    _, sliding = example2()
+    t_bound = bounds.t_total(sliding)
+    assert m.settling_time_s is not None and m.settling_time_s < t_bound
+    assert m.rms_error_rad < 1e-4
+
+
+def test_observer_matches_the_true_disturbance_one_period_earlier(ftsmc_run):
+    """After T_Obs, D̂a[k] equals D_a[k−1] (the instant of its finite-difference acceleration)
+    within 1 % of RMS |D_a| on each joint."""
+    res = ftsmc_run
+    t_obs = res.meta["t_obs"]
+    after = np.flatnonzero(res.t >= t_obs)
+    lag = res.d_hat[after] - res.d_true[after - 1]
+    rms_lag = np.sqrt(np.mean(lag**2, axis=0))
+    rms_d = np.sqrt(np.mean(res.d_true[after] ** 2, axis=0))
+    assert np.all(rms_lag < 0.01 * rms_d), (rms_lag, rms_d)
+    m = compute_metrics(res)
+    assert m.dhat_rms_error is not None and all(e > 0 for e in m.dhat_rms_error)
+
+
+@pytest.mark.parametrize("name", ["boukattaya", "computed_torque"])
+def test_baselines_run_on_example2(name):
+    """Each Example 2 baseline runs (2 s) and reports its metrics."""
+    prep = prepare(load_scenario("paper_example2"), controllers=[name], duration=2.0)
+    res = run_prepared(prep, name)
+    m = compute_metrics(res)
+    assert m.status == "completed"
+    assert np.isfinite(m.max_torque_nm) and m.rms_error_rad < 0.1
