@@ -109,7 +109,7 @@ def quadrature_bound(
     # split at decades around V = 1 so that both the singular and the far end are resolved
     edges = [v_end] + [b for b in (1e-8, 1e-4, 1.0, 1e4) if v_end < b < v0] + [v0]
     total = 0.0
-    for a, b in zip(edges[:-1], edges[1:]):
+    for a, b in zip(edges[:-1], edges[1:], strict=True):
         value, _ = integrate.quad(integrand, a, b, limit=200, epsabs=0.0, epsrel=1e-11)
         total += value
     return total
@@ -143,7 +143,7 @@ def t_obs_quadrature(observer: ObserverParams) -> float:
     b1, b2, b3, p1, ups = np.broadcast_arrays(b1, b2, b3, p1, ups)
     return max(
         quadrature_bound([(x1, (pp + 1) / 2), (x2, 1.0), (x3, (u + 1) / 2)])
-        for x1, x2, x3, pp, u in zip(b1, b2, b3, p1, ups)
+        for x1, x2, x3, pp, u in zip(b1, b2, b3, p1, ups, strict=True)
     )
 
 
@@ -179,7 +179,7 @@ def observer_settling_time(
         edges = [band] + [b for b in (1e-8, 1e-4, 1e-2, 1.0, 1e2) if band < b < theta0]
         edges.append(theta0)
         total = 0.0
-        for a, b in zip(edges[:-1], edges[1:]):
+        for a, b in zip(edges[:-1], edges[1:], strict=True):
             value, _ = integrate.quad(
                 lambda x, rate=rate: 1.0 / rate(x), a, b, limit=200, epsabs=0.0, epsrel=1e-11
             )

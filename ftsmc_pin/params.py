@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, fields, replace
-from typing import Any, ClassVar, Literal, TypeVar, Union
+from typing import Any, ClassVar, Literal, TypeVar
 
 import numpy as np
 
@@ -23,7 +23,7 @@ from .errors import InvalidParameter
 from .interfaces import FloatArray
 
 #: A gain: one value for every joint, or one value per joint.
-Gain = Union[float, tuple[float, ...]]
+Gain = float | tuple[float, ...]
 
 ReachingLaw = Literal["eq30", "eq22"]
 REACHING_LAWS: tuple[str, ...] = ("eq30", "eq22")

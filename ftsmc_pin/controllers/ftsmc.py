@@ -27,7 +27,7 @@ from .. import bounds
 from ..errors import InvalidParameter, StateError
 from ..functions import chi, phi, psi, sig
 from ..interfaces import ControlModel, FloatArray, Measurement, ReferenceSample
-from ..observer import AccelerationSource, FVECDO
+from ..observer import FVECDO, AccelerationSource
 from ..params import ObserverParams, SlidingArrays, SlidingParams, preset
 from .base import Controller
 

@@ -1,0 +1,115 @@
+"""Tests of the fixed-time sweep (ftsmc_pin.sweep)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import astuple
+
+import numpy as np
+import pytest
+
+from ftsmc_pin.errors import SweepError
+from ftsmc_pin.scenario import load_scenario
+from ftsmc_pin.sweep import (
+    InitialState,
+    grid_initial_states,
+    random_initial_states,
+    run_sweep,
+    summarize,
+    uniform_initial_states,
+    write_records,
+)
+
+
+@pytest.fixture(scope="module")
+def short_pendulum():
+    return load_scenario("paper_example1").with_duration(1.5)
+
+
+@pytest.fixture(scope="module")
+def states():
+    return random_initial_states(
+        np.array([0.0]), np.array([np.pi / 2]), n=3, seed=7, min_error=1e-2, max_error=0.5
+    )
+
+
+def key(records):
+    return [tuple(np.nan_to_num(np.array(astuple(r)[4:9], dtype=float), nan=-1.0)) for r in records]
+
+
+@pytest.fixture(scope="module")
+def serial(short_pendulum, states):
+    return run_sweep(short_pendulum, states, controllers=["ftsmc", "li_cai"], workers=1)
+
+
+def test_random_states_are_seeded_and_log_spread():
+    """Same seed, same states; error magnitudes span the requested decades."""
+    a = random_initial_states(
+        np.zeros(2), np.zeros(2), n=200, seed=3, min_error=1e-2, max_error=10.0
+    )
+    b = random_initial_states(
+        np.zeros(2), np.zeros(2), n=200, seed=3, min_error=1e-2, max_error=10.0
+    )
+    assert a == b
+    mags = np.array([np.linalg.norm(s.q) for s in a])
+    assert mags.min() >= 1e-2 - 1e-12 and mags.max() <= 10.0 + 1e-12
+    assert mags.min() < 0.03 and mags.max() > 3.0  # log-uniform over 3 decades
+
+
+def test_records_hold_metrics_in_a_fixed_order(serial, states):
+    """One record per (controller, state), ordered by controller then state; no trajectory."""
+    assert [(r.controller, r.index) for r in serial] == [
+        (c, i) for c in ("ftsmc", "li_cai") for i in range(len(states))
+    ]
+    for r in serial:
+        assert r.initial_error > 0 and r.status == "completed"
+        assert not hasattr(r, "q")
+
+
+def test_two_workers_give_identical_records(short_pendulum, states, serial):
+    """A process pool of 2 gives bit-identical metrics to the serial run."""
+    parallel = run_sweep(short_pendulum, states, controllers=["ftsmc", "li_cai"], workers=2)
+    assert key(parallel) == key(serial)
+
+
+def test_dask_executor_gives_identical_records(short_pendulum, states, serial):
+    """Through a dask.distributed LocalCluster's executor the records are identical too."""
+    distributed = pytest.importorskip("distributed")
+    with (
+        distributed.LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+        ) as cluster,
+        distributed.Client(cluster) as client,
+    ):
+        records = run_sweep(
+            short_pendulum, states, controllers=["ftsmc", "li_cai"], executor=client.get_executor()
+        )
+    assert key(records) == key(serial)
+
+
+def test_outputs_and_summary(serial, tmp_path):
+    """CSV/JSON are written; the summary counts runs per controller."""
+    paths = write_records(serial, tmp_path)
+    assert all(p.stat().st_size > 0 for p in paths)
+    lines = (tmp_path / "sweep.csv").read_text().splitlines()
+    assert len(lines) == 1 + len(serial)
+    summary = summarize(serial)
+    assert summary["ftsmc"]["runs"] == 3 and summary["li_cai"]["runs"] == 3
+
+
+def test_empty_or_malformed_grids_fail_clearly(short_pendulum):
+    """An empty set, a wrong-length state, a NaN state and bad ranges raise SweepError."""
+    with pytest.raises(SweepError, match="no initial state"):
+        run_sweep(short_pendulum, [], workers=1)
+    with pytest.raises(SweepError, match="has 1 joints"):
+        run_sweep(short_pendulum, [InitialState((0.0, 1.0), (0.0, 0.0))], workers=1)
+    with pytest.raises(SweepError, match="not finite"):
+        run_sweep(short_pendulum, [InitialState((math.nan,), (0.0,))], workers=1)
+    with pytest.raises(SweepError, match="n must be >= 1"):
+        random_initial_states(np.zeros(1), np.zeros(1), n=0)
+    with pytest.raises(SweepError, match="min_error"):
+        random_initial_states(np.zeros(1), np.zeros(1), n=3, min_error=1.0, max_error=0.1)
+    with pytest.raises(SweepError, match="lower < upper"):
+        uniform_initial_states([1.0], [0.0], n=3)
+    with pytest.raises(SweepError, match="at least one"):
+        grid_initial_states([], [[0.0]])
