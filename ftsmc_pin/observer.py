@@ -28,8 +28,9 @@ torque τ_{k−1} computed at t_{k−1} was held over [t_{k−1}, t_k] and arriv
 * Θ̂1 integrates Θ̇1 exactly (its integral over the period is ΔΘ1 = Θ1[k] − Θ1[k−1]) and the
   correction terms by explicit Euler, so Θ̃1[k] = Θ̃1[k−1] − dt·F(Θ̃1[k−1]) whatever the
   disturbance. Near 0 the sign term makes Θ̃1 chatter within about α1·dt; far away the
-  explicit step overshoots once dt·F(x) > 2|x| (|Θ̃1| ≳ 12 rad/s with the printed gains at
-  1 ms) — the default initialization Θ̃1(0) = 0 never goes there.
+  explicit step overshoots once dt·F(x) > 2|x|: with the printed gains at 1 ms the sampled
+  error converges only from |Θ̃1(0)| < 12.51 rad/s (measured, tests/test_observer.py) — the
+  default initialization Θ̃1(0) = 0 never goes there.
 * ``acceleration="finite_difference"`` (default): Θ̇1 ≈ ΔΘ1/dt, and D̂a[k] is Eq. (10)
   evaluated at the start of the period, t_{k−1}:
   D̂a[k] = ℓ1 Θ̂1[k−1] + ΔΘ1/dt − ℓ1 Ξ2[k−1] − G(x_{k−1})

@@ -14,6 +14,12 @@ Per joint i (Eq. 52–54; the vector form for several joints multiplies by h(x)�
 Options of :class:`~ftsmc_pin.params.SlidingParams` beside the printed law:
 ``smooth_sign`` (tanh(s/ν1) also in the first term of Eq. 30, PAPER-NOTES item 8) and
 ``high_degree_limit`` (saturation of χ(s)^φ(s), PAPER-NOTES item 9).
+
+Sampled data (measured in tests/test_ftsmc.py, printed gains, dt = 1 ms, double integrator):
+the loop converges only from |s(0)| < 89.1 rad/s (beyond, dt·ψχ^φ > 2|s| and s diverges in
+a few samples; ``high_degree_limit=100`` removes the limit). In steady state the printed law
+oscillates with period two (|s| ≈ 2·10⁻³ rad/s before T_Obs, 6.6·10⁻⁴ after);
+``smooth_sign`` removes it only where dt·(c1c4 + α6)/ν1 < 2, i.e. after T_Obs with η = 2.
 """
 
 from __future__ import annotations
