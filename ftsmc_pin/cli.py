@@ -10,6 +10,8 @@ from collections.abc import Sequence
 from datetime import datetime
 from pathlib import Path
 
+import numpy as np
+
 from .errors import FtsmcError
 
 
@@ -60,6 +62,10 @@ def format_metrics_table(metrics: dict[str, dict]) -> str:
         ("obs conv [s]", "observer_convergence_time_s"),
         ("wall [s]", "wall_time_s"),
     ]
+    if any(m.get("assumption1_violations") is not None for m in metrics.values()):
+        cols.insert(-1, ("|h|<b samples", "assumption1_violations"))
+    if any(m.get("saturated_fraction") for m in metrics.values()):
+        cols.insert(-1, ("saturated", "saturated_fraction"))
     rows = [[c for c, _ in cols]]
     for name, m in metrics.items():
         rows.append([name] + [_fmt(m.get(key)) for _, key in cols[1:]])
@@ -102,6 +108,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         if res.status == "interrupted":
             interrupted = True
             break
+    cases = _run_initial_conditions(prep, out, metrics) if not interrupted else {}
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
     print()
     print(format_metrics_table(metrics))
@@ -112,7 +119,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
         markers = _markers(results)
         kind = "pendulum" if prep.system.kind == "pendulum" else "arm"
-        written += plot_all(list(results.values()), out, kind=kind, markers=markers)
+        written += plot_all(
+            list(results.values()),
+            out,
+            kind=kind,
+            markers=markers,
+            band=sc.band,
+            initial_conditions=cases or None,
+        )
     if not args.no_html:
         from .viewer import export_animation
 
@@ -139,6 +153,30 @@ def _cmd_run(args: argparse.Namespace) -> int:
             kind=prep.system.kind,
         )
     return 130 if interrupted else 0
+
+
+def _run_initial_conditions(prep, out: Path, metrics: dict[str, dict]) -> dict:
+    """Run the first controller from each extra initial condition of the scenario (the
+    paper's IV1-IV3, Figures 7-8); their metrics go into ``metrics`` as ``name@label``."""
+    from .metrics import compute_metrics
+    from .scenario import run_prepared
+
+    sc = prep.scenario
+    if not sc.initial_conditions:
+        return {}
+    name = next(iter(prep.controllers))
+    cases = {}
+    for label, q0, v0 in sc.initial_conditions:
+        res = run_prepared(
+            prep, name, progress=_ProgressBar(f"{name}@{label}"), q0=np.array(q0), v0=np.array(v0)
+        )
+        res.meta["initial_condition"] = label
+        res.save(out / f"{name}@{label}.npz")
+        metrics[f"{name}@{label}"] = compute_metrics(
+            res, band=sc.band, observer_band=sc.observer_band
+        ).as_dict()
+        cases[f"{label}: q(0) = {list(q0)}, v(0) = {list(v0)}"] = res
+    return cases
 
 
 def _markers(results: dict) -> dict[str, float]:

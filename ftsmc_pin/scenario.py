@@ -42,6 +42,7 @@ _TOP_KEYS = {
     "controllers",
     "simulation",
     "metrics",
+    "initial_conditions",
 }
 _SYSTEM_KEYS = {
     "kind",
@@ -102,6 +103,10 @@ class Scenario:
         band: settling band of the metrics [rad].
         observer_band: relative settling band of the disturbance estimate (see metrics).
         path: the file it was read from (None if built in code).
+        q0_offset: start y_des(0) + this offset when ``q0`` is None [rad].
+        torque_limit_from_urdf: limit torques to the URDF's effort limits.
+        initial_conditions: extra (label, q0, v0) cases run for the first controller
+            (the paper's IV1-IV3 of Figures 7-8).
     """
 
     name: str
@@ -118,6 +123,7 @@ class Scenario:
     path: Path | None = None
     q0_offset: tuple[float, ...] = (0.0,)
     torque_limit_from_urdf: bool = False
+    initial_conditions: tuple[tuple[str, tuple[float, ...], tuple[float, ...]], ...] = ()
 
     @property
     def controller_names(self) -> tuple[str, ...]:
@@ -261,7 +267,14 @@ def parse_scenario(data: Mapping[str, Any], default_name: str = "scenario") -> S
     )
     if sc.q0 is not None and "offset" in initial:
         raise ScenarioError("[initial] takes either 'q' or 'offset' (from y_des(0)), not both")
-    return sc
+    cases = []
+    for i, table in enumerate(data.get("initial_conditions", [])):
+        _check_keys(table, {"label", "q", "v"}, f"initial_conditions #{i + 1}")
+        if "q" not in table or "v" not in table:
+            raise ScenarioError(f"[[initial_conditions]] #{i + 1} needs both 'q' and 'v'")
+        label = str(table.get("label", f"case {i + 1}"))
+        cases.append((label, _floats(table["q"], f"{label} q"), _floats(table["v"], f"{label} v")))
+    return replace(sc, initial_conditions=tuple(cases))
 
 
 # --------------------------------------------------------------------------------------------
