@@ -187,7 +187,7 @@ def _markers(results: dict) -> dict[str, float]:
             markers["T_Obs (Eq. 13)"] = float(t_obs)
         t_bound = res.meta.get("t_bound")
         if t_bound:
-            markers["T' bound (Eq. 24)"] = float(t_bound)
+            markers["T' bound"] = float(t_bound)
     return markers
 
 

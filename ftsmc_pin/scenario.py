@@ -392,6 +392,7 @@ def build_system(sc: Scenario) -> System:
 
 
 def _ftsmc(spec: ControllerSpec, nv: int, dt: float) -> Controller:
+    from . import bounds
     from . import params as P
     from .controllers.ftsmc import FTSMC
 
@@ -420,6 +421,12 @@ def _ftsmc(spec: ControllerSpec, nv: int, dt: float) -> Controller:
         acceleration=opts.get("acceleration", "finite_difference"),
         t_obs=opts.get("t_obs"),
     )
+    # The proven bound of the law in use: Eq. 24 (with the derived T'_s) for the Eq. 22 law,
+    # T'_r of Eq. 41 plus T'_s for the Eq. 30 law (practical fixed time, delta0 = 0.5).
+    if sld.reaching_law == "eq22":
+        ctrl.t_bound = bounds.t_total(sld)
+    else:
+        ctrl.t_bound = bounds.t_total_practical(sld)
     return ctrl
 
 
@@ -518,6 +525,7 @@ def run_prepared(
     if system.robot is not None:
         extra["robot"] = system.robot.name
     extra["kind"] = system.kind
+    extra["t_bound"] = getattr(ctrl, "t_bound", None)
     opts = SimulationOptions(**{**_options_dict(prep.options), "extra": extra})
     return simulate(
         system.plant,

@@ -35,7 +35,9 @@ from __future__ import annotations
 import atexit
 import base64
 import errno
+import gzip
 import io
+import json
 import math
 import os
 import re
@@ -47,6 +49,7 @@ import time
 import webbrowser
 from collections.abc import Sequence
 from dataclasses import dataclass
+from html import escape as html_escape
 from pathlib import Path
 from typing import TYPE_CHECKING, Protocol
 
@@ -360,25 +363,70 @@ class MeshcatViewer:
         self.close()
 
 
+#: Strings and byte strings at least this long inside a recorded command (mesh files, texture
+#: images, vertex buffers) are stored once per page however many actors and ghosts use them.
+_SHARED_MIN_BYTES = 4096
+
+
+def _large_payloads(value: object, out: list[bytes]) -> list[bytes]:
+    """The long str / bytes / array payloads of a lowered command, in msgpack packing order."""
+    if isinstance(value, dict):
+        for item in value.values():  # umsgpack packs a dict in items() order
+            _large_payloads(item, out)
+    elif isinstance(value, (list, tuple)):
+        for item in value:
+            _large_payloads(item, out)
+    elif isinstance(value, str):
+        if len(value) >= _SHARED_MIN_BYTES:
+            out.append(value.encode("utf-8"))
+    elif isinstance(value, (bytes, bytearray)):
+        if len(value) >= _SHARED_MIN_BYTES:
+            out.append(bytes(value))
+    elif isinstance(value, umsgpack.Ext):
+        if len(value.data) >= _SHARED_MIN_BYTES:
+            out.append(bytes(value.data))
+    return out
+
+
+def _split_packed(packed: bytes, payloads: Sequence[bytes]) -> list[bytes]:
+    """``packed`` cut around the raw bytes of each payload: [head, payload, between, ...].
+
+    msgpack stores str, bin and ext payloads verbatim after a length header, so each payload
+    is a contiguous slice of the packed command; pieces at odd indices are the payloads.
+    """
+    pieces: list[bytes] = []
+    pos = 0
+    for payload in payloads:
+        at = packed.find(payload, pos)
+        if at < 0:  # not verbatim (cannot happen with umsgpack): keep it inline
+            continue
+        pieces += [packed[pos:at], payload]
+        pos = at + len(payload)
+    pieces.append(packed[pos:])
+    return pieces
+
+
 class _SceneRecorder:
     """Stands in for meshcat's ViewerWindow: keeps the commands and writes them as HTML.
 
     It keeps the scene with the semantics of meshcat's server (a later ``set_object`` replaces
     an object and drops its properties, the last ``set_transform`` wins), so the page it writes
     is what a browser connected to a server would show, without starting one. Floats are
-    packed in single precision to keep the file small.
+    packed in single precision, each long payload (a mesh file: every actor and ghost loads
+    the same ones) is stored once, and everything is gzip-compressed, to keep the file small.
     """
 
     def __init__(self) -> None:
         self._nodes: dict[str, dict] = {}
-        self._animation: bytes | None = None
+        self._animation: list[bytes] | None = None
 
     def send(self, command: object) -> None:
         data = command.lower()
         packed = umsgpack.packb(data, force_float_precision="single")
+        pieces = _split_packed(packed, _large_payloads(data, []))
         kind = data["type"]
         if kind == "set_animation":
-            self._animation = packed
+            self._animation = pieces
             return
         path = data["path"]
         if kind == "delete":
@@ -387,12 +435,12 @@ class _SceneRecorder:
             return
         node = self._nodes.setdefault(path, {"object": None, "properties": [], "transform": None})
         if kind == "set_object":
-            node["object"] = packed
+            node["object"] = pieces
             node["properties"] = []
         elif kind == "set_property":
-            node["properties"].append(packed)
+            node["properties"].append(pieces)
         elif kind == "set_transform":
-            node["transform"] = packed
+            node["transform"] = pieces
         else:
             raise ViewerError(f"cannot record the meshcat command {kind!r} in an HTML file")
 
@@ -400,9 +448,8 @@ class _SceneRecorder:
         """Paths of the recorded scene nodes."""
         return list(self._nodes)
 
-    def commands(self) -> list[bytes]:
-        """The packed commands, in the order a server would replay them."""
-        out: list[bytes] = []
+    def _pieces(self) -> list[list[bytes]]:
+        out: list[list[bytes]] = []
         for node in self._nodes.values():
             if node["object"] is not None:
                 out.append(node["object"])
@@ -413,32 +460,95 @@ class _SceneRecorder:
             out.append(self._animation)
         return out
 
+    def commands(self) -> list[bytes]:
+        """The packed commands, in the order a server would replay them."""
+        return [b"".join(pieces) for pieces in self._pieces()]
+
+    def packed_page_data(self) -> tuple[list[bytes], list[list[tuple[int, int, int]]]]:
+        """(blobs, commands): blob 0 holds the small pieces end to end, blobs 1… the distinct
+        long payloads; command i is the concatenation of its (blob, offset, length) slices."""
+        inline = bytearray()
+        shared: dict[bytes, int] = {}
+        blobs: list[bytes] = [b""]
+        commands: list[list[tuple[int, int, int]]] = []
+        for pieces in self._pieces():
+            refs = []
+            for i, piece in enumerate(pieces):
+                if i % 2:  # a long payload
+                    if piece not in shared:
+                        shared[piece] = len(blobs)
+                        blobs.append(piece)
+                    refs.append((shared[piece], 0, len(piece)))
+                elif piece:
+                    refs.append((0, len(inline), len(piece)))
+                    inline += piece
+            commands.append(refs)
+        blobs[0] = bytes(inline)
+        return blobs, commands
+
     def html(self, title: str = "ftsmc_pin") -> str:
         """A self-contained page: three.js/meshcat inline, the scene, a seek hook.
 
-        Opening ``animation.html#t=2.5`` pauses the animation at t = 2.5 s (for screenshots).
-        Commands are decoded and applied synchronously, in order.
+        The scene travels as gzip-compressed blobs (base64) that the page inflates with the
+        browser's ``DecompressionStream`` (Chrome/Edge 80+, Firefox 113+, Safari 16.4+), then
+        applies the commands in order. Opening ``animation.html#t=2.5`` pauses the animation at
+        t = 2.5 s (for screenshots); ``window.ftsmcReady`` is true once the scene is loaded.
         """
         main_js = (Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js").read_text()
-        blobs = ",\n".join('"' + base64.b64encode(c).decode("ascii") + '"' for c in self.commands())
+        blobs, commands = self.packed_page_data()
+        blob_text = ",\n".join(
+            '"' + base64.b64encode(gzip.compress(b, 6, mtime=0)).decode("ascii") + '"'
+            for b in blobs
+        )
         return (
             "<!DOCTYPE html>\n<html>\n<head><meta charset=utf-8><title>"
-            + title
+            + html_escape(title)
             + "</title>\n<style>body{margin:0}#meshcat-pane{width:100vw;height:100vh;"
-            'overflow:hidden}</style></head>\n<body>\n<div id="meshcat-pane"></div>\n<script>\n'
-            + main_js
-            + "\n</script>\n<script>\n"
+            "overflow:hidden}#ftsmc-error{position:fixed;top:1em;left:1em;color:#b00;"
+            'font:16px sans-serif}</style></head>\n<body>\n<div id="meshcat-pane"></div>\n'
+            "<script>\n" + main_js + "\n</script>\n<script>\n"
             'var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));\n'
-            "var ftsmcCommands = [\n" + blobs + "\n];\n"
-            "ftsmcCommands.forEach(function (s) {\n"
+            "var ftsmcBlobs = [\n" + blob_text + "\n];\n"
+            "var ftsmcCommands = " + json.dumps(commands, separators=(",", ":")) + ";\n"
+            "window.ftsmcReady = false;\n"
+            "function ftsmcBytes(s) {\n"
             "  var b = atob(s), a = new Uint8Array(b.length);\n"
             "  for (var i = 0; i < b.length; i++) a[i] = b.charCodeAt(i);\n"
-            "  viewer.handle_command_bytearray(a);\n"
-            "});\n"
-            "var ftsmcSeek = /[#?&]t=([0-9.eE+-]+)/.exec(location.hash || location.search);\n"
-            "if (ftsmcSeek && viewer.animator.actions.length > 0) {\n"
-            "  viewer.animator.pause();\n"
-            "  viewer.animator.seek(parseFloat(ftsmcSeek[1]));\n"
+            "  return a;\n"
+            "}\n"
+            "function ftsmcInflate(s) {\n"
+            "  var stream = new Blob([ftsmcBytes(s)]).stream()\n"
+            '    .pipeThrough(new DecompressionStream("gzip"));\n'
+            "  return new Response(stream).arrayBuffer().then(function (b) {\n"
+            "    return new Uint8Array(b); });\n"
+            "}\n"
+            "function ftsmcLoad(blobs) {\n"
+            "  ftsmcCommands.forEach(function (refs) {\n"
+            "    var n = 0, at = 0;\n"
+            "    refs.forEach(function (r) { n += r[2]; });\n"
+            "    var a = new Uint8Array(n);\n"
+            "    refs.forEach(function (r) {\n"
+            "      a.set(blobs[r[0]].subarray(r[1], r[1] + r[2]), at); at += r[2]; });\n"
+            "    viewer.handle_command_bytearray(a);\n"
+            "  });\n"
+            "  var ftsmcSeek = /[#?&]t=([0-9.eE+-]+)/.exec(location.hash || location.search);\n"
+            "  if (ftsmcSeek && viewer.animator.actions.length > 0) {\n"
+            "    viewer.animator.pause();\n"
+            "    viewer.animator.seek(parseFloat(ftsmcSeek[1]));\n"
+            "  }\n"
+            "  window.ftsmcReady = true;\n"
+            "}\n"
+            "function ftsmcFail(message) {\n"
+            '  var div = document.createElement("div");\n'
+            '  div.id = "ftsmc-error"; div.textContent = message;\n'
+            "  document.body.appendChild(div);\n"
+            "}\n"
+            'if (typeof DecompressionStream === "undefined") {\n'
+            '  ftsmcFail("This animation needs a browser with DecompressionStream "\n'
+            '    + "(Chrome/Edge 80+, Firefox 113+, Safari 16.4+).");\n'
+            "} else {\n"
+            "  Promise.all(ftsmcBlobs.map(ftsmcInflate)).then(ftsmcLoad).catch(function (e) {\n"
+            '    ftsmcFail("Cannot load the animation: " + e); });\n'
             "}\n"
             "</script>\n</body>\n</html>\n"
         )
