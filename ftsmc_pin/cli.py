@@ -290,6 +290,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="log: error size log-uniform (pendulum default); uniform: q(0) "
         "uniform over the joint range (robot default)",
     )
+    sweep.add_argument("--band", type=float, help="settling band [rad] (default: scenario's)")
     sweep.add_argument("--min-error", type=float, default=1e-2, help="[rad] (log mode)")
     sweep.add_argument("--max-error", type=float, default=10.0, help="[rad] (log mode)")
     sweep.add_argument("--out", metavar="DIR")

@@ -53,6 +53,7 @@ difference on. Pass ``xi2_hat0`` (and/or ``theta1_hat0``) to start with an obser
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Literal
 
@@ -60,7 +61,6 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .errors import InvalidParameter, StateError
-from .functions import chi, phi, sig
 from .interfaces import FloatArray
 from .params import ObserverArrays, ObserverParams
 
@@ -78,12 +78,17 @@ def error_rate(theta_tilde: ArrayLike, gains: ObserverArrays) -> FloatArray:
         gains: observer gains broadcast to the joints (or scalars).
     """
     x = np.asarray(theta_tilde, dtype=float)
-    g = gains
-    return (
-        (g.l2 * g.l3 + g.alpha2) * x
-        + g.alpha1 * chi(x) ** phi(x, g.p1, g.lambda1, g.mu1) * np.sign(x)
-        + g.alpha3 * sig(x, g.upsilon)
-    )
+    return _error_rate(x, gains, gains.l2 * gains.l3 + gains.alpha2)
+
+
+def _error_rate(x: FloatArray, g: ObserverArrays, linear: FloatArray) -> FloatArray:
+    """:func:`error_rate` with ℓ2ℓ3 + α2 given; sign(x) evaluated once (same operations as
+    :func:`~ftsmc_pin.functions.chi`, :func:`~ftsmc_pin.functions.phi` and
+    :func:`~ftsmc_pin.functions.sig`, so the same bits)."""
+    sign_x = np.sign(x)
+    x2 = np.square(x)
+    power = np.abs(x + sign_x) ** ((g.p1 + g.lambda1 * x2) / (1.0 + g.mu1 * x2))
+    return linear * x + g.alpha1 * power * sign_x + g.alpha3 * (np.abs(x) ** g.upsilon * sign_x)
 
 
 @dataclass(frozen=True)
@@ -172,6 +177,13 @@ class FVECDO:
         self._h_prev = np.zeros((self.nv, self.nv))
 
     def _vec(self, name: str, value: ArrayLike) -> FloatArray:
+        if (
+            type(value) is np.ndarray
+            and value.dtype == np.float64
+            and value.shape == (self.nv,)
+            and math.isfinite(value.dot(value))  # finite x·x ⇒ every entry finite
+        ):
+            return value
         arr = np.asarray(value, dtype=float)
         if arr.ndim == 0:
             arr = np.full(self.nv, float(arr))
@@ -182,6 +194,8 @@ class FVECDO:
         return arr
 
     def _mat(self, h: ArrayLike) -> FloatArray:
+        if type(h) is np.ndarray and h.dtype == np.float64 and h.shape == (self.nv, self.nv):
+            return h
         arr = np.asarray(h, dtype=float)
         if arr.shape != (self.nv, self.nv):
             if self.nv == 1 and arr.size == 1:
@@ -247,7 +261,7 @@ class FVECDO:
             self.theta1 = xi2 - self.xi2_hat
             delta_theta1 = self.theta1 - theta1_prev
             # Eq. (10): ∫Θ̇1 = ΔΘ1 exactly; correction terms −ℓ2ℓ3Θ̂1 + ℓ3Θ2 = ℓ2ℓ3Θ̃1, etc.
-            correction = error_rate(theta_tilde_prev, self.gains)
+            correction = _error_rate(theta_tilde_prev, self.gains, self._lin)
             self.theta1_hat = theta1_hat_prev + delta_theta1 + dt * correction
             self.theta1_tilde = self.theta1 - self.theta1_hat
             if measured:

@@ -57,7 +57,9 @@ DEFAULT_LABELS: Mapping[str, str] = MappingProxyType(
         "li_cai": "Li & Cai",
         "yang_yang": "Yang & Yang",
         "boukattaya": "Boukattaya et al.",
-        "moulay_standin": "VEC reaching law (stand-in for Moulay et al.)",
+        "ve_standin": "variable-exponent stand-in (not Moulay et al.)",
+        "ftsmc_eq22": "FTSMC + FVECDO, Eq. 22 law",
+        "ftsmc_omega04": "FTSMC + FVECDO, Ω = 0.4 as printed",
         "computed_torque": "computed torque (PD)",
     }
 )
@@ -706,7 +708,7 @@ def sweep_figure(
         ok = np.isfinite(ys)
         finite_y.extend(ys[ok])
         label = names.get(ctrl, ctrl)
-        ax.plot(xs, np.where(ok, ys, np.nan), "o-", color=_color(i), ms=4, label=label)
+        ax.plot(xs, np.where(ok, ys, np.nan), "o", color=_color(i), ms=4, label=label)
         if (~ok).any():
             ax.plot(
                 xs[~ok],

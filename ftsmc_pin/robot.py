@@ -375,7 +375,9 @@ def _as_vector(name: str, value: object, size: int, unit: str) -> FloatArray:
             f"{name} must have shape ({size},) — one entry per joint [{unit}] — "
             f"got shape {array.shape}"
         )
-    if not np.isfinite(array).all():
+    # x·x is finite only if every entry is (NaN and inf propagate); a huge finite entry can
+    # overflow it, hence the exact check before raising. 0.3 µs instead of 1 µs for tiny nv.
+    if not math.isfinite(array.dot(array)) and not np.isfinite(array).all():
         raise StateError(
             f"{name} must be finite, got {array} (NaN or inf: check the integrator or input)"
         )
@@ -405,12 +407,34 @@ class _RigidBody:
         self._cont_q = np.array(cont_q, dtype=int)
         self._cont_v = np.array(cont_v, dtype=int)
         self._lower = np.tril_indices(model.nv, -1)
+        self._upper_mask = np.triu(np.ones((model.nv, model.nv), dtype=bool))
+        # Every joint continuous, in order: configuration is (cos q0, sin q0, cos q1, ...).
+        self._all_continuous = bool(
+            self._cont_q.size == model.nv
+            and np.array_equal(self._cont_v, np.arange(model.nv))
+            and np.array_equal(self._cont_q, 2 * np.arange(model.nv))
+        )
 
     def _symmetric(self, upper: FloatArray) -> FloatArray:
         """Copy of a matrix of which Pinocchio filled the upper triangle, mirrored below."""
-        out = upper.copy()
-        out[self._lower] = out.T[self._lower]
-        return out
+        return np.where(self._upper_mask, upper, upper.T)
+
+    def _configuration_unchecked(self, q: FloatArray) -> FloatArray:
+        """:meth:`configuration` of a float64 (nv,) array known to be valid (no copy if no
+        continuous joint: Pinocchio only reads it)."""
+        if not self._cont_q.size:
+            return q
+        if self._all_continuous:  # the same cos and sin of the same contiguous angles
+            q_pin = np.empty(2 * q.size)
+            q_pin[0::2] = np.cos(q)
+            q_pin[1::2] = np.sin(q)
+            return q_pin
+        q_pin = np.empty(self.model.nq)
+        q_pin[self._simple_q] = q[self._simple_v]
+        angles = q[self._cont_v]
+        q_pin[self._cont_q] = np.cos(angles)
+        q_pin[self._cont_q + 1] = np.sin(angles)
+        return q_pin
 
     @property
     def nv(self) -> int:
@@ -436,12 +460,7 @@ class _RigidBody:
         q = _as_vector("q", q, self.nv, "rad or m")
         if not self._cont_q.size:
             return q.copy()
-        q_pin = np.empty(self.nq)
-        q_pin[self._simple_q] = q[self._simple_v]
-        angles = q[self._cont_v]
-        q_pin[self._cont_q] = np.cos(angles)
-        q_pin[self._cont_q + 1] = np.sin(angles)
-        return q_pin
+        return self._configuration_unchecked(q)
 
     def joint_coordinates(self, q_pin: FloatArray) -> FloatArray:
         """Joint coordinates (nv,) of a Pinocchio configuration ``q_pin`` (nq,).
@@ -501,7 +520,7 @@ class _RigidBody:
         factor of ``data.M`` (faster than ``computeMinverse`` or ``numpy.linalg.inv``: 12 µs vs
         21 µs and 15 µs in total for the two-link arm, 14 vs 24 and 18 µs for the Panda).
         """
-        q_pin = self.configuration(q)
+        q_pin = self._configuration_unchecked(_as_vector("q", q, self.nv, "rad or m"))
         v = _as_vector("v", v, self.nv, "rad/s or m/s")
         mass = pin.crba(self.model, self.data, q_pin)
         mass = self._symmetric(mass)
@@ -929,9 +948,21 @@ class PerturbedRobot(_RigidBody):
         """
         v = _as_vector("v", v, self.nv, "rad/s or m/s")
         tau = _as_vector("tau", tau, self.nv, "N·m or N")
+        q = _as_vector("q", q, self.nv, "rad or m")
+        return self._forward_dynamics_unchecked(q, v, tau)
+
+    def _forward_dynamics_unchecked(
+        self, q: FloatArray, v: FloatArray, tau: FloatArray
+    ) -> FloatArray:
+        """:meth:`forward_dynamics` for float64 (nv,) arrays known to be finite (the
+        simulator's inner loop: it checks the state itself)."""
         if self._has_friction:
-            tau = tau + self.friction_torque(v)
-        return pin.aba(self.model, self.data, self.configuration(q), v, tau).copy()
+            if self.coulomb_smoothing > 0.0:
+                direction = np.tanh(v / self.coulomb_smoothing)
+            else:
+                direction = np.sign(v)
+            tau = tau + (-self.viscous_friction * v - self.coulomb_friction * direction)
+        return pin.aba(self.model, self.data, self._configuration_unchecked(q), v, tau).copy()
 
     def lumped_disturbance(
         self, nominal: Robot, q: FloatArray, v: FloatArray, tau: FloatArray, tau_d: FloatArray

@@ -177,6 +177,28 @@ def simulate(
     a_prev: FloatArray | None = None
     status, message = "completed", ""
     last = -1
+    # Speed (issue 7), without changing a single bit of the results: the controller and the
+    # logger share one evaluation of the nominal terms when they ask at the same state; the
+    # plant's unchecked forward dynamics is used where the loop knows its inputs are finite
+    # (the checked one is the fallback, so errors are raised exactly as before); cheap
+    # sufficient finiteness / blow-up tests fall back to the exact ones.
+    cached = _TermsCache(model)
+    terms_at = cached.terms
+    fd_checked = plant.forward_dynamics
+    fd_fast = getattr(plant, "_forward_dynamics_unchecked", None)
+    value = tau_d_signal.value
+    sample = reference.sample
+    update = controller.update
+    accelerometer = options.accelerometer
+    substeps = options.substeps
+    blowup = options.blowup
+    bound2 = blowup * blowup * (1.0 - 1e-9)  # |x|² ≤ this ⇒ every |x_i| < blowup
+    fast_bound = math.isfinite(bound2)
+    (log_q, log_v, log_q_des, log_v_des, log_a_des, log_tau, log_tau_cmd, log_tau_d, log_a,
+     log_s, log_d_hat, log_d_true, log_obs_error) = (log[name] for name in _LOGGED)  # fmt: skip
+    progress_every = options.progress_every
+    next_t = math.nan  # the RK4's last stage evaluated τ_d at this time...
+    next_tau_d: FloatArray | None = None  # ...with this value
     start = time.perf_counter()
     with np.errstate(all="ignore"):
         try:
@@ -187,59 +209,76 @@ def simulate(
                     v_meas = v + rng.normal(0.0, options.noise_v, nv)
                 else:
                     q_meas, v_meas = q, v
-                ref = reference.sample(t)
+                ref = sample(t)
                 meas = Measurement(
                     t=t,
                     q=q_meas,
                     v=v_meas,
                     tau_applied=tau_applied,
-                    a=a_prev if options.accelerometer else None,
+                    a=a_prev if accelerometer else None,
                 )
-                tau_cmd = np.asarray(controller.update(meas, ref, model), dtype=float)
+                tau_cmd = np.asarray(update(meas, ref, cached), dtype=float)
                 tau = tau_cmd if limit is None else np.clip(tau_cmd, -limit, limit)
-                tau_d = tau_d_signal.value(t)
-                a = plant.forward_dynamics(q, v, tau + tau_d)
-                terms = model.terms(q, v)
+                tau_d = next_tau_d if t == next_t else value(t)
+                u = tau + tau_d
+                if fd_fast is not None and u.shape == (nv,) and math.isfinite(u.dot(u)):
+                    a = fd_fast(q, v, u)
+                else:
+                    a = fd_checked(q, v, u)
+                terms = terms_at(q, v)
                 sig = controller.signals
-                log["q"][k] = q
-                log["v"][k] = v
-                log["q_des"][k] = ref.q
-                log["v_des"][k] = ref.v
-                log["a_des"][k] = ref.a
-                log["tau"][k] = tau
-                log["tau_cmd"][k] = tau_cmd
-                log["tau_d"][k] = tau_d
-                log["a"][k] = a
-                log["d_true"][k] = a - terms.g - terms.h @ tau
-                log["s"][k] = sig.s
-                log["d_hat"][k] = sig.d_hat
-                log["obs_error"][k] = sig.obs_error
+                log_q[k] = q
+                log_v[k] = v
+                log_q_des[k] = ref.q
+                log_v_des[k] = ref.v
+                log_a_des[k] = ref.a
+                log_tau[k] = tau
+                log_tau_cmd[k] = tau_cmd
+                log_tau_d[k] = tau_d
+                log_a[k] = a
+                log_d_true[k] = a - terms.g - terms.h @ tau
+                log_s[k] = sig.s
+                log_d_hat[k] = sig.d_hat
+                log_obs_error[k] = sig.obs_error
                 last = k
                 if gain_floor is not None and _min_gain(terms.h) < gain_floor:
                     low_gain_times.append(t)
-                if not (np.all(np.isfinite(tau)) and np.all(np.isfinite(a))):
+                if not (_finite(tau) and _finite(a)):
                     status = "diverged"
                     message = f"non-finite torque or acceleration at t = {t:.4f} s"
                     break
                 if k == n:
                     break
-                q, v = _rk4_hold(plant, tau_d_signal, q, v, tau, t, h_sub, options.substeps, a)
-                if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
-                    status = "diverged"
-                    message = f"state became NaN/inf during the period after t = {t:.4f} s"
-                    break
-                if np.max(np.abs(q)) > options.blowup or np.max(np.abs(v)) > options.blowup:
-                    status = "diverged"
-                    message = (
-                        f"blow-up after t = {t:.4f} s: |state| exceeded {options.blowup:g} "
-                        f"(max |q| = {np.max(np.abs(q)):.3g} rad, max |v| = "
-                        f"{np.max(np.abs(v)):.3g} rad/s)"
+                if fd_fast is not None and u.shape == (nv,):
+                    q_new, v_new, next_t, next_tau_d = _rk4_hold_fast(
+                        fd_fast, value, q, v, tau, t, h_sub, substeps, a
                     )
-                    break
-                if options.accelerometer:
+                    if not (math.isfinite(q_new.dot(q_new)) and math.isfinite(v_new.dot(v_new))):
+                        # Redo with the checked dynamics: raises where the checked path raised.
+                        q_new, v_new = _rk4_hold(
+                            plant, tau_d_signal, q, v, tau, t, h_sub, substeps, a
+                        )
+                        next_t = math.nan
+                    q, v = q_new, v_new
+                else:
+                    q, v = _rk4_hold(plant, tau_d_signal, q, v, tau, t, h_sub, substeps, a)
+                if not (fast_bound and q.dot(q) <= bound2 and v.dot(v) <= bound2):
+                    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+                        status = "diverged"
+                        message = f"state became NaN/inf during the period after t = {t:.4f} s"
+                        break
+                    if np.max(np.abs(q)) > blowup or np.max(np.abs(v)) > blowup:
+                        status = "diverged"
+                        message = (
+                            f"blow-up after t = {t:.4f} s: |state| exceeded {blowup:g} "
+                            f"(max |q| = {np.max(np.abs(q)):.3g} rad, max |v| = "
+                            f"{np.max(np.abs(v)):.3g} rad/s)"
+                        )
+                        break
+                if accelerometer:
                     a_prev = plant.forward_dynamics(q, v, tau + tau_d_signal.value(t + dt))
                 tau_applied = tau
-                if progress is not None and k % options.progress_every == 0:
+                if progress is not None and k % progress_every == 0:
                     progress(k, n)
         except KeyboardInterrupt:
             status = "interrupted"
@@ -291,6 +330,86 @@ _LOGGED = (
     "d_true",
     "obs_error",
 )
+
+
+class _TermsCache:
+    """The nominal model as the loop shows it to the controller and the logger: a second
+    ``terms(q, v)`` at bitwise the same float64 ``q`` and ``v`` as the previous call returns
+    the previous result (the controller asks at the measured state, the logger at the true
+    one: the same state without noise). Every other attribute is the model's."""
+
+    def __init__(self, model: ControlModel) -> None:
+        self._model = model
+        self._compute = model.terms
+        self._key: tuple[bytes, bytes] | None = None
+        self._value = None
+
+    @property
+    def nv(self) -> int:
+        return self._model.nv
+
+    def terms(self, q: FloatArray, v: FloatArray):
+        if (
+            type(q) is np.ndarray
+            and type(v) is np.ndarray
+            and q.dtype == np.float64
+            and v.dtype == np.float64
+        ):
+            key = (q.tobytes(), v.tobytes())
+            if key == self._key:
+                return self._value
+            value = self._compute(q, v)
+            self._key, self._value = key, value
+            return value
+        return self._compute(q, v)
+
+    def __getattr__(self, name: str):
+        return getattr(self._model, name)
+
+
+def _finite(x: FloatArray) -> bool:
+    """Every entry of ``x`` is finite (x·x finite is sufficient; the exact test otherwise)."""
+    if x.ndim == 1 and math.isfinite(x.dot(x)):
+        return True
+    return bool(np.all(np.isfinite(x)))
+
+
+def _rk4_hold_fast(
+    fd: Callable[[FloatArray, FloatArray, FloatArray], FloatArray],
+    value: Callable[[float], FloatArray],
+    q: FloatArray,
+    v: FloatArray,
+    tau: FloatArray,
+    t: float,
+    h: float,
+    substeps: int,
+    a0: FloatArray,
+) -> tuple[FloatArray, FloatArray, float, FloatArray]:
+    """:func:`_rk4_hold` with the unchecked dynamics ``fd``, the same operations in the same
+    order; τ_d at the midpoint is evaluated once. Also returns the last stage's time and τ_d
+    (the next period's first τ_d when the times agree bitwise)."""
+    half = 0.5 * h
+    sixth = h / 6.0
+    t_end = t
+    tau_d_end = None
+    for i in range(substeps):
+        ti = t + i * h
+        a1 = a0 if i == 0 else fd(q, v, tau + value(ti))
+        u_mid = tau + value(ti + half)
+        q2 = q + half * v
+        v2 = v + half * a1
+        a2 = fd(q2, v2, u_mid)
+        q3 = q + half * v2
+        v3 = v + half * a2
+        a3 = fd(q3, v3, u_mid)
+        q4 = q + h * v3
+        v4 = v + h * a3
+        t_end = ti + h
+        tau_d_end = value(t_end)
+        a4 = fd(q4, v4, tau + tau_d_end)
+        q = q + sixth * (v + 2.0 * v2 + 2.0 * v3 + v4)
+        v = v + sixth * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+    return q, v, t_end, tau_d_end
 
 
 def _min_gain(h: FloatArray) -> float:

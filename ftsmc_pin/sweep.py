@@ -14,7 +14,7 @@ import math
 import os
 from collections.abc import Sequence
 from concurrent.futures import Executor, ProcessPoolExecutor
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -265,6 +265,8 @@ def run_sweep_cli(args) -> int:
     sc = load_scenario(args.scenario)
     if args.duration:
         sc = sc.with_duration(args.duration)
+    if getattr(args, "band", None):
+        sc = replace(sc, band=float(args.band))
     prep = prepare(sc, controllers=args.controller)
     ref0 = prep.system.reference.sample(0.0)
     mode = args.mode

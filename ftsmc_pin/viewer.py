@@ -609,6 +609,44 @@ class _Body:
         raise NotImplementedError
 
 
+#: Mesh file formats meshcat's browser code parses.
+_MESH_FORMATS = {".dae": "dae", ".obj": "obj", ".stl": "stl"}
+
+
+def _mesh_file(obj: object) -> Path | None:
+    """The mesh file of a Pinocchio geometry object, if it is drawn from one."""
+    path = Path(getattr(obj, "meshPath", "") or "")
+    return path if path.suffix.lower() in _MESH_FORMATS and path.is_file() else None
+
+
+class _MeshFileGeometry(mg.Geometry):
+    """A mesh file (.dae, .obj, .stl) parsed in the browser into one geometry.
+
+    Unlike meshcat's ``_meshfile_object`` it takes the material of the Mesh it belongs to.
+    """
+
+    def __init__(self, path: Path, data: str | umsgpack.Ext | None = None) -> None:
+        super().__init__()
+        self.format = _MESH_FORMATS[path.suffix.lower()]
+        if data is None:
+            try:
+                if self.format == "stl":  # binary or ASCII: the browser's STLLoader decides
+                    data = umsgpack.Ext(mg.threejs_type(np.uint8)[1], path.read_bytes())
+                else:
+                    data = path.read_text(encoding="utf-8")
+            except (OSError, UnicodeDecodeError) as exc:
+                raise ViewerError(f"cannot read the mesh {path}: {exc}") from exc
+        self.data = data
+
+    def lower(self, object_data: object) -> dict:
+        return {
+            "type": "_meshfile_geometry",
+            "uuid": self.uuid,
+            "format": self.format,
+            "data": self.data,
+        }
+
+
 class RobotBody(_Body):
     """A Pinocchio robot: visual geometries (collision ones if it has none), one group per joint.
 
@@ -633,6 +671,7 @@ class RobotBody(_Body):
                 f"<visual> elements to its URDF"
             )
         self.geometry = geometry
+        self._mesh_data: dict[Path, str | umsgpack.Ext] = {}
         self._ee_id = self.model.getFrameId(robot.end_effector_frame)
         if self._ee_id >= self.model.nframes:
             raise ViewerError(f"end-effector frame {robot.end_effector_frame!r} not in the model")
@@ -659,6 +698,12 @@ class RobotBody(_Body):
         self.base_bottom = bottom
 
     def load(self, vis: meshcat.Visualizer, rgba: Sequence[float] | None) -> None:
+        """Load every geometry; with ``rgba`` (the ghost) all in that one translucent color.
+
+        Mesh files of a ghost are sent as plain geometries with our material: meshcat cannot
+        override the materials of a .dae object, and its ``color`` property throws on meshes
+        with several materials (UR5, Panda), which stopped the rest of the scene loading.
+        """
         import pinocchio as pin
         from pinocchio.visualize import MeshcatVisualizer
 
@@ -666,15 +711,25 @@ class RobotBody(_Body):
         loader.initViewer(viewer=vis)
         for obj in self.geometry.geometryObjects:
             group = self._joint_paths[obj.parentJoint]
-            loader.viewerVisualGroupName = group
-            loader.loadViewerGeometryObject(
-                obj, pin.GeometryType.VISUAL, None if rgba is None else np.asarray(rgba)
-            )
             node = vis[f"{group}/{obj.name}"]
+            mesh_file = _mesh_file(obj) if rgba is not None else None
+            if mesh_file is not None:
+                material = mg.MeshPhongMaterial(
+                    color=_rgba_int(rgba), opacity=float(rgba[3]), transparent=True
+                )
+                node.set_object(mg.Mesh(self._mesh_geometry(mesh_file), material))
+            else:
+                loader.viewerVisualGroupName = group
+                loader.loadViewerGeometryObject(
+                    obj, pin.GeometryType.VISUAL, None if rgba is None else np.asarray(rgba)
+                )
             node.set_transform(obj.placement.homogeneous @ np.diag([*obj.meshScale, 1.0]))
-            if rgba is not None:
-                # meshes (.dae) keep their own materials; this recolors every child mesh.
-                node.set_property("color", [float(c) for c in rgba])
+
+    def _mesh_geometry(self, path: Path) -> _MeshFileGeometry:
+        """A new geometry (own uuid) of the mesh file, read once per body."""
+        if path not in self._mesh_data:
+            self._mesh_data[path] = _MeshFileGeometry(path).data
+        return _MeshFileGeometry(path, self._mesh_data[path])
 
     def poses(self, q: FloatArray) -> dict[str, FloatArray]:
         import pinocchio as pin

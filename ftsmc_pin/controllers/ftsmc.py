@@ -24,7 +24,7 @@ oscillates with period two (|s| ≈ 2·10⁻³ rad/s before T_Obs, 6.6·10⁻⁴
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -110,6 +110,15 @@ def switching_gain(
     return gains.alpha6_star.copy()
 
 
+class _Constants(NamedTuple):
+    """Products of sliding gains used by every :meth:`FTSMC.update`."""
+
+    theta1_omega: FloatArray
+    omega_minus_1: FloatArray
+    theta2_nu1: FloatArray
+    one_plus_c1: FloatArray
+
+
 class FTSMC(Controller):
     r"""The proposed controller: FTSMC (Eq. 20–22/30) with the FVECDO (Eq. 8–10).
 
@@ -144,6 +153,7 @@ class FTSMC(Controller):
         if not isinstance(self.sliding_params, SlidingParams):
             raise InvalidParameter("sliding", sliding, "must be a SlidingParams")
         self.gains = self.sliding_params.broadcast(self.nv)
+        self._constants_of: SlidingArrays | None = None
         self.observer = FVECDO(self.nv, self.dt, self.observer_params, acceleration)
         if t_obs is None:
             t_obs = bounds.t_obs(self.observer_params)
@@ -184,6 +194,35 @@ class FTSMC(Controller):
         self.u_a = np.zeros(self.nv)
         self.u_b = np.zeros(self.nv)
 
+    def _constants(self) -> _Constants:
+        """Gain products of the update, recomputed if :attr:`gains` was replaced."""
+        if self._constants_of is not self.gains:
+            g = self.gains
+            self._const = _Constants(
+                theta1_omega=g.theta1 * g.omega,
+                omega_minus_1=g.omega - 1.0,
+                theta2_nu1=g.theta2 / g.nu1,
+                one_plus_c1=1.0 + g.c1,
+            )
+            self._constants_of = g
+        return self._const
+
+    def _reaching(self, s: FloatArray) -> FloatArray:
+        """:func:`reaching_term` at s with α6 = :attr:`alpha6` (same operations)."""
+        g = self.gains
+        params = self.sliding_params
+        sign_s = np.sign(s)
+        s2 = np.square(s)
+        power = np.abs(s + sign_s) ** ((g.p2 + g.lambda2 * s2) / (1.0 + g.mu2 * s2))
+        if params.high_degree_limit is not None:
+            power = np.minimum(power, params.high_degree_limit)
+        if params.reaching_law == "eq22":
+            return g.alpha4 * power * sign_s + g.alpha5 * s + self.alpha6 * sign_s
+        smooth = np.tanh(s / g.nu1)
+        first = smooth if params.smooth_sign else sign_s
+        psi_s = (self._const.one_plus_c1 - 1.0 / (1.0 + g.c2 * np.abs(s) ** g.c3)) * g.c4
+        return psi_s * power * first + g.alpha5 * s + self.alpha6 * smooth
+
     def update(
         self, measurement: Measurement, reference: ReferenceSample, model: ControlModel
     ) -> FloatArray:
@@ -211,11 +250,24 @@ class FTSMC(Controller):
         if self._t0 is None:
             self._t0 = float(measurement.t)
         elapsed = float(measurement.t) - self._t0
+        # The operations of switching_gain, sliding_variable, sliding_rate_terms and
+        # reaching_term in the same order (so the same bits), with gain products, sign(Ξ1),
+        # |Ξ1|, tanh(Ξ1/ν1) and sign(s) evaluated once (issue 7: speed).
         g = self.gains
-        self.alpha6 = switching_gain(elapsed, est.d_hat, self.t_obs, g)
-        s = sliding_variable(xi1, xi2, g)
-        self.u_a = drift + est.d_hat + sliding_rate_terms(xi1, xi2, g)
-        self.u_b = reaching_term(s, self.alpha6, g, self.sliding_params)
+        c = self._constants()
+        d_hat = est.d_hat
+        if elapsed <= self.t_obs:
+            self.alpha6 = g.alpha6_star + np.abs(d_hat) + g.eta
+        else:
+            self.alpha6 = g.alpha6_star.copy()
+        abs_xi1 = np.abs(xi1)
+        th = np.tanh(xi1 / g.nu1)
+        s = xi2 + g.theta1 * (abs_xi1**g.omega * np.sign(xi1)) + g.theta2 * th
+        rate = (
+            c.theta1_omega * abs_xi1**c.omega_minus_1 * xi2 + c.theta2_nu1 * (1.0 - th * th) * xi2
+        )
+        self.u_a = drift + d_hat + rate
+        self.u_b = self._reaching(s)
         h_inv = np.asarray(terms.h_inv, dtype=float).reshape(self.nv, self.nv)
         tau = -(h_inv @ (self.u_a + self.u_b))
 
