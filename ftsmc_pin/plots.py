@@ -213,7 +213,7 @@ def _legend(fig: Figure, axes: Iterable[Axes]) -> None:
             handles,
             labels,
             loc="outside lower center",
-            ncols=min(len(labels), 3),
+            ncols=min(len(labels), 3 if max(len(lab) for lab in labels) < 36 else 2),
             fontsize="small",
             frameon=False,
         )

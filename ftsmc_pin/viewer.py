@@ -11,7 +11,8 @@ Scene layout (one scene per run, whatever the number of controllers):
 * the end-effector paths, actual (actor color) and desired (light grey), are drawn as line
   segments;
 * camera: a side view looking along +y for planar robots (35° oblique when several actors stand
-  side by side, so they do not hide each other), a 3/4 view for spatial robots (UR5, Panda).
+  side by side, so they do not hide each other), a 3/4 view for one spatial robot (UR5, Panda)
+  and a view of the row from its +x side (azimuth 75°) for several.
 
 The pendulum of Example 1 has no URDF: :class:`PendulumBody` draws it as a box cart and a 1 m
 pole (a cylinder and a bob) rotating about the cart's top by the angle x1 from the upright
@@ -492,7 +493,9 @@ class _SceneRecorder:
         The scene travels as gzip-compressed blobs (base64) that the page inflates with the
         browser's ``DecompressionStream`` (Chrome/Edge 80+, Firefox 113+, Safari 16.4+), then
         applies the commands in order. Opening ``animation.html#t=2.5`` pauses the animation at
-        t = 2.5 s (for screenshots); ``window.ftsmcReady`` is true once the scene is loaded.
+        t = 2.5 s (for screenshots). Once loaded, ``window.ftsmcReady`` is true and
+        ``<body data-ftsmc>`` is "ready", or "error" with the error shown on the page (a command
+        that throws does not stop the others).
         """
         main_js = (Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js").read_text()
         blobs, commands = self.packed_page_data()
@@ -523,25 +526,31 @@ class _SceneRecorder:
             "    return new Uint8Array(b); });\n"
             "}\n"
             "function ftsmcLoad(blobs) {\n"
-            "  ftsmcCommands.forEach(function (refs) {\n"
+            "  var failed = [];\n"
+            "  ftsmcCommands.forEach(function (refs, k) {\n"
             "    var n = 0, at = 0;\n"
             "    refs.forEach(function (r) { n += r[2]; });\n"
             "    var a = new Uint8Array(n);\n"
             "    refs.forEach(function (r) {\n"
             "      a.set(blobs[r[0]].subarray(r[1], r[1] + r[2]), at); at += r[2]; });\n"
-            "    viewer.handle_command_bytearray(a);\n"
+            "    try { viewer.handle_command_bytearray(a); }\n"
+            '    catch (e) { failed.push("command " + k + ": " + e); }\n'
             "  });\n"
+            "  if (failed.length > 0) {\n"
+            '    ftsmcFail(failed.length + " scene command(s) failed, e.g. " + failed[0]);\n'
+            "  }\n"
             "  var ftsmcSeek = /[#?&]t=([0-9.eE+-]+)/.exec(location.hash || location.search);\n"
             "  if (ftsmcSeek && viewer.animator.actions.length > 0) {\n"
             "    viewer.animator.pause();\n"
             "    viewer.animator.seek(parseFloat(ftsmcSeek[1]));\n"
             "  }\n"
             "  window.ftsmcReady = true;\n"
+            '  if (!document.body.dataset.ftsmc) document.body.dataset.ftsmc = "ready";\n'
             "}\n"
             "function ftsmcFail(message) {\n"
             '  var div = document.createElement("div");\n'
             '  div.id = "ftsmc-error"; div.textContent = message;\n'
-            "  document.body.appendChild(div);\n"
+            '  document.body.appendChild(div); document.body.dataset.ftsmc = "error";\n'
             "}\n"
             'if (typeof DecompressionStream === "undefined") {\n'
             '  ftsmcFail("This animation needs a browser with DecompressionStream "\n'
@@ -941,7 +950,10 @@ class Scene:
             azimuth = 0.0 if n == 1 else 35.0
             self.camera = CameraPreset.framing(center, radius, azimuth, 10.0)
         else:
-            self.camera = CameraPreset.framing(center, radius, 50.0, 25.0)
+            # several actors stand along +y: look at the row from its +x side, so none hides
+            # another, instead of the 3/4 view of a single robot
+            azimuth = 50.0 if n == 1 else 75.0
+            self.camera = CameraPreset.framing(center, radius, azimuth, 25.0)
         self._build()
 
     def _actor(self, k: int) -> meshcat.Visualizer:

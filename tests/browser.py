@@ -63,3 +63,35 @@ def screenshot(
             + proc.stderr.decode(errors="replace")[-2000:]
         )
     return out
+
+
+def dump_dom(url: str, budget_ms: int = 3000, timeout: float = 60.0) -> str:
+    """Load ``url`` in headless Chromium and return the DOM (HTML text) after ``budget_ms``."""
+    binary = chromium_path()
+    if binary is None:
+        raise FileNotFoundError("no chromium binary: apt-get install -y chromium")
+    with tempfile.TemporaryDirectory(prefix="ftsmc-chromium-") as profile:
+        args = [
+            binary,
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--enable-unsafe-swiftshader",
+            "--use-angle=swiftshader",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            "--no-first-run",
+            f"--user-data-dir={profile}",
+            "--window-size=400,300",
+            f"--virtual-time-budget={budget_ms}",
+            "--dump-dom",
+            url,
+        ]
+        proc = subprocess.run(args, capture_output=True, timeout=timeout, check=False)
+    if proc.returncode != 0:
+        raise RuntimeError(
+            f"chromium --dump-dom failed (exit {proc.returncode}):\n"
+            + proc.stderr.decode(errors="replace")[-2000:]
+        )
+    return proc.stdout.decode(errors="replace")
