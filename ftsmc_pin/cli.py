@@ -82,7 +82,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if args.robot is not None:
         from .scenario import robot_scenario
 
-        sc = robot_scenario(args.robot, lock=args.lock)
+        sc = robot_scenario(args.robot, lock=args.lock, package_dirs=args.package_dir)
     else:
         sc = load_scenario(args.scenario)
     prep = prepare(sc, controllers=args.controller or None, duration=args.duration)
@@ -248,6 +248,13 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         metavar="JOINT",
         help="joint to lock at its neutral position (repeatable; with --robot)",
+    )
+    run.add_argument(
+        "--package-dir",
+        action="append",
+        default=None,
+        metavar="DIR",
+        help="folder holding a package:// package of the URDF (repeatable; with --robot)",
     )
     run.add_argument(
         "--controller",

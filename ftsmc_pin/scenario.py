@@ -542,22 +542,28 @@ def run_prepared(
     )
 
 
-def robot_scenario(source: str, lock: list[str] | None = None, duration: float = 10.0) -> Scenario:
+def robot_scenario(
+    source: str,
+    lock: list[str] | None = None,
+    duration: float = 10.0,
+    package_dirs: list[str] | None = None,
+) -> Scenario:
     """The default tracking scenario for any fixed-base robot (``ftsmc-pin run --robot``).
 
-    Controlled joints: all actuated joints except ``lock`` (Panda's fingers are locked by
-    default). Reference: per-joint sums of sinusoids around the middle of the joint range that
-    stay inside the limits. Plant: a 1 kg payload on the end effector, joint viscous friction
-    0.5 N·m·s/rad and Coulomb friction 0.2 N·m. Start 0.1 rad off the reference. Torques are
-    limited to the URDF's effort limits when it has them. Controllers: the FTSMC with
-    Example 2's gains (in acceleration units, so they carry over to any arm once multiplied by
-    M0) and a computed-torque PD for reference.
+    ``package_dirs`` name folders holding the URDF's ``package://`` packages (default: the
+    URDF's folder and its parents). Controlled joints: all actuated joints except ``lock``
+    (Panda's fingers are locked by default). Reference: per-joint sums of sinusoids around
+    the middle of the joint range that stay inside the limits. Plant: a 1 kg payload on the
+    end effector, joint viscous friction 0.5 N·m·s/rad and Coulomb friction 0.2 N·m. Start
+    0.1 rad off the reference. Torques are limited to the URDF's effort limits when it has
+    them. Controllers: the FTSMC with Example 2's gains (in acceleration units, so they carry
+    over to any arm once multiplied by M0) and a computed-torque PD for reference.
     """
     from .robot import load_robot
 
     if lock is None and str(source).lower() == "panda":
         lock = ["panda_finger_joint1", "panda_finger_joint2"]
-    robot = load_robot(source, lock=lock)
+    robot = load_robot(source, lock=lock, package_dirs=package_dirs)
     effort = robot.effort_limit
     has_effort = effort is not None and bool(np.all(np.isfinite(effort)) and np.all(effort > 0))
     stem = Path(str(source)).stem if str(source).endswith(".urdf") else str(source)
@@ -571,6 +577,7 @@ def robot_scenario(source: str, lock: list[str] | None = None, duration: float =
             "kind": "robot",
             "source": str(source),
             "lock": list(lock or []),
+            **({"package_dirs": [str(p) for p in package_dirs]} if package_dirs else {}),
             "perturbation": {
                 "payload_mass": 1.0,
                 "viscous_friction": 0.5,

@@ -1248,20 +1248,52 @@ def watch_live(
     open_browser: bool = False,
     wait_for_browser: bool = True,
     hold: bool = True,
-) -> None:
-    """CLI entry: start (or connect to) a viewer, print its URL, play the runs live.
+    kind: str = "robot",
+    viewer: MeshcatViewer | None = None,
+) -> Scene:
+    """CLI entry of ``run --meshcat``: start (or connect to) a viewer, print its URL, play.
 
-    With ``wait_for_browser`` the playback starts once a page is connected; with ``hold`` the
-    server stays up after playback until Ctrl-C. The server we started is stopped on return.
+    Args:
+        results: one result per controller (saved beforehand: nothing here writes files).
+        robot: the robot they ran on; ignored for ``kind="pendulum"`` (Example 1).
+        speed: playback rate (1 = real time) [-].
+        zmq_url: a running meshcat server to use instead of starting one on loopback.
+        open_browser: open the page in the default browser.
+        wait_for_browser: start playing once a page is connected (prints that it waits; a
+            browser that connects later would miss the start).
+        hold: after playback keep the server up until Ctrl-C.
+        kind: "robot" or "pendulum".
+        viewer: an open viewer to play in (left open); by default one is started for the
+            call and stopped on return (tests pass their own to inspect the scene).
+
+    Returns the scene (showing the last frame).
     """
-    with MeshcatViewer(zmq_url=zmq_url, open_browser=open_browser) as viewer:
-        print(f"meshcat viewer: {viewer.url}", flush=True)
+    if kind not in ("robot", "pendulum"):
+        raise ViewerError(f"kind = {kind!r}: use 'robot' or 'pendulum'")
+    if kind == "robot" and robot is None:
+        raise ViewerError("watch_live(kind='robot') needs the robot the runs were made on")
+    if not (speed > 0 and math.isfinite(speed)):
+        raise ViewerError(f"speed = {speed!r} must be > 0 (1 = real time)")
+    body_robot = None if kind == "pendulum" else robot
+    own = viewer is None
+    view = MeshcatViewer(zmq_url=zmq_url, open_browser=open_browser) if own else viewer
+    try:
+        print(f"meshcat viewer: {view.url}", flush=True)
         if wait_for_browser:
-            print("waiting for a browser to open that page (Ctrl-C to stop)...", flush=True)
-            viewer.wait_for_browser()
-        play(viewer, results, robot, speed=speed)
+            print(
+                "waiting for a browser to open that page (Ctrl-C to stop)...",
+                flush=True,
+            )
+            view.wait_for_browser()
+        duration = max(float(r.t[-1] - r.t[0]) for r in results) if results else 0.0
+        print(f"playing {duration:g} s at {speed:g}x real time", flush=True)
+        scene = play(view, results, body_robot, speed=speed)
         if hold:
             _hold()
+    finally:
+        if own:
+            view.close()
+    return scene
 
 
 def view_robot(

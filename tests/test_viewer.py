@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import base64
+import gzip
+import json
 import re
 import socket
 import sys
@@ -46,10 +48,27 @@ def arm():
 
 
 def decode_commands(html: str) -> list[dict]:
-    """The meshcat commands (msgpack, base64) embedded in an exported page."""
+    """The meshcat commands embedded in a page: meshcat's own export, or ours."""
     blobs = re.findall(r'base64,([A-Za-z0-9+/=]{16,})"', html)  # meshcat's own export
-    blobs += re.findall(r'^"([A-Za-z0-9+/=]{16,})",?$', html, re.M)  # ours
-    return [umsgpack.unpackb(base64.b64decode(b)) for b in blobs]
+    commands = [umsgpack.unpackb(base64.b64decode(b)) for b in blobs]
+    return commands + [umsgpack.unpackb(c) for c in packed_page_commands(html)]
+
+
+def page_blobs(html: str) -> list[bytes]:
+    """The inflated blobs of one of our pages (blob 0: small pieces; then long payloads)."""
+    found = re.search(r"^var ftsmcBlobs = \[\n(.*?)\n\];$", html, re.M | re.S)
+    if found is None:
+        return []
+    return [gzip.decompress(base64.b64decode(line.strip('",'))) for line in found[1].split("\n")]
+
+
+def packed_page_commands(html: str) -> list[bytes]:
+    """Our page's commands, reassembled from their (blob, offset, length) slices."""
+    found = re.search(r"^var ftsmcCommands = (.*);$", html, re.M)
+    if found is None:
+        return []
+    blobs = page_blobs(html)
+    return [b"".join(blobs[b][o : o + n] for b, o, n in refs) for refs in json.loads(found[1])]
 
 
 def listening_addresses(port: int) -> set[str]:
@@ -216,3 +235,177 @@ def test_exported_pendulum_html_draws_the_pole_falling(tmp_path):
     shot2 = screenshot(f"file://{page}#t=2", tmp_path / "p2.png")
     # a 1 m pole and bob swinging by 2 rad sweep well over 0.3 % of the image
     assert changed_pixels(shot0, shot2).sum() > 0.003 * 800 * 600
+
+
+# --------------------------------------------------------------------------------------------
+# Mesh robots (UR5, Panda): each mesh file once in the page, ghosts in one translucent color
+
+
+@pytest.fixture(scope="module", params=["ur5", "panda"])
+def mesh_robot(request):
+    return load_robot(request.param)
+
+
+def mesh_files(robot) -> dict[str, bytes]:
+    """Distinct visual mesh files of a robot: path -> bytes."""
+    return {o.meshPath: Path(o.meshPath).read_bytes() for o in robot.visual_model.geometryObjects}
+
+
+def test_mesh_robot_page_embeds_each_mesh_file_once_and_is_small(mesh_robot, tmp_path):
+    """4 s, 2 controllers (4 robots with ghosts): every .dae once, page < 12 MB."""
+    results = [
+        fake_result("FTSMC", 4.0, nv=mesh_robot.nv),
+        fake_result("PD", 4.0, nv=mesh_robot.nv),
+    ]
+    path = viewer.export_animation(results, mesh_robot, tmp_path / "animation.html")
+    html = path.read_text()
+    # measured 3.8 MB (UR5) and 6.1 MB (Panda); 37 MB for the UR5 with every mesh 4 times
+    assert path.stat().st_size < 12e6
+    blobs = page_blobs(html)
+    files = set(mesh_files(mesh_robot).values())
+    # Panda's two fingers share finger.dae: each distinct file is one blob (the other long
+    # payloads are the label images)
+    assert sorted(b for b in blobs[1:] if b in files) == sorted(files)
+    assert len(set(blobs)) == len(blobs)
+    assert not any(f in blobs[0] for f in files)
+    commands = decode_commands(html)
+    assert not [c for c in commands if c["type"] == "set_property" and c["property"] == "color"]
+    objects = {c["path"]: c for c in commands if c["type"] == "set_object"}
+    for actor in ("FTSMC", "PD"):
+        for obj in mesh_robot.visual_model.geometryObjects:
+            joint = mesh_robot.model.names[obj.parentJoint]
+            for part in ("robot", "ghost"):
+                assert f"/meshcat/ftsmc/{actor}/{part}/joints/{joint}/{obj.name}" in objects
+
+
+def test_mesh_ghost_is_the_file_geometry_in_one_translucent_actor_color(tmp_path):
+    """The UR5 ghost's forearm: the .dae as a geometry with a Phong material, opacity 0.3."""
+    ur5 = load_robot("ur5")
+    page = viewer.record_html([fake_result("FTSMC", 1.0, nv=6)], ur5, tmp_path / "a.html")
+    commands = decode_commands(page.read_text())
+    (obj,) = [o for o in ur5.visual_model.geometryObjects if o.name.startswith("forearm")]
+    path = f"/meshcat/ftsmc/FTSMC/ghost/joints/{ur5.model.names[obj.parentJoint]}/{obj.name}"
+    (ghost,) = [c["object"] for c in commands if c["type"] == "set_object" and c["path"] == path]
+    (geometry,) = ghost["geometries"]
+    assert geometry["type"] == "_meshfile_geometry" and geometry["format"] == "dae"
+    assert geometry["data"] == Path(obj.meshPath).read_text()
+    (material,) = ghost["materials"]
+    assert ghost["object"]["material"] == material["uuid"]
+    assert material["opacity"] == pytest.approx(viewer.GHOST_OPACITY) and material["transparent"]
+    rgb = viewer.actor_color(0)
+    assert material["color"] == viewer._rgba_int(rgb)
+    robot_path = path.replace("/ghost/", "/robot/")
+    (robot,) = [
+        c["object"] for c in commands if c["type"] == "set_object" and c["path"] == robot_path
+    ]
+    assert robot["object"]["type"] == "_meshfile_object"  # the robot keeps the file's materials
+
+
+@needs_chromium
+def test_ur5_page_loads_every_command_in_chromium(tmp_path):
+    """The UR5 page (multi-material .dae meshes) reports ready, with no failed command."""
+    from browser import dump_dom
+
+    ur5 = load_robot("ur5")
+    page = viewer.record_html([fake_result("FTSMC", 1.0, nv=6)], ur5, tmp_path / "a.html")
+    # 50 ms of page time: rendering 1M-triangle meshes in software WebGL is slow (~5 s a frame)
+    dom = dump_dom(f"file://{page}", budget_ms=50, timeout=120)
+    assert re.search(r'<body data-ftsmc="ready">', dom), dom[-500:]
+    assert '<div id="ftsmc-error"' not in dom
+
+
+@needs_chromium
+def test_stl_mesh_robot_and_ghost_are_drawn(tmp_path):
+    """mixed_arm (package:// STL + cylinder): robot and ghost pixels over the empty page."""
+    from browser import dump_dom
+
+    robot = load_robot(
+        str(Path(__file__).parent / "data" / "mixed_arm" / "urdf" / "mixed_arm.urdf")
+    )
+    result = fake_result("FTSMC", 2.0, nv=robot.nv)
+    result.q_des[:] = result.q_des + 0.5  # the ghost apart from the robot
+    page = viewer.record_html([result], robot, tmp_path / "animation.html")
+    assert 'data-ftsmc="ready"' in dump_dom(f"file://{page}#t=1", budget_ms=500)
+    empty = hidden_robot_copy(page, tmp_path / "empty.html")
+    shot = screenshot(f"file://{page}#t=1", tmp_path / "t1.png")
+    shot_empty = screenshot(f"file://{empty}#t=1", tmp_path / "empty.png")
+    # a 0.1 m tetrahedron, a 0.5 m rod and their ghosts: ~1 % of 800×600; 0.2 % is a floor
+    assert changed_pixels(shot, shot_empty).sum() > 0.002 * 800 * 600
+
+
+# --------------------------------------------------------------------------------------------
+# Live: watch_live (ftsmc-pin run --meshcat) and view_robot (ftsmc-pin view)
+
+
+def server_scene(view: viewer.MeshcatViewer) -> tuple[set[str], dict[str, np.ndarray]]:
+    """Paths with an object, and the last transform of each path, on the server now."""
+    commands = decode_commands(view.static_html())
+    objects = {c["path"] for c in commands if c["type"] == "set_object"}
+    transforms = {
+        c["path"]: np.array(c["matrix"]).reshape(4, 4).T
+        for c in commands
+        if c["type"] == "set_transform"
+    }
+    return objects, transforms
+
+
+def test_watch_live_prints_url_plays_and_leaves_last_frame(arm, capsys):
+    """Without waiting or holding: URL printed, both actors on the server, last poses sent."""
+    results = [fake_result("FTSMC", 0.5), fake_result("SMC", 0.5)]
+    with viewer.MeshcatViewer() as view:
+        viewer.watch_live(results, arm, speed=10.0, wait_for_browser=False, hold=False, viewer=view)
+        objects, transforms = server_scene(view)
+    out = capsys.readouterr().out
+    assert f"meshcat viewer: {view.url}" in out and "playing 0.5 s at 10x" in out
+    for name, result in zip(("FTSMC", "SMC"), results, strict=True):
+        for part in ("robot", "ghost"):
+            assert f"/meshcat/ftsmc/{name}/{part}/joints/joint1/link1_0" in objects
+        sent = transforms[f"/meshcat/ftsmc/{name}/robot/joints/joint2"]
+        # 1e-9: float64 through msgpack, only the sin/cos rounding differs
+        np.testing.assert_allclose(sent, joint_pose(arm, result.q[-1], "joint2"), atol=1e-9)
+
+
+def test_watch_live_starts_and_stops_its_own_server_for_the_pendulum(capsys):
+    """kind='pendulum' with no robot: it starts a loopback server, plays, and stops it."""
+    t = np.arange(0.0, 0.3, 0.01)
+    angle = (0.1 * np.exp(t))[:, None]
+    zero = np.zeros_like(angle)
+    result = Result(
+        t=t, q=angle, v=zero, q_des=zero, v_des=zero, a_des=zero, tau=zero, tau_cmd=zero,
+        tau_d=zero, a=zero, s=zero, d_hat=zero, d_true=zero, obs_error=zero, controller="SMC",
+    )  # fmt: skip
+    viewer.watch_live(
+        [result], None, speed=5.0, wait_for_browser=False, hold=False, kind="pendulum"
+    )
+    url = re.search(r"meshcat viewer: http://127\.0\.0\.1:(\d+)/", capsys.readouterr().out)
+    assert url is not None
+    with socket.socket() as sock:  # the web port is free again: the server was stopped
+        sock.bind(("127.0.0.1", int(url[1])))
+
+
+def test_watch_live_refuses_a_robot_run_without_its_robot():
+    """kind='robot' with robot=None is a ViewerError before any server starts."""
+    with pytest.raises(ViewerError, match="needs the robot"):
+        viewer.watch_live([fake_result("x", 0.1)], None, wait_for_browser=False, hold=False)
+
+
+@pytest.mark.parametrize(
+    "source", ["two_link_arm", str(Path(__file__).parent / "data/mixed_arm/urdf/mixed_arm.urdf")]
+)
+def test_view_robot_no_block_shows_every_geometry_at_neutral(source, capsys):
+    """view_robot(block=False) (ftsmc-pin view --no-block): every visual node, neutral pose."""
+    robot = load_robot(source)
+    view = viewer.view_robot(source, block=False)
+    try:
+        assert f"meshcat viewer: {view.url}" in capsys.readouterr().out
+        objects, transforms = server_scene(view)
+    finally:
+        view.close()
+    label = viewer._safe_label(robot.name, set())
+    for obj in robot.visual_model.geometryObjects:
+        joint = robot.model.names[obj.parentJoint]
+        assert f"/meshcat/ftsmc/{label}/robot/joints/{joint}/{obj.name}" in objects
+    last = robot.model.names[robot.model.njoints - 1]
+    sent = transforms[f"/meshcat/ftsmc/{label}/robot/joints/{last}"]
+    # 1e-9: float64 through msgpack
+    np.testing.assert_allclose(sent, joint_pose(robot, robot.neutral(), last), atol=1e-9)

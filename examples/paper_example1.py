@@ -1,0 +1,81 @@
+"""The paper's Example 1 (§4.1, Eq. 42-47, Figures 2-8) through the Python API.
+
+The single inverted pendulum of Eq. 42 tracks y_des = sin(πt/2) under D_a = sin(10 x1) +
+cos(x2), from IV1 = (1 rad, 0.5 rad/s), with four controllers: the FTSMC with the FVECDO,
+Li & Cai (Eq. 43-45), Yang & Yang (Eq. 46-47) and a variable-exponent stand-in (the paper
+does not give Moulay et al.'s law, PAPER-NOTES item 5). Then the FTSMC alone from the three
+initial values IV1-IV3 (Figures 7-8); IV2 and IV3 cross |x1| = π/2 where h(x) = 0, so
+Assumption 1 fails there (PAPER-NOTES item 2). Writes into --out: one .npz per run,
+metrics.json, the figures (PNG) and animation.html (the pendulum as a cart and a pole).
+
+    python examples/paper_example1.py                 # 10 s, as in the paper
+    python examples/paper_example1.py --duration 3 --out runs/ex1
+    python examples/paper_example1.py --meshcat       # also watch the four runs live
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from ftsmc_pin.cli import format_metrics_table
+from ftsmc_pin.metrics import compute_metrics
+from ftsmc_pin.plots import plot_all
+from ftsmc_pin.scenario import load_scenario, prepare, run_prepared
+from ftsmc_pin.viewer import export_animation, watch_live
+
+
+def main(argv: Sequence[str] | None = None) -> list[Path]:
+    """Run Example 1 and the IV1-IV3 cases; returns the files written."""
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--duration", type=float, help="simulated time [s] (default: 10)")
+    parser.add_argument("--out", type=Path, default=Path("runs/paper_example1"))
+    parser.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
+    parser.add_argument("--meshcat", action="store_true", help="play the runs live in meshcat")
+    parser.add_argument("--speed", type=float, default=1.0, help="live playback rate")
+    args = parser.parse_args(argv)
+
+    scenario = load_scenario("paper_example1")
+    prepared = prepare(scenario, duration=args.duration)
+    scenario = prepared.scenario
+    args.out.mkdir(parents=True, exist_ok=True)
+
+    def record(result, name: str) -> None:
+        written.append(result.save(args.out / f"{name}.npz"))
+        metrics[name] = compute_metrics(
+            result, band=scenario.band, observer_band=scenario.observer_band
+        ).as_dict()
+
+    written: list[Path] = []
+    metrics: dict[str, dict] = {}
+    results = []
+    for name in prepared.controllers:  # ftsmc, li_cai, yang_yang, ve_standin
+        results.append(run_prepared(prepared, name))
+        record(results[-1], name)
+    # Figures 7-8: the FTSMC from IV1, IV2, IV3 [rad], [rad/s]
+    ftsmc = next(iter(prepared.controllers))
+    cases = {}
+    for label, q0, v0 in scenario.initial_conditions:
+        result = run_prepared(prepared, ftsmc, q0=np.array(q0), v0=np.array(v0))
+        record(result, f"{ftsmc}@{label}")
+        cases[f"{label}: x(0) = ({q0[0]:g} rad, {v0[0]:g} rad/s)"] = result
+    print(format_metrics_table(metrics))
+    (args.out / "metrics.json").write_text(json.dumps(metrics, indent=2))
+    written.append(args.out / "metrics.json")
+    if not args.no_plots:
+        written += plot_all(
+            results, args.out, kind="pendulum", band=scenario.band, initial_conditions=cases
+        )
+    written.append(export_animation(results, None, args.out / "animation.html", kind="pendulum"))
+    print(f"wrote {len(written)} files into {args.out}")
+    if args.meshcat:
+        watch_live(results, None, speed=args.speed, kind="pendulum")
+    return written
+
+
+if __name__ == "__main__":
+    main()
