@@ -16,17 +16,12 @@ metrics.json, the figures (PNG) and animation.html (the pendulum as a cart and a
 from __future__ import annotations
 
 import argparse
-import json
 from collections.abc import Sequence
 from pathlib import Path
 
-import numpy as np
-
-from ftsmc_pin.cli import format_metrics_table
-from ftsmc_pin.metrics import compute_metrics
-from ftsmc_pin.plots import plot_all
-from ftsmc_pin.scenario import load_scenario, prepare, run_prepared
-from ftsmc_pin.viewer import export_animation, watch_live
+from ftsmc_pin.runner import format_metrics_table, run_and_write
+from ftsmc_pin.scenario import load_scenario, prepare
+from ftsmc_pin.viewer import watch_live
 
 
 def main(argv: Sequence[str] | None = None) -> list[Path]:
@@ -39,42 +34,15 @@ def main(argv: Sequence[str] | None = None) -> list[Path]:
     parser.add_argument("--speed", type=float, default=1.0, help="live playback rate")
     args = parser.parse_args(argv)
 
-    scenario = load_scenario("paper_example1")
-    prepared = prepare(scenario, duration=args.duration)
-    scenario = prepared.scenario
-    args.out.mkdir(parents=True, exist_ok=True)
-
-    def record(result, name: str) -> None:
-        written.append(result.save(args.out / f"{name}.npz"))
-        metrics[name] = compute_metrics(
-            result, band=scenario.band, observer_band=scenario.observer_band
-        ).as_dict()
-
-    written: list[Path] = []
-    metrics: dict[str, dict] = {}
-    results = []
-    for name in prepared.controllers:  # ftsmc, li_cai, yang_yang, ve_standin
-        results.append(run_prepared(prepared, name))
-        record(results[-1], name)
-    # Figures 7-8: the FTSMC from IV1, IV2, IV3 [rad], [rad/s]
-    ftsmc = next(iter(prepared.controllers))
-    cases = {}
-    for label, q0, v0 in scenario.initial_conditions:
-        result = run_prepared(prepared, ftsmc, q0=np.array(q0), v0=np.array(v0))
-        record(result, f"{ftsmc}@{label}")
-        cases[f"{label}: x(0) = ({q0[0]:g} rad, {v0[0]:g} rad/s)"] = result
-    print(format_metrics_table(metrics))
-    (args.out / "metrics.json").write_text(json.dumps(metrics, indent=2))
-    written.append(args.out / "metrics.json")
-    if not args.no_plots:
-        written += plot_all(
-            results, args.out, kind="pendulum", band=scenario.band, initial_conditions=cases
-        )
-    written.append(export_animation(results, None, args.out / "animation.html", kind="pendulum"))
-    print(f"wrote {len(written)} files into {args.out}")
+    # ftsmc, li_cai, yang_yang, ve_standin from IV1; then the FTSMC from IV1, IV2, IV3
+    # ([[initial_conditions]] of examples/scenarios/paper_example1.toml, Figures 7-8)
+    prepared = prepare(load_scenario("paper_example1"), duration=args.duration)
+    run = run_and_write(prepared, args.out, plots=not args.no_plots)
+    print(format_metrics_table(run.metrics))
+    print(f"wrote {len(run.files)} files into {args.out}")
     if args.meshcat:
-        watch_live(results, None, speed=args.speed, kind="pendulum")
-    return written
+        watch_live(list(run.results.values()), None, speed=args.speed, kind="pendulum")
+    return run.files
 
 
 if __name__ == "__main__":

@@ -14,15 +14,12 @@ the figures (PNG) and animation.html (open it in a browser; no server needed).
 from __future__ import annotations
 
 import argparse
-import json
 from collections.abc import Sequence
 from pathlib import Path
 
-from ftsmc_pin.cli import format_metrics_table
-from ftsmc_pin.metrics import compute_metrics
-from ftsmc_pin.plots import plot_all
-from ftsmc_pin.scenario import load_scenario, prepare, run_prepared
-from ftsmc_pin.viewer import export_animation, watch_live
+from ftsmc_pin.runner import format_metrics_table, run_and_write
+from ftsmc_pin.scenario import load_scenario, prepare
+from ftsmc_pin.viewer import watch_live
 
 
 def main(argv: Sequence[str] | None = None) -> list[Path]:
@@ -35,32 +32,15 @@ def main(argv: Sequence[str] | None = None) -> list[Path]:
     parser.add_argument("--speed", type=float, default=1.0, help="live playback rate")
     args = parser.parse_args(argv)
 
-    scenario = load_scenario("paper_example2")
+    scenario = load_scenario("paper_example2")  # examples/scenarios/paper_example2.toml
     prepared = prepare(scenario, duration=args.duration)  # builds and validates everything
-    scenario = prepared.scenario
-    args.out.mkdir(parents=True, exist_ok=True)
-    results, metrics, written = [], {}, []
-    for name in prepared.controllers:  # "ftsmc", "boukattaya"
-        result = run_prepared(prepared, name)
-        written.append(result.save(args.out / f"{name}.npz"))
-        results.append(result)
-        metrics[name] = compute_metrics(
-            result, band=scenario.band, observer_band=scenario.observer_band
-        ).as_dict()
-    print(format_metrics_table(metrics))
-    (args.out / "metrics.json").write_text(json.dumps(metrics, indent=2))
-    written.append(args.out / "metrics.json")
-    if not args.no_plots:
-        markers = (
-            {"T_Obs (Eq. 13)": results[0].meta["t_obs"]} if results[0].meta.get("t_obs") else {}
-        )
-        written += plot_all(results, args.out, kind="arm", markers=markers, band=scenario.band)
-    robot = prepared.system.robot
-    written.append(export_animation(results, robot, args.out / "animation.html"))
-    print(f"wrote {len(written)} files into {args.out}")
+    # one .npz per controller ("ftsmc", "boukattaya"), metrics.json, figures, animation.html
+    run = run_and_write(prepared, args.out, plots=not args.no_plots)
+    print(format_metrics_table(run.metrics))
+    print(f"wrote {len(run.files)} files into {args.out}")
     if args.meshcat:
-        watch_live(results, robot, speed=args.speed)
-    return written
+        watch_live(list(run.results.values()), prepared.system.robot, speed=args.speed)
+    return run.files
 
 
 if __name__ == "__main__":

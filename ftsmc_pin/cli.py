@@ -10,74 +10,12 @@ from collections.abc import Sequence
 from datetime import datetime
 from pathlib import Path
 
-import numpy as np
-
 from .errors import FtsmcError
 
 
-class _ProgressBar:
-    """A minimal progress bar on stderr (no dependency)."""
-
-    def __init__(self, label: str, width: int = 30, stream=None) -> None:
-        self.label = label
-        self.width = width
-        self.stream = stream if stream is not None else sys.stderr
-        self._last = -1.0
-        self._tty = bool(getattr(self.stream, "isatty", lambda: False)())
-
-    def __call__(self, k: int, n: int) -> None:
-        frac = 1.0 if n <= 0 else min(max(k / n, 0.0), 1.0)
-        step = 0.01 if self._tty else 0.25  # a log file gets a few lines, a terminal a bar
-        if frac - self._last < step and frac < 1.0:
-            return
-        self._last = frac
-        filled = int(round(frac * self.width))
-        bar = "#" * filled + "-" * (self.width - filled)
-        lead = "\r" if self._tty else ""
-        self.stream.write(f"{lead}  {self.label:<18} [{bar}] {100 * frac:5.1f}%")
-        if frac >= 1.0 or not self._tty:
-            self.stream.write("\n")
-        self.stream.flush()
-
-
-def _fmt(x: object, spec: str = ".3g") -> str:
-    if x is None:
-        return "—"
-    if isinstance(x, float):
-        return format(x, spec)
-    return str(x)
-
-
-def format_metrics_table(metrics: dict[str, dict]) -> str:
-    """A plain-text table of the main metrics, one row per controller."""
-    cols = [
-        ("controller", None),
-        ("status", "status"),
-        ("settle [s]", "settling_time_s"),
-        ("RMS err [rad]", "rms_error_rad"),
-        ("max err [rad]", "max_error_rad"),
-        ("max|τ| [N·m]", "max_torque_nm"),
-        ("RMS τ [N·m]", "rms_torque_nm"),
-        ("TV τ [N·m/s]", "chattering"),
-        ("obs conv [s]", "observer_convergence_time_s"),
-        ("wall [s]", "wall_time_s"),
-    ]
-    if any(m.get("assumption1_violations") is not None for m in metrics.values()):
-        cols.insert(-1, ("|h|<b samples", "assumption1_violations"))
-    if any(m.get("saturated_fraction") for m in metrics.values()):
-        cols.insert(-1, ("saturated", "saturated_fraction"))
-    rows = [[c for c, _ in cols]]
-    for name, m in metrics.items():
-        rows.append([name] + [_fmt(m.get(key)) for _, key in cols[1:]])
-    widths = [max(len(r[i]) for r in rows) for i in range(len(cols))]
-    lines = ["  ".join(cell.ljust(w) for cell, w in zip(r, widths, strict=True)) for r in rows]
-    lines.insert(1, "  ".join("-" * w for w in widths))
-    return "\n".join(lines)
-
-
 def _cmd_run(args: argparse.Namespace) -> int:
-    from .metrics import compute_metrics
-    from .scenario import load_scenario, prepare, run_prepared
+    from .runner import format_metrics_table, run_and_write
+    from .scenario import load_scenario, prepare
 
     if args.robot is not None:
         from .scenario import robot_scenario
@@ -89,106 +27,27 @@ def _cmd_run(args: argparse.Namespace) -> int:
     sc = prep.scenario
     stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
     out = Path(args.out) if args.out else Path("runs") / f"{sc.name}-{stamp}"
-    out.mkdir(parents=True, exist_ok=True)
     print(
         f"ftsmc-pin: scenario {sc.name!r}, {sc.options.duration:g} s at dt = "
         f"{sc.options.dt * 1e3:g} ms, controllers: {', '.join(prep.controllers)}"
     )
     print(f"  output: {out}")
-    results = {}
-    metrics: dict[str, dict] = {}
-    interrupted = False
-    for name in prep.controllers:
-        res = run_prepared(prep, name, progress=_ProgressBar(name))
-        res.save(out / f"{name}.npz")
-        results[name] = res
-        metrics[name] = compute_metrics(res, band=sc.band, observer_band=sc.observer_band).as_dict()
-        if res.status != "completed":
-            print(f"  {name}: {res.status}: {res.message} (partial result saved)", file=sys.stderr)
-        if res.status == "interrupted":
-            interrupted = True
-            break
-    cases = _run_initial_conditions(prep, out, metrics) if not interrupted else {}
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
+    run = run_and_write(prep, out, plots=not args.no_plots, html=not args.no_html)
     print()
-    print(format_metrics_table(metrics))
+    print(format_metrics_table(run.metrics))
     print()
-    written = [out / "metrics.json", *(out / f"{n}.npz" for n in results)]
-    if not args.no_plots:
-        from .plots import plot_all
-
-        markers = _markers(results)
-        kind = "pendulum" if prep.system.kind == "pendulum" else "arm"
-        written += plot_all(
-            list(results.values()),
-            out,
-            kind=kind,
-            markers=markers,
-            band=sc.band,
-            initial_conditions=cases or None,
-        )
-    if not args.no_html:
-        from .viewer import export_animation
-
-        try:
-            written.append(
-                export_animation(
-                    list(results.values()),
-                    prep.system.robot,
-                    out / "animation.html",
-                    kind=prep.system.kind,
-                )
-            )
-        except FtsmcError as exc:
-            print(f"ftsmc-pin: animation not written: {exc}", file=sys.stderr)
-    print(f"wrote {len(written)} files into {out}")
-    if args.meshcat and not interrupted:
+    print(f"wrote {len(run.files)} files into {out}")
+    if args.meshcat and not run.interrupted:
         from .viewer import watch_live
 
         watch_live(
-            list(results.values()),
+            list(run.results.values()),
             prep.system.robot,
             speed=args.speed,
             zmq_url=args.zmq_url,
             kind=prep.system.kind,
         )
-    return 130 if interrupted else 0
-
-
-def _run_initial_conditions(prep, out: Path, metrics: dict[str, dict]) -> dict:
-    """Run the first controller from each extra initial condition of the scenario (the
-    paper's IV1-IV3, Figures 7-8); their metrics go into ``metrics`` as ``name@label``."""
-    from .metrics import compute_metrics
-    from .scenario import run_prepared
-
-    sc = prep.scenario
-    if not sc.initial_conditions:
-        return {}
-    name = next(iter(prep.controllers))
-    cases = {}
-    for label, q0, v0 in sc.initial_conditions:
-        res = run_prepared(
-            prep, name, progress=_ProgressBar(f"{name}@{label}"), q0=np.array(q0), v0=np.array(v0)
-        )
-        res.meta["initial_condition"] = label
-        res.save(out / f"{name}@{label}.npz")
-        metrics[f"{name}@{label}"] = compute_metrics(
-            res, band=sc.band, observer_band=sc.observer_band
-        ).as_dict()
-        cases[f"{label}: q(0) = {list(q0)}, v(0) = {list(v0)}"] = res
-    return cases
-
-
-def _markers(results: dict) -> dict[str, float]:
-    markers: dict[str, float] = {}
-    for res in results.values():
-        t_obs = res.meta.get("t_obs")
-        if t_obs:
-            markers["T_Obs (Eq. 13)"] = float(t_obs)
-        t_bound = res.meta.get("t_bound")
-        if t_bound:
-            markers["T' bound"] = float(t_bound)
-    return markers
+    return 130 if run.interrupted else 0
 
 
 def _cmd_bounds(args: argparse.Namespace) -> int:

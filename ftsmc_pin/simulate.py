@@ -22,7 +22,7 @@ import numpy as np
 from .controllers.base import Controller
 from .errors import InvalidParameter, StateError
 from .interfaces import ControlModel, FloatArray, Measurement, Plant, Reference
-from .result import Result
+from .result import ARRAY_FIELDS, Result
 
 #: A progress callback ``(k, n)``: called every few hundred steps with the step index and count.
 ProgressCallback = Callable[[int, int], None]
@@ -315,21 +315,8 @@ def simulate(
     )
 
 
-_LOGGED = (
-    "q",
-    "v",
-    "q_des",
-    "v_des",
-    "a_des",
-    "tau",
-    "tau_cmd",
-    "tau_d",
-    "a",
-    "s",
-    "d_hat",
-    "d_true",
-    "obs_error",
-)
+#: The per-sample arrays the loop fills: every array of a Result but the time.
+_LOGGED = ARRAY_FIELDS[1:]
 
 
 class _TermsCache:
