@@ -29,14 +29,15 @@ cross a zero of h to reach y_des = sin(πt/2) ∈ [−1, 1]. Behaviour chosen he
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from .errors import InvalidParameter, StateError
 from .interfaces import FloatArray, NominalTerms
+from .validation import ParamSet, flag
 
 #: Initial values of Example 1 (x1 [rad], x2 [rad/s]), paper §4.1 and Figures 7–8.
 IV1: tuple[float, float] = (1.0, 0.5)
@@ -45,7 +46,7 @@ IV3: tuple[float, float] = (5.0, 1.0)
 
 
 @dataclass(frozen=True)
-class PendulumParams:
+class PendulumParams(ParamSet):
     """Physical constants of the cart–pole pendulum of Eq. 42.
 
     Attributes:
@@ -63,26 +64,12 @@ class PendulumParams:
     gravity: float = 9.8
     disturbance: bool = True
 
-    def __post_init__(self) -> None:
-        for name in ("cart_mass", "pole_mass", "half_length"):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise InvalidParameter(name, value, "must be a finite number > 0")
-        if not (isinstance(self.gravity, (int, float)) and math.isfinite(self.gravity)):
-            raise InvalidParameter("gravity", self.gravity, "must be a finite number [m/s²]")
-        if not isinstance(self.disturbance, bool):
-            raise InvalidParameter("disturbance", self.disturbance, "must be True or False")
+    _what: ClassVar[str] = "pendulum"
 
-    @classmethod
-    def from_dict(cls, data: Mapping[str, object]) -> PendulumParams:
-        """Build from a mapping (a scenario table); unknown keys are an error."""
-        valid = {f.name for f in fields(cls)}
-        for key in data:
-            if key not in valid:
-                raise InvalidParameter(
-                    key, data[key], f"unknown pendulum key; valid keys: {', '.join(sorted(valid))}"
-                )
-        return cls(**data)  # type: ignore[arg-type]
+    def __post_init__(self) -> None:
+        self._reals("cart_mass", "pole_mass", "half_length", "gravity")
+        self._positive(("cart_mass", "pole_mass", "half_length"), "a mass or length must be > 0")
+        flag("disturbance", self.disturbance)
 
 
 def _scalar(x: ArrayLike, what: str) -> float:

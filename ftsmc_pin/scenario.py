@@ -458,8 +458,6 @@ def build_controller(spec: ControllerSpec, nv: int, dt: float) -> Controller:
     """Instantiate one controller of a scenario (parameters validated here)."""
     try:
         ctrl = CONTROLLERS[spec.type](spec, nv, dt)
-    except ScenarioError:
-        raise
     except FtsmcError as exc:
         raise ScenarioError(f"controller {spec.name!r}: {exc}") from exc
     ctrl.name = spec.name

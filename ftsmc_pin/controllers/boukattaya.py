@@ -49,30 +49,19 @@ Decisions, each checked against the closed loop:
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-from dataclasses import dataclass, fields
-from typing import Any
+from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
-from ..errors import InvalidParameter, ScenarioError
 from ..functions import sig
 from ..interfaces import ControlModel, FloatArray, Measurement, ReferenceSample
+from ..validation import ParamSet
 from .base import Controller
 
 
-def _check_real(name: str, value: object) -> float:
-    """Return ``value`` as a finite float or raise :class:`InvalidParameter`."""
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise InvalidParameter(name, value, "must be a real number")
-    value = float(value)
-    if not np.isfinite(value):
-        raise InvalidParameter(name, value, "must be finite")
-    return value
-
-
 @dataclass(frozen=True)
-class BoukattayaParams:
+class BoukattayaParams(ParamSet):
     """Gains of Boukattaya et al.'s controller (Eq. 55–57); defaults are Example 2's.
 
     Attributes:
@@ -103,52 +92,30 @@ class BoukattayaParams:
     b2_init: float = 0.0
     boundary_layer: float = 1e-3
 
+    _what: ClassVar[str] = "boukattaya"
+
     def __post_init__(self) -> None:
-        for f in fields(self):
-            object.__setattr__(self, f.name, _check_real(f.name, getattr(self, f.name)))
-        if not 1.0 < self.beta < 2.0:
-            raise InvalidParameter(
-                "beta",
-                self.beta,
-                "Eq. 55–57 need 1 < β' < 2 (β' >= 2 makes |q'_2|^(2−β')·sign(q'_2) of Eq. 56 "
-                "discontinuous or singular at q'_2 = 0, β' < 1 makes |q'_2|^(β'−1) of Eq. 57 "
-                "singular, β' = 1 is not a terminal surface); choose e.g. 5/3",
-            )
-        if not self.alpha > self.beta:
-            raise InvalidParameter(
-                "alpha", self.alpha, f"Eq. 55 needs α' > β' = {self.beta}; choose e.g. 2"
-            )
-        for name in ("b1", "b2", "k", "xi"):
-            if not getattr(self, name) > 0.0:
-                raise InvalidParameter(name, getattr(self, name), "must be > 0 (Eq. 55–56)")
+        self._reals()
+        self._check(
+            "beta",
+            1.0 < self.beta < 2.0,
+            "Eq. 55–57 need 1 < β' < 2 (β' >= 2 makes |q'_2|^(2−β')·sign(q'_2) of Eq. 56 "
+            "discontinuous or singular at q'_2 = 0, β' < 1 makes |q'_2|^(β'−1) of Eq. 57 "
+            "singular, β' = 1 is not a terminal surface); choose e.g. 5/3",
+        )
+        self._check(
+            "alpha", self.alpha > self.beta, f"Eq. 55 needs α' > β' = {self.beta}; choose e.g. 2"
+        )
+        self._positive(("b1", "b2", "k", "xi"), "must be > 0 (Eq. 55–56)")
         for name in ("lambda0", "lambda1", "lambda2", "b0_init", "b1_init", "b2_init"):
-            if getattr(self, name) < 0.0:
-                raise InvalidParameter(
-                    name, getattr(self, name), "must be >= 0 (Eq. 57 gains never go negative)"
-                )
-        if self.boundary_layer < 0.0:
-            raise InvalidParameter(
-                "boundary_layer",
-                self.boundary_layer,
-                "the tanh(s/ε) width must be >= 0 (0 selects the exact sign)",
+            self._check(
+                name, getattr(self, name) >= 0.0, "must be >= 0 (Eq. 57 gains never go negative)"
             )
-
-    @classmethod
-    def from_dict(cls, data: Mapping[str, Any]) -> BoukattayaParams:
-        """Build from a mapping (a scenario table); unknown keys are an error.
-
-        Raises:
-            ScenarioError: a key is not a parameter name (the valid names are listed).
-            InvalidParameter: a value violates a constraint.
-        """
-        valid = [f.name for f in fields(cls)]
-        unknown = sorted(set(data) - set(valid))
-        if unknown:
-            raise ScenarioError(
-                f"unknown Boukattaya parameter(s) {', '.join(map(repr, unknown))}; "
-                f"valid keys are: {', '.join(valid)}"
-            )
-        return cls(**dict(data))
+        self._check(
+            "boundary_layer",
+            self.boundary_layer >= 0.0,
+            "the tanh(s/ε) width must be >= 0 (0 selects the exact sign)",
+        )
 
 
 class Boukattaya(Controller):

@@ -14,36 +14,18 @@ sup|D_a| / ω_n². Not in the paper; it shows what model knowledge alone achieve
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, fields
-from typing import Any
+from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
-from ..errors import InvalidParameter, ScenarioError
 from ..interfaces import ControlModel, FloatArray, Measurement, ReferenceSample
+from ..validation import Gain, ParamSet, broadcast
 from .base import Controller
 
 
-def _positive_tuple(name: str, value: object) -> tuple[float, ...]:
-    """``value`` (a number or a sequence of numbers) as a tuple of finite positive floats."""
-    if isinstance(value, np.ndarray):
-        value = tuple(value.ravel().tolist())
-    items = value if isinstance(value, Sequence) else (value,)
-    if isinstance(value, str) or len(items) == 0:
-        raise InvalidParameter(name, value, "must be a number or a non-empty list of numbers")
-    out = []
-    for item in items:
-        if isinstance(item, bool) or not isinstance(item, (int, float, np.integer, np.floating)):
-            raise InvalidParameter(name, value, "must be a number or a list of numbers")
-        if not (np.isfinite(item) and item > 0.0):
-            raise InvalidParameter(name, value, "every entry must be finite and > 0")
-        out.append(float(item))
-    return tuple(out)
-
-
 @dataclass(frozen=True)
-class ComputedTorqueParams:
+class ComputedTorqueParams(ParamSet):
     """Gains of the computed-torque PD law.
 
     Each field is one number (all joints) or one entry per joint; sequences are stored as
@@ -54,13 +36,14 @@ class ComputedTorqueParams:
         zeta: damping ratio ζ > 0 (1: critically damped, the default).
     """
 
-    omega_n: float | tuple[float, ...] = 10.0
-    zeta: float | tuple[float, ...] = 1.0
+    omega_n: Gain = 10.0
+    zeta: Gain = 1.0
+
+    _what: ClassVar[str] = "computed_torque"
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            values = _positive_tuple(f.name, getattr(self, f.name))
-            object.__setattr__(self, f.name, values[0] if len(values) == 1 else values)
+        self._gains()
+        self._positive(self.field_names(), "every entry must be finite and > 0")
 
     def gains(self, nv: int) -> tuple[FloatArray, FloatArray]:
         """K_p = ω_n² [1/s²] and K_d = 2ζω_n [1/s], each of shape (nv,).
@@ -68,35 +51,9 @@ class ComputedTorqueParams:
         Raises:
             InvalidParameter: a per-joint tuple does not have ``nv`` entries.
         """
-        arrays = []
-        for f in fields(self):
-            value = np.atleast_1d(np.asarray(getattr(self, f.name), dtype=float))
-            if value.size not in (1, nv):
-                raise InvalidParameter(
-                    f.name,
-                    getattr(self, f.name),
-                    f"give one number or exactly nv = {nv} entries, not {value.size}",
-                )
-            arrays.append(np.broadcast_to(value, (nv,)).copy())
-        omega_n, zeta = arrays
+        omega_n = broadcast("omega_n", self.omega_n, nv)
+        zeta = broadcast("zeta", self.zeta, nv)
         return omega_n**2, 2.0 * zeta * omega_n
-
-    @classmethod
-    def from_dict(cls, data: Mapping[str, Any]) -> ComputedTorqueParams:
-        """Build from a mapping (a scenario table); unknown keys are an error.
-
-        Raises:
-            ScenarioError: a key is not a parameter name (the valid names are listed).
-            InvalidParameter: a value violates a constraint.
-        """
-        valid = [f.name for f in fields(cls)]
-        unknown = sorted(set(data) - set(valid))
-        if unknown:
-            raise ScenarioError(
-                f"unknown computed-torque parameter(s) {', '.join(map(repr, unknown))}; "
-                f"valid keys are: {', '.join(valid)}"
-            )
-        return cls(**dict(data))
 
 
 class ComputedTorquePD(Controller):

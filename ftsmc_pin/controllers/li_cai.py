@@ -25,16 +25,15 @@ rad over t ≥ 5 s; |Ξ1| < 1e-3 is never held under D_a (the tanh boundary laye
 
 from __future__ import annotations
 
-import math
-from collections.abc import Mapping
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..errors import InvalidParameter
 from ..functions import sig
 from ..interfaces import ControlModel, FloatArray, Measurement, ReferenceSample
+from ..validation import ParamSet, positive, real, require
 from .base import Controller
 
 
@@ -50,33 +49,20 @@ def smooth_reaching(
 
 
 def check_reaching_gains(c1: float, c2: float, o1: float, o2: float, k: float, rho: float) -> None:
-    """Validate the gains of :func:`smooth_reaching` (shared by Eq. 44 and Eq. 47)."""
+    """Validate the gains of :func:`smooth_reaching` (shared by Eq. 44 and Eq. 47).
+
+    Raises:
+        InvalidParameter: a gain is not a finite real number or violates its constraint.
+    """
     for name, value in (("c1", c1), ("c2", c2), ("rho", rho)):
-        _check_positive(name, value)
-    _check_number("k", k)
-    if k < 0:
-        raise InvalidParameter("k", k, "k' must be >= 0 (choose k' >= the bound of |D_a|)")
-    _check_number("o1", o1)
-    if not o1 > 1:
-        raise InvalidParameter("o1", o1, "o1 must be > 1 (the fast far-field term)")
-    _check_number("o2", o2)
-    if not 0 < o2 < 1:
-        raise InvalidParameter("o2", o2, "o2 must lie in (0, 1) (the finite-time near term)")
-
-
-def _check_number(name: str, value: object) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise InvalidParameter(name, value, "must be a finite real number")
-
-
-def _check_positive(name: str, value: object) -> None:
-    _check_number(name, value)
-    if not value > 0:  # type: ignore[operator]
-        raise InvalidParameter(name, value, "must be > 0")
+        positive(name, real(name, value))
+    require("k", k, real("k", k) >= 0, "k' must be >= 0 (choose k' >= the bound of |D_a|)")
+    require("o1", o1, real("o1", o1) > 1, "o1 must be > 1 (the fast far-field term)")
+    require("o2", o2, 0 < real("o2", o2) < 1, "o2 must lie in (0, 1) (the finite-time near term)")
 
 
 @dataclass(frozen=True)
-class LiCaiParams:
+class LiCaiParams(ParamSet):
     """Gains of Eq. 43–45; defaults are Example 1's.
 
     Attributes:
@@ -102,28 +88,16 @@ class LiCaiParams:
     k: float = 2.0
     rho: float = 100.0
 
-    def __post_init__(self) -> None:
-        _check_positive("a1", self.a1)
-        _check_positive("a2", self.a2)
-        for name in ("b1", "b2"):
-            value = getattr(self, name)
-            _check_number(name, value)
-            if not value >= 1:
-                raise InvalidParameter(
-                    name, value, "must be >= 1, or Eq. 44 is singular at zero error"
-                )
-        check_reaching_gains(self.c1, self.c2, self.o1, self.o2, self.k, self.rho)
+    _what: ClassVar[str] = "li_cai"
 
-    @classmethod
-    def from_dict(cls, data: Mapping[str, object]) -> LiCaiParams:
-        """Build from a mapping (a scenario table); unknown keys are an error."""
-        valid = {f.name for f in fields(cls)}
-        for key in data:
-            if key not in valid:
-                raise InvalidParameter(
-                    key, data[key], f"unknown li_cai key; valid keys: {', '.join(sorted(valid))}"
-                )
-        return cls(**data)  # type: ignore[arg-type]
+    def __post_init__(self) -> None:
+        self._reals()
+        self._positive(("a1", "a2"))
+        for name in ("b1", "b2"):
+            self._check(
+                name, getattr(self, name) >= 1, "must be >= 1, or Eq. 44 is singular at zero error"
+            )
+        check_reaching_gains(self.c1, self.c2, self.o1, self.o2, self.k, self.rho)
 
 
 class LiCai(Controller):

@@ -27,26 +27,20 @@ not tuned on results): k1 = k2 = 1, b = 5/9, k' = 2, ρ̄ = 100 as in Eq. 44 and
 
 from __future__ import annotations
 
-import math
-from collections.abc import Mapping
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..errors import InvalidParameter
 from ..functions import phi, sig
 from ..interfaces import ControlModel, FloatArray, Measurement, ReferenceSample
+from ..validation import ParamSet
 from .base import Controller
 
 
-def _check_number(name: str, value: object) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise InvalidParameter(name, value, "must be a finite real number")
-
-
 @dataclass(frozen=True)
-class VariableExponentParams:
+class VariableExponentParams(ParamSet):
     """Gains of the variable-exponent stand-in (see the module docstring).
 
     Attributes:
@@ -71,37 +65,19 @@ class VariableExponentParams:
     k: float = 2.0
     rho: float = 100.0
 
-    def __post_init__(self) -> None:
-        for f in fields(self):
-            _check_number(f.name, getattr(self, f.name))
-        for name in ("c", "k1", "mu", "k2", "rho"):
-            if not getattr(self, name) > 0:
-                raise InvalidParameter(name, getattr(self, name), "must be > 0")
-        if not self.p > 1:
-            raise InvalidParameter("p", self.p, "the exponent a(0) = p must be > 1")
-        if not self.lam > self.p * self.mu:
-            raise InvalidParameter(
-                "lam",
-                self.lam,
-                f"must be > p·mu = {self.p * self.mu:g} so that a(s) >= p > 1 for every s",
-            )
-        if not 0 < self.b < 1:
-            raise InvalidParameter("b", self.b, "the near-field exponent must lie in (0, 1)")
-        if self.k < 0:
-            raise InvalidParameter("k", self.k, "k' must be >= 0 (choose k' >= bound of |D_a|)")
+    _what: ClassVar[str] = "ve_standin"
 
-    @classmethod
-    def from_dict(cls, data: Mapping[str, object]) -> VariableExponentParams:
-        """Build from a mapping (a scenario table); unknown keys are an error."""
-        valid = {f.name for f in fields(cls)}
-        for key in data:
-            if key not in valid:
-                raise InvalidParameter(
-                    key,
-                    data[key],
-                    f"unknown ve_standin key; valid keys: {', '.join(sorted(valid))}",
-                )
-        return cls(**data)  # type: ignore[arg-type]
+    def __post_init__(self) -> None:
+        self._reals()
+        self._positive(("c", "k1", "mu", "k2", "rho"))
+        self._check("p", self.p > 1, "the exponent a(0) = p must be > 1")
+        self._check(
+            "lam",
+            self.lam > self.p * self.mu,
+            f"must be > p·mu = {self.p * self.mu:g} so that a(s) >= p > 1 for every s",
+        )
+        self._check("b", 0 < self.b < 1, "the near-field exponent must lie in (0, 1)")
+        self._check("k", self.k >= 0, "k' must be >= 0 (choose k' >= bound of |D_a|)")
 
 
 class VariableExponentStandIn(Controller):

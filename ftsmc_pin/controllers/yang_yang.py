@@ -38,15 +38,14 @@ rad, |Ξ1| < 2e-2 from 10.2 s on): the reaching rate ā2 b2 |Ξ2|^(b2−1) R(s) 
 
 from __future__ import annotations
 
-import math
-from collections.abc import Mapping
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
-from ..errors import InvalidParameter
 from ..functions import sig
 from ..interfaces import ControlModel, FloatArray, Measurement, ReferenceSample
+from ..validation import ParamSet
 from .base import Controller
 from .li_cai import check_reaching_gains, smooth_reaching
 
@@ -54,13 +53,8 @@ from .li_cai import check_reaching_gains, smooth_reaching
 VARIANTS = ("derived", "as_printed", "sign_fixed")
 
 
-def _check_number(name: str, value: object) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise InvalidParameter(name, value, "must be a finite real number")
-
-
 @dataclass(frozen=True)
-class YangYangParams:
+class YangYangParams(ParamSet):
     """Gains of Eq. 46–47; defaults are Example 1's.
 
     Attributes:
@@ -89,38 +83,23 @@ class YangYangParams:
     rho: float = 100.0
     variant: str = "derived"
 
-    def __post_init__(self) -> None:
-        for name in ("a1", "a2"):
-            value = getattr(self, name)
-            _check_number(name, value)
-            if not value > 0:
-                raise InvalidParameter(name, value, "must be > 0")
-        _check_number("b1", self.b1)
-        if not self.b1 >= 1:
-            raise InvalidParameter("b1", self.b1, "must be >= 1, or Eq. 47 is singular at Ξ1 = 0")
-        _check_number("b2", self.b2)
-        if not 1 <= self.b2 < 2:
-            raise InvalidParameter(
-                "b2", self.b2, "must lie in [1, 2): the terminal power 2 − b2 must be in (0, 1]"
-            )
-        check_reaching_gains(self.c1, self.c2, self.o1, self.o2, self.k, self.rho)
-        if self.variant not in VARIANTS:
-            raise InvalidParameter(
-                "variant", self.variant, f"must be one of {', '.join(map(repr, VARIANTS))}"
-            )
+    _what: ClassVar[str] = "yang_yang"
 
-    @classmethod
-    def from_dict(cls, data: Mapping[str, object]) -> YangYangParams:
-        """Build from a mapping (a scenario table); unknown keys are an error."""
-        valid = {f.name for f in fields(cls)}
-        for key in data:
-            if key not in valid:
-                raise InvalidParameter(
-                    key,
-                    data[key],
-                    f"unknown yang_yang key; valid keys: {', '.join(sorted(valid))}",
-                )
-        return cls(**data)  # type: ignore[arg-type]
+    def __post_init__(self) -> None:
+        self._reals(*(name for name in self.field_names() if name != "variant"))
+        self._positive(("a1", "a2"))
+        self._check("b1", self.b1 >= 1, "must be >= 1, or Eq. 47 is singular at Ξ1 = 0")
+        self._check(
+            "b2",
+            1 <= self.b2 < 2,
+            "must lie in [1, 2): the terminal power 2 − b2 must be in (0, 1]",
+        )
+        check_reaching_gains(self.c1, self.c2, self.o1, self.o2, self.k, self.rho)
+        self._check(
+            "variant",
+            self.variant in VARIANTS,
+            f"must be one of {', '.join(map(repr, VARIANTS))}",
+        )
 
 
 class YangYang(Controller):

@@ -1,0 +1,192 @@
+"""Shared checks for the typed parameter dataclasses of the controllers and the pendulum.
+
+One place for what every ``XParams.__post_init__`` and ``XParams.from_dict`` needs:
+
+* :func:`real`, :func:`flag`, :func:`gain`: turn a value into a finite float, a bool, or a gain
+  (one number for every joint, or a tuple with one number per joint), raising
+  :class:`~ftsmc_pin.errors.InvalidParameter` naming the field otherwise;
+* :func:`require`, :func:`positive`: a constraint on a value (or on every entry of a gain),
+  with a message that names the constraint and why it holds;
+* :func:`broadcast`: a gain as an array of shape (nv,);
+* :class:`ParamSet`: the mixin giving :meth:`ParamSet.from_dict`, which rejects unknown keys
+  with :class:`~ftsmc_pin.errors.ScenarioError` listing the valid ones (unknown keys are a
+  malformed scenario table; bad values are :class:`~ftsmc_pin.errors.InvalidParameter`).
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from collections.abc import Iterable, Mapping
+from dataclasses import fields
+from typing import Any, ClassVar, TypeVar
+
+import numpy as np
+
+from .errors import InvalidParameter, ScenarioError
+from .interfaces import FloatArray
+
+#: A gain: one value for every joint, or one value per joint.
+Gain = float | tuple[float, ...]
+
+_P = TypeVar("_P", bound="ParamSet")
+
+
+def _is_real(value: object) -> bool:
+    """Whether ``value`` is a real number (Python or NumPy), booleans excluded."""
+    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+
+
+def real(name: str, value: object) -> float:
+    """``value`` as a finite float.
+
+    Raises:
+        InvalidParameter: ``value`` is not a real number (booleans and strings are not), or
+            is not finite.
+    """
+    if not _is_real(value):
+        raise InvalidParameter(name, value, f"must be a real number, not {type(value).__name__}")
+    number = float(value)  # type: ignore[arg-type]
+    if not math.isfinite(number):
+        raise InvalidParameter(name, value, "must be finite: give a finite real number")
+    return number
+
+
+def flag(name: str, value: object) -> bool:
+    """``value`` unchanged if it is a bool (``1`` or ``"yes"`` are rejected, not converted)."""
+    if not isinstance(value, bool):
+        raise InvalidParameter(name, value, "must be true or false")
+    return value
+
+
+def gain(name: str, value: object) -> Gain:
+    """``value`` (a number, or a flat list/tuple/array of numbers, one per joint) as a gain.
+
+    A one-entry list becomes a plain float. Entries are not checked for sign: use
+    :func:`positive` or :func:`require` with the constraint the gain must meet.
+
+    Raises:
+        InvalidParameter: not a number nor a non-empty flat list of numbers, or not finite.
+    """
+    if isinstance(value, np.ndarray):
+        items: Iterable[object] = value.ravel().tolist()
+    elif isinstance(value, (list, tuple)):
+        items = value
+    else:
+        if _is_real(value):
+            return real(name, value)
+        raise InvalidParameter(
+            name, value, "must be a number or a non-empty list of numbers (one per joint)"
+        )
+    entries = tuple(items)
+    if len(entries) == 0 or not all(_is_real(v) for v in entries):
+        raise InvalidParameter(
+            name, value, "must be a number or a non-empty list of numbers (one per joint)"
+        )
+    floats = tuple(float(v) for v in entries)  # type: ignore[arg-type]
+    if not all(math.isfinite(v) for v in floats):
+        raise InvalidParameter(name, value, "every entry must be finite")
+    return floats[0] if len(floats) == 1 else floats
+
+
+def values(value: Gain) -> FloatArray:
+    """The entries of a scalar or per-joint gain as a 1-D array."""
+    return np.atleast_1d(np.asarray(value, dtype=float))
+
+
+def require(name: str, value: object, ok: bool, reason: str) -> None:
+    """Raise :class:`InvalidParameter` ``invalid name = value: reason`` unless ``ok``.
+
+    ``reason`` names the violated constraint and why the method needs it, e.g.
+    ``"must be >= 1, or Eq. 44 is singular at zero error"``.
+    """
+    if not ok:
+        raise InvalidParameter(name, value, reason)
+
+
+def positive(name: str, value: Gain, reason: str = "must be > 0") -> None:
+    """Require ``value > 0`` (every entry of a per-joint gain); ``reason`` says why."""
+    require(name, value, bool(np.all(values(value) > 0.0)), reason)
+
+
+def broadcast(name: str, value: Gain, nv: int) -> FloatArray:
+    """Gain ``value`` of field ``name`` as a new array of shape (nv,).
+
+    Raises:
+        InvalidParameter: a per-joint gain does not have exactly ``nv`` entries.
+    """
+    entries = values(value)
+    if entries.size not in (1, nv):
+        raise InvalidParameter(
+            name,
+            value,
+            f"give one number or exactly nv = {nv} entries, not {entries.size} "
+            f"(the system has nv = {nv} joints)",
+        )
+    return np.broadcast_to(entries, (nv,)).copy()
+
+
+def reject_unknown_keys(what: str, keys: Iterable[str], valid: Iterable[str]) -> None:
+    """Raise :class:`ScenarioError` if some of ``keys`` are not in ``valid``.
+
+    Args:
+        what: what the keys configure, as a scenario file names it (e.g. ``"li_cai"``).
+        keys: the keys given.
+        valid: the accepted keys, listed in this order in the message.
+    """
+    valid = tuple(valid)
+    unknown = sorted(set(keys) - set(valid))
+    if unknown:
+        raise ScenarioError(
+            f"unknown {what} key(s) {', '.join(map(repr, unknown))}; valid keys are: "
+            f"{', '.join(valid)}"
+        )
+
+
+class ParamSet:
+    """Mixin for a frozen parameter dataclass built from a scenario table.
+
+    Subclasses set :attr:`_what` to the name scenario files use for them.
+    """
+
+    #: What the parameters configure, as scenario files name it (used in messages).
+    _what: ClassVar[str] = "parameter"
+
+    @classmethod
+    def field_names(cls) -> tuple[str, ...]:
+        """Names accepted by :meth:`from_dict`, in declaration order."""
+        return tuple(f.name for f in fields(cls))  # type: ignore[arg-type]
+
+    @classmethod
+    def from_dict(cls: type[_P], data: Mapping[str, Any]) -> _P:
+        """Build from a mapping (a scenario table); missing keys take the defaults.
+
+        Raises:
+            ScenarioError: a key is not a parameter name (the valid names are listed).
+            InvalidParameter: a value violates a constraint.
+        """
+        reject_unknown_keys(cls._what, data.keys(), cls.field_names())
+        return cls(**dict(data))
+
+    def _store(self, name: str, value: object) -> None:
+        """Replace field ``name`` of this frozen instance (for normalization in __post_init__)."""
+        object.__setattr__(self, name, value)
+
+    def _reals(self, *names: str) -> None:
+        """Store each named field (every field if none is named) as a finite float."""
+        for name in names or self.field_names():
+            self._store(name, real(name, getattr(self, name)))
+
+    def _gains(self, *names: str) -> None:
+        """Store each named field (every field if none is named) as a :data:`Gain`."""
+        for name in names or self.field_names():
+            self._store(name, gain(name, getattr(self, name)))
+
+    def _check(self, name: str, ok: bool, reason: str) -> None:
+        """:func:`require` on field ``name``."""
+        require(name, getattr(self, name), ok, reason)
+
+    def _positive(self, names: Iterable[str], reason: str = "must be > 0") -> None:
+        """:func:`positive` on each named field."""
+        for name in names:
+            positive(name, getattr(self, name), reason)
