@@ -21,6 +21,30 @@ def chromium_path() -> str | None:
     return shutil.which("chromium")
 
 
+#: Flags of every run: headless, software WebGL (SwiftShader), no background network traffic.
+_COMMON_FLAGS = (
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--enable-unsafe-swiftshader",
+    "--use-angle=swiftshader",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+)
+
+
+def _run_chromium(url: str, flags: list[str], timeout: float) -> subprocess.CompletedProcess[bytes]:
+    """Run headless Chromium on ``url`` with a fresh profile, the common flags and ``flags``."""
+    binary = chromium_path()
+    if binary is None:
+        raise FileNotFoundError("no chromium binary: apt-get install -y chromium")
+    with tempfile.TemporaryDirectory(prefix="ftsmc-chromium-") as profile:
+        args = [binary, *_COMMON_FLAGS, f"--user-data-dir={profile}", *flags, url]
+        return subprocess.run(args, capture_output=True, timeout=timeout, check=False)
+
+
 def screenshot(
     url: str,
     out: Path,
@@ -33,30 +57,14 @@ def screenshot(
     ``budget_ms`` is Chromium's virtual time budget: how long the page may run (timers,
     animation frames) before the shot.
     """
-    binary = chromium_path()
-    if binary is None:
-        raise FileNotFoundError("no chromium binary: apt-get install -y chromium")
     out = Path(out)
-    with tempfile.TemporaryDirectory(prefix="ftsmc-chromium-") as profile:
-        args = [
-            binary,
-            "--headless",
-            "--no-sandbox",
-            "--disable-gpu",
-            "--enable-unsafe-swiftshader",
-            "--use-angle=swiftshader",
-            "--disable-background-networking",
-            "--disable-component-update",
-            "--disable-sync",
-            "--no-first-run",
-            "--hide-scrollbars",
-            f"--user-data-dir={profile}",
-            f"--window-size={size[0]},{size[1]}",
-            f"--virtual-time-budget={budget_ms}",
-            f"--screenshot={out}",
-            url,
-        ]
-        proc = subprocess.run(args, capture_output=True, timeout=timeout, check=False)
+    flags = [
+        "--hide-scrollbars",
+        f"--window-size={size[0]},{size[1]}",
+        f"--virtual-time-budget={budget_ms}",
+        f"--screenshot={out}",
+    ]
+    proc = _run_chromium(url, flags, timeout)
     if not out.is_file():
         raise RuntimeError(
             f"chromium wrote no screenshot (exit {proc.returncode}):\n"
@@ -67,28 +75,8 @@ def screenshot(
 
 def dump_dom(url: str, budget_ms: int = 3000, timeout: float = 60.0) -> str:
     """Load ``url`` in headless Chromium and return the DOM (HTML text) after ``budget_ms``."""
-    binary = chromium_path()
-    if binary is None:
-        raise FileNotFoundError("no chromium binary: apt-get install -y chromium")
-    with tempfile.TemporaryDirectory(prefix="ftsmc-chromium-") as profile:
-        args = [
-            binary,
-            "--headless",
-            "--no-sandbox",
-            "--disable-gpu",
-            "--enable-unsafe-swiftshader",
-            "--use-angle=swiftshader",
-            "--disable-background-networking",
-            "--disable-component-update",
-            "--disable-sync",
-            "--no-first-run",
-            f"--user-data-dir={profile}",
-            "--window-size=400,300",
-            f"--virtual-time-budget={budget_ms}",
-            "--dump-dom",
-            url,
-        ]
-        proc = subprocess.run(args, capture_output=True, timeout=timeout, check=False)
+    flags = ["--window-size=400,300", f"--virtual-time-budget={budget_ms}", "--dump-dom"]
+    proc = _run_chromium(url, flags, timeout)
     if proc.returncode != 0:
         raise RuntimeError(
             f"chromium --dump-dom failed (exit {proc.returncode}):\n"

@@ -3,82 +3,16 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 import pytest
+from _pendulum_loop import DT, closed_loop, s_dot_along_closed_loop, settling_time
 
 from ftsmc_pin.controllers.li_cai import LiCai, LiCaiParams, smooth_reaching
-from ftsmc_pin.errors import InvalidParameter
+from ftsmc_pin.errors import InvalidParameter, ScenarioError
 from ftsmc_pin.functions import sig
 from ftsmc_pin.interfaces import Measurement, NominalTerms, ReferenceSample
 from ftsmc_pin.pendulum import IV1, IV2, Pendulum, PendulumParams
-
-DT = 1e-3  # the paper's control period and RK4 step [s]
-
-
-def reference(t: float) -> ReferenceSample:
-    """y_des = sin(πt/2) of Example 1 and its derivatives."""
-    w = math.pi / 2
-    return ReferenceSample(
-        q=np.array([math.sin(w * t)]),
-        v=np.array([w * math.cos(w * t)]),
-        a=np.array([-w * w * math.sin(w * t)]),
-    )
-
-
-@dataclass
-class Trace:
-    """Samples of a closed-loop run at the control instants."""
-
-    t: np.ndarray
-    q: np.ndarray
-    v: np.ndarray
-    xi1: np.ndarray
-    u: np.ndarray
-    diverged: bool
-
-
-def closed_loop(controller, plant: Pendulum, x0, duration: float) -> Trace:
-    """Sampled-data loop: control every DT, force held, one RK4 step of DT (paper's setting)."""
-    n = round(duration / DT)
-    t = np.arange(n + 1) * DT
-    q, v, xi1 = np.full(n + 1, np.nan), np.full(n + 1, np.nan), np.full(n + 1, np.nan)
-    u = np.full(n, np.nan)
-    x = np.array([x0[0], x0[1]], dtype=float)
-    tau = np.zeros(1)
-    controller.reset()
-
-    def f(y: np.ndarray, force: np.ndarray) -> np.ndarray:
-        return np.array([y[1], plant.forward_dynamics(y[:1], y[1:], force)[0]])
-
-    for k in range(n + 1):
-        ref = reference(t[k])
-        q[k], v[k], xi1[k] = x[0], x[1], x[0] - ref.q[0]
-        if k == n:
-            break
-        meas = Measurement(t=t[k], q=x[:1].copy(), v=x[1:].copy(), tau_applied=tau)
-        tau = controller.update(meas, ref, plant)
-        u[k] = tau[0]
-        if not np.all(np.isfinite(tau)) or np.max(np.abs(x)) > 1e6:
-            return Trace(t, q, v, xi1, u, diverged=True)
-        k1 = f(x, tau)
-        k2 = f(x + 0.5 * DT * k1, tau)
-        k3 = f(x + 0.5 * DT * k2, tau)
-        k4 = f(x + DT * k3, tau)
-        x = x + DT / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
-        if not np.all(np.isfinite(x)):
-            return Trace(t, q, v, xi1, u, diverged=True)
-    return Trace(t, q, v, xi1, u, diverged=False)
-
-
-def settling_time(trace: Trace, band: float) -> float:
-    """First instant after which |Ξ1| stays below ``band`` [s]; inf if it never does."""
-    outside = np.nonzero(np.abs(trace.xi1) >= band)[0]
-    if outside.size == 0:
-        return 0.0
-    last = outside[-1] + 1
-    return float(trace.t[last]) if last < trace.t.size else math.inf
 
 
 def test_reaching_fraction_is_tanh():
@@ -99,23 +33,8 @@ def test_closed_loop_sliding_dynamics_match_derivation():
     for _ in range(25):
         t = rng.uniform(0, 4)
         x1, x2 = rng.uniform(-1.2, 1.2), rng.uniform(-3, 3)
-        ref = reference(t)
-        meas = Measurement(t=t, q=np.array([x1]), v=np.array([x2]), tau_applied=np.zeros(1))
-        u = ctrl.update(meas, ref, plant)
-        acc = plant.forward_dynamics(meas.q, meas.v, u)[0]
-        xi1, xi2 = x1 - ref.q[0], x2 - ref.v[0]
-        xi2_dot = acc - ref.a[0]
-        eps = 1e-6
-
-        def s_of(e1: float, e2: float) -> float:
-            return float(ctrl.sliding_variable(np.array([e1]), np.array([e2]))[0])
-
-        s_dot_fd = (
-            s_of(xi1 + eps * xi2, xi2 + eps * xi2_dot) - s_of(xi1 - eps * xi2, xi2 - eps * xi2_dot)
-        ) / (2 * eps)
-        s = s_of(xi1, xi2)
+        s_dot_fd, xi1, xi2, s, d_a = s_dot_along_closed_loop(ctrl, plant, t, x1, x2, eps=1e-6)
         z = xi2 + p.a1 * sig(xi1, p.b1)
-        d_a = plant.lumped_disturbance(meas.q, meas.v)[0]
         r = smooth_reaching(s, p.c1, p.c2, p.o1, p.o2, p.k, p.rho)
         s_dot = -p.a1 * p.b1 * abs(xi1) ** (p.b1 - 1) * s + p.a2 * abs(z) ** (1 - 1 / p.b2) * (
             d_a - r
@@ -231,5 +150,5 @@ def test_invalid_params_raise(kwargs: dict, match: str):
 def test_from_dict_rejects_unknown_keys():
     """from_dict builds known keys and rejects unknown ones, listing the valid keys."""
     assert LiCaiParams.from_dict({"a1": 2.0}).a1 == 2.0
-    with pytest.raises(InvalidParameter, match="unknown li_cai key; valid keys: a1, a2"):
+    with pytest.raises(ScenarioError, match="unknown li_cai key.*valid keys are: a1, a2"):
         LiCaiParams.from_dict({"alpha": 2.0})

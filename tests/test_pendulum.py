@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from ftsmc_pin.errors import InvalidParameter, StateError
+from ftsmc_pin.errors import InvalidParameter, ScenarioError, StateError
 from ftsmc_pin.interfaces import ControlModel, Plant
 from ftsmc_pin.pendulum import IV1, IV2, IV3, Pendulum, PendulumParams
 
@@ -153,5 +153,5 @@ def test_invalid_params_raise(kwargs: dict, match: str):
 def test_from_dict_rejects_unknown_keys():
     """An unknown scenario key is an error that lists the valid ones."""
     assert PendulumParams.from_dict({"pole_mass": 0.2}).pole_mass == 0.2
-    with pytest.raises(InvalidParameter, match="unknown pendulum key; valid keys: cart_mass"):
+    with pytest.raises(ScenarioError, match="unknown pendulum key.*valid keys are: cart_mass"):
         PendulumParams.from_dict({"pole_mas": 0.2})
