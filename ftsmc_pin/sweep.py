@@ -314,7 +314,7 @@ def run_sweep_cli(args) -> int:
             f"corr(T, log e0) = {s['corr_settling_log_error']:.2f}"
         )
     if bound is not None:
-        print(f"  T' bound (Eq. 24, derived form): {bound:.3g} s")
+        print(f"  T' bound of the FTSMC's reaching law (Eq. 24 or Eq. 41 + T'_s): {bound:.3g} s")
     print(f"wrote {len(written)} files into {out}")
     return 0
 
