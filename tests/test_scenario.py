@@ -140,3 +140,23 @@ def test_q_and_offset_together_are_rejected():
     }
     with pytest.raises(ScenarioError, match="either 'q' or 'offset'"):
         parse_scenario(data)
+
+
+def test_per_joint_gains_in_a_scenario(tmp_path):
+    """[controllers.sliding] and [controllers.observer] take one value per joint."""
+    text = example2_text(
+        **{
+            'preset = "example2"': 'preset = "example2"\n[controllers.sliding]\n'
+            "theta1 = [1.5, 2.0]\nalpha5 = [1.0, 3.0]\n[controllers.observer]\nl3 = [21.0, 30.0]"
+        }
+    )
+    prep = prepare(load_scenario(write(tmp_path, text)), controllers=["ftsmc"])
+    ctrl = prep.controllers["ftsmc"]
+    np.testing.assert_array_equal(ctrl.sliding_params.vector("theta1", 2), [1.5, 2.0])
+    np.testing.assert_array_equal(ctrl.sliding_params.vector("alpha5", 2), [1.0, 3.0])
+    np.testing.assert_array_equal(ctrl.observer_params.vector("l3", 2), [21.0, 30.0])
+    text = example2_text(
+        **{'preset = "example2"': 'preset = "example2"\n[controllers.sliding]\ntheta1 = [1, 2, 3]'}
+    )
+    with pytest.raises(FtsmcError, match="theta1"):
+        prepare(load_scenario(write(tmp_path, text)), controllers=["ftsmc"])
