@@ -109,13 +109,15 @@ class RunOutput:
 
 
 def _markers(results: dict[str, Result]) -> dict[str, float]:
-    """Vertical lines for the figures: T_Obs and the proven bound of the FTSMC run."""
+    """Vertical lines for the figures: T_Obs and the proven bound of the FTSMC run, when
+    they fall inside the simulated time (a bound past the end would only stretch the axes)."""
     markers: dict[str, float] = {}
     for res in results.values():
-        if res.meta.get("t_obs"):
-            markers["T_Obs (Eq. 13)"] = float(res.meta["t_obs"])
-        if res.meta.get("t_bound"):
-            markers["T' bound"] = float(res.meta["t_bound"])
+        end = float(res.t[-1]) if res.n_samples else 0.0
+        for key, label in (("t_obs", "T_Obs (Eq. 13)"), ("t_bound", "T' bound")):
+            value = res.meta.get(key)
+            if value and float(value) <= end:
+                markers[label] = float(value)
     return markers
 
 
@@ -164,7 +166,8 @@ def run_and_write(
         first = next(iter(prep.controllers))  # Figures 7-8 show the proposed controller
         for label, q0, v0 in sc.initial_conditions:
             res = simulate_one(first, f"{first}@{label}", q0=np.array(q0), v0=np.array(v0))
-            run.cases[f"{label}: q(0) = {list(q0)}, v(0) = {list(v0)}"] = res
+            # the figure appends q(0) to the label itself
+            run.cases[f"{label} (v(0) = {', '.join(f'{x:g}' for x in v0)})"] = res
             if run.interrupted:
                 break
     metrics_path = run.out / "metrics.json"
