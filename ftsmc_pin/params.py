@@ -4,7 +4,9 @@ Every gain is a scalar (the same for every joint) or a tuple with one value per 
 :meth:`ObserverParams.broadcast` / :meth:`SlidingParams.broadcast` turn them into arrays of
 length ``nv``. ``__post_init__`` checks the constraints the paper's proofs need and raises
 :class:`~ftsmc_pin.errors.InvalidParameter` with a message naming the constraint and why it
-matters.
+matters. The checks themselves (numbers, gains, broadcasting, unknown keys raising
+:class:`~ftsmc_pin.errors.ScenarioError`) are those of :mod:`ftsmc_pin.validation`, shared
+with the baselines' parameters.
 
 Presets :func:`example1` and :func:`example2` return the gains printed in §4 of the paper
 (identical for both examples, except Ω; see :func:`example2`).
@@ -12,18 +14,14 @@ Presets :func:`example1` and :func:`example2` return the gains printed in §4 of
 
 from __future__ import annotations
 
-import math
-from collections.abc import Mapping
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, replace
 from typing import Any, ClassVar, Literal, TypeVar
 
 import numpy as np
 
 from .errors import InvalidParameter
 from .interfaces import FloatArray
-
-#: A gain: one value for every joint, or one value per joint.
-Gain = float | tuple[float, ...]
+from .validation import Gain, ParamSet, broadcast, flag, is_real, reject_unknown_keys, values
 
 ReachingLaw = Literal["eq30", "eq22"]
 REACHING_LAWS: tuple[str, ...] = ("eq30", "eq22")
@@ -31,60 +29,30 @@ REACHING_LAWS: tuple[str, ...] = ("eq30", "eq22")
 _P = TypeVar("_P", bound="_GainSet")
 
 
-def _as_gain(name: str, value: object) -> Gain:
-    """Normalize a gain to a float or a tuple of floats, rejecting non-finite values."""
-    if isinstance(value, bool):
-        raise InvalidParameter(name, value, "a gain must be a number, not a boolean")
-    if isinstance(value, (list, tuple, np.ndarray)):
-        items = tuple(float(v) for v in np.asarray(value, dtype=float).ravel())
-        if len(items) == 0:
-            raise InvalidParameter(name, value, "give a number or one number per joint")
-        if not all(math.isfinite(v) for v in items):
-            raise InvalidParameter(name, value, "every value must be finite")
-        return items[0] if len(items) == 1 else items
-    try:
-        number = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise InvalidParameter(
-            name, value, "a gain must be a number or a list of numbers (one per joint)"
-        ) from None
-    if not math.isfinite(number):
-        raise InvalidParameter(name, value, "a gain must be finite")
-    return number
+class _GainSet(ParamSet):
+    """What the observer and sliding gains add to :class:`~ftsmc_pin.validation.ParamSet`.
 
-
-def _values(gain: Gain) -> FloatArray:
-    return np.atleast_1d(np.asarray(gain, dtype=float))
-
-
-class _GainSet:
-    """Shared machinery: normalization, dict construction, overrides, broadcasting."""
+    Gains that may be per joint (all of the same length), :meth:`with_overrides`,
+    :meth:`as_dict` and broadcasting to arrays of shape (nv,).
+    """
 
     #: Names of the numeric gain fields (scalar or per joint).
     _gain_fields: ClassVar[tuple[str, ...]] = ()
 
     def _normalize(self) -> None:
-        lengths = set()
-        for name in self._gain_fields:
-            gain = _as_gain(name, getattr(self, name))
-            object.__setattr__(self, name, gain)
-            if isinstance(gain, tuple):
-                lengths.add(len(gain))
-        if len(lengths) > 1:
-            per_joint = {
-                n: len(getattr(self, n))
-                for n in self._gain_fields
-                if isinstance(getattr(self, n), tuple)
-            }
+        """Store every gain field as a :data:`~ftsmc_pin.validation.Gain`; per-joint ones agree."""
+        self._gains(*self._gain_fields)
+        per_joint = {
+            n: len(getattr(self, n))
+            for n in self._gain_fields
+            if isinstance(getattr(self, n), tuple)
+        }
+        if len(set(per_joint.values())) > 1:
             raise InvalidParameter(
                 "per-joint gains",
                 per_joint,
                 "every per-joint gain must have the same length (one value per joint)",
             )
-
-    def _check(self, name: str, ok: bool, reason: str) -> None:
-        if not ok:
-            raise InvalidParameter(name, getattr(self, name), reason)
 
     @property
     def n_joints(self) -> int | None:
@@ -101,45 +69,16 @@ class _GainSet:
             raise InvalidParameter(
                 "gain name", name, "valid gains are: " + ", ".join(self._gain_fields)
             )
-        values = _values(getattr(self, name))
-        if values.size == 1:
-            return np.full(nv, values[0])
-        if values.size != nv:
-            raise InvalidParameter(
-                name,
-                getattr(self, name),
-                f"has {values.size} per-joint values but the system has nv = {nv} joints",
-            )
-        return values.copy()
-
-    @classmethod
-    def field_names(cls) -> tuple[str, ...]:
-        """Names accepted by :meth:`from_dict` and :meth:`with_overrides`."""
-        return tuple(f.name for f in fields(cls))  # type: ignore[arg-type]
-
-    @classmethod
-    def _reject_unknown(cls, keys: object) -> None:
-        valid = cls.field_names()
-        unknown = sorted(set(keys) - set(valid))  # type: ignore[call-overload]
-        if unknown:
-            raise InvalidParameter(
-                f"{cls.__name__} key(s)",
-                unknown,
-                "unknown; valid keys are: " + ", ".join(valid),
-            )
-
-    @classmethod
-    def from_dict(cls: type[_P], data: Mapping[str, Any]) -> _P:
-        """Build from a mapping (e.g. a scenario-file table); unknown keys are an error.
-
-        Missing keys take the defaults (the gains printed in the paper).
-        """
-        cls._reject_unknown(data.keys())
-        return cls(**dict(data))
+        return broadcast(name, getattr(self, name), nv)
 
     def with_overrides(self: _P, **changes: Any) -> _P:
-        """A copy with some fields changed (validated again); unknown names are an error."""
-        self._reject_unknown(changes.keys())
+        """A copy with some fields changed (validated again).
+
+        Raises:
+            ScenarioError: a name is not a field (the valid names are listed).
+            InvalidParameter: a value violates a constraint.
+        """
+        reject_unknown_keys(self._what, changes.keys(), self.field_names())
         return replace(self, **changes)  # type: ignore[type-var]
 
     def as_dict(self) -> dict[str, Any]:
@@ -195,6 +134,7 @@ class ObserverParams(_GainSet):
     mu1: Gain = 0.1
     upsilon: Gain = 0.6
 
+    _what: ClassVar[str] = "observer"
     _gain_fields: ClassVar[tuple[str, ...]] = (
         "l1",
         "l2",
@@ -210,14 +150,12 @@ class ObserverParams(_GainSet):
 
     def __post_init__(self) -> None:
         self._normalize()
-        for name in ("l1", "l2", "l3", "alpha1", "alpha2", "alpha3", "lambda1", "mu1"):
-            self._check(
-                name,
-                bool(np.all(_values(getattr(self, name)) > 0)),
-                "must be > 0 (Eq. 8–10): every observer gain enters the Lyapunov bound Eq. 12 "
-                "with a positive sign",
-            )
-        ups = _values(self.upsilon)
+        self._positive(
+            ("l1", "l2", "l3", "alpha1", "alpha2", "alpha3", "lambda1", "mu1"),
+            "must be > 0 (Eq. 8–10): every observer gain enters the Lyapunov bound Eq. 12 "
+            "with a positive sign",
+        )
+        ups = values(self.upsilon)
         self._check(
             "upsilon",
             bool(np.all((ups > 0) & (ups < 1))),
@@ -226,11 +164,11 @@ class ObserverParams(_GainSet):
         )
         self._check(
             "p1",
-            bool(np.all(_values(self.p1) > 1)),
+            bool(np.all(values(self.p1) > 1)),
             "needs p1 > 1 (after Eq. 10): the 2/(β1(p1 − 1)) term of T_Obs (Eq. 13) is the "
             "fixed-time part and is infinite for p1 ≤ 1",
         )
-        lam, p, mu = _values(self.lambda1), _values(self.p1), _values(self.mu1)
+        lam, p, mu = values(self.lambda1), values(self.p1), values(self.mu1)
         self._check(
             "lambda1",
             bool(np.all(lam > p * mu)),
@@ -323,6 +261,7 @@ class SlidingParams(_GainSet):
     high_degree_limit: float | None = None
     allow_omega_below_one: bool = False
 
+    _what: ClassVar[str] = "sliding"
     _gain_fields: ClassVar[tuple[str, ...]] = (
         "theta1",
         "theta2",
@@ -351,45 +290,31 @@ class SlidingParams(_GainSet):
                 "the law of the proofs)",
             )
         for name in ("smooth_sign", "allow_omega_below_one"):
-            if not isinstance(getattr(self, name), bool):
-                raise InvalidParameter(name, getattr(self, name), "must be true or false")
+            flag(name, getattr(self, name))
         if self.high_degree_limit is not None:
-            limit = self.high_degree_limit
-            if isinstance(limit, bool) or not isinstance(limit, (int, float)):
-                raise InvalidParameter("high_degree_limit", limit, "must be a number or None")
-            if not (math.isfinite(limit) and limit > 1):
-                raise InvalidParameter(
-                    "high_degree_limit",
-                    limit,
-                    "must be a finite number > 1 (χ(s)^φ(s) ≥ 1 for s ≠ 0, so a limit ≤ 1 "
-                    "would replace the whole term by a constant); use None for the printed law",
-                )
-            object.__setattr__(self, "high_degree_limit", float(limit))
-
-        positive = (
-            "theta1",
-            "theta2",
-            "alpha4",
-            "alpha5",
-            "alpha6_star",
-            "lambda2",
-            "mu2",
-        )
-        for name in positive:
             self._check(
-                name,
-                bool(np.all(_values(getattr(self, name)) > 0)),
-                "must be > 0 (Eq. 16–19): every gain of the sliding variable and of the "
-                "reaching law enters the Lyapunov bounds Eq. 27/29 with a positive sign",
+                "high_degree_limit", is_real(self.high_degree_limit), "must be a number or None"
             )
-        nu = _values(self.nu1)
+            self._reals("high_degree_limit")
+            self._check(
+                "high_degree_limit",
+                self.high_degree_limit > 1,
+                "must be > 1 (χ(s)^φ(s) ≥ 1 for s ≠ 0, so a limit ≤ 1 would replace the whole "
+                "term by a constant); use None for the printed law",
+            )
+        self._positive(
+            ("theta1", "theta2", "alpha4", "alpha5", "alpha6_star", "lambda2", "mu2"),
+            "must be > 0 (Eq. 16–19): every gain of the sliding variable and of the "
+            "reaching law enters the Lyapunov bounds Eq. 27/29 with a positive sign",
+        )
+        nu = values(self.nu1)
         self._check(
             "nu1",
             bool(np.all((nu > 0) & (nu < 1))),
             "needs 0 < ν1 < 1 (after Eq. 16): ν1 is the width of the tanh boundary layer; the "
             "residual set grows with ϑ2·ϖ·ν1 (Eq. 29) and α6·ϖ·ν1 (Eq. 31)",
         )
-        omega = _values(self.omega)
+        omega = values(self.omega)
         if not self.allow_omega_below_one:
             self._check(
                 "omega",
@@ -404,32 +329,30 @@ class SlidingParams(_GainSet):
             self._check("omega", bool(np.all(omega > 0)), "must be > 0 even with the opt-in")
         self._check(
             "p2",
-            bool(np.all(_values(self.p2) > 1)),
+            bool(np.all(values(self.p2) > 1)),
             "needs p2 > 1 (after Eq. 18): the 2/(β4(p2 − 1)) term of T'_r (Eq. 23) is the "
             "fixed-time part and is infinite for p2 ≤ 1",
         )
-        lam, p, mu = _values(self.lambda2), _values(self.p2), _values(self.mu2)
+        lam, p, mu = values(self.lambda2), values(self.p2), values(self.mu2)
         self._check(
             "lambda2",
             bool(np.all(lam > p * mu)),
             f"needs λ2 > p2·μ2 (= {np.max(p * mu):g}) (after Eq. 18): otherwise φ(s) drops "
             "below p2 away from the origin and the step φ ≥ p2 of Eq. 26/32 fails",
         )
-        for name in ("c2", "c3"):
-            self._check(
-                name,
-                bool(np.all(_values(getattr(self, name)) > 0)),
-                "must be > 0 (after Eq. 30): ψ(s) must rise from c1·c4 at s = 0 to "
-                "(1 + c1)·c4 far away",
-            )
-        c4 = _values(self.c4)
+        self._positive(
+            ("c2", "c3"),
+            "must be > 0 (after Eq. 30): ψ(s) must rise from c1·c4 at s = 0 to (1 + c1)·c4 far "
+            "away",
+        )
+        c4 = values(self.c4)
         self._check(
             "c4",
             bool(np.all(c4 > 1)),
             "needs c4 > 1 (after Eq. 30): far from s = 0, ψ → (1 + c1)·c4 > 1 speeds up the "
             "reaching phase",
         )
-        c1 = _values(self.c1)
+        c1 = values(self.c1)
         self._check(
             "c1",
             bool(np.all(c1 > 0)),
@@ -444,7 +367,7 @@ class SlidingParams(_GainSet):
         )
         self._check(
             "eta",
-            bool(np.all(_values(self.eta) >= 0)),
+            bool(np.all(values(self.eta) >= 0)),
             "needs η ≥ 0: η bounds |D_a| (Assumption 2) and is added to α6 before T_Obs (Eq. 19)",
         )
 

@@ -2,12 +2,14 @@
 
 One place for what every ``XParams.__post_init__`` and ``XParams.from_dict`` needs:
 
+* :func:`is_real`: whether a value is a real number (booleans and strings are not);
 * :func:`real`, :func:`flag`, :func:`gain`: turn a value into a finite float, a bool, or a gain
   (one number for every joint, or a tuple with one number per joint), raising
   :class:`~ftsmc_pin.errors.InvalidParameter` naming the field otherwise;
 * :func:`require`, :func:`positive`: a constraint on a value (or on every entry of a gain),
   with a message that names the constraint and why it holds;
-* :func:`broadcast`: a gain as an array of shape (nv,);
+* :func:`values`, :func:`broadcast`: a gain's entries as a 1-D array, or as an array of
+  shape (nv,);
 * :class:`ParamSet`: the mixin giving :meth:`ParamSet.from_dict`, which rejects unknown keys
   with :class:`~ftsmc_pin.errors.ScenarioError` listing the valid ones (unknown keys are a
   malformed scenario table; bad values are :class:`~ftsmc_pin.errors.InvalidParameter`).
@@ -32,7 +34,7 @@ Gain = float | tuple[float, ...]
 _P = TypeVar("_P", bound="ParamSet")
 
 
-def _is_real(value: object) -> bool:
+def is_real(value: object) -> bool:
     """Whether ``value`` is a real number (Python or NumPy), booleans excluded."""
     return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
 
@@ -44,7 +46,7 @@ def real(name: str, value: object) -> float:
         InvalidParameter: ``value`` is not a real number (booleans and strings are not), or
             is not finite.
     """
-    if not _is_real(value):
+    if not is_real(value):
         raise InvalidParameter(name, value, f"must be a real number, not {type(value).__name__}")
     number = float(value)  # type: ignore[arg-type]
     if not math.isfinite(number):
@@ -73,13 +75,16 @@ def gain(name: str, value: object) -> Gain:
     elif isinstance(value, (list, tuple)):
         items = value
     else:
-        if _is_real(value):
+        if is_real(value):
             return real(name, value)
+        kind = "a boolean" if isinstance(value, (bool, np.bool_)) else type(value).__name__
         raise InvalidParameter(
-            name, value, "must be a number or a non-empty list of numbers (one per joint)"
+            name,
+            value,
+            f"must be a number or a non-empty list of numbers (one per joint), not {kind}",
         )
     entries = tuple(items)
-    if len(entries) == 0 or not all(_is_real(v) for v in entries):
+    if len(entries) == 0 or not all(is_real(v) for v in entries):
         raise InvalidParameter(
             name, value, "must be a number or a non-empty list of numbers (one per joint)"
         )

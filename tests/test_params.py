@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from ftsmc_pin.errors import InvalidParameter
+from ftsmc_pin.errors import InvalidParameter, ScenarioError
 from ftsmc_pin.params import (
     ObserverParams,
     SlidingParams,
@@ -83,6 +83,7 @@ def test_omega_below_one_needs_opt_in() -> None:
         ("alpha1", float("nan"), "finite"),
         ("l2", True, "not a boolean"),
         ("l3", "fast", "must be a number"),
+        ("l1", "10", "not str"),  # a numeric string is not a number either
     ],
 )
 def test_observer_constraint_violations_raise(name: str, value: object, match: str) -> None:
@@ -169,10 +170,15 @@ def test_per_joint_length_mismatch_raises() -> None:
 
 
 def test_from_dict_rejects_unknown_keys_listing_valid_ones() -> None:
-    """from_dict and with_overrides reject unknown keys and list the valid ones."""
-    with pytest.raises(InvalidParameter, match=r"\['gamma'\].*valid keys are: l1, l2"):
+    """from_dict and with_overrides reject unknown keys (ScenarioError) and list the valid ones."""
+    with pytest.raises(
+        ScenarioError, match=r"unknown observer key\(s\) 'gamma'; valid keys are: l1, l2"
+    ):
         ObserverParams.from_dict({"l1": 0.05, "gamma": 1.0})
-    with pytest.raises(InvalidParameter, match="valid keys are: theta1, theta2, omega"):
+    with pytest.raises(
+        ScenarioError,
+        match=r"unknown sliding key\(s\) 'omgea'; valid keys are: theta1, theta2, omega",
+    ):
         SlidingParams().with_overrides(omgea=1.3)
 
 

@@ -80,7 +80,8 @@ def test_gain_normalizes_scalars_lists_and_arrays() -> None:
     ("value", "match"),
     [
         ((), "non-empty list of numbers"),
-        ("10", "number or a non-empty list"),
+        ("10", r"number or a non-empty list of numbers \(one per joint\), not str"),
+        (True, "not a boolean"),
         ([1.0, None], "list of numbers"),
         ([[1.0], [2.0]], "list of numbers"),  # nested lists are not flattened
         ([1.0, True], "list of numbers"),

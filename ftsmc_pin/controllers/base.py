@@ -10,10 +10,14 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
+from typing import Generic, TypeVar
 
 import numpy as np
 
 from ..interfaces import ControlModel, FloatArray, Measurement, ReferenceSample
+
+#: The parameter class of a :class:`StatelessController`.
+P = TypeVar("P")
 
 
 @dataclass
@@ -80,3 +84,27 @@ class Controller(ABC):
         Returns:
             Torque command, shape (nv,) [N·m].
         """
+
+
+class StatelessController(Controller, Generic[P]):
+    """A static control law u(measurement, reference, model): no state besides its gains.
+
+    Subclasses set :attr:`params_type`, the frozen parameter class whose defaults are used
+    when ``params`` is ``None``.
+
+    Args:
+        nv: number of controlled joints.
+        dt: control period [s] (the law is static; dt is kept for the common interface).
+        params: gains; ``params_type()`` by default.
+    """
+
+    #: Parameter class; ``params_type()`` gives the default gains.
+    params_type: type[P]
+
+    def __init__(self, nv: int, dt: float, params: P | None = None) -> None:
+        super().__init__(nv, dt)
+        self.params: P = params if params is not None else self.params_type()
+
+    def reset(self) -> None:
+        """No internal state: only clears the logged signals."""
+        self.signals.s[:] = np.nan

@@ -34,7 +34,7 @@ from numpy.typing import ArrayLike
 from ..functions import sig
 from ..interfaces import ControlModel, FloatArray, Measurement, ReferenceSample
 from ..validation import ParamSet, positive, real, require
-from .base import Controller
+from .base import StatelessController
 
 
 def smooth_reaching(
@@ -100,7 +100,7 @@ class LiCaiParams(ParamSet):
         check_reaching_gains(self.c1, self.c2, self.o1, self.o2, self.k, self.rho)
 
 
-class LiCai(Controller):
+class LiCai(StatelessController[LiCaiParams]):
     """Li & Cai's fixed-time SMC (Eq. 43–45), joint by joint for nv >= 1.
 
     Args:
@@ -109,16 +109,9 @@ class LiCai(Controller):
         params: gains; Example 1's by default.
     """
 
+    params_type = LiCaiParams
     name = "li_cai"
     label = "Li & Cai (fixed-time)"
-
-    def __init__(self, nv: int, dt: float, params: LiCaiParams | None = None) -> None:
-        super().__init__(nv, dt)
-        self.params = params if params is not None else LiCaiParams()
-
-    def reset(self) -> None:
-        """No internal state: only clears the logged signals."""
-        self.signals.s[:] = np.nan
 
     def sliding_variable(self, xi1: FloatArray, xi2: FloatArray) -> FloatArray:
         """s of Eq. 43 for errors Ξ1 [rad] and Ξ2 [rad/s]."""

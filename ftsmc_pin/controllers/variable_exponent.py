@@ -36,7 +36,7 @@ from numpy.typing import ArrayLike
 from ..functions import phi, sig
 from ..interfaces import ControlModel, FloatArray, Measurement, ReferenceSample
 from ..validation import ParamSet
-from .base import Controller
+from .base import StatelessController
 
 
 @dataclass(frozen=True)
@@ -80,7 +80,7 @@ class VariableExponentParams(ParamSet):
         self._check("k", self.k >= 0, "k' must be >= 0 (choose k' >= bound of |D_a|)")
 
 
-class VariableExponentStandIn(Controller):
+class VariableExponentStandIn(StatelessController[VariableExponentParams]):
     """Variable-exponent reaching-law SMC, a labelled stand-in for Moulay et al. (nv >= 1).
 
     Args:
@@ -89,16 +89,9 @@ class VariableExponentStandIn(Controller):
         params: gains (module docstring for the defaults and why).
     """
 
+    params_type = VariableExponentParams
     name = "ve_standin"
     label = "Variable-exponent stand-in (not Moulay et al.)"
-
-    def __init__(self, nv: int, dt: float, params: VariableExponentParams | None = None) -> None:
-        super().__init__(nv, dt)
-        self.params = params if params is not None else VariableExponentParams()
-
-    def reset(self) -> None:
-        """No internal state: only clears the logged signals."""
-        self.signals.s[:] = np.nan
 
     def exponent(self, s: ArrayLike) -> FloatArray:
         """a(s) = (p + λ s²)/(1 + μ s²), from p at s = 0 to λ/μ as |s| → ∞."""

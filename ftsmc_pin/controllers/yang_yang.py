@@ -46,7 +46,7 @@ import numpy as np
 from ..functions import sig
 from ..interfaces import ControlModel, FloatArray, Measurement, ReferenceSample
 from ..validation import ParamSet
-from .base import Controller
+from .base import StatelessController
 from .li_cai import check_reaching_gains, smooth_reaching
 
 #: The equivalent terms offered for Eq. 47 (module docstring).
@@ -102,7 +102,7 @@ class YangYangParams(ParamSet):
         )
 
 
-class YangYang(Controller):
+class YangYang(StatelessController[YangYangParams]):
     """Yang & Yang's finite-time SMC (Eq. 46–47), joint by joint for nv >= 1.
 
     Args:
@@ -111,20 +111,16 @@ class YangYang(Controller):
         params: gains; Example 1's, with the derived equivalent term, by default.
     """
 
+    params_type = YangYangParams
     name = "yang_yang"
     label = "Yang & Yang (finite-time)"
 
     def __init__(self, nv: int, dt: float, params: YangYangParams | None = None) -> None:
-        super().__init__(nv, dt)
-        self.params = params if params is not None else YangYangParams()
+        super().__init__(nv, dt, params)
         if self.params.variant != "derived":
             self.label = (
                 f"Yang & Yang (finite-time, Eq. 47 {self.params.variant.replace('_', ' ')})"
             )
-
-    def reset(self) -> None:
-        """No internal state: only clears the logged signals."""
-        self.signals.s[:] = np.nan
 
     def sliding_variable(self, xi1: FloatArray, xi2: FloatArray) -> FloatArray:
         """s of Eq. 46 for errors Ξ1 [rad] and Ξ2 [rad/s]."""
