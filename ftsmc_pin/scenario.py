@@ -398,7 +398,9 @@ def _ftsmc(spec: ControllerSpec, nv: int, dt: float) -> Controller:
 
     opts = dict(spec.options)
     _check_keys(
-        opts, {"preset", "observer", "sliding", "acceleration", "t_obs"}, f"controllers.{spec.name}"
+        opts,
+        {"preset", "observer", "sliding", "acceleration", "t_obs", "theta1_hat0"},
+        f"controllers.{spec.name}",
     )
     preset = opts.get("preset", "example2")
     presets: dict[str, Callable[[], tuple[Any, Any]]] = {
@@ -420,6 +422,7 @@ def _ftsmc(spec: ControllerSpec, nv: int, dt: float) -> Controller:
         sliding=sld,
         acceleration=opts.get("acceleration", "finite_difference"),
         t_obs=opts.get("t_obs"),
+        theta1_hat0=opts.get("theta1_hat0"),
     )
     # The proven bound of the law in use: Eq. 24 (with the derived T'_s) for the Eq. 22 law,
     # T'_r of Eq. 41 plus T'_s for the Eq. 30 law (practical fixed time, delta0 = 0.5).

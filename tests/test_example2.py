@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from ftsmc_pin import bounds
 from ftsmc_pin.metrics import compute_metrics
 from ftsmc_pin.params import example2
-from ftsmc_pin.scenario import load_scenario, prepare, run_prepared
+from ftsmc_pin.scenario import ControllerSpec, load_scenario, prepare, run_prepared
 
 
 @pytest.fixture(scope="module")
@@ -49,3 +51,32 @@ def test_baselines_run_on_example2(name):
     m = compute_metrics(res)
     assert m.status == "completed"
     assert np.isfinite(m.max_torque_nm) and m.rms_error_rad < 0.1
+
+
+@pytest.mark.parametrize("theta0", [0.1, 1.0, 10.0])
+def test_observer_started_wrong_converges_in_the_closed_loop(theta0):
+    """An FVECDO started with Θ̃1(0) = θ0 inside the Example 2 loop brings |Θ̃1| below 3e-3 rad/s
+    (above its sampled chatter, 5.8e-4 measured) before T_Obs (Eq. 13), whatever θ0."""
+    sc = load_scenario("paper_example2")
+    spec = ControllerSpec(
+        type="ftsmc", name="ftsmc", options={"preset": "example2", "theta1_hat0": -theta0}
+    )
+    prep = prepare(replace(sc, controllers=(spec,)), duration=1.0)
+    res = run_prepared(prep, "ftsmc")
+    assert res.status == "completed"
+    assert abs(res.obs_error[0, 0] - theta0) < 1e-12  # the observer did start wrong
+    worst = np.max(np.abs(res.obs_error), axis=1)
+    entry = res.t[np.flatnonzero(worst >= 3e-3)[-1] + 1]
+    assert entry < bounds.t_obs(example2()[0])
+    assert entry < 0.05  # measured 7-20 ms from 0.1-12 rad/s: the fixed-time behaviour
+
+
+def test_sampled_observer_diverges_beyond_its_far_field_limit():
+    """At 1 ms the sampled FVECDO diverges from Θ̃1(0) = 13 rad/s (PAPER-NOTES item 9: one
+    period of the χ^φ term overshoots; the limit measured in test_observer is 12.5 rad/s)."""
+    sc = load_scenario("paper_example2")
+    spec = ControllerSpec(
+        type="ftsmc", name="ftsmc", options={"preset": "example2", "theta1_hat0": -13.0}
+    )
+    res = run_prepared(prepare(replace(sc, controllers=(spec,)), duration=1.0), "ftsmc")
+    assert res.status == "diverged"

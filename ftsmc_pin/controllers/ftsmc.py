@@ -131,6 +131,10 @@ class FTSMC(Controller):
             velocity (default) or ``"measured"`` (uses ``Measurement.a``).
         t_obs: switching time of Eq. (19) [s]; default T_Obs of Eq. (13) from the observer
             gains (≈ 4.92 s for the printed ones).
+        theta1_hat0: initial observer state Θ̂1(0) [rad/s], scalar or per joint; default 0,
+            so Θ̃1(0) = 0 (the observer starts consistent). A non-zero value starts the
+            observer with the error Θ̃1(0) = −Θ̂1(0), to watch its fixed-time convergence
+            (Theorem 1) inside the closed loop.
     """
 
     name = "ftsmc"
@@ -144,8 +148,17 @@ class FTSMC(Controller):
         sliding: SlidingParams | None = None,
         acceleration: AccelerationSource = "finite_difference",
         t_obs: float | None = None,
+        theta1_hat0: float | ArrayLike | None = None,
     ) -> None:
         super().__init__(nv, dt)
+        if theta1_hat0 is None:
+            self.theta1_hat0 = None
+        else:
+            self.theta1_hat0 = np.broadcast_to(
+                np.asarray(theta1_hat0, dtype=float), (self.nv,)
+            ).copy()
+            if not np.all(np.isfinite(self.theta1_hat0)):
+                raise InvalidParameter("theta1_hat0", theta1_hat0, "must be finite [rad/s]")
         self.observer_params = ObserverParams() if observer is None else observer
         self.sliding_params = SlidingParams() if sliding is None else sliding
         if not isinstance(self.observer_params, ObserverParams):
@@ -174,7 +187,7 @@ class FTSMC(Controller):
         observer, sliding = preset(name)
         obs_keys = set(ObserverParams.field_names())
         sl_keys = set(SlidingParams.field_names())
-        ctor_keys = {"acceleration", "t_obs"}
+        ctor_keys = {"acceleration", "t_obs", "theta1_hat0"}
         unknown = sorted(set(overrides) - obs_keys - sl_keys - ctor_keys)
         if unknown:
             valid = sorted(obs_keys) + sorted(sl_keys) + sorted(ctor_keys)
@@ -188,7 +201,7 @@ class FTSMC(Controller):
 
     def reset(self) -> None:
         """Reset the observer (Ξ̂2(0) = Ξ2(0), Θ̂1(0) = 0) and the Eq. 19 clock."""
-        self.observer.reset()
+        self.observer.reset(theta1_hat0=self.theta1_hat0)
         self._t0: float | None = None
         self.alpha6 = np.full(self.nv, np.nan)
         self.u_a = np.zeros(self.nv)
