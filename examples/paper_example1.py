@@ -38,7 +38,7 @@ def main(argv: Sequence[str] | None = None) -> list[Path]:
     # ([[initial_conditions]] of examples/scenarios/paper_example1.toml, Figures 7-8)
     prepared = prepare(load_scenario("paper_example1"), duration=args.duration)
     run = run_and_write(prepared, args.out, plots=not args.no_plots)
-    print(format_metrics_table(run.metrics))
+    print(format_metrics_table(run.metrics, effort_unit="N"))  # u is a force on the cart
     print(f"wrote {len(run.files)} files into {args.out}")
     if args.meshcat:
         watch_live(list(run.results.values()), None, speed=args.speed, kind="pendulum")

@@ -36,7 +36,8 @@ from .errors import InvalidParameter
 from .functions import chi, phi, sig
 from .params import ObserverParams, SlidingParams
 
-#: ϖ of Lemma 2, the root of ϖ = exp(−1/ϖ) as printed: 0 ≤ |l| − l·tanh(l/ς) ≤ ϖς.
+#: ϖ of Lemma 2: 0 ≤ |l| − l·tanh(l/ς) ≤ ϖς. The paper's condition ϖ = e^(−1/ϖ) has no
+#: positive root; 0.2785 is the root of ϖ = e^(−(ϖ + 1)), the constant of this inequality.
 VARPI = 0.2785
 
 

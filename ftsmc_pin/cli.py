@@ -34,7 +34,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     print(f"  output: {out}")
     run = run_and_write(prep, out, plots=not args.no_plots, html=not args.no_html)
     print()
-    print(format_metrics_table(run.metrics))
+    print(format_metrics_table(run.metrics, "N" if prep.system.kind == "pendulum" else "N·m"))
     print()
     print(f"wrote {len(run.files)} files into {out}")
     if args.meshcat and not run.interrupted:
@@ -60,7 +60,7 @@ def _cmd_bounds(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(report.as_dict(), indent=2))
     else:
-        print(f"Settling-time bounds for the paper's {args.example} gains")
+        print(f"Gains: {args.example}, as printed in §4 of the paper")
         print(report.format())
     return 0
 

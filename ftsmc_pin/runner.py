@@ -60,18 +60,24 @@ def _fmt(x: object, spec: str = ".3g") -> str:
     return str(x)
 
 
-def format_metrics_table(metrics: dict[str, dict]) -> str:
-    """A plain-text table of the main metrics, one row per controller."""
+def format_metrics_table(metrics: dict[str, dict], effort_unit: str = "N·m") -> str:
+    """A plain-text table of the main metrics, one row per controller.
+
+    Args:
+        metrics: metrics per controller (``Metrics.as_dict()``).
+        effort_unit: unit of the control input (N·m for a robot, N for the pendulum's force).
+    """
+    u = effort_unit
     cols = [
         ("controller", None),
         ("status", "status"),
         ("settle [s]", "settling_time_s"),
         ("RMS err [rad]", "rms_error_rad"),
         ("max err [rad]", "max_error_rad"),
-        ("max|τ| [N·m]", "max_torque_nm"),
-        ("RMS τ [N·m]", "rms_torque_nm"),
-        ("TV τ [N·m/s]", "chattering"),
-        ("obs conv [s]", "observer_convergence_time_s"),
+        (f"max|u| [{u}]", "max_torque_nm"),
+        (f"RMS u [{u}]", "rms_torque_nm"),
+        (f"TV u [{u}/s]", "chattering"),
+        ("D̂a conv [s]", "observer_convergence_time_s"),
         ("wall [s]", "wall_time_s"),
     ]
     if any(m.get("assumption1_violations") is not None for m in metrics.values()):

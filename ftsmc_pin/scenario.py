@@ -183,6 +183,30 @@ def _floats(x: Any, where: str) -> tuple[float, ...]:
     return tuple(float(v) for v in arr)
 
 
+def _real(table: Mapping[str, Any], key: str, default: float | None, where: str) -> float:
+    """A number of a scenario table (TOML int or float, not a bool or a string)."""
+    value = table.get(key, default)
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ScenarioError(f"[{where}] {key} must be a number, got {value!r}")
+    return float(value)
+
+
+def _int(table: Mapping[str, Any], key: str, default: int, where: str) -> int:
+    """An integer of a scenario table."""
+    value = table.get(key, default)
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ScenarioError(f"[{where}] {key} must be an integer, got {value!r}")
+    return value
+
+
+def _bool(table: Mapping[str, Any], key: str, default: bool, where: str) -> bool:
+    """A boolean of a scenario table (TOML true/false, not a string)."""
+    value = table.get(key, default)
+    if not isinstance(value, bool):
+        raise ScenarioError(f"[{where}] {key} must be true or false, got {value!r}")
+    return value
+
+
 def parse_scenario(data: Mapping[str, Any], default_name: str = "scenario") -> Scenario:
     """Validate a scenario given as a dict (the parsed TOML)."""
     _check_keys(data, _TOP_KEYS, "top level")
@@ -235,17 +259,19 @@ def parse_scenario(data: Mapping[str, Any], default_name: str = "scenario") -> S
         torque_limit = torque_limit[0] if len(torque_limit) == 1 else torque_limit
     try:
         options = SimulationOptions(
-            duration=float(data["duration"]),
-            dt=float(data.get("dt", 1e-3)),
-            substeps=int(data.get("substeps", 1)),
+            duration=_real(data, "duration", None, "top level"),
+            dt=_real(data, "dt", 1e-3, "top level"),
+            substeps=_int(data, "substeps", 1, "top level"),
             torque_limit=torque_limit,
-            noise_q=float(sim.get("noise_q", 0.0)),
-            noise_v=float(sim.get("noise_v", 0.0)),
-            seed=int(sim.get("seed", 0)),
-            accelerometer=bool(sim.get("accelerometer", False)),
-            blowup=float(sim.get("blowup", 1e6)),
+            noise_q=_real(sim, "noise_q", 0.0, "simulation"),
+            noise_v=_real(sim, "noise_v", 0.0, "simulation"),
+            seed=_int(sim, "seed", 0, "simulation"),
+            accelerometer=_bool(sim, "accelerometer", False, "simulation"),
+            blowup=_real(sim, "blowup", 1e6, "simulation"),
             input_gain_floor=(
-                None if sim.get("input_gain_floor") is None else float(sim["input_gain_floor"])
+                None
+                if sim.get("input_gain_floor") is None
+                else _real(sim, "input_gain_floor", None, "simulation")
             ),
         )
     except InvalidParameter as exc:
@@ -260,8 +286,8 @@ def parse_scenario(data: Mapping[str, Any], default_name: str = "scenario") -> S
         v0=_floats(initial["v"], "[initial] v") if "v" in initial else None,
         controllers=tuple(specs),
         options=options,
-        band=float(metrics.get("band", 1e-3)),
-        observer_band=float(metrics.get("observer_band", 5e-2)),
+        band=_real(metrics, "band", 1e-3, "metrics"),
+        observer_band=_real(metrics, "observer_band", 5e-2, "metrics"),
         q0_offset=_floats(initial.get("offset", 0.0), "[initial] offset"),
         torque_limit_from_urdf=urdf_limit,
     )
@@ -411,6 +437,12 @@ def _ftsmc(spec: ControllerSpec, nv: int, dt: float) -> Controller:
     if preset not in presets:
         raise ScenarioError(f"unknown FTSMC preset {preset!r}; valid: {', '.join(presets)}")
     obs, sld = presets[preset]()
+    for key in ("observer", "sliding"):
+        if key in opts and not isinstance(opts[key], Mapping):
+            raise ScenarioError(
+                f"controllers.{spec.name}.{key} must be a table of gains "
+                f"([controllers.{key}] under the [[controllers]] entry), got {opts[key]!r}"
+            )
     if "observer" in opts:
         obs = obs.with_overrides(**dict(opts["observer"]))
     if "sliding" in opts:

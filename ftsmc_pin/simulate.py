@@ -175,6 +175,8 @@ def simulate(
     controller.reset()
     tau_applied = np.zeros(nv)
     a_prev: FloatArray | None = None
+    if options.accelerometer:  # what the accelerometer reads before the first command
+        a_prev = plant.forward_dynamics(q, v, tau_applied + tau_d_signal.value(0.0))
     status, message = "completed", ""
     last = -1
     # Speed (issue 7), without changing a single bit of the results: the controller and the

@@ -61,6 +61,14 @@ class SweepRecord:
     assumption1_violations: int
 
 
+class SweepInterrupted(KeyboardInterrupt):
+    """Ctrl-C during a sweep; ``records`` holds the runs completed before it, in order."""
+
+    def __init__(self, records: list[SweepRecord]) -> None:
+        self.records = records
+        super().__init__(f"sweep interrupted after {len(records)} runs")
+
+
 def _validate_states(states: Sequence[InitialState], nv: int) -> list[InitialState]:
     states = list(states)
     if not states:
@@ -152,6 +160,8 @@ def _run_one(task: tuple[Scenario, str, int, InitialState, float, float]) -> Swe
     q0 = np.asarray(state.q, dtype=float)
     v0 = np.asarray(state.v, dtype=float)
     res = run_prepared(prep, controller, q0=q0, v0=v0)
+    if res.status == "interrupted":  # Ctrl-C stops the sweep, it is not a non-convergence
+        raise KeyboardInterrupt
     m = compute_metrics(res, band=band, observer_band=observer_band)
     e1 = res.q[0] - res.q_des[0]
     e2 = res.v[0] - res.v_des[0]
@@ -197,13 +207,25 @@ def run_sweep(
         for name in names
         for i, st in enumerate(states)
     ]
-    if executor is not None:
-        return list(executor.map(_run_one, tasks))
-    workers = workers or os.cpu_count() or 1
-    if workers == 1:
-        return [_run_one(t) for t in tasks]
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        return list(pool.map(_run_one, tasks, chunksize=max(1, len(tasks) // (4 * workers))))
+    if workers is not None and (
+        isinstance(workers, bool) or int(workers) != workers or workers < 1
+    ):
+        raise SweepError(f"workers must be an integer >= 1 (or None for all CPUs), got {workers!r}")
+    records: list[SweepRecord] = []
+    try:
+        if executor is not None:
+            records.extend(executor.map(_run_one, tasks))
+            return records
+        workers = workers or os.cpu_count() or 1
+        if workers == 1:
+            records.extend(_run_one(t) for t in tasks)
+            return records
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            chunk = max(1, len(tasks) // (4 * workers))
+            records.extend(pool.map(_run_one, tasks, chunksize=chunk))
+        return records
+    except KeyboardInterrupt as exc:
+        raise SweepInterrupted(records) from exc
 
 
 def write_records(records: Sequence[SweepRecord], out: Path) -> list[Path]:
@@ -295,15 +317,24 @@ def run_sweep_cli(args) -> int:
         f"ftsmc-pin sweep: {sc.name}, {len(states)} initial states ({mode}) x "
         f"{len(names)} controllers"
     )
-    records = run_sweep(sc, states, controllers=names, workers=args.workers)
+    interrupted = False
+    try:
+        records = run_sweep(sc, states, controllers=names, workers=args.workers)
+    except SweepInterrupted as exc:
+        records, interrupted = exc.records, True
+        print(f"ftsmc-pin sweep: interrupted; keeping the {len(records)} runs completed")
+        if not records:
+            return 130
     stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
     out = Path(args.out) if args.out else Path("runs") / f"sweep-{sc.name}-{stamp}"
     written = write_records(records, out)
     summary = summarize(records)
     bound = _t_bound(prep)
-    (out / "summary.json").write_text(
+    summary_path = out / "summary.json"
+    summary_path.write_text(
         json.dumps({"bound_s": bound, "controllers": summary}, indent=2, default=_json_default)
     )
+    written.append(summary_path)
     from .plots import plot_sweep
 
     written += plot_sweep([asdict(r) for r in records], out, bound=bound)
@@ -316,7 +347,7 @@ def run_sweep_cli(args) -> int:
     if bound is not None:
         print(f"  T' bound of the FTSMC's reaching law (Eq. 24 or Eq. 41 + T'_s): {bound:.3g} s")
     print(f"wrote {len(written)} files into {out}")
-    return 0
+    return 130 if interrupted else 0
 
 
 def _json_default(x):

@@ -80,3 +80,16 @@ def test_sampled_observer_diverges_beyond_its_far_field_limit():
     )
     res = run_prepared(prepare(replace(sc, controllers=(spec,)), duration=1.0), "ftsmc")
     assert res.status == "diverged"
+
+
+def test_ftsmc_with_an_ideal_accelerometer_runs_and_tracks():
+    """acceleration = "measured" with [simulation] accelerometer = true: the observer gets the
+    true acceleration; Example 2 (2 s) still settles below 1e-3 rad."""
+    sc = load_scenario("paper_example2")
+    spec = ControllerSpec(
+        type="ftsmc", name="ftsmc", options={"preset": "example2", "acceleration": "measured"}
+    )
+    sc = replace(sc, controllers=(spec,), options=replace(sc.options, accelerometer=True))
+    res = run_prepared(prepare(sc, duration=2.0), "ftsmc")
+    m = compute_metrics(res)
+    assert m.status == "completed" and m.settling_time_s is not None

@@ -160,3 +160,35 @@ def test_per_joint_gains_in_a_scenario(tmp_path):
     )
     with pytest.raises(FtsmcError, match="theta1"):
         prepare(load_scenario(write(tmp_path, text)), controllers=["ftsmc"])
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "match"),
+    [
+        ("duration = 20.0", 'duration = "x"', r"duration must be a number"),
+        ("substeps = 1 ", "substeps = 1.5 ", r"substeps must be an integer"),
+        ("band = 1e-3", 'band = "a"', r"band must be a number"),
+        ('kind = "robot"', 'kind = "robot"', None),
+    ],
+)
+def test_scalars_are_type_checked(tmp_path, old, new, match):
+    """Wrong types in scalar keys fail with the key's name, never a raw traceback."""
+    if match is None:
+        text = example2_text() + '\n[simulation]\naccelerometer = "false"\n'
+        match = r"accelerometer must be true or false"
+    else:
+        text = example2_text(**{old: new})
+    with pytest.raises(ScenarioError, match=match):
+        load_scenario(write(tmp_path, text))
+
+
+def test_gain_block_that_is_not_a_table_and_bad_ftsmc_options(tmp_path):
+    """sliding = 5, a wrong-length theta1_hat0 and a non-numeric t_obs fail clearly."""
+    for extra, match in (
+        ("sliding = 5", "must be a table of gains"),
+        ("theta1_hat0 = [1.0, 2.0, 3.0]", "theta1_hat0"),
+        ('t_obs = "x"', "t_obs"),
+    ):
+        text = example2_text(**{'preset = "example2"': f'preset = "example2"\n{extra}'})
+        with pytest.raises(ScenarioError, match=match):
+            prepare(load_scenario(write(tmp_path, text)), controllers=["ftsmc"])

@@ -177,3 +177,15 @@ def test_bad_inputs_raise():
         SimulationOptions(1.0, torque_limit=-2.0)
     with pytest.raises(InvalidParameter, match="built for dt"):
         simulate(plant, plant, ctrl, Fixed(2), [0, 0], [0, 0], SimulationOptions(0.1, dt=2e-3))
+
+
+def test_accelerometer_hands_the_controller_the_previous_acceleration():
+    """With an ideal accelerometer, Measurement.a at t_k is the acceleration at t_k under the
+    torque held over the previous period (τ_{k−1}), available from the very first instant."""
+    plant = UnitMass(1, mass=2.0)
+    ctrl = ConstantTorque(1, 1e-3, [4.0])
+    simulate(
+        plant, plant, ctrl, Fixed(1), [0.0], [0.0], SimulationOptions(0.005, accelerometer=True)
+    )
+    assert ctrl.seen[0].a is not None and ctrl.seen[0].a[0] == 0.0  # τ = 0 before the start
+    assert all(m.a[0] == 2.0 for m in ctrl.seen[1:])  # τ/m = 4/2

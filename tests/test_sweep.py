@@ -113,3 +113,10 @@ def test_empty_or_malformed_grids_fail_clearly(short_pendulum):
         uniform_initial_states([1.0], [0.0], n=3)
     with pytest.raises(SweepError, match="at least one"):
         grid_initial_states([], [[0.0]])
+
+
+def test_bad_worker_counts_fail_clearly(short_pendulum, states):
+    """workers must be an integer >= 1."""
+    for workers in (0, -1, 1.5):
+        with pytest.raises(SweepError, match="workers must be an integer"):
+            run_sweep(short_pendulum, states, controllers=["li_cai"], workers=workers)

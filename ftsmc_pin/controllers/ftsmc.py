@@ -151,14 +151,17 @@ class FTSMC(Controller):
         theta1_hat0: float | ArrayLike | None = None,
     ) -> None:
         super().__init__(nv, dt)
-        if theta1_hat0 is None:
-            self.theta1_hat0 = None
-        else:
-            self.theta1_hat0 = np.broadcast_to(
-                np.asarray(theta1_hat0, dtype=float), (self.nv,)
-            ).copy()
-            if not np.all(np.isfinite(self.theta1_hat0)):
+        self.theta1_hat0 = None
+        if theta1_hat0 is not None:
+            try:
+                value = np.broadcast_to(np.asarray(theta1_hat0, dtype=float), (self.nv,)).copy()
+            except (TypeError, ValueError) as exc:
+                raise InvalidParameter(
+                    "theta1_hat0", theta1_hat0, f"give one number or {self.nv} (one per joint)"
+                ) from exc
+            if not np.all(np.isfinite(value)):
                 raise InvalidParameter("theta1_hat0", theta1_hat0, "must be finite [rad/s]")
+            self.theta1_hat0 = value
         self.observer_params = ObserverParams() if observer is None else observer
         self.sliding_params = SlidingParams() if sliding is None else sliding
         if not isinstance(self.observer_params, ObserverParams):
@@ -170,6 +173,8 @@ class FTSMC(Controller):
         self.observer = FVECDO(self.nv, self.dt, self.observer_params, acceleration)
         if t_obs is None:
             t_obs = bounds.t_obs(self.observer_params)
+        if isinstance(t_obs, bool) or not isinstance(t_obs, (int, float, np.floating)):
+            raise InvalidParameter("t_obs", t_obs, "must be a time in s (a number)")
         if not (np.isfinite(t_obs) and t_obs >= 0):
             raise InvalidParameter(
                 "t_obs", t_obs, "the switching time of Eq. 19 must be a finite time ≥ 0 s"
@@ -200,7 +205,8 @@ class FTSMC(Controller):
         return cls(nv, dt, observer=observer, sliding=sliding, **ctor)
 
     def reset(self) -> None:
-        """Reset the observer (Ξ̂2(0) = Ξ2(0), Θ̂1(0) = 0) and the Eq. 19 clock."""
+        """Reset the observer (Ξ̂2(0) = Ξ2(0), Θ̂1(0) = ``theta1_hat0`` or 0) and the Eq. 19
+        clock."""
         self.observer.reset(theta1_hat0=self.theta1_hat0)
         self._t0: float | None = None
         self.alpha6 = np.full(self.nv, np.nan)
