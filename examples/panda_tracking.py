@@ -1,50 +1,29 @@
 """FTSMC + FVECDO tracking on the Franka Panda (example-robot-data), beyond the paper's arm.
 
-The default robot scenario (``robot_scenario``, also ``ftsmc-pin run --robot panda``): the
-seven arm joints (fingers locked) track sums of sinusoids inside the joint limits; the plant
-carries a 1 kg payload and joint friction the controller does not know; torques are limited to
-the URDF's efforts. The FTSMC uses Example 2's gains in acceleration units (multiplied by the
-nominal inertia M0), so they carry over from the paper's arm. Writes into --out: one .npz per
-controller, metrics.json, the figures (PNG) and animation.html (each mesh file embedded once).
+The default robot scenario on the Franka Panda (also ``ftsmc-pin run --robot panda``): the
+seven arm joints (fingers locked) track sums of sinusoids inside the joint limits under a 1 kg
+payload and joint friction the controller does not know, with the URDF's torque limits. See robot_tracking.py, which this
+runs with ``--robot panda``; the options are the same.
 
-    python examples/panda_tracking.py                                   # 10 s, FTSMC only
+    python examples/panda_tracking.py                       # 10 s, FTSMC only
     python examples/panda_tracking.py --duration 4 --controller ftsmc --controller computed_torque
-    python examples/panda_tracking.py --meshcat                         # also watch it live
+    python examples/panda_tracking.py --meshcat             # also watch it live
 """
 
 from __future__ import annotations
 
-import argparse
+import runpy
+import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from ftsmc_pin.runner import format_metrics_table, run_and_write
-from ftsmc_pin.scenario import prepare, robot_scenario
-from ftsmc_pin.viewer import watch_live
-
-ROBOT = "panda"
+_robot_tracking = runpy.run_path(str(Path(__file__).with_name("robot_tracking.py")))
 
 
 def main(argv: Sequence[str] | None = None) -> list[Path]:
-    """Run the tracking scenario on the Panda; returns the files written."""
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--duration", type=float, default=10.0, help="simulated time [s]")
-    parser.add_argument("--out", type=Path, default=Path(f"runs/{ROBOT}_tracking"))
-    parser.add_argument("--controller", action="append", help="ftsmc (default), computed_torque")
-    parser.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
-    parser.add_argument("--meshcat", action="store_true", help="play the runs live in meshcat")
-    parser.add_argument("--speed", type=float, default=1.0, help="live playback rate")
-    args = parser.parse_args(argv)
-
-    prepared = prepare(
-        robot_scenario(ROBOT, duration=args.duration), controllers=args.controller or ["ftsmc"]
-    )
-    run = run_and_write(prepared, args.out, plots=not args.no_plots)
-    print(format_metrics_table(run.metrics))
-    print(f"wrote {len(run.files)} files into {args.out}")
-    if args.meshcat:
-        watch_live(list(run.results.values()), prepared.system.robot, speed=args.speed)
-    return run.files
+    """Run the tracking scenario on the Franka Panda; returns the files written."""
+    args = list(sys.argv[1:] if argv is None else argv)
+    return _robot_tracking["main"](["--robot", "panda", *args])
 
 
 if __name__ == "__main__":
