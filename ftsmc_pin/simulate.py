@@ -374,9 +374,10 @@ def _rk4_hold_fast(
     substeps: int,
     a0: FloatArray,
 ) -> tuple[FloatArray, FloatArray, float, FloatArray]:
-    """:func:`_rk4_hold` with the unchecked dynamics ``fd``, the same operations in the same
-    order; τ_d at the midpoint is evaluated once. Also returns the last stage's time and τ_d
-    (the next period's first τ_d when the times agree bitwise)."""
+    """Classical RK4 over one control period with the torque held, on the dynamics ``fd``
+    (the plant's checked or unchecked forward dynamics); τ_d at the midpoint is evaluated
+    once. Also returns the last stage's time and τ_d (the next period's first τ_d when the
+    times agree bitwise)."""
     half = 0.5 * h
     sixth = h / 6.0
     t_end = t
@@ -423,20 +424,7 @@ def _rk4_hold(
 
     ``a0`` is the acceleration already computed at (t, q, v), reused as the first stage.
     """
-    fd = plant.forward_dynamics
-    value = tau_d_signal.value
-    for i in range(substeps):
-        ti = t + i * h
-        a1 = a0 if i == 0 else fd(q, v, tau + value(ti))
-        q2 = q + 0.5 * h * v
-        v2 = v + 0.5 * h * a1
-        a2 = fd(q2, v2, tau + value(ti + 0.5 * h))
-        q3 = q + 0.5 * h * v2
-        v3 = v + 0.5 * h * a2
-        a3 = fd(q3, v3, tau + value(ti + 0.5 * h))
-        q4 = q + h * v3
-        v4 = v + h * a3
-        a4 = fd(q4, v4, tau + value(ti + h))
-        q = q + (h / 6.0) * (v + 2.0 * v2 + 2.0 * v3 + v4)
-        v = v + (h / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+    q, v, _, _ = _rk4_hold_fast(
+        plant.forward_dynamics, tau_d_signal.value, q, v, tau, t, h, substeps, a0
+    )
     return q, v
