@@ -8,12 +8,16 @@ generated serial chain of ``--chain`` revolute joints), all in one process:
   of the controller once (``crba`` + ``nonLinearEffects`` + Cholesky ``decompose`` +
   ``computeMinv``);
 * full: the closed loop FTSMC + FVECDO with logging, through the normal ``simulate()`` path
-  (``scenario.prepare`` / ``run_prepared``);
-* controller: ``FTSMC.update`` alone (nominal terms included), replayed on the measurements
-  and reference samples recorded during a full run.
+  (``scenario.prepare`` / ``run_prepared``) with the default backend, i.e. the compiled loop
+  of ``ftsmc_pin.fastloop`` (it also checks that the run equals the NumPy loop's, bit for bit);
+* numpy: the same closed loop with ``backend="numpy"`` (the loop of ``simulate.py``);
+* controller: ``FTSMC.update`` alone (nominal terms included, NumPy), replayed on the
+  measurements and reference samples recorded during a NumPy run.
 
 Each figure is the median over ``--repeats`` runs of ``--duration`` simulated seconds at
 dt = 1 ms. Printed: µs per period, real-time factor (simulated / wall time) and full/floor.
+Also printed: the one-off cost of the compiled loop in a fresh process, with numba's cache
+empty (compilation) and filled (loading), measured in subprocesses.
 
     /work/venv/bin/python benchmarks/bench_sim.py [--out benchmarks/results.json]
 """
@@ -21,9 +25,12 @@ dt = 1 ms. Printed: µs per period, real-time factor (simulated / wall time) and
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
+import os
 import platform
 import statistics
+import subprocess
 import sys
 import tempfile
 import time
@@ -32,6 +39,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from ftsmc_pin import fastloop
 from ftsmc_pin.scenario import load_scenario, prepare, robot_scenario, run_prepared
 
 HERE = Path(__file__).resolve().parent
@@ -111,6 +119,10 @@ def bench_floor(prep, n_steps: int, repeats: int) -> list[float]:
     return out
 
 
+def _with_backend(prep, backend: str):
+    return dataclasses.replace(prep, options=dataclasses.replace(prep.options, backend=backend))
+
+
 def bench_full(prep, repeats: int) -> tuple[list[float], object]:
     """Seconds per period of the closed loop through ``run_prepared``; also the last Result."""
     out = []
@@ -136,7 +148,7 @@ def bench_controller(prep, repeats: int) -> list[float]:
 
     ctrl.update = recording
     try:
-        run_prepared(prep, "ftsmc")
+        run_prepared(_with_backend(prep, "numpy"), "ftsmc")
     finally:
         del ctrl.update
     out = []
@@ -147,6 +159,31 @@ def bench_controller(prep, repeats: int) -> list[float]:
         for measurement, reference in recorded:
             update(measurement, reference, model)
         out.append((time.perf_counter() - start) / len(recorded))
+    return out
+
+
+def _identical(a, b) -> bool:
+    """Every logged array of two Results equal bit for bit (NaN where NaN)."""
+    from ftsmc_pin.result import ARRAY_FIELDS
+
+    return all(np.array_equal(getattr(a, f), getattr(b, f), equal_nan=True) for f in ARRAY_FIELDS)
+
+
+def compile_cost() -> dict:
+    """Seconds for a fresh process to make the compiled loop ready: numba's cache empty (the
+    kernels are compiled), then filled (they are loaded). Import of numba included."""
+    code = (
+        "import time; t = time.perf_counter(); from ftsmc_pin import fastloop; "
+        "r = fastloop.check(); print(time.perf_counter() - t); assert not r, r"
+    )
+    out = {}
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        for label in ("cold_s", "warm_s"):
+            done = subprocess.run(
+                [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
+            )
+            out[label] = float(done.stdout.strip().splitlines()[-1])
     return out
 
 
@@ -164,17 +201,23 @@ def run(duration: float, repeats: int, chain: int) -> dict:
             nv = prep.system.model.nv
             n_steps = int(round(duration / prep.options.dt)) + 1
             floor = statistics.median(bench_floor(prep, n_steps, repeats))
-            full_runs, res = bench_full(prep, repeats)
+            full_runs, res = bench_full(_with_backend(prep, "auto"), repeats)
             full = statistics.median(full_runs)
+            numpy_runs, res_numpy = bench_full(_with_backend(prep, "numpy"), repeats)
+            full_numpy = statistics.median(numpy_runs)
             ctrl = statistics.median(bench_controller(prep, repeats))
             dt = prep.options.dt
             results[label] = {
                 "nv": nv,
                 "status": res.status,
+                "backend": "compiled" if not fastloop.check() else "numpy",
+                "identical_to_numpy": _identical(res, res_numpy),
                 "floor_us": floor * 1e6,
                 "full_us": full * 1e6,
+                "numpy_us": full_numpy * 1e6,
                 "controller_us": ctrl * 1e6,
                 "ratio_full_floor": full / floor,
+                "ratio_numpy_floor": full_numpy / floor,
                 "rtf_full": dt / full,
                 "rtf_floor": dt / floor,
                 "max_abs_error_end_rad": float(np.max(np.abs(res.q[-1] - res.q_des[-1]))),
@@ -190,17 +233,26 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--chain", type=int, default=12, help="joints of the generated chain")
     args = parser.parse_args(argv)
     results = run(args.duration, args.repeats, args.chain)
+    compile_s = compile_cost() if not fastloop.check() else {}
     header = (
-        f"{'system':<14}{'nv':>3}{'floor µs':>10}{'full µs':>10}{'ctrl µs':>10}"
-        f"{'full/floor':>11}{'RTF full':>10}{'status':>11}"
+        f"{'system':<14}{'nv':>3}{'floor µs':>10}{'full µs':>10}{'full/floor':>11}"
+        f"{'RTF full':>10}{'numpy µs':>10}{'numpy/floor':>12}{'ctrl µs':>9}{'same bits':>10}"
     )
     print(header)
     for label, r in results.items():
         print(
             f"{label:<14}{r['nv']:>3}{r['floor_us']:>10.1f}{r['full_us']:>10.1f}"
-            f"{r['controller_us']:>10.1f}{r['ratio_full_floor']:>11.2f}{r['rtf_full']:>10.1f}"
-            f"{r['status']:>11}"
+            f"{r['ratio_full_floor']:>11.2f}{r['rtf_full']:>10.1f}{r['numpy_us']:>10.1f}"
+            f"{r['ratio_numpy_floor']:>12.2f}{r['controller_us']:>9.1f}"
+            f"{str(r['identical_to_numpy']):>10}"
         )
+    if compile_s:
+        print(
+            f"compiled loop, fresh process: {compile_s['cold_s']:.1f} s with numba's cache "
+            f"empty (compilation), {compile_s['warm_s']:.2f} s with it filled (loading)"
+        )
+    else:
+        print(f"compiled loop unavailable: {fastloop.check()}")
     payload = {
         "duration_s": args.duration,
         "repeats": args.repeats,
@@ -209,6 +261,8 @@ def main(argv: list[str] | None = None) -> int:
         "numpy": np.__version__,
         "pinocchio": pin.__version__,
         "machine": platform.machine(),
+        "compiled_loop": fastloop.check() or "available",
+        "compile_s": compile_s,
         "results": results,
     }
     args.out.parent.mkdir(parents=True, exist_ok=True)

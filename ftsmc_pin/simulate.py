@@ -19,10 +19,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import fastloop
 from .controllers.base import Controller
 from .errors import InvalidParameter, StateError
 from .interfaces import ControlModel, FloatArray, Measurement, Plant, Reference
 from .result import ARRAY_FIELDS, Result
+
+#: Values of ``SimulationOptions.backend``.
+BACKENDS = ("auto", "numpy", "compiled")
 
 #: A progress callback ``(k, n)``: called every few hundred steps with the step index and count.
 ProgressCallback = Callable[[int, int], None]
@@ -30,6 +34,8 @@ ProgressCallback = Callable[[int, int], None]
 
 class _ZeroSignal:
     """τ_d(t) = 0."""
+
+    is_zero = True
 
     def __init__(self, nv: int) -> None:
         self._zero = np.zeros(nv)
@@ -57,6 +63,10 @@ class SimulationOptions:
         input_gain_floor: b of Assumption 1; when set, the run records the instants where
             the smallest |eigenvalue| of h(x) falls below it (the pendulum's cos x1 → 0).
         progress_every: call the progress callback every this many steps.
+        backend: ``"auto"`` (default) runs the compiled loop of :mod:`ftsmc_pin.fastloop`
+            where it applies (FTSMC on a Pinocchio robot) and the NumPy loop elsewhere;
+            ``"numpy"`` always the NumPy loop; ``"compiled"`` the compiled loop or an error
+            saying why it cannot. Both give the same results, bit for bit.
     """
 
     duration: float
@@ -70,6 +80,7 @@ class SimulationOptions:
     blowup: float = 1e6
     input_gain_floor: float | None = None
     progress_every: int = 200
+    backend: str = "auto"
     extra: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -93,6 +104,10 @@ class SimulationOptions:
                 )
         if not self.blowup > 0:
             raise InvalidParameter("blowup", self.blowup, "must be > 0")
+        if self.backend not in BACKENDS:
+            raise InvalidParameter(
+                "backend", self.backend, "must be one of " + ", ".join(map(repr, BACKENDS))
+            )
 
     @property
     def n_steps(self) -> int:
@@ -167,11 +182,18 @@ def simulate(
     n = options.n_steps
     dt = options.dt
     h_sub = dt / options.substeps
-    log = {name: np.full((n + 1, nv), np.nan) for name in _LOGGED}
+    block = np.full((len(_LOGGED), n + 1, nv), np.nan)  # one allocation for every log
+    log = {name: block[i] for i, name in enumerate(_LOGGED)}
     t_log = np.arange(n + 1) * dt
     gain_floor = options.input_gain_floor
     low_gain_times: list[float] = []
 
+    use_compiled = False
+    if options.backend != "numpy":
+        reason = fastloop.why_not(plant, model, controller, options)
+        if reason and options.backend == "compiled":
+            raise InvalidParameter("backend", "compiled", reason)
+        use_compiled = not reason
     controller.reset()
     tau_applied = np.zeros(nv)
     a_prev: FloatArray | None = None
@@ -202,89 +224,113 @@ def simulate(
     next_t = math.nan  # the RK4's last stage evaluated τ_d at this time...
     next_tau_d: FloatArray | None = None  # ...with this value
     start = time.perf_counter()
-    with np.errstate(all="ignore"):
-        try:
-            for k in range(n + 1):
-                t = k * dt
-                if noisy:
-                    q_meas = q + rng.normal(0.0, options.noise_q, nv)
-                    v_meas = v + rng.normal(0.0, options.noise_v, nv)
-                else:
-                    q_meas, v_meas = q, v
-                ref = sample(t)
-                meas = Measurement(
-                    t=t,
-                    q=q_meas,
-                    v=v_meas,
-                    tau_applied=tau_applied,
-                    a=a_prev if accelerometer else None,
-                )
-                tau_cmd = np.asarray(update(meas, ref, cached), dtype=float)
-                tau = tau_cmd if limit is None else np.clip(tau_cmd, -limit, limit)
-                tau_d = next_tau_d if t == next_t else value(t)
-                u = tau + tau_d
-                if fd_fast is not None and u.shape == (nv,) and math.isfinite(u.dot(u)):
-                    a = fd_fast(q, v, u)
-                else:
-                    a = fd_checked(q, v, u)
-                terms = terms_at(q, v)
-                sig = controller.signals
-                log_q[k] = q
-                log_v[k] = v
-                log_q_des[k] = ref.q
-                log_v_des[k] = ref.v
-                log_a_des[k] = ref.a
-                log_tau[k] = tau
-                log_tau_cmd[k] = tau_cmd
-                log_tau_d[k] = tau_d
-                log_a[k] = a
-                log_d_true[k] = a - terms.g - terms.h @ tau
-                log_s[k] = sig.s
-                log_d_hat[k] = sig.d_hat
-                log_obs_error[k] = sig.obs_error
-                last = k
-                if gain_floor is not None and _min_gain(terms.h) < gain_floor:
-                    low_gain_times.append(t)
-                if not (_finite(tau) and _finite(a)):
-                    status = "diverged"
-                    message = f"non-finite torque or acceleration at t = {t:.4f} s"
-                    break
-                if k == n:
-                    break
-                if fd_fast is not None and u.shape == (nv,):
-                    q_new, v_new, next_t, next_tau_d = _rk4_hold_fast(
-                        fd_fast, value, q, v, tau, t, h_sub, substeps, a
+    outcome = None
+    if use_compiled:
+        with np.errstate(all="ignore"):
+            outcome = fastloop.run(
+                plant,
+                model,
+                controller,
+                reference,
+                tau_d_signal,
+                q,
+                v,
+                options,
+                limit,
+                block,
+                progress,
+            )
+        if outcome is None:  # something unusual happened: the NumPy loop decides what
+            block.fill(np.nan)
+            controller.reset()
+    if outcome is not None:
+        last, status, message = outcome
+    else:
+        with np.errstate(all="ignore"):
+            try:
+                for k in range(n + 1):
+                    t = k * dt
+                    if noisy:
+                        q_meas = q + rng.normal(0.0, options.noise_q, nv)
+                        v_meas = v + rng.normal(0.0, options.noise_v, nv)
+                    else:
+                        q_meas, v_meas = q, v
+                    ref = sample(t)
+                    meas = Measurement(
+                        t=t,
+                        q=q_meas,
+                        v=v_meas,
+                        tau_applied=tau_applied,
+                        a=a_prev if accelerometer else None,
                     )
-                    if not (math.isfinite(q_new.dot(q_new)) and math.isfinite(v_new.dot(v_new))):
-                        # Redo with the checked dynamics: raises where the checked path raised.
-                        q_new, v_new = _rk4_hold(
-                            plant, tau_d_signal, q, v, tau, t, h_sub, substeps, a
-                        )
-                        next_t = math.nan
-                    q, v = q_new, v_new
-                else:
-                    q, v = _rk4_hold(plant, tau_d_signal, q, v, tau, t, h_sub, substeps, a)
-                if not (fast_bound and q.dot(q) <= bound2 and v.dot(v) <= bound2):
-                    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+                    tau_cmd = np.asarray(update(meas, ref, cached), dtype=float)
+                    tau = tau_cmd if limit is None else np.clip(tau_cmd, -limit, limit)
+                    tau_d = next_tau_d if t == next_t else value(t)
+                    u = tau + tau_d
+                    if fd_fast is not None and u.shape == (nv,) and math.isfinite(u.dot(u)):
+                        a = fd_fast(q, v, u)
+                    else:
+                        a = fd_checked(q, v, u)
+                    terms = terms_at(q, v)
+                    sig = controller.signals
+                    log_q[k] = q
+                    log_v[k] = v
+                    log_q_des[k] = ref.q
+                    log_v_des[k] = ref.v
+                    log_a_des[k] = ref.a
+                    log_tau[k] = tau
+                    log_tau_cmd[k] = tau_cmd
+                    log_tau_d[k] = tau_d
+                    log_a[k] = a
+                    log_d_true[k] = a - terms.g - terms.h @ tau
+                    log_s[k] = sig.s
+                    log_d_hat[k] = sig.d_hat
+                    log_obs_error[k] = sig.obs_error
+                    last = k
+                    if gain_floor is not None and _min_gain(terms.h) < gain_floor:
+                        low_gain_times.append(t)
+                    if not (_finite(tau) and _finite(a)):
                         status = "diverged"
-                        message = f"state became NaN/inf during the period after t = {t:.4f} s"
+                        message = f"non-finite torque or acceleration at t = {t:.4f} s"
                         break
-                    if np.max(np.abs(q)) > blowup or np.max(np.abs(v)) > blowup:
-                        status = "diverged"
-                        message = (
-                            f"blow-up after t = {t:.4f} s: |state| exceeded {blowup:g} "
-                            f"(max |q| = {np.max(np.abs(q)):.3g} rad, max |v| = "
-                            f"{np.max(np.abs(v)):.3g} rad/s)"
+                    if k == n:
+                        break
+                    if fd_fast is not None and u.shape == (nv,):
+                        q_new, v_new, next_t, next_tau_d = _rk4_hold_fast(
+                            fd_fast, value, q, v, tau, t, h_sub, substeps, a
                         )
-                        break
-                if accelerometer:
-                    a_prev = plant.forward_dynamics(q, v, tau + tau_d_signal.value(t + dt))
-                tau_applied = tau
-                if progress is not None and k % progress_every == 0:
-                    progress(k, n)
-        except KeyboardInterrupt:
-            status = "interrupted"
-            message = f"interrupted by the user at t = {(last + 1) * dt:.4f} s"
+                        if not (
+                            math.isfinite(q_new.dot(q_new)) and math.isfinite(v_new.dot(v_new))
+                        ):
+                            # Redo with the checked dynamics: raises where the checked path raised.
+                            q_new, v_new = _rk4_hold(
+                                plant, tau_d_signal, q, v, tau, t, h_sub, substeps, a
+                            )
+                            next_t = math.nan
+                        q, v = q_new, v_new
+                    else:
+                        q, v = _rk4_hold(plant, tau_d_signal, q, v, tau, t, h_sub, substeps, a)
+                    if not (fast_bound and q.dot(q) <= bound2 and v.dot(v) <= bound2):
+                        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+                            status = "diverged"
+                            message = f"state became NaN/inf during the period after t = {t:.4f} s"
+                            break
+                        if np.max(np.abs(q)) > blowup or np.max(np.abs(v)) > blowup:
+                            status = "diverged"
+                            message = (
+                                f"blow-up after t = {t:.4f} s: |state| exceeded {blowup:g} "
+                                f"(max |q| = {np.max(np.abs(q)):.3g} rad, max |v| = "
+                                f"{np.max(np.abs(v)):.3g} rad/s)"
+                            )
+                            break
+                    if accelerometer:
+                        a_prev = plant.forward_dynamics(q, v, tau + tau_d_signal.value(t + dt))
+                    tau_applied = tau
+                    if progress is not None and k % progress_every == 0:
+                        progress(k, n)
+            except KeyboardInterrupt:
+                status = "interrupted"
+                message = f"interrupted by the user at t = {(last + 1) * dt:.4f} s"
     wall = time.perf_counter() - start
     if progress is not None:
         progress(last if status != "completed" else n, n)
@@ -319,6 +365,7 @@ def simulate(
 
 #: The per-sample arrays the loop fills: every array of a Result but the time.
 _LOGGED = ARRAY_FIELDS[1:]
+assert _LOGGED == fastloop.LOGGED, "fastloop's log rows must follow Result's array fields"
 
 
 class _TermsCache:

@@ -1,0 +1,999 @@
+r"""Compiled closed loop for the FTSMC on a Pinocchio robot (issue 7), bit for bit the NumPy one.
+
+:func:`ftsmc_pin.simulate.simulate` runs here when the plant is a
+:class:`~ftsmc_pin.robot.PerturbedRobot`, the model a :class:`~ftsmc_pin.robot.Robot` and the
+controller an :class:`~ftsmc_pin.controllers.ftsmc.FTSMC` with the finite-difference observer
+(``SimulationOptions.backend`` = ``"auto"``, the default, or ``"compiled"``). Everything but the
+Pinocchio calls is numba code: per control period the Python loop makes the eight Pinocchio calls
+the floor of ``benchmarks/bench_sim.py`` makes (four ``aba``; ``crba``, ``nonLinearEffects``,
+Cholesky ``decompose`` and ``computeMinv``) and five calls of the kernels below.
+
+**Same results, not similar ones.** The closed loop is chaotic at the level of rounding (one unit
+in the last place of q(0) moves τ by 1.7e-7 N·m, tests/test_trajectory_pin.py), so the kernels
+repeat the NumPy code's floating-point operations one by one, in the same order, and take the
+transcendental functions from NumPy itself:
+
+* +, −, ×, ÷, |x|, sign, min/max and clip are IEEE operations: the same in numba (which, without
+  ``fastmath``, neither reassociates nor fuses into FMA) as in NumPy;
+* tanh, x^y, sin and cos are *not* libm's in NumPy: on AVX-512 machines NumPy evaluates them with
+  SVML, and libm's tanh differs from it on a third of the inputs, pow on 5 %. The kernels call
+  NumPy's own inner loop of each ufunc (the function pointer NumPy registered for ``d->d`` /
+  ``dd->d``, read from the ufunc object), with the same lengths and strides NumPy passes;
+* matrix-vector products go to BLAS ``dgemv`` through numba's ``np.dot``, as NumPy's ``@`` does.
+
+:func:`check` verifies all of this at first use on random inputs (each ufunc loop against the
+ufunc, ``np.dot`` against ``@`` for 1 to 12 joints); if any bit differs the compiled loop is
+declared unavailable and ``"auto"`` uses the NumPy loop. A run that meets anything unusual (a
+non-finite value where the NumPy loop would raise or redo a step with checked inputs) is
+re-run by the NumPy loop, which then decides exactly as before.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import StateError
+from .interfaces import FloatArray
+
+try:
+    from llvmlite import ir
+    from numba import carray, njit, types
+    from numba.core import cgutils
+    from numba.extending import intrinsic
+
+    _IMPORT_ERROR = ""
+except ImportError as _error:  # pragma: no cover - numba is a dependency
+    _IMPORT_ERROR = f"numba is not importable ({_error}); install it with `pip install numba`"
+
+# --------------------------------------------------------------------------------------------
+# NumPy's own ufunc inner loops
+
+
+def _ufunc_loop(ufunc: np.ufunc, types_: str) -> tuple[int, int]:
+    """Address of the inner loop NumPy registered for ``ufunc`` on ``types_`` (e.g. ``"dd"``
+    for d->d) and of its data pointer.
+
+    Reads the legacy fields of ``PyUFuncObject`` (numpy/ufuncobject.h): after ``PyObject_HEAD``
+    come ``int nin, nout, nargs, identity``, ``functions``, ``data``, ``int ntypes``, an int,
+    ``name`` and ``types``. Every field read is checked against what the Python object says
+    (name, nin, nout, ntypes and the whole type table), so a different layout raises instead of
+    returning a wrong pointer.
+    """
+    if ctypes.sizeof(ctypes.c_void_p) != 8:
+        raise RuntimeError("the compiled loop needs a 64-bit Python")
+    base = id(ufunc)
+    head = 2 * ctypes.sizeof(ctypes.c_void_p)  # ob_refcnt, ob_type
+    nin, nout, nargs, _ = (ctypes.c_int * 4).from_address(base + head)
+    functions = ctypes.c_void_p.from_address(base + head + 16).value
+    data = ctypes.c_void_p.from_address(base + head + 24).value
+    ntypes = ctypes.c_int.from_address(base + head + 32).value
+    name = ctypes.c_char_p.from_address(base + head + 40).value
+    table = ctypes.c_void_p.from_address(base + head + 48).value
+    if (nin, nout, nargs, ntypes) != (ufunc.nin, ufunc.nout, ufunc.nargs, ufunc.ntypes) or (
+        name is None or name.decode() != ufunc.__name__
+    ):
+        raise RuntimeError(f"unexpected layout of the ufunc object {ufunc.__name__}")
+    codes = (ctypes.c_char * (ntypes * nargs)).from_address(table).raw
+    expected = b"".join(
+        bytes(np.dtype(c).num for c in sig.replace("->", "")) for sig in ufunc.types
+    )
+    if codes != expected:
+        raise RuntimeError(f"unexpected type table in the ufunc object {ufunc.__name__}")
+    want = bytes(np.dtype(c).num for c in types_)
+    for i in range(ntypes):
+        if codes[i * nargs : (i + 1) * nargs] == want:
+            fn = ctypes.c_void_p.from_address(functions + 8 * i).value
+            ptr = ctypes.c_void_p.from_address(data + 8 * i).value if data else 0
+            if not fn:
+                break
+            return int(fn), int(ptr or 0)
+    raise RuntimeError(f"NumPy has no {types_!r} loop for {ufunc.__name__}")
+
+
+# Slots of the int64 array ``iv`` handed to every kernel.
+_TANH, _POW, _SIN, _COS = 0, 2, 4, 6  # (loop, data) address pairs
+_N_SIMPLE, _N_CONT, _NV, _NQ, _NSTEPS, _SUBSTEPS = 8, 9, 10, 11, 12, 13
+_FB, _TAB, _LOG = 14, 15, 16  # addresses of the float buffer, the table and the log block
+_IDX = 17  # then simple_q, simple_v, cont_q, cont_v
+
+
+def _loop_addresses() -> np.ndarray:
+    out = np.zeros(_N_SIMPLE, dtype=np.int64)
+    for slot, (ufunc, sig) in (
+        (_TANH, (np.tanh, "dd")),
+        (_POW, (np.power, "ddd")),
+        (_SIN, (np.sin, "dd")),
+        (_COS, (np.cos, "dd")),
+    ):
+        out[slot], out[slot + 1] = _ufunc_loop(ufunc, sig)
+    return out
+
+
+if not _IMPORT_ERROR:
+
+    def _emit_loop_call(context, builder, fn, data, arrays):
+        """Call ``fn(args, dimensions, steps, data)`` on the 1-D arrays (n = last one's size)."""
+        i64 = ir.IntType(64)
+        i8p = ir.IntType(8).as_pointer()
+        argv = cgutils.alloca_once(builder, i8p, size=len(arrays))
+        steps = cgutils.alloca_once(builder, i64, size=len(arrays))
+        dims = cgutils.alloca_once(builder, i64, size=1)
+        n = None
+        for j, (aryty, value) in enumerate(arrays):
+            ary = context.make_array(aryty)(context, builder, value)
+            builder.store(builder.bitcast(ary.data, i8p), builder.gep(argv, [ir.Constant(i64, j)]))
+            builder.store(
+                cgutils.unpack_tuple(builder, ary.strides, 1)[0],
+                builder.gep(steps, [ir.Constant(i64, j)]),
+            )
+            n = cgutils.unpack_tuple(builder, ary.shape, 1)[0]
+        builder.store(n, dims)
+        fnty = ir.FunctionType(
+            ir.VoidType(), [i8p.as_pointer(), i64.as_pointer(), i64.as_pointer(), i8p]
+        )
+        callee = builder.inttoptr(fn, fnty.as_pointer())
+        builder.call(callee, [argv, dims, steps, builder.inttoptr(data, i8p)])
+
+    @intrinsic
+    def _unary_loop(typingctx, fn, data, x, out):
+        """out = ufunc(x) by NumPy's inner loop at address ``fn``."""
+        sig = types.void(types.int64, types.int64, x, out)
+
+        def codegen(context, builder, signature, args):
+            _emit_loop_call(context, builder, args[0], args[1], [(x, args[2]), (out, args[3])])
+            return context.get_dummy_value()
+
+        return sig, codegen
+
+    @intrinsic
+    def _binary_loop(typingctx, fn, data, x, y, out):
+        """out = ufunc(x, y) by NumPy's inner loop at address ``fn``."""
+        sig = types.void(types.int64, types.int64, x, y, out)
+
+        def codegen(context, builder, signature, args):
+            _emit_loop_call(
+                context,
+                builder,
+                args[0],
+                args[1],
+                [(x, args[2]), (y, args[3]), (out, args[4])],
+            )
+            return context.get_dummy_value()
+
+        return sig, codegen
+
+    @intrinsic
+    def _f64_pointer(typingctx, address):
+        """The float64 pointer at an integer address."""
+        sig = types.CPointer(types.float64)(types.int64)
+
+        def codegen(context, builder, signature, args):
+            return builder.inttoptr(args[0], context.get_value_type(signature.return_type))
+
+        return sig, codegen
+
+    # error_model="numpy": x / 0 gives ±inf or NaN as in NumPy (numba would raise by default).
+    jit = njit(cache=True, nogil=True, error_model="numpy")
+else:  # pragma: no cover
+
+    def jit(fn):
+        return fn
+
+
+# --------------------------------------------------------------------------------------------
+# Workspace layout: rows of the (rows, nv) float array ``w``
+
+# state, measurement, commands, stages
+(Q, V, QM, VM, TAU, TAUCMD, TAUD, U, UF, VS, A1, A2, A3, A4, Q2, V2, Q3, V3, Q4, V4, UMID,
+ G, GT, XI2HAT, THETA1, THETA1HAT, THETA1TILDE, DHAT, XI2PREV, DRIFTPREV, ALPHA6, UA, UB, S,
+ XI1, XI2, DRIFT, T0, T1, T2, T3, T4, T5) = range(43)  # fmt: skip
+# gains (sliding, observer, plant) and the torque limit
+(THETA1G, THETA2G, OMEGA, NU1, ALPHA4, ALPHA5, ALPHA6STAR, P2, LAMBDA2, MU2, C1, C2, C3, C4,
+ ETA, THETA1OMEGA, OMEGAM1, THETA2NU1, ONEPC1, L1, L2, L3, ALPHA1, ALPHA2, ALPHA3, P1, LAMBDA1,
+ MU1, UPSILON, LIN, VISC, COUL, LIMIT, THETA1HAT0) = range(43, 77)  # fmt: skip
+N_ROWS = 77
+# matrices of the (4, nv, nv) array ``mat``
+HINV, MINV, HPREV, MINVT = range(4)
+# configurations of the (5, nq) array ``cfg``: nominal at the measured / true state, the plant's
+# next ``aba``, and two scratch rows
+PN, PT, PS, TMPIN, TMPOUT = range(5)
+# scalars of the float array ``sc``
+(DT, H, HALF, SIXTH, TOBS, EPS, BLOWUP, HDL, F_EQ22, F_SMOOTH, F_HDL, F_FRICTION, F_LIMIT,
+ F_NOISY, TSTART, SIMDT) = range(16)  # fmt: skip
+N_SCALARS = 16
+# per-step rows of the (n + 1, rows, nv) table ``tab``: reference, noise, then τ_d at
+# t + i·h (start), t + i·h + h/2 (mid) and t + i·h + h (end) for each substep i
+QDES, VDES, ADES, NOISEQ, NOISEV, TD = range(6)
+# rows of the (13, n + 1, nv) log block, in the order of simulate._LOGGED
+LOGGED = ("q", "v", "q_des", "v_des", "a_des", "tau", "tau_cmd", "tau_d", "a", "s", "d_hat",
+          "d_true", "obs_error")  # fmt: skip
+LOG_A, LOG_S, LOG_DHAT, LOG_DTRUE, LOG_OBS = (
+    LOGGED.index(name) for name in ("a", "s", "d_hat", "d_true", "obs_error")
+)
+# kernel return codes
+OK, DONE, DIVERGED, BLOWN_UP, REPLAY = range(5)
+
+
+@jit
+def _sign(x):
+    if x > 0.0:
+        return 1.0
+    if x < 0.0:
+        return -1.0
+    if x == 0.0:
+        return 0.0
+    return x  # NaN
+
+
+@jit
+def _finite(x):
+    for i in range(x.size):
+        if not math.isfinite(x[i]):
+            return False
+    return True
+
+
+@jit
+def _configuration(q, out, iv, tmp_in, tmp_out):
+    """Robot._configuration_unchecked: simple joints copied, continuous ones to (cos, sin)."""
+    n_simple = iv[_N_SIMPLE]
+    n_cont = iv[_N_CONT]
+    base = _IDX
+    for j in range(n_simple):
+        out[iv[base + j]] = q[iv[base + n_simple + j]]
+    if n_cont:
+        cq = base + 2 * n_simple
+        cv = cq + n_cont
+        angles = tmp_in[:n_cont]
+        trig = tmp_out[:n_cont]
+        for j in range(n_cont):
+            angles[j] = q[iv[cv + j]]
+        _unary_loop(iv[_COS], iv[_COS + 1], angles, trig)
+        for j in range(n_cont):
+            out[iv[cq + j]] = trig[j]
+        _unary_loop(iv[_SIN], iv[_SIN + 1], angles, trig)
+        for j in range(n_cont):
+            out[iv[cq + j] + 1] = trig[j]
+
+
+@jit
+def _plant_input(w, u_row, v_row, sc, iv):
+    """UF = u + (−viscous·v − coulomb·tanh(v/ε)) (PerturbedRobot._forward_dynamics_unchecked)."""
+    nv = w.shape[1]
+    if sc[F_FRICTION] == 0.0:
+        for i in range(nv):
+            w[UF, i] = w[u_row, i]
+        return
+    direction = w[T5]
+    if sc[EPS] > 0.0:
+        arg = w[T4]
+        for i in range(nv):
+            arg[i] = w[v_row, i] / sc[EPS]
+        _unary_loop(iv[_TANH], iv[_TANH + 1], arg, direction)
+    else:
+        for i in range(nv):
+            direction[i] = _sign(w[v_row, i])
+    for i in range(nv):
+        w[UF, i] = w[u_row, i] + (-w[VISC, i] * w[v_row, i] - w[COUL, i] * direction[i])
+
+
+@jit
+def _prepare_stage(w, cfg, sc, iv, q_row, v_row, u_row, tmp_in, tmp_out):
+    """The inputs of the next ``aba``: configuration of q_row, velocity v_row, torque u_row
+    plus friction."""
+    _configuration(w[q_row], cfg[PS], iv, tmp_in, tmp_out)
+    for i in range(w.shape[1]):
+        w[VS, i] = w[v_row, i]
+    _plant_input(w, u_row, v_row, sc, iv)
+
+
+@jit
+def _measure(k, w, cfg, sc, iv, tab, tmp_in, tmp_out):
+    """q_meas, v_meas at step k and the nominal model's configuration(s) for them."""
+    nv = w.shape[1]
+    if sc[F_NOISY] != 0.0:
+        for i in range(nv):
+            w[QM, i] = w[Q, i] + tab[k, NOISEQ, i]
+            w[VM, i] = w[V, i] + tab[k, NOISEV, i]
+        _configuration(w[Q], cfg[PT], iv, tmp_in, tmp_out)
+    else:
+        for i in range(nv):
+            w[QM, i] = w[Q, i]
+            w[VM, i] = w[V, i]
+    _configuration(w[QM], cfg[PN], iv, tmp_in, tmp_out)
+
+
+@jit
+def _arrays(iv):
+    """The workspace ``w``, matrices ``mat``, configurations ``cfg``, scalars ``sc`` (views of
+    the one float buffer of :func:`buffer`), the table ``tab`` and the log block, rebuilt from
+    the addresses in ``iv`` (one argument instead of six; the Python loop keeps them alive)."""
+    nv = iv[_NV]
+    nq = iv[_NQ]
+    n = iv[_NSTEPS]
+    o1 = N_ROWS * nv
+    o2 = o1 + 4 * nv * nv
+    o3 = o2 + 5 * nq
+    fb = iv[_FB]
+    return (
+        carray(_f64_pointer(fb), (N_ROWS, nv)),
+        carray(_f64_pointer(fb + 8 * o1), (4, nv, nv)),
+        carray(_f64_pointer(fb + 8 * o2), (5, nq)),
+        carray(_f64_pointer(fb + 8 * o3), (N_SCALARS,)),
+        carray(_f64_pointer(iv[_TAB]), (n + 1, TD + 3 * iv[_SUBSTEPS], nv)),
+        carray(_f64_pointer(iv[_LOG]), (13, n + 1, nv)),
+    )
+
+
+def buffer(nv: int, nq: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """A zeroed float buffer and its (w, mat, cfg, sc) views, as :func:`_arrays` cuts them."""
+    o1 = N_ROWS * nv
+    o2 = o1 + 4 * nv * nv
+    o3 = o2 + 5 * nq
+    fb = np.zeros(o3 + N_SCALARS)
+    return (
+        fb,
+        fb[:o1].reshape(N_ROWS, nv),
+        fb[o1:o2].reshape(4, nv, nv),
+        fb[o2:o3].reshape(5, nq),
+        fb[o3:],
+    )
+
+
+@jit
+def measure(k, iv):
+    """:func:`_measure` for the first step (later ones are prepared by the last stage)."""
+    w, mat, cfg, sc, tab, log = _arrays(iv)
+    _measure(k, w, cfg, sc, iv, tab, cfg[TMPIN], cfg[TMPOUT])
+
+
+@jit
+def _nominal(m, nle, minv, mat, mat_hinv, mat_minv, g_row, w):
+    """Robot.terms: h_inv = M mirrored from its upper triangle, h = M⁻¹, g = −(M⁻¹ @ nle)."""
+    nv = w.shape[1]
+    hinv = mat[mat_hinv]
+    hm = mat[mat_minv]
+    for i in range(nv):
+        for j in range(nv):
+            hinv[i, j] = m[i, j] if j >= i else m[j, i]
+            hm[i, j] = minv[i, j]
+    prod = w[T0]
+    np.dot(hm, nle, prod)
+    for i in range(nv):
+        w[g_row, i] = -prod[i]
+
+
+@jit
+def control(k, m, nle, minv, m_t, nle_t, minv_t, iv):
+    """FTSMC.update (with FVECDO.update) at step k, the saturation, u = τ + τ_d, the logs of
+    the controller's signals and the inputs of the first RK4 stage.
+
+    Returns OK, or REPLAY where the NumPy loop would raise (non-finite Ξ2, G or u).
+    """
+    w, mat, cfg, sc, tab, log = _arrays(iv)
+    t = k * sc[SIMDT]  # as the NumPy loop computes it
+    nv = w.shape[1]
+    tmp_in = cfg[TMPIN]
+    tmp_out = cfg[TMPOUT]
+    pw = iv[_POW]
+    pwd = iv[_POW + 1]
+    th_fn = iv[_TANH]
+    th_d = iv[_TANH + 1]
+    _nominal(m, nle, minv, mat, HINV, MINV, G, w)
+    if sc[F_NOISY] != 0.0:
+        # the logger's terms at the true state: g into GT, h into MINVT (its h_inv is unused)
+        _nominal(m_t, nle_t, minv_t, mat, MINVT, MINVT, GT, w)
+    for i in range(nv):
+        w[XI1, i] = w[QM, i] - tab[k, QDES, i]
+        w[XI2, i] = w[VM, i] - tab[k, VDES, i]
+        w[DRIFT, i] = w[G, i] - tab[k, ADES, i]
+    if not (_finite(w[XI2]) and _finite(w[DRIFT])):
+        return REPLAY
+    dt = sc[DT]
+    # ---- FVECDO.update
+    if k == 0:
+        for i in range(nv):
+            w[XI2HAT, i] = w[XI2, i]
+            w[THETA1, i] = w[XI2, i] - w[XI2HAT, i]
+            w[THETA1HAT, i] = w[THETA1HAT0, i]
+            w[THETA1TILDE, i] = w[THETA1, i] - w[THETA1HAT, i]
+            w[DHAT, i] = 0.0
+    else:
+        input_prev = w[T1]
+        np.dot(mat[HPREV], w[TAU], input_prev)  # h(x_{k−1}) τ_{k−1}
+        # _error_rate(Θ̃1[k−1])
+        x = w[THETA1TILDE]
+        base = w[T2]
+        expo = w[T3]
+        power = w[T4]
+        for i in range(nv):
+            sx = _sign(x[i])
+            x2 = x[i] * x[i]
+            base[i] = abs(x[i] + sx)
+            expo[i] = (w[P1, i] + w[LAMBDA1, i] * x2) / (1.0 + w[MU1, i] * x2)
+        _binary_loop(pw, pwd, base, expo, power)
+        for i in range(nv):
+            base[i] = abs(x[i])
+        _binary_loop(pw, pwd, base, w[UPSILON], expo)  # |x|^Υ into expo
+        for i in range(nv):
+            sx = _sign(x[i])
+            correction = (
+                w[LIN, i] * x[i] + w[ALPHA1, i] * power[i] * sx + w[ALPHA3, i] * (expo[i] * sx)
+            )
+            theta1_prev = w[THETA1, i]
+            theta1_hat_prev = w[THETA1HAT, i]
+            w[XI2HAT, i] = w[XI2HAT, i] + dt * (-w[L1, i] * w[XI2HAT, i] + input_prev[i])
+            w[THETA1, i] = w[XI2, i] - w[XI2HAT, i]
+            delta = w[THETA1, i] - theta1_prev
+            w[THETA1HAT, i] = theta1_hat_prev + delta + dt * correction
+            w[THETA1TILDE, i] = w[THETA1, i] - w[THETA1HAT, i]
+            w[DHAT, i] = (
+                w[L1, i] * theta1_hat_prev + delta / dt - w[L1, i] * w[XI2PREV, i] - w[DRIFTPREV, i]
+            )
+    for i in range(nv):
+        w[XI2PREV, i] = w[XI2, i]
+        w[DRIFTPREV, i] = w[DRIFT, i]
+    hp = mat[HPREV]
+    hm = mat[MINV]
+    for i in range(nv):
+        for j in range(nv):
+            hp[i, j] = hm[i, j]
+    # ---- FTSMC.update
+    if k == 0:
+        sc[TSTART] = t
+    elapsed = t - sc[TSTART]
+    if elapsed <= sc[TOBS]:
+        for i in range(nv):
+            w[ALPHA6, i] = w[ALPHA6STAR, i] + abs(w[DHAT, i]) + w[ETA, i]
+    else:
+        for i in range(nv):
+            w[ALPHA6, i] = w[ALPHA6STAR, i]
+    abs_xi1 = w[T0]
+    arg = w[T1]
+    th = w[T2]
+    pw_a = w[T3]
+    for i in range(nv):
+        abs_xi1[i] = abs(w[XI1, i])
+        arg[i] = w[XI1, i] / w[NU1, i]
+    _unary_loop(th_fn, th_d, arg, th)
+    _binary_loop(pw, pwd, abs_xi1, w[OMEGA], pw_a)
+    for i in range(nv):
+        w[S, i] = w[XI2, i] + w[THETA1G, i] * (pw_a[i] * _sign(w[XI1, i])) + w[THETA2G, i] * th[i]
+    _binary_loop(pw, pwd, abs_xi1, w[OMEGAM1], pw_a)
+    for i in range(nv):
+        rate = (
+            w[THETA1OMEGA, i] * pw_a[i] * w[XI2, i]
+            + w[THETA2NU1, i] * (1.0 - th[i] * th[i]) * w[XI2, i]
+        )
+        w[UA, i] = w[DRIFT, i] + w[DHAT, i] + rate
+    # ---- FTSMC._reaching(s)
+    s = w[S]
+    base = w[T0]
+    expo = w[T1]
+    power = w[T2]
+    for i in range(nv):
+        sgn = _sign(s[i])
+        s2 = s[i] * s[i]
+        base[i] = abs(s[i] + sgn)
+        expo[i] = (w[P2, i] + w[LAMBDA2, i] * s2) / (1.0 + w[MU2, i] * s2)
+    _binary_loop(pw, pwd, base, expo, power)
+    if sc[F_HDL] != 0.0:
+        limit = sc[HDL]
+        for i in range(nv):
+            p = power[i]
+            power[i] = p if (p <= limit or p != p) else limit
+    if sc[F_EQ22] != 0.0:
+        for i in range(nv):
+            sgn = _sign(s[i])
+            w[UB, i] = w[ALPHA4, i] * power[i] * sgn + w[ALPHA5, i] * s[i] + w[ALPHA6, i] * sgn
+    else:
+        smooth = w[T3]
+        for i in range(nv):
+            arg[i] = s[i] / w[NU1, i]
+        _unary_loop(th_fn, th_d, arg, smooth)
+        abs_s = w[T4]
+        psi_pow = w[T5]
+        for i in range(nv):
+            abs_s[i] = abs(s[i])
+        _binary_loop(pw, pwd, abs_s, w[C3], psi_pow)
+        for i in range(nv):
+            first = smooth[i] if sc[F_SMOOTH] != 0.0 else _sign(s[i])
+            psi_s = (w[ONEPC1, i] - 1.0 / (1.0 + w[C2, i] * psi_pow[i])) * w[C4, i]
+            w[UB, i] = psi_s * power[i] * first + w[ALPHA5, i] * s[i] + w[ALPHA6, i] * smooth[i]
+    total = w[T0]
+    for i in range(nv):
+        total[i] = w[UA, i] + w[UB, i]
+    np.dot(mat[HINV], total, w[T1])
+    # ---- simulator: saturation, τ_d, logs
+    for i in range(nv):
+        tau_cmd = -w[T1, i]
+        w[TAUCMD, i] = tau_cmd
+        if sc[F_LIMIT] != 0.0:
+            lo = -w[LIMIT, i]
+            hi = w[LIMIT, i]
+            if tau_cmd == tau_cmd:  # np.clip keeps NaN
+                tau_cmd = lo if tau_cmd < lo else tau_cmd
+                tau_cmd = hi if tau_cmd > hi else tau_cmd
+        w[TAU, i] = tau_cmd
+        w[TAUD, i] = tab[k, TD, i]
+        w[U, i] = w[TAU, i] + w[TAUD, i]
+    if not _finite(w[U]):
+        return REPLAY
+    for i in range(nv):
+        log[0, k, i] = w[Q, i]
+        log[1, k, i] = w[V, i]
+        log[2, k, i] = tab[k, QDES, i]
+        log[3, k, i] = tab[k, VDES, i]
+        log[4, k, i] = tab[k, ADES, i]
+        log[5, k, i] = w[TAU, i]
+        log[6, k, i] = w[TAUCMD, i]
+        log[7, k, i] = w[TAUD, i]
+        log[LOG_S, k, i] = w[S, i]
+        log[LOG_DHAT, k, i] = w[DHAT, i]
+        log[LOG_OBS, k, i] = w[THETA1TILDE, i]
+    if sc[F_NOISY] == 0.0:  # the logger's terms are the controller's (same state)
+        for i in range(nv):
+            w[GT, i] = w[G, i]
+    _prepare_stage(w, cfg, sc, iv, Q, V, U, tmp_in, tmp_out)
+    return OK
+
+
+@jit
+def stage(j, k, i, a, iv):
+    """After the ``aba`` of RK4 stage ``j`` (1–4) of substep ``i`` of step ``k``: store q̈ and
+    prepare the next ``aba`` (``_rk4_hold_fast``), or finish the period.
+
+    Returns OK; DONE after the logs of the last step; DIVERGED (non-finite τ or q̈ at step k,
+    logged); BLOWN_UP (|state| beyond the limit after the period); REPLAY (a non-finite stage
+    state, where the NumPy loop redoes the period with checked inputs).
+    """
+    w, mat, cfg, sc, tab, log = _arrays(iv)
+    nv = w.shape[1]
+    n = iv[_NSTEPS]
+    substeps = iv[_SUBSTEPS]
+    tmp_in = cfg[TMPIN]
+    tmp_out = cfg[TMPOUT]
+    h = sc[H]
+    half = sc[HALF]
+    row = TD + i
+    if j == 1:
+        for r in range(nv):
+            w[A1, r] = a[r]
+        if i == 0:
+            hm_t = mat[MINVT] if sc[F_NOISY] != 0.0 else mat[MINV]
+            prod = w[T0]
+            np.dot(hm_t, w[TAU], prod)
+            for r in range(nv):
+                log[LOG_A, k, r] = a[r]
+                log[LOG_DTRUE, k, r] = a[r] - w[GT, r] - prod[r]
+            if not (_finite(w[TAU]) and _finite(w[A1])):
+                return DIVERGED
+            if k == n:
+                return DONE
+        for r in range(nv):
+            w[Q2, r] = w[Q, r] + half * w[V, r]
+            w[V2, r] = w[V, r] + half * w[A1, r]
+            w[UMID, r] = w[TAU, r] + tab[k, row + substeps, r]
+        _prepare_stage(w, cfg, sc, iv, Q2, V2, UMID, tmp_in, tmp_out)
+        return OK
+    if j == 2:
+        for r in range(nv):
+            w[A2, r] = a[r]
+            w[Q3, r] = w[Q, r] + half * w[V2, r]
+            w[V3, r] = w[V, r] + half * w[A2, r]
+        _prepare_stage(w, cfg, sc, iv, Q3, V3, UMID, tmp_in, tmp_out)
+        return OK
+    if j == 3:
+        for r in range(nv):
+            w[A3, r] = a[r]
+            w[Q4, r] = w[Q, r] + h * w[V3, r]
+            w[V4, r] = w[V, r] + h * w[A3, r]
+            w[U, r] = w[TAU, r] + tab[k, row + 2 * substeps, r]
+        _prepare_stage(w, cfg, sc, iv, Q4, V4, U, tmp_in, tmp_out)
+        return OK
+    sixth = sc[SIXTH]
+    for r in range(nv):
+        w[A4, r] = a[r]
+        w[Q, r] = w[Q, r] + sixth * (w[V, r] + 2.0 * w[V2, r] + 2.0 * w[V3, r] + w[V4, r])
+        w[V, r] = w[V, r] + sixth * (w[A1, r] + 2.0 * w[A2, r] + 2.0 * w[A3, r] + w[A4, r])
+    if not (_finite(w[Q]) and _finite(w[V])):
+        return REPLAY
+    if i + 1 < substeps:
+        for r in range(nv):
+            w[U, r] = w[TAU, r] + tab[k, row + 1, r]
+        _prepare_stage(w, cfg, sc, iv, Q, V, U, tmp_in, tmp_out)
+        return OK
+    blowup = sc[BLOWUP]
+    for r in range(nv):
+        if abs(w[Q, r]) > blowup or abs(w[V, r]) > blowup:
+            return BLOWN_UP
+    if k + 1 <= n:
+        _measure(k + 1, w, cfg, sc, iv, tab, tmp_in, tmp_out)
+    return OK
+
+
+@jit
+def sinusoid_rows(times, omega, phase, a_q, offset, a_v, a_a, out, col_q, col_v, col_a, iv):
+    """Sinusoids.sample (or .value when col_v < 0) at each time, into out[:, col_*]."""
+    n_terms = omega.size
+    theta = np.empty(n_terms)
+    s = np.empty(n_terms)
+    c = np.empty(n_terms)
+    row = np.empty(out.shape[2])
+    for k in range(times.size):
+        t = times[k]
+        for j in range(n_terms):
+            theta[j] = omega[j] * t
+        for j in range(n_terms):
+            theta[j] += phase[j]
+        _unary_loop(iv[_SIN], iv[_SIN + 1], theta, s)
+        np.dot(a_q, s, row)
+        for r in range(row.size):
+            out[k, col_q, r] = row[r] + offset[r]
+        if col_v >= 0:
+            _unary_loop(iv[_COS], iv[_COS + 1], theta, c)
+            np.dot(a_v, c, row)
+            for r in range(row.size):
+                out[k, col_v, r] = row[r]
+            np.dot(a_a, s, row)
+            for r in range(row.size):
+                out[k, col_a, r] = row[r]
+
+
+@jit
+def probe_unary(fn, data, x, out):
+    _unary_loop(fn, data, x, out)
+
+
+@jit
+def probe_binary(fn, data, x, y, out):
+    _binary_loop(fn, data, x, y, out)
+
+
+@jit
+def probe_dot(a, x, out):
+    np.dot(a, x, out)
+
+
+# --------------------------------------------------------------------------------------------
+# availability
+
+
+@dataclass
+class _Status:
+    checked: bool = False
+    reason: str = ""
+    loops: np.ndarray | None = None
+    compile_s: float = 0.0
+
+
+_STATUS = _Status()
+
+
+def check() -> str:
+    """Empty string if the compiled loop can run here, else why not (checked once).
+
+    Compiles (or loads from numba's cache) the kernels and compares, bit for bit, NumPy's
+    tanh, power, sin and cos called through the kernels with the ufuncs themselves, and the
+    kernels' ``np.dot`` with NumPy's ``@`` for 1 to 12 joints.
+    """
+    if _STATUS.checked:
+        return _STATUS.reason
+    _STATUS.checked = True
+    if _IMPORT_ERROR:
+        _STATUS.reason = _IMPORT_ERROR
+        return _STATUS.reason
+    if os.environ.get("FTSMC_PIN_BACKEND", "") == "numpy":
+        _STATUS.reason = "FTSMC_PIN_BACKEND=numpy is set"
+        return _STATUS.reason
+    start = time.perf_counter()
+    try:
+        loops = _loop_addresses()
+        rng = np.random.default_rng(12345)
+        for n in (1, 2, 3, 7, 8, 9, 16):
+            x = rng.standard_normal(n) * np.exp(rng.uniform(-12.0, 3.0, n))
+            y = rng.uniform(0.05, 3.5, n)
+            out = np.empty(n)
+            for slot, ufunc in ((_TANH, np.tanh), (_SIN, np.sin), (_COS, np.cos)):
+                probe_unary(loops[slot], loops[slot + 1], x, out)
+                if not np.array_equal(out, ufunc(x)):
+                    raise RuntimeError(f"np.{ufunc.__name__} through its loop differs")
+            ax = np.abs(x)
+            probe_binary(loops[_POW], loops[_POW + 1], ax, y, out)
+            if not np.array_equal(out, ax**y):
+                raise RuntimeError("np.power through its loop differs")
+        for n in range(1, 13):
+            for _ in range(20):
+                a = rng.standard_normal((n, n))
+                x = rng.standard_normal(n)
+                out = np.empty(n)
+                probe_dot(a, x, out)
+                if not np.array_equal(out, a @ x):
+                    raise RuntimeError(f"numba's np.dot differs from NumPy's @ for {n} joints")
+        _STATUS.loops = loops
+        _warm_up(loops)
+    except Exception as error:  # any failure only disables the compiled loop
+        _STATUS.reason = f"compiled loop disabled: {error}"
+    _STATUS.compile_s = time.perf_counter() - start
+    return _STATUS.reason
+
+
+def compile_seconds() -> float:
+    """Wall time of :func:`check` (compilation, or loading numba's cache, plus the probes)."""
+    check()
+    return _STATUS.compile_s
+
+
+def _int_vector(loops, nv, nq, n, substeps, simple_q, simple_v, cont_q, cont_v) -> np.ndarray:
+    """The int64 array ``iv`` of every kernel: loop addresses, sizes, joint index arrays."""
+    sizes = [len(simple_q), len(cont_q), nv, nq, n, substeps, 0, 0, 0]  # addresses: later
+    parts = [loops, sizes, simple_q, simple_v, cont_q, cont_v]
+    return np.concatenate([np.asarray(x, dtype=np.int64) for x in parts])
+
+
+def _warm_up(loops: np.ndarray) -> None:
+    """Compile (or load) the kernels for the array types the loop passes."""
+    nv, nq, n = 2, 4, 1
+    fb, w, _, _, _ = buffer(nv, nq)
+    w[NU1] = 1.0
+    iv = _int_vector(loops, nv, nq, n, 1, [], [], [0, 2], [0, 1])
+    tab = np.zeros((n + 1, TD + 3, nv))
+    log = np.zeros((13, n + 1, nv))
+    eye = np.eye(nv)
+    vec = np.zeros(nv)
+    iv[_FB], iv[_TAB], iv[_LOG] = fb.ctypes.data, tab.ctypes.data, log.ctypes.data
+    measure(0, iv)
+    control(0, eye, vec, eye, eye, vec, eye, iv)
+    for j in (1, 2, 3, 4):
+        stage(j, 0, 0, vec, iv)
+    tab2 = np.zeros((1, 3, nv))
+    terms = np.zeros(1)
+    a = np.zeros((nv, 1))
+    sinusoid_rows(np.zeros(1), terms, terms, a, vec, a, a, tab2, 0, 1, 2, loops)
+
+
+# --------------------------------------------------------------------------------------------
+# the loop
+
+
+def why_not(plant, model, controller, options) -> str:
+    """Empty string if this run can use the compiled loop, else the reason it cannot."""
+    from .controllers.ftsmc import FTSMC
+    from .robot import PerturbedRobot, Robot
+
+    if type(plant) is not PerturbedRobot or type(model) is not Robot:
+        return "the compiled loop needs a PerturbedRobot plant and a Robot model"
+    if type(controller) is not FTSMC:
+        return f"the compiled loop runs the FTSMC only, not {type(controller).__name__}"
+    if controller.observer.acceleration != "finite_difference":
+        return "the compiled loop runs the finite-difference observer only"
+    if controller.observer._xi2_hat0 is not None:
+        return "the compiled loop starts the observer with Ξ̂2(0) = Ξ2(0) only"
+    if options.accelerometer:
+        return "the compiled loop has no accelerometer"
+    if options.input_gain_floor is not None:
+        return "the compiled loop does not record Assumption 1 (input_gain_floor)"
+    if plant.nv != model.nv:
+        return "plant and model have different numbers of joints"
+    for name in ("_simple_q", "_simple_v", "_cont_q", "_cont_v"):
+        if not np.array_equal(getattr(plant, name), getattr(model, name)):
+            return "plant and model have different joint coordinates"
+    if plant.model.nq != model.model.nq:
+        return "plant and model have different configuration sizes"
+    return check()
+
+
+def _sinusoid_arrays(sinusoids) -> tuple[np.ndarray, ...]:
+    """Writable copies (the same bits) of a Sinusoids' ω, φ, A_q, c, A_v, A_a."""
+    r = sinusoids
+    return tuple(x.copy() for x in (r._omega, r._phase, r._a_q, r.offset, r._a_v, r._a_a))
+
+
+def _tables(
+    reference,
+    tau_d_signal,
+    n: int,
+    dt: float,
+    h: float,
+    substeps: int,
+    nv: int,
+    loops: np.ndarray,
+    noise: tuple[FloatArray, FloatArray] | None,
+) -> np.ndarray:
+    """(n + 1, rows, nv): y_des, ẏ_des, ÿ_des at t_k, the noise, τ_d at the RK4 times."""
+    from .reference import Sinusoids
+
+    tab = np.zeros((n + 1, TD + 3 * substeps, nv))
+    times = np.arange(n + 1) * dt  # k·dt as the loop computes it
+    if type(reference) is Sinusoids and reference._omega.size:
+        r = reference
+        sinusoid_rows(times, *_sinusoid_arrays(r), tab, QDES, VDES, ADES, loops)
+    else:
+        for k in range(n + 1):
+            ref = reference.sample(k * dt)
+            tab[k, QDES], tab[k, VDES], tab[k, ADES] = ref.q, ref.v, ref.a
+    if noise is not None:
+        tab[:, NOISEQ], tab[:, NOISEV] = noise
+    half = 0.5 * h
+    cols = []
+    for i in range(substeps):
+        ti = times + i * h
+        cols += [(TD + i, ti), (TD + substeps + i, ti + half), (TD + 2 * substeps + i, ti + h)]
+    if type(tau_d_signal) is Sinusoids and tau_d_signal._omega.size:
+        s = tau_d_signal
+        for col, ts in cols:
+            sinusoid_rows(ts, *_sinusoid_arrays(s), tab, col, -1, -1, loops)
+    elif not getattr(tau_d_signal, "is_zero", False):
+        value = tau_d_signal.value
+        for col, ts in cols:
+            for k in range(n + 1):
+                tab[k, col] = value(float(ts[k]))
+    return tab
+
+
+def run(
+    plant,
+    model,
+    controller,
+    reference,
+    tau_d_signal,
+    q: FloatArray,
+    v: FloatArray,
+    options,
+    limit: FloatArray | None,
+    log_block: np.ndarray,
+    progress: Callable[[int, int], None] | None,
+) -> tuple[int, str, str] | None:
+    """The compiled loop; fills ``log_block`` (13, n + 1, nv) and returns (last, status,
+    message) as the NumPy loop would, or None if the NumPy loop must re-run it."""
+    loops = _STATUS.loops
+    nv = plant.nv
+    n = options.n_steps
+    dt = options.dt
+    substeps = int(options.substeps)
+    h = dt / substeps
+    params = controller.sliding_params
+    g = controller.gains
+    c = controller._constants()
+    og = controller.observer.gains
+
+    nq = plant.model.nq
+    fb, w, mat, cfg, sc = buffer(nv, nq)
+    w[Q], w[V] = q, v
+    for row, value in (
+        (THETA1G, g.theta1), (THETA2G, g.theta2), (OMEGA, g.omega), (NU1, g.nu1),
+        (ALPHA4, g.alpha4), (ALPHA5, g.alpha5), (ALPHA6STAR, g.alpha6_star), (P2, g.p2),
+        (LAMBDA2, g.lambda2), (MU2, g.mu2), (C1, g.c1), (C2, g.c2), (C3, g.c3), (C4, g.c4),
+        (ETA, g.eta), (THETA1OMEGA, c.theta1_omega), (OMEGAM1, c.omega_minus_1),
+        (THETA2NU1, c.theta2_nu1), (ONEPC1, c.one_plus_c1), (L1, og.l1), (L2, og.l2),
+        (L3, og.l3), (ALPHA1, og.alpha1), (ALPHA2, og.alpha2), (ALPHA3, og.alpha3),
+        (P1, og.p1), (LAMBDA1, og.lambda1), (MU1, og.mu1), (UPSILON, og.upsilon),
+        (LIN, controller.observer._lin), (VISC, plant.viscous_friction),
+        (COUL, plant.coulomb_friction),
+    ):  # fmt: skip
+        w[row] = np.broadcast_to(np.asarray(value, dtype=float), (nv,))
+    w[THETA1HAT0] = controller.observer._theta1_hat0
+    if limit is not None:
+        w[LIMIT] = limit
+    sc[DT], sc[H], sc[HALF], sc[SIXTH] = controller.observer.dt, h, 0.5 * h, h / 6.0
+    sc[SIMDT] = dt
+    sc[TOBS], sc[EPS], sc[BLOWUP] = controller.t_obs, plant.coulomb_smoothing, options.blowup
+    if params.high_degree_limit is not None:
+        sc[F_HDL], sc[HDL] = 1.0, float(params.high_degree_limit)
+    sc[F_EQ22] = float(params.reaching_law == "eq22")
+    sc[F_SMOOTH] = float(bool(params.smooth_sign))
+    sc[F_FRICTION] = float(plant._has_friction)
+    sc[F_LIMIT] = float(limit is not None)
+    noisy = options.noise_q > 0 or options.noise_v > 0
+    sc[F_NOISY] = float(noisy)
+    iv = _int_vector(
+        loops, nv, nq, n, substeps,
+        plant._simple_q, plant._simple_v, plant._cont_q, plant._cont_v,
+    )  # fmt: skip
+    noise = None
+    if noisy:  # the draws of rng.normal(0, σ_q, nv), rng.normal(0, σ_v, nv) at every step
+        z = np.random.default_rng(options.seed).standard_normal((n + 1, 2, nv))
+        noise = (0.0 + options.noise_q * z[:, 0], 0.0 + options.noise_v * z[:, 1])
+    tab = _tables(reference, tau_d_signal, n, dt, h, substeps, nv, loops, noise)
+    log = log_block
+
+    import pinocchio as pin
+
+    aba, crba, nle = pin.aba, pin.crba, pin.nonLinearEffects
+    decompose, minv = pin.cholesky.decompose, pin.cholesky.computeMinv
+    pm, pd, nm, nd = plant.model, plant.data, model.model, model.data
+    pn, pt, ps, vs, uf, vm, vt = cfg[PN], cfg[PT], cfg[PS], w[VS], w[UF], w[VM], w[V]
+    progress_every = options.progress_every
+    status, message, last = "completed", "", -1
+    # The kernels find the buffers through their addresses in iv (fewer arguments to pass);
+    # fb, tab and log stay referenced here until the loop ends.
+    iv[_FB], iv[_TAB], iv[_LOG] = fb.ctypes.data, tab.ctypes.data, log.ctypes.data
+    if tab.shape[1] != TD + 3 * substeps or not (fb.flags.c_contiguous and log.flags.c_contiguous):
+        raise RuntimeError("fastloop: unexpected buffer layout")
+    measure(0, iv)
+    try:
+        for k in range(n + 1):
+            m = crba(nm, nd, pn)
+            b = nle(nm, nd, pn, vm)
+            decompose(nm, nd)
+            mi = minv(nm, nd)
+            if noisy:
+                m_t = crba(nm, nd, pt)
+                b_t = nle(nm, nd, pt, vt)
+                decompose(nm, nd)
+                mi_t = minv(nm, nd)
+            else:
+                m_t, b_t, mi_t = m, b, mi
+            if control(k, m, b, mi, m_t, b_t, mi_t, iv):
+                return None
+            code = stage(1, k, 0, aba(pm, pd, ps, vs, uf), iv)
+            last = k
+            if code:
+                if code == DIVERGED:
+                    status = "diverged"
+                    message = f"non-finite torque or acceleration at t = {k * dt:.4f} s"
+                break  # DIVERGED or DONE
+            if substeps == 1:
+                stage(2, k, 0, aba(pm, pd, ps, vs, uf), iv)
+                stage(3, k, 0, aba(pm, pd, ps, vs, uf), iv)
+                code = stage(4, k, 0, aba(pm, pd, ps, vs, uf), iv)
+            else:
+                for i in range(substeps):
+                    if i:
+                        stage(1, k, i, aba(pm, pd, ps, vs, uf), iv)
+                    stage(2, k, i, aba(pm, pd, ps, vs, uf), iv)
+                    stage(3, k, i, aba(pm, pd, ps, vs, uf), iv)
+                    code = stage(4, k, i, aba(pm, pd, ps, vs, uf), iv)
+                    if code:
+                        break
+            if code:
+                if code == REPLAY:
+                    return None
+                qa, va = w[Q], w[V]  # BLOWN_UP
+                status = "diverged"
+                message = (
+                    f"blow-up after t = {k * dt:.4f} s: |state| exceeded {options.blowup:g} "
+                    f"(max |q| = {np.max(np.abs(qa)):.3g} rad, max |v| = "
+                    f"{np.max(np.abs(va)):.3g} rad/s)"
+                )
+                break
+            if progress is not None and k % progress_every == 0:
+                progress(k, n)
+    except KeyboardInterrupt:
+        status = "interrupted"
+        message = f"interrupted by the user at t = {(last + 1) * dt:.4f} s"
+    _write_back(controller, w, mat, last)
+    return last, status, message
+
+
+def _write_back(controller, w: np.ndarray, mat: np.ndarray, last: int) -> None:
+    """Leave the controller in the state its own updates would have left it."""
+    if last < 0:
+        return
+    obs = controller.observer
+    obs._started = True
+    obs.xi2_hat = w[XI2HAT].copy()
+    obs.theta1 = w[THETA1].copy()
+    obs.theta1_hat = w[THETA1HAT].copy()
+    obs.theta1_tilde = w[THETA1TILDE].copy()
+    obs.d_hat = w[DHAT].copy()
+    obs._xi2_prev = w[XI2PREV].copy()
+    obs._drift_prev = w[DRIFTPREV].copy()
+    obs._h_prev = mat[HPREV].copy()
+    controller._t0 = 0.0 if controller._t0 is None else controller._t0
+    controller.alpha6 = w[ALPHA6].copy()
+    controller.u_a = w[UA].copy()
+    controller.u_b = w[UB].copy()
+    controller.signals.s = w[S].copy()
+    controller.signals.d_hat = w[DHAT].copy()
+    controller.signals.obs_error = w[THETA1TILDE].copy()
+
+
+__all__ = ["check", "compile_seconds", "run", "why_not", "StateError"]
