@@ -695,20 +695,24 @@ def check() -> str:
         return _STATUS.reason
     start = time.perf_counter()
     try:
+        major = int(np.__version__.split(".")[0])
+        if major not in (1, 2):
+            raise RuntimeError(f"NumPy {np.__version__}: the ufunc layout is known for 1.x, 2.x")
         loops = _loop_addresses()
         rng = np.random.default_rng(12345)
         for n in (1, 2, 3, 7, 8, 9, 16):
-            x = rng.standard_normal(n) * np.exp(rng.uniform(-12.0, 3.0, n))
-            y = rng.uniform(0.05, 3.5, n)
-            out = np.empty(n)
-            for slot, ufunc in ((_TANH, np.tanh), (_SIN, np.sin), (_COS, np.cos)):
-                probe_unary(loops[slot], loops[slot + 1], x, out)
-                if not np.array_equal(out, ufunc(x)):
-                    raise RuntimeError(f"np.{ufunc.__name__} through its loop differs")
-            ax = np.abs(x)
-            probe_binary(loops[_POW], loops[_POW + 1], ax, y, out)
-            if not np.array_equal(out, ax**y):
-                raise RuntimeError("np.power through its loop differs")
+            for _ in range(32):
+                x = rng.standard_normal(n) * np.exp(rng.uniform(-12.0, 3.0, n))
+                y = rng.uniform(0.05, 3.5, n)
+                out = np.empty(n)
+                for slot, ufunc in ((_TANH, np.tanh), (_SIN, np.sin), (_COS, np.cos)):
+                    probe_unary(loops[slot], loops[slot + 1], x, out)
+                    if not np.array_equal(out, ufunc(x)):
+                        raise RuntimeError(f"np.{ufunc.__name__} through its loop differs")
+                ax = np.abs(x)
+                probe_binary(loops[_POW], loops[_POW + 1], ax, y, out)
+                if not np.array_equal(out, ax**y):
+                    raise RuntimeError("np.power through its loop differs")
         for n in range(1, 13):
             for _ in range(20):
                 a = rng.standard_normal((n, n))
@@ -812,7 +816,11 @@ def _tables(
 
     tab = np.zeros((n + 1, TD + 3 * substeps, nv))
     times = np.arange(n + 1) * dt  # k·dt as the loop computes it
-    if type(reference) is Sinusoids and reference._omega.size:
+    if type(reference) is Sinusoids and not reference._omega.size:  # constant: A @ [] = 0
+        tab[:, QDES] = np.zeros(nv) + reference.offset
+        tab[:, VDES] = np.zeros(nv)
+        tab[:, ADES] = np.zeros(nv)
+    elif type(reference) is Sinusoids:
         r = reference
         sinusoid_rows(times, *_sinusoid_arrays(r), tab, QDES, VDES, ADES, loops)
     else:
@@ -826,7 +834,10 @@ def _tables(
     for i in range(substeps):
         ti = times + i * h
         cols += [(TD + i, ti), (TD + substeps + i, ti + half), (TD + 2 * substeps + i, ti + h)]
-    if type(tau_d_signal) is Sinusoids and tau_d_signal._omega.size:
+    if type(tau_d_signal) is Sinusoids and not tau_d_signal._omega.size:  # constant
+        for col, _ in cols:
+            tab[:, col] = np.zeros(nv) + tau_d_signal.offset
+    elif type(tau_d_signal) is Sinusoids:
         s = tau_d_signal
         for col, ts in cols:
             sinusoid_rows(ts, *_sinusoid_arrays(s), tab, col, -1, -1, loops)

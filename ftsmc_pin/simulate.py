@@ -344,6 +344,7 @@ def simulate(
         "noise_q": options.noise_q,
         "noise_v": options.noise_v,
         "accelerometer": options.accelerometer,
+        "backend": "compiled" if outcome is not None else "numpy",
     }
     if gain_floor is not None:
         meta["input_gain_floor"] = gain_floor

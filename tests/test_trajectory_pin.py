@@ -11,10 +11,14 @@ The closed loop is sensitive: a change of one unit in the last place of q(0) mov
 practice for the same floating-point operations in the same order. The file is therefore
 platform-bound too (libm's sin, BLAS kernels): on another machine regenerate it there from a
 trusted revision before using it to check an optimization.
+
+Both simulation loops are held to it: the NumPy loop of ``simulate.py`` (``backend="numpy"``)
+and the default ``"auto"``, where the FTSMC runs in the compiled loop of ``ftsmc_pin.fastloop``.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 from pathlib import Path
 
@@ -38,8 +42,9 @@ def _indices(n: int) -> np.ndarray:
     return np.unique(np.append(np.arange(0, n, STEP), n - 1))
 
 
-def _runs() -> dict[str, object]:
+def _runs(backend: str = "numpy") -> dict[str, object]:
     prep = prepare(load_scenario("paper_example2"), duration=DURATION)
+    prep = dataclasses.replace(prep, options=dataclasses.replace(prep.options, backend=backend))
     return {name: run_prepared(prep, name) for name in CONTROLLERS}
 
 
@@ -60,9 +65,13 @@ def regenerate(path: Path = PINNED) -> Path:
     return path
 
 
-@pytest.fixture(scope="module")
-def runs():
-    return _runs()
+@pytest.fixture(scope="module", params=["auto", "numpy"])
+def runs(request):
+    """The runs of both loops (the FTSMC's "auto" run is the compiled loop's)."""
+    out = _runs(request.param)
+    if request.param == "auto":
+        assert out["ftsmc"].meta["backend"] == "compiled", "the compiled loop did not run"
+    return out
 
 
 @pytest.fixture(scope="module")
