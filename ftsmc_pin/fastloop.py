@@ -222,6 +222,16 @@ OK, DONE, DIVERGED, BLOWN_UP, REPLAY = range(5)
 
 
 @jit
+def _matvec(a, x, out):
+    """out = a @ x as NumPy's matmul computes it: BLAS ``ddot`` for a one-row matrix, BLAS
+    ``dgemv`` otherwise (numba's ``np.dot`` of two vectors / of a matrix and a vector)."""
+    if a.shape[0] == 1:
+        out[0] = np.dot(a[0], x)
+    else:
+        np.dot(a, x, out)
+
+
+@jit
 def _sign(x):
     if x > 0.0:
         return 1.0
@@ -365,7 +375,7 @@ def _nominal(m, nle, minv, mat, mat_hinv, mat_minv, g_row, w):
             hinv[i, j] = m[i, j] if j >= i else m[j, i]
             hm[i, j] = minv[i, j]
     prod = w[T0]
-    np.dot(hm, nle, prod)
+    _matvec(hm, nle, prod)
     for i in range(nv):
         w[g_row, i] = -prod[i]
 
@@ -407,7 +417,7 @@ def control(k, m, nle, minv, m_t, nle_t, minv_t, iv):
             w[DHAT, i] = 0.0
     else:
         input_prev = w[T1]
-        np.dot(mat[HPREV], w[TAU], input_prev)  # h(x_{k−1}) τ_{k−1}
+        _matvec(mat[HPREV], w[TAU], input_prev)  # h(x_{k−1}) τ_{k−1}
         # _error_rate(Θ̃1[k−1])
         x = w[THETA1TILDE]
         base = w[T2]
@@ -510,7 +520,7 @@ def control(k, m, nle, minv, m_t, nle_t, minv_t, iv):
     total = w[T0]
     for i in range(nv):
         total[i] = w[UA, i] + w[UB, i]
-    np.dot(mat[HINV], total, w[T1])
+    _matvec(mat[HINV], total, w[T1])
     # ---- simulator: saturation, τ_d, logs
     for i in range(nv):
         tau_cmd = -w[T1, i]
@@ -569,7 +579,7 @@ def stage(j, k, i, a, iv):
         if i == 0:
             hm_t = mat[MINVT] if sc[F_NOISY] != 0.0 else mat[MINV]
             prod = w[T0]
-            np.dot(hm_t, w[TAU], prod)
+            _matvec(hm_t, w[TAU], prod)
             for r in range(nv):
                 log[LOG_A, k, r] = a[r]
                 log[LOG_DTRUE, k, r] = a[r] - w[GT, r] - prod[r]
@@ -634,15 +644,15 @@ def sinusoid_rows(times, omega, phase, a_q, offset, a_v, a_a, out, col_q, col_v,
         for j in range(n_terms):
             theta[j] += phase[j]
         _unary_loop(iv[_SIN], iv[_SIN + 1], theta, s)
-        np.dot(a_q, s, row)
+        _matvec(a_q, s, row)
         for r in range(row.size):
             out[k, col_q, r] = row[r] + offset[r]
         if col_v >= 0:
             _unary_loop(iv[_COS], iv[_COS + 1], theta, c)
-            np.dot(a_v, c, row)
+            _matvec(a_v, c, row)
             for r in range(row.size):
                 out[k, col_v, r] = row[r]
-            np.dot(a_a, s, row)
+            _matvec(a_a, s, row)
             for r in range(row.size):
                 out[k, col_a, r] = row[r]
 
@@ -659,7 +669,7 @@ def probe_binary(fn, data, x, y, out):
 
 @jit
 def probe_dot(a, x, out):
-    np.dot(a, x, out)
+    _matvec(a, x, out)
 
 
 # --------------------------------------------------------------------------------------------
@@ -713,14 +723,16 @@ def check() -> str:
                 probe_binary(loops[_POW], loops[_POW + 1], ax, y, out)
                 if not np.array_equal(out, ax**y):
                     raise RuntimeError("np.power through its loop differs")
-        for n in range(1, 13):
+        shapes = [(n, n) for n in range(1, 13)] + [(m, k) for m in (1, 2, 3, 7) for k in
+                                                  (1, 2, 3, 4, 5, 8, 13, 20)]  # fmt: skip
+        for m, k in shapes:  # square: mass matrices; (nv, K): the sinusoids' amplitudes
             for _ in range(20):
-                a = rng.standard_normal((n, n))
-                x = rng.standard_normal(n)
-                out = np.empty(n)
+                a = rng.standard_normal((m, k))
+                x = rng.standard_normal(k)
+                out = np.empty(m)
                 probe_dot(a, x, out)
                 if not np.array_equal(out, a @ x):
-                    raise RuntimeError(f"numba's np.dot differs from NumPy's @ for {n} joints")
+                    raise RuntimeError(f"the kernels' a @ x differs from NumPy's for {m}×{k}")
         _STATUS.loops = loops
         _warm_up(loops)
     except Exception as error:  # any failure only disables the compiled loop
@@ -929,6 +941,7 @@ def run(
     if tab.shape[1] != TD + 3 * substeps or not (fb.flags.c_contiguous and log.flags.c_contiguous):
         raise RuntimeError("fastloop: unexpected buffer layout")
     measure(0, iv)
+    updated = False  # the controller's state lives in w from the first update on
     try:
         for k in range(n + 1):
             m = crba(nm, nd, pn)
@@ -944,6 +957,7 @@ def run(
                 m_t, b_t, mi_t = m, b, mi
             if control(k, m, b, mi, m_t, b_t, mi_t, iv):
                 return None
+            updated = True
             code = stage(1, k, 0, aba(pm, pd, ps, vs, uf), iv)
             last = k
             if code:
@@ -980,14 +994,14 @@ def run(
     except KeyboardInterrupt:
         status = "interrupted"
         message = f"interrupted by the user at t = {(last + 1) * dt:.4f} s"
-    _write_back(controller, w, mat, last)
+    finally:  # also when an exception leaves (e.g. raised by the progress callback)
+        if updated:
+            _write_back(controller, w, mat)
     return last, status, message
 
 
-def _write_back(controller, w: np.ndarray, mat: np.ndarray, last: int) -> None:
+def _write_back(controller, w: np.ndarray, mat: np.ndarray) -> None:
     """Leave the controller in the state its own updates would have left it."""
-    if last < 0:
-        return
     obs = controller.observer
     obs._started = True
     obs.xi2_hat = w[XI2HAT].copy()

@@ -1,0 +1,738 @@
+"""Tests of the compiled closed loop (ftsmc_pin.fastloop): bit for bit the NumPy loop.
+
+Every case runs the same plant, model, controller, reference and options through
+``backend="compiled"`` and ``backend="numpy"`` and compares the two Results exactly: status,
+message, length and every array of ``ARRAY_FIELDS`` (NaN where NaN, and the same bits, so a
+−0.0 against a +0.0 counts as a difference). ``Result.meta["backend"]`` says which loop
+produced a run, so each case also checks that the compiled loop really ran (and did not hand
+the run back to the NumPy loop, which would make the comparison vacuous) — or, for the replay
+cases, that it did hand it back.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ftsmc_pin import fastloop
+from ftsmc_pin.controllers.ftsmc import FTSMC
+from ftsmc_pin.errors import InvalidParameter, StateError
+from ftsmc_pin.reference import ConstantReference, QuinticWaypoints, Sinusoids
+from ftsmc_pin.result import ARRAY_FIELDS
+from ftsmc_pin.robot import Perturbation, load_robot
+from ftsmc_pin.scenario import load_scenario, prepare, robot_scenario, run_prepared
+from ftsmc_pin.simulate import SimulationOptions, simulate
+
+REASON = fastloop.check()
+DT = 1e-3
+
+
+@pytest.fixture(autouse=True)
+def _needs_the_compiled_loop(request):
+    """Skip every test but the availability check when the compiled loop cannot run here."""
+    if REASON and request.node.originalname != "test_compiled_loop_is_available":
+        pytest.skip(f"the compiled loop is unavailable on this machine: {REASON}")
+
+
+# --------------------------------------------------------------------------------------------
+# helpers
+
+
+def assert_same(fast, ref) -> None:
+    """The two Results are identical: status, message, length, every array bit for bit.
+
+    Every array of ``ARRAY_FIELDS`` is compared (``np.testing.assert_array_equal``: NaN where
+    NaN; then the bits of the other entries, which tells −0.0 from +0.0) and the failure names
+    every field that differs.
+    """
+    assert fast.status == ref.status, (fast.status, fast.message, ref.status, ref.message)
+    assert fast.message == ref.message
+    assert len(fast.t) == len(ref.t)
+    failures: dict[str, str] = {}
+    for name in ARRAY_FIELDS:
+        x = np.asarray(getattr(fast, name))
+        y = np.asarray(getattr(ref, name))
+        try:
+            np.testing.assert_array_equal(
+                x, y, strict=True, err_msg=f"Result.{name}: compiled loop != NumPy loop"
+            )
+        except AssertionError as error:
+            failures[name] = str(error).strip()
+            continue
+        keep = ~np.isnan(x)
+        bits = x[keep].view(np.uint64) != y[keep].view(np.uint64)
+        if bits.any():
+            failures[name] = (
+                f"Result.{name}: compiled loop != NumPy loop in the sign of "
+                f"{int(bits.sum())} zero(s)"
+            )
+    if failures:
+        pytest.fail(
+            f"{len(failures)} field(s) differ: {', '.join(failures)}\n\n"
+            + "\n\n".join(failures.values()),
+            pytrace=False,
+        )
+
+
+def run_both(
+    plant,
+    model,
+    controller,
+    reference,
+    q0,
+    v0,
+    options,
+    disturbance=None,
+    progress_factory=None,
+    expect_compiled=True,
+):
+    """Simulate with ``backend="compiled"`` then ``"numpy"``; returns (compiled, numpy).
+
+    ``progress_factory`` makes a fresh progress callback for each run. With
+    ``expect_compiled`` the compiled run must have been produced by the compiled loop
+    (``False``: it must have been handed back to the NumPy loop).
+    """
+    out = []
+    for backend in ("compiled", "numpy"):
+        out.append(
+            simulate(
+                plant,
+                model,
+                controller,
+                reference,
+                q0,
+                v0,
+                dataclasses.replace(options, backend=backend),
+                disturbance=disturbance,
+                progress=None if progress_factory is None else progress_factory(),
+            )
+        )
+    fast, ref = out
+    assert ref.meta["backend"] == "numpy"
+    expected = "compiled" if expect_compiled else "numpy"
+    assert fast.meta["backend"] == expected, (
+        f"the compiled run was produced by the {fast.meta['backend']} loop, expected {expected}"
+    )
+    return fast, ref
+
+
+def run_prepared_both(prep, name="ftsmc"):
+    """run_prepared with ``backend="compiled"`` then ``"numpy"``; returns (compiled, numpy)."""
+    out = []
+    for backend in ("compiled", "numpy"):
+        options = dataclasses.replace(prep.options, backend=backend)
+        out.append(run_prepared(dataclasses.replace(prep, options=options), name))
+    fast, ref = out
+    assert fast.meta["backend"] == "compiled", "the compiled loop did not run"
+    assert ref.meta["backend"] == "numpy"
+    return fast, ref
+
+
+def _link(name: str, mass: float, length: float) -> str:
+    inertia = mass * length**2 / 12.0 + 1e-3
+    return f"""  <link name="{name}">
+    <inertial>
+      <origin xyz="{length / 2} 0 0" rpy="0 0 0"/>
+      <mass value="{mass}"/>
+      <inertia ixx="1e-3" ixy="0" ixz="0" iyy="{inertia}" iyz="0" izz="{inertia}"/>
+    </inertial>
+  </link>
+"""
+
+
+def _joint(name: str, kind: str, parent: str, child: str, x: float, axis: str) -> str:
+    limits = 'lower="-2.5" upper="2.5" ' if kind == "revolute" else ""
+    return f"""  <joint name="{name}" type="{kind}">
+    <parent link="{parent}"/>
+    <child link="{child}"/>
+    <origin xyz="{x} 0 0" rpy="0 0 0"/>
+    <axis xyz="{axis}"/>
+    <limit {limits}effort="80" velocity="5"/>
+  </joint>
+"""
+
+
+def write_urdf(path, kinds) -> str:
+    """A serial arm with one joint per entry of ``kinds`` (revolute / continuous), 0.5 m
+    links with mass and inertia, alternating pitch and yaw axes; returns the path."""
+    text = '<?xml version="1.0"?>\n<robot name="fastloop_arm">\n  <link name="base"/>\n'
+    parent, x = "base", 0.0
+    for i, kind in enumerate(kinds):
+        text += _link(f"link{i}", 1.0 + 0.5 * i, 0.5)
+        text += _joint(f"joint{i}", kind, parent, f"link{i}", x, "0 1 0" if i % 2 == 0 else "0 0 1")
+        parent, x = f"link{i}", 0.5
+    path.write_text(text + "</robot>\n")
+    return str(path)
+
+
+class Chirp:
+    """A τ_d(t) that is not a Sinusoids (the compiled loop tabulates it through Python)."""
+
+    def __init__(self, nv: int) -> None:
+        self.gain = 0.5 + np.arange(nv)
+
+    def value(self, t: float) -> np.ndarray:
+        return self.gain * np.sin(3.0 * t + 2.0 * t * t)
+
+
+@pytest.fixture(scope="module")
+def arm():
+    """paper_example2 (two-link arm, Eq. 50 τ_d, Eq. 51 reference), FTSMC only, 1.5 s."""
+    return prepare(load_scenario("paper_example2"), controllers=["ftsmc"], duration=1.5)
+
+
+def arm_run(arm, controller=None, options=None, **changes):
+    """run_both on the arm with its plant, model, reference, τ_d and start unless changed."""
+    system = arm.system
+    kwargs = dict(
+        plant=system.plant,
+        model=system.model,
+        controller=arm.controllers["ftsmc"] if controller is None else controller,
+        reference=system.reference,
+        q0=system.q0,
+        v0=system.v0,
+        options=arm.options if options is None else options,
+        disturbance=system.disturbance,
+    )
+    kwargs.update(changes)
+    return run_both(**kwargs)
+
+
+# --------------------------------------------------------------------------------------------
+# 1. availability
+
+
+def test_compiled_loop_is_available():
+    """fastloop.check() finds the compiled loop usable on this machine (else says why)."""
+    assert fastloop.check() == "", fastloop.check()
+
+
+# --------------------------------------------------------------------------------------------
+# 2-3. shipped scenarios and real robots
+
+
+def test_paper_example2_three_seconds_default_options():
+    """paper_example2, FTSMC, 3 s with the scenario's options: the default "auto" backend
+    runs the compiled loop and gives exactly the NumPy loop's Result."""
+    prep = prepare(load_scenario("paper_example2"), controllers=["ftsmc"], duration=3.0)
+    assert prep.options.backend == "auto"
+    auto = run_prepared(prep, "ftsmc")
+    assert auto.meta["backend"] == "compiled"
+    numpy_prep = dataclasses.replace(
+        prep, options=dataclasses.replace(prep.options, backend="numpy")
+    )
+    ref = run_prepared(numpy_prep, "ftsmc")
+    assert ref.meta["backend"] == "numpy"
+    assert auto.status == "completed" and len(auto.t) == 3001
+    assert_same(auto, ref)
+
+
+@pytest.mark.parametrize("source", ["ur5", "panda"])
+def test_real_robots(source):
+    """UR5 and Panda (default robot scenario: payload, friction, URDF torque limits), 1 s:
+    compiled == NumPy."""
+    prep = prepare(robot_scenario(source, duration=1.0), controllers=["ftsmc"])
+    assert prep.options.torque_limit is not None
+    fast, ref = run_prepared_both(prep)
+    assert fast.status == "completed"
+    assert_same(fast, ref)
+
+
+def test_shipped_mixed_arm_with_a_prismatic_joint():
+    """tests/data/mixed_arm (continuous, revolute and prismatic joints), 1 s: compiled ==
+    NumPy."""
+    urdf = Path(__file__).parent / "data" / "mixed_arm" / "urdf" / "mixed_arm.urdf"
+    prep = prepare(robot_scenario(str(urdf), duration=1.0), controllers=["ftsmc"])
+    assert prep.system.robot.nq == prep.system.robot.nv + 1
+    fast, ref = run_prepared_both(prep)
+    assert fast.status == "completed"
+    assert_same(fast, ref)
+
+
+# --------------------------------------------------------------------------------------------
+# 4. options
+
+
+OPTION_VARIANTS = {
+    "noise": dict(noise_q=1e-4, noise_v=1e-3, seed=3),
+    "noise_v_only": dict(noise_v=1e-3, seed=4),
+    "noise_q_only": dict(noise_q=1e-4, seed=5),
+    "torque_limit_30": dict(torque_limit=30.0),
+    "torque_limit_per_joint": dict(torque_limit=(40.0, 15.0)),
+    "substeps_2": dict(substeps=2),
+    "substeps_3": dict(substeps=3),
+    "substeps_2_noise_limit": dict(substeps=2, noise_q=1e-4, noise_v=1e-3, torque_limit=50.0),
+    "blowup_inf": dict(blowup=float("inf")),
+    "progress_every_7": dict(progress_every=7),
+}
+
+
+@pytest.mark.parametrize("changes", OPTION_VARIANTS.values(), ids=OPTION_VARIANTS.keys())
+def test_option_variants(arm, changes):
+    """The arm with measurement noise, torque limits, RK4 substeps, an infinite blow-up
+    limit or another progress period: compiled == NumPy (and a torque limit saturates)."""
+    options = dataclasses.replace(arm.options, **changes)
+    fast, ref = arm_run(arm, options=options)
+    assert fast.status == "completed", fast.message
+    assert_same(fast, ref)
+    if options.torque_limit is not None:
+        limit = np.broadcast_to(np.asarray(options.torque_limit, dtype=float), (2,))
+        assert np.any(np.abs(fast.tau_cmd) > limit), "the torque limit never saturated"
+        assert np.all(np.abs(fast.tau) <= limit)
+
+
+def test_blow_up_branch(arm):
+    """A blow-up limit the arm exceeds after a few dozen periods (start at rest at q = 0,
+    |state| > 0.5): status "diverged" with the same blow-up message and arrays."""
+    options = dataclasses.replace(arm.options, blowup=0.5)
+    fast, ref = arm_run(arm, options=options, q0=np.zeros(2), v0=np.zeros(2))
+    assert fast.status == "diverged"
+    assert fast.message.startswith("blow-up after t = "), fast.message
+    assert 10 < len(fast.t) < 1000
+    assert_same(fast, ref)
+
+
+def test_progress_calls_are_the_same(arm):
+    """The progress callback is called with the same (k, n) sequence by both loops."""
+    calls: dict[str, list] = {}
+
+    def factory():
+        log = calls.setdefault(f"run{len(calls)}", [])
+        return lambda k, n: log.append((k, n))
+
+    options = dataclasses.replace(arm.options, duration=0.5, progress_every=50)
+    fast, ref = arm_run(arm, options=options, progress_factory=factory)
+    assert_same(fast, ref)
+    assert calls["run0"] == calls["run1"]
+    assert calls["run0"][:3] == [(0, 500), (50, 500), (100, 500)]
+
+
+def test_other_control_period(arm):
+    """dt = 2 ms (controller and simulator), 1 s: compiled == NumPy."""
+    ctrl = FTSMC.from_preset("example2", 2, 2e-3)
+    options = dataclasses.replace(arm.options, dt=2e-3, duration=1.0)
+    fast, ref = arm_run(arm, controller=ctrl, options=options)
+    assert len(fast.t) == 501
+    assert_same(fast, ref)
+
+
+# --------------------------------------------------------------------------------------------
+# 5. controller variants
+
+
+CONTROLLER_VARIANTS = {
+    "smooth_sign": dict(smooth_sign=True),
+    "eq22": dict(reaching_law="eq22"),
+    "eq22_smooth_sign": dict(reaching_law="eq22", smooth_sign=True),
+    "theta1_hat0": dict(theta1_hat0=0.5),
+    "theta1_hat0_per_joint": dict(theta1_hat0=(0.5, -2.0)),
+    "t_obs_0.3": dict(t_obs=0.3),
+    "t_obs_0": dict(t_obs=0.0),
+    "per_joint_gains": dict(eta=(2.0, 1.0), alpha5=(1.0, 2.0), l1=(0.03, 0.05)),
+    "printed_omega": dict(omega=0.4, allow_omega_below_one=True),
+}
+
+
+@pytest.mark.parametrize("overrides", CONTROLLER_VARIANTS.values(), ids=CONTROLLER_VARIANTS.keys())
+def test_controller_variants(arm, overrides):
+    """FTSMC variants (smooth sign, Eq. 22 law, wrong initial observer state, switch of
+    Eq. 19 inside the run, per-joint gains, Ω < 1): compiled == NumPy."""
+    ctrl = FTSMC.from_preset("example2", 2, DT, **overrides)
+    fast, ref = arm_run(arm, controller=ctrl)
+    assert_same(fast, ref)
+    if "theta1_hat0" in overrides:  # the observer really starts wrong: Θ̃1(0) = −Θ̂1(0)
+        expected = -np.broadcast_to(np.asarray(overrides["theta1_hat0"]), (2,))
+        np.testing.assert_array_equal(fast.obs_error[0], expected)
+    if "t_obs" in overrides:  # the switch of Eq. 19 happened: α6 = α6* at the end
+        assert fast.t[-1] > overrides["t_obs"]
+        np.testing.assert_array_equal(ctrl.alpha6, ctrl.gains.alpha6_star)
+
+
+def test_high_degree_limit_active(arm):
+    """high_degree_limit = 100 from a far start (q0 + (3, −2) rad, v0 = (20, −10) rad/s),
+    where χ(s)^φ(s) exceeds the limit: compiled == NumPy."""
+    ctrl = FTSMC.from_preset("example2", 2, DT, high_degree_limit=100.0)
+    q0 = arm.system.q0 + np.array([3.0, -2.0])
+    v0 = np.array([20.0, -10.0])
+    fast, ref = arm_run(arm, controller=ctrl, q0=q0, v0=v0)
+    assert_same(fast, ref)
+    g = ctrl.gains
+    s = fast.s
+    power = np.abs(s + np.sign(s)) ** ((g.p2 + g.lambda2 * s**2) / (1.0 + g.mu2 * s**2))
+    assert np.nanmax(power) > 100.0, "the high-degree limit was never active"
+
+
+# --------------------------------------------------------------------------------------------
+# 6. plants, references and disturbances
+
+
+PLANTS = {
+    "nominal": lambda robot: robot.perturbed(),
+    "mass_only": lambda robot: robot.perturbed(
+        Perturbation(mass_scale={"link1": 1.1, "link2": 1.2})
+    ),
+    "coulomb_exact_sign": lambda robot: robot.perturbed(
+        "heavier_link2_with_friction", coulomb_smoothing=0.0
+    ),
+    "viscous_only": lambda robot: robot.perturbed(Perturbation(viscous_friction=(0.5, 0.2))),
+    "coulomb_only": lambda robot: robot.perturbed(Perturbation(coulomb_friction=0.3)),
+    "random20": lambda robot: robot.perturbed("random20_with_friction"),
+}
+
+
+@pytest.mark.parametrize("kind", PLANTS.keys())
+def test_plant_variants(arm, kind):
+    """The arm with no model error, no friction, exact-sign Coulomb friction (ε = 0), one
+    kind of friction only, or random inertial errors: compiled == NumPy."""
+    plant = PLANTS[kind](arm.system.robot)
+    if kind in ("nominal", "mass_only"):
+        assert not np.any(plant.viscous_friction) and not np.any(plant.coulomb_friction)
+    if kind == "coulomb_exact_sign":
+        assert plant.coulomb_smoothing == 0.0 and np.all(plant.coulomb_friction > 0)
+    fast, ref = arm_run(arm, plant=plant)
+    assert fast.status == "completed", fast.message
+    assert_same(fast, ref)
+
+
+def test_zero_disturbance(arm):
+    """disturbance=None (τ_d = 0): compiled == NumPy, τ_d logged as zeros."""
+    fast, ref = arm_run(arm, disturbance=None)
+    assert_same(fast, ref)
+    assert not np.any(fast.tau_d)
+
+
+def _references():
+    return {
+        "quintic": QuinticWaypoints(
+            [0.0, 0.4, 1.0, 1.3], [[1.0, 0.2], [0.5, -0.3], [0.8, 0.6], [0.2, 0.0]]
+        ),
+        "constant": ConstantReference([0.7, -0.4]),
+        "sinusoids_constant_joint": Sinusoids(
+            [[(0.3, 2.0, 0.0), (0.1, 7.0, 1.0)], []], offset=[0.5, 0.1]
+        ),
+        "sinusoids_no_terms": Sinusoids([[], []], offset=[0.9, 0.3]),
+    }
+
+
+@pytest.mark.parametrize(
+    "kind", ["quintic", "constant", "sinusoids_constant_joint", "sinusoids_no_terms"]
+)
+def test_reference_variants(arm, kind):
+    """References other than Eq. 51: quintic waypoints and a constant (tabulated through
+    Python), sinusoids with a constant joint or without terms: compiled == NumPy."""
+    fast, ref = arm_run(arm, reference=_references()[kind])
+    assert fast.status == "completed", fast.message
+    assert_same(fast, ref)
+
+
+@pytest.mark.parametrize("substeps", [1, 3])
+def test_python_disturbance(arm, substeps):
+    """A τ_d(t) that is not a Sinusoids, sampled at every RK4 stage time (substeps 1 and 3):
+    compiled == NumPy."""
+    options = dataclasses.replace(arm.options, substeps=substeps)
+    fast, ref = arm_run(arm, options=options, disturbance=Chirp(2))
+    assert_same(fast, ref)
+    assert np.any(fast.tau_d)
+
+
+# --------------------------------------------------------------------------------------------
+# 7. joints of mixed kinds
+
+
+@pytest.mark.parametrize("noisy", [False, True], ids=["exact", "noisy"])
+def test_mixed_revolute_and_continuous_joints(tmp_path, noisy):
+    """A 3-joint URDF (revolute, continuous, revolute), perturbed with friction, FTSMC,
+    sinusoids within the limits, 1 s (with and without measurement noise): the gathered /
+    scattered configuration gives compiled == NumPy."""
+    robot = load_robot(write_urdf(tmp_path / "mixed.urdf", ["revolute", "continuous", "revolute"]))
+    assert (robot.nv, robot.nq) == (3, 4)
+    lower, upper = robot.position_limits
+    assert np.isfinite(lower[0]) and not np.isfinite(lower[1])
+    plant = robot.perturbed(
+        Perturbation(mass_scale=1.2, viscous_friction=0.3, coulomb_friction=0.1)
+    )
+    reference = Sinusoids(
+        [[(0.3, 2.0, 0.1), (0.1, 5.0, 0.0)], [(0.5, 1.5, 0.0)], [(0.2, 3.0, 0.3)]],
+        offset=[0.2, 1.0, -0.3],
+    )
+    q, _, _ = reference.sample_many(np.linspace(0.0, 1.0, 101))
+    assert np.all(np.abs(q[:, [0, 2]]) < 2.5)
+    options = SimulationOptions(
+        duration=1.0, noise_q=1e-4 if noisy else 0.0, noise_v=1e-3 if noisy else 0.0, seed=7
+    )
+    fast, ref = run_both(
+        plant,
+        robot,
+        FTSMC.from_preset("example2", 3, DT),
+        reference,
+        reference.sample(0.0).q + 0.1,
+        np.zeros(3),
+        options,
+        disturbance=Sinusoids([[(0.5, 3.0, 0.0)], [(0.2, 4.0, 1.0)], [(0.3, 2.0, 0.5)]]),
+    )
+    assert fast.status == "completed", fast.message
+    assert_same(fast, ref)
+
+
+@pytest.mark.parametrize(
+    "signal", ["reference", "disturbance"], ids=["two_term_reference", "two_term_disturbance"]
+)
+def test_one_joint_robot_with_multi_term_sinusoids(tmp_path, signal):
+    """A 1-joint robot whose reference (or τ_d) has two sine terms on its joint (Sinusoids
+    with a (1, 2) amplitude matrix), 1 s: compiled == NumPy."""
+    robot = load_robot(write_urdf(tmp_path / "one.urdf", ["revolute"]))
+    assert robot.nv == 1
+    plant = robot.perturbed(Perturbation(mass_scale=1.2, viscous_friction=0.3))
+    two = [[(0.3, 2.0, 0.1), (0.1, 5.0, 0.0)]]
+    one = [[(0.3, 2.0, 0.1)]]
+    reference = Sinusoids(two if signal == "reference" else one, offset=[0.2])
+    disturbance = Sinusoids(two if signal == "disturbance" else one)
+    fast, ref = run_both(
+        plant,
+        robot,
+        FTSMC.from_preset("example2", 1, DT),
+        reference,
+        reference.sample(0.0).q + 0.1,
+        np.zeros(1),
+        SimulationOptions(duration=1.0),
+        disturbance=disturbance,
+    )
+    assert_same(fast, ref)
+
+
+# --------------------------------------------------------------------------------------------
+# 8. divergence
+
+
+def test_far_start_blows_up_identically(arm):
+    """The arm 6 rad off with |v0| = 100 rad/s: the loop blows up within a few periods;
+    both loops stop at the same step with the same message and arrays."""
+    q0 = arm.system.q0 + np.array([6.0, -6.0])
+    fast, ref = arm_run(arm, q0=q0, v0=np.array([100.0, -100.0]))
+    assert fast.status != "completed"
+    assert fast.status == "diverged" and "blow-up" in fast.message
+    assert_same(fast, ref)
+
+
+def test_non_finite_acceleration_with_finite_torque(arm):
+    """A plant with viscous friction 1e300 N·m·s/rad started at |v| = 1e9 rad/s: the torque
+    is finite but the plant's q̈ is not; both loops log that sample and stop with the same
+    "non-finite torque or acceleration" message (the compiled loop's own DIVERGED branch)."""
+    plant = arm.system.robot.perturbed(Perturbation(viscous_friction=1e300))
+    fast, ref = arm_run(arm, plant=plant, v0=np.array([1e9, 0.0]))
+    assert fast.status == "diverged"
+    assert fast.message == "non-finite torque or acceleration at t = 0.0000 s"
+    assert np.all(np.isfinite(fast.tau)) and not np.all(np.isfinite(fast.a))
+    assert_same(fast, ref)
+
+
+def test_huge_start_is_replayed_by_the_numpy_loop(arm):
+    """|v0| = 1e30 rad/s: the state becomes non-finite within the first period, the compiled
+    loop hands the run back to the NumPy loop (replay), and the Result is the NumPy loop's."""
+    options = dataclasses.replace(arm.options, blowup=1e308)
+    fast, ref = arm_run(arm, options=options, v0=np.array([1e30, -1e30]), expect_compiled=False)
+    assert fast.status != "completed"
+    assert fast.status == "diverged" and "NaN/inf" in fast.message
+    assert_same(fast, ref)
+
+
+@pytest.mark.parametrize("v0", [1e60, 1e150, 1e200])
+def test_start_where_the_numpy_loop_raises(arm, v0):
+    """|v0| so large that the NumPy loop raises StateError (a non-finite v, τ or G(x)): the
+    compiled backend raises the same error with the same message."""
+    system = arm.system
+    errors = []
+    for backend in ("compiled", "numpy"):
+        with pytest.raises(StateError) as info:
+            simulate(
+                system.plant,
+                system.model,
+                arm.controllers["ftsmc"],
+                system.reference,
+                system.q0,
+                np.array([v0, -v0]),
+                dataclasses.replace(arm.options, backend=backend),
+                disturbance=system.disturbance,
+            )
+        errors.append(str(info.value))
+    assert errors[0] == errors[1]
+
+
+# --------------------------------------------------------------------------------------------
+# 9. Ctrl-C
+
+
+class _CtrlC:
+    """A progress callback that raises KeyboardInterrupt once, at the first k >= ``at``."""
+
+    def __init__(self, at: int = 300) -> None:
+        self.at = at
+        self.fired = False
+
+    def __call__(self, k: int, n: int) -> None:
+        if k >= self.at and not self.fired:
+            self.fired = True
+            raise KeyboardInterrupt
+
+
+@pytest.mark.parametrize(("at", "samples"), [(300, 401), (0, 1)], ids=["at_step_400", "at_step_0"])
+def test_ctrl_c_interrupts_identically(arm, at, samples):
+    """Ctrl-C in the progress callback (the first call with k >= 300, i.e. k = 400; or the
+    very first call, k = 0): status "interrupted", same message and arrays in both loops."""
+    fast, ref = arm_run(arm, progress_factory=lambda: _CtrlC(at))
+    assert fast.status == "interrupted"
+    assert fast.message == f"interrupted by the user at t = {samples * DT:.4f} s"
+    assert len(fast.t) == samples
+    assert_same(fast, ref)
+
+
+def test_other_exception_in_progress_leaves_the_same_controller(arm):
+    """A progress callback raising RuntimeError at k = 400 propagates out of both loops, and
+    the controller is left as the NumPy loop leaves it (updated through step 400)."""
+
+    def boom(k, n):
+        if k >= 300:
+            raise RuntimeError("stop")
+
+    ctrl = FTSMC.from_preset("example2", 2, DT)
+    system = arm.system
+    states = []
+    for backend in ("compiled", "numpy"):
+        with pytest.raises(RuntimeError, match="stop"):
+            simulate(
+                system.plant,
+                system.model,
+                ctrl,
+                system.reference,
+                system.q0,
+                system.v0,
+                dataclasses.replace(arm.options, backend=backend),
+                disturbance=system.disturbance,
+                progress=boom,
+            )
+        states.append(_controller_state(ctrl))
+    assert_same_state(*states)
+
+
+# --------------------------------------------------------------------------------------------
+# 10. errors
+
+
+def test_compiled_backend_with_another_controller_raises(arm):
+    """backend="compiled" with Boukattaya's controller raises InvalidParameter naming the
+    reason; "auto" runs it in the NumPy loop instead."""
+    prep = prepare(load_scenario("paper_example2"), controllers=["boukattaya"], duration=0.2)
+    system = prep.system
+    ctrl = prep.controllers["boukattaya"]
+    reason = fastloop.why_not(system.plant, system.model, ctrl, prep.options)
+    assert "Boukattaya" in reason
+    args = (system.plant, system.model, ctrl, system.reference, system.q0, system.v0)
+    with pytest.raises(InvalidParameter, match="FTSMC only") as info:
+        simulate(*args, dataclasses.replace(prep.options, backend="compiled"))
+    assert reason in str(info.value)
+    assert info.value.name == "backend"
+    auto = simulate(*args, prep.options)
+    assert auto.meta["backend"] == "numpy" and auto.status == "completed"
+
+
+def test_unknown_backend_raises():
+    """SimulationOptions(backend="fast") raises InvalidParameter listing the backends."""
+    with pytest.raises(InvalidParameter, match="'auto', 'numpy', 'compiled'"):
+        SimulationOptions(duration=1, backend="fast")
+
+
+# --------------------------------------------------------------------------------------------
+# 11. controller state after a run
+
+
+def _controller_state(ctrl) -> dict[str, object]:
+    obs = ctrl.observer
+    return {
+        "observer.theta1_hat": obs.theta1_hat.copy(),
+        "observer.xi2_hat": obs.xi2_hat.copy(),
+        "observer.theta1": obs.theta1.copy(),
+        "observer.theta1_tilde": obs.theta1_tilde.copy(),
+        "observer.d_hat": obs.d_hat.copy(),
+        "observer._xi2_prev": np.array(obs._xi2_prev, copy=True),
+        "observer._drift_prev": np.array(obs._drift_prev, copy=True),
+        "observer._h_prev": np.array(obs._h_prev, copy=True),
+        "observer._started": obs._started,
+        "signals.s": ctrl.signals.s.copy(),
+        "signals.d_hat": ctrl.signals.d_hat.copy(),
+        "signals.obs_error": ctrl.signals.obs_error.copy(),
+        "alpha6": ctrl.alpha6.copy(),
+        "u_a": ctrl.u_a.copy(),
+        "u_b": ctrl.u_b.copy(),
+        "_t0": ctrl._t0,
+    }
+
+
+def assert_same_state(fast: dict[str, object], ref: dict[str, object]) -> None:
+    """Two snapshots of :func:`_controller_state` are equal, arrays bit for bit."""
+    for name, value in ref.items():
+        if isinstance(value, np.ndarray):
+            np.testing.assert_array_equal(
+                fast[name], value, strict=True, err_msg=f"controller {name} differs"
+            )
+            assert fast[name].tobytes() == value.tobytes(), f"controller {name}: signed zeros"
+        else:
+            assert fast[name] == value, f"controller {name}: {fast[name]!r} != {value!r}"
+
+
+@pytest.mark.parametrize("case", ["completed", "interrupted", "blow-up", "noisy"])
+def test_controller_left_as_the_numpy_loop_leaves_it(arm, case):
+    """After a run (completed, interrupted, blown up, noisy) the controller's observer
+    state, signals, α6, u_a and u_b are bitwise those the NumPy loop leaves."""
+    ctrl = FTSMC.from_preset("example2", 2, DT, theta1_hat0=0.3, t_obs=0.5)
+    options = dataclasses.replace(arm.options, duration=1.0)
+    q0 = arm.system.q0
+    if case == "blow-up":
+        options = dataclasses.replace(options, blowup=0.5)
+        q0 = np.zeros(2)
+    elif case == "noisy":
+        options = dataclasses.replace(options, noise_q=1e-4, noise_v=1e-3, seed=11)
+    system = arm.system
+    states, results = [], []
+    for backend in ("compiled", "numpy"):
+        progress = _CtrlC() if case == "interrupted" else None
+        res = simulate(
+            system.plant,
+            system.model,
+            ctrl,
+            system.reference,
+            q0,
+            system.v0,
+            dataclasses.replace(options, backend=backend),
+            disturbance=system.disturbance,
+            progress=progress,
+        )
+        results.append(res)
+        states.append(_controller_state(ctrl))
+    assert results[0].meta["backend"] == "compiled"
+    expected_status = {"interrupted": "interrupted", "blow-up": "diverged"}.get(case, "completed")
+    assert results[0].status == expected_status
+    assert_same(*results)
+    assert_same_state(*states)
+
+
+# --------------------------------------------------------------------------------------------
+# 12. why_not
+
+
+def test_why_not(arm):
+    """why_not is "" for the paper_example2 FTSMC setup and names the reason otherwise
+    (accelerometer, measured acceleration, Assumption 1 recording, another plant)."""
+    system = arm.system
+    plant, model = system.plant, system.model
+    ctrl = arm.controllers["ftsmc"]
+    assert fastloop.why_not(plant, model, ctrl, arm.options) == ""
+    accel = dataclasses.replace(arm.options, accelerometer=True)
+    assert "accelerometer" in fastloop.why_not(plant, model, ctrl, accel)
+    measured = FTSMC.from_preset("example2", 2, DT, acceleration="measured")
+    assert "finite-difference" in fastloop.why_not(plant, model, measured, arm.options)
+    floor = dataclasses.replace(arm.options, input_gain_floor=0.1)
+    assert fastloop.why_not(plant, model, ctrl, floor) != ""
+    assert "PerturbedRobot" in fastloop.why_not(model, model, ctrl, arm.options)
