@@ -1,31 +1,36 @@
-r"""Compiled closed loop for the FTSMC on a Pinocchio robot (issue 7), bit for bit the NumPy one.
+r"""Compiled closed loop on a Pinocchio robot (issue 7), bit for bit the NumPy loop.
 
 :func:`ftsmc_pin.simulate.simulate` runs here when the plant is a
 :class:`~ftsmc_pin.robot.PerturbedRobot`, the model a :class:`~ftsmc_pin.robot.Robot` and the
-controller an :class:`~ftsmc_pin.controllers.ftsmc.FTSMC` with the finite-difference observer
-(``SimulationOptions.backend`` = ``"auto"``, the default, or ``"compiled"``). Everything but the
-Pinocchio calls is numba code: per control period the Python loop makes the eight Pinocchio calls
-the floor of ``benchmarks/bench_sim.py`` makes (four ``aba``; ``crba``, ``nonLinearEffects``,
-Cholesky ``decompose`` and ``computeMinv``) and five calls of the kernels below.
+controller the :class:`~ftsmc_pin.controllers.ftsmc.FTSMC` (finite-difference observer) or
+:class:`~ftsmc_pin.controllers.boukattaya.Boukattaya` (``SimulationOptions.backend`` =
+``"auto"``, the default, or ``"compiled"``); :func:`why_not` says why a run cannot. Everything
+but the Pinocchio calls is numba code: per control period the Python loop makes the eight
+Pinocchio calls the floor of ``benchmarks/bench_sim.py`` makes (four ``aba``; ``crba``,
+``nonLinearEffects``, Cholesky ``decompose`` and ``computeMinv``) and five kernel calls.
 
 **Same results, not similar ones.** The closed loop is chaotic at the level of rounding (one unit
 in the last place of q(0) moves τ by 1.7e-7 N·m, tests/test_trajectory_pin.py), so the kernels
 repeat the NumPy code's floating-point operations one by one, in the same order, and take the
 transcendental functions from NumPy itself:
 
-* +, −, ×, ÷, |x|, sign, min/max and clip are IEEE operations: the same in numba (which, without
-  ``fastmath``, neither reassociates nor fuses into FMA) as in NumPy;
+* +, −, ×, ÷, |x|, sign, min/max, clip and sqrt are IEEE operations: the same in numba (which,
+  without ``fastmath``, neither reassociates nor fuses into FMA; ``error_model="numpy"`` keeps
+  x/0 = ±inf) as in NumPy;
 * tanh, x^y, sin and cos are *not* libm's in NumPy: on AVX-512 machines NumPy evaluates them with
   SVML, and libm's tanh differs from it on a third of the inputs, pow on 5 %. The kernels call
   NumPy's own inner loop of each ufunc (the function pointer NumPy registered for ``d->d`` /
-  ``dd->d``, read from the ufunc object), with the same lengths and strides NumPy passes;
-* matrix-vector products go to BLAS ``dgemv`` through numba's ``np.dot``, as NumPy's ``@`` does.
+  ``dd->d``, read from the ufunc object) with the strides NumPy passes: 8 bytes for arrays, 0
+  for a Python-float exponent (``x ** 2.0`` is then a square inside the loop, ``x ** 0.5`` a
+  square root);
+* products go to BLAS through numba's ``np.dot`` as NumPy's ``@`` does: ``dgemv`` for a matrix
+  and a vector, ``ddot`` for a one-row matrix or two vectors.
 
 :func:`check` verifies all of this at first use on random inputs (each ufunc loop against the
-ufunc, ``np.dot`` against ``@`` for 1 to 12 joints); if any bit differs the compiled loop is
-declared unavailable and ``"auto"`` uses the NumPy loop. A run that meets anything unusual (a
-non-finite value where the NumPy loop would raise or redo a step with checked inputs) is
-re-run by the NumPy loop, which then decides exactly as before.
+ufunc, ``x ** a`` for Python floats a, products against ``@`` and ``x.dot(x)``); if any bit
+differs the compiled loop is declared unavailable and ``"auto"`` uses the NumPy loop. A run that
+meets anything unusual (a non-finite value where the NumPy loop would raise or redo a step with
+checked inputs) is re-run by the NumPy loop, which then decides exactly as before.
 """
 
 from __future__ import annotations
@@ -118,8 +123,9 @@ def _loop_addresses() -> np.ndarray:
 
 if not _IMPORT_ERROR:
 
-    def _emit_loop_call(context, builder, fn, data, arrays):
-        """Call ``fn(args, dimensions, steps, data)`` on the 1-D arrays (n = last one's size)."""
+    def _emit_loop_call(context, builder, fn, data, arrays, scalar=-1):
+        """Call ``fn(args, dimensions, steps, data)`` on the 1-D arrays (n = last one's size);
+        operand ``scalar`` gets stride 0, as NumPy passes a broadcast Python scalar."""
         i64 = ir.IntType(64)
         i8p = ir.IntType(8).as_pointer()
         argv = cgutils.alloca_once(builder, i8p, size=len(arrays))
@@ -129,10 +135,10 @@ if not _IMPORT_ERROR:
         for j, (aryty, value) in enumerate(arrays):
             ary = context.make_array(aryty)(context, builder, value)
             builder.store(builder.bitcast(ary.data, i8p), builder.gep(argv, [ir.Constant(i64, j)]))
-            builder.store(
-                cgutils.unpack_tuple(builder, ary.strides, 1)[0],
-                builder.gep(steps, [ir.Constant(i64, j)]),
-            )
+            stride = cgutils.unpack_tuple(builder, ary.strides, 1)[0]
+            if j == scalar:
+                stride = ir.Constant(i64, 0)
+            builder.store(stride, builder.gep(steps, [ir.Constant(i64, j)]))
             n = cgutils.unpack_tuple(builder, ary.shape, 1)[0]
         builder.store(n, dims)
         fnty = ir.FunctionType(
@@ -170,6 +176,20 @@ if not _IMPORT_ERROR:
         return sig, codegen
 
     @intrinsic
+    def _scalar_power_loop(typingctx, fn, data, x, y, out):
+        """out = x ** y[0] by NumPy's power loop with y broadcast (stride 0), as ``x ** a``
+        with a Python float ``a`` runs it (the loop then takes its own paths for a = 2, 0.5,
+        1, −1, 0: square, sqrt, copy, reciprocal, ones)."""
+        sig = types.void(types.int64, types.int64, x, y, out)
+
+        def codegen(context, builder, signature, args):
+            operands = [(x, args[2]), (y, args[3]), (out, args[4])]
+            _emit_loop_call(context, builder, args[0], args[1], operands, scalar=1)
+            return context.get_dummy_value()
+
+        return sig, codegen
+
+    @intrinsic
     def _f64_pointer(typingctx, address):
         """The float64 pointer at an integer address."""
         sig = types.CPointer(types.float64)(types.int64)
@@ -198,7 +218,9 @@ else:  # pragma: no cover
 (THETA1G, THETA2G, OMEGA, NU1, ALPHA4, ALPHA5, ALPHA6STAR, P2, LAMBDA2, MU2, C1, C2, C3, C4,
  ETA, THETA1OMEGA, OMEGAM1, THETA2NU1, ONEPC1, L1, L2, L3, ALPHA1, ALPHA2, ALPHA3, P1, LAMBDA1,
  MU1, UPSILON, LIN, VISC, COUL, LIMIT, THETA1HAT0) = range(43, 77)  # fmt: skip
-N_ROWS = 77
+# Boukattaya et al.'s adaptive gains b̂_0, b̂_1, b̂_2 (Eq. 57)
+BHAT0, BHAT1, BHAT2 = range(77, 80)
+N_ROWS = 80
 # matrices of the (4, nv, nv) array ``mat``
 HINV, MINV, HPREV, MINVT = range(4)
 # configurations of the (5, nq) array ``cfg``: nominal at the measured / true state, the plant's
@@ -207,7 +229,10 @@ PN, PT, PS, TMPIN, TMPOUT = range(5)
 # scalars of the float array ``sc``
 (DT, H, HALF, SIXTH, TOBS, EPS, BLOWUP, HDL, F_EQ22, F_SMOOTH, F_HDL, F_FRICTION, F_LIMIT,
  F_NOISY, TSTART, SIMDT) = range(16)  # fmt: skip
-N_SCALARS = 16
+# Boukattaya et al.'s gains and the products its update forms (Python floats, as it does)
+(B_ALPHA, B_BETA, B_2MB, B_AM1, B_BM1, B_B1, B_B2, B_B1A, B_B2B, B_K, B_XI, B_BL, B_DTL0,
+ B_DTL1, B_DTL2) = range(16, 31)  # fmt: skip
+N_SCALARS = 31
 # per-step rows of the (n + 1, rows, nv) table ``tab``: reference, noise, then τ_d at
 # t + i·h (start), t + i·h + h/2 (mid) and t + i·h + h (end) for each substep i
 QDES, VDES, ADES, NOISEQ, NOISEV, TD = range(6)
@@ -381,7 +406,14 @@ def _nominal(m, nle, minv, mat, mat_hinv, mat_minv, g_row, w):
 
 
 @jit
-def control(k, m, nle, minv, m_t, nle_t, minv_t, iv):
+def control(k, m, nle, minv, iv):
+    """:func:`control_noisy` without measurement noise (the logger's terms are the
+    controller's): fewer arguments to pass every period."""
+    return control_noisy(k, m, nle, minv, m, nle, minv, iv)
+
+
+@jit
+def control_noisy(k, m, nle, minv, m_t, nle_t, minv_t, iv):
     """FTSMC.update (with FVECDO.update) at step k, the saturation, u = τ + τ_d, the logs of
     the controller's signals and the inputs of the first RK4 stage.
 
@@ -396,10 +428,7 @@ def control(k, m, nle, minv, m_t, nle_t, minv_t, iv):
     pwd = iv[_POW + 1]
     th_fn = iv[_TANH]
     th_d = iv[_TANH + 1]
-    _nominal(m, nle, minv, mat, HINV, MINV, G, w)
-    if sc[F_NOISY] != 0.0:
-        # the logger's terms at the true state: g into GT, h into MINVT (its h_inv is unused)
-        _nominal(m_t, nle_t, minv_t, mat, MINVT, MINVT, GT, w)
+    _terms(m, nle, minv, m_t, nle_t, minv_t, w, mat, sc)
     for i in range(nv):
         w[XI1, i] = w[QM, i] - tab[k, QDES, i]
         w[XI2, i] = w[VM, i] - tab[k, VDES, i]
@@ -521,10 +550,30 @@ def control(k, m, nle, minv, m_t, nle_t, minv_t, iv):
     for i in range(nv):
         total[i] = w[UA, i] + w[UB, i]
     _matvec(mat[HINV], total, w[T1])
-    # ---- simulator: saturation, τ_d, logs
     for i in range(nv):
-        tau_cmd = -w[T1, i]
-        w[TAUCMD, i] = tau_cmd
+        w[TAUCMD, i] = -w[T1, i]
+    return _command(k, w, cfg, sc, iv, tab, log, tmp_in, tmp_out)
+
+
+@jit
+def _terms(m, nle, minv, m_t, nle_t, minv_t, w, mat, sc):
+    """The nominal terms at the measured state (and the logger's at the true one)."""
+    _nominal(m, nle, minv, mat, HINV, MINV, G, w)
+    if sc[F_NOISY] != 0.0:
+        # the logger's terms at the true state: g into GT, h into MINVT (its h_inv is unused)
+        _nominal(m_t, nle_t, minv_t, mat, MINVT, MINVT, GT, w)
+    else:  # the logger's terms are the controller's (same state)
+        for i in range(w.shape[1]):
+            w[GT, i] = w[G, i]
+
+
+@jit
+def _command(k, w, cfg, sc, iv, tab, log, tmp_in, tmp_out):
+    """The simulator's part of a period once the controller wrote TAUCMD: saturation, τ_d,
+    u = τ + τ_d, the logs of step k and the inputs of the first RK4 stage."""
+    nv = w.shape[1]
+    for i in range(nv):
+        tau_cmd = w[TAUCMD, i]
         if sc[F_LIMIT] != 0.0:
             lo = -w[LIMIT, i]
             hi = w[LIMIT, i]
@@ -548,11 +597,75 @@ def control(k, m, nle, minv, m_t, nle_t, minv_t, iv):
         log[LOG_S, k, i] = w[S, i]
         log[LOG_DHAT, k, i] = w[DHAT, i]
         log[LOG_OBS, k, i] = w[THETA1TILDE, i]
-    if sc[F_NOISY] == 0.0:  # the logger's terms are the controller's (same state)
-        for i in range(nv):
-            w[GT, i] = w[G, i]
     _prepare_stage(w, cfg, sc, iv, Q, V, U, tmp_in, tmp_out)
     return OK
+
+
+@jit
+def boukattaya(k, m, nle, minv, iv):
+    """:func:`boukattaya_noisy` without measurement noise."""
+    return boukattaya_noisy(k, m, nle, minv, m, nle, minv, iv)
+
+
+@jit
+def boukattaya_noisy(k, m, nle, minv, m_t, nle_t, minv_t, iv):
+    """Boukattaya.update (Eq. 55–57) at step k, then the simulator's part (:func:`_command`).
+
+    Returns OK, or REPLAY where the NumPy loop would raise (non-finite u).
+    """
+    w, mat, cfg, sc, tab, log = _arrays(iv)
+    nv = w.shape[1]
+    tmp_in = cfg[TMPIN]
+    tmp_out = cfg[TMPOUT]
+    pw = iv[_POW]
+    pwd = iv[_POW + 1]
+    _terms(m, nle, minv, m_t, nle_t, minv_t, w, mat, sc)
+    e = w[XI1]
+    e_dot = w[XI2]
+    for i in range(nv):
+        e[i] = w[QM, i] - tab[k, QDES, i]
+        e_dot[i] = w[VM, i] - tab[k, VDES, i]
+    abs_e = w[T0]
+    abs_edot = w[T1]
+    for i in range(nv):
+        abs_e[i] = abs(e[i])
+        abs_edot[i] = abs(e_dot[i])
+    # Eq. 55: s = e + b1·sig(e)^α + b2·sig(ė)^β
+    pe = w[T2]
+    pv = w[T3]
+    _scalar_power_loop(pw, pwd, abs_e, sc[B_ALPHA : B_ALPHA + 1], pe)
+    _scalar_power_loop(pw, pwd, abs_edot, sc[B_BETA : B_BETA + 1], pv)
+    s = w[S]
+    for i in range(nv):
+        s[i] = e[i] + sc[B_B1] * (pe[i] * _sign(e[i])) + sc[B_B2] * (pv[i] * _sign(e_dot[i]))
+    q_norm = math.sqrt(np.dot(w[QM], w[QM]))  # np.linalg.norm: sqrt(q·q), BLAS ddot
+    v_norm_sq = np.dot(w[VM], w[VM])
+    switch = w[T4]
+    if sc[B_BL] > 0.0:
+        arg = w[T5]
+        for i in range(nv):
+            arg[i] = s[i] / sc[B_BL]
+        _unary_loop(iv[_TANH], iv[_TANH + 1], arg, switch)
+    else:
+        for i in range(nv):
+            switch[i] = _sign(s[i])
+    # Eq. 56 divided by M_0
+    _scalar_power_loop(pw, pwd, abs_edot, sc[B_2MB : B_2MB + 1], pe)  # |ė|^(2−β)
+    _scalar_power_loop(pw, pwd, abs_e, sc[B_AM1 : B_AM1 + 1], pv)  # |e|^(α−1)
+    accel = w[T5]
+    for i in range(nv):
+        gain = w[BHAT0, i] + w[BHAT1, i] * q_norm + w[BHAT2, i] * v_norm_sq + sc[B_XI]
+        equivalent = pe[i] * _sign(e_dot[i]) * (1.0 + sc[B_B1A] * pv[i]) / sc[B_B2B]
+        accel[i] = tab[k, ADES, i] - w[G, i] - equivalent - (sc[B_K] * s[i] + gain * switch[i])
+    _matvec(mat[HINV], accel, w[TAUCMD])
+    # Eq. 57, forward Euler
+    _scalar_power_loop(pw, pwd, abs_edot, sc[B_BM1 : B_BM1 + 1], pe)  # |ė|^(β−1)
+    for i in range(nv):
+        rate = abs(s[i]) * pe[i]
+        w[BHAT0, i] += sc[B_DTL0] * rate
+        w[BHAT1, i] += sc[B_DTL1] * rate * q_norm
+        w[BHAT2, i] += sc[B_DTL2] * rate * v_norm_sq
+    return _command(k, w, cfg, sc, iv, tab, log, tmp_in, tmp_out)
 
 
 @jit
@@ -668,6 +781,16 @@ def probe_binary(fn, data, x, y, out):
 
 
 @jit
+def probe_scalar_power(fn, data, x, a, out):
+    _scalar_power_loop(fn, data, x, a, out)
+
+
+@jit
+def probe_vdot(x):
+    return np.dot(x, x)
+
+
+@jit
 def probe_dot(a, x, out):
     _matvec(a, x, out)
 
@@ -723,6 +846,12 @@ def check() -> str:
                 probe_binary(loops[_POW], loops[_POW + 1], ax, y, out)
                 if not np.array_equal(out, ax**y):
                     raise RuntimeError("np.power through its loop differs")
+                for a in (y[0], 2.0, 0.5, 1.0, -1.0, 0.0):  # x ** a for a Python float a
+                    probe_scalar_power(loops[_POW], loops[_POW + 1], ax, np.array([a]), out)
+                    if not np.array_equal(out, ax ** float(a)):
+                        raise RuntimeError(f"x ** {a} through NumPy's power loop differs")
+                if probe_vdot(x) != x.dot(x):
+                    raise RuntimeError(f"the kernels' x·x differs from NumPy's for {n} joints")
         shapes = [(n, n) for n in range(1, 13)] + [(m, k) for m in (1, 2, 3, 7) for k in
                                                   (1, 2, 3, 4, 5, 8, 13, 20)]  # fmt: skip
         for m, k in shapes:  # square: mass matrices; (nv, K): the sinusoids' amplitudes
@@ -766,7 +895,10 @@ def _warm_up(loops: np.ndarray) -> None:
     vec = np.zeros(nv)
     iv[_FB], iv[_TAB], iv[_LOG] = fb.ctypes.data, tab.ctypes.data, log.ctypes.data
     measure(0, iv)
-    control(0, eye, vec, eye, eye, vec, eye, iv)
+    control(0, eye, vec, eye, iv)
+    control_noisy(0, eye, vec, eye, eye, vec, eye, iv)
+    boukattaya(0, eye, vec, eye, iv)
+    boukattaya_noisy(0, eye, vec, eye, eye, vec, eye, iv)
     for j in (1, 2, 3, 4):
         stage(j, 0, 0, vec, iv)
     tab2 = np.zeros((1, 3, nv))
@@ -781,17 +913,22 @@ def _warm_up(loops: np.ndarray) -> None:
 
 def why_not(plant, model, controller, options) -> str:
     """Empty string if this run can use the compiled loop, else the reason it cannot."""
+    from .controllers.boukattaya import Boukattaya
     from .controllers.ftsmc import FTSMC
     from .robot import PerturbedRobot, Robot
 
     if type(plant) is not PerturbedRobot or type(model) is not Robot:
         return "the compiled loop needs a PerturbedRobot plant and a Robot model"
-    if type(controller) is not FTSMC:
-        return f"the compiled loop runs the FTSMC only, not {type(controller).__name__}"
-    if controller.observer.acceleration != "finite_difference":
-        return "the compiled loop runs the finite-difference observer only"
-    if controller.observer._xi2_hat0 is not None:
-        return "the compiled loop starts the observer with Ξ̂2(0) = Ξ2(0) only"
+    if type(controller) not in (FTSMC, Boukattaya):
+        return (
+            "the compiled loop runs the FTSMC and Boukattaya et al.'s controller only, not "
+            f"{type(controller).__name__}"
+        )
+    if type(controller) is FTSMC:
+        if controller.observer.acceleration != "finite_difference":
+            return "the compiled loop runs the finite-difference observer only"
+        if controller.observer._xi2_hat0 is not None:
+            return "the compiled loop starts the observer with Ξ̂2(0) = Ξ2(0) only"
     if options.accelerometer:
         return "the compiled loop has no accelerometer"
     if options.input_gain_floor is not None:
@@ -861,6 +998,45 @@ def _tables(
     return tab
 
 
+def _setup_ftsmc(controller, w: np.ndarray, sc: np.ndarray) -> None:
+    """The FTSMC's and the FVECDO's gains into the workspace."""
+    params = controller.sliding_params
+    g = controller.gains
+    c = controller._constants()
+    og = controller.observer.gains
+    for row, value in (
+        (THETA1G, g.theta1), (THETA2G, g.theta2), (OMEGA, g.omega), (NU1, g.nu1),
+        (ALPHA4, g.alpha4), (ALPHA5, g.alpha5), (ALPHA6STAR, g.alpha6_star), (P2, g.p2),
+        (LAMBDA2, g.lambda2), (MU2, g.mu2), (C1, g.c1), (C2, g.c2), (C3, g.c3), (C4, g.c4),
+        (ETA, g.eta), (THETA1OMEGA, c.theta1_omega), (OMEGAM1, c.omega_minus_1),
+        (THETA2NU1, c.theta2_nu1), (ONEPC1, c.one_plus_c1), (L1, og.l1), (L2, og.l2),
+        (L3, og.l3), (ALPHA1, og.alpha1), (ALPHA2, og.alpha2), (ALPHA3, og.alpha3),
+        (P1, og.p1), (LAMBDA1, og.lambda1), (MU1, og.mu1), (UPSILON, og.upsilon),
+        (LIN, controller.observer._lin),
+    ):  # fmt: skip
+        w[row] = np.broadcast_to(np.asarray(value, dtype=float), (w.shape[1],))
+    w[THETA1HAT0] = controller.observer._theta1_hat0
+    sc[DT] = controller.observer.dt
+    sc[TOBS] = controller.t_obs
+    if params.high_degree_limit is not None:
+        sc[F_HDL], sc[HDL] = 1.0, float(params.high_degree_limit)
+    sc[F_EQ22] = float(params.reaching_law == "eq22")
+    sc[F_SMOOTH] = float(bool(params.smooth_sign))
+
+
+def _setup_boukattaya(controller, w: np.ndarray, sc: np.ndarray) -> None:
+    """Boukattaya et al.'s gains, and the products its update forms, into the workspace."""
+    p = controller.params
+    w[BHAT0], w[BHAT1], w[BHAT2] = controller._b_hat
+    w[DHAT] = w[THETA1TILDE] = np.nan  # it has no observer: these signals stay NaN
+    sc[B_ALPHA], sc[B_BETA], sc[B_B1], sc[B_B2] = p.alpha, p.beta, p.b1, p.b2
+    sc[B_2MB], sc[B_AM1], sc[B_BM1] = 2.0 - p.beta, p.alpha - 1.0, p.beta - 1.0
+    sc[B_B1A], sc[B_B2B], sc[B_K], sc[B_XI] = p.b1 * p.alpha, p.b2 * p.beta, p.k, p.xi
+    sc[B_BL] = p.boundary_layer
+    dt = controller.dt
+    sc[B_DTL0], sc[B_DTL1], sc[B_DTL2] = dt * p.lambda0, dt * p.lambda1, dt * p.lambda2
+
+
 def run(
     plant,
     model,
@@ -876,46 +1052,33 @@ def run(
 ) -> tuple[int, str, str] | None:
     """The compiled loop; fills ``log_block`` (13, n + 1, nv) and returns (last, status,
     message) as the NumPy loop would, or None if the NumPy loop must re-run it."""
+    from .controllers.ftsmc import FTSMC
+
     loops = _STATUS.loops
     nv = plant.nv
     n = options.n_steps
     dt = options.dt
     substeps = int(options.substeps)
     h = dt / substeps
-    params = controller.sliding_params
-    g = controller.gains
-    c = controller._constants()
-    og = controller.observer.gains
-
     nq = plant.model.nq
     fb, w, mat, cfg, sc = buffer(nv, nq)
     w[Q], w[V] = q, v
-    for row, value in (
-        (THETA1G, g.theta1), (THETA2G, g.theta2), (OMEGA, g.omega), (NU1, g.nu1),
-        (ALPHA4, g.alpha4), (ALPHA5, g.alpha5), (ALPHA6STAR, g.alpha6_star), (P2, g.p2),
-        (LAMBDA2, g.lambda2), (MU2, g.mu2), (C1, g.c1), (C2, g.c2), (C3, g.c3), (C4, g.c4),
-        (ETA, g.eta), (THETA1OMEGA, c.theta1_omega), (OMEGAM1, c.omega_minus_1),
-        (THETA2NU1, c.theta2_nu1), (ONEPC1, c.one_plus_c1), (L1, og.l1), (L2, og.l2),
-        (L3, og.l3), (ALPHA1, og.alpha1), (ALPHA2, og.alpha2), (ALPHA3, og.alpha3),
-        (P1, og.p1), (LAMBDA1, og.lambda1), (MU1, og.mu1), (UPSILON, og.upsilon),
-        (LIN, controller.observer._lin), (VISC, plant.viscous_friction),
-        (COUL, plant.coulomb_friction),
-    ):  # fmt: skip
-        w[row] = np.broadcast_to(np.asarray(value, dtype=float), (nv,))
-    w[THETA1HAT0] = controller.observer._theta1_hat0
+    w[VISC] = plant.viscous_friction
+    w[COUL] = plant.coulomb_friction
     if limit is not None:
         w[LIMIT] = limit
-    sc[DT], sc[H], sc[HALF], sc[SIXTH] = controller.observer.dt, h, 0.5 * h, h / 6.0
-    sc[SIMDT] = dt
-    sc[TOBS], sc[EPS], sc[BLOWUP] = controller.t_obs, plant.coulomb_smoothing, options.blowup
-    if params.high_degree_limit is not None:
-        sc[F_HDL], sc[HDL] = 1.0, float(params.high_degree_limit)
-    sc[F_EQ22] = float(params.reaching_law == "eq22")
-    sc[F_SMOOTH] = float(bool(params.smooth_sign))
+    sc[H], sc[HALF], sc[SIXTH], sc[SIMDT] = h, 0.5 * h, h / 6.0, dt
+    sc[EPS], sc[BLOWUP] = plant.coulomb_smoothing, options.blowup
     sc[F_FRICTION] = float(plant._has_friction)
     sc[F_LIMIT] = float(limit is not None)
     noisy = options.noise_q > 0 or options.noise_v > 0
     sc[F_NOISY] = float(noisy)
+    if type(controller) is FTSMC:
+        _setup_ftsmc(controller, w, sc)
+        kernel, kernel_noisy = control, control_noisy
+    else:
+        _setup_boukattaya(controller, w, sc)
+        kernel, kernel_noisy = boukattaya, boukattaya_noisy
     iv = _int_vector(
         loops, nv, nq, n, substeps,
         plant._simple_q, plant._simple_v, plant._cont_q, plant._cont_v,
@@ -948,14 +1111,13 @@ def run(
             b = nle(nm, nd, pn, vm)
             decompose(nm, nd)
             mi = minv(nm, nd)
-            if noisy:
+            if noisy:  # the logger's terms at the true state
                 m_t = crba(nm, nd, pt)
                 b_t = nle(nm, nd, pt, vt)
                 decompose(nm, nd)
-                mi_t = minv(nm, nd)
-            else:
-                m_t, b_t, mi_t = m, b, mi
-            if control(k, m, b, mi, m_t, b_t, mi_t, iv):
+                if kernel_noisy(k, m, b, mi, m_t, b_t, minv(nm, nd), iv):
+                    return None
+            elif kernel(k, m, b, mi, iv):
                 return None
             updated = True
             code = stage(1, k, 0, aba(pm, pd, ps, vs, uf), iv)
@@ -1002,6 +1164,12 @@ def run(
 
 def _write_back(controller, w: np.ndarray, mat: np.ndarray) -> None:
     """Leave the controller in the state its own updates would have left it."""
+    from .controllers.ftsmc import FTSMC
+
+    if type(controller) is not FTSMC:  # Boukattaya et al.
+        controller._b_hat[:] = w[BHAT0 : BHAT2 + 1]
+        controller.signals.s[:] = w[S]
+        return
     obs = controller.observer
     obs._started = True
     obs.xi2_hat = w[XI2HAT].copy()
