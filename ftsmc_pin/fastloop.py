@@ -850,8 +850,7 @@ def check() -> str:
                     probe_scalar_power(loops[_POW], loops[_POW + 1], ax, np.array([a]), out)
                     if not np.array_equal(out, ax ** float(a)):
                         raise RuntimeError(f"x ** {a} through NumPy's power loop differs")
-                if probe_vdot(x) != x.dot(x):
-                    raise RuntimeError(f"the kernels' x·x differs from NumPy's for {n} joints")
+
         shapes = [(n, n) for n in range(1, 13)] + [(m, k) for m in (1, 2, 3, 7) for k in
                                                   (1, 2, 3, 4, 5, 8, 13, 20)]  # fmt: skip
         for m, k in shapes:  # square: mass matrices; (nv, K): the sinusoids' amplitudes
@@ -862,6 +861,8 @@ def check() -> str:
                 probe_dot(a, x, out)
                 if not np.array_equal(out, a @ x):
                     raise RuntimeError(f"the kernels' a @ x differs from NumPy's for {m}×{k}")
+                if m == k and not probe_vdot(x) == x.dot(x) == x @ x:  # norm(q), v @ v
+                    raise RuntimeError(f"the kernels' x·x differs from NumPy's for {k} joints")
         _STATUS.loops = loops
         _warm_up(loops)
     except Exception as error:  # any failure only disables the compiled loop

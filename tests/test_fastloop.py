@@ -1,5 +1,7 @@
 """Tests of the compiled closed loop (ftsmc_pin.fastloop): bit for bit the NumPy loop.
 
+The compiled loop runs two controllers: the FTSMC (with its FVECDO) and Boukattaya et al.'s
+adaptive NFTSMC (Eq. 55–57; section 13 and the Boukattaya cases of the other sections).
 Every case runs the same plant, model, controller, reference and options through
 ``backend="compiled"`` and ``backend="numpy"`` and compares the two Results exactly: status,
 message, length and every array of ``ARRAY_FIELDS`` (NaN where NaN, and the same bits, so a
@@ -18,6 +20,7 @@ import numpy as np
 import pytest
 
 from ftsmc_pin import fastloop
+from ftsmc_pin.controllers.boukattaya import Boukattaya, BoukattayaParams
 from ftsmc_pin.controllers.ftsmc import FTSMC
 from ftsmc_pin.errors import InvalidParameter, StateError
 from ftsmc_pin.reference import ConstantReference, QuinticWaypoints, Sinusoids
@@ -28,6 +31,16 @@ from ftsmc_pin.simulate import SimulationOptions, simulate
 
 REASON = fastloop.check()
 DT = 1e-3
+#: The controllers the compiled loop runs, by scenario type.
+CONTROLLERS = ("ftsmc", "boukattaya")
+
+
+def make_controller(name: str, nv: int, dt: float = DT):
+    """A fresh controller the compiled loop runs: Example 2's FTSMC or Boukattaya et al.'s
+    (default gains) for ``nv`` joints."""
+    if name == "ftsmc":
+        return FTSMC.from_preset("example2", nv, dt)
+    return Boukattaya(nv, dt)
 
 
 @pytest.fixture(autouse=True)
@@ -88,14 +101,17 @@ def run_both(
     disturbance=None,
     progress_factory=None,
     expect_compiled=True,
+    snapshot=None,
 ):
     """Simulate with ``backend="compiled"`` then ``"numpy"``; returns (compiled, numpy).
 
     ``progress_factory`` makes a fresh progress callback for each run. With
     ``expect_compiled`` the compiled run must have been produced by the compiled loop
-    (``False``: it must have been handed back to the NumPy loop).
+    (``False``: it must have been handed back to the NumPy loop). ``snapshot`` (e.g.
+    :func:`_boukattaya_state`) is taken of the controller after each run and the two
+    snapshots must be equal, arrays bit for bit.
     """
-    out = []
+    out, states = [], []
     for backend in ("compiled", "numpy"):
         out.append(
             simulate(
@@ -110,12 +126,16 @@ def run_both(
                 progress=None if progress_factory is None else progress_factory(),
             )
         )
+        if snapshot is not None:
+            states.append(snapshot(controller))
     fast, ref = out
     assert ref.meta["backend"] == "numpy"
     expected = "compiled" if expect_compiled else "numpy"
     assert fast.meta["backend"] == expected, (
         f"the compiled run was produced by the {fast.meta['backend']} loop, expected {expected}"
     )
+    if snapshot is not None:
+        assert_same_state(*states)
     return fast, ref
 
 
@@ -184,6 +204,17 @@ def arm():
     return prepare(load_scenario("paper_example2"), controllers=["ftsmc"], duration=1.5)
 
 
+def arm_controller(arm, name: str):
+    """The arm's controller ``name``: the prepared FTSMC, or a fresh Boukattaya et al.'s
+    controller with Example 2's (default) gains."""
+    return arm.controllers["ftsmc"] if name == "ftsmc" else Boukattaya(2, DT)
+
+
+def snapshot_of(name: str):
+    """The controller-state snapshot for controller type ``name`` (see section 11)."""
+    return _controller_state if name == "ftsmc" else _boukattaya_state
+
+
 def arm_run(arm, controller=None, options=None, **changes):
     """run_both on the arm with its plant, model, reference, τ_d and start unless changed."""
     system = arm.system
@@ -214,17 +245,20 @@ def test_compiled_loop_is_available():
 # 2-3. shipped scenarios and real robots
 
 
-def test_paper_example2_three_seconds_default_options():
-    """paper_example2, FTSMC, 3 s with the scenario's options: the default "auto" backend
-    runs the compiled loop and gives exactly the NumPy loop's Result."""
-    prep = prepare(load_scenario("paper_example2"), controllers=["ftsmc"], duration=3.0)
+@pytest.mark.parametrize("name", CONTROLLERS)
+def test_paper_example2_three_seconds_default_options(name):
+    """paper_example2, FTSMC or Boukattaya et al. (the scenario's two controllers), 3 s with
+    the scenario's options: the default "auto" backend runs the compiled loop and gives
+    exactly the NumPy loop's Result."""
+    prep = prepare(load_scenario("paper_example2"), controllers=[name], duration=3.0)
     assert prep.options.backend == "auto"
-    auto = run_prepared(prep, "ftsmc")
+    assert type(prep.controllers[name]) is {"ftsmc": FTSMC, "boukattaya": Boukattaya}[name]
+    auto = run_prepared(prep, name)
     assert auto.meta["backend"] == "compiled"
     numpy_prep = dataclasses.replace(
         prep, options=dataclasses.replace(prep.options, backend="numpy")
     )
-    ref = run_prepared(numpy_prep, "ftsmc")
+    ref = run_prepared(numpy_prep, name)
     assert ref.meta["backend"] == "numpy"
     assert auto.status == "completed" and len(auto.t) == 3001
     assert_same(auto, ref)
@@ -310,9 +344,11 @@ def test_progress_calls_are_the_same(arm):
     assert calls["run0"][:3] == [(0, 500), (50, 500), (100, 500)]
 
 
-def test_other_control_period(arm):
-    """dt = 2 ms (controller and simulator), 1 s: compiled == NumPy."""
-    ctrl = FTSMC.from_preset("example2", 2, 2e-3)
+@pytest.mark.parametrize("name", CONTROLLERS)
+def test_other_control_period(arm, name):
+    """dt = 2 ms (controller and simulator; Boukattaya's Euler step of Eq. 57), 1 s:
+    compiled == NumPy."""
+    ctrl = make_controller(name, 2, 2e-3)
     options = dataclasses.replace(arm.options, dt=2e-3, duration=1.0)
     fast, ref = arm_run(arm, controller=ctrl, options=options)
     assert len(fast.t) == 501
@@ -442,11 +478,13 @@ def test_python_disturbance(arm, substeps):
 # 7. joints of mixed kinds
 
 
+@pytest.mark.parametrize("name", CONTROLLERS)
 @pytest.mark.parametrize("noisy", [False, True], ids=["exact", "noisy"])
-def test_mixed_revolute_and_continuous_joints(tmp_path, noisy):
-    """A 3-joint URDF (revolute, continuous, revolute), perturbed with friction, FTSMC,
-    sinusoids within the limits, 1 s (with and without measurement noise): the gathered /
-    scattered configuration gives compiled == NumPy."""
+def test_mixed_revolute_and_continuous_joints(tmp_path, noisy, name):
+    """A 3-joint URDF (revolute, continuous, revolute), perturbed with friction, FTSMC or
+    Boukattaya et al. (‖q‖ over the joint angles), sinusoids within the limits, 1 s (with
+    and without measurement noise): the gathered / scattered configuration gives compiled ==
+    NumPy."""
     robot = load_robot(write_urdf(tmp_path / "mixed.urdf", ["revolute", "continuous", "revolute"]))
     assert (robot.nv, robot.nq) == (3, 4)
     lower, upper = robot.position_limits
@@ -466,23 +504,27 @@ def test_mixed_revolute_and_continuous_joints(tmp_path, noisy):
     fast, ref = run_both(
         plant,
         robot,
-        FTSMC.from_preset("example2", 3, DT),
+        make_controller(name, 3),
         reference,
         reference.sample(0.0).q + 0.1,
         np.zeros(3),
         options,
         disturbance=Sinusoids([[(0.5, 3.0, 0.0)], [(0.2, 4.0, 1.0)], [(0.3, 2.0, 0.5)]]),
+        snapshot=_boukattaya_state if name == "boukattaya" else _controller_state,
     )
     assert fast.status == "completed", fast.message
     assert_same(fast, ref)
 
 
+@pytest.mark.parametrize("name", CONTROLLERS)
 @pytest.mark.parametrize(
     "signal", ["reference", "disturbance"], ids=["two_term_reference", "two_term_disturbance"]
 )
-def test_one_joint_robot_with_multi_term_sinusoids(tmp_path, signal):
+def test_one_joint_robot_with_multi_term_sinusoids(tmp_path, signal, name):
     """A 1-joint robot whose reference (or τ_d) has two sine terms on its joint (Sinusoids
-    with a (1, 2) amplitude matrix), 1 s: compiled == NumPy."""
+    with a (1, 2) amplitude matrix), FTSMC or Boukattaya et al. (default α' = 2: NumPy's
+    square path of x ** 2.0 on a single element; ‖q‖ and q̇·q̇ of one entry; h⁻¹ @ x of a
+    one-row matrix), 1 s: compiled == NumPy."""
     robot = load_robot(write_urdf(tmp_path / "one.urdf", ["revolute"]))
     assert robot.nv == 1
     plant = robot.perturbed(Perturbation(mass_scale=1.2, viscous_friction=0.3))
@@ -493,13 +535,15 @@ def test_one_joint_robot_with_multi_term_sinusoids(tmp_path, signal):
     fast, ref = run_both(
         plant,
         robot,
-        FTSMC.from_preset("example2", 1, DT),
+        make_controller(name, 1),
         reference,
         reference.sample(0.0).q + 0.1,
         np.zeros(1),
         SimulationOptions(duration=1.0),
         disturbance=disturbance,
+        snapshot=_boukattaya_state if name == "boukattaya" else _controller_state,
     )
+    assert fast.status == "completed", fast.message
     assert_same(fast, ref)
 
 
@@ -507,54 +551,79 @@ def test_one_joint_robot_with_multi_term_sinusoids(tmp_path, signal):
 # 8. divergence
 
 
-def test_far_start_blows_up_identically(arm):
-    """The arm 6 rad off with |v0| = 100 rad/s: the loop blows up within a few periods;
-    both loops stop at the same step with the same message and arrays."""
+@pytest.mark.parametrize("name", CONTROLLERS)
+def test_far_start_blows_up_identically(arm, name):
+    """The arm 6 rad off with |v0| = 100 rad/s (FTSMC or Boukattaya et al.): the loop blows
+    up within a few periods; both loops stop at the same step with the same message, arrays
+    and controller state."""
     q0 = arm.system.q0 + np.array([6.0, -6.0])
-    fast, ref = arm_run(arm, q0=q0, v0=np.array([100.0, -100.0]))
+    fast, ref = arm_run(
+        arm,
+        controller=arm_controller(arm, name),
+        q0=q0,
+        v0=np.array([100.0, -100.0]),
+        snapshot=snapshot_of(name),
+    )
     assert fast.status != "completed"
     assert fast.status == "diverged" and "blow-up" in fast.message
     assert_same(fast, ref)
 
 
-def test_non_finite_acceleration_with_finite_torque(arm):
+@pytest.mark.parametrize("name", CONTROLLERS)
+def test_non_finite_acceleration_with_finite_torque(arm, name):
     """A plant with viscous friction 1e300 N·m·s/rad started at |v| = 1e9 rad/s: the torque
     is finite but the plant's q̈ is not; both loops log that sample and stop with the same
     "non-finite torque or acceleration" message (the compiled loop's own DIVERGED branch)."""
     plant = arm.system.robot.perturbed(Perturbation(viscous_friction=1e300))
-    fast, ref = arm_run(arm, plant=plant, v0=np.array([1e9, 0.0]))
+    fast, ref = arm_run(
+        arm, controller=arm_controller(arm, name), plant=plant, v0=np.array([1e9, 0.0])
+    )
     assert fast.status == "diverged"
     assert fast.message == "non-finite torque or acceleration at t = 0.0000 s"
     assert np.all(np.isfinite(fast.tau)) and not np.all(np.isfinite(fast.a))
     assert_same(fast, ref)
 
 
-def test_huge_start_is_replayed_by_the_numpy_loop(arm):
+@pytest.mark.parametrize("name", CONTROLLERS)
+def test_huge_start_is_replayed_by_the_numpy_loop(arm, name):
     """|v0| = 1e30 rad/s: the state becomes non-finite within the first period, the compiled
-    loop hands the run back to the NumPy loop (replay), and the Result is the NumPy loop's."""
+    loop hands the run back to the NumPy loop (replay), and the Result (and the controller
+    state) is the NumPy loop's."""
     options = dataclasses.replace(arm.options, blowup=1e308)
-    fast, ref = arm_run(arm, options=options, v0=np.array([1e30, -1e30]), expect_compiled=False)
+    fast, ref = arm_run(
+        arm,
+        controller=arm_controller(arm, name),
+        options=options,
+        v0=np.array([1e30, -1e30]),
+        expect_compiled=False,
+        snapshot=snapshot_of(name),
+    )
     assert fast.status != "completed"
     assert fast.status == "diverged" and "NaN/inf" in fast.message
     assert_same(fast, ref)
 
 
+@pytest.mark.parametrize("limit", [None, 30.0], ids=["no_limit", "limit_30"])
+@pytest.mark.parametrize("name", CONTROLLERS)
 @pytest.mark.parametrize("v0", [1e60, 1e150, 1e200])
-def test_start_where_the_numpy_loop_raises(arm, v0):
-    """|v0| so large that the NumPy loop raises StateError (a non-finite v, τ or G(x)): the
-    compiled backend raises the same error with the same message."""
+def test_start_where_the_numpy_loop_raises(arm, v0, name, limit):
+    """|v0| so large that the NumPy loop raises StateError (a non-finite v, τ or G(x)), with
+    and without a torque limit (np.clip keeps a NaN torque): the compiled backend raises the
+    same error with the same message."""
     system = arm.system
+    ctrl = arm_controller(arm, name)
+    options = dataclasses.replace(arm.options, torque_limit=limit)
     errors = []
     for backend in ("compiled", "numpy"):
         with pytest.raises(StateError) as info:
             simulate(
                 system.plant,
                 system.model,
-                arm.controllers["ftsmc"],
+                ctrl,
                 system.reference,
                 system.q0,
                 np.array([v0, -v0]),
-                dataclasses.replace(arm.options, backend=backend),
+                dataclasses.replace(options, backend=backend),
                 disturbance=system.disturbance,
             )
         errors.append(str(info.value))
@@ -578,26 +647,36 @@ class _CtrlC:
             raise KeyboardInterrupt
 
 
+@pytest.mark.parametrize("name", CONTROLLERS)
 @pytest.mark.parametrize(("at", "samples"), [(300, 401), (0, 1)], ids=["at_step_400", "at_step_0"])
-def test_ctrl_c_interrupts_identically(arm, at, samples):
+def test_ctrl_c_interrupts_identically(arm, at, samples, name):
     """Ctrl-C in the progress callback (the first call with k >= 300, i.e. k = 400; or the
-    very first call, k = 0): status "interrupted", same message and arrays in both loops."""
-    fast, ref = arm_run(arm, progress_factory=lambda: _CtrlC(at))
+    very first call, k = 0), FTSMC or Boukattaya et al.: status "interrupted", same message,
+    arrays and controller state in both loops."""
+    fast, ref = arm_run(
+        arm,
+        controller=arm_controller(arm, name),
+        progress_factory=lambda: _CtrlC(at),
+        snapshot=snapshot_of(name),
+    )
     assert fast.status == "interrupted"
     assert fast.message == f"interrupted by the user at t = {samples * DT:.4f} s"
     assert len(fast.t) == samples
     assert_same(fast, ref)
 
 
-def test_other_exception_in_progress_leaves_the_same_controller(arm):
+@pytest.mark.parametrize("name", CONTROLLERS)
+def test_other_exception_in_progress_leaves_the_same_controller(arm, name):
     """A progress callback raising RuntimeError at k = 400 propagates out of both loops, and
-    the controller is left as the NumPy loop leaves it (updated through step 400)."""
+    the controller (FTSMC or Boukattaya et al.) is left as the NumPy loop leaves it (updated
+    through step 400)."""
 
     def boom(k, n):
         if k >= 300:
             raise RuntimeError("stop")
 
-    ctrl = FTSMC.from_preset("example2", 2, DT)
+    ctrl = make_controller(name, 2)
+    snapshot = snapshot_of(name)
     system = arm.system
     states = []
     for backend in ("compiled", "numpy"):
@@ -613,7 +692,7 @@ def test_other_exception_in_progress_leaves_the_same_controller(arm):
                 disturbance=system.disturbance,
                 progress=boom,
             )
-        states.append(_controller_state(ctrl))
+        states.append(snapshot(ctrl))
     assert_same_state(*states)
 
 
@@ -621,21 +700,50 @@ def test_other_exception_in_progress_leaves_the_same_controller(arm):
 # 10. errors
 
 
-def test_compiled_backend_with_another_controller_raises(arm):
-    """backend="compiled" with Boukattaya's controller raises InvalidParameter naming the
-    reason; "auto" runs it in the NumPy loop instead."""
-    prep = prepare(load_scenario("paper_example2"), controllers=["boukattaya"], duration=0.2)
+@pytest.mark.parametrize(
+    ("kind", "cls"),
+    [("computed_torque", "ComputedTorquePD"), ("li_cai", "LiCai"), ("yang_yang", "YangYang")],
+)
+def test_compiled_backend_with_another_controller_raises(kind, cls):
+    """backend="compiled" with a controller the compiled loop does not run (the
+    computed-torque PD, Li & Cai, Yang & Yang) raises InvalidParameter naming the reason;
+    "auto" runs it in the NumPy loop instead."""
+    prep = prepare(load_scenario("paper_example2"), controllers=[kind], duration=0.2)
     system = prep.system
-    ctrl = prep.controllers["boukattaya"]
+    ctrl = prep.controllers[kind]
+    assert type(ctrl).__name__ == cls
     reason = fastloop.why_not(system.plant, system.model, ctrl, prep.options)
-    assert "Boukattaya" in reason
+    assert reason.endswith(f"not {cls}"), reason
     args = (system.plant, system.model, ctrl, system.reference, system.q0, system.v0)
-    with pytest.raises(InvalidParameter, match="FTSMC only") as info:
+    only = "FTSMC and Boukattaya et al.'s controller only"
+    with pytest.raises(InvalidParameter, match=only) as info:
         simulate(*args, dataclasses.replace(prep.options, backend="compiled"))
     assert reason in str(info.value)
     assert info.value.name == "backend"
     auto = simulate(*args, prep.options)
     assert auto.meta["backend"] == "numpy" and auto.status == "completed"
+
+
+def test_subclass_of_boukattaya_is_not_compiled(arm):
+    """A subclass of Boukattaya (which may override update) is not run by the compiled loop:
+    "compiled" raises, "auto" uses the NumPy loop and runs the subclass's own update."""
+
+    class Shifted(Boukattaya):
+        def update(self, measurement, reference, model):
+            return super().update(measurement, reference, model) + 1.0
+
+    system = arm.system
+    ctrl = Shifted(2, DT)
+    reason = fastloop.why_not(system.plant, system.model, ctrl, arm.options)
+    assert reason.endswith("not Shifted"), reason
+    args = (system.plant, system.model, ctrl, system.reference, system.q0, system.v0)
+    options = dataclasses.replace(arm.options, duration=0.2)
+    with pytest.raises(InvalidParameter, match="not Shifted"):
+        simulate(*args, dataclasses.replace(options, backend="compiled"))
+    auto = simulate(*args, options)
+    assert auto.meta["backend"] == "numpy"
+    plain = simulate(*args[:2], Boukattaya(2, DT), *args[3:], options)
+    np.testing.assert_array_equal(auto.tau_cmd[0], plain.tau_cmd[0] + 1.0)
 
 
 def test_unknown_backend_raises():
@@ -667,6 +775,18 @@ def _controller_state(ctrl) -> dict[str, object]:
         "u_a": ctrl.u_a.copy(),
         "u_b": ctrl.u_b.copy(),
         "_t0": ctrl._t0,
+    }
+
+
+def _boukattaya_state(ctrl) -> dict[str, object]:
+    """Boukattaya et al.'s state: the adaptive gains b̂_0, b̂_1, b̂_2 of Eq. 57 (the public
+    copy and the array itself) and the logged signals (s; d_hat and obs_error stay NaN)."""
+    return {
+        "adaptive_gains": ctrl.adaptive_gains,
+        "_b_hat": ctrl._b_hat.copy(),
+        "signals.s": ctrl.signals.s.copy(),
+        "signals.d_hat": ctrl.signals.d_hat.copy(),
+        "signals.obs_error": ctrl.signals.obs_error.copy(),
     }
 
 
@@ -723,12 +843,19 @@ def test_controller_left_as_the_numpy_loop_leaves_it(arm, case):
 
 
 def test_why_not(arm):
-    """why_not is "" for the paper_example2 FTSMC setup and names the reason otherwise
-    (accelerometer, measured acceleration, Assumption 1 recording, another plant)."""
+    """why_not is "" for the paper_example2 FTSMC and Boukattaya setups and names the reason
+    otherwise (accelerometer, measured acceleration, Assumption 1 recording, another plant)."""
     system = arm.system
     plant, model = system.plant, system.model
     ctrl = arm.controllers["ftsmc"]
     assert fastloop.why_not(plant, model, ctrl, arm.options) == ""
+    bouk = Boukattaya(2, DT)
+    assert fastloop.why_not(plant, model, bouk, arm.options) == ""
+    with_accel = dataclasses.replace(arm.options, accelerometer=True)
+    assert "accelerometer" in fastloop.why_not(plant, model, bouk, with_accel)
+    with_floor = dataclasses.replace(arm.options, input_gain_floor=0.1)
+    assert "input_gain_floor" in fastloop.why_not(plant, model, bouk, with_floor)
+    assert "PerturbedRobot" in fastloop.why_not(model, model, bouk, arm.options)
     accel = dataclasses.replace(arm.options, accelerometer=True)
     assert "accelerometer" in fastloop.why_not(plant, model, ctrl, accel)
     measured = FTSMC.from_preset("example2", 2, DT, acceleration="measured")
@@ -736,3 +863,223 @@ def test_why_not(arm):
     floor = dataclasses.replace(arm.options, input_gain_floor=0.1)
     assert fastloop.why_not(plant, model, ctrl, floor) != ""
     assert "PerturbedRobot" in fastloop.why_not(model, model, ctrl, arm.options)
+
+
+# --------------------------------------------------------------------------------------------
+# 13. Boukattaya et al.'s controller (Eq. 55–57)
+#
+# Its Python-float exponents (|e| ** α', |ė| ** β', |ė| ** (2 − β'), |e| ** (α' − 1),
+# |ė| ** (β' − 1)) run through NumPy's power loop with a stride-0 exponent, which takes its own
+# paths for 2.0 (square), 0.5 (sqrt), 1.0, −1.0 and 0.0; ‖q‖ and q̇·q̇ are BLAS ddot.
+
+
+def bouk_run(arm, params=None, **changes):
+    """arm_run with a fresh Boukattaya et al.'s controller (``params``; Example 2's gains by
+    default) whose state after both runs must be the same; returns (compiled, numpy,
+    controller as the NumPy run left it)."""
+    ctrl = Boukattaya(2, DT, params)
+    fast, ref = arm_run(arm, controller=ctrl, snapshot=_boukattaya_state, **changes)
+    return fast, ref, ctrl
+
+
+BOUKATTAYA_OPTIONS = {
+    "noise": dict(noise_q=1e-4, noise_v=1e-3, seed=3),
+    "torque_limit_30": dict(torque_limit=30.0),
+    "torque_limit_per_joint": dict(torque_limit=(40.0, 15.0)),
+    "substeps_2": dict(substeps=2),
+    "substeps_2_noise_limit": dict(substeps=2, noise_q=1e-4, noise_v=1e-3, torque_limit=30.0),
+    "progress_every_7": dict(progress_every=7),
+}
+
+
+@pytest.mark.parametrize("changes", BOUKATTAYA_OPTIONS.values(), ids=BOUKATTAYA_OPTIONS.keys())
+def test_boukattaya_option_variants(arm, changes):
+    """The arm under Boukattaya et al.'s controller with measurement noise, saturating torque
+    limits, RK4 substeps or another progress period, 1.5 s: compiled == NumPy, and the
+    controller's state after the run too. It has no observer: d_hat and obs_error are NaN."""
+    options = dataclasses.replace(arm.options, **changes)
+    fast, ref, _ = bouk_run(arm, options=options)
+    assert fast.status == "completed", fast.message
+    assert_same(fast, ref)
+    assert np.all(np.isnan(fast.d_hat)) and np.all(np.isnan(fast.obs_error))
+    if options.torque_limit is not None:
+        limit = np.broadcast_to(np.asarray(options.torque_limit, dtype=float), (2,))
+        assert np.any(np.abs(fast.tau_cmd) > limit), "the torque limit never saturated"
+        assert np.all(np.abs(fast.tau) <= limit)
+
+
+def test_boukattaya_blow_up_branch(arm):
+    """Boukattaya et al.'s controller from rest at q = 0 with a blow-up limit of 0.5: status
+    "diverged" with the same blow-up message, arrays and adaptive gains."""
+    options = dataclasses.replace(arm.options, blowup=0.5)
+    fast, ref, _ = bouk_run(arm, options=options, q0=np.zeros(2), v0=np.zeros(2))
+    assert fast.status == "diverged"
+    assert fast.message.startswith("blow-up after t = "), fast.message
+    assert 10 < len(fast.t) < 1000
+    assert_same(fast, ref)
+
+
+#: BoukattayaParams variants (1 < β' < 2, α' > β'), with the exponents among α', β', 2 − β',
+#: α' − 1, β' − 1 that hit a special path of NumPy's power loop.
+BOUKATTAYA_PARAMS = {
+    "defaults": ({}, {2.0, 1.0}),  # α' = 2: square; α' − 1 = 1
+    "beta_1.5": (dict(beta=1.5), {2.0, 1.0, 0.5}),  # 2 − β' = β' − 1 = 0.5: sqrt
+    "alpha_3": (dict(alpha=3.0), {2.0}),  # α' − 1 = 2: square
+    "beta_4/3": (dict(beta=4.0 / 3.0), {2.0, 1.0}),
+    "alpha_1.5_beta_1.25": (dict(alpha=1.5, beta=1.25), {0.5}),  # α' − 1 = 0.5: sqrt
+    "beta_1.9_alpha_4": (dict(alpha=4.0, beta=1.9), set()),
+    "boundary_layer_0": (dict(boundary_layer=0.0), {2.0, 1.0}),  # the exact sign(s)
+    "boundary_layer_0.1": (dict(boundary_layer=0.1), {2.0, 1.0}),
+    "frozen_gains": (dict(lambda0=0.0, lambda1=0.0, lambda2=0.0), {2.0, 1.0}),
+    "initial_gains": (dict(b0_init=0.5, b1_init=0.2, b2_init=0.05), {2.0, 1.0}),
+    "frozen_initial_gains": (
+        dict(lambda0=0.0, lambda1=0.0, lambda2=0.0, b0_init=0.5, b1_init=0.2, b2_init=0.05),
+        {2.0, 1.0},
+    ),
+    "other_gains": (
+        dict(b1=0.5, b2=2.0, k=5.0, xi=0.5, lambda0=3.0, lambda1=0.5, lambda2=0.1),
+        {2.0, 1.0},
+    ),
+}
+
+
+@pytest.mark.parametrize("case", BOUKATTAYA_PARAMS.keys())
+def test_boukattaya_parameter_variants(arm, case):
+    """BoukattayaParams variants (exponents on NumPy's square / sqrt / unit paths or on its
+    general pow, the exact sign, frozen or non-zero initial adaptive gains, other gains),
+    1.5 s: compiled == NumPy, and the adaptive gains and s after the run too. A gain with
+    λ = 0 stays at its initial value; one with λ > 0 grows."""
+    overrides, special = BOUKATTAYA_PARAMS[case]
+    p = BoukattayaParams(**overrides)
+    exponents = {p.alpha, p.beta, 2.0 - p.beta, p.alpha - 1.0, p.beta - 1.0}
+    assert exponents & {2.0, 0.5, 1.0, -1.0, 0.0} == special
+    fast, ref, ctrl = bouk_run(arm, p)
+    assert fast.status == "completed", fast.message
+    assert_same(fast, ref)
+    gains = ctrl.adaptive_gains
+    initial = (p.b0_init, p.b1_init, p.b2_init)
+    for row, rate in enumerate((p.lambda0, p.lambda1, p.lambda2)):
+        if rate == 0.0:
+            assert np.all(gains[row] == initial[row]), f"b̂_{row} moved with λ_{row} = 0"
+        else:
+            assert np.all(gains[row] > initial[row]), f"b̂_{row} did not adapt"
+
+
+def test_boukattaya_start_on_the_reference(arm):
+    """Started exactly on the reference (e = ė = 0 at t = 0: 0 ** a, sign(0) and tanh(0) in
+    Eq. 55–57) with the exact sign: compiled == NumPy."""
+    start = arm.system.reference.sample(0.0)
+    p = BoukattayaParams(boundary_layer=0.0, beta=1.5)
+    fast, ref, _ = bouk_run(arm, p, q0=start.q.copy(), v0=start.v.copy())
+    assert fast.s[0].tolist() == [0.0, 0.0]
+    assert_same(fast, ref)
+
+
+@pytest.mark.parametrize("source", ["ur5", "panda"])
+def test_boukattaya_on_real_robots(source):
+    """UR5 and Panda (default robot scenario: payload, friction, URDF torque limits) under
+    Boukattaya et al.'s controller, 1 s: compiled == NumPy, adaptive gains and s too."""
+    prep = prepare(robot_scenario(source, duration=1.0), controllers=["ftsmc"])
+    system = prep.system
+    assert prep.options.torque_limit is not None
+    nv = system.model.nv
+    fast, ref = run_both(
+        system.plant,
+        system.model,
+        Boukattaya(nv, prep.options.dt),
+        system.reference,
+        system.q0,
+        system.v0,
+        prep.options,
+        disturbance=system.disturbance,
+        snapshot=_boukattaya_state,
+    )
+    assert fast.status == "completed", fast.message
+    assert fast.s.shape == (1001, nv)
+    assert_same(fast, ref)
+
+
+def test_boukattaya_on_the_shipped_mixed_arm():
+    """tests/data/mixed_arm (continuous, revolute and prismatic joints) under Boukattaya et
+    al.'s controller (built by the scenario layer from its type name), 1 s: compiled ==
+    NumPy."""
+    urdf = Path(__file__).parent / "data" / "mixed_arm" / "urdf" / "mixed_arm.urdf"
+    prep = prepare(robot_scenario(str(urdf), duration=1.0), controllers=["boukattaya"])
+    assert type(prep.controllers["boukattaya"]) is Boukattaya
+    fast, ref = run_prepared_both(prep, "boukattaya")
+    assert fast.status == "completed", fast.message
+    assert_same(fast, ref)
+
+
+@pytest.mark.parametrize("case", ["completed", "interrupted", "blow-up", "noisy"])
+def test_boukattaya_left_as_the_numpy_loop_leaves_it(arm, case):
+    """After a run (completed, interrupted by Ctrl-C at k = 400, blown up, noisy) Boukattaya
+    et al.'s adaptive gains (``adaptive_gains`` and ``_b_hat``) and ``signals.s`` are bitwise
+    those the NumPy loop leaves; s is the last logged one and the gains have grown from b̂(0)."""
+    p = BoukattayaParams(b0_init=0.3, b1_init=0.1, b2_init=0.02, lambda0=2.0)
+    ctrl = Boukattaya(2, DT, p)
+    options = dataclasses.replace(arm.options, duration=1.0)
+    q0 = arm.system.q0
+    if case == "blow-up":
+        options = dataclasses.replace(options, blowup=0.5)
+        q0 = np.zeros(2)
+    elif case == "noisy":
+        options = dataclasses.replace(options, noise_q=1e-4, noise_v=1e-3, seed=11)
+    system = arm.system
+    states, results = [], []
+    for backend in ("compiled", "numpy"):
+        res = simulate(
+            system.plant,
+            system.model,
+            ctrl,
+            system.reference,
+            q0,
+            system.v0,
+            dataclasses.replace(options, backend=backend),
+            disturbance=system.disturbance,
+            progress=_CtrlC() if case == "interrupted" else None,
+        )
+        results.append(res)
+        states.append(_boukattaya_state(ctrl))
+    fast = results[0]
+    assert fast.meta["backend"] == "compiled"
+    expected_status = {"interrupted": "interrupted", "blow-up": "diverged"}.get(case, "completed")
+    assert fast.status == expected_status
+    if case == "interrupted":
+        assert len(fast.t) == 401
+    assert_same(*results)
+    assert_same_state(*states)
+    compiled_state = states[0]
+    np.testing.assert_array_equal(compiled_state["signals.s"], fast.s[-1], strict=True)
+    np.testing.assert_array_equal(compiled_state["adaptive_gains"], compiled_state["_b_hat"])
+    initial = np.array([p.b0_init, p.b1_init, p.b2_init])[:, None]
+    assert np.all(compiled_state["adaptive_gains"] > initial)
+
+
+def test_boukattaya_reused_controller_starts_again_from_its_initial_gains(arm):
+    """A Boukattaya controller that already ran (gains grown) is reset by the compiled loop
+    as by the NumPy loop: NumPy run, then two compiled runs on the same object, all equal."""
+    p = BoukattayaParams(b0_init=0.3)
+    ctrl = Boukattaya(2, DT, p)
+    system = arm.system
+    options = dataclasses.replace(arm.options, duration=0.5)
+    runs, states = [], []
+    for backend in ("numpy", "compiled", "compiled"):
+        runs.append(
+            simulate(
+                system.plant,
+                system.model,
+                ctrl,
+                system.reference,
+                system.q0,
+                system.v0,
+                dataclasses.replace(options, backend=backend),
+                disturbance=system.disturbance,
+            )
+        )
+        states.append(_boukattaya_state(ctrl))
+    assert [r.meta["backend"] for r in runs] == ["numpy", "compiled", "compiled"]
+    assert np.all(states[0]["adaptive_gains"][0] > p.b0_init)
+    for run, state in zip(runs[1:], states[1:], strict=True):
+        assert_same(run, runs[0])
+        assert_same_state(state, states[0])
