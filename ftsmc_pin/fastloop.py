@@ -257,6 +257,18 @@ def _matvec(a, x, out):
 
 
 @jit
+def _chi_power(x, p, lam, mu, base, expo, out, fn, data):
+    """out = χ(x)^φ(x) = |x + sign x| ** ((p + λx²) / (1 + μx²)) (Eq. 10, 18), as the
+    observer's ``_error_rate`` and the FTSMC's ``_reaching`` compute it; base and expo are
+    scratch."""
+    for i in range(x.size):
+        x2 = x[i] * x[i]
+        base[i] = abs(x[i] + _sign(x[i]))
+        expo[i] = (p[i] + lam[i] * x2) / (1.0 + mu[i] * x2)
+    _binary_loop(fn, data, base, expo, out)
+
+
+@jit
 def _sign(x):
     if x > 0.0:
         return 1.0
@@ -452,12 +464,7 @@ def control_noisy(k, m, nle, minv, m_t, nle_t, minv_t, iv):
         base = w[T2]
         expo = w[T3]
         power = w[T4]
-        for i in range(nv):
-            sx = _sign(x[i])
-            x2 = x[i] * x[i]
-            base[i] = abs(x[i] + sx)
-            expo[i] = (w[P1, i] + w[LAMBDA1, i] * x2) / (1.0 + w[MU1, i] * x2)
-        _binary_loop(pw, pwd, base, expo, power)
+        _chi_power(x, w[P1], w[LAMBDA1], w[MU1], base, expo, power, pw, pwd)
         for i in range(nv):
             base[i] = abs(x[i])
         _binary_loop(pw, pwd, base, w[UPSILON], expo)  # |x|^Υ into expo
@@ -517,12 +524,7 @@ def control_noisy(k, m, nle, minv, m_t, nle_t, minv_t, iv):
     base = w[T0]
     expo = w[T1]
     power = w[T2]
-    for i in range(nv):
-        sgn = _sign(s[i])
-        s2 = s[i] * s[i]
-        base[i] = abs(s[i] + sgn)
-        expo[i] = (w[P2, i] + w[LAMBDA2, i] * s2) / (1.0 + w[MU2, i] * s2)
-    _binary_loop(pw, pwd, base, expo, power)
+    _chi_power(s, w[P2], w[LAMBDA2], w[MU2], base, expo, power, pw, pwd)
     if sc[F_HDL] != 0.0:
         limit = sc[HDL]
         for i in range(nv):
