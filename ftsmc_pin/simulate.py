@@ -8,6 +8,12 @@ blow-up guard and logging; it knows nothing of the paper's mathematics.
 
 A run that produces NaN, blows up or is interrupted (Ctrl-C) stops early and returns what it
 computed so far, with ``Result.status`` saying why.
+
+Two loops implement this with the same results, bit for bit (``SimulationOptions.backend``):
+the NumPy loop below, for every plant and controller, and the compiled loop of
+:mod:`ftsmc_pin.fastloop` (numba), about ten times faster, which ``"auto"`` picks for the FTSMC
+and Boukattaya et al.'s controller on a Pinocchio robot. ``Result.meta["backend"]`` says which
+one ran.
 """
 
 from __future__ import annotations
