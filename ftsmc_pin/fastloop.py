@@ -1104,7 +1104,13 @@ def run(
     # The kernels find the buffers through their addresses in iv (fewer arguments to pass);
     # fb, tab and log stay referenced here until the loop ends.
     iv[_FB], iv[_TAB], iv[_LOG] = fb.ctypes.data, tab.ctypes.data, log.ctypes.data
-    if tab.shape[1] != TD + 3 * substeps or not (fb.flags.c_contiguous and log.flags.c_contiguous):
+    layout_ok = (
+        tab.shape == (n + 1, TD + 3 * substeps, nv)
+        and log.shape == (len(LOGGED), n + 1, nv)
+        and log.dtype == np.float64
+        and all(x.flags.c_contiguous for x in (fb, tab, log))
+    )
+    if not layout_ok:  # the kernels rebuild these arrays from their addresses and shapes
         raise RuntimeError("fastloop: unexpected buffer layout")
     measure(0, iv)
     updated = False  # the controller's state lives in w from the first update on
