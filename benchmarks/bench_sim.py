@@ -163,10 +163,20 @@ def bench_controller(prep, repeats: int) -> list[float]:
 
 
 def _identical(a, b) -> bool:
-    """Every logged array of two Results equal bit for bit (NaN where NaN)."""
+    """Two Results are the same: status, message, and every logged array bit for bit (the
+    float64 bits themselves, so −0.0 differs from +0.0 and NaNs must match)."""
     from ftsmc_pin.result import ARRAY_FIELDS
 
-    return all(np.array_equal(getattr(a, f), getattr(b, f), equal_nan=True) for f in ARRAY_FIELDS)
+    if (a.status, a.message) != (b.status, b.message):
+        return False
+    for f in ARRAY_FIELDS:
+        x, y = np.asarray(getattr(a, f)), np.asarray(getattr(b, f))
+        if x.shape != y.shape or not np.array_equal(
+            np.ascontiguousarray(x, dtype=np.float64).view(np.uint64),
+            np.ascontiguousarray(y, dtype=np.float64).view(np.uint64),
+        ):
+            return False
+    return True
 
 
 def compile_cost() -> dict:

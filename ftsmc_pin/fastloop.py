@@ -4,10 +4,14 @@ r"""Compiled closed loop on a Pinocchio robot (issue 7), bit for bit the NumPy l
 :class:`~ftsmc_pin.robot.PerturbedRobot`, the model a :class:`~ftsmc_pin.robot.Robot` and the
 controller the :class:`~ftsmc_pin.controllers.ftsmc.FTSMC` (finite-difference observer) or
 :class:`~ftsmc_pin.controllers.boukattaya.Boukattaya` (``SimulationOptions.backend`` =
-``"auto"``, the default, or ``"compiled"``); :func:`why_not` says why a run cannot. Everything
-but the Pinocchio calls is numba code: per control period the Python loop makes the eight
-Pinocchio calls the floor of ``benchmarks/bench_sim.py`` makes (four ``aba``; ``crba``,
-``nonLinearEffects``, Cholesky ``decompose`` and ``computeMinv``) and five kernel calls.
+``"auto"``, the default, or ``"compiled"``); :func:`why_not` says why a run cannot. Inside the
+loop everything but the Pinocchio calls is numba code: with one RK4 step per period and no
+measurement noise, the Python loop makes per period the eight Pinocchio calls the floor of
+``benchmarks/bench_sim.py`` makes (four ``aba``; ``crba``, ``nonLinearEffects``, Cholesky
+``decompose`` and ``computeMinv``) and five kernel calls (with S substeps: 4S + 4 and 4S + 1;
+noise adds the four nominal calls at the true state). The reference and τ_d are tabulated
+before the loop: compiled for ``Sinusoids``, by ``sample(t)`` in Python for the other
+trajectories of :mod:`ftsmc_pin.reference`.
 
 **Same results, not similar ones.** The closed loop is chaotic at the level of rounding (one unit
 in the last place of q(0) moves τ by 1.7e-7 N·m, tests/test_trajectory_pin.py), so the kernels
@@ -21,10 +25,14 @@ transcendental functions from NumPy itself:
   SVML, and libm's tanh differs from it on a third of the inputs, pow on 5 %. The kernels call
   NumPy's own inner loop of each ufunc (the function pointer NumPy registered for ``d->d`` /
   ``dd->d``, read from the ufunc object) with the strides NumPy passes: 8 bytes for arrays, 0
-  for a Python-float exponent (``x ** 2.0`` is then a square inside the loop, ``x ** 0.5`` a
-  square root);
-* products go to BLAS through numba's ``np.dot`` as NumPy's ``@`` does: ``dgemv`` for a matrix
-  and a vector, ``ddot`` for a one-row matrix or two vectors.
+  for a Python-float exponent. (NumPy sends ``x ** 0.5`` to ``sqrt`` and ``x ** 2.0`` to
+  ``square`` before its power loop; the power loop with a stride-0 exponent of 0.5 or 2 gives
+  the same bits, which :func:`check` verifies);
+* products go to the BLAS routines NumPy's ``@`` uses, through numba's ``np.dot``: ``dgemv``
+  for a matrix and a vector, ``ddot`` for a one-row matrix or two vectors. numba calls SciPy's
+  OpenBLAS build, NumPy its own; their results agree here, and :func:`why_not` probes every
+  matrix shape a run uses before running it (an (nv, 1) matrix, where NumPy calls no BLAS,
+  is one exact product per row either way).
 
 :func:`check` verifies all of this at first use on random inputs (each ufunc loop against the
 ufunc, ``x ** a`` for Python floats a, products against ``@`` and ``x.dot(x)``); if any bit
@@ -38,6 +46,7 @@ from __future__ import annotations
 import ctypes
 import math
 import os
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -67,23 +76,23 @@ def _ufunc_loop(ufunc: np.ufunc, types_: str) -> tuple[int, int]:
 
     Reads the legacy fields of ``PyUFuncObject`` (numpy/ufuncobject.h): after ``PyObject_HEAD``
     come ``int nin, nout, nargs, identity``, ``functions``, ``data``, ``int ntypes``, an int,
-    ``name`` and ``types``. Every field read is checked against what the Python object says
-    (name, nin, nout, ntypes and the whole type table), so a different layout raises instead of
-    returning a wrong pointer.
+    ``name`` and ``types``. The ints are checked against what the Python object says before any
+    pointer is followed, then the name and the whole type table, so a different layout raises
+    instead of returning a wrong pointer.
     """
-    if ctypes.sizeof(ctypes.c_void_p) != 8:
-        raise RuntimeError("the compiled loop needs a 64-bit Python")
-    base = id(ufunc)
     head = 2 * ctypes.sizeof(ctypes.c_void_p)  # ob_refcnt, ob_type
+    if ctypes.sizeof(ctypes.c_void_p) != 8 or object.__basicsize__ != head:
+        raise RuntimeError("the compiled loop needs a 64-bit CPython with the usual object header")
+    base = id(ufunc)
     nin, nout, nargs, _ = (ctypes.c_int * 4).from_address(base + head)
+    ntypes = ctypes.c_int.from_address(base + head + 32).value
+    if (nin, nout, nargs, ntypes) != (ufunc.nin, ufunc.nout, ufunc.nargs, ufunc.ntypes):
+        raise RuntimeError(f"unexpected layout of the ufunc object {ufunc.__name__}")
     functions = ctypes.c_void_p.from_address(base + head + 16).value
     data = ctypes.c_void_p.from_address(base + head + 24).value
-    ntypes = ctypes.c_int.from_address(base + head + 32).value
-    name = ctypes.c_char_p.from_address(base + head + 40).value
+    name = ctypes.c_char_p.from_address(base + head + 40).value  # read once the ints match
     table = ctypes.c_void_p.from_address(base + head + 48).value
-    if (nin, nout, nargs, ntypes) != (ufunc.nin, ufunc.nout, ufunc.nargs, ufunc.ntypes) or (
-        name is None or name.decode() != ufunc.__name__
-    ):
+    if name is None or name.decode() != ufunc.__name__ or not (functions and table):
         raise RuntimeError(f"unexpected layout of the ufunc object {ufunc.__name__}")
     codes = (ctypes.c_char * (ntypes * nargs)).from_address(table).raw
     expected = b"".join(
@@ -177,9 +186,10 @@ if not _IMPORT_ERROR:
 
     @intrinsic
     def _scalar_power_loop(typingctx, fn, data, x, y, out):
-        """out = x ** y[0] by NumPy's power loop with y broadcast (stride 0), as ``x ** a``
-        with a Python float ``a`` runs it (the loop then takes its own paths for a = 2, 0.5,
-        1, −1, 0: square, sqrt, copy, reciprocal, ones)."""
+        """out = x ** y[0] by NumPy's power loop with y broadcast (stride 0): the bits of
+        ``x ** a`` for a Python float ``a`` (NumPy sends a = 0.5 and 2 to sqrt and square
+        first; the loop's own paths for a stride-0 exponent give the same results, checked by
+        :func:`check`)."""
         sig = types.void(types.int64, types.int64, x, y, out)
 
         def codegen(context, builder, signature, args):
@@ -810,6 +820,7 @@ class _Status:
 
 
 _STATUS = _Status()
+_CHECK_LOCK = threading.Lock()
 
 
 def check() -> str:
@@ -821,13 +832,19 @@ def check() -> str:
     """
     if _STATUS.checked:
         return _STATUS.reason
-    _STATUS.checked = True
+    with _CHECK_LOCK:  # one thread compiles and probes; the others wait for its verdict
+        if not _STATUS.checked:
+            _STATUS.reason = _check()
+            _STATUS.checked = True
+    return _STATUS.reason
+
+
+def _check() -> str:
+    """The work of :func:`check`; returns the reason (empty if available)."""
     if _IMPORT_ERROR:
-        _STATUS.reason = _IMPORT_ERROR
-        return _STATUS.reason
+        return _IMPORT_ERROR
     if os.environ.get("FTSMC_PIN_BACKEND", "") == "numpy":
-        _STATUS.reason = "FTSMC_PIN_BACKEND=numpy is set"
-        return _STATUS.reason
+        return "FTSMC_PIN_BACKEND=numpy is set"
     start = time.perf_counter()
     try:
         major = int(np.__version__.split(".")[0])
@@ -865,12 +882,13 @@ def check() -> str:
                     raise RuntimeError(f"the kernels' a @ x differs from NumPy's for {m}×{k}")
                 if m == k and not probe_vdot(x) == x.dot(x) == x @ x:  # norm(q), v @ v
                     raise RuntimeError(f"the kernels' x·x differs from NumPy's for {k} joints")
-        _STATUS.loops = loops
         _warm_up(loops)
+        _STATUS.loops = loops
     except Exception as error:  # any failure only disables the compiled loop
-        _STATUS.reason = f"compiled loop disabled: {error}"
-    _STATUS.compile_s = time.perf_counter() - start
-    return _STATUS.reason
+        return f"compiled loop disabled: {error}"
+    finally:
+        _STATUS.compile_s = time.perf_counter() - start
+    return ""
 
 
 def compile_seconds() -> float:
@@ -914,10 +932,29 @@ def _warm_up(loops: np.ndarray) -> None:
 # the loop
 
 
-def why_not(plant, model, controller, options) -> str:
-    """Empty string if this run can use the compiled loop, else the reason it cannot."""
+def _overridden(obj) -> list[str]:
+    """Methods of ``obj``'s class replaced on the instance (the compiled loop would not call
+    them)."""
+    cls = type(obj)
+    return sorted(
+        name
+        for name, value in vars(obj).items()
+        if callable(value) and callable(getattr(cls, name, None))
+    )
+
+
+def why_not(plant, model, controller, options, reference=None, disturbance=None) -> str:
+    """Empty string if this run can use the compiled loop, else the reason it cannot.
+
+    The compiled loop runs the library's own classes only (exact types, no method replaced on
+    an instance), since it does not call their methods: it repeats their arithmetic. It also
+    tabulates the reference and τ_d before the loop, so they must be the library's (pure
+    functions of t): a trajectory of :mod:`ftsmc_pin.reference`, and a ``Sinusoids`` or no τ_d.
+    """
     from .controllers.boukattaya import Boukattaya
     from .controllers.ftsmc import FTSMC
+    from .observer import FVECDO
+    from .reference import Sinusoids, Trajectory
     from .robot import PerturbedRobot, Robot
 
     if type(plant) is not PerturbedRobot or type(model) is not Robot:
@@ -928,10 +965,34 @@ def why_not(plant, model, controller, options) -> str:
             f"{type(controller).__name__}"
         )
     if type(controller) is FTSMC:
+        if type(controller.observer) is not FVECDO:
+            return "the compiled loop runs the FTSMC with its own FVECDO only"
         if controller.observer.acceleration != "finite_difference":
             return "the compiled loop runs the finite-difference observer only"
-        if controller.observer._xi2_hat0 is not None:
-            return "the compiled loop starts the observer with Ξ̂2(0) = Ξ2(0) only"
+    objects = [("plant", plant), ("model", model), ("controller", controller)]
+    if type(controller) is FTSMC:
+        objects.append(("observer", controller.observer))
+    if reference is not None:
+        if not (
+            isinstance(reference, Trajectory)
+            and type(reference).__module__ == Trajectory.__module__
+        ):
+            return (
+                f"the compiled loop tabulates the library's references only, not "
+                f"{type(reference).__name__} (a user class may not be a pure function of t)"
+            )
+        objects.append(("reference", reference))
+    if disturbance is not None and not getattr(disturbance, "is_zero", False):
+        if type(disturbance) is not Sinusoids:
+            return (
+                f"the compiled loop tabulates a Sinusoids τ_d only, not "
+                f"{type(disturbance).__name__} (a user class may not be a pure function of t)"
+            )
+        objects.append(("disturbance", disturbance))
+    for what, obj in objects:
+        replaced = _overridden(obj)
+        if replaced:
+            return f"the compiled loop would not call the {what}'s replaced {', '.join(replaced)}"
     if options.accelerometer:
         return "the compiled loop has no accelerometer"
     if options.input_gain_floor is not None:
@@ -943,7 +1004,36 @@ def why_not(plant, model, controller, options) -> str:
             return "plant and model have different joint coordinates"
     if plant.model.nq != model.model.nq:
         return "plant and model have different configuration sizes"
-    return check()
+    reason = check()
+    if reason:
+        return reason
+    nv = plant.nv
+    shapes = {(nv, nv)}  # mass matrices; then the sinusoids' amplitude matrices
+    shapes |= {(nv, x._omega.size) for x in (reference, disturbance) if type(x) is Sinusoids}
+    return _products_agree(shapes)
+
+
+_AGREED: set[tuple[int, int]] = set()
+
+
+def _products_agree(shapes) -> str:
+    """Empty string if the kernels' ``a @ x`` (and ``x·x`` for square ``a``) equal NumPy's
+    for matrices of these (rows, columns), on random probes (once per shape)."""
+    rng = np.random.default_rng(777)
+    for m, k in sorted(set(shapes) - _AGREED):
+        if k == 0:
+            continue
+        for _ in range(16):
+            a = rng.standard_normal((m, k))
+            x = rng.standard_normal(k)
+            out = np.empty(m)
+            probe_dot(a, x, out)
+            if not np.array_equal(out, a @ x):
+                return f"compiled loop disabled: its {m}×{k} matrix-vector product differs"
+            if m == k and not probe_vdot(x) == x.dot(x) == x @ x:
+                return f"compiled loop disabled: its {k}-vector dot product differs"
+        _AGREED.add((m, k))
+    return ""
 
 
 def _sinusoid_arrays(sinusoids) -> tuple[np.ndarray, ...]:
@@ -993,11 +1083,8 @@ def _tables(
         s = tau_d_signal
         for col, ts in cols:
             sinusoid_rows(ts, *_sinusoid_arrays(s), tab, col, -1, -1, loops)
-    elif not getattr(tau_d_signal, "is_zero", False):
-        value = tau_d_signal.value
-        for col, ts in cols:
-            for k in range(n + 1):
-                tab[k, col] = value(float(ts[k]))
+    elif not getattr(tau_d_signal, "is_zero", False):  # why_not refuses other signals
+        raise RuntimeError(f"fastloop: cannot tabulate τ_d of type {type(tau_d_signal).__name__}")
     return tab
 
 
@@ -1090,7 +1177,12 @@ def run(
     if noisy:  # the draws of rng.normal(0, σ_q, nv), rng.normal(0, σ_v, nv) at every step
         z = np.random.default_rng(options.seed).standard_normal((n + 1, 2, nv))
         noise = (0.0 + options.noise_q * z[:, 0], 0.0 + options.noise_v * z[:, 1])
-    tab = _tables(reference, tau_d_signal, n, dt, h, substeps, nv, loops, noise)
+    try:
+        tab = _tables(reference, tau_d_signal, n, dt, h, substeps, nv, loops, noise)
+    except KeyboardInterrupt:  # before the first period, as the NumPy loop would report it
+        return -1, "interrupted", "interrupted by the user at t = 0.0000 s"
+    except Exception:  # e.g. a reference that raises: the NumPy loop raises it where it should
+        return None
     log = log_block
 
     import pinocchio as pin

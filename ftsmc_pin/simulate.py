@@ -98,6 +98,7 @@ class SimulationOptions:
             )
         if int(self.substeps) != self.substeps or self.substeps < 1:
             raise InvalidParameter("substeps", self.substeps, "must be an integer >= 1")
+        object.__setattr__(self, "substeps", int(self.substeps))  # 2.0 → 2
         if self.noise_q < 0 or self.noise_v < 0:
             raise InvalidParameter(
                 "noise", (self.noise_q, self.noise_v), "noise standard deviations must be >= 0"
@@ -171,6 +172,12 @@ def simulate(
             f"dimension mismatch: plant has {nv} joints, model {model.nv}, controller "
             f"{controller.nv}, reference {reference.nv}"
         )
+    channels = getattr(disturbance, "nv", nv)
+    if channels != nv:
+        raise StateError(
+            f"dimension mismatch: the disturbance τ_d has {channels} channels, the plant {nv} "
+            "joints; give one channel per joint"
+        )
     if abs(controller.dt - options.dt) > 1e-12:
         raise InvalidParameter(
             "dt", options.dt, f"the controller was built for dt = {controller.dt} s"
@@ -196,7 +203,7 @@ def simulate(
 
     use_compiled = False
     if options.backend != "numpy":
-        reason = fastloop.why_not(plant, model, controller, options)
+        reason = fastloop.why_not(plant, model, controller, options, reference, disturbance)
         if reason and options.backend == "compiled":
             raise InvalidParameter("backend", "compiled", reason)
         use_compiled = not reason
@@ -232,23 +239,29 @@ def simulate(
     start = time.perf_counter()
     outcome = None
     if use_compiled:
+        reported = [-1]  # the last step the compiled loop reported to ``progress``
+        tracked = progress
+        if progress is not None:
+
+            def tracked(k: int, n: int) -> None:
+                reported[0] = k
+                progress(k, n)
+
         with np.errstate(all="ignore"):
             outcome = fastloop.run(
-                plant,
-                model,
-                controller,
-                reference,
-                tau_d_signal,
-                q,
-                v,
-                options,
-                limit,
-                block,
-                progress,
-            )
+                plant, model, controller, reference, tau_d_signal, q, v, options, limit, block,
+                tracked,
+            )  # fmt: skip
         if outcome is None:  # something unusual happened: the NumPy loop decides what
             block.fill(np.nan)
             controller.reset()
+            if progress is not None:  # the replay reports only the steps not reported yet
+                user_progress = progress
+
+                def progress(k: int, n: int) -> None:
+                    if k > reported[0]:
+                        user_progress(k, n)
+
     if outcome is not None:
         last, status, message = outcome
     else:

@@ -8,12 +8,20 @@ message, length and every array of ``ARRAY_FIELDS`` (NaN where NaN, and the same
 −0.0 against a +0.0 counts as a difference). ``Result.meta["backend"]`` says which loop
 produced a run, so each case also checks that the compiled loop really ran (and did not hand
 the run back to the NumPy loop, which would make the comparison vacuous) — or, for the replay
-cases, that it did hand it back.
+cases, that it did hand it back. Runs the compiled loop must not take (user reference or τ_d
+classes, methods replaced on an instance, an FVECDO subclass) are checked the other way round:
+"compiled" raises, "auto" runs the NumPy loop and calls the user's code.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import json
+import os
+import subprocess
+import sys
+import textwrap
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -23,7 +31,8 @@ from ftsmc_pin import fastloop
 from ftsmc_pin.controllers.boukattaya import Boukattaya, BoukattayaParams
 from ftsmc_pin.controllers.ftsmc import FTSMC
 from ftsmc_pin.errors import InvalidParameter, StateError
-from ftsmc_pin.reference import ConstantReference, QuinticWaypoints, Sinusoids
+from ftsmc_pin.observer import FVECDO
+from ftsmc_pin.reference import ConstantReference, QuinticWaypoints, Sinusoids, Trajectory
 from ftsmc_pin.result import ARRAY_FIELDS
 from ftsmc_pin.robot import Perturbation, load_robot
 from ftsmc_pin.scenario import load_scenario, prepare, robot_scenario, run_prepared
@@ -189,13 +198,43 @@ def write_urdf(path, kinds) -> str:
 
 
 class Chirp:
-    """A τ_d(t) that is not a Sinusoids (the compiled loop tabulates it through Python)."""
+    """A user τ_d(t) that is not a Sinusoids (the compiled loop refuses it: a user class may
+    not be a pure function of t)."""
 
     def __init__(self, nv: int) -> None:
         self.gain = 0.5 + np.arange(nv)
 
     def value(self, t: float) -> np.ndarray:
         return self.gain * np.sin(3.0 * t + 2.0 * t * t)
+
+
+class UserSinusoids(Sinusoids):
+    """A user subclass of Sinusoids (may override value / sample: the compiled loop refuses
+    it as a reference and as τ_d)."""
+
+
+class ShiftedReference(Trajectory):
+    """A user Trajectory (defined here, not in ftsmc_pin.reference): another reference
+    sampled ``shift`` seconds ahead."""
+
+    def __init__(self, inner, shift: float) -> None:
+        self.inner = inner
+        self.shift = shift
+        self.samples = 0
+
+    @property
+    def nv(self) -> int:
+        return self.inner.nv
+
+    def sample(self, t: float):
+        self.samples += 1
+        return self.inner.sample(t + self.shift)
+
+    def sample_many(self, t):
+        return self.inner.sample_many(np.asarray(t, dtype=float) + self.shift)
+
+    def describe(self) -> str:
+        return f"{self.inner.describe()} shifted by {self.shift} s"
 
 
 @pytest.fixture(scope="module")
@@ -239,6 +278,80 @@ def arm_run(arm, controller=None, options=None, **changes):
 def test_compiled_loop_is_available():
     """fastloop.check() finds the compiled loop usable on this machine (else says why)."""
     assert fastloop.check() == "", fastloop.check()
+
+
+#: Run in a fresh interpreter (check() has not run yet): THREADS threads build their own
+#: prepared paper_example2 (1 s), wait for each other, then run it with backend="compiled" at
+#: the same time, so that they all reach the first check() together; prints a JSON summary.
+_FIRST_USE_SCRIPT = textwrap.dedent(
+    """
+    import dataclasses, hashlib, json, threading
+    import numpy as np
+    from ftsmc_pin import fastloop
+    from ftsmc_pin.result import ARRAY_FIELDS
+    from ftsmc_pin.scenario import load_scenario, prepare, run_prepared
+
+    THREADS = 3
+    checked_before = fastloop._STATUS.checked
+    barrier = threading.Barrier(THREADS)
+    runs = [None] * THREADS
+
+    def digest(res):
+        h = hashlib.sha256(f"{res.status}|{res.message}|{len(res.t)}".encode())
+        for name in ARRAY_FIELDS:
+            h.update(np.ascontiguousarray(getattr(res, name)).tobytes())
+        return h.hexdigest()
+
+    def work(i):
+        try:
+            prep = prepare(load_scenario("paper_example2"), controllers=["ftsmc"], duration=1.0)
+            options = dataclasses.replace(prep.options, backend="compiled")
+            prep = dataclasses.replace(prep, options=options)
+            barrier.wait(timeout=60)
+            res = run_prepared(prep, "ftsmc")
+            runs[i] = dict(backend=res.meta["backend"], status=res.status, n=len(res.t),
+                           digest=digest(res))
+        except BaseException as error:
+            runs[i] = dict(error=f"{type(error).__name__}: {error}")
+
+    threads = [threading.Thread(target=work, args=(i,)) for i in range(THREADS)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    prep = prepare(load_scenario("paper_example2"), controllers=["ftsmc"], duration=1.0)
+    prep = dataclasses.replace(prep, options=dataclasses.replace(prep.options, backend="numpy"))
+    numpy_run = run_prepared(prep, "ftsmc")
+    print(json.dumps(dict(checked_before=checked_before, reason=fastloop.check(), runs=runs,
+                          numpy_digest=digest(numpy_run))))
+    """
+)
+
+
+def test_first_use_from_several_threads_at_once():
+    """check() is guarded by a lock and marks the loop as checked only once it is ready: in
+    a fresh interpreter, three threads that run paper_example2 (1 s) with backend="compiled"
+    at the same time all complete with the compiled loop and give identical Results (the
+    NumPy loop's too), none of them failing on a half-done check()."""
+    env = {k: v for k, v in os.environ.items() if k != "FTSMC_PIN_BACKEND"}
+    proc = subprocess.run(
+        [sys.executable, "-c", _FIRST_USE_SCRIPT],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=env,
+        cwd=Path(__file__).resolve().parent.parent,
+    )
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert summary["checked_before"] is False, "check() already ran: the test is vacuous"
+    assert summary["reason"] == ""
+    runs = summary["runs"]
+    assert len(runs) == 3
+    for run in runs:
+        assert "error" not in run, run["error"]
+        assert (run["backend"], run["status"], run["n"]) == ("compiled", "completed", 1001)
+    assert {run["digest"] for run in runs} == {summary["numpy_digest"]}
 
 
 # --------------------------------------------------------------------------------------------
@@ -342,6 +455,32 @@ def test_progress_calls_are_the_same(arm):
     assert_same(fast, ref)
     assert calls["run0"] == calls["run1"]
     assert calls["run0"][:3] == [(0, 500), (50, 500), (100, 500)]
+
+
+@pytest.mark.parametrize("name", CONTROLLERS)
+def test_float_substeps_are_normalized(arm, name):
+    """SimulationOptions(substeps=2.0) is the int 2: both loops complete (the NumPy loop used
+    to raise TypeError in range(2.0)) with the same Result as substeps=2."""
+    options = dataclasses.replace(arm.options, substeps=2.0, duration=0.5)
+    assert options.substeps == 2 and type(options.substeps) is int
+    assert SimulationOptions(duration=1.0, substeps=3.0).substeps.__class__ is int
+    fast, ref = arm_run(arm, controller=arm_controller(arm, name), options=options)
+    assert fast.status == "completed", fast.message
+    assert fast.meta["substeps"] == 2 and type(fast.meta["substeps"]) is int
+    assert_same(fast, ref)
+    as_int = dataclasses.replace(options, substeps=2, backend="numpy")
+    system = arm.system
+    plain = simulate(
+        system.plant,
+        system.model,
+        arm_controller(arm, name),
+        system.reference,
+        system.q0,
+        system.v0,
+        as_int,
+        disturbance=system.disturbance,
+    )
+    assert_same(ref, plain)
 
 
 @pytest.mark.parametrize("name", CONTROLLERS)
@@ -464,14 +603,73 @@ def test_reference_variants(arm, kind):
     assert_same(fast, ref)
 
 
-@pytest.mark.parametrize("substeps", [1, 3])
-def test_python_disturbance(arm, substeps):
-    """A τ_d(t) that is not a Sinusoids, sampled at every RK4 stage time (substeps 1 and 3):
-    compiled == NumPy."""
-    options = dataclasses.replace(arm.options, substeps=substeps)
-    fast, ref = arm_run(arm, options=options, disturbance=Chirp(2))
-    assert_same(fast, ref)
-    assert np.any(fast.tau_d)
+def _user_signals(arm, kind):
+    """(reference, τ_d, the reason fragment why_not gives) for a user class ``kind``."""
+    system = arm.system
+    eq51 = system.reference
+    if kind == "chirp_tau_d":
+        return eq51, Chirp(2), "tabulates a Sinusoids τ_d only, not Chirp"
+    if kind == "sinusoids_subclass_tau_d":
+        tau_d = UserSinusoids([[(1.0, 3.0, 0.0)], [(0.5, 2.0, 1.0)]], offset=[0.2, -0.1])
+        return eq51, tau_d, "tabulates a Sinusoids τ_d only, not UserSinusoids"
+    if kind == "trajectory_subclass_reference":
+        reason = "tabulates the library's references only, not ShiftedReference"
+        return ShiftedReference(eq51, 0.1), system.disturbance, reason
+    reference = UserSinusoids(eq51.terms, offset=eq51.offset)  # "sinusoids_subclass_reference"
+    reason = "tabulates the library's references only, not UserSinusoids"
+    return reference, system.disturbance, reason
+
+
+USER_SIGNALS = {
+    "chirp_tau_d": ("chirp_tau_d", 1),
+    "chirp_tau_d_substeps_3": ("chirp_tau_d", 3),
+    "sinusoids_subclass_tau_d": ("sinusoids_subclass_tau_d", 1),
+    "trajectory_subclass_reference": ("trajectory_subclass_reference", 1),
+    "sinusoids_subclass_reference": ("sinusoids_subclass_reference", 1),
+}
+
+
+@pytest.mark.parametrize(("kind", "substeps"), USER_SIGNALS.values(), ids=USER_SIGNALS.keys())
+def test_user_reference_or_disturbance_class_runs_in_the_numpy_loop(arm, kind, substeps):
+    """A τ_d that is not a Sinusoids (a user class, or a subclass of Sinusoids) or a
+    reference whose class is not defined in ftsmc_pin.reference (a Trajectory subclass
+    defined here, a subclass of Sinusoids) may not be a pure function of t, so the compiled
+    loop, which tabulates them before the loop, refuses them: why_not names the class,
+    backend="compiled" raises InvalidParameter with that reason, and "auto" runs the NumPy
+    loop, with exactly the Result of backend="numpy" (τ_d sampled at every RK4 stage time)."""
+    system = arm.system
+    reference, tau_d, fragment = _user_signals(arm, kind)
+    options = dataclasses.replace(arm.options, duration=0.5, substeps=substeps)
+    ctrl = FTSMC.from_preset("example2", 2, DT)
+    reason = fastloop.why_not(system.plant, system.model, ctrl, options, reference, tau_d)
+    assert fragment in reason, reason
+    assert "may not be a pure function of t" in reason
+
+    def run(backend):
+        return simulate(
+            system.plant,
+            system.model,
+            ctrl,
+            reference,
+            system.q0,
+            system.v0,
+            dataclasses.replace(options, backend=backend),
+            disturbance=tau_d,
+        )
+
+    with pytest.raises(InvalidParameter, match=fragment) as info:
+        run("compiled")
+    assert info.value.name == "backend"
+    assert reason in str(info.value)
+    auto = run("auto")
+    assert auto.meta["backend"] == "numpy"
+    ref = run("numpy")
+    assert auto.status == "completed", auto.message
+    assert_same(auto, ref)
+    assert np.any(auto.tau_d)
+    if isinstance(reference, ShiftedReference):  # the user's sample really ran
+        assert reference.samples > 0
+        np.testing.assert_array_equal(auto.q_des[0], system.reference.sample(0.1).q)
 
 
 # --------------------------------------------------------------------------------------------
@@ -603,6 +801,69 @@ def test_huge_start_is_replayed_by_the_numpy_loop(arm, name):
     assert_same(fast, ref)
 
 
+#: Runs the compiled loop hands back to the NumPy loop after a few reported steps (the NumPy
+#: loop then raises StateError a few periods in): controller, option changes, v0.
+LATE_REPLAYS = {
+    "ftsmc_theta1_hat0_30_limit_50": (
+        lambda: FTSMC.from_preset("example2", 2, DT, theta1_hat0=30.0),
+        dict(torque_limit=50.0),
+        None,
+    ),
+    "boukattaya_v0_1e3": (lambda: Boukattaya(2, DT), dict(blowup=1e308), np.array([1e3, -1e3])),
+}
+
+
+@pytest.mark.parametrize("case", LATE_REPLAYS.keys())
+def test_replay_does_not_report_progress_twice(arm, case, monkeypatch):
+    """progress_every=1 on a run the compiled loop hands back (returns None) after reporting
+    some steps: the replay reports only the steps not reported yet, so the (k, n) calls are
+    the NumPy loop's (increasing, none repeated), up to the same StateError."""
+    make, changes, v0 = LATE_REPLAYS[case]
+    system = arm.system
+    real_run = fastloop.run
+    spy = {"inside": False, "outcome": "not called"}
+
+    def spied_run(*args, **kwargs):
+        spy["inside"] = True
+        try:
+            spy["outcome"] = real_run(*args, **kwargs)
+            return spy["outcome"]
+        finally:
+            spy["inside"] = False
+
+    monkeypatch.setattr(fastloop, "run", spied_run)
+    calls, inside, errors = {}, {}, {}
+    for backend in ("compiled", "numpy"):
+        log = calls[backend] = []
+        inside[backend] = 0
+
+        def progress(k, n, log=log, backend=backend):
+            log.append((k, n))
+            inside[backend] += spy["inside"]
+
+        options = dataclasses.replace(arm.options, progress_every=1, backend=backend, **changes)
+        with pytest.raises(StateError) as info:
+            simulate(
+                system.plant,
+                system.model,
+                make(),
+                system.reference,
+                system.q0,
+                system.v0 if v0 is None else v0,
+                options,
+                disturbance=system.disturbance,
+                progress=progress,
+            )
+        errors[backend] = str(info.value)
+    assert spy["outcome"] is None, "the compiled loop did not hand the run back"
+    assert inside["compiled"] >= 2, "the compiled loop reported no step before the replay"
+    assert inside["numpy"] == 0
+    assert errors["compiled"] == errors["numpy"]
+    ks = [k for k, _ in calls["compiled"]]
+    assert all(a < b for a, b in zip(ks, ks[1:], strict=False)), ks
+    assert calls["compiled"] == calls["numpy"]
+
+
 @pytest.mark.parametrize("limit", [None, 30.0], ids=["no_limit", "limit_30"])
 @pytest.mark.parametrize("name", CONTROLLERS)
 @pytest.mark.parametrize("v0", [1e60, 1e150, 1e200])
@@ -662,6 +923,80 @@ def test_ctrl_c_interrupts_identically(arm, at, samples, name):
     assert fast.status == "interrupted"
     assert fast.message == f"interrupted by the user at t = {samples * DT:.4f} s"
     assert len(fast.t) == samples
+    assert_same(fast, ref)
+
+
+class _CtrlCOnFirstSample:
+    """A reference whose first sample is interrupted by Ctrl-C (the NumPy loop's first step)."""
+
+    def __init__(self, inner) -> None:
+        self.inner = inner
+        self.nv = inner.nv
+
+    def sample(self, t: float):
+        raise KeyboardInterrupt
+
+
+def test_ctrl_c_while_tabulating(arm, monkeypatch):
+    """Ctrl-C while the compiled loop tabulates the reference and τ_d (before the first
+    period): status "interrupted", "interrupted by the user at t = 0.0000 s", no sample, no
+    exception — the NumPy loop's Result when Ctrl-C hits its first reference sample."""
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(fastloop, "_tables", interrupted)
+    system = arm.system
+    results, calls = [], []
+    for backend, reference in (
+        ("compiled", system.reference),
+        ("numpy", _CtrlCOnFirstSample(system.reference)),
+    ):
+        log = []
+        try:
+            res = simulate(
+                system.plant,
+                system.model,
+                FTSMC.from_preset("example2", 2, DT),
+                reference,
+                system.q0,
+                system.v0,
+                dataclasses.replace(arm.options, backend=backend),
+                disturbance=system.disturbance,
+                progress=lambda k, n, log=log: log.append((k, n)),
+            )
+        except KeyboardInterrupt:  # fail this test, not the whole session
+            pytest.fail(f"Ctrl-C escaped simulate(backend={backend!r})")
+        results.append(res)
+        calls.append(log)
+    fast, ref = results
+    assert fast.meta["backend"] == "compiled"
+    assert fast.status == "interrupted"
+    assert fast.message == "interrupted by the user at t = 0.0000 s"
+    assert len(fast.t) == 0 and fast.q.shape == (0, 2)
+    assert_same(fast, ref)
+    assert calls[0] == calls[1]
+
+
+def test_error_while_tabulating_hands_the_run_back(arm, monkeypatch):
+    """An ordinary exception while the compiled loop tabulates (here a ValueError) makes it
+    hand the run back to the NumPy loop: backend="compiled" gives the NumPy loop's Result,
+    meta backend "numpy"."""
+    attempts = []
+
+    def broken(*args, **kwargs):
+        attempts.append(1)
+        raise ValueError("no table")
+
+    monkeypatch.setattr(fastloop, "_tables", broken)
+    fast, ref = arm_run(
+        arm,
+        controller=FTSMC.from_preset("example2", 2, DT),
+        options=dataclasses.replace(arm.options, duration=0.5),
+        expect_compiled=False,
+    )
+    assert attempts == [1], "the compiled loop did not try to tabulate"
+    assert fast.status == "completed", fast.message
     assert_same(fast, ref)
 
 
@@ -744,6 +1079,143 @@ def test_subclass_of_boukattaya_is_not_compiled(arm):
     assert auto.meta["backend"] == "numpy"
     plain = simulate(*args[:2], Boukattaya(2, DT), *args[3:], options)
     np.testing.assert_array_equal(auto.tau_cmd[0], plain.tau_cmd[0] + 1.0)
+
+
+@contextmanager
+def replaced(obj, name: str, wrapper):
+    """``obj.name = wrapper`` on the instance for the duration of the block (then deleted, so
+    the class's method shows again and the instance's ``vars`` are as before)."""
+    assert name not in vars(obj)
+    setattr(obj, name, wrapper)
+    try:
+        yield
+    finally:
+        delattr(obj, name)
+
+
+#: Methods replaced on an instance: (controller type, object (as why_not names it), method,
+#: the wrapper adds 1 N·m to the command).
+REPLACED_METHODS = {
+    "ftsmc.update": ("ftsmc", "controller", "update", True),
+    "boukattaya.update": ("boukattaya", "controller", "update", True),
+    "observer.update": ("ftsmc", "observer", "update", False),
+    "model.terms": ("ftsmc", "model", "terms", False),
+    "boukattaya_model.terms": ("boukattaya", "model", "terms", False),
+    "plant._forward_dynamics_unchecked": ("ftsmc", "plant", "_forward_dynamics_unchecked", False),
+    "reference.sample": ("ftsmc", "reference", "sample", False),
+    "disturbance.value": ("boukattaya", "disturbance", "value", False),
+}
+
+
+@pytest.mark.parametrize("case", REPLACED_METHODS.keys())
+def test_method_replaced_on_an_instance_runs_in_the_numpy_loop(arm, case):
+    """A method replaced on an instance (controller.update, observer.update, model.terms,
+    plant._forward_dynamics_unchecked, reference.sample, τ_d's value) would not be called by
+    the compiled loop: why_not names the object and the method, "compiled" raises
+    InvalidParameter with that reason, and "auto" runs the NumPy loop, which calls the
+    wrapper (a +1 N·m bias on the command shows in tau_cmd; a pass-through wrapper gives the
+    plain NumPy Result)."""
+    name, what, method, bias = REPLACED_METHODS[case]
+    system = arm.system
+    ctrl = make_controller(name, 2)
+    obj = {
+        "controller": ctrl,
+        "observer": getattr(ctrl, "observer", None),
+        "model": system.model,
+        "plant": system.plant,
+        "reference": system.reference,
+        "disturbance": system.disturbance,
+    }[what]
+    original = getattr(obj, method)
+    calls = []
+
+    def wrapper(*args, **kwargs):
+        calls.append(1)
+        out = original(*args, **kwargs)
+        return out + 1.0 if bias else out
+
+    options = dataclasses.replace(arm.options, duration=0.2)
+    args = (system.plant, system.model, ctrl, system.reference, system.q0, system.v0)
+
+    def run(backend):
+        return simulate(
+            *args, dataclasses.replace(options, backend=backend), disturbance=system.disturbance
+        )
+
+    with replaced(obj, method, wrapper):
+        reason = fastloop.why_not(*args[:3], options, system.reference, system.disturbance)
+        assert reason == f"the compiled loop would not call the {what}'s replaced {method}"
+        with pytest.raises(InvalidParameter, match=f"{what}'s replaced {method}") as info:
+            run("compiled")
+        assert info.value.name == "backend"
+        assert not calls
+        auto = run("auto")
+    assert auto.meta["backend"] == "numpy"
+    assert calls, "the NumPy loop did not call the replaced method"
+    assert fastloop.why_not(*args[:3], options, system.reference, system.disturbance) == ""
+    plain = run("numpy")
+    if bias:
+        np.testing.assert_array_equal(auto.tau_cmd[0], plain.tau_cmd[0] + 1.0, strict=True)
+    else:
+        assert_same(auto, plain)
+
+
+class _CountingFVECDO(FVECDO):
+    """A user subclass of the FVECDO (counts its updates)."""
+
+    def update(self, *args, **kwargs):
+        self.updates += 1
+        return super().update(*args, **kwargs)
+
+
+def test_fvecdo_subclass_as_the_observer_runs_in_the_numpy_loop(arm):
+    """An FVECDO subclass assigned as ctrl.observer is refused by the compiled loop ("its own
+    FVECDO only"): "compiled" raises, "auto" runs the NumPy loop, which calls the subclass's
+    update (a pass-through here: the Result of the plain FTSMC)."""
+    system = arm.system
+    ctrl = FTSMC.from_preset("example2", 2, DT)
+    observer = _CountingFVECDO(2, DT, ctrl.observer_params)
+    observer.updates = 0
+    ctrl.observer = observer
+    options = dataclasses.replace(arm.options, duration=0.2)
+    reason = fastloop.why_not(system.plant, system.model, ctrl, options)
+    assert "FTSMC with its own FVECDO only" in reason, reason
+    args = (system.plant, system.model, ctrl, system.reference, system.q0, system.v0)
+    kwargs = dict(disturbance=system.disturbance)
+    with pytest.raises(InvalidParameter, match="its own FVECDO only"):
+        simulate(*args, dataclasses.replace(options, backend="compiled"), **kwargs)
+    assert observer.updates == 0
+    auto = simulate(*args, options, **kwargs)
+    assert auto.meta["backend"] == "numpy"
+    assert observer.updates == len(auto.t)
+    plain = simulate(
+        *args[:2],
+        FTSMC.from_preset("example2", 2, DT),
+        *args[3:],
+        dataclasses.replace(options, backend="numpy"),
+        **kwargs,
+    )
+    assert_same(auto, plain)
+
+
+@pytest.mark.parametrize("backend", ["compiled", "numpy", "auto"])
+@pytest.mark.parametrize("name", CONTROLLERS)
+def test_one_channel_disturbance_on_two_joints_raises(arm, name, backend):
+    """A Sinusoids τ_d with 1 channel on the 2-joint arm raises StateError ("dimension
+    mismatch ... channels") in every backend (the NumPy loop used to broadcast it, the
+    compiled loop to read past its table)."""
+    system = arm.system
+    with pytest.raises(StateError, match=r"dimension mismatch: the disturbance .* 1 channels"):
+        simulate(
+            system.plant,
+            system.model,
+            make_controller(name, 2),
+            system.reference,
+            system.q0,
+            system.v0,
+            dataclasses.replace(arm.options, duration=0.2, backend=backend),
+            disturbance=Sinusoids([[(1.0, 3.0, 0.0)]]),
+        )
 
 
 def test_unknown_backend_raises():
@@ -863,6 +1335,42 @@ def test_why_not(arm):
     floor = dataclasses.replace(arm.options, input_gain_floor=0.1)
     assert fastloop.why_not(plant, model, ctrl, floor) != ""
     assert "PerturbedRobot" in fastloop.why_not(model, model, ctrl, arm.options)
+
+
+def test_observer_once_reset_with_xi2_hat0_is_compiled(arm):
+    """An FTSMC whose observer was reset with xi2_hat0=... (simulate resets it anyway, to
+    Ξ̂2(0) = Ξ2(0)) is not refused: backend="compiled" runs the compiled loop, with the
+    NumPy loop's Result and controller state (Θ̃1(0) = 0: the xi2_hat0 was dropped)."""
+    system = arm.system
+    ctrl = FTSMC.from_preset("example2", 2, DT)
+    options = dataclasses.replace(arm.options, duration=1.0)
+    results, states = [], []
+    for backend in ("compiled", "numpy"):
+        ctrl.observer.reset(xi2_hat0=np.ones(2))
+        assert ctrl.observer._xi2_hat0 is not None
+        reason = fastloop.why_not(
+            system.plant, system.model, ctrl, options, system.reference, system.disturbance
+        )
+        assert reason == ""
+        results.append(
+            simulate(
+                system.plant,
+                system.model,
+                ctrl,
+                system.reference,
+                system.q0,
+                system.v0,
+                dataclasses.replace(options, backend=backend),
+                disturbance=system.disturbance,
+            )
+        )
+        states.append(_controller_state(ctrl))
+    fast, ref = results
+    assert fast.meta["backend"] == "compiled" and ref.meta["backend"] == "numpy"
+    assert fast.status == "completed", fast.message
+    np.testing.assert_array_equal(fast.obs_error[0], np.zeros(2))
+    assert_same(fast, ref)
+    assert_same_state(*states)
 
 
 # --------------------------------------------------------------------------------------------
