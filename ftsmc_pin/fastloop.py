@@ -37,8 +37,8 @@ transcendental functions from NumPy itself:
 :func:`check` verifies all of this at first use on random inputs (each ufunc loop against the
 ufunc, ``x ** a`` for Python floats a, products against ``@`` and ``x.dot(x)``); if any bit
 differs the compiled loop is declared unavailable and ``"auto"`` uses the NumPy loop. A run that
-meets anything unusual (a non-finite value where the NumPy loop would raise or redo a step with
-checked inputs) is re-run by the NumPy loop, which then decides exactly as before.
+meets anything unusual (a non-finite Ξ2, G(x), command or stage state) is re-run by the NumPy
+loop, which then ends it exactly as it does ("diverged", or the error of a first update).
 """
 
 from __future__ import annotations
@@ -439,7 +439,7 @@ def control_noisy(k, m, nle, minv, m_t, nle_t, minv_t, iv):
     """FTSMC.update (with FVECDO.update) at step k, the saturation, u = τ + τ_d, the logs of
     the controller's signals and the inputs of the first RK4 stage.
 
-    Returns OK, or REPLAY where the NumPy loop would raise (non-finite Ξ2, G or u).
+    Returns OK, or REPLAY (non-finite Ξ2, G or u: the NumPy loop decides how the run ends).
     """
     w, mat, cfg, sc, tab, log = _arrays(iv)
     t = k * sc[SIMDT]  # as the NumPy loop computes it
@@ -623,7 +623,7 @@ def boukattaya(k, m, nle, minv, iv):
 def boukattaya_noisy(k, m, nle, minv, m_t, nle_t, minv_t, iv):
     """Boukattaya.update (Eq. 55–57) at step k, then the simulator's part (:func:`_command`).
 
-    Returns OK, or REPLAY where the NumPy loop would raise (non-finite u).
+    Returns OK, or REPLAY (non-finite u: the NumPy loop decides how the run ends).
     """
     w, mat, cfg, sc, tab, log = _arrays(iv)
     nv = w.shape[1]
@@ -686,8 +686,8 @@ def stage(j, k, i, a, iv):
     prepare the next ``aba`` (``_rk4_hold_fast``), or finish the period.
 
     Returns OK; DONE after the logs of the last step; DIVERGED (non-finite τ or q̈ at step k,
-    logged); BLOWN_UP (|state| beyond the limit after the period); REPLAY (a non-finite stage
-    state, where the NumPy loop redoes the period with checked inputs).
+    logged); BLOWN_UP (|state| beyond the limit after the period); REPLAY (a non-finite
+    state: the NumPy loop decides how the run ends).
     """
     w, mat, cfg, sc, tab, log = _arrays(iv)
     nv = w.shape[1]

@@ -282,11 +282,20 @@ def simulate(
                         tau_applied=tau_applied,
                         a=a_prev if accelerometer else None,
                     )
-                    tau_cmd = np.asarray(update(meas, ref, cached), dtype=float)
+                    try:
+                        tau_cmd = np.asarray(update(meas, ref, cached), dtype=float)
+                    except StateError as error:
+                        if k == 0:  # the first update: a bad input, not a divergence
+                            raise
+                        status = "diverged"  # e.g. G(x) overflowed: keep the run so far
+                        message = f"the controller stopped at t = {t:.4f} s: {error}"
+                        break
                     tau = tau_cmd if limit is None else np.clip(tau_cmd, -limit, limit)
                     tau_d = next_tau_d if t == next_t else value(t)
                     u = tau + tau_d
-                    if fd_fast is not None and u.shape == (nv,) and math.isfinite(u.dot(u)):
+                    if u.shape == (nv,) and not _finite(u):
+                        a = np.full(nv, np.nan)  # the command diverged: logged, then stop
+                    elif fd_fast is not None and u.shape == (nv,):
                         a = fd_fast(q, v, u)
                     else:
                         a = fd_checked(q, v, u)
@@ -315,20 +324,15 @@ def simulate(
                     if k == n:
                         break
                     if fd_fast is not None and u.shape == (nv,):
-                        q_new, v_new, next_t, next_tau_d = _rk4_hold_fast(
+                        # A non-finite stage gives a non-finite state: "diverged" below.
+                        q, v, next_t, next_tau_d = _rk4_hold_fast(
                             fd_fast, value, q, v, tau, t, h_sub, substeps, a
                         )
-                        if not (
-                            math.isfinite(q_new.dot(q_new)) and math.isfinite(v_new.dot(v_new))
-                        ):
-                            # Redo with the checked dynamics: raises where the checked path raised.
-                            q_new, v_new = _rk4_hold(
-                                plant, tau_d_signal, q, v, tau, t, h_sub, substeps, a
-                            )
-                            next_t = math.nan
-                        q, v = q_new, v_new
                     else:
-                        q, v = _rk4_hold(plant, tau_d_signal, q, v, tau, t, h_sub, substeps, a)
+                        try:
+                            q, v = _rk4_hold(plant, tau_d_signal, q, v, tau, t, h_sub, substeps, a)
+                        except StateError:  # the checked dynamics refused a non-finite stage
+                            q = v = np.full(nv, np.nan)
                     if not (fast_bound and q.dot(q) <= bound2 and v.dot(v) <= bound2):
                         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
                             status = "diverged"

@@ -802,7 +802,7 @@ def test_huge_start_is_replayed_by_the_numpy_loop(arm, name):
 
 
 #: Runs the compiled loop hands back to the NumPy loop after a few reported steps (the NumPy
-#: loop then raises StateError a few periods in): controller, option changes, v0.
+#: loop then ends them as "diverged" a few periods in): controller, option changes, v0.
 LATE_REPLAYS = {
     "ftsmc_theta1_hat0_30_limit_50": (
         lambda: FTSMC.from_preset("example2", 2, DT, theta1_hat0=30.0),
@@ -817,7 +817,8 @@ LATE_REPLAYS = {
 def test_replay_does_not_report_progress_twice(arm, case, monkeypatch):
     """progress_every=1 on a run the compiled loop hands back (returns None) after reporting
     some steps: the replay reports only the steps not reported yet, so the (k, n) calls are
-    the NumPy loop's (increasing, none repeated), up to the same StateError."""
+    the NumPy loop's (increasing, none repeated), and both loops end the run "diverged" with
+    the same Result."""
     make, changes, v0 = LATE_REPLAYS[case]
     system = arm.system
     real_run = fastloop.run
@@ -832,7 +833,7 @@ def test_replay_does_not_report_progress_twice(arm, case, monkeypatch):
             spy["inside"] = False
 
     monkeypatch.setattr(fastloop, "run", spied_run)
-    calls, inside, errors = {}, {}, {}
+    calls, inside, results = {}, {}, {}
     for backend in ("compiled", "numpy"):
         log = calls[backend] = []
         inside[backend] = 0
@@ -842,23 +843,22 @@ def test_replay_does_not_report_progress_twice(arm, case, monkeypatch):
             inside[backend] += spy["inside"]
 
         options = dataclasses.replace(arm.options, progress_every=1, backend=backend, **changes)
-        with pytest.raises(StateError) as info:
-            simulate(
-                system.plant,
-                system.model,
-                make(),
-                system.reference,
-                system.q0,
-                system.v0 if v0 is None else v0,
-                options,
-                disturbance=system.disturbance,
-                progress=progress,
-            )
-        errors[backend] = str(info.value)
+        results[backend] = simulate(
+            system.plant,
+            system.model,
+            make(),
+            system.reference,
+            system.q0,
+            system.v0 if v0 is None else v0,
+            options,
+            disturbance=system.disturbance,
+            progress=progress,
+        )
     assert spy["outcome"] is None, "the compiled loop did not hand the run back"
     assert inside["compiled"] >= 2, "the compiled loop reported no step before the replay"
     assert inside["numpy"] == 0
-    assert errors["compiled"] == errors["numpy"]
+    assert results["numpy"].status == "diverged", results["numpy"].message
+    assert_same(results["compiled"], results["numpy"])
     ks = [k for k, _ in calls["compiled"]]
     assert all(a < b for a, b in zip(ks, ks[1:], strict=False)), ks
     assert calls["compiled"] == calls["numpy"]
@@ -867,17 +867,18 @@ def test_replay_does_not_report_progress_twice(arm, case, monkeypatch):
 @pytest.mark.parametrize("limit", [None, 30.0], ids=["no_limit", "limit_30"])
 @pytest.mark.parametrize("name", CONTROLLERS)
 @pytest.mark.parametrize("v0", [1e60, 1e150, 1e200])
-def test_start_where_the_numpy_loop_raises(arm, v0, name, limit):
-    """|v0| so large that the NumPy loop raises StateError (a non-finite v, τ or G(x)), with
-    and without a torque limit (np.clip keeps a NaN torque): the compiled backend raises the
-    same error with the same message."""
+def test_start_that_overflows(arm, v0, name, limit):
+    """|v0| so large that τ, q̇ or G(x) overflow, with and without a torque limit (np.clip
+    keeps a NaN torque). After the first period the run ends "diverged" and keeps its
+    samples; if G(x) already overflows at the first update, the FTSMC's observer raises
+    StateError naming the non-finite input. Both backends do exactly the same."""
     system = arm.system
     ctrl = arm_controller(arm, name)
     options = dataclasses.replace(arm.options, torque_limit=limit)
-    errors = []
+    outcomes = []
     for backend in ("compiled", "numpy"):
-        with pytest.raises(StateError) as info:
-            simulate(
+        try:
+            res = simulate(
                 system.plant,
                 system.model,
                 ctrl,
@@ -887,8 +888,20 @@ def test_start_where_the_numpy_loop_raises(arm, v0, name, limit):
                 dataclasses.replace(options, backend=backend),
                 disturbance=system.disturbance,
             )
-        errors.append(str(info.value))
-    assert errors[0] == errors[1]
+        except StateError as error:
+            outcomes.append(("raised", str(error)))
+        else:
+            outcomes.append(("result", res))
+    (kind_fast, fast), (kind_ref, ref) = outcomes
+    assert kind_fast == kind_ref, outcomes
+    if kind_ref == "raised":
+        assert v0 == 1e200 and name == "ftsmc", ref
+        assert "must be finite" in ref
+        assert fast == ref
+    else:
+        assert ref.status == "diverged", ref.message
+        assert len(ref.t) >= 1
+        assert_same(fast, ref)
 
 
 # --------------------------------------------------------------------------------------------

@@ -129,6 +129,95 @@ def test_blow_up_stops_and_keeps_partial_result():
     assert np.all(np.isfinite(res.q))
 
 
+class CheckedUnitMass(UnitMass):
+    """A UnitMass whose dynamics refuses non-finite inputs, as PerturbedRobot's checked one."""
+
+    def forward_dynamics(self, q, v, tau):
+        for name, x in (("q", q), ("v", v), ("tau", tau)):
+            if not np.all(np.isfinite(x)):
+                raise StateError(f"{name} must be finite")
+        return super().forward_dynamics(q, v, tau)
+
+
+class NaNAfter(ConstantTorque):
+    """A constant torque that becomes NaN from t = 5 ms on."""
+
+    name = "nan_after"
+
+    def update(self, measurement, reference, model):
+        return self.tau * (np.nan if measurement.t >= 0.005 else 1.0)
+
+
+class FailingAt(ConstantTorque):
+    """A controller that raises StateError at t = ``at``."""
+
+    name = "failing"
+
+    def __init__(self, nv, dt, tau, at):
+        super().__init__(nv, dt, tau)
+        self.at = at
+
+    def update(self, measurement, reference, model):
+        if measurement.t >= self.at:
+            raise StateError("G(x) must be finite")
+        return self.tau
+
+
+def test_non_finite_torque_ends_the_run_diverged_with_a_checked_plant():
+    """A NaN torque with a plant that refuses non-finite inputs: the run ends 'diverged' at
+    that sample and keeps the samples before it (no exception)."""
+    plant = CheckedUnitMass(1)
+    res = simulate(
+        plant, plant, NaNAfter(1, 1e-3, [1.0]), Fixed(1), [0.0], [0.0], SimulationOptions(0.1)
+    )
+    assert res.status == "diverged"
+    assert "non-finite torque or acceleration at t = 0.0050 s" in res.message
+    assert res.n_samples == 6
+    assert np.all(np.isfinite(res.q))
+
+
+class CheckedRunaway(CheckedUnitMass):
+    """q̈ = τ + 1e10·q̇: a velocity of 1e297 rad/s overflows within one RK4 period."""
+
+    def forward_dynamics(self, q, v, tau):
+        return super().forward_dynamics(q, v, tau) + 1e10 * np.asarray(v, dtype=float)
+
+
+def test_overflowing_stage_ends_the_run_diverged_with_a_checked_plant():
+    """An RK4 stage whose state overflows, on a plant that refuses non-finite inputs (it
+    raises StateError inside the period): 'diverged' (state became NaN/inf), the first sample
+    kept, no exception."""
+    plant = CheckedRunaway(1)
+    res = simulate(
+        plant, plant, ConstantTorque(1, 1e-3, [0.0]), Fixed(1), [0.0], [1e297],
+        SimulationOptions(0.1, blowup=float("inf")),
+    )  # fmt: skip
+    assert res.status == "diverged"
+    assert res.message == "state became NaN/inf during the period after t = 0.0000 s"
+    assert res.n_samples == 1
+    assert np.all(np.isfinite(res.q))
+
+
+def test_controller_error_after_the_first_period_ends_the_run_diverged():
+    """A StateError from the controller after the first period (e.g. an overflow of G(x))
+    ends the run 'diverged' with the error in the message; at the first period it is raised
+    (a bad input, not a divergence)."""
+    plant = UnitMass(1)
+    res = simulate(
+        plant, plant, FailingAt(1, 1e-3, [1.0], 0.003), Fixed(1), [0.0], [0.0],
+        SimulationOptions(0.1),
+    )  # fmt: skip
+    assert res.status == "diverged"
+    assert "the controller stopped at t = 0.0030 s" in res.message
+    assert "G(x) must be finite" in res.message
+    assert res.n_samples == 3
+    with pytest.raises(StateError, match="G\\(x\\) must be finite"):
+        simulate(
+            plant, plant, FailingAt(1, 1e-3, [1.0], 0.0), Fixed(1), [0.0], [0.0],
+            SimulationOptions(0.1),
+        )  # fmt: skip
+
+
 def test_interrupt_keeps_partial_result(tmp_path):
     """Ctrl-C midway returns the samples computed so far, which save and load."""
     plant = UnitMass(1)
