@@ -53,8 +53,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import StateError
 from .interfaces import FloatArray
+from .result import ARRAY_FIELDS
 
 try:
     from llvmlite import ir
@@ -246,12 +246,14 @@ N_SCALARS = 31
 # per-step rows of the (n + 1, rows, nv) table ``tab``: reference, noise, then τ_d at
 # t + i·h (start), t + i·h + h/2 (mid) and t + i·h + h (end) for each substep i
 QDES, VDES, ADES, NOISEQ, NOISEV, TD = range(6)
-# rows of the (13, n + 1, nv) log block, in the order of simulate._LOGGED
-LOGGED = ("q", "v", "q_des", "v_des", "a_des", "tau", "tau_cmd", "tau_d", "a", "s", "d_hat",
-          "d_true", "obs_error")  # fmt: skip
-LOG_A, LOG_S, LOG_DHAT, LOG_DTRUE, LOG_OBS = (
-    LOGGED.index(name) for name in ("a", "s", "d_hat", "d_true", "obs_error")
-)
+# rows of the (13, n + 1, nv) log block: every array of a Result but the time
+LOGGED = ARRAY_FIELDS[1:]
+(LOG_Q, LOG_V, LOG_QDES, LOG_VDES, LOG_ADES, LOG_TAU, LOG_TAUCMD, LOG_TAUD, LOG_A, LOG_S,
+ LOG_DHAT, LOG_DTRUE, LOG_OBS) = (
+    LOGGED.index(name)
+    for name in ("q", "v", "q_des", "v_des", "a_des", "tau", "tau_cmd", "tau_d", "a", "s",
+                 "d_hat", "d_true", "obs_error")
+)  # fmt: skip
 # kernel return codes
 OK, DONE, DIVERGED, BLOWN_UP, REPLAY = range(5)
 
@@ -298,7 +300,7 @@ def _finite(x):
 
 
 @jit
-def _configuration(q, out, iv, tmp_in, tmp_out):
+def _configuration(q, out, iv, cfg):
     """Robot._configuration_unchecked: simple joints copied, continuous ones to (cos, sin)."""
     n_simple = iv[_N_SIMPLE]
     n_cont = iv[_N_CONT]
@@ -308,8 +310,8 @@ def _configuration(q, out, iv, tmp_in, tmp_out):
     if n_cont:
         cq = base + 2 * n_simple
         cv = cq + n_cont
-        angles = tmp_in[:n_cont]
-        trig = tmp_out[:n_cont]
+        angles = cfg[TMPIN, :n_cont]  # scratch rows
+        trig = cfg[TMPOUT, :n_cont]
         for j in range(n_cont):
             angles[j] = q[iv[cv + j]]
         _unary_loop(iv[_COS], iv[_COS + 1], angles, trig)
@@ -342,29 +344,29 @@ def _plant_input(w, u_row, v_row, sc, iv):
 
 
 @jit
-def _prepare_stage(w, cfg, sc, iv, q_row, v_row, u_row, tmp_in, tmp_out):
+def _prepare_stage(w, cfg, sc, iv, q_row, v_row, u_row):
     """The inputs of the next ``aba``: configuration of q_row, velocity v_row, torque u_row
     plus friction."""
-    _configuration(w[q_row], cfg[PS], iv, tmp_in, tmp_out)
+    _configuration(w[q_row], cfg[PS], iv, cfg)
     for i in range(w.shape[1]):
         w[VS, i] = w[v_row, i]
     _plant_input(w, u_row, v_row, sc, iv)
 
 
 @jit
-def _measure(k, w, cfg, sc, iv, tab, tmp_in, tmp_out):
+def _measure(k, w, cfg, sc, iv, tab):
     """q_meas, v_meas at step k and the nominal model's configuration(s) for them."""
     nv = w.shape[1]
     if sc[F_NOISY] != 0.0:
         for i in range(nv):
             w[QM, i] = w[Q, i] + tab[k, NOISEQ, i]
             w[VM, i] = w[V, i] + tab[k, NOISEV, i]
-        _configuration(w[Q], cfg[PT], iv, tmp_in, tmp_out)
+        _configuration(w[Q], cfg[PT], iv, cfg)
     else:
         for i in range(nv):
             w[QM, i] = w[Q, i]
             w[VM, i] = w[V, i]
-    _configuration(w[QM], cfg[PN], iv, tmp_in, tmp_out)
+    _configuration(w[QM], cfg[PN], iv, cfg)
 
 
 @jit
@@ -408,7 +410,7 @@ def buffer(nv: int, nq: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.nda
 def measure(k, iv):
     """:func:`_measure` for the first step (later ones are prepared by the last stage)."""
     w, mat, cfg, sc, tab, log = _arrays(iv)
-    _measure(k, w, cfg, sc, iv, tab, cfg[TMPIN], cfg[TMPOUT])
+    _measure(k, w, cfg, sc, iv, tab)
 
 
 @jit
@@ -444,8 +446,6 @@ def control_noisy(k, m, nle, minv, m_t, nle_t, minv_t, iv):
     w, mat, cfg, sc, tab, log = _arrays(iv)
     t = k * sc[SIMDT]  # as the NumPy loop computes it
     nv = w.shape[1]
-    tmp_in = cfg[TMPIN]
-    tmp_out = cfg[TMPOUT]
     pw = iv[_POW]
     pwd = iv[_POW + 1]
     th_fn = iv[_TANH]
@@ -564,7 +564,7 @@ def control_noisy(k, m, nle, minv, m_t, nle_t, minv_t, iv):
     _matvec(mat[HINV], total, w[T1])
     for i in range(nv):
         w[TAUCMD, i] = -w[T1, i]
-    return _command(k, w, cfg, sc, iv, tab, log, tmp_in, tmp_out)
+    return _command(k, w, cfg, sc, iv, tab, log)
 
 
 @jit
@@ -580,7 +580,7 @@ def _terms(m, nle, minv, m_t, nle_t, minv_t, w, mat, sc):
 
 
 @jit
-def _command(k, w, cfg, sc, iv, tab, log, tmp_in, tmp_out):
+def _command(k, w, cfg, sc, iv, tab, log):
     """The simulator's part of a period once the controller wrote TAUCMD: saturation, τ_d,
     u = τ + τ_d, the logs of step k and the inputs of the first RK4 stage."""
     nv = w.shape[1]
@@ -598,18 +598,25 @@ def _command(k, w, cfg, sc, iv, tab, log, tmp_in, tmp_out):
     if not _finite(w[U]):
         return REPLAY
     for i in range(nv):
-        log[0, k, i] = w[Q, i]
-        log[1, k, i] = w[V, i]
-        log[2, k, i] = tab[k, QDES, i]
-        log[3, k, i] = tab[k, VDES, i]
-        log[4, k, i] = tab[k, ADES, i]
-        log[5, k, i] = w[TAU, i]
-        log[6, k, i] = w[TAUCMD, i]
-        log[7, k, i] = w[TAUD, i]
+        log[LOG_Q, k, i] = w[Q, i]
+        log[LOG_V, k, i] = w[V, i]
+        log[LOG_QDES, k, i] = tab[k, QDES, i]
+        log[LOG_VDES, k, i] = tab[k, VDES, i]
+        log[LOG_ADES, k, i] = tab[k, ADES, i]
+        log[LOG_TAU, k, i] = w[TAU, i]
+        log[LOG_TAUCMD, k, i] = w[TAUCMD, i]
+        log[LOG_TAUD, k, i] = w[TAUD, i]
         log[LOG_S, k, i] = w[S, i]
         log[LOG_DHAT, k, i] = w[DHAT, i]
         log[LOG_OBS, k, i] = w[THETA1TILDE, i]
-    _prepare_stage(w, cfg, sc, iv, Q, V, U, tmp_in, tmp_out)
+    # The first stage's configuration is that of the true q, which _measure already computed
+    # (PT with noise, PN without: then q_meas is q); copy it rather than recompute cos, sin.
+    source = cfg[PT] if sc[F_NOISY] != 0.0 else cfg[PN]
+    for j in range(cfg.shape[1]):
+        cfg[PS, j] = source[j]
+    for i in range(nv):
+        w[VS, i] = w[V, i]
+    _plant_input(w, U, V, sc, iv)
     return OK
 
 
@@ -627,8 +634,6 @@ def boukattaya_noisy(k, m, nle, minv, m_t, nle_t, minv_t, iv):
     """
     w, mat, cfg, sc, tab, log = _arrays(iv)
     nv = w.shape[1]
-    tmp_in = cfg[TMPIN]
-    tmp_out = cfg[TMPOUT]
     pw = iv[_POW]
     pwd = iv[_POW + 1]
     _terms(m, nle, minv, m_t, nle_t, minv_t, w, mat, sc)
@@ -677,13 +682,13 @@ def boukattaya_noisy(k, m, nle, minv, m_t, nle_t, minv_t, iv):
         w[BHAT0, i] += sc[B_DTL0] * rate
         w[BHAT1, i] += sc[B_DTL1] * rate * q_norm
         w[BHAT2, i] += sc[B_DTL2] * rate * v_norm_sq
-    return _command(k, w, cfg, sc, iv, tab, log, tmp_in, tmp_out)
+    return _command(k, w, cfg, sc, iv, tab, log)
 
 
 @jit
 def stage(j, k, i, a, iv):
     """After the ``aba`` of RK4 stage ``j`` (1–4) of substep ``i`` of step ``k``: store q̈ and
-    prepare the next ``aba`` (``_rk4_hold_fast``), or finish the period.
+    prepare the next ``aba`` (``simulate._rk4_hold``), or finish the period.
 
     Returns OK; DONE after the logs of the last step; DIVERGED (non-finite τ or q̈ at step k,
     logged); BLOWN_UP (|state| beyond the limit after the period); REPLAY (a non-finite
@@ -693,8 +698,6 @@ def stage(j, k, i, a, iv):
     nv = w.shape[1]
     n = iv[_NSTEPS]
     substeps = iv[_SUBSTEPS]
-    tmp_in = cfg[TMPIN]
-    tmp_out = cfg[TMPOUT]
     h = sc[H]
     half = sc[HALF]
     row = TD + i
@@ -716,14 +719,14 @@ def stage(j, k, i, a, iv):
             w[Q2, r] = w[Q, r] + half * w[V, r]
             w[V2, r] = w[V, r] + half * w[A1, r]
             w[UMID, r] = w[TAU, r] + tab[k, row + substeps, r]
-        _prepare_stage(w, cfg, sc, iv, Q2, V2, UMID, tmp_in, tmp_out)
+        _prepare_stage(w, cfg, sc, iv, Q2, V2, UMID)
         return OK
     if j == 2:
         for r in range(nv):
             w[A2, r] = a[r]
             w[Q3, r] = w[Q, r] + half * w[V2, r]
             w[V3, r] = w[V, r] + half * w[A2, r]
-        _prepare_stage(w, cfg, sc, iv, Q3, V3, UMID, tmp_in, tmp_out)
+        _prepare_stage(w, cfg, sc, iv, Q3, V3, UMID)
         return OK
     if j == 3:
         for r in range(nv):
@@ -731,7 +734,7 @@ def stage(j, k, i, a, iv):
             w[Q4, r] = w[Q, r] + h * w[V3, r]
             w[V4, r] = w[V, r] + h * w[A3, r]
             w[U, r] = w[TAU, r] + tab[k, row + 2 * substeps, r]
-        _prepare_stage(w, cfg, sc, iv, Q4, V4, U, tmp_in, tmp_out)
+        _prepare_stage(w, cfg, sc, iv, Q4, V4, U)
         return OK
     sixth = sc[SIXTH]
     for r in range(nv):
@@ -743,14 +746,14 @@ def stage(j, k, i, a, iv):
     if i + 1 < substeps:
         for r in range(nv):
             w[U, r] = w[TAU, r] + tab[k, row + 1, r]
-        _prepare_stage(w, cfg, sc, iv, Q, V, U, tmp_in, tmp_out)
+        _prepare_stage(w, cfg, sc, iv, Q, V, U)
         return OK
     blowup = sc[BLOWUP]
     for r in range(nv):
         if abs(w[Q, r]) > blowup or abs(w[V, r]) > blowup:
             return BLOWN_UP
     if k + 1 <= n:
-        _measure(k + 1, w, cfg, sc, iv, tab, tmp_in, tmp_out)
+        _measure(k + 1, w, cfg, sc, iv, tab)
     return OK
 
 
@@ -1290,4 +1293,4 @@ def _write_back(controller, w: np.ndarray, mat: np.ndarray) -> None:
     controller.signals.obs_error = w[THETA1TILDE].copy()
 
 
-__all__ = ["check", "compile_seconds", "run", "why_not", "StateError"]
+__all__ = ["check", "compile_seconds", "run", "why_not"]

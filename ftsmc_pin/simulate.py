@@ -217,7 +217,7 @@ def simulate(
     # Speed (issue 7), without changing a single bit of the results: the controller and the
     # logger share one evaluation of the nominal terms when they ask at the same state; the
     # plant's unchecked forward dynamics is used where the loop knows its inputs are finite
-    # (the checked one is the fallback, so errors are raised exactly as before); cheap
+    # (the checked one for plants without it, or inputs of the wrong shape); cheap
     # sufficient finiteness / blow-up tests fall back to the exact ones.
     cached = _TermsCache(model)
     terms_at = cached.terms
@@ -323,16 +323,13 @@ def simulate(
                         break
                     if k == n:
                         break
-                    if fd_fast is not None and u.shape == (nv,):
-                        # A non-finite stage gives a non-finite state: "diverged" below.
-                        q, v, next_t, next_tau_d = _rk4_hold_fast(
-                            fd_fast, value, q, v, tau, t, h_sub, substeps, a
+                    fd = fd_fast if fd_fast is not None and u.shape == (nv,) else fd_checked
+                    try:  # a non-finite stage gives a non-finite state: "diverged" below
+                        q, v, next_t, next_tau_d = _rk4_hold(
+                            fd, value, q, v, tau, t, h_sub, substeps, a
                         )
-                    else:
-                        try:
-                            q, v = _rk4_hold(plant, tau_d_signal, q, v, tau, t, h_sub, substeps, a)
-                        except StateError:  # the checked dynamics refused a non-finite stage
-                            q = v = np.full(nv, np.nan)
+                    except StateError:  # the checked dynamics refused a non-finite stage
+                        q = v = np.full(nv, np.nan)
                     if not (fast_bound and q.dot(q) <= bound2 and v.dot(v) <= bound2):
                         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
                             status = "diverged"
@@ -389,7 +386,6 @@ def simulate(
 
 #: The per-sample arrays the loop fills: every array of a Result but the time.
 _LOGGED = ARRAY_FIELDS[1:]
-assert _LOGGED == fastloop.LOGGED, "fastloop's log rows must follow Result's array fields"
 
 
 class _TermsCache:
@@ -434,7 +430,7 @@ def _finite(x: FloatArray) -> bool:
     return bool(np.all(np.isfinite(x)))
 
 
-def _rk4_hold_fast(
+def _rk4_hold(
     fd: Callable[[FloatArray, FloatArray, FloatArray], FloatArray],
     value: Callable[[float], FloatArray],
     q: FloatArray,
@@ -478,24 +474,3 @@ def _min_gain(h: FloatArray) -> float:
     if h.shape == (1, 1):
         return abs(float(h[0, 0]))
     return float(np.min(np.abs(np.linalg.eigvals(h))))
-
-
-def _rk4_hold(
-    plant: Plant,
-    tau_d_signal: object,
-    q: FloatArray,
-    v: FloatArray,
-    tau: FloatArray,
-    t: float,
-    h: float,
-    substeps: int,
-    a0: FloatArray,
-) -> tuple[FloatArray, FloatArray]:
-    """Integrate the plant over one control period with the torque held (classical RK4).
-
-    ``a0`` is the acceleration already computed at (t, q, v), reused as the first stage.
-    """
-    q, v, _, _ = _rk4_hold_fast(
-        plant.forward_dynamics, tau_d_signal.value, q, v, tau, t, h, substeps, a0
-    )
-    return q, v
