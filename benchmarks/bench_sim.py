@@ -15,7 +15,9 @@ generated serial chain of ``--chain`` revolute joints), all in one process:
   measurements and reference samples recorded during a NumPy run.
 
 Each figure is the median over ``--repeats`` runs of ``--duration`` simulated seconds at
-dt = 1 ms. Printed: µs per period, real-time factor (simulated / wall time) and full/floor.
+dt = 1 ms, floor, full and NumPy loop measured in turn within each repeat. Printed: µs per
+period, real-time factor (simulated / wall time) and full/floor (the median of the
+per-repeat ratios).
 Also printed: the one-off cost of the compiled loop in a fresh process, with numba's cache
 empty (compilation) and filled (loading), measured in subprocesses.
 
@@ -210,11 +212,23 @@ def run(duration: float, repeats: int, chain: int) -> dict:
             prep = _prepared(label, source, duration)
             nv = prep.system.model.nv
             n_steps = int(round(duration / prep.options.dt)) + 1
-            floor = statistics.median(bench_floor(prep, n_steps, repeats))
-            full_runs, res = bench_full(_with_backend(prep, "auto"), repeats)
+            # Floor, full and NumPy loop are measured in turn within each repeat, and the
+            # ratios are medians of the per-repeat ratios: a burst of load on the shared
+            # machine then slows a numerator and its denominator alike.
+            floor_runs, full_runs, numpy_runs = [], [], []
+            for _ in range(repeats):
+                floor_runs += bench_floor(prep, n_steps, 1)
+                full_run, res = bench_full(_with_backend(prep, "auto"), 1)
+                numpy_run, res_numpy = bench_full(_with_backend(prep, "numpy"), 1)
+                full_runs += full_run
+                numpy_runs += numpy_run
+            floor = statistics.median(floor_runs)
             full = statistics.median(full_runs)
-            numpy_runs, res_numpy = bench_full(_with_backend(prep, "numpy"), repeats)
             full_numpy = statistics.median(numpy_runs)
+            ratio = statistics.median(f / b for f, b in zip(full_runs, floor_runs, strict=True))
+            ratio_numpy = statistics.median(
+                f / b for f, b in zip(numpy_runs, floor_runs, strict=True)
+            )
             ctrl = statistics.median(bench_controller(prep, repeats))
             dt = prep.options.dt
             results[label] = {
@@ -226,8 +240,8 @@ def run(duration: float, repeats: int, chain: int) -> dict:
                 "full_us": full * 1e6,
                 "numpy_us": full_numpy * 1e6,
                 "controller_us": ctrl * 1e6,
-                "ratio_full_floor": full / floor,
-                "ratio_numpy_floor": full_numpy / floor,
+                "ratio_full_floor": ratio,
+                "ratio_numpy_floor": ratio_numpy,
                 "rtf_full": dt / full,
                 "rtf_floor": dt / floor,
                 "max_abs_error_end_rad": float(np.max(np.abs(res.q[-1] - res.q_des[-1]))),
