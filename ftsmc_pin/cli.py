@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import sys
 import time
@@ -25,9 +24,6 @@ def _cmd_run(args: argparse.Namespace) -> int:
     else:
         sc = load_scenario(args.scenario)
     prep = prepare(sc, controllers=args.controller or None, duration=args.duration)
-    if args.backend is not None:
-        options = dataclasses.replace(prep.options, backend=args.backend)
-        prep = dataclasses.replace(prep, options=options)
     sc = prep.scenario
     stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
     out = Path(args.out) if args.out else Path("runs") / f"{sc.name}-{stamp}"
@@ -36,15 +32,13 @@ def _cmd_run(args: argparse.Namespace) -> int:
         f"{sc.options.dt * 1e3:g} ms, controllers: {', '.join(prep.controllers)}"
     )
     print(f"  output: {out}")
-    if prep.options.backend != "numpy" and prep.system.kind == "robot":
-        from . import fastloop
-
-        if not fastloop.check() and fastloop.compile_seconds() > 2.0:
-            print(
-                f"  compiled the simulation loop in {fastloop.compile_seconds():.1f} s "
-                "(numba caches it for the next runs)"
-            )
     run = run_and_write(prep, out, plots=not args.no_plots, html=not args.no_html)
+    compile_seconds = sum(r.meta.get("compile_seconds", 0.0) for r in run.results.values())
+    if compile_seconds > 0.5:
+        print(
+            f"  numba: compiled or loaded the control laws and the loop in {compile_seconds:.1f} s "
+            "(cached for the next runs)"
+        )
     print()
     print(format_metrics_table(run.metrics, "N" if prep.system.kind == "pendulum" else "N·m"))
     print()
@@ -140,12 +134,6 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--meshcat", action="store_true", help="play the run live in meshcat")
     run.add_argument("--zmq-url", help="connect to this meshcat server instead of starting one")
     run.add_argument("--speed", type=float, default=1.0, help="playback speed (1 = real time)")
-    run.add_argument(
-        "--backend",
-        choices=["auto", "numpy", "compiled"],
-        help="simulation loop: compiled (numba; FTSMC on a robot), numpy, or auto (default: "
-        "the scenario's, normally auto); both give the same results bit for bit",
-    )
     run.set_defaults(func=_cmd_run)
 
     bounds = sub.add_parser("bounds", help="print the paper's settling-time bounds")

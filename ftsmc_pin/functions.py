@@ -1,56 +1,79 @@
 """The paper's building blocks, shared by the observer and every controller.
 
-Each function is vectorized (NumPy broadcasting) and allocation-light; they are the only
-place where sig, χ, φ and ψ are written.
+Each block is written once, as a scalar function compiled into a NumPy ufunc
+(:func:`ftsmc_pin._jit.ufunc`): from Python it broadcasts over arrays like any ufunc, and
+inside the compiled control laws it is an ordinary scalar function. These are the only places
+where sig, χ, φ, χ^φ and ψ are written.
 """
 
 from __future__ import annotations
 
-import numpy as np
-from numpy.typing import ArrayLike, NDArray
+import math
 
-FloatArray = NDArray[np.float64]
+from ._jit import ufunc
 
 
-def sig(x: ArrayLike, a: ArrayLike) -> FloatArray:
+@ufunc
+def sign(x):
+    """sign(x) ∈ {−1, 0, 1} (NaN for NaN)."""
+    if x > 0.0:
+        return 1.0
+    if x < 0.0:
+        return -1.0
+    return x * 0.0  # 0 for ±0, NaN for NaN
+
+
+@ufunc
+def sig(x, a):
     r"""sig(x)^a = |x|^a · sign(x) (notation of §2.2).
 
     Args:
         x: input.
         a: positive exponent.
     """
-    x = np.asarray(x, dtype=float)
-    return np.abs(x) ** a * np.sign(x)
+    return abs(x) ** a * sign(x)
 
 
-def chi(x: ArrayLike) -> FloatArray:
-    r"""χ(x) = |x + sign(x)| (after Eq. 10 and Eq. 18).
-
-    χ(0) = 0 and χ(x) = |x| + 1 > 1 otherwise.
-    """
-    x = np.asarray(x, dtype=float)
-    return np.abs(x + np.sign(x))
+@ufunc
+def chi(x):
+    r"""χ(x) = |x + sign(x)| (after Eq. 10 and Eq. 18): χ(0) = 0, χ(x) = |x| + 1 otherwise."""
+    return abs(x + sign(x))
 
 
-def phi(x: ArrayLike, p: ArrayLike, lam: ArrayLike, mu: ArrayLike) -> FloatArray:
+@ufunc
+def phi(x, p, lam, mu):
     r"""Variable exponent φ(x) = (p + λx²) / (1 + μx²) (after Eq. 10 and Eq. 18).
 
     With p > 1 and λ > pμ, φ(x) ≥ p and φ → λ/μ as |x| → ∞.
     """
-    x2 = np.square(np.asarray(x, dtype=float))
+    x2 = x * x
     return (p + lam * x2) / (1.0 + mu * x2)
 
 
-def chi_pow_phi_sign(x: ArrayLike, p: ArrayLike, lam: ArrayLike, mu: ArrayLike) -> FloatArray:
+@ufunc
+def chi_pow_phi(x, p, lam, mu):
+    r"""χ(x)^φ(x), the variable-exponent magnitude of Eq. 10, 18, 22 and 30."""
+    return chi(x) ** phi(x, p, lam, mu)
+
+
+@ufunc
+def chi_pow_phi_sign(x, p, lam, mu):
     r"""χ(x)^φ(x) · sign(x), the variable-exponent term of Eq. 10, 18, 22 and 30."""
-    x = np.asarray(x, dtype=float)
-    return chi(x) ** phi(x, p, lam, mu) * np.sign(x)
+    return chi_pow_phi(x, p, lam, mu) * sign(x)
 
 
-def psi(s: ArrayLike, c1: ArrayLike, c2: ArrayLike, c3: ArrayLike, c4: ArrayLike) -> FloatArray:
+@ufunc
+def psi(s, c1, c2, c3, c4):
     r"""Variable gain ψ(s) = [1 + c1 − 1/(1 + c2|s|^c3)] · c4 (Eq. 30).
 
     ψ(0) = c1·c4 and ψ → (1 + c1)·c4 as |s| → ∞.
     """
-    s = np.asarray(s, dtype=float)
-    return (1.0 + c1 - 1.0 / (1.0 + c2 * np.abs(s) ** c3)) * c4
+    return (1.0 + c1 - 1.0 / (1.0 + c2 * abs(s) ** c3)) * c4
+
+
+@ufunc
+def smooth_sign(x, width):
+    r"""tanh(x/ε), the boundary-layer sign used by every smoothed law; sign(x) when ε = 0."""
+    if width > 0.0:
+        return math.tanh(x / width)
+    return sign(x)

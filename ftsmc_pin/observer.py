@@ -44,6 +44,10 @@ torque τ_{k−1} computed at t_{k−1} was held over [t_{k−1}, t_k] and arriv
   period (so produced by τ_{k−1}), and D̂a[k] = ℓ1 Θ̂1[k] + Θ̇1(t_k) − ℓ1 Ξ2[k] − G(x_k)
   = Ξ̇2(t_k) − G(x_k) − h(x_k) τ_{k−1} − ℓ1 Θ̃1[k]: **the estimate refers to t_k**.
 
+The whole sampled step is one compiled function, :func:`fvecdo_step`; the
+:class:`FVECDO` class validates and holds its state, and the FTSMC's compiled law calls the same
+function.
+
 Initialization (:meth:`FVECDO.reset`): by default Ξ̂2(0) = Ξ2(0), so Θ1(0) = 0, and
 Θ̂1(0) = 0, so Θ̃1(0) = 0 and Θ̃1 stays 0: D̂a is the model inversion from the first
 difference on. Pass ``xi2_hat0`` (and/or ``theta1_hat0``) to start with an observer error
@@ -60,35 +64,170 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ._jit import jit
+from .controllers.base import float_dtype, record
 from .errors import InvalidParameter, StateError
+from .functions import chi_pow_phi_sign, sig
 from .interfaces import FloatArray
 from .params import ObserverArrays, ObserverParams
 
 AccelerationSource = Literal["finite_difference", "measured"]
 ACCELERATION_SOURCES: tuple[str, ...] = ("finite_difference", "measured")
 
+#: Observer gains of one joint, as the compiled step reads them (fields of ObserverParams).
+OBSERVER_FIELDS: tuple[str, ...] = ObserverParams._gain_fields
+OBSERVER_DTYPE = float_dtype(*OBSERVER_FIELDS)
 
-def error_rate(theta_tilde: ArrayLike, gains: ObserverArrays) -> FloatArray:
-    r"""F(Θ̃1), so that dΘ̃1/dt = −F(Θ̃1) (Eq. 9 and 10 combined; Eq. 12 bounds V̇1 = −Θ̃1 F).
+# Layout of the observer state (a float64 array): two flags, then blocks of nv values, then
+# h(x_{k−1}) (nv × nv). Rows of the blocks:
+_STARTED, _HAS_XI2_HAT0 = 0, 1
+_XI2_HAT, _THETA1, _THETA1_HAT, _THETA1_TILDE, _D_HAT, _XI2_PREV, _DRIFT_PREV = range(7)
+_XI2_HAT0, _THETA1_HAT0 = 7, 8
+_BLOCKS = 9
 
-    F(x) = (ℓ2ℓ3 + α2) x + α1 χ(x)^φ(x) sign(x) + α3 sig(x)^Υ.
+
+def state_size(nv: int) -> int:
+    """Number of float64 elements of the observer state for ``nv`` joints."""
+    return 2 + _BLOCKS * nv + nv * nv
+
+
+@jit
+def error_rate_scalar(x, p):
+    r"""F(x) = (ℓ2ℓ3 + α2) x + α1 χ(x)^φ(x) sign(x) + α3 sig(x)^Υ for one joint's gains ``p``
+    (Eq. 9 and 10 combined: dΘ̃1/dt = −F(Θ̃1); Eq. 12 bounds V̇1 = −Θ̃1 F)."""
+    return (
+        (p.l2 * p.l3 + p.alpha2) * x
+        + p.alpha1 * chi_pow_phi_sign(x, p.p1, p.lambda1, p.mu1)
+        + p.alpha3 * sig(x, p.upsilon)
+    )
+
+
+@jit
+def _block(state, row, nv):
+    return state[2 + row * nv : 2 + (row + 1) * nv]
+
+
+def fvecdo_reset(state: FloatArray, nv: int, xi2_hat0: FloatArray, has_xi2_hat0: bool,
+                 theta1_hat0: FloatArray) -> None:  # fmt: skip
+    """Forget the past: Ξ̂2(0) = ``xi2_hat0`` (or Ξ2(0) at the first update when
+    ``has_xi2_hat0`` is False) and Θ̂1(0) = ``theta1_hat0``."""
+    state[:] = 0.0
+    state[_HAS_XI2_HAT0] = 1.0 if has_xi2_hat0 else 0.0
+    for row, value in ((_XI2_HAT0, xi2_hat0), (_THETA1_HAT0, theta1_hat0),
+                       (_THETA1_HAT, theta1_hat0)):  # fmt: skip
+        state[2 + row * nv : 2 + (row + 1) * nv] = value
+
+
+@jit
+def fvecdo_step(p, state, xi2, drift, h, tau_applied, xi2_dot, measured, dt):
+    r"""One control period of the FVECDO (Eq. 8–10) for every joint; D̂a is left in the state.
 
     Args:
-        theta_tilde: observer error Θ̃1 [rad/s].
-        gains: observer gains broadcast to the joints (or scalars).
+        p: gains, one record per joint (fields of :data:`OBSERVER_FIELDS`).
+        state: observer state (layout: :func:`state_size`), updated in place.
+        xi2: Ξ2 = q̇ − ẏ_des at t_k [rad/s].
+        drift: G(x_k) = g(x_k) − ÿ_des(t_k) [rad/s²].
+        h: h(x_k) = M0⁻¹ (nv × nv).
+        tau_applied: τ_{k−1}, held over [t_{k−1}, t_k] [N·m] (unused at the first update in
+            the finite-difference form).
+        xi2_dot: Ξ̇2(t_k) [rad/s²] when ``measured``, else unused.
+        measured: use the measured acceleration (else the difference of Ξ2).
+        dt: control period [s].
+    """
+    nv = xi2.size
+    xi2_hat = _block(state, _XI2_HAT, nv)
+    theta1 = _block(state, _THETA1, nv)
+    theta1_hat = _block(state, _THETA1_HAT, nv)
+    theta1_tilde = _block(state, _THETA1_TILDE, nv)
+    d_hat = _block(state, _D_HAT, nv)
+    xi2_prev = _block(state, _XI2_PREV, nv)
+    drift_prev = _block(state, _DRIFT_PREV, nv)
+    start = 2 + _BLOCKS * nv
+    h_prev = state[start : start + nv * nv].reshape((nv, nv))
+    if state[_STARTED] == 0.0:
+        state[_STARTED] = 1.0
+        for i in range(nv):
+            if state[_HAS_XI2_HAT0] != 0.0:
+                xi2_hat[i] = _block(state, _XI2_HAT0, nv)[i]
+            else:
+                xi2_hat[i] = xi2[i]
+            theta1[i] = xi2[i] - xi2_hat[i]
+            theta1_hat[i] = _block(state, _THETA1_HAT0, nv)[i]
+            theta1_tilde[i] = theta1[i] - theta1_hat[i]
+        for i in range(nv):
+            if measured:
+                hu = 0.0  # h(x_k) τ_{k−1}
+                for j in range(nv):
+                    hu += h[i, j] * tau_applied[j]
+                theta1_dot = xi2_dot[i] - (-p[i].l1 * xi2_hat[i] + hu)
+                d_hat[i] = p[i].l1 * theta1_hat[i] + theta1_dot - p[i].l1 * xi2[i] - drift[i]
+            else:
+                d_hat[i] = 0.0  # no velocity difference yet
+    else:
+        for i in range(nv):
+            hu_prev = 0.0  # h(x_{k−1}) τ_{k−1}
+            for j in range(nv):
+                hu_prev += h_prev[i, j] * tau_applied[j]
+            l1 = p[i].l1
+            tilde_prev = theta1_tilde[i]
+            theta1_prev = theta1[i]
+            hat_prev = theta1_hat[i]
+            # Eq. (8), explicit Euler over the last period.
+            xi2_hat[i] = xi2_hat[i] + dt * (-l1 * xi2_hat[i] + hu_prev)
+            theta1[i] = xi2[i] - xi2_hat[i]
+            delta_theta1 = theta1[i] - theta1_prev
+            # Eq. (10): ∫Θ̇1 = ΔΘ1 exactly; the correction terms −ℓ2ℓ3Θ̂1 + ℓ3Θ2 + … add up to
+            # F(Θ̃1) (module docstring), integrated by explicit Euler.
+            theta1_hat[i] = hat_prev + delta_theta1 + dt * error_rate_scalar(tilde_prev, p[i])
+            theta1_tilde[i] = theta1[i] - theta1_hat[i]
+            if measured:
+                hu = 0.0
+                for j in range(nv):
+                    hu += h[i, j] * tau_applied[j]
+                theta1_dot = xi2_dot[i] - (-l1 * xi2_hat[i] + hu)
+                d_hat[i] = l1 * theta1_hat[i] + theta1_dot - l1 * xi2[i] - drift[i]
+            else:  # Eq. (10) at t_{k−1}, with Θ̇1 ≈ ΔΘ1/dt
+                d_hat[i] = l1 * hat_prev + delta_theta1 / dt - l1 * xi2_prev[i] - drift_prev[i]
+    for i in range(nv):
+        xi2_prev[i] = xi2[i]
+        drift_prev[i] = drift[i]
+        for j in range(nv):
+            h_prev[i, j] = h[i, j]
+
+
+@jit
+def fvecdo_estimate(state, nv):
+    """Views (D̂a, Θ̃1) of an observer state after :func:`fvecdo_step`."""
+    return _block(state, _D_HAT, nv), _block(state, _THETA1_TILDE, nv)
+
+
+@jit
+def _error_rate_array(x, p, out):
+    for i in range(x.size):
+        out[i] = error_rate_scalar(x[i], p[i % p.size])
+
+
+def observer_record(gains: ObserverArrays) -> np.ndarray:
+    """The observer gains (broadcast to nv joints) as the compiled step reads them."""
+    return record(OBSERVER_DTYPE, gains.l1.size, **{n: getattr(gains, n) for n in OBSERVER_FIELDS})
+
+
+def error_rate(theta_tilde: ArrayLike, gains: ObserverArrays) -> FloatArray:
+    r"""F(Θ̃1), so that dΘ̃1/dt = −F(Θ̃1), joint by joint (:func:`error_rate_scalar`).
+
+    Args:
+        theta_tilde: observer error Θ̃1 [rad/s], shape (nv,) or (m, nv) (or any shape for one
+            joint's gains).
+        gains: observer gains broadcast to the joints.
     """
     x = np.asarray(theta_tilde, dtype=float)
-    return _error_rate(x, gains, gains.l2 * gains.l3 + gains.alpha2)
-
-
-def _error_rate(x: FloatArray, g: ObserverArrays, linear: FloatArray) -> FloatArray:
-    """:func:`error_rate` with ℓ2ℓ3 + α2 given; sign(x) evaluated once (same operations as
-    :func:`~ftsmc_pin.functions.chi`, :func:`~ftsmc_pin.functions.phi` and
-    :func:`~ftsmc_pin.functions.sig`, so the same bits)."""
-    sign_x = np.sign(x)
-    x2 = np.square(x)
-    power = np.abs(x + sign_x) ** ((g.p1 + g.lambda1 * x2) / (1.0 + g.mu1 * x2))
-    return linear * x + g.alpha1 * power * sign_x + g.alpha3 * (np.abs(x) ** g.upsilon * sign_x)
+    rec = observer_record(gains)
+    flat = np.ascontiguousarray(x).reshape(-1)
+    if rec.size > 1 and (x.ndim == 0 or x.shape[-1] != rec.size):
+        raise StateError(f"theta_tilde must end with {rec.size} joints, got shape {x.shape}")
+    out = np.empty_like(flat)
+    _error_rate_array(flat, rec, out)
+    return out.reshape(x.shape)
 
 
 @dataclass(frozen=True)
@@ -110,7 +249,7 @@ class ObserverOutput:
 
 
 class FVECDO:
-    r"""FVECDO, Eq. (8)–(10), one per joint, vectorized over joints, sampled at ``dt``.
+    r"""FVECDO, Eq. (8)–(10), one per joint, sampled at ``dt`` (the step: :func:`fvecdo_step`).
 
     Args:
         nv: number of joints.
@@ -128,9 +267,9 @@ class FVECDO:
         params: ObserverParams,
         acceleration: AccelerationSource = "finite_difference",
     ) -> None:
-        if nv < 1:
+        if isinstance(nv, bool) or not isinstance(nv, (int, np.integer)) or nv < 1:
             raise InvalidParameter("nv", nv, "the observer needs at least one joint")
-        if not (dt > 0 and np.isfinite(dt)):
+        if not (isinstance(dt, (int, float, np.floating)) and dt > 0 and np.isfinite(dt)):
             raise InvalidParameter("dt", dt, "the control period must be a finite time > 0 s")
         if acceleration not in ACCELERATION_SOURCES:
             raise InvalidParameter(
@@ -146,10 +285,9 @@ class FVECDO:
         self.params = params
         self.acceleration: AccelerationSource = acceleration
         self.gains = params.broadcast(self.nv)
-        g = self.gains
-        self._lin = g.l2 * g.l3 + g.alpha2
-        self._xi2_hat0: FloatArray | None = None
-        self._theta1_hat0 = np.zeros(self.nv)
+        self.law_params = observer_record(self.gains)
+        self.state = np.zeros(state_size(self.nv))
+        self._no_xi2_dot = np.zeros(self.nv)
         self.reset()
 
     def reset(
@@ -162,46 +300,56 @@ class FVECDO:
                 (Θ1(0) = 0).
             theta1_hat0: Θ̂1(0) [rad/s]; ``None`` means 0.
         """
-        self._xi2_hat0 = None if xi2_hat0 is None else self._vec("xi2_hat0", xi2_hat0)
-        self._theta1_hat0 = (
-            np.zeros(self.nv) if theta1_hat0 is None else self._vec("theta1_hat0", theta1_hat0)
-        )
-        self._started = False
-        self.xi2_hat = np.zeros(self.nv)
-        self.theta1_hat = self._theta1_hat0.copy()
-        self.theta1 = np.zeros(self.nv)
-        self.theta1_tilde = np.zeros(self.nv)
-        self.d_hat = np.zeros(self.nv)
-        self._xi2_prev = np.zeros(self.nv)
-        self._drift_prev = np.zeros(self.nv)
-        self._h_prev = np.zeros((self.nv, self.nv))
+        zeros = np.zeros(self.nv)
+        x0 = zeros if xi2_hat0 is None else self._vec("xi2_hat0", xi2_hat0)
+        t0 = zeros if theta1_hat0 is None else self._vec("theta1_hat0", theta1_hat0)
+        fvecdo_reset(self.state, self.nv, x0, xi2_hat0 is not None, t0)
+
+    def _row(self, row: int) -> FloatArray:
+        return self.state[2 + row * self.nv : 2 + (row + 1) * self.nv]
+
+    @property
+    def xi2_hat(self) -> FloatArray:
+        """Ξ̂2, state of the auxiliary system Eq. (8) [rad/s]."""
+        return self._row(_XI2_HAT).copy()
+
+    @property
+    def theta1(self) -> FloatArray:
+        """Θ1 = Ξ2 − Ξ̂2 (Eq. 9) [rad/s]."""
+        return self._row(_THETA1).copy()
+
+    @property
+    def theta1_hat(self) -> FloatArray:
+        """Θ̂1, the observer's estimate of Θ1 (Eq. 10) [rad/s]."""
+        return self._row(_THETA1_HAT).copy()
+
+    @property
+    def theta1_tilde(self) -> FloatArray:
+        """Θ̃1 = Θ1 − Θ̂1 [rad/s]."""
+        return self._row(_THETA1_TILDE).copy()
+
+    @property
+    def d_hat(self) -> FloatArray:
+        """D̂a, the last disturbance estimate [rad/s²]."""
+        return self._row(_D_HAT).copy()
 
     def _vec(self, name: str, value: ArrayLike) -> FloatArray:
-        if (
-            type(value) is np.ndarray
-            and value.dtype == np.float64
-            and value.shape == (self.nv,)
-            and math.isfinite(value.dot(value))  # finite x·x ⇒ every entry finite
-        ):
-            return value
         arr = np.asarray(value, dtype=float)
         if arr.ndim == 0:
             arr = np.full(self.nv, float(arr))
         if arr.shape != (self.nv,):
             raise StateError(f"{name} must have shape ({self.nv},), got {arr.shape}")
-        if not np.all(np.isfinite(arr)):
+        if not math.isfinite(float(arr.dot(arr))) and not np.all(np.isfinite(arr)):
             raise StateError(f"{name} must be finite, got {arr}")
         return arr
 
     def _mat(self, h: ArrayLike) -> FloatArray:
-        if type(h) is np.ndarray and h.dtype == np.float64 and h.shape == (self.nv, self.nv):
-            return h
         arr = np.asarray(h, dtype=float)
         if arr.shape != (self.nv, self.nv):
             if self.nv == 1 and arr.size == 1:
                 return arr.reshape(1, 1)
             raise StateError(f"h must have shape ({self.nv}, {self.nv}), got {arr.shape}")
-        return arr
+        return np.ascontiguousarray(arr)
 
     def update(
         self,
@@ -227,8 +375,7 @@ class FVECDO:
         xi2 = self._vec("xi2", xi2)
         drift = self._vec("drift", drift)
         h = self._mat(h)
-        dt = self.dt
-        l1 = self.gains.l1
+        tau = self._vec("tau_applied", tau_applied)
         measured = self.acceleration == "measured"
         if measured:
             if xi2_dot is None:
@@ -236,47 +383,10 @@ class FVECDO:
                     "acceleration='measured' needs the acceleration error xi2_dot at every "
                     "update (Measurement.a − ÿ_des); use 'finite_difference' without one"
                 )
-            xi2_dot = self._vec("xi2_dot", xi2_dot)
-
-        if not self._started:
-            self._started = True
-            self.xi2_hat = xi2.copy() if self._xi2_hat0 is None else self._xi2_hat0.copy()
-            self.theta1 = xi2 - self.xi2_hat
-            self.theta1_hat = self._theta1_hat0.copy()
-            self.theta1_tilde = self.theta1 - self.theta1_hat
-            if measured:
-                tau = self._vec("tau_applied", tau_applied)
-                theta1_dot = xi2_dot - (-l1 * self.xi2_hat + h @ tau)
-                self.d_hat = l1 * self.theta1_hat + theta1_dot - l1 * xi2 - drift
-            else:
-                self.d_hat = np.zeros(self.nv)  # no velocity difference yet
+            acc = self._vec("xi2_dot", xi2_dot)
         else:
-            tau = self._vec("tau_applied", tau_applied)
-            input_prev = self._h_prev @ tau  # h(x_{k−1}) τ_{k−1}
-            theta_tilde_prev = self.theta1_tilde
-            theta1_prev = self.theta1
-            theta1_hat_prev = self.theta1_hat
-            # Eq. (8), explicit Euler over the last period.
-            self.xi2_hat = self.xi2_hat + dt * (-l1 * self.xi2_hat + input_prev)
-            self.theta1 = xi2 - self.xi2_hat
-            delta_theta1 = self.theta1 - theta1_prev
-            # Eq. (10): ∫Θ̇1 = ΔΘ1 exactly; correction terms −ℓ2ℓ3Θ̂1 + ℓ3Θ2 = ℓ2ℓ3Θ̃1, etc.
-            correction = _error_rate(theta_tilde_prev, self.gains, self._lin)
-            self.theta1_hat = theta1_hat_prev + delta_theta1 + dt * correction
-            self.theta1_tilde = self.theta1 - self.theta1_hat
-            if measured:
-                theta1_dot = xi2_dot - (-l1 * self.xi2_hat + h @ tau)
-                self.d_hat = l1 * self.theta1_hat + theta1_dot - l1 * xi2 - drift
-            else:
-                self.d_hat = (
-                    l1 * theta1_hat_prev
-                    + delta_theta1 / dt
-                    - l1 * self._xi2_prev
-                    - self._drift_prev
-                )
-        self._xi2_prev = xi2
-        self._drift_prev = drift
-        self._h_prev = h
+            acc = self._no_xi2_dot
+        fvecdo_step(self.law_params, self.state, xi2, drift, h, tau, acc, measured, self.dt)
         return ObserverOutput(
             d_hat=self.d_hat,
             theta1=self.theta1,

@@ -35,6 +35,7 @@ from typing import ClassVar
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ._jit import jit
 from .errors import InvalidParameter, StateError
 from .interfaces import FloatArray, NominalTerms
 from .validation import ParamSet, flag
@@ -72,6 +73,46 @@ class PendulumParams(ParamSet):
         flag("disturbance", self.disturbance)
 
 
+#: Physical constants as the compiled dynamics read them (a float64 array).
+CART_MASS, POLE_MASS, HALF_LENGTH, GRAVITY, DISTURBANCE = range(5)
+
+
+@jit
+def _denominator(x1, c):
+    """l·[4/3 − m_p cos² x1 / (m_c + m_p)] of Eq. 42 [m] (> 0 for every x1)."""
+    cos1 = math.cos(x1)
+    return c[HALF_LENGTH] * (4.0 / 3.0 - c[POLE_MASS] * cos1 * cos1 / (c[CART_MASS] + c[POLE_MASS]))
+
+
+@jit
+def drift(x1, x2, c):
+    """g(x) of Eq. 42 [rad/s²] for the constants ``c``."""
+    total = c[CART_MASS] + c[POLE_MASS]
+    s1, c1 = math.sin(x1), math.cos(x1)
+    numerator = c[GRAVITY] * s1 - c[POLE_MASS] * c[HALF_LENGTH] * s1 * c1 * x2 * x2 / total
+    return numerator / _denominator(x1, c)
+
+
+@jit
+def input_gain(x1, c):
+    """h(x) of Eq. 42 [rad/(s²·N)]; zero at x1 = ±π/2 (mod π)."""
+    return (math.cos(x1) / (c[CART_MASS] + c[POLE_MASS])) / _denominator(x1, c)
+
+
+@jit
+def lumped_disturbance(x1, x2, c):
+    """D_a = sin(10 x1) + cos(x2) of Eq. 42 [rad/s²] (0 when disabled)."""
+    if c[DISTURBANCE] == 0.0:
+        return 0.0
+    return math.sin(10.0 * x1) + math.cos(x2)
+
+
+@jit
+def forward_dynamics(x1, x2, u, c):
+    """True ẍ1 = g(x) + h(x)·u + D_a (Eq. 1–2 with Eq. 42) [rad/s²]."""
+    return lumped_disturbance(x1, x2, c) + (drift(x1, x2, c) + input_gain(x1, c) * u)
+
+
 def _scalar(x: ArrayLike, what: str) -> float:
     """The single coordinate of a length-1 state vector (or a scalar)."""
     a = np.asarray(x, dtype=float)
@@ -94,39 +135,27 @@ class Pendulum:
     def __init__(self, params: PendulumParams | None = None) -> None:
         self.params = params if params is not None else PendulumParams()
         p = self.params
-        self._total_mass = p.cart_mass + p.pole_mass  # 1.1 in Eq. 42 [kg]
-        self._pole_moment = p.pole_mass * p.half_length  # 0.05 in Eq. 42 [kg·m]
+        #: The constants as the compiled dynamics read them.
+        self.constants = np.array(
+            [p.cart_mass, p.pole_mass, p.half_length, p.gravity, 1.0 if p.disturbance else 0.0]
+        )
 
     @property
     def nv(self) -> int:
         """One joint: the pole angle."""
         return 1
 
-    def _denominator(self, x1: float) -> float:
-        """l·[4/3 − m_p cos² x1 / (m_c + m_p)] of Eq. 42 [m] (> 0 for every x1)."""
-        p = self.params
-        return p.half_length * (4.0 / 3.0 - p.pole_mass * math.cos(x1) ** 2 / self._total_mass)
-
     def drift(self, q: ArrayLike, v: ArrayLike) -> float:
         """g(x) of Eq. 42 [rad/s²] at angle ``q`` [rad] and rate ``v`` [rad/s]."""
-        x1, x2 = _scalar(q, "q"), _scalar(v, "v")
-        s1, c1 = math.sin(x1), math.cos(x1)
-        numerator = (
-            self.params.gravity * s1 - self._pole_moment * s1 * c1 * x2 * x2 / self._total_mass
-        )
-        return numerator / self._denominator(x1)
+        return float(drift(_scalar(q, "q"), _scalar(v, "v"), self.constants))
 
     def input_gain(self, q: ArrayLike) -> float:
         """h(x) of Eq. 42 [rad/(s²·N)] at angle ``q`` [rad]; zero at x1 = ±π/2 (mod π)."""
-        x1 = _scalar(q, "q")
-        return (math.cos(x1) / self._total_mass) / self._denominator(x1)
+        return float(input_gain(_scalar(q, "q"), self.constants))
 
     def lumped_disturbance(self, q: ArrayLike, v: ArrayLike) -> FloatArray:
         """D_a = sin(10 x1) + cos(x2) of Eq. 42 [rad/s²], shape (1,) (zero if disabled)."""
-        x1, x2 = _scalar(q, "q"), _scalar(v, "v")
-        if not self.params.disturbance:
-            return np.zeros(1)
-        return np.array([math.sin(10.0 * x1) + math.cos(x2)])
+        return np.array([lumped_disturbance(_scalar(q, "q"), _scalar(v, "v"), self.constants)])
 
     def terms(self, q: FloatArray, v: FloatArray) -> NominalTerms:
         """Nominal g(x), h(x), h(x)⁻¹ of Eq. 42, shapes (1,), (1, 1), (1, 1).
@@ -148,9 +177,8 @@ class Pendulum:
             v: rate x2 [rad/s], shape (1,).
             tau: cart force u [N], shape (1,).
         """
-        u = _scalar(tau, "tau")
-        acc = self.drift(q, v) + self.input_gain(q) * u
-        return self.lumped_disturbance(q, v) + acc
+        x1, x2, u = _scalar(q, "q"), _scalar(v, "v"), _scalar(tau, "tau")
+        return np.array([forward_dynamics(x1, x2, u, self.constants)])
 
     def assumption1_violated(self, q: ArrayLike, b: float, strict: bool = False) -> bool:
         """Whether Assumption 1 fails at angle ``q`` [rad] for the bound ``b`` > 0.

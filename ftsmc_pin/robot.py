@@ -51,6 +51,7 @@ from .errors import (
     StateError,
     UrdfError,
 )
+from .friction import add_friction
 from .interfaces import FloatArray, NominalTerms
 
 if sys.version_info >= (3, 11):
@@ -908,17 +909,15 @@ class PerturbedRobot(_RigidBody):
         return f"PerturbedRobot({self.nominal_name!r}, perturbation={self.perturbation.name!r})"
 
     def friction_torque(self, v: FloatArray) -> FloatArray:
-        """τ_f = −viscous·q̇ − coulomb·tanh(q̇/ε) (nv,) [N·m]; sign(q̇) when ε = 0.
-
-        Pinocchio stores URDF friction and damping but no algorithm applies them: this is the
-        only place friction enters the plant.
-        """
+        """τ_f = −viscous·q̇ − coulomb·tanh(q̇/ε) (nv,) [N·m]; sign(q̇) when ε = 0
+        (:func:`ftsmc_pin.friction.add_friction`)."""
         v = _as_vector("v", v, self.nv, "rad/s or m/s")
-        if self.coulomb_smoothing > 0.0:
-            direction = np.tanh(v / self.coulomb_smoothing)
-        else:
-            direction = np.sign(v)
-        return -self.viscous_friction * v - self.coulomb_friction * direction
+        out = np.empty(self.nv)
+        add_friction(
+            np.zeros(self.nv), v, self.viscous_friction, self.coulomb_friction,
+            self.coulomb_smoothing, out,
+        )  # fmt: skip
+        return out
 
     def friction_rate(self, q: FloatArray) -> float:
         """Largest eigenvalue of M⁻¹·diag(viscous + coulomb/ε) at ``q`` [1/s].
@@ -957,11 +956,12 @@ class PerturbedRobot(_RigidBody):
         """:meth:`forward_dynamics` for float64 (nv,) arrays known to be finite (the
         simulator's inner loop: it checks the state itself)."""
         if self._has_friction:
-            if self.coulomb_smoothing > 0.0:
-                direction = np.tanh(v / self.coulomb_smoothing)
-            else:
-                direction = np.sign(v)
-            tau = tau + (-self.viscous_friction * v - self.coulomb_friction * direction)
+            total = np.empty(self.nv)
+            add_friction(
+                tau, v, self.viscous_friction, self.coulomb_friction, self.coulomb_smoothing,
+                total,
+            )  # fmt: skip
+            tau = total
         return pin.aba(self.model, self.data, self._configuration_unchecked(q), v, tau).copy()
 
     def lumped_disturbance(

@@ -62,19 +62,9 @@ _SIM_KEYS = {
     "accelerometer",
     "blowup",
     "input_gain_floor",
-    "backend",
+    "log_every",
 }
 _METRIC_KEYS = {"band", "observer_band"}
-
-
-def _backend(sim: Mapping[str, Any]) -> str:
-    """[simulation] backend: "auto", "numpy" or "compiled" (SimulationOptions.backend)."""
-    value = sim.get("backend", "auto")
-    if not isinstance(value, str):
-        raise ScenarioError(
-            f"[simulation] backend must be a string (auto, numpy or compiled), got {value!r}"
-        )
-    return value
 
 
 def _check_keys(table: Mapping[str, Any], allowed: set[str], where: str) -> None:
@@ -284,7 +274,7 @@ def parse_scenario(data: Mapping[str, Any], default_name: str = "scenario") -> S
                 if sim.get("input_gain_floor") is None
                 else _real(sim, "input_gain_floor", None, "simulation")
             ),
-            backend=_backend(sim),
+            log_every=_int(sim, "log_every", 1, "simulation"),
         )
     except InvalidParameter as exc:
         raise ScenarioError(str(exc)) from exc

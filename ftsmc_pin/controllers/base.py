@@ -1,23 +1,42 @@
-"""The controller interface shared by the FTSMC and every baseline.
+r"""The controller interface shared by the FTSMC and every baseline.
 
 A controller sees only a :class:`~ftsmc_pin.interfaces.Measurement`, a
 :class:`~ftsmc_pin.interfaces.ReferenceSample` and the nominal
 :class:`~ftsmc_pin.interfaces.ControlModel`; it never sees the simulator or the true plant,
 so the same object can run on a simulated plant, a recorded log or a real robot.
+
+Two ways to write one:
+
+* a plain Python subclass of :class:`Controller` with a NumPy ``update()`` — it runs in the
+  simulator's loop as it is, only slower;
+* a :class:`CompiledController`: the law is one compiled function
+  ``law(params, state, io) -> int`` (see :func:`ftsmc_pin._jit.jit`) over
+
+  - ``params``: a structured array of shape (nv,), one record of gains per joint;
+  - ``state``: a float64 array, the law's internal state (observer, adaptive gains, clock);
+  - ``io``: a float64 array laid out by :class:`IOBuffer`: inputs t, q, q̇, y_des, ẏ_des,
+    ÿ_des, g(x), h(x), h(x)⁻¹, the torque applied over the last period and (when available)
+    the measured acceleration; outputs τ, s, D̂a, Θ̃1;
+
+  it returns 0, or a non-zero code that :attr:`CompiledController.errors` explains.
+  ``update()`` fills ``io`` and calls the law; the simulator fills its own ``io`` and calls
+  the same law, so the law a reader edits is the law that runs. Every library controller is
+  written this way.
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Generic, TypeVar
+from typing import Any, ClassVar
 
 import numpy as np
+from numpy.typing import ArrayLike
 
+from .._jit import jit
+from ..errors import InvalidParameter, StateError
 from ..interfaces import ControlModel, FloatArray, Measurement, ReferenceSample
-
-#: The parameter class of a :class:`StatelessController`.
-P = TypeVar("P")
 
 
 @dataclass
@@ -58,10 +77,10 @@ class Controller(ABC):
     label: str = "controller"
 
     def __init__(self, nv: int, dt: float) -> None:
-        if nv < 1:
-            raise ValueError(f"nv must be >= 1, got {nv}")
-        if not dt > 0:
-            raise ValueError(f"control period dt must be > 0 s, got {dt}")
+        if isinstance(nv, bool) or not isinstance(nv, (int, np.integer)) or nv < 1:
+            raise InvalidParameter("nv", nv, "the number of joints must be an integer >= 1")
+        if not (isinstance(dt, (int, float, np.floating)) and np.isfinite(dt) and dt > 0):
+            raise InvalidParameter("dt", dt, "the control period must be a finite time > 0 s")
         self.nv = int(nv)
         self.dt = float(dt)
         self.signals = ControllerSignals.empty(self.nv)
@@ -86,25 +105,186 @@ class Controller(ABC):
         """
 
 
-class StatelessController(Controller, Generic[P]):
-    """A static control law u(measurement, reference, model): no state besides its gains.
+# --------------------------------------------------------------------------------------------
+# The io array of a compiled law
 
-    Subclasses set :attr:`params_type`, the frozen parameter class whose defaults are used
-    when ``params`` is ``None``.
+
+@jit
+def io_inputs(io, nv):
+    """Views (q, q̇, y_des, ẏ_des, ÿ_des, g, h, h⁻¹, τ_applied, q̈_meas) of an io array.
+
+    Element 0 is the time t [s], element 1 is 1.0 when q̈_meas holds a measured acceleration.
+    """
+    q = io[2 : 2 + nv]
+    v = io[2 + nv : 2 + 2 * nv]
+    q_des = io[2 + 2 * nv : 2 + 3 * nv]
+    v_des = io[2 + 3 * nv : 2 + 4 * nv]
+    a_des = io[2 + 4 * nv : 2 + 5 * nv]
+    g = io[2 + 5 * nv : 2 + 6 * nv]
+    tau_applied = io[2 + 6 * nv : 2 + 7 * nv]
+    a_meas = io[2 + 7 * nv : 2 + 8 * nv]
+    start = 2 + 8 * nv
+    h = io[start : start + nv * nv].reshape((nv, nv))
+    h_inv = io[start + nv * nv : start + 2 * nv * nv].reshape((nv, nv))
+    return q, v, q_des, v_des, a_des, g, h, h_inv, tau_applied, a_meas
+
+
+@jit
+def io_outputs(io, nv):
+    """Views (τ, s, D̂a, Θ̃1) of an io array: what a law writes."""
+    start = 2 + 8 * nv + 2 * nv * nv
+    tau = io[start : start + nv]
+    s = io[start + nv : start + 2 * nv]
+    d_hat = io[start + 2 * nv : start + 3 * nv]
+    obs_error = io[start + 3 * nv : start + 4 * nv]
+    return tau, s, d_hat, obs_error
+
+
+@jit
+def matvec(a, x, out):
+    """out = a @ x for a square matrix (a plain loop: no BLAS, same result on every CPU)."""
+    n = x.size
+    for i in range(n):
+        acc = 0.0
+        for j in range(n):
+            acc += a[i, j] * x[j]
+        out[i] = acc
+
+
+class IOBuffer:
+    """A law's io array and named NumPy views of it (see the module docstring).
 
     Args:
-        nv: number of controlled joints.
-        dt: control period [s] (the law is static; dt is kept for the common interface).
-        params: gains; ``params_type()`` by default.
+        nv: number of joints.
+        array: an existing float64 array of :meth:`size` elements to view (default: a new one).
     """
 
-    #: Parameter class; ``params_type()`` gives the default gains.
-    params_type: type[P]
+    def __init__(self, nv: int, array: FloatArray | None = None) -> None:
+        self.nv = nv
+        self.array = np.zeros(self.size(nv)) if array is None else array
+        a = self.array
+        n = nv
+        blocks = [a[2 + i * n : 2 + (i + 1) * n] for i in range(8)]
+        (self.q, self.v, self.q_des, self.v_des, self.a_des, self.g, self.tau_applied,
+         self.a_meas) = blocks  # fmt: skip
+        start = 2 + 8 * n
+        self.h = a[start : start + n * n].reshape(n, n)
+        self.h_inv = a[start + n * n : start + 2 * n * n].reshape(n, n)
+        start += 2 * n * n
+        self.tau, self.s, self.d_hat, self.obs_error = (
+            a[start + i * n : start + (i + 1) * n] for i in range(4)
+        )
 
-    def __init__(self, nv: int, dt: float, params: P | None = None) -> None:
+    @staticmethod
+    def size(nv: int) -> int:
+        """Number of float64 elements of the io array for ``nv`` joints."""
+        return 2 + 12 * nv + 2 * nv * nv
+
+    def load(self, measurement: Measurement, reference: ReferenceSample, model: ControlModel):
+        """Fill the inputs from one control instant; the nominal terms come from ``model``."""
+        terms = model.terms(self.q_view(measurement.q), self.v_view(measurement.v))
+        self.array[0] = float(measurement.t)
+        self.q_des[:] = reference.q
+        self.v_des[:] = reference.v
+        self.a_des[:] = reference.a
+        self.g[:] = terms.g
+        self.h[:] = np.asarray(terms.h, dtype=float).reshape(self.nv, self.nv)
+        self.h_inv[:] = np.asarray(terms.h_inv, dtype=float).reshape(self.nv, self.nv)
+        self.tau_applied[:] = measurement.tau_applied
+        if measurement.a is None:
+            self.array[1] = 0.0
+            self.a_meas[:] = np.nan
+        else:
+            self.array[1] = 1.0
+            self.a_meas[:] = measurement.a
+
+    def q_view(self, q: object) -> FloatArray:
+        """Store the measured q [rad] (shape-checked) and return its view."""
+        self.q[:] = _joint_vector("measurement q", q, self.nv)
+        return self.q
+
+    def v_view(self, v: object) -> FloatArray:
+        """Store the measured q̇ [rad/s] (shape-checked) and return its view."""
+        self.v[:] = _joint_vector("measurement v", v, self.nv)
+        return self.v
+
+
+def _joint_vector(name: str, x: object, nv: int) -> FloatArray:
+    arr = np.asarray(x, dtype=float)
+    if arr.shape != (nv,):
+        if arr.size == nv and arr.ndim <= 1:
+            return arr.reshape(nv)
+        raise StateError(f"{name} must have shape ({nv},), got {arr.shape}")
+    return arr
+
+
+class CompiledController(Controller):
+    """A controller whose law is one compiled function (see the module docstring).
+
+    Subclasses set :attr:`law`, build :attr:`law_params` (a structured array of shape (nv,))
+    and :attr:`law_state` in ``__init__``, and write :meth:`reset`.
+
+    Attributes:
+        law_params: the gains as the law reads them, one record per joint.
+        law_state: the law's internal state.
+    """
+
+    #: The compiled law ``law(params, state, io) -> int``.
+    law: ClassVar[Callable[..., int]]
+    #: Messages of the law's non-zero return codes.
+    errors: ClassVar[dict[int, str]] = {}
+
+    def __init__(self, nv: int, dt: float) -> None:
         super().__init__(nv, dt)
-        self.params: P = params if params is not None else self.params_type()
+        self.io = IOBuffer(self.nv)
+        self.law_params: np.ndarray
+        self.law_state: FloatArray
 
-    def reset(self) -> None:
-        """No internal state: only clears the logged signals."""
-        self.signals.s[:] = np.nan
+    def update(
+        self, measurement: Measurement, reference: ReferenceSample, model: ControlModel
+    ) -> FloatArray:
+        """Torque command of the compiled law at this control instant [N·m]."""
+        io = self.io
+        io.load(measurement, reference, model)
+        code = type(self).law(self.law_params, self.law_state, io.array)
+        if code:
+            raise StateError(self.error_message(code))
+        self.signals.s = io.s.copy()
+        self.signals.d_hat = io.d_hat.copy()
+        self.signals.obs_error = io.obs_error.copy()
+        return io.tau.copy()
+
+    def error_message(self, code: int) -> str:
+        """What a non-zero return code of the law means."""
+        return self.errors.get(int(code), f"the control law returned error code {code}")
+
+    def runs_compiled(self) -> bool:
+        """Whether the simulator may call :attr:`law` directly: ``update`` is the one of this
+        class (a subclass that overrides ``update`` in Python runs through it instead)."""
+        return type(self).update is CompiledController.update
+
+
+def record(dtype: np.dtype, nv: int, **fields: Any) -> np.ndarray:
+    """A structured array of ``nv`` records of ``dtype`` with the given fields (each a scalar
+    or one value per joint); every field of the dtype must be given."""
+    missing = set(dtype.names or ()) - set(fields)
+    if missing:
+        raise InvalidParameter("record", sorted(missing), "fields missing from the gains")
+    out = np.zeros(nv, dtype=dtype)
+    for name, value in fields.items():
+        out[name] = np.broadcast_to(np.asarray(value, dtype=float), (nv,))
+    return out
+
+
+def float_dtype(*names: str) -> np.dtype:
+    """A structured dtype of float64 fields (one module-level object per law: numba types a
+    call by its dtype, and an equal but new dtype object costs a lookup every call)."""
+    return np.dtype([(name, np.float64) for name in names])
+
+
+def per_joint(fn: Callable[..., float], params: np.ndarray, *values: ArrayLike) -> FloatArray:
+    """``fn(x_i, ..., params[i])`` for every joint i, from Python: a compiled one-joint piece
+    of a law applied to arrays of shape (nv,) (scalars are broadcast)."""
+    nv = params.size
+    arrays = [np.broadcast_to(np.asarray(x, dtype=float), (nv,)) for x in values]
+    return np.array([fn(*(float(a[i]) for a in arrays), params[i]) for i in range(nv)])

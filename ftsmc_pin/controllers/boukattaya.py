@@ -45,19 +45,24 @@ Decisions, each checked against the closed loop:
   Eq. 57 uses the raw |s|, so the gains keep growing slowly inside the layer (no dead zone).
 * **Adaptation** is integrated by forward Euler once per control period: the torque at t_k
   uses b̂(t_k), then b̂(t_{k+1}) = b̂(t_k) + dt · (Eq. 57 at t_k). The gains never decrease.
+
+The law is one compiled function, :func:`boukattaya_step`; the class validates the gains and
+holds the adaptive gains.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
 
-from ..functions import sig
-from ..interfaces import ControlModel, FloatArray, Measurement, ReferenceSample
+from .._jit import jit
+from ..functions import sig, smooth_sign
+from ..interfaces import FloatArray
 from ..validation import ParamSet
-from .base import Controller
+from .base import CompiledController, float_dtype, io_inputs, io_outputs, per_joint, record
 
 
 @dataclass(frozen=True)
@@ -118,8 +123,72 @@ class BoukattayaParams(ParamSet):
         )
 
 
-class Boukattaya(Controller):
+#: Gains of one joint as :func:`boukattaya_step` reads them (BoukattayaParams and dt [s]).
+BOUKATTAYA_DTYPE = float_dtype(
+    "alpha", "beta", "b1", "b2", "k", "xi", "lambda0", "lambda1", "lambda2", "boundary_layer",
+    "dt",
+)  # fmt: skip
+
+
+@jit
+def sliding_variable(e, e_dot, p):
+    """s of Eq. 55 for one joint: e + b'_1 sig(e)^α' + b'_2 sig(ė)^β' [rad]."""
+    return e + p.b1 * sig(e, p.alpha) + p.b2 * sig(e_dot, p.beta)
+
+
+@jit
+def equivalent_term(e, e_dot, p):
+    """(1/(b'_2β')) |ė|^(2−β') sign(ė) (1 + b'_1 α' |e|^(α'−1)) of Eq. 56 [rad/s²], one joint."""
+    return (
+        sig(e_dot, 2.0 - p.beta)
+        * (1.0 + p.b1 * p.alpha * abs(e) ** (p.alpha - 1.0))
+        / (p.b2 * p.beta)
+    )
+
+
+@jit
+def boukattaya_step(params, state, io):
+    """One control period of Eq. 55–57 for every joint: the torque of Eq. 56 at b̂(t_k), then
+    one Euler step of Eq. 57 (state: b̂_0, b̂_1, b̂_2, nv values each)."""
+    nv = params.size
+    q, v, q_des, v_des, a_des, g, h, h_inv, tau_applied, a_meas = io_inputs(io, nv)
+    tau, s_out, d_hat_out, obs_error_out = io_outputs(io, nv)
+    q_norm_sq = 0.0
+    v_norm_sq = 0.0
+    for i in range(nv):
+        q_norm_sq += q[i] * q[i]
+        v_norm_sq += v[i] * v[i]
+    q_norm = math.sqrt(q_norm_sq)  # |q| of Eq. 56–57 (module docstring)
+    accel = np.empty(nv)
+    for i in range(nv):
+        p = params[i]
+        e = q[i] - q_des[i]  # q'_1
+        e_dot = v[i] - v_des[i]  # q'_2
+        s = sliding_variable(e, e_dot, p)  # Eq. 55
+        gain = state[i] + state[nv + i] * q_norm + state[2 * nv + i] * v_norm_sq + p.xi
+        switch = smooth_sign(s, p.boundary_layer)
+        # Eq. 56 divided by M_0: ÿ_d − g − equivalent term − reaching law.
+        accel[i] = a_des[i] - g[i] - equivalent_term(e, e_dot, p) - (p.k * s + gain * switch)
+        # Eq. 57, forward Euler over one control period.
+        rate = abs(s) * abs(e_dot) ** (p.beta - 1.0)
+        state[i] += p.dt * p.lambda0 * rate
+        state[nv + i] += p.dt * p.lambda1 * rate * q_norm
+        state[2 * nv + i] += p.dt * p.lambda2 * rate * v_norm_sq
+        s_out[i] = s
+        d_hat_out[i] = np.nan
+        obs_error_out[i] = np.nan
+    for i in range(nv):
+        acc = 0.0
+        for j in range(nv):
+            acc += h_inv[i, j] * accel[j]
+        tau[i] = acc
+    return 0
+
+
+class Boukattaya(CompiledController):
     """Adaptive nonsingular fast terminal sliding mode control (Eq. 55–57), per joint.
+
+    The law is :func:`boukattaya_step`.
 
     Args:
         nv: number of controlled joints.
@@ -132,75 +201,35 @@ class Boukattaya(Controller):
 
     name = "boukattaya"
     label = "Boukattaya et al."
+    law = boukattaya_step
 
     def __init__(self, nv: int, dt: float, params: BoukattayaParams | None = None) -> None:
         super().__init__(nv, dt)
         self.params = params if params is not None else BoukattayaParams()
-        self._b_hat = np.empty((3, self.nv))
+        p = self.params
+        self.law_params = record(
+            BOUKATTAYA_DTYPE,
+            self.nv,
+            **{n: getattr(p, n) for n in BOUKATTAYA_DTYPE.names if n != "dt"},
+            dt=self.dt,
+        )
+        self.law_state = np.zeros(3 * self.nv)
         self.reset()
 
     @property
     def adaptive_gains(self) -> FloatArray:
         """Copy of the adaptive gains, rows b̂_0, b̂_1, b̂_2 (Eq. 57), shape (3, nv)."""
-        return self._b_hat.copy()
+        return self.law_state.reshape(3, self.nv).copy()
 
     def reset(self) -> None:
         """Restore b̂_0, b̂_1, b̂_2 to their initial values and clear the signals."""
         p = self.params
-        self._b_hat[0] = p.b0_init
-        self._b_hat[1] = p.b1_init
-        self._b_hat[2] = p.b2_init
+        gains = self.law_state.reshape(3, self.nv)
+        gains[0] = p.b0_init
+        gains[1] = p.b1_init
+        gains[2] = p.b2_init
         self.signals.s[:] = np.nan
 
     def sliding_variable(self, e: FloatArray, e_dot: FloatArray) -> FloatArray:
         """s of Eq. 55 for position errors ``e`` [rad] and velocity errors ``e_dot`` [rad/s]."""
-        p = self.params
-        return e + p.b1 * sig(e, p.alpha) + p.b2 * sig(e_dot, p.beta)
-
-    def update(
-        self, measurement: Measurement, reference: ReferenceSample, model: ControlModel
-    ) -> FloatArray:
-        """Torque of Eq. 56 at this control instant, then one Euler step of Eq. 57.
-
-        Args:
-            measurement: measured q [rad], q̇ [rad/s].
-            reference: y_des [rad], ẏ_des [rad/s], ÿ_des [rad/s²].
-            model: nominal model; only g(x) and h(x)⁻¹ = M_0 are used.
-
-        Returns:
-            Joint torque u, shape (nv,) [N·m].
-        """
-        p = self.params
-        q = np.asarray(measurement.q, dtype=float)
-        v = np.asarray(measurement.v, dtype=float)
-        e = q - reference.q  # q'_1
-        e_dot = v - reference.v  # q'_2
-        s = self.sliding_variable(e, e_dot)  # Eq. 55
-
-        q_norm = float(np.linalg.norm(q))  # |q| of Eq. 56–57 (see module docstring)
-        v_norm_sq = float(v @ v)  # |q̇|²
-        b0, b1, b2 = self._b_hat
-        switching_gain = b0 + b1 * q_norm + b2 * v_norm_sq + p.xi
-        if p.boundary_layer > 0.0:
-            switch = np.tanh(s / p.boundary_layer)
-        else:
-            switch = np.sign(s)
-
-        # Eq. 56 divided by M_0: ÿ_d − g − equivalent term − reaching law.
-        equivalent = (
-            sig(e_dot, 2.0 - p.beta)
-            * (1.0 + p.b1 * p.alpha * np.abs(e) ** (p.alpha - 1.0))
-            / (p.b2 * p.beta)
-        )
-        terms = model.terms(q, v)
-        accel = reference.a - terms.g - equivalent - (p.k * s + switching_gain * switch)
-        tau = terms.h_inv @ accel
-
-        # Eq. 57, forward Euler over one control period.
-        rate = np.abs(s) * np.abs(e_dot) ** (p.beta - 1.0)
-        self._b_hat[0] += self.dt * p.lambda0 * rate
-        self._b_hat[1] += self.dt * p.lambda1 * rate * q_norm
-        self._b_hat[2] += self.dt * p.lambda2 * rate * v_norm_sq
-
-        self.signals.s[:] = s
-        return tau
+        return per_joint(sliding_variable, self.law_params, e, e_dot)

@@ -9,7 +9,8 @@ with Ξ_1 = q − y_des, Ξ_2 = q̇ − ẏ_des (Eq. 2), C_0 q̇ + G_0 = −M_0 
 K_p = ω_n², K_d = 2 ζ ω_n. On the plant q̈ = g + M_0⁻¹τ + D_a (Eq. 2) each joint's error obeys
 the linear system Ξ̈_1 + K_d Ξ̇_1 + K_p Ξ_1 = D_a: exact tracking when the model is exact, and
 for ζ ≥ 1 (non-negative impulse response of integral 1/ω_n²) a steady error bounded by
-sup|D_a| / ω_n². Not in the paper; it shows what model knowledge alone achieves.
+sup|D_a| / ω_n². The law is one compiled function, :func:`computed_torque_step`.
+Not in the paper; it shows what model knowledge alone achieves.
 """
 
 from __future__ import annotations
@@ -19,9 +20,10 @@ from typing import ClassVar
 
 import numpy as np
 
-from ..interfaces import ControlModel, FloatArray, Measurement, ReferenceSample
+from .._jit import jit
+from ..interfaces import FloatArray
 from ..validation import Gain, ParamSet, broadcast
-from .base import Controller
+from .base import CompiledController, float_dtype, io_inputs, io_outputs, record
 
 
 @dataclass(frozen=True)
@@ -56,8 +58,34 @@ class ComputedTorqueParams(ParamSet):
         return omega_n**2, 2.0 * zeta * omega_n
 
 
-class ComputedTorquePD(Controller):
-    """Computed torque with PD feedback on the nominal model (no sliding variable).
+#: Gains of one joint as :func:`computed_torque_step` reads them: K_p [1/s²], K_d [1/s].
+COMPUTED_TORQUE_DTYPE = float_dtype("kp", "kd")
+
+
+@jit
+def computed_torque_step(params, state, io):
+    """τ = M_0 (ÿ_des − K_p Ξ_1 − K_d Ξ_2 − g(x)) for every joint [N·m]."""
+    nv = params.size
+    q, v, q_des, v_des, a_des, g, h, h_inv, tau_applied, a_meas = io_inputs(io, nv)
+    tau, s_out, d_hat_out, obs_error_out = io_outputs(io, nv)
+    accel = np.empty(nv)
+    for i in range(nv):
+        p = params[i]
+        accel[i] = a_des[i] - p.kp * (q[i] - q_des[i]) - p.kd * (v[i] - v_des[i]) - g[i]
+        s_out[i] = np.nan
+        d_hat_out[i] = np.nan
+        obs_error_out[i] = np.nan
+    for i in range(nv):
+        acc = 0.0
+        for j in range(nv):
+            acc += h_inv[i, j] * accel[j]
+        tau[i] = acc
+    return 0
+
+
+class ComputedTorquePD(CompiledController):
+    """Computed torque with PD feedback on the nominal model (no sliding variable); law:
+    :func:`computed_torque_step`.
 
     Args:
         nv: number of controlled joints.
@@ -72,30 +100,14 @@ class ComputedTorquePD(Controller):
 
     name = "computed_torque"
     label = "Computed torque (PD)"
+    law = computed_torque_step
 
     def __init__(self, nv: int, dt: float, params: ComputedTorqueParams | None = None) -> None:
         super().__init__(nv, dt)
         self.params = params if params is not None else ComputedTorqueParams()
         self.kp, self.kd = self.params.gains(self.nv)
+        self.law_params = record(COMPUTED_TORQUE_DTYPE, self.nv, kp=self.kp, kd=self.kd)
+        self.law_state = np.zeros(0)
 
     def reset(self) -> None:
         """Stateless: nothing to restore."""
-
-    def update(
-        self, measurement: Measurement, reference: ReferenceSample, model: ControlModel
-    ) -> FloatArray:
-        """τ = M_0 (ÿ_des − K_p Ξ_1 − K_d Ξ_2 − g(x)).
-
-        Args:
-            measurement: measured q [rad], q̇ [rad/s].
-            reference: y_des [rad], ẏ_des [rad/s], ÿ_des [rad/s²].
-            model: nominal model; g(x) and h(x)⁻¹ = M_0 are used.
-
-        Returns:
-            Joint torque, shape (nv,) [N·m].
-        """
-        q = np.asarray(measurement.q, dtype=float)
-        v = np.asarray(measurement.v, dtype=float)
-        terms = model.terms(q, v)
-        accel = reference.a - self.kp * (q - reference.q) - self.kd * (v - reference.v) - terms.g
-        return terms.h_inv @ accel

@@ -15,6 +15,12 @@ Options of :class:`~ftsmc_pin.params.SlidingParams` beside the printed law:
 ``smooth_sign`` (tanh(s/ν1) also in the first term of Eq. 30, PAPER-NOTES item 8) and
 ``high_degree_limit`` (saturation of χ(s)^φ(s), PAPER-NOTES item 9).
 
+Where it lives: :func:`ftsmc_step` is the whole per-period law (observer included), written
+once with the pieces :func:`sliding_variable`, :func:`sliding_rate_terms`,
+:func:`switching_gain` and :func:`reaching_term` (scalar functions of one joint); the
+:class:`FTSMC` class validates the gains, holds the state and calls it in ``update()``, and the
+simulator calls the same function.
+
 Sampled data (measured in tests/test_ftsmc.py, printed gains, dt = 1 ms, double integrator):
 the loop converges only from |s(0)| < 89.1 rad/s (beyond, dt·ψχ^φ > 2|s| and s diverges in
 a few samples; ``high_degree_limit=100`` removes the limit). In steady state the printed law
@@ -24,103 +30,159 @@ oscillates with period two (|s| ≈ 2·10⁻³ rad/s before T_Obs, 6.6·10⁻⁴
 
 from __future__ import annotations
 
-from typing import Any, NamedTuple
+import math
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from .. import bounds
-from ..errors import InvalidParameter, StateError
-from ..functions import chi, phi, psi, sig
-from ..interfaces import ControlModel, FloatArray, Measurement, ReferenceSample
-from ..observer import FVECDO, AccelerationSource
-from ..params import ObserverParams, SlidingArrays, SlidingParams, preset
-from .base import Controller
+from .._jit import jit
+from ..errors import InvalidParameter
+from ..functions import chi_pow_phi, psi, sig, sign
+from ..observer import (
+    FVECDO,
+    OBSERVER_FIELDS,
+    AccelerationSource,
+    fvecdo_estimate,
+    fvecdo_reset,
+    fvecdo_step,
+    state_size,
+)
+from ..params import ObserverParams, SlidingParams, preset
+from .base import CompiledController, float_dtype, io_inputs, io_outputs, record
+
+#: Sliding gains of one joint, as the compiled law reads them (fields of SlidingParams).
+SLIDING_FIELDS: tuple[str, ...] = SlidingParams._gain_fields
+#: Options of the law, the same in every joint's record: reaching law (0: Eq. 30, 1: Eq. 22),
+#: smooth_sign (0/1), high_degree_limit (inf: none), T_Obs [s], dt [s], measured Θ̇1 (0/1).
+OPTION_FIELDS: tuple[str, ...] = ("eq22", "smooth", "limit", "t_obs", "dt", "measured")
+# (Observer fields last: a record that began with them would pass for the observer's own
+# record type, and numba would reuse the observer's compiled step for it.)
+FTSMC_DTYPE = float_dtype(*OPTION_FIELDS, *SLIDING_FIELDS, *OBSERVER_FIELDS)
+
+#: Return code of :func:`ftsmc_step` when the measured acceleration is missing.
+NEEDS_ACCELERATION = 1
 
 
-def sliding_variable(xi1: ArrayLike, xi2: ArrayLike, gains: SlidingArrays) -> FloatArray:
-    r"""s = Ξ2 + ϑ1 sig(Ξ1)^Ω + ϑ2 tanh(Ξ1/ν1) (Eq. 16) [rad/s].
+@jit
+def sliding_variable(xi1, xi2, p):
+    r"""s = Ξ2 + ϑ1 sig(Ξ1)^Ω + ϑ2 tanh(Ξ1/ν1) (Eq. 16) [rad/s], one joint.
 
     Args:
         xi1: tracking error Ξ1 = y − y_des [rad].
         xi2: its rate Ξ2 = ẏ − ẏ_des [rad/s].
-        gains: sliding gains broadcast to the joints.
+        p: the joint's gains (a record of :data:`FTSMC_DTYPE`).
     """
-    xi1 = np.asarray(xi1, dtype=float)
-    g = gains
-    return np.asarray(xi2) + g.theta1 * sig(xi1, g.omega) + g.theta2 * np.tanh(xi1 / g.nu1)
+    return xi2 + p.theta1 * sig(xi1, p.omega) + p.theta2 * math.tanh(xi1 / p.nu1)
 
 
-def sliding_rate_terms(xi1: ArrayLike, xi2: ArrayLike, gains: SlidingArrays) -> FloatArray:
-    r"""ϑ1 Ω |Ξ1|^(Ω−1) Ξ2 + (ϑ2/ν1)(1 − tanh²(Ξ1/ν1)) Ξ2 (Eq. 17, 21) [rad/s²].
+@jit
+def sliding_rate_terms(xi1, xi2, p):
+    r"""ϑ1 Ω |Ξ1|^(Ω−1) Ξ2 + (ϑ2/ν1)(1 − tanh²(Ξ1/ν1)) Ξ2 (Eq. 17, 21) [rad/s²], one joint.
 
     ds/dt = Ξ̇2 + this. With Ω < 1 (opt-in only) the first term is unbounded as Ξ1 → 0.
     """
-    xi1 = np.asarray(xi1, dtype=float)
-    xi2 = np.asarray(xi2, dtype=float)
-    g = gains
-    th = np.tanh(xi1 / g.nu1)
+    th = math.tanh(xi1 / p.nu1)
     return (
-        g.theta1 * g.omega * np.abs(xi1) ** (g.omega - 1.0) * xi2
-        + (g.theta2 / g.nu1) * (1.0 - th * th) * xi2
+        p.theta1 * p.omega * abs(xi1) ** (p.omega - 1.0) * xi2
+        + (p.theta2 / p.nu1) * (1.0 - th * th) * xi2
     )
 
 
-def reaching_term(
-    s: ArrayLike, alpha6: ArrayLike, gains: SlidingArrays, params: SlidingParams
-) -> FloatArray:
-    r"""u_b of Eq. (30) or Eq. (22), as selected by ``params.reaching_law`` [rad/s²].
-
-    Eq. (30): ψ(s) χ(s)^φ(s) sign(s) + α5 s + α6 tanh(s/ν1) (``smooth_sign``: the first
-    sign(s) becomes tanh(s/ν1) too). Eq. (22): α4 χ(s)^φ(s) sign(s) + α5 s + α6 sign(s).
-    With ``high_degree_limit`` L, χ(s)^φ(s) is replaced by min(χ(s)^φ(s), L).
-
-    Args:
-        s: sliding variable [rad/s].
-        alpha6: switching gain α6 (Eq. 19) [rad/s²].
-        gains: sliding gains broadcast to the joints.
-        params: the same gains as parameters (for the law and its options).
-    """
-    s = np.asarray(s, dtype=float)
-    g = gains
-    power = chi(s) ** phi(s, g.p2, g.lambda2, g.mu2)
-    if params.high_degree_limit is not None:
-        power = np.minimum(power, params.high_degree_limit)
-    sign_s = np.sign(s)
-    if params.reaching_law == "eq22":
-        return g.alpha4 * power * sign_s + g.alpha5 * s + alpha6 * sign_s
-    smooth = np.tanh(s / g.nu1)
-    first = smooth if params.smooth_sign else sign_s
-    return psi(s, g.c1, g.c2, g.c3, g.c4) * power * first + g.alpha5 * s + alpha6 * smooth
-
-
-def switching_gain(
-    elapsed: float, d_hat: ArrayLike, t_obs: float, gains: SlidingArrays
-) -> FloatArray:
-    r"""α6 of Eq. (19): α6* + |D̂a| + η for 0 ≤ t ≤ T_Obs, α6* afterwards [rad/s²].
+@jit
+def switching_gain(elapsed, d_hat, p):
+    r"""α6 of Eq. (19): α6* + |D̂a| + η for 0 ≤ t ≤ T_Obs, α6* afterwards [rad/s²], one joint.
 
     Args:
         elapsed: time since the controller started [s].
         d_hat: disturbance estimate D̂a [rad/s²].
-        t_obs: switching time T_Obs [s].
-        gains: sliding gains broadcast to the joints.
+        p: the joint's gains (``t_obs`` is T_Obs [s]).
     """
-    if elapsed <= t_obs:
-        return gains.alpha6_star + np.abs(np.asarray(d_hat, dtype=float)) + gains.eta
-    return gains.alpha6_star.copy()
+    if elapsed <= p.t_obs:
+        return p.alpha6_star + abs(d_hat) + p.eta
+    return p.alpha6_star
 
 
-class _Constants(NamedTuple):
-    """Products of sliding gains used by every :meth:`FTSMC.update`."""
+@jit
+def reaching_term(s, alpha6, p):
+    r"""u_b of Eq. (30), or of Eq. (22) when ``p.eq22`` [rad/s²], one joint.
 
-    theta1_omega: FloatArray
-    omega_minus_1: FloatArray
-    theta2_nu1: FloatArray
-    one_plus_c1: FloatArray
+    Eq. (30): ψ(s) χ(s)^φ(s) sign(s) + α5 s + α6 tanh(s/ν1) (``smooth``: the first sign(s)
+    becomes tanh(s/ν1) too). Eq. (22): α4 χ(s)^φ(s) sign(s) + α5 s + α6 sign(s). With a finite
+    ``limit`` L (``high_degree_limit``), χ(s)^φ(s) is replaced by min(χ(s)^φ(s), L).
+    """
+    power = min(chi_pow_phi(s, p.p2, p.lambda2, p.mu2), p.limit)
+    if p.eq22 != 0.0:
+        return p.alpha4 * power * sign(s) + p.alpha5 * s + alpha6 * sign(s)
+    smooth = math.tanh(s / p.nu1)
+    first = smooth if p.smooth != 0.0 else sign(s)
+    return psi(s, p.c1, p.c2, p.c3, p.c4) * power * first + p.alpha5 * s + alpha6 * smooth
 
 
-class FTSMC(Controller):
+@jit
+def ftsmc_step(params, state, io):
+    r"""One control period of the FTSMC with its FVECDO (Eq. 8–10, 16–22, 30), all joints.
+
+    u = −h(x)⁻¹ (u_a + u_b) (Eq. 20) with u_a = G(x) + D̂a + ∂s/∂Ξ1·Ξ2 (Eq. 21), u_b the
+    reaching term, α6 from Eq. (19) with t counted from the first update since the reset.
+
+    Args:
+        params: gains, one record of :data:`FTSMC_DTYPE` per joint.
+        state: [clock started, t0, α6 (nv), u_a (nv), u_b (nv), observer state].
+        io: inputs and outputs (:class:`~ftsmc_pin.controllers.base.IOBuffer`).
+
+    Returns:
+        0, or :data:`NEEDS_ACCELERATION`.
+    """
+    nv = params.size
+    q, v, q_des, v_des, a_des, g, h, h_inv, tau_applied, a_meas = io_inputs(io, nv)
+    tau, s_out, d_hat_out, obs_error_out = io_outputs(io, nv)
+    measured = params[0].measured != 0.0
+    if measured and io[1] == 0.0:
+        return NEEDS_ACCELERATION
+    alpha6 = state[2 : 2 + nv]
+    u_a = state[2 + nv : 2 + 2 * nv]
+    u_b = state[2 + 2 * nv : 2 + 3 * nv]
+    observer = state[2 + 3 * nv :]
+    xi2 = v - v_des
+    drift = g - a_des  # G(x) = g(x) − ÿ_des
+    xi2_dot = a_meas - a_des
+    fvecdo_step(params, observer, xi2, drift, h, tau_applied, xi2_dot, measured, params[0].dt)
+    d_hat, theta1_tilde = fvecdo_estimate(observer, nv)
+    t = io[0]
+    if state[0] == 0.0:
+        state[0] = 1.0
+        state[1] = t
+    elapsed = t - state[1]
+    for i in range(nv):
+        p = params[i]
+        xi1 = q[i] - q_des[i]
+        alpha6[i] = switching_gain(elapsed, d_hat[i], p)
+        s = sliding_variable(xi1, xi2[i], p)
+        u_a[i] = drift[i] + d_hat[i] + sliding_rate_terms(xi1, xi2[i], p)
+        u_b[i] = reaching_term(s, alpha6[i], p)
+        s_out[i] = s
+        d_hat_out[i] = d_hat[i]
+        obs_error_out[i] = theta1_tilde[i]
+    for i in range(nv):
+        acc = 0.0
+        for j in range(nv):
+            acc += h_inv[i, j] * (u_a[j] + u_b[j])
+        tau[i] = -acc
+    return 0
+
+
+def _ftsmc_reset(state: np.ndarray, nv: int, theta1_hat0: np.ndarray) -> None:
+    state[:] = 0.0
+    state[2 : 2 + nv] = np.nan  # α6 before the first update
+    fvecdo_reset(state[2 + 3 * nv :], nv, theta1_hat0, False, theta1_hat0)
+
+
+class FTSMC(CompiledController):
     r"""The proposed controller: FTSMC (Eq. 20–22/30) with the FVECDO (Eq. 8–10).
+
+    The law is :func:`ftsmc_step`.
 
     Args:
         nv: number of controlled joints.
@@ -139,6 +201,11 @@ class FTSMC(Controller):
 
     name = "ftsmc"
     label = "FTSMC (proposed)"
+    law = ftsmc_step
+    errors = {
+        NEEDS_ACCELERATION: "FTSMC(acceleration='measured') needs Measurement.a; simulate an "
+        "ideal accelerometer or use acceleration='finite_difference'"
+    }
 
     def __init__(
         self,
@@ -169,7 +236,7 @@ class FTSMC(Controller):
         if not isinstance(self.sliding_params, SlidingParams):
             raise InvalidParameter("sliding", sliding, "must be a SlidingParams")
         self.gains = self.sliding_params.broadcast(self.nv)
-        self._constants_of: SlidingArrays | None = None
+        # Validates the observer gains and the acceleration source.
         self.observer = FVECDO(self.nv, self.dt, self.observer_params, acceleration)
         if t_obs is None:
             t_obs = bounds.t_obs(self.observer_params)
@@ -179,8 +246,39 @@ class FTSMC(Controller):
             raise InvalidParameter(
                 "t_obs", t_obs, "the switching time of Eq. 19 must be a finite time ≥ 0 s"
             )
-        self.t_obs = float(t_obs)
+        self._t_obs = float(t_obs)
+        self.law_state = np.zeros(2 + 3 * self.nv + state_size(self.nv))
+        self._build_params()
         self.reset()
+
+    def _build_params(self) -> None:
+        sp = self.sliding_params
+        limit = math.inf if sp.high_degree_limit is None else float(sp.high_degree_limit)
+        obs = self.observer.gains
+        self.law_params = record(
+            FTSMC_DTYPE,
+            self.nv,
+            **{n: getattr(obs, n) for n in OBSERVER_FIELDS},
+            **{n: getattr(self.gains, n) for n in SLIDING_FIELDS},
+            eq22=1.0 if sp.reaching_law == "eq22" else 0.0,
+            smooth=1.0 if sp.smooth_sign else 0.0,
+            limit=limit,
+            t_obs=self._t_obs,
+            dt=self.dt,
+            measured=1.0 if self.observer.acceleration == "measured" else 0.0,
+        )
+
+    @property
+    def t_obs(self) -> float:
+        """Switching time T_Obs of Eq. (19) [s]."""
+        return self._t_obs
+
+    @t_obs.setter
+    def t_obs(self, value: float) -> None:
+        if not (isinstance(value, (int, float, np.floating)) and np.isfinite(value) and value >= 0):
+            raise InvalidParameter("t_obs", value, "must be a finite time ≥ 0 s")
+        self._t_obs = float(value)
+        self.law_params["t_obs"] = self._t_obs
 
     @classmethod
     def from_preset(cls, name: str, nv: int, dt: float, **overrides: Any) -> FTSMC:
@@ -207,90 +305,26 @@ class FTSMC(Controller):
     def reset(self) -> None:
         """Reset the observer (Ξ̂2(0) = Ξ2(0), Θ̂1(0) = ``theta1_hat0`` or 0) and the Eq. 19
         clock."""
-        self.observer.reset(theta1_hat0=self.theta1_hat0)
-        self._t0: float | None = None
-        self.alpha6 = np.full(self.nv, np.nan)
-        self.u_a = np.zeros(self.nv)
-        self.u_b = np.zeros(self.nv)
+        hat0 = np.zeros(self.nv) if self.theta1_hat0 is None else self.theta1_hat0
+        _ftsmc_reset(self.law_state, self.nv, hat0)
+        self.signals.s[:] = np.nan
+        self.signals.d_hat[:] = np.nan
+        self.signals.obs_error[:] = np.nan
 
-    def _constants(self) -> _Constants:
-        """Gain products of the update, recomputed if :attr:`gains` was replaced."""
-        if self._constants_of is not self.gains:
-            g = self.gains
-            self._const = _Constants(
-                theta1_omega=g.theta1 * g.omega,
-                omega_minus_1=g.omega - 1.0,
-                theta2_nu1=g.theta2 / g.nu1,
-                one_plus_c1=1.0 + g.c1,
-            )
-            self._constants_of = g
-        return self._const
+    def _block(self, i: int) -> np.ndarray:
+        return self.law_state[2 + i * self.nv : 2 + (i + 1) * self.nv].copy()
 
-    def _reaching(self, s: FloatArray) -> FloatArray:
-        """:func:`reaching_term` at s with α6 = :attr:`alpha6` (same operations)."""
-        g = self.gains
-        params = self.sliding_params
-        sign_s = np.sign(s)
-        s2 = np.square(s)
-        power = np.abs(s + sign_s) ** ((g.p2 + g.lambda2 * s2) / (1.0 + g.mu2 * s2))
-        if params.high_degree_limit is not None:
-            power = np.minimum(power, params.high_degree_limit)
-        if params.reaching_law == "eq22":
-            return g.alpha4 * power * sign_s + g.alpha5 * s + self.alpha6 * sign_s
-        smooth = np.tanh(s / g.nu1)
-        first = smooth if params.smooth_sign else sign_s
-        psi_s = (self._const.one_plus_c1 - 1.0 / (1.0 + g.c2 * np.abs(s) ** g.c3)) * g.c4
-        return psi_s * power * first + g.alpha5 * s + self.alpha6 * smooth
+    @property
+    def alpha6(self) -> np.ndarray:
+        """Switching gain α6 of the last update (Eq. 19) [rad/s²] (NaN before the first)."""
+        return self._block(0)
 
-    def update(
-        self, measurement: Measurement, reference: ReferenceSample, model: ControlModel
-    ) -> FloatArray:
-        """Torque u = −h(x)⁻¹ (u_a + u_b) (Eq. 20) for this control period [N·m]."""
-        q = np.asarray(measurement.q, dtype=float)
-        v = np.asarray(measurement.v, dtype=float)
-        if q.shape != (self.nv,) or v.shape != (self.nv,):
-            raise StateError(
-                f"measurement q, v must have shape ({self.nv},), got {q.shape} and {v.shape}"
-            )
-        terms = model.terms(q, v)
-        xi1 = q - reference.q
-        xi2 = v - reference.v
-        drift = terms.g - reference.a  # G(x) = g(x) − ÿ_des
-        xi2_dot = None
-        if self.observer.acceleration == "measured":
-            if measurement.a is None:
-                raise StateError(
-                    "FTSMC(acceleration='measured') needs Measurement.a; simulate an ideal "
-                    "accelerometer or use acceleration='finite_difference'"
-                )
-            xi2_dot = np.asarray(measurement.a, dtype=float) - reference.a
-        est = self.observer.update(xi2, drift, terms.h, measurement.tau_applied, xi2_dot)
+    @property
+    def u_a(self) -> np.ndarray:
+        """Equivalent part u_a of the last update (Eq. 21) [rad/s²]."""
+        return self._block(1)
 
-        if self._t0 is None:
-            self._t0 = float(measurement.t)
-        elapsed = float(measurement.t) - self._t0
-        # The operations of switching_gain, sliding_variable, sliding_rate_terms and
-        # reaching_term in the same order (so the same bits), with gain products, sign(Ξ1),
-        # |Ξ1|, tanh(Ξ1/ν1) and sign(s) evaluated once (issue 7: speed).
-        g = self.gains
-        c = self._constants()
-        d_hat = est.d_hat
-        if elapsed <= self.t_obs:
-            self.alpha6 = g.alpha6_star + np.abs(d_hat) + g.eta
-        else:
-            self.alpha6 = g.alpha6_star.copy()
-        abs_xi1 = np.abs(xi1)
-        th = np.tanh(xi1 / g.nu1)
-        s = xi2 + g.theta1 * (abs_xi1**g.omega * np.sign(xi1)) + g.theta2 * th
-        rate = (
-            c.theta1_omega * abs_xi1**c.omega_minus_1 * xi2 + c.theta2_nu1 * (1.0 - th * th) * xi2
-        )
-        self.u_a = drift + d_hat + rate
-        self.u_b = self._reaching(s)
-        h_inv = np.asarray(terms.h_inv, dtype=float).reshape(self.nv, self.nv)
-        tau = -(h_inv @ (self.u_a + self.u_b))
-
-        self.signals.s = s
-        self.signals.d_hat = est.d_hat.copy()
-        self.signals.obs_error = est.theta1_tilde.copy()
-        return tau
+    @property
+    def u_b(self) -> np.ndarray:
+        """Reaching part u_b of the last update (Eq. 30 or 22) [rad/s²]."""
+        return self._block(2)

@@ -17,6 +17,7 @@ Substituting Eq. 44–45 gives exactly
 
 R(s) = c1 sig(s)^o1 + c2 sig(s)^o2 + k' tanh(ρ̄ s/2), a stable law: signs and exponents as
 printed are consistent. b1 ≥ 1 and b2 ≥ 1 keep every power non-singular at Ξ1 = 0, z = 0.
+The law is one compiled function, :func:`li_cai_step`.
 No disturbance estimate is used; the k' term (k' ≥ |D_a|) rejects D_a up to its boundary layer.
 Measured on the pendulum (1 ms sampling, IV1, 10 s): |Ξ1| < 2e-2 rad from 1.08 s on, RMS 6.5e-3
 rad over t ≥ 5 s; |Ξ1| < 1e-3 is never held under D_a (the tanh boundary layer), but is from
@@ -25,27 +26,26 @@ rad over t ≥ 5 s; |Ξ1| < 1e-3 is never held under D_a (the tanh boundary laye
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
-from numpy.typing import ArrayLike
 
+from .._jit import jit, ufunc
 from ..functions import sig
-from ..interfaces import ControlModel, FloatArray, Measurement, ReferenceSample
+from ..interfaces import FloatArray
 from ..validation import ParamSet, positive, real, require
-from .base import StatelessController
+from .base import CompiledController, float_dtype, io_inputs, io_outputs, per_joint, record
 
 
-def smooth_reaching(
-    s: ArrayLike, c1: float, c2: float, o1: float, o2: float, k: float, rho: float
-) -> FloatArray:
+@ufunc
+def smooth_reaching(s, c1, c2, o1, o2, k, rho):
     """R(s) = c1 sig(s)^o1 + c2 sig(s)^o2 + k' tanh(ρ̄ s / 2), the reaching part of Eq. 44 and 47.
 
     k' (e^(ρ̄s) − 1)/(e^(ρ̄s) + 1) = k' tanh(ρ̄s/2) exactly; tanh never overflows.
     """
-    s = np.asarray(s, dtype=float)
-    return c1 * sig(s, o1) + c2 * sig(s, o2) + k * np.tanh(0.5 * rho * s)
+    return c1 * sig(s, o1) + c2 * sig(s, o2) + k * math.tanh(0.5 * rho * s)
 
 
 def check_reaching_gains(c1: float, c2: float, o1: float, o2: float, k: float, rho: float) -> None:
@@ -100,8 +100,51 @@ class LiCaiParams(ParamSet):
         check_reaching_gains(self.c1, self.c2, self.o1, self.o2, self.k, self.rho)
 
 
-class LiCai(StatelessController[LiCaiParams]):
-    """Li & Cai's fixed-time SMC (Eq. 43–45), joint by joint for nv >= 1.
+#: Gains of one joint as :func:`li_cai_step` reads them (the fields of LiCaiParams).
+LI_CAI_DTYPE = float_dtype("a1", "a2", "b1", "b2", "c1", "c2", "o1", "o2", "k", "rho")
+
+
+@jit
+def surface(xi1, xi2, p):
+    """(z, s) for one joint: z = Ξ2 + ā1 sig(Ξ1)^b1 and s of Eq. 43."""
+    z = xi2 + p.a1 * sig(xi1, p.b1)
+    s = sig(xi1, p.b1) + p.a2 * p.b2 / (2.0 * p.b2 - 1.0) * sig(z, 2.0 - 1.0 / p.b2)
+    return z, s
+
+
+@jit
+def li_cai_step(params, state, io):
+    """u of Eq. 44 (with φ̄ of Eq. 45) for every joint [N·m] (the pendulum: cart force [N])."""
+    nv = params.size
+    q, v, q_des, v_des, a_des, g, h, h_inv, tau_applied, a_meas = io_inputs(io, nv)
+    tau, s_out, d_hat_out, obs_error_out = io_outputs(io, nv)
+    bracket = np.empty(nv)
+    for i in range(nv):
+        p = params[i]
+        xi1 = q[i] - q_des[i]
+        xi2 = v[i] - v_des[i]
+        z, s = surface(xi1, xi2, p)
+        phi_bar = sig(z, 1.0 / p.b2) / p.a2 + p.a1 * p.b2 / (2.0 * p.b2 - 1.0) * z  # Eq. 45
+        bracket[i] = (
+            g[i]
+            - a_des[i]  # G(x) = g(x) − ÿ_des
+            + p.a1 * p.b1 * abs(xi1) ** (p.b1 - 1.0) * (phi_bar / p.a1 + xi2)
+            + smooth_reaching(s, p.c1, p.c2, p.o1, p.o2, p.k, p.rho)
+        )
+        s_out[i] = s
+        d_hat_out[i] = np.nan
+        obs_error_out[i] = np.nan
+    for i in range(nv):
+        acc = 0.0
+        for j in range(nv):
+            acc += h_inv[i, j] * bracket[j]
+        tau[i] = -acc
+    return 0
+
+
+class LiCai(CompiledController):
+    """Li & Cai's fixed-time SMC (Eq. 43–45), joint by joint for nv >= 1 (law:
+    :func:`li_cai_step`).
 
     Args:
         nv: number of controlled joints.
@@ -109,36 +152,21 @@ class LiCai(StatelessController[LiCaiParams]):
         params: gains; Example 1's by default.
     """
 
-    params_type = LiCaiParams
     name = "li_cai"
     label = "Li & Cai (fixed-time)"
+    law = li_cai_step
+
+    def __init__(self, nv: int, dt: float, params: LiCaiParams | None = None) -> None:
+        super().__init__(nv, dt)
+        self.params = params if params is not None else LiCaiParams()
+        fields = {n: getattr(self.params, n) for n in LI_CAI_DTYPE.names}
+        self.law_params = record(LI_CAI_DTYPE, self.nv, **fields)
+        self.law_state = np.zeros(0)
+
+    def reset(self) -> None:
+        """No internal state: only clears the logged signals."""
+        self.signals.s[:] = np.nan
 
     def sliding_variable(self, xi1: FloatArray, xi2: FloatArray) -> FloatArray:
         """s of Eq. 43 for errors Ξ1 [rad] and Ξ2 [rad/s]."""
-        return self._surface(xi1, xi2)[1]
-
-    def _surface(self, xi1: FloatArray, xi2: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """(z, s) with z = Ξ2 + ā1 sig(Ξ1)^b1 and s of Eq. 43."""
-        p = self.params
-        z = xi2 + p.a1 * sig(xi1, p.b1)
-        s = sig(xi1, p.b1) + p.a2 * p.b2 / (2.0 * p.b2 - 1.0) * sig(z, 2.0 - 1.0 / p.b2)
-        return z, s
-
-    def update(
-        self, measurement: Measurement, reference: ReferenceSample, model: ControlModel
-    ) -> FloatArray:
-        """u of Eq. 44 [N·m] (for the pendulum: cart force [N])."""
-        p = self.params
-        terms = model.terms(measurement.q, measurement.v)
-        xi1 = measurement.q - reference.q
-        xi2 = measurement.v - reference.v
-        z, s = self._surface(xi1, xi2)
-        phi_bar = sig(z, 1.0 / p.b2) / p.a2 + p.a1 * p.b2 / (2.0 * p.b2 - 1.0) * z  # Eq. 45
-        bracket = (
-            terms.g
-            - reference.a  # G(x) = g(x) − ÿ_des
-            + p.a1 * p.b1 * np.abs(xi1) ** (p.b1 - 1.0) * (phi_bar / p.a1 + xi2)
-            + smooth_reaching(s, p.c1, p.c2, p.o1, p.o2, p.k, p.rho)
-        )
-        self.signals.s = s
-        return -(terms.h_inv @ bracket)
+        return per_joint(lambda a, b, p: surface(a, b, p)[1], self.law_params, xi1, xi2)

@@ -20,6 +20,8 @@ since (b+1)/2 < 1). On s = 0 the error decays exponentially, Ξ1(t) =
 Ξ1(t0) e^(−c (t − t0)): the surface is linear, so only the reaching is fixed-time. The k' term
 (k' ≥ |D_a|) rejects D_a up to its boundary layer of width ~ 1/ρ̄.
 
+The law is one compiled function, :func:`variable_exponent_step`.
+
 Default gains (chosen once, before any simulation, to match the baselines of Example 1 and
 not tuned on results): k1 = k2 = 1, b = 5/9, k' = 2, ρ̄ = 100 as in Eq. 44 and 47; p = 5/3
 (Eq. 44's o1) with λ = 0.25, μ = 0.1 (the paper's λ2, μ2, so a(s) → 2.5); c = 5 s⁻¹ (Eq. 46's ā1).
@@ -27,16 +29,18 @@ not tuned on results): k1 = k2 = 1, b = 5/9, k' = 2, ρ̄ = 100 as in Eq. 44 and
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .._jit import jit
 from ..functions import phi, sig
-from ..interfaces import ControlModel, FloatArray, Measurement, ReferenceSample
+from ..interfaces import FloatArray
 from ..validation import ParamSet
-from .base import StatelessController
+from .base import CompiledController, float_dtype, io_inputs, io_outputs, record
 
 
 @dataclass(frozen=True)
@@ -80,8 +84,49 @@ class VariableExponentParams(ParamSet):
         self._check("k", self.k >= 0, "k' must be >= 0 (choose k' >= bound of |D_a|)")
 
 
-class VariableExponentStandIn(StatelessController[VariableExponentParams]):
-    """Variable-exponent reaching-law SMC, a labelled stand-in for Moulay et al. (nv >= 1).
+#: Gains of one joint as :func:`variable_exponent_step` reads them.
+VARIABLE_EXPONENT_DTYPE = float_dtype("c", "k1", "p", "lam", "mu", "k2", "b", "k", "rho")
+
+
+@jit
+def exponent(s, p):
+    """a(s) = (p + λ s²)/(1 + μ s²), from p at s = 0 to λ/μ as |s| → ∞ (one joint)."""
+    return phi(s, p.p, p.lam, p.mu)
+
+
+@jit
+def reaching(s, p):
+    """R(s) = k1 sig(s)^a(s) + k2 sig(s)^b + k' tanh(ρ̄ s/2) [rad/s²] (one joint)."""
+    return p.k1 * sig(s, exponent(s, p)) + p.k2 * sig(s, p.b) + p.k * math.tanh(0.5 * p.rho * s)
+
+
+@jit
+def variable_exponent_step(params, state, io):
+    """u = −h⁻¹ [G + c Ξ2 + R(s)] with s = Ξ2 + c Ξ1, every joint [N·m] (pendulum: [N])."""
+    nv = params.size
+    q, v, q_des, v_des, a_des, g, h, h_inv, tau_applied, a_meas = io_inputs(io, nv)
+    tau, s_out, d_hat_out, obs_error_out = io_outputs(io, nv)
+    bracket = np.empty(nv)
+    for i in range(nv):
+        p = params[i]
+        xi1 = q[i] - q_des[i]
+        xi2 = v[i] - v_des[i]
+        s = xi2 + p.c * xi1
+        bracket[i] = g[i] - a_des[i] + p.c * xi2 + reaching(s, p)
+        s_out[i] = s
+        d_hat_out[i] = np.nan
+        obs_error_out[i] = np.nan
+    for i in range(nv):
+        acc = 0.0
+        for j in range(nv):
+            acc += h_inv[i, j] * bracket[j]
+        tau[i] = -acc
+    return 0
+
+
+class VariableExponentStandIn(CompiledController):
+    """Variable-exponent reaching-law SMC, a labelled stand-in for Moulay et al. (nv >= 1);
+    law: :func:`variable_exponent_step`.
 
     Args:
         nv: number of controlled joints.
@@ -89,30 +134,32 @@ class VariableExponentStandIn(StatelessController[VariableExponentParams]):
         params: gains (module docstring for the defaults and why).
     """
 
-    params_type = VariableExponentParams
     name = "ve_standin"
     label = "Variable-exponent stand-in (not Moulay et al.)"
+    law = variable_exponent_step
 
-    def exponent(self, s: ArrayLike) -> FloatArray:
-        """a(s) = (p + λ s²)/(1 + μ s²), from p at s = 0 to λ/μ as |s| → ∞."""
-        p = self.params
-        return phi(s, p.p, p.lam, p.mu)
+    def __init__(self, nv: int, dt: float, params: VariableExponentParams | None = None) -> None:
+        super().__init__(nv, dt)
+        self.params = params if params is not None else VariableExponentParams()
+        fields = {n: getattr(self.params, n) for n in VARIABLE_EXPONENT_DTYPE.names}
+        self.law_params = record(VARIABLE_EXPONENT_DTYPE, self.nv, **fields)
+        self.law_state = np.zeros(0)
 
-    def reaching(self, s: ArrayLike) -> FloatArray:
-        """R(s) = k1 sig(s)^a(s) + k2 sig(s)^b + k' tanh(ρ̄ s/2) [rad/s²]."""
-        p = self.params
-        s = np.asarray(s, dtype=float)
-        return p.k1 * sig(s, self.exponent(s)) + p.k2 * sig(s, p.b) + p.k * np.tanh(0.5 * p.rho * s)
+    def reset(self) -> None:
+        """No internal state: only clears the logged signals."""
+        self.signals.s[:] = np.nan
 
-    def update(
-        self, measurement: Measurement, reference: ReferenceSample, model: ControlModel
-    ) -> FloatArray:
-        """u = −h⁻¹ [G + c Ξ2 + R(s)] [N·m] (for the pendulum: cart force [N])."""
-        p = self.params
-        terms = model.terms(measurement.q, measurement.v)
-        xi1 = measurement.q - reference.q
-        xi2 = measurement.v - reference.v
-        s = xi2 + p.c * xi1
-        bracket = terms.g - reference.a + p.c * xi2 + self.reaching(s)
-        self.signals.s = s
-        return -(terms.h_inv @ bracket)
+    def exponent(self, s: ArrayLike) -> FloatArray | float:
+        """a(s) of the first joint's gains at ``s`` (scalar or array)."""
+        return _map(exponent, s, self.law_params[0])
+
+    def reaching(self, s: ArrayLike) -> FloatArray | float:
+        """R(s) of the first joint's gains at ``s`` [rad/s²] (scalar or array)."""
+        return _map(reaching, s, self.law_params[0])
+
+
+def _map(fn, s: ArrayLike, p) -> FloatArray | float:
+    arr = np.asarray(s, dtype=float)
+    if arr.ndim == 0:
+        return float(fn(float(arr), p))
+    return np.array([fn(float(x), p) for x in arr.reshape(-1)]).reshape(arr.shape)

@@ -28,6 +28,7 @@ Variants (``YangYangParams.variant``), all reachable so that each can be reporte
   leaves ṡ a residual Ξ2 (1 + A)(1 − (1 + A)^(−b2+1)), A = ā1 b1 |Ξ1|^(b1−1), unjustified by
   Eq. 46, so it is offered for comparison only.
 
+The law is one compiled function, :func:`yang_yang_step`.
 R(s) is :func:`~ftsmc_pin.controllers.li_cai.smooth_reaching` with k'(e^(ρ̄s) − 1)/(e^(ρ̄s) + 1) =
 k' tanh(ρ̄s/2). b1 ≥ 1 and 1 ≤ b2 < 2 keep every power non-singular.
 
@@ -43,10 +44,11 @@ from typing import ClassVar
 
 import numpy as np
 
+from .._jit import jit
 from ..functions import sig
-from ..interfaces import ControlModel, FloatArray, Measurement, ReferenceSample
+from ..interfaces import FloatArray
 from ..validation import ParamSet
-from .base import StatelessController
+from .base import CompiledController, float_dtype, io_inputs, io_outputs, per_joint, record
 from .li_cai import check_reaching_gains, smooth_reaching
 
 #: The equivalent terms offered for Eq. 47 (module docstring).
@@ -102,8 +104,60 @@ class YangYangParams(ParamSet):
         )
 
 
-class YangYang(StatelessController[YangYangParams]):
-    """Yang & Yang's finite-time SMC (Eq. 46–47), joint by joint for nv >= 1.
+#: Gains of one joint as :func:`yang_yang_step` reads them (YangYangParams; ``variant`` is
+#: the index of the variant in :data:`VARIANTS`).
+YANG_YANG_DTYPE = float_dtype("a1", "a2", "b1", "b2", "c1", "c2", "o1", "o2", "k", "rho", "variant")
+
+
+@jit
+def sliding_variable(xi1, xi2, p):
+    """s of Eq. 46 for one joint: Ξ1 + ā1 sig(Ξ1)^b1 + ā2 sig(Ξ2)^b2."""
+    return xi1 + p.a1 * sig(xi1, p.b1) + p.a2 * sig(xi2, p.b2)
+
+
+@jit
+def equivalent_term(xi1, xi2, p):
+    """The equivalent-control term of Eq. 47 [rad/s²] for the record's variant, one joint."""
+    slope = 1.0 + p.a1 * p.b1 * abs(xi1) ** (p.b1 - 1.0)  # ∂s/∂Ξ1
+    if p.variant == 1.0:  # as printed
+        return -sig(xi2 * slope, 2.0 - p.b2) / (p.a2 * p.b2)
+    if p.variant == 2.0:  # sign fixed
+        return sig(xi2 * slope, 2.0 - p.b2) / (p.a2 * p.b2)
+    return sig(xi2, 2.0 - p.b2) * slope / (p.a2 * p.b2)  # derived
+
+
+@jit
+def yang_yang_step(params, state, io):
+    """u of Eq. 47 for every joint [N·m] (the pendulum: cart force [N])."""
+    nv = params.size
+    q, v, q_des, v_des, a_des, g, h, h_inv, tau_applied, a_meas = io_inputs(io, nv)
+    tau, s_out, d_hat_out, obs_error_out = io_outputs(io, nv)
+    bracket = np.empty(nv)
+    for i in range(nv):
+        p = params[i]
+        xi1 = q[i] - q_des[i]
+        xi2 = v[i] - v_des[i]
+        s = sliding_variable(xi1, xi2, p)
+        bracket[i] = (
+            g[i]
+            - a_des[i]
+            + equivalent_term(xi1, xi2, p)
+            + smooth_reaching(s, p.c1, p.c2, p.o1, p.o2, p.k, p.rho)
+        )
+        s_out[i] = s
+        d_hat_out[i] = np.nan
+        obs_error_out[i] = np.nan
+    for i in range(nv):
+        acc = 0.0
+        for j in range(nv):
+            acc += h_inv[i, j] * bracket[j]
+        tau[i] = -acc
+    return 0
+
+
+class YangYang(CompiledController):
+    """Yang & Yang's finite-time SMC (Eq. 46–47), joint by joint for nv >= 1 (law:
+    :func:`yang_yang_step`).
 
     Args:
         nv: number of controlled joints.
@@ -111,46 +165,29 @@ class YangYang(StatelessController[YangYangParams]):
         params: gains; Example 1's, with the derived equivalent term, by default.
     """
 
-    params_type = YangYangParams
     name = "yang_yang"
     label = "Yang & Yang (finite-time)"
+    law = yang_yang_step
 
     def __init__(self, nv: int, dt: float, params: YangYangParams | None = None) -> None:
-        super().__init__(nv, dt, params)
-        if self.params.variant != "derived":
-            self.label = (
-                f"Yang & Yang (finite-time, Eq. 47 {self.params.variant.replace('_', ' ')})"
-            )
+        super().__init__(nv, dt)
+        self.params = params if params is not None else YangYangParams()
+        p = self.params
+        fields = {n: getattr(p, n) for n in YANG_YANG_DTYPE.names if n != "variant"}
+        variant = float(VARIANTS.index(p.variant))
+        self.law_params = record(YANG_YANG_DTYPE, self.nv, **fields, variant=variant)
+        self.law_state = np.zeros(0)
+        if p.variant != "derived":
+            self.label = f"Yang & Yang (finite-time, Eq. 47 {p.variant.replace('_', ' ')})"
+
+    def reset(self) -> None:
+        """No internal state: only clears the logged signals."""
+        self.signals.s[:] = np.nan
 
     def sliding_variable(self, xi1: FloatArray, xi2: FloatArray) -> FloatArray:
         """s of Eq. 46 for errors Ξ1 [rad] and Ξ2 [rad/s]."""
-        p = self.params
-        return xi1 + p.a1 * sig(xi1, p.b1) + p.a2 * sig(xi2, p.b2)
+        return per_joint(sliding_variable, self.law_params, xi1, xi2)
 
     def equivalent_term(self, xi1: FloatArray, xi2: FloatArray) -> FloatArray:
         """The equivalent-control term of Eq. 47 [rad/s²] for the chosen variant."""
-        p = self.params
-        slope = 1.0 + p.a1 * p.b1 * np.abs(xi1) ** (p.b1 - 1.0)  # ∂s/∂Ξ1
-        if p.variant == "as_printed":
-            return -sig(xi2 * slope, 2.0 - p.b2) / (p.a2 * p.b2)
-        if p.variant == "sign_fixed":
-            return sig(xi2 * slope, 2.0 - p.b2) / (p.a2 * p.b2)
-        return sig(xi2, 2.0 - p.b2) * slope / (p.a2 * p.b2)
-
-    def update(
-        self, measurement: Measurement, reference: ReferenceSample, model: ControlModel
-    ) -> FloatArray:
-        """u of Eq. 47 [N·m] (for the pendulum: cart force [N])."""
-        p = self.params
-        terms = model.terms(measurement.q, measurement.v)
-        xi1 = measurement.q - reference.q
-        xi2 = measurement.v - reference.v
-        s = self.sliding_variable(xi1, xi2)
-        bracket = (
-            terms.g
-            - reference.a
-            + self.equivalent_term(xi1, xi2)
-            + smooth_reaching(s, p.c1, p.c2, p.o1, p.o2, p.k, p.rho)
-        )
-        self.signals.s = s
-        return -(terms.h_inv @ bracket)
+        return per_joint(equivalent_term, self.law_params, xi1, xi2)
