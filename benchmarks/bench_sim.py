@@ -1,36 +1,38 @@
-"""Cost of one simulated control period against Pinocchio's own cost (issue 7).
+"""Cost of one simulated control period against Pinocchio's own cost, for every controller.
 
-For each robot (the two-link arm of Example 2, UR5, Panda with its fingers locked and a
-generated serial chain of ``--chain`` revolute joints), all in one process:
+For each robot (the two-link arm of Example 2, UR5 and Panda with its fingers locked), all in
+one process, and for every library controller (the FTSMC with its FVECDO, Boukattaya et al.,
+Li & Cai, Yang & Yang, the variable-exponent stand-in and computed torque):
 
 * floor: only the Pinocchio calls one period needs — four ``pin.aba`` of the perturbed plant
-  (the RK4 stages; the joint torque, friction included, is precomputed) and the nominal terms
-  of the controller once (``crba`` + ``nonLinearEffects`` + Cholesky ``decompose`` +
-  ``computeMinv``);
-* full: the closed loop FTSMC + FVECDO with logging, through the normal ``simulate()`` path
-  (``scenario.prepare`` / ``run_prepared``) with the default backend, i.e. the compiled loop
-  of ``ftsmc_pin.fastloop`` (it also checks that the run equals the NumPy loop's, bit for bit);
-* numpy: the same closed loop with ``backend="numpy"`` (the loop of ``simulate.py``);
-* controller: ``FTSMC.update`` alone (nominal terms included, NumPy), replayed on the
-  measurements and reference samples recorded during a NumPy run.
+  (the RK4 stages) and the nominal terms of the controller once (``crba`` +
+  ``nonLinearEffects`` + Cholesky ``decompose`` + ``computeMinv``);
+* full: the closed loop with logging through the normal ``simulate()`` path
+  (``scenario.prepare`` / ``run_prepared``);
 
-Each figure is the median over ``--repeats`` runs of ``--duration`` simulated seconds at
-dt = 1 ms, floor, full and NumPy loop measured in turn within each repeat. Printed: µs per
-period, real-time factor (simulated / wall time) and full/floor (the median of the
-per-repeat ratios).
-Also printed: the one-off cost of the compiled loop in a fresh process, with numba's cache
-empty (compilation) and filled (loading), measured in subprocesses.
+floor and full measured in turn within each repeat; printed: µs per period and full/floor (the
+median of the per-repeat ratios). Also printed:
 
-    /work/venv/bin/python benchmarks/bench_sim.py [--out benchmarks/results.json]
+* the pendulum of Example 1 (no Pinocchio: the whole period but the law is compiled), µs per
+  period, and with ``--baseline PATH`` (a checkout of the NumPy-loop implementation, commit
+  86620ef) the same period in that checkout's NumPy loop, measured in a subprocess, and the
+  speed-up;
+* ``FTSMC.update`` called from Python on the two-link arm (nominal terms included);
+* the first ``ftsmc-pin run`` (the default command, figures and HTML included) in a fresh
+  process with the numba cache empty: the compile time the run prints and its wall time; then
+  the same command with the cache filled (and, with ``--baseline``, the baseline's warm
+  command).
+
+    python benchmarks/bench_sim.py [--out benchmarks/results.json] [--baseline ../old]
 """
 
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import os
 import platform
+import re
 import statistics
 import subprocess
 import sys
@@ -41,47 +43,26 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from ftsmc_pin import fastloop
+from ftsmc_pin.controllers.boukattaya import Boukattaya
+from ftsmc_pin.controllers.computed_torque import ComputedTorquePD
+from ftsmc_pin.controllers.ftsmc import FTSMC
+from ftsmc_pin.controllers.li_cai import LiCai
+from ftsmc_pin.controllers.variable_exponent import VariableExponentStandIn
+from ftsmc_pin.controllers.yang_yang import YangYang
+from ftsmc_pin.interfaces import Measurement, ReferenceSample
 from ftsmc_pin.scenario import load_scenario, prepare, robot_scenario, run_prepared
 
 HERE = Path(__file__).resolve().parent
 
-
-def chain_urdf(n: int, folder: Path) -> Path:
-    """A serial chain of ``n`` revolute joints (axes z, y, y, z, y, y, ...), 0.2 m links of
-    1 kg, limits ±2.5 rad, 200 N·m effort; written to ``folder/chain{n}.urdf``."""
-    axes = ("0 0 1", "0 1 0", "0 1 0")
-    links = ['<link name="base"/>']
-    joints = []
-    parent = "base"
-    for i in range(n):
-        name = f"link{i + 1}"
-        links.append(
-            f'<link name="{name}"><inertial><origin xyz="0 0 0.1"/><mass value="1.0"/>'
-            '<inertia ixx="0.004" iyy="0.004" izz="0.001" ixy="0" ixz="0" iyz="0"/>'
-            "</inertial></link>"
-        )
-        offset = "0 0 0.05" if i == 0 else "0 0 0.2"
-        joints.append(
-            f'<joint name="joint{i + 1}" type="revolute"><parent link="{parent}"/>'
-            f'<child link="{name}"/><origin xyz="{offset}"/><axis xyz="{axes[i % 3]}"/>'
-            '<limit lower="-2.5" upper="2.5" effort="200" velocity="10"/></joint>'
-        )
-        parent = name
-    links.append('<link name="tool"/>')
-    joints.append(
-        f'<joint name="tool_joint" type="fixed"><parent link="{parent}"/><child link="tool"/>'
-        '<origin xyz="0 0 0.2"/></joint>'
-    )
-    path = folder / f"chain{n}.urdf"
-    path.write_text(f'<robot name="chain{n}">' + "".join(links + joints) + "</robot>")
-    return path
-
-
-def _prepared(label: str, source: str | None, duration: float):
-    if source is None:
-        return prepare(load_scenario("paper_example2"), controllers=["ftsmc"], duration=duration)
-    return prepare(robot_scenario(source, duration=duration), controllers=["ftsmc"])
+#: Every library controller, built for nv joints at dt.
+CONTROLLERS = {
+    "ftsmc": lambda nv, dt: FTSMC.from_preset("example2", nv, dt),
+    "boukattaya": lambda nv, dt: Boukattaya(nv, dt),
+    "li_cai": lambda nv, dt: LiCai(nv, dt),
+    "yang_yang": lambda nv, dt: YangYang(nv, dt),
+    "ve_standin": lambda nv, dt: VariableExponentStandIn(nv, dt),
+    "computed_torque": lambda nv, dt: ComputedTorquePD(nv, dt),
+}
 
 
 def _state(prep):
@@ -121,131 +102,147 @@ def bench_floor(prep, n_steps: int, repeats: int) -> list[float]:
     return out
 
 
-def _with_backend(prep, backend: str):
-    return dataclasses.replace(prep, options=dataclasses.replace(prep.options, backend=backend))
+def _prepared(source: str | None, duration: float):
+    """The two-link arm of Example 2 (``source`` None) or the default robot scenario, with
+    every library controller."""
+    if source is None:
+        prep = prepare(load_scenario("paper_example2"), controllers=["ftsmc"], duration=duration)
+    else:
+        prep = prepare(robot_scenario(source, duration=duration), controllers=["ftsmc"])
+    nv, dt = prep.system.model.nv, prep.options.dt
+    prep.controllers.clear()
+    for name, make in CONTROLLERS.items():
+        prep.controllers[name] = make(nv, dt)
+    return prep
 
 
-def bench_full(prep, repeats: int) -> tuple[list[float], object]:
-    """Seconds per period of the closed loop through ``run_prepared``; also the last Result."""
-    out = []
-    res = None
-    for _ in range(repeats):
-        start = time.perf_counter()
-        res = run_prepared(prep, "ftsmc")
-        wall = time.perf_counter() - start
-        out.append(wall / len(res.t))
-    return out, res
+def bench_full(prep, name: str) -> tuple[float, object]:
+    """Seconds per period of the closed loop through ``run_prepared``; also the Result."""
+    start = time.perf_counter()
+    res = run_prepared(prep, name)
+    return (time.perf_counter() - start) / len(res.t), res
 
 
-def bench_controller(prep, repeats: int) -> list[float]:
-    """Seconds per ``FTSMC.update`` replayed on the inputs recorded from one closed loop."""
+def bench_update(prep, repeats: int, n: int = 2000) -> float:
+    """Seconds per ``FTSMC.update`` from Python (nominal terms included) along a recorded run."""
     ctrl = prep.controllers["ftsmc"]
+    res = run_prepared(prep, "ftsmc")
     model = prep.system.model
-    recorded = []
-    original = ctrl.update
-
-    def recording(measurement, reference, model_):
-        recorded.append((measurement, reference))
-        return original(measurement, reference, model_)
-
-    ctrl.update = recording
-    try:
-        run_prepared(_with_backend(prep, "numpy"), "ftsmc")
-    finally:
-        del ctrl.update
-    out = []
-    update = ctrl.update
+    k = min(n, len(res.t))
+    inputs = [
+        (
+            Measurement(t=res.t[i], q=res.q[i], v=res.v[i], tau_applied=res.tau[i - 1] if i else
+                        np.zeros(res.nv)),
+            ReferenceSample(q=res.q_des[i], v=res.v_des[i], a=res.a_des[i]),
+        )
+        for i in range(k)
+    ]  # fmt: skip
+    runs = []
     for _ in range(repeats):
         ctrl.reset()
         start = time.perf_counter()
-        for measurement, reference in recorded:
-            update(measurement, reference, model)
-        out.append((time.perf_counter() - start) / len(recorded))
+        for meas, ref in inputs:
+            ctrl.update(meas, ref, model)
+        runs.append((time.perf_counter() - start) / k)
+    return statistics.median(runs)
+
+
+PENDULUM_CODE = """
+import time, statistics
+from ftsmc_pin.scenario import load_scenario, prepare, run_prepared
+prep = prepare(load_scenario("paper_example1"), duration={duration})
+extra = {extra}
+if extra:
+    import dataclasses
+    prep = dataclasses.replace(prep, options=dataclasses.replace(prep.options, **extra))
+out = {{}}
+for name in prep.controllers:
+    run_prepared(prep, name)
+    runs = []
+    for _ in range({repeats}):
+        t = time.perf_counter(); r = run_prepared(prep, name)
+        runs.append((time.perf_counter() - t) / len(r.t))
+    out[name] = statistics.median(runs)
+print(out)
+"""
+
+
+def bench_pendulum(duration: float, repeats: int, baseline: Path | None) -> dict:
+    """µs per period of Example 1 for each controller, here and in the baseline checkout."""
+    out: dict = {}
+    for label, path, extra in (("here", None, {}), ("baseline", baseline, {"backend": "numpy"})):
+        if label == "baseline" and path is None:
+            continue
+        env = dict(os.environ)
+        if path is not None:
+            env["PYTHONPATH"] = str(path)
+        code = PENDULUM_CODE.format(duration=duration, repeats=repeats, extra=extra)
+        done = subprocess.run(
+            [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True,
+            cwd=str(path) if path is not None else None,
+        )  # fmt: skip
+        out[label] = {k: v * 1e6 for k, v in eval(done.stdout.strip().splitlines()[-1]).items()}
     return out
 
 
-def _identical(a, b) -> bool:
-    """Two Results are the same: status, message, and every logged array bit for bit (the
-    float64 bits themselves, so −0.0 differs from +0.0 and NaNs must match)."""
-    from ftsmc_pin.result import ARRAY_FIELDS
-
-    if (a.status, a.message) != (b.status, b.message):
-        return False
-    for f in ARRAY_FIELDS:
-        x, y = np.asarray(getattr(a, f)), np.asarray(getattr(b, f))
-        if x.shape != y.shape or not np.array_equal(
-            np.ascontiguousarray(x, dtype=np.float64).view(np.uint64),
-            np.ascontiguousarray(y, dtype=np.float64).view(np.uint64),
-        ):
-            return False
-    return True
-
-
-def compile_cost() -> dict:
-    """Seconds for a fresh process to make the compiled loop ready: numba's cache empty (the
-    kernels are compiled), then filled (they are loaded). Import of numba included."""
-    code = (
-        "import time; t = time.perf_counter(); from ftsmc_pin import fastloop; "
-        "r = fastloop.check(); print(time.perf_counter() - t); assert not r, r"
-    )
+def bench_command(baseline: Path | None) -> dict:
+    """The default ``ftsmc-pin run`` in fresh processes: numba cache empty, then filled."""
     out = {}
-    with tempfile.TemporaryDirectory() as cache:
-        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
-        for label in ("cold_s", "warm_s"):
+    with tempfile.TemporaryDirectory() as tmp:
+        env = {**os.environ, "FTSMC_PIN_CACHE_DIR": str(Path(tmp) / "cache")}
+        for label in ("cold", "warm"):
+            start = time.perf_counter()
             done = subprocess.run(
-                [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
-            )
-            out[label] = float(done.stdout.strip().splitlines()[-1])
+                [sys.executable, "-m", "ftsmc_pin.cli", "run", "--out", str(Path(tmp) / label)],
+                env=env, capture_output=True, text=True, check=True, cwd=tmp,
+            )  # fmt: skip
+            wall = time.perf_counter() - start
+            found = re.search(r"in ([0-9.]+) s \(cached", done.stdout)
+            out[label] = {"wall_s": wall, "compile_s": float(found.group(1)) if found else 0.0}
+        if baseline is not None:
+            env = {**os.environ, "PYTHONPATH": str(baseline)}
+            walls = []
+            for i in range(2):  # the first fills the baseline's own numba cache
+                start = time.perf_counter()
+                subprocess.run(
+                    [sys.executable, "-m", "ftsmc_pin.cli", "run", "--out",
+                     str(Path(tmp) / f"baseline{i}")],
+                    env=env, capture_output=True, text=True, check=True, cwd=str(baseline),
+                )  # fmt: skip
+                walls.append(time.perf_counter() - start)
+            out["baseline_warm"] = {"wall_s": walls[-1]}
     return out
 
 
-def run(duration: float, repeats: int, chain: int) -> dict:
-    results = {}
-    with tempfile.TemporaryDirectory() as tmp:
-        systems = [
-            ("two_link_arm", None),
-            ("ur5", "ur5"),
-            ("panda", "panda"),
-            (f"chain{chain}", str(chain_urdf(chain, Path(tmp)))),
-        ]
-        for label, source in systems:
-            prep = _prepared(label, source, duration)
-            nv = prep.system.model.nv
-            n_steps = int(round(duration / prep.options.dt)) + 1
-            # Floor, full and NumPy loop are measured in turn within each repeat, and the
-            # ratios are medians of the per-repeat ratios: a burst of load on the shared
-            # machine then slows a numerator and its denominator alike.
-            floor_runs, full_runs, numpy_runs = [], [], []
+def run(duration: float, repeats: int) -> dict:
+    results: dict = {}
+    for label, source in (("two_link_arm", None), ("ur5", "ur5"), ("panda", "panda")):
+        prep = _prepared(source, duration)
+        n_steps = int(round(duration / prep.options.dt)) + 1
+        per: dict = {}
+        floors: list[float] = []
+        for name in CONTROLLERS:
+            run_prepared(prep, name)  # compile (or load) before timing
+            fulls, ratios = [], []
+            res = None
             for _ in range(repeats):
-                floor_runs += bench_floor(prep, n_steps, 1)
-                full_run, res = bench_full(_with_backend(prep, "auto"), 1)
-                numpy_run, res_numpy = bench_full(_with_backend(prep, "numpy"), 1)
-                full_runs += full_run
-                numpy_runs += numpy_run
-            floor = statistics.median(floor_runs)
-            full = statistics.median(full_runs)
-            full_numpy = statistics.median(numpy_runs)
-            ratio = statistics.median(f / b for f, b in zip(full_runs, floor_runs, strict=True))
-            ratio_numpy = statistics.median(
-                f / b for f, b in zip(numpy_runs, floor_runs, strict=True)
-            )
-            ctrl = statistics.median(bench_controller(prep, repeats))
-            dt = prep.options.dt
-            results[label] = {
-                "nv": nv,
+                floor = bench_floor(prep, n_steps, 1)[0]
+                full, res = bench_full(prep, name)
+                floors.append(floor)
+                fulls.append(full)
+                ratios.append(full / floor)
+            per[name] = {
                 "status": res.status,
-                "backend": "compiled" if not fastloop.check() else "numpy",
-                "identical_to_numpy": _identical(res, res_numpy),
-                "floor_us": floor * 1e6,
-                "full_us": full * 1e6,
-                "numpy_us": full_numpy * 1e6,
-                "controller_us": ctrl * 1e6,
-                "ratio_full_floor": ratio,
-                "ratio_numpy_floor": ratio_numpy,
-                "rtf_full": dt / full,
-                "rtf_floor": dt / floor,
-                "max_abs_error_end_rad": float(np.max(np.abs(res.q[-1] - res.q_des[-1]))),
+                "full_us": statistics.median(fulls) * 1e6,
+                "ratio_full_floor": statistics.median(ratios),
             }
+        results[label] = {
+            "nv": prep.system.model.nv,
+            "floor_us": statistics.median(floors) * 1e6,
+            "controllers": per,
+        }
+        if label == "two_link_arm":
+            results[label]["ftsmc_update_us"] = bench_update(prep, repeats) * 1e6
     return results
 
 
@@ -254,29 +251,41 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=HERE / "results.json", help="JSON output")
     parser.add_argument("--duration", type=float, default=2.0, help="simulated s per repeat")
     parser.add_argument("--repeats", type=int, default=5, help="repeats (median reported)")
-    parser.add_argument("--chain", type=int, default=12, help="joints of the generated chain")
-    args = parser.parse_args(argv)
-    results = run(args.duration, args.repeats, args.chain)
-    compile_s = compile_cost() if not fastloop.check() else {}
-    header = (
-        f"{'system':<14}{'nv':>3}{'floor µs':>10}{'full µs':>10}{'full/floor':>11}"
-        f"{'RTF full':>10}{'numpy µs':>10}{'numpy/floor':>12}{'ctrl µs':>9}{'same bits':>10}"
+    parser.add_argument(
+        "--baseline", type=Path, help="checkout of the NumPy-loop implementation to compare with"
     )
-    print(header)
+    parser.add_argument("--no-command", action="store_true", help="skip the fresh-process runs")
+    args = parser.parse_args(argv)
+    results = run(args.duration, args.repeats)
+    print(f"{'system':<14}{'nv':>3}{'floor µs':>10}  full/floor per controller (µs per period)")
     for label, r in results.items():
-        print(
-            f"{label:<14}{r['nv']:>3}{r['floor_us']:>10.1f}{r['full_us']:>10.1f}"
-            f"{r['ratio_full_floor']:>11.2f}{r['rtf_full']:>10.1f}{r['numpy_us']:>10.1f}"
-            f"{r['ratio_numpy_floor']:>12.2f}{r['controller_us']:>9.1f}"
-            f"{str(r['identical_to_numpy']):>10}"
+        cells = "  ".join(
+            f"{n} {c['ratio_full_floor']:.2f} ({c['full_us']:.1f})"
+            for n, c in r["controllers"].items()
         )
-    if compile_s:
+        print(f"{label:<14}{r['nv']:>3}{r['floor_us']:>10.1f}  {cells}")
+    print(
+        f"FTSMC.update from Python, two-link arm: {results['two_link_arm']['ftsmc_update_us']:.1f} µs"
+    )
+    pendulum = bench_pendulum(10.0, args.repeats, args.baseline)
+    for name, us in pendulum["here"].items():
+        line = f"pendulum {name}: {us:.2f} µs per period"
+        if "baseline" in pendulum and name in pendulum["baseline"]:
+            base = pendulum["baseline"][name]
+            line += f", baseline NumPy loop {base:.1f} µs: {base / us:.0f}× faster"
+        print(line)
+    command = {} if args.no_command else bench_command(args.baseline)
+    if command:
         print(
-            f"compiled loop, fresh process: {compile_s['cold_s']:.1f} s with numba's cache "
-            f"empty (compilation), {compile_s['warm_s']:.2f} s with it filled (loading)"
+            f"default `ftsmc-pin run`, fresh process: cache empty {command['cold']['wall_s']:.1f} s"
+            f" (compile printed: {command['cold']['compile_s']:.1f} s), cache filled "
+            f"{command['warm']['wall_s']:.1f} s"
+            + (
+                f"; baseline warm {command['baseline_warm']['wall_s']:.1f} s"
+                if "baseline_warm" in command
+                else ""
+            )
         )
-    else:
-        print(f"compiled loop unavailable: {fastloop.check()}")
     payload = {
         "duration_s": args.duration,
         "repeats": args.repeats,
@@ -285,9 +294,9 @@ def main(argv: list[str] | None = None) -> int:
         "numpy": np.__version__,
         "pinocchio": pin.__version__,
         "machine": platform.machine(),
-        "compiled_loop": fastloop.check() or "available",
-        "compile_s": compile_s,
         "results": results,
+        "pendulum_us": pendulum,
+        "command": command,
     }
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(payload, indent=2) + "\n")

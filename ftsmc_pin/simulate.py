@@ -906,6 +906,16 @@ class _Loop:
         sig = ctrl.signals
         io.s[:], io.d_hat[:], io.obs_error[:] = sig.s, sig.d_hat, sig.obs_error
 
+    def _python_dynamics(self, q: FloatArray, v: FloatArray, u: FloatArray) -> FloatArray:
+        """A plant's ``forward_dynamics`` at a requested stage; NaN where it refuses the
+        stage (a StateError for a non-finite input: the run then ends 'diverged')."""
+        nv = v.size
+        try:
+            a = self.plant.forward_dynamics(q[:nv].copy(), v.copy(), u.copy())
+        except StateError:
+            return np.full(nv, np.nan)
+        return np.ascontiguousarray(a, dtype=float).reshape(nv)
+
     def _check_gain(self) -> None:
         h = self.io.h
         if h.shape == (1, 1):
@@ -947,9 +957,7 @@ class _Loop:
                         if fd_pin:
                             code = after_fd(ws, iv, aba(pm, pd, qreq, vreq, ureq))
                         else:
-                            a = plant.forward_dynamics(qreq[:nv].copy(), vreq.copy(), ureq.copy())
-                            a = np.ascontiguousarray(a, dtype=float).reshape(nv)
-                            code = after_fd(ws, iv, a)
+                            code = after_fd(ws, iv, self._python_dynamics(qreq, vreq, ureq))
                     elif code == R_TERMS:
                         if terms_pin:
                             mass = crba(nm, nd, qreq)

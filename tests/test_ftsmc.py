@@ -9,6 +9,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from ftsmc_pin import bounds
+from ftsmc_pin.controllers.base import per_joint
 from ftsmc_pin.controllers.ftsmc import (
     FTSMC,
     reaching_term,
@@ -22,8 +23,20 @@ from ftsmc_pin.params import ObserverParams, SlidingParams
 
 DT = 1e-3  # [s] control period of the paper
 SLIDING = SlidingParams()  # Example 1 as printed, η = 2
-GAINS = SLIDING.broadcast(1)
 T_OBS = bounds.t_obs(ObserverParams())
+
+
+def gains(params: SlidingParams, nv: int = 1) -> np.ndarray:
+    """The record the compiled law reads for these sliding gains (T_Obs of Eq. 13)."""
+    return FTSMC(nv, DT, sliding=params).law_params
+
+
+GAINS = gains(SLIDING)
+
+
+def reach(s, alpha6, g) -> np.ndarray:
+    """u_b (Eq. 30 or 22) joint by joint."""
+    return per_joint(reaching_term, g, s, alpha6)
 
 
 class DoubleIntegrator:
@@ -80,10 +93,10 @@ def test_torque_uses_inverse_gain_matrix() -> None:
     q, v = np.array([0.3, -0.1]), np.array([0.2, 0.5])
     ref = ReferenceSample(np.zeros(2), np.zeros(2), np.zeros(2))
     tau = ctrl.update(Measurement(0.0, q, v, np.zeros(2)), ref, Coupled())
-    g2 = SLIDING.broadcast(2)
-    s = sliding_variable(q, v, g2)
-    u_a = np.array([0.1, -0.2]) + sliding_rate_terms(q, v, g2)
-    u_b = reaching_term(s, switching_gain(0.0, np.zeros(2), T_OBS, g2), g2, SLIDING)
+    g2 = gains(SLIDING, 2)
+    s = per_joint(sliding_variable, g2, q, v)
+    u_a = np.array([0.1, -0.2]) + per_joint(sliding_rate_terms, g2, q, v)
+    u_b = reach(s, per_joint(switching_gain, g2, 0.0, np.zeros(2)), g2)
     np.testing.assert_allclose(tau, -m0 @ (u_a + u_b), rtol=1e-14)
 
 
@@ -109,14 +122,12 @@ def test_reaching_law_forms() -> None:
     s = np.array([0.7])
     chi_phi = 1.7 ** ((1.25 + 0.25 * 0.49) / (1 + 0.1 * 0.49))
     eq22 = SLIDING.with_overrides(reaching_law="eq22", alpha4=2.0)
-    assert reaching_term(s, a6, eq22.broadcast(1), eq22)[0] == pytest.approx(
-        2.0 * chi_phi + 0.7 + 0.6, rel=1e-14
-    )
+    assert reach(s, a6, gains(eq22))[0] == pytest.approx(2.0 * chi_phi + 0.7 + 0.6, rel=1e-14)
     eps = np.array([1e-20])  # ψ rises like √|s| (c3 = ½): ψ(ε) − c1c4 ≈ 7.5e-10
 
     def jump(params: SlidingParams) -> float:
-        g = params.broadcast(1)
-        return float(reaching_term(eps, a6, g, params)[0] - reaching_term(-eps, a6, g, params)[0])
+        g = gains(params)
+        return float(reach(eps, a6, g)[0] - reach(-eps, a6, g)[0])
 
     # ψ(ε) − ψ(0), α6 tanh(ε/ν1) and α5 ε add ~1e-9 to the jump
     assert jump(SLIDING) == pytest.approx(2 * 0.4 * 1.5, abs=1e-8)
@@ -127,15 +138,13 @@ def test_reaching_law_forms() -> None:
 def test_high_degree_limit_caps_the_power_term() -> None:
     """With high_degree_limit L, the first term of Eq. 30 is ψ(s)·min(χ^φ, L)·sign(s)."""
     limited = SLIDING.with_overrides(high_degree_limit=50.0)
-    g = limited.broadcast(1)
+    g = gains(limited)
     s = np.array([-100.0])
     psi = (1 + 0.4 - 1 / (1 + 5 * 10.0)) * 1.5
-    assert reaching_term(s, np.array([0.6]), g, limited)[0] == pytest.approx(
-        -psi * 50.0 - 100.0 - 0.6, rel=1e-14
-    )
+    assert reach(s, np.array([0.6]), g)[0] == pytest.approx(-psi * 50.0 - 100.0 - 0.6, rel=1e-14)
     small = np.array([0.3])  # χ^φ = 1.3^1.27 < 50: untouched
-    assert reaching_term(small, np.array([0.6]), g, limited)[0] == pytest.approx(
-        reaching_term(small, np.array([0.6]), GAINS, SLIDING)[0], rel=1e-15
+    assert reach(small, np.array([0.6]), g)[0] == pytest.approx(
+        reach(small, np.array([0.6]), GAINS)[0], rel=1e-15
     )
 
 
@@ -188,14 +197,14 @@ def test_double_integrator_fixed_time_continuous() -> None:
     g = GAINS
 
     def s_of(y: np.ndarray) -> float:
-        return float(sliding_variable(np.array([y[0]]), np.array([y[1]]), g)[0])
+        return float(sliding_variable(y[0], y[1], g[0]))
 
     def reaching(t: float, y: np.ndarray) -> list[float]:
         xi1, xi2 = np.array([y[0]]), np.array([y[1]])
         d = _disturbance(t)
-        s = sliding_variable(xi1, xi2, g)
-        alpha6 = switching_gain(t, np.array([d]), T_OBS, g)
-        u = -(d + sliding_rate_terms(xi1, xi2, g) + reaching_term(s, alpha6, g, SLIDING))
+        s = per_joint(sliding_variable, g, xi1, xi2)
+        alpha6 = per_joint(switching_gain, g, t, np.array([d]))
+        u = -(d + per_joint(sliding_rate_terms, g, xi1, xi2) + reach(s, alpha6, g))
         return [y[1], float(u[0]) + d]
 
     def sliding(t: float, y: np.ndarray) -> list[float]:

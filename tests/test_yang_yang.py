@@ -42,9 +42,15 @@ def test_sliding_dynamics_of_each_variant(variant: str):
         assert fd == pytest.approx(expected, rel=1e-6, abs=1e-6)
 
 
-@pytest.mark.parametrize(("iv", "before"), [(IV1, 3.0), (IV2, 0.5), (IV3, 0.5)])
+@pytest.mark.parametrize(("iv", "before"), [(IV1, 5.0), (IV2, 5.0), (IV3, 5.0)])
 def test_as_printed_diverges(iv, before: float):
-    """Eq. 47 as printed blows up on the pendulum (measured: 2.64 s, 0.24 s, 0.42 s)."""
+    """Eq. 47 as printed blows up on the pendulum from IV1, IV2 and IV3 within 5 s.
+
+    Measured: at 2.44 s, 0.24 s and 3.22 s. The instant is not reproducible to the digit: the
+    loop runs at |h(x)| ≈ 0 (cos x1 ≈ 0) before it blows up, where h⁻¹ amplifies rounding, so
+    the NumPy laws this package had before gave 2.64 s, 0.24 s and 0.42 s on one CPU and
+    other instants on another. Only the divergence is asserted.
+    """
     trace = closed_loop(
         YangYang(1, DT, YangYangParams(variant="as_printed")), Pendulum(), iv, before
     )

@@ -33,7 +33,8 @@ R(s) is :func:`~ftsmc_pin.controllers.li_cai.smooth_reaching` with k'(e^(ρ̄s) 
 k' tanh(ρ̄s/2). b1 ≥ 1 and 1 ≤ b2 < 2 keep every power non-singular.
 
 Measured on the pendulum (1 ms sampling, tests/test_yang_yang.py): as printed it diverges from
-IV1, IV2, IV3 (at 2.64 s, 0.24 s, 0.42 s); derived, it converges but slowly (|Ξ1(10 s)| = 0.029
+IV1, IV2, IV3 (at 2.44 s, 0.24 s, 3.22 s; the instants depend on rounding, since the loop
+passes |h(x)| ≈ 0 first); derived, it converges but slowly (|Ξ1(10 s)| = 0.029
 rad, |Ξ1| < 2e-2 from 10.2 s on): the reaching rate ā2 b2 |Ξ2|^(b2−1) R(s) is small with ā2 = 0.1.
 """
 
