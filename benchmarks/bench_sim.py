@@ -264,9 +264,8 @@ def main(argv: list[str] | None = None) -> int:
             for n, c in r["controllers"].items()
         )
         print(f"{label:<14}{r['nv']:>3}{r['floor_us']:>10.1f}  {cells}")
-    print(
-        f"FTSMC.update from Python, two-link arm: {results['two_link_arm']['ftsmc_update_us']:.1f} µs"
-    )
+    update_us = results["two_link_arm"]["ftsmc_update_us"]
+    print(f"FTSMC.update from Python, two-link arm: {update_us:.1f} µs")
     pendulum = bench_pendulum(10.0, args.repeats, args.baseline)
     for name, us in pendulum["here"].items():
         line = f"pendulum {name}: {us:.2f} µs per period"

@@ -943,7 +943,7 @@ class _Loop:
         io_array = self.io.array
         fd_pin = self.fd_kind == K_PIN
         terms_pin = self.terms_kind == K_PIN
-        plant, model = self.plant, self.model
+        model = self.model
         ctrl.reset()
         timer = self._warm_up(law)
         status, message = "completed", ""
