@@ -98,3 +98,36 @@ class ViewerError(FtsmcError, RuntimeError):
 
 class SweepError(FtsmcError, ValueError):
     """A sweep grid or random set is empty or malformed."""
+
+
+class OutputError(FtsmcError, OSError):
+    """An output file or folder cannot be written (a file in the way, read-only, disk full)."""
+
+
+class OutputInUse(OutputError):
+    """Another ftsmc-pin process holds the lock of the output folder.
+
+    Attributes:
+        folder: the output folder.
+        pid: the process holding it (None when it could not be read).
+    """
+
+    def __init__(self, folder: object, pid: int | None) -> None:
+        self.folder = folder
+        self.pid = pid
+        who = f"process {pid}" if pid is not None else "another process"
+        super().__init__(
+            f"output folder {folder} is in use by another ftsmc-pin run ({who}); wait for it "
+            "to finish or give another --out"
+        )
+
+    def __str__(self) -> str:  # OSError formats its arguments otherwise
+        return str(self.args[0])
+
+
+class UnsafeName(ScenarioError):
+    """A name used as a file or folder name (scenario, controller, case label) is unsafe."""
+
+
+class MemoryBudgetError(FtsmcError, MemoryError):
+    """A run or a sweep would need more memory than is available; nothing was allocated."""

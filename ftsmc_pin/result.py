@@ -116,14 +116,27 @@ class Result:
         return self.status == "completed"
 
     def save(self, path: str | Path) -> Path:
-        """Write the result to ``path`` (``.npz``); returns the path written."""
+        """Write the result to ``path`` (``.npz``) atomically; returns the path written.
+
+        The file is written under a temporary name in the same folder and renamed into place,
+        so a reader (or an interrupted or concurrent run) never sees a partial file.
+
+        Raises:
+            OutputError: the file cannot be written (disk full, read-only folder); no partial
+                file is left.
+        """
+        from .outputs import output_error, atomic_write
+
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise output_error(exc, path.parent) from None
         header = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ARRAY_FIELDS}
         header["joint_names"] = list(self.joint_names)
         arrays = {name: getattr(self, name) for name in ARRAY_FIELDS}
-        np.savez_compressed(path, header=np.array(json.dumps(header)), **arrays)
-        return path
+        text = np.array(json.dumps(header))
+        return atomic_write(path, lambda f: np.savez_compressed(f, header=text, **arrays))
 
     @classmethod
     def load(cls, path: str | Path) -> Result:

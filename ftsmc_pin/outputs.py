@@ -1,0 +1,409 @@
+"""Safe outputs: atomic files, a lock per output folder, safe names, signals and memory.
+
+* :func:`atomic_write`, :func:`atomic_write_text`: a file is written under a temporary name in
+  its own folder, flushed to disk (``fsync``) and renamed into place (``os.replace``), so a
+  reader sees the old file or the new one, never a partial one; on any error (disk full,
+  Ctrl-C) the temporary file is removed.
+* :class:`OutputLock`: an exclusive ``fcntl.flock`` on ``.ftsmc-pin.lock`` in the output folder;
+  a second process is refused with :class:`~ftsmc_pin.errors.OutputInUse` naming the PID of
+  the holder.
+* :func:`safe_name`: a name from a scenario file that becomes a file name is checked first.
+* :class:`SignalGuard`: SIGINT and SIGTERM become :class:`KeyboardInterrupt` (SIGTERM as
+  :class:`Terminated`), except inside :func:`critical` sections (writing a result and its
+  metrics), where they are held until the section ends.
+* :func:`memory_budget`, :func:`format_bytes`: what a run may allocate.
+"""
+
+from __future__ import annotations
+
+import errno
+import fcntl
+import os
+import re
+import shutil
+import signal
+import tempfile
+import threading
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager, suppress
+from pathlib import Path
+from types import FrameType
+from typing import BinaryIO
+
+from .errors import FtsmcError, OutputError, OutputInUse, UnsafeName
+
+#: Name of the lock file in an output folder.
+LOCK_NAME = ".ftsmc-pin.lock"
+
+#: Characters a name that becomes a file name may hold (and it starts with a letter or digit).
+NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]{0,99}")
+
+#: Environment variable capping the memory a run may plan for [bytes, or with K/M/G/T].
+MEMORY_ENV_VAR = "FTSMC_PIN_MEMORY_BUDGET"
+
+
+# --------------------------------------------------------------------------------------------
+# Names
+
+
+def safe_name(value: object, what: str) -> str:
+    """``value`` if it is safe as a file name, else :class:`UnsafeName` saying why.
+
+    A safe name is 1 to 100 characters among letters, digits, ``_ . + -``, starts with a
+    letter or a digit (so never ``..``, a hidden file or an option) and holds no path separator.
+
+    Args:
+        value: the name (from a scenario file or the command line).
+        what: what it names, for the message (e.g. ``"controller name"``).
+    """
+    if not isinstance(value, str):
+        raise UnsafeName(f"{what} must be a string, got {value!r}")
+    if NAME_PATTERN.fullmatch(value) and ".." not in value:
+        return value
+    if "/" in value or "\\" in value or os.path.isabs(value):
+        why = "it holds a path separator or is a path"
+    elif ".." in value:
+        why = "it holds '..'"
+    elif not value:
+        why = "it is empty"
+    elif len(value) > 100:
+        why = "it is longer than 100 characters"
+    else:
+        why = "it holds characters other than letters, digits and _ . + - (or starts with one)"
+    raise UnsafeName(
+        f"{what} {value!r} cannot be used as a file name: {why}; use letters, digits and "
+        "_ . + - only, starting with a letter or a digit (e.g. 'ftsmc_fast')"
+    )
+
+
+def sanitized(text: str) -> str:
+    """``text`` with every character a :func:`safe_name` refuses replaced by ``_``."""
+    out = re.sub(r"[^A-Za-z0-9_.+-]", "_", text).replace("..", "_")
+    out = out.lstrip("._+-") or "run"
+    return out[:100]
+
+
+# --------------------------------------------------------------------------------------------
+# Atomic files
+
+
+def output_error(exc: OSError, path: Path) -> OutputError:
+    """An :class:`OutputError` saying what went wrong writing ``path`` and how to fix it."""
+    if exc.errno == errno.ENOSPC or exc.errno == errno.EDQUOT:
+        fix = "the disk is full: free some space or give an --out on another disk"
+    elif exc.errno in (errno.EACCES, errno.EPERM, errno.EROFS):
+        fix = "the folder is not writable: give an --out you can write to"
+    elif exc.errno in (errno.ENOTDIR, errno.EEXIST):
+        fix = "a file is in the way of the folder: give another --out"
+    else:
+        fix = "give another --out"
+    reason = exc.strerror or str(exc)
+    return OutputError(f"cannot write {path}: {reason}; {fix}")
+
+
+def atomic_write(path: str | Path, write: Callable[[BinaryIO], None]) -> Path:
+    """Write ``path`` atomically: ``write(f)`` fills a temporary file of the same folder,
+    which is fsynced and renamed over ``path``. Returns ``path``.
+
+    Raises:
+        OutputError: the file cannot be written (disk full, read-only folder...); no partial
+            file is left behind.
+    """
+    path = Path(path)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    except OSError as exc:
+        raise output_error(exc, path) from None
+    try:
+        with os.fdopen(fd, "wb") as f:
+            write(f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.chmod(tmp, 0o666 & ~_umask())
+        os.replace(tmp, path)
+    except BaseException as exc:
+        with suppress(OSError):
+            os.unlink(tmp)
+        if isinstance(exc, OSError):
+            raise output_error(exc, path) from None
+        raise
+    _fsync_dir(path.parent)
+    return path
+
+
+def atomic_write_text(path: str | Path, text: str) -> Path:
+    """:func:`atomic_write` of a UTF-8 text."""
+    data = text.encode("utf-8")
+    return atomic_write(path, lambda f: f.write(data))
+
+
+def atomic_move(source: Path, target: Path) -> Path:
+    """Move a finished file (written in a staging folder of the same disk) onto ``target``."""
+    try:
+        with open(source, "rb+") as f:
+            os.fsync(f.fileno())
+        os.replace(source, target)
+    except OSError as exc:
+        raise output_error(exc, target) from None
+    return target
+
+
+@contextmanager
+def staging(folder: Path) -> Iterator[Path]:
+    """A temporary folder inside ``folder`` for files written by code that is not atomic
+    (figures, animation): move each finished file with :func:`atomic_move`; the folder and
+    whatever is left in it are removed at the end."""
+    try:
+        tmp = Path(tempfile.mkdtemp(prefix=".staging-", dir=folder))
+    except OSError as exc:
+        raise output_error(exc, folder) from None
+    try:
+        yield tmp
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def _fsync_dir(folder: Path) -> None:
+    """Make a rename durable (best effort: some filesystems refuse to open folders)."""
+    with suppress(OSError):
+        fd = os.open(folder, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+
+
+# --------------------------------------------------------------------------------------------
+# Output folder
+
+
+def make_output_dir(out: str | Path) -> Path:
+    """Create the output folder ``out`` (and its parents); return it.
+
+    Raises:
+        OutputError: ``out`` is empty, names an existing file, or cannot be created.
+    """
+    text = os.fspath(out)
+    if not text.strip():
+        raise OutputError("--out is empty: give the output folder, e.g. --out runs/test")
+    path = Path(text)
+    if path.exists() and not path.is_dir():
+        raise OutputError(
+            f"--out {text!r} is an existing file, not a folder: give a folder name (it is "
+            "created if missing)"
+        )
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise output_error(exc, path) from None
+    if not os.access(path, os.W_OK | os.X_OK):
+        raise OutputError(f"cannot write into {path}: the folder is not writable; give another --out")
+    return path
+
+
+class OutputLock:
+    """An exclusive lock on an output folder, held while a run or a sweep writes into it.
+
+    ``fcntl.flock`` is released by the kernel when the process ends, however it ends, so a
+    killed run never leaves a stale lock. The lock file stays in the folder (deleting it would
+    let two processes lock two different files).
+
+    Args:
+        folder: the output folder (must exist).
+
+    Raises:
+        OutputInUse: another process holds the lock (its PID is in the message).
+        OutputError: the lock file cannot be created.
+    """
+
+    def __init__(self, folder: Path) -> None:
+        self.folder = Path(folder)
+        self.path = self.folder / LOCK_NAME
+        self._fd: int | None = None
+
+    def acquire(self) -> OutputLock:
+        """Take the lock (non-blocking); see the class for the errors."""
+        try:
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as exc:
+            raise output_error(exc, self.path) from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError as exc:
+            pid = None
+            with suppress(OSError, ValueError):
+                pid = int(os.pread(fd, 32, 0).decode().strip() or "x")
+            os.close(fd)
+            if exc.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
+                raise OutputInUse(self.folder, pid) from None
+            raise output_error(exc, self.path) from None
+        with suppress(OSError):
+            os.ftruncate(fd, 0)
+            os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        self._fd = fd
+        return self
+
+    def release(self) -> None:
+        """Release the lock (idempotent)."""
+        if self._fd is not None:
+            with suppress(OSError):
+                os.ftruncate(self._fd, 0)
+                fcntl.flock(self._fd, fcntl.LOCK_UN)
+            os.close(self._fd)
+            self._fd = None
+
+    def __enter__(self) -> OutputLock:
+        return self.acquire()
+
+    def __exit__(self, *exc: object) -> None:
+        self.release()
+
+
+# --------------------------------------------------------------------------------------------
+# Signals
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM (a job scheduler, ``timeout``, ``kill``): handled like Ctrl-C, exit status 143."""
+
+
+class SignalGuard:
+    """SIGINT → :class:`KeyboardInterrupt`, SIGTERM → :class:`Terminated`, both held back
+    inside :func:`critical` sections and raised when the outermost one ends.
+
+    Install it once, in the main thread (the CLI does), with ``with SignalGuard():``; the
+    previous handlers come back on exit. :attr:`received` is the first signal number received
+    (None if none), from which the CLI derives the exit status 128 + signal.
+    """
+
+    active: SignalGuard | None = None
+
+    def __init__(self) -> None:
+        self.received: int | None = None
+        self._depth = 0
+        self._pending: int | None = None
+        self._previous: dict[int, object] = {}
+
+    def __enter__(self) -> SignalGuard:
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                self._previous[sig] = signal.signal(sig, self._handle)
+        SignalGuard.active = self
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)  # type: ignore[arg-type]
+        self._previous.clear()
+        if SignalGuard.active is self:
+            SignalGuard.active = None
+
+    @property
+    def exit_status(self) -> int:
+        """128 + the signal received (130 for SIGINT, 143 for SIGTERM), 130 if none."""
+        return 128 + (self.received if self.received is not None else signal.SIGINT)
+
+    def _handle(self, signum: int, frame: FrameType | None) -> None:
+        if self.received is None:
+            self.received = signum
+        if self._depth > 0:
+            if self._pending is None:
+                self._pending = signum
+            return
+        raise self._exception(signum)
+
+    @staticmethod
+    def _exception(signum: int) -> KeyboardInterrupt:
+        if signum == signal.SIGTERM:
+            return Terminated("terminated (SIGTERM)")
+        return KeyboardInterrupt()
+
+    def enter(self) -> None:
+        self._depth += 1
+
+    def leave(self) -> None:
+        self._depth -= 1
+        if self._depth == 0 and self._pending is not None:
+            signum, self._pending = self._pending, None
+            raise self._exception(signum)
+
+
+@contextmanager
+def critical() -> Iterator[None]:
+    """A section that SIGINT / SIGTERM cannot cut (writing a result and its metrics): a signal
+    received inside is raised when the section ends. Without an installed
+    :class:`SignalGuard` this does nothing."""
+    guard = SignalGuard.active
+    if guard is None:
+        yield
+        return
+    guard.enter()
+    try:
+        yield
+    finally:
+        guard.leave()
+
+
+def exit_status_of(exc: BaseException) -> int:
+    """Exit status for an interruption: 143 for :class:`Terminated`, else 130."""
+    return 128 + (signal.SIGTERM if isinstance(exc, Terminated) else signal.SIGINT)
+
+
+# --------------------------------------------------------------------------------------------
+# Memory
+
+
+def parse_bytes(text: str) -> int:
+    """``"512M"``, ``"2G"``, ``"1e9"`` → bytes (K/M/G/T are powers of 1024)."""
+    match = re.fullmatch(r"\s*([0-9.eE+]+)\s*([KMGT]?)i?B?\s*", text, re.I)
+    if not match:
+        raise FtsmcError(
+            f"{MEMORY_ENV_VAR} = {text!r} is not a size: write bytes or e.g. 512M, 2G"
+        )
+    scale = 1024 ** " KMGT".index(match.group(2).upper() or " ")
+    try:
+        return int(float(match.group(1)) * scale)
+    except ValueError:
+        raise FtsmcError(f"{MEMORY_ENV_VAR} = {text!r} is not a size: e.g. 512M, 2G") from None
+
+
+def memory_budget() -> int:
+    """Bytes a run may plan to allocate: the available memory (``MemAvailable``), capped by
+    the address-space limit and by ``$FTSMC_PIN_MEMORY_BUDGET`` when set."""
+    candidates: list[int] = []
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    candidates.append(int(line.split()[1]) * 1024)
+                    break
+    except OSError:
+        pass
+    if not candidates:
+        with suppress(ValueError, OSError, AttributeError):
+            candidates.append(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    with suppress(ImportError, ValueError, OSError):
+        import resource
+
+        soft, _ = resource.getrlimit(resource.RLIMIT_AS)
+        if soft != resource.RLIM_INFINITY:
+            candidates.append(int(soft))
+    env = os.environ.get(MEMORY_ENV_VAR)
+    if env:
+        candidates.append(parse_bytes(env))
+    return min(candidates) if candidates else 1 << 62
+
+
+def format_bytes(n: float) -> str:
+    """``n`` bytes as ``"1.5 GiB"``."""
+    for unit in ("B", "KiB", "MiB", "GiB", "TiB", "PiB"):
+        if abs(n) < 1024 or unit == "PiB":
+            return f"{n:.3g} {unit}" if unit != "B" else f"{int(n)} B"
+        n /= 1024
+    return f"{n:.3g} PiB"  # pragma: no cover
