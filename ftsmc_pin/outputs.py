@@ -203,7 +203,9 @@ def make_output_dir(out: str | Path) -> Path:
     except OSError as exc:
         raise output_error(exc, path) from None
     if not os.access(path, os.W_OK | os.X_OK):
-        raise OutputError(f"cannot write into {path}: the folder is not writable; give another --out")
+        raise OutputError(
+            f"cannot write into {path}: the folder is not writable; give another --out"
+        )
     return path
 
 
@@ -363,9 +365,7 @@ def parse_bytes(text: str) -> int:
     """``"512M"``, ``"2G"``, ``"1e9"`` → bytes (K/M/G/T are powers of 1024)."""
     match = re.fullmatch(r"\s*([0-9.eE+]+)\s*([KMGT]?)i?B?\s*", text, re.I)
     if not match:
-        raise FtsmcError(
-            f"{MEMORY_ENV_VAR} = {text!r} is not a size: write bytes or e.g. 512M, 2G"
-        )
+        raise FtsmcError(f"{MEMORY_ENV_VAR} = {text!r} is not a size: write bytes or e.g. 512M, 2G")
     scale = 1024 ** " KMGT".index(match.group(2).upper() or " ")
     try:
         return int(float(match.group(1)) * scale)

@@ -125,7 +125,7 @@ class Result:
             OutputError: the file cannot be written (disk full, read-only folder); no partial
                 file is left.
         """
-        from .outputs import output_error, atomic_write
+        from .outputs import atomic_write, output_error
 
         path = Path(path)
         try:

@@ -15,8 +15,17 @@ from typing import TextIO
 
 import numpy as np
 
-from .errors import FtsmcError
+from .errors import FtsmcError, OutputError
 from .metrics import compute_metrics
+from .outputs import (
+    NAME_PATTERN,
+    OutputLock,
+    atomic_move,
+    atomic_write_text,
+    critical,
+    make_output_dir,
+    staging,
+)
 from .result import Result
 from .scenario import Prepared, run_prepared
 
@@ -127,6 +136,31 @@ def _markers(results: dict[str, Result]) -> dict[str, float]:
     return markers
 
 
+def _remove_previous_run(out: Path) -> None:
+    """Remove the results of an earlier run in ``out`` (the ``.npz`` files its metrics.json
+    lists, then that metrics.json), so the folder never mixes two runs. Nothing else is
+    touched; figures are overwritten by the new run."""
+    metrics_path = out / "metrics.json"
+    try:
+        previous = json.loads(metrics_path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return
+    if not isinstance(previous, dict):
+        return
+    for label in previous:
+        if isinstance(label, str) and NAME_PATTERN.fullmatch(label.replace("@", "_")):
+            (out / f"{label}.npz").unlink(missing_ok=True)
+    metrics_path.unlink(missing_ok=True)
+
+
+def _metrics_of(res: Result, band: float, observer_band: float) -> dict:
+    """The metrics of one result as written in metrics.json (a stub for a run interrupted
+    before its first sample, which has nothing to measure)."""
+    if res.n_samples == 0:
+        return {"status": res.status, "message": res.message, "samples": 0}
+    return compute_metrics(res, band=band, observer_band=observer_band).as_dict()
+
+
 def run_and_write(
     prep: Prepared,
     out: str | Path,
@@ -138,6 +172,13 @@ def run_and_write(
 ) -> RunOutput:
     """Simulate every controller of a prepared scenario and write all outputs into ``out``.
 
+    Every file is written atomically. The output folder is locked for the whole call: a second
+    process writing the same folder is refused with :class:`~ftsmc_pin.errors.OutputInUse`.
+    Each result is saved as soon as it is computed, together with its entry in
+    ``metrics.json``, in a section that SIGINT / SIGTERM cannot cut (under the CLI's
+    :class:`~ftsmc_pin.outputs.SignalGuard`): whenever the process is interrupted, every
+    ``.npz`` present loads and ``metrics.json`` lists exactly those ``.npz`` files.
+
     Args:
         prep: the prepared (validated) scenario.
         out: output folder (created).
@@ -145,20 +186,33 @@ def run_and_write(
         html: write ``animation.html``.
         progress: show a progress bar per run on stderr.
         log: where warnings go (default stderr).
+
+    Raises:
+        OutputError: ``out`` is a file, not writable, or the disk is full.
+        OutputInUse: another process is writing into ``out``.
     """
-    log = log if log is not None else sys.stderr
+    folder = make_output_dir(out)
+    with OutputLock(folder):
+        return _run_and_write_locked(prep, folder, plots=plots, html=html, progress=progress,
+                                     log=log if log is not None else sys.stderr)  # fmt: skip
+
+
+def _run_and_write_locked(
+    prep: Prepared, folder: Path, *, plots: bool, html: bool, progress: bool, log: TextIO
+) -> RunOutput:
     sc = prep.scenario
-    run = RunOutput(out=Path(out))
-    run.out.mkdir(parents=True, exist_ok=True)
+    run = RunOutput(out=folder)
+    with critical():
+        _remove_previous_run(folder)
 
     def simulate_one(name: str, label: str, **initial: np.ndarray) -> Result:
         res = run_prepared(prep, name, progress=ProgressBar(label) if progress else None, **initial)
-        if initial:
-            res.meta["initial_condition"] = label
-        run.files.append(res.save(run.out / f"{label}.npz"))
-        run.metrics[label] = compute_metrics(
-            res, band=sc.band, observer_band=sc.observer_band
-        ).as_dict()
+        with critical():  # the result and its metrics entry, or neither
+            if initial:
+                res.meta["initial_condition"] = label
+            run.files.append(res.save(folder / f"{label}.npz"))
+            run.metrics[label] = _metrics_of(res, sc.band, sc.observer_band)
+            atomic_write_text(folder / "metrics.json", json.dumps(run.metrics, indent=2))
         if res.status != "completed":
             print(f"  {label}: {res.status}: {res.message} (partial result saved)", file=log)
         run.interrupted = res.status == "interrupted"
@@ -176,29 +230,37 @@ def run_and_write(
             run.cases[f"{label} (v(0) = {', '.join(f'{x:g}' for x in v0)})"] = res
             if run.interrupted:
                 break
-    metrics_path = run.out / "metrics.json"
-    metrics_path.write_text(json.dumps(run.metrics, indent=2))
+    metrics_path = folder / "metrics.json"
+    if not metrics_path.is_file():  # no run at all (nothing to list): an empty table
+        atomic_write_text(metrics_path, json.dumps(run.metrics, indent=2))
     run.files.append(metrics_path)
-    results = list(run.results.values())
+    results = [r for r in run.results.values() if r.n_samples > 0]
+    cases = {k: r for k, r in run.cases.items() if r.n_samples > 0}
     kind = prep.system.kind
-    if plots:
+    if plots and results:
         from .plots import plot_all
 
-        run.files += plot_all(
-            results,
-            run.out,
-            kind="pendulum" if kind == "pendulum" else "arm",
-            markers=_markers(run.results),
-            band=sc.band,
-            initial_conditions=run.cases or None,
-        )
-    if html:
+        with staging(folder) as tmp:
+            written = plot_all(
+                results,
+                tmp,
+                kind="pendulum" if kind == "pendulum" else "arm",
+                markers=_markers(run.results),
+                band=sc.band,
+                initial_conditions=cases or None,
+            )
+            run.files += [atomic_move(p, folder / p.relative_to(tmp)) for p in written]
+    if html and results:
         from .viewer import export_animation
 
         try:
-            run.files.append(
-                export_animation(results, prep.system.robot, run.out / "animation.html", kind=kind)
-            )
+            with staging(folder) as tmp:
+                page = export_animation(
+                    results, prep.system.robot, tmp / "animation.html", kind=kind
+                )
+                run.files.append(atomic_move(page, folder / "animation.html"))
+        except OutputError:
+            raise
         except FtsmcError as exc:
             print(f"animation not written: {exc}", file=log)
     return run
