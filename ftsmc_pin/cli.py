@@ -12,19 +12,31 @@ from datetime import datetime
 from pathlib import Path
 
 from .errors import FtsmcError
+from .outputs import SignalGuard, critical, exit_status_of
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
     from .runner import format_metrics_table, run_and_write
-    from .scenario import load_scenario, prepare
+    from .scenario import check_log_every, load_scenario, prepare
 
     if args.robot is not None:
         from .scenario import robot_scenario
 
         sc = robot_scenario(args.robot, lock=args.lock, package_dirs=args.package_dir)
     else:
+        for flag, value in (("--lock", args.lock), ("--package-dir", args.package_dir)):
+            if value:
+                raise UsageError(
+                    f"{flag} applies only with --robot (it would be ignored for scenario "
+                    f"{args.scenario!r}); give --robot NAME, or set [system] lock / "
+                    "package_dirs in the scenario file"
+                )
         sc = load_scenario(args.scenario)
-    prep = prepare(sc, controllers=args.controller or None, duration=args.duration)
+    _check_out(args.out)
+    log_every = None if args.log_every is None else check_log_every(args.log_every, "--log-every")
+    prep = prepare(
+        sc, controllers=args.controller or None, duration=args.duration, log_every=log_every
+    )
     if args.backend is not None:
         options = dataclasses.replace(prep.options, backend=args.backend)
         prep = dataclasses.replace(prep, options=options)
@@ -49,17 +61,40 @@ def _cmd_run(args: argparse.Namespace) -> int:
     print(format_metrics_table(run.metrics, "N" if prep.system.kind == "pendulum" else "N·m"))
     print()
     print(f"wrote {len(run.files)} files into {out}")
-    if args.meshcat and not run.interrupted:
-        from .viewer import watch_live
+    if run.interrupted:
+        return _interrupted_status()
+    if args.meshcat:
+        from .viewer import MeshcatViewer, watch_live
 
-        watch_live(
-            list(run.results.values()),
-            prep.system.robot,
-            speed=args.speed,
-            zmq_url=args.zmq_url,
-            kind=prep.system.kind,
-        )
-    return 130 if run.interrupted else 0
+        with critical():  # a signal during the server's start-up waits for it to be owned
+            viewer = MeshcatViewer(zmq_url=args.zmq_url)
+        try:
+            watch_live(
+                list(run.results.values()),
+                prep.system.robot,
+                speed=args.speed,
+                kind=prep.system.kind,
+                viewer=viewer,
+            )
+        finally:
+            viewer.close()  # always stops the server child
+    return 0
+
+
+class UsageError(FtsmcError, ValueError):
+    """A command-line option that does not apply, or an invalid combination of options."""
+
+
+def _check_out(out: str | None) -> None:
+    """``--out ''`` is an error (it would write into the current folder)."""
+    if out is not None and not out.strip():
+        raise UsageError("--out is empty: give the output folder, e.g. --out runs/test")
+
+
+def _interrupted_status() -> int:
+    """Exit status after an interruption: 143 after SIGTERM, 130 after SIGINT (Ctrl-C)."""
+    guard = SignalGuard.active
+    return guard.exit_status if guard is not None else 130
 
 
 def _cmd_bounds(args: argparse.Namespace) -> int:
@@ -79,10 +114,23 @@ def _cmd_bounds(args: argparse.Namespace) -> int:
 
 def _cmd_view(args: argparse.Namespace) -> int:
     from .robot import load_robot
-    from .viewer import view_robot
+    from .viewer import MeshcatViewer, show
 
     robot = load_robot(args.source, lock=args.lock)
-    view_robot(robot, zmq_url=args.zmq_url, block=not args.no_block)
+    with critical():  # a signal during the server's start-up waits for it to be owned
+        viewer = MeshcatViewer(zmq_url=args.zmq_url)
+    try:
+        show(viewer, robot)
+        print(f"meshcat viewer: {viewer.url}", flush=True)
+        if not args.no_block:
+            print("press Ctrl-C to stop the viewer", flush=True)
+            try:
+                while True:
+                    time.sleep(1.0)
+            except KeyboardInterrupt:  # Ctrl-C or SIGTERM: stop the server, exit 130 / 143
+                return _interrupted_status()
+    finally:
+        viewer.close()  # always stops the server child
     return 0
 
 
@@ -135,6 +183,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     run.add_argument("--duration", type=float, metavar="S", help="simulated time [s]")
     run.add_argument("--out", metavar="DIR", help="output folder (default runs/<scenario>-<time>)")
+    run.add_argument(
+        "--log-every",
+        type=int,
+        metavar="K",
+        help="record every K-th control period (long runs; metrics stay exact); default: the "
+        "scenario's [simulation] log_every, normally 1",
+    )
     run.add_argument("--no-plots", action="store_true", help="do not write the PNG figures")
     run.add_argument("--no-html", action="store_true", help="do not write animation.html")
     run.add_argument("--meshcat", action="store_true", help="play the run live in meshcat")
@@ -187,16 +242,30 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     start = time.perf_counter()
-    try:
-        code = args.func(args)
-    except FtsmcError as exc:
-        print(f"ftsmc-pin: error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("ftsmc-pin: interrupted", file=sys.stderr)
-        return 130
-    if args.command == "run":
-        print(f"done in {time.perf_counter() - start:.1f} s")
+    with SignalGuard() as guard:
+        try:
+            code = args.func(args)
+            if args.command == "run" and code == 0:
+                print(f"done in {time.perf_counter() - start:.1f} s")
+        except FtsmcError as exc:
+            guard.silence()
+            print(f"ftsmc-pin: error: {exc}", file=sys.stderr)
+            return 2
+        except KeyboardInterrupt as exc:
+            guard.silence()
+            status = exit_status_of(exc)
+            what = "terminated (SIGTERM)" if status == 143 else "interrupted"
+            print(f"ftsmc-pin: {what}; the results finished so far are kept", file=sys.stderr)
+            return status
+        except MemoryError:
+            print(
+                "ftsmc-pin: error: out of memory: shorten the run, or record fewer samples "
+                "with --log-every K ([simulation] log_every = K)",
+                file=sys.stderr,
+            )
+            return 2
+    if code in (130, 143) and guard.received is not None:
+        return guard.exit_status
     return code
 
 

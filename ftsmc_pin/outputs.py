@@ -4,8 +4,8 @@
   its own folder, flushed to disk (``fsync``) and renamed into place (``os.replace``), so a
   reader sees the old file or the new one, never a partial one; on any error (disk full,
   Ctrl-C) the temporary file is removed.
-* :class:`OutputLock`: an exclusive ``fcntl.flock`` on ``.ftsmc-pin.lock`` in the output folder;
-  a second process is refused with :class:`~ftsmc_pin.errors.OutputInUse` naming the PID of
+* :class:`OutputLock`: an exclusive ``fcntl.flock`` on the output folder; a second process is
+  refused with :class:`~ftsmc_pin.errors.OutputInUse` naming the PID of
   the holder.
 * :func:`safe_name`: a name from a scenario file that becomes a file name is checked first.
 * :class:`SignalGuard`: SIGINT and SIGTERM become :class:`KeyboardInterrupt` (SIGTERM as
@@ -31,9 +31,6 @@ from types import FrameType
 from typing import BinaryIO
 
 from .errors import FtsmcError, OutputError, OutputInUse, UnsafeName
-
-#: Name of the lock file in an output folder.
-LOCK_NAME = ".ftsmc-pin.lock"
 
 #: Characters a name that becomes a file name may hold (and it starts with a letter or digit).
 NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]{0,99}")
@@ -212,42 +209,36 @@ def make_output_dir(out: str | Path) -> Path:
 class OutputLock:
     """An exclusive lock on an output folder, held while a run or a sweep writes into it.
 
-    ``fcntl.flock`` is released by the kernel when the process ends, however it ends, so a
-    killed run never leaves a stale lock. The lock file stays in the folder (deleting it would
-    let two processes lock two different files).
+    It is an ``fcntl.flock`` on the folder itself: the kernel releases it when the process
+    ends, however it ends, so a killed run never leaves a stale lock, and no lock file is left
+    in the folder. The holder's PID is read from ``/proc/locks`` for the message.
 
     Args:
         folder: the output folder (must exist).
 
     Raises:
         OutputInUse: another process holds the lock (its PID is in the message).
-        OutputError: the lock file cannot be created.
+        OutputError: the folder cannot be opened.
     """
 
     def __init__(self, folder: Path) -> None:
         self.folder = Path(folder)
-        self.path = self.folder / LOCK_NAME
         self._fd: int | None = None
 
     def acquire(self) -> OutputLock:
         """Take the lock (non-blocking); see the class for the errors."""
         try:
-            fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+            fd = os.open(self.folder, os.O_RDONLY | os.O_DIRECTORY)
         except OSError as exc:
-            raise output_error(exc, self.path) from None
+            raise output_error(exc, self.folder) from None
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError as exc:
-            pid = None
-            with suppress(OSError, ValueError):
-                pid = int(os.pread(fd, 32, 0).decode().strip() or "x")
+            pid = _lock_holder(fd)
             os.close(fd)
             if exc.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
                 raise OutputInUse(self.folder, pid) from None
-            raise output_error(exc, self.path) from None
-        with suppress(OSError):
-            os.ftruncate(fd, 0)
-            os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+            raise output_error(exc, self.folder) from None
         self._fd = fd
         return self
 
@@ -255,7 +246,6 @@ class OutputLock:
         """Release the lock (idempotent)."""
         if self._fd is not None:
             with suppress(OSError):
-                os.ftruncate(self._fd, 0)
                 fcntl.flock(self._fd, fcntl.LOCK_UN)
             os.close(self._fd)
             self._fd = None
@@ -265,6 +255,23 @@ class OutputLock:
 
     def __exit__(self, *exc: object) -> None:
         self.release()
+
+
+def _lock_holder(fd: int) -> int | None:
+    """PID of the process holding a FLOCK on the file of ``fd`` (Linux ``/proc/locks``)."""
+    st = os.fstat(fd)
+    key = f"{os.major(st.st_dev):02x}:{os.minor(st.st_dev):02x}:{st.st_ino}"
+    try:
+        with open("/proc/locks") as f:
+            for line in f:
+                parts = line.split()
+                if "->" in parts:  # a waiter, not the holder
+                    continue
+                if len(parts) >= 6 and parts[1] == "FLOCK" and parts[5] == key:
+                    return int(parts[4])
+    except (OSError, ValueError):
+        pass
+    return None
 
 
 # --------------------------------------------------------------------------------------------
@@ -291,6 +298,7 @@ class SignalGuard:
         self._depth = 0
         self._pending: int | None = None
         self._previous: dict[int, object] = {}
+        self._silent = False
 
     def __enter__(self) -> SignalGuard:
         if threading.current_thread() is threading.main_thread():
@@ -311,9 +319,15 @@ class SignalGuard:
         """128 + the signal received (130 for SIGINT, 143 for SIGTERM), 130 if none."""
         return 128 + (self.received if self.received is not None else signal.SIGINT)
 
+    def silence(self) -> None:
+        """From now on only record signals (while the process reports and exits)."""
+        self._silent = True
+
     def _handle(self, signum: int, frame: FrameType | None) -> None:
         if self.received is None:
             self.received = signum
+        if self._silent:
+            return
         if self._depth > 0:
             if self._pending is None:
                 self._pending = signum

@@ -8,6 +8,7 @@ and the timing. Unknown keys are errors, never silently ignored. See
 
 from __future__ import annotations
 
+import math
 import sys
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, fields, replace
@@ -17,8 +18,10 @@ from typing import Any
 import numpy as np
 
 from .controllers.base import Controller
-from .errors import FtsmcError, InvalidParameter, ScenarioError
+from .errors import FtsmcError, InvalidParameter, MemoryBudgetError, ScenarioError
 from .interfaces import ControlModel, Plant, Reference
+from .outputs import format_bytes, memory_budget, safe_name, sanitized
+from .result import ARRAY_FIELDS
 from .simulate import ProgressCallback, SimulationOptions, simulate
 
 if sys.version_info >= (3, 11):
@@ -63,6 +66,7 @@ _SIM_KEYS = {
     "blowup",
     "input_gain_floor",
     "backend",
+    "log_every",
 }
 _METRIC_KEYS = {"band", "observer_band"}
 
@@ -118,6 +122,7 @@ class Scenario:
         torque_limit_from_urdf: limit torques to the URDF's effort limits.
         initial_conditions: extra (label, q0, v0) cases run for the first controller
             (the paper's IV1-IV3 of Figures 7-8).
+        log_every: record every this many control periods (``[simulation] log_every``).
     """
 
     name: str
@@ -135,6 +140,7 @@ class Scenario:
     q0_offset: tuple[float, ...] = (0.0,)
     torque_limit_from_urdf: bool = False
     initial_conditions: tuple[tuple[str, tuple[float, ...], tuple[float, ...]], ...] = ()
+    log_every: int = 1
 
     @property
     def controller_names(self) -> tuple[str, ...]:
@@ -174,7 +180,18 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     """Read and validate a scenario file (a path or a shipped scenario's name)."""
     path = resolve_scenario_path(name_or_path)
     try:
-        data = tomllib.loads(path.read_text())
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(
+            f"{path}: not a text file in UTF-8 (byte {exc.start}: {exc.reason}); a scenario is "
+            "a TOML text file, save it as UTF-8"
+        ) from None
+    except OSError as exc:
+        raise ScenarioError(f"{path}: cannot be read ({exc.strerror or exc})") from None
+    if "\x00" in text:
+        raise ScenarioError(f"{path}: holds NUL bytes, not a TOML text file; give a .toml file")
+    try:
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{path}: not valid TOML: {exc}") from exc
     try:
@@ -218,24 +235,69 @@ def _bool(table: Mapping[str, Any], key: str, default: bool, where: str) -> bool
     return value
 
 
+def _table(data: Mapping[str, Any], key: str, default: Mapping[str, Any] | None = None) -> dict:
+    """The table ``[key]`` of a scenario (a copy), or a ScenarioError saying it is not one."""
+    value = data.get(key, default if default is not None else {})
+    if not isinstance(value, Mapping):
+        raise ScenarioError(
+            f"{key} must be a table ([{key}] followed by key = value lines), got "
+            f"{type(value).__name__} {value!r}"
+        )
+    return dict(value)
+
+
+def check_log_every(value: object, where: str = "[simulation] log_every") -> int:
+    """``value`` as the number of control periods between two recorded samples (an int >= 1).
+
+    Raises:
+        ScenarioError: not an integer >= 1.
+    """
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+        raise ScenarioError(
+            f"{where} must be an integer >= 1 (1 records every control period, k every k-th), "
+            f"got {value!r}"
+        )
+    return int(value)
+
+
+def check_timing(options: SimulationOptions, where: str = "duration") -> None:
+    """The duration must be a whole number of control periods (else the run would silently
+    end at another time).
+
+    Raises:
+        ScenarioError: ``duration / dt`` is not an integer.
+    """
+    n = options.n_steps
+    if abs(n * options.dt - options.duration) > 1e-9 * max(options.duration, options.dt):
+        lower, upper = math.floor(options.duration / options.dt), n
+        upper = upper if upper != lower else lower + 1
+        raise ScenarioError(
+            f"{where} = {options.duration:g} s is not a whole number of control periods "
+            f"(dt = {options.dt:g} s): the run would end at another time; give duration = "
+            f"{max(lower, 1) * options.dt:g} or {upper * options.dt:g} s"
+        )
+
+
 def parse_scenario(data: Mapping[str, Any], default_name: str = "scenario") -> Scenario:
     """Validate a scenario given as a dict (the parsed TOML)."""
     _check_keys(data, _TOP_KEYS, "top level")
     for key in ("system", "reference", "controllers", "duration"):
         if key not in data:
             raise ScenarioError(f"missing required key {key!r} at the top level")
-    system = dict(data["system"])
+    for key in ("system", "reference", "disturbance", "initial", "simulation", "metrics"):
+        _table(data, key)
+    system = _table(data, "system")
     _check_keys(system, _SYSTEM_KEYS, "system")
     kind = system.get("kind", "robot")
     if kind not in ("robot", "pendulum"):
         raise ScenarioError(f"[system] kind must be 'robot' or 'pendulum', got {kind!r}")
     if kind == "robot" and "source" not in system:
         raise ScenarioError("[system] needs a 'source' (robots/ folder, URDF path or name)")
-    initial = dict(data.get("initial", {}))
+    initial = _table(data, "initial")
     _check_keys(initial, _INITIAL_KEYS, "initial")
-    sim = dict(data.get("simulation", {}))
+    sim = _table(data, "simulation")
     _check_keys(sim, _SIM_KEYS, "simulation")
-    metrics = dict(data.get("metrics", {}))
+    metrics = _table(data, "metrics")
     _check_keys(metrics, _METRIC_KEYS, "metrics")
     ctrl_tables = data["controllers"]
     if not isinstance(ctrl_tables, list) or not ctrl_tables:
@@ -252,7 +314,8 @@ def parse_scenario(data: Mapping[str, Any], default_name: str = "scenario") -> S
                 f"unknown controller type {ctype!r}; valid types: {', '.join(CONTROLLERS)}"
             )
         opts = {k: v for k, v in table.items() if k not in ("type", "name")}
-        specs.append(ControllerSpec(type=ctype, name=str(table.get("name", ctype)), options=opts))
+        name = safe_name(table.get("name", ctype), f"[[controllers]] #{i + 1} name")
+        specs.append(ControllerSpec(type=ctype, name=name, options=opts))
     names = [s.name for s in specs]
     if len(set(names)) != len(names):
         raise ScenarioError(f"controller names must be unique, got {names}; set 'name = ...'")
@@ -268,6 +331,22 @@ def parse_scenario(data: Mapping[str, Any], default_name: str = "scenario") -> S
     elif torque_limit is not None:
         torque_limit = _floats(torque_limit, "[simulation] torque_limit")
         torque_limit = torque_limit[0] if len(torque_limit) == 1 else torque_limit
+    seed = _int(sim, "seed", 0, "simulation")
+    if seed < 0:
+        raise ScenarioError(
+            f"[simulation] seed = {seed} must be an integer >= 0 (the noise generator's seed)"
+        )
+    gain_floor = (
+        None
+        if sim.get("input_gain_floor") is None
+        else _real(sim, "input_gain_floor", None, "simulation")
+    )
+    if gain_floor is not None and not (gain_floor > 0 and math.isfinite(gain_floor)):
+        raise ScenarioError(
+            f"[simulation] input_gain_floor = {gain_floor:g} must be a finite number > 0 (b of "
+            "Assumption 1, a lower bound on |h(x)|); leave it out not to monitor Assumption 1"
+        )
+    log_every = check_log_every(sim.get("log_every", 1))
     try:
         options = SimulationOptions(
             duration=_real(data, "duration", None, "top level"),
@@ -276,41 +355,51 @@ def parse_scenario(data: Mapping[str, Any], default_name: str = "scenario") -> S
             torque_limit=torque_limit,
             noise_q=_real(sim, "noise_q", 0.0, "simulation"),
             noise_v=_real(sim, "noise_v", 0.0, "simulation"),
-            seed=_int(sim, "seed", 0, "simulation"),
+            seed=seed,
             accelerometer=_bool(sim, "accelerometer", False, "simulation"),
             blowup=_real(sim, "blowup", 1e6, "simulation"),
-            input_gain_floor=(
-                None
-                if sim.get("input_gain_floor") is None
-                else _real(sim, "input_gain_floor", None, "simulation")
-            ),
+            input_gain_floor=gain_floor,
             backend=_backend(sim),
         )
     except InvalidParameter as exc:
         raise ScenarioError(str(exc)) from exc
+    check_timing(options)
+    band = _real(metrics, "band", 1e-3, "metrics")
+    observer_band = _real(metrics, "observer_band", 5e-2, "metrics")
+    for key, value in (("band", band), ("observer_band", observer_band)):
+        if not (value > 0 and math.isfinite(value)):
+            raise ScenarioError(f"[metrics] {key} = {value:g} must be a finite number > 0")
     sc = Scenario(
-        name=str(data.get("name", default_name)),
+        name=safe_name(data.get("name", default_name), "scenario name"),
         description=str(data.get("description", "")),
         system=system,
-        disturbance=dict(data.get("disturbance", {"type": "zero"})),
-        reference=dict(data["reference"]),
+        disturbance=_table(data, "disturbance", {"type": "zero"}),
+        reference=_table(data, "reference"),
         q0=_floats(initial["q"], "[initial] q") if "q" in initial else None,
         v0=_floats(initial["v"], "[initial] v") if "v" in initial else None,
         controllers=tuple(specs),
         options=options,
-        band=_real(metrics, "band", 1e-3, "metrics"),
-        observer_band=_real(metrics, "observer_band", 5e-2, "metrics"),
+        band=band,
+        observer_band=observer_band,
         q0_offset=_floats(initial.get("offset", 0.0), "[initial] offset"),
         torque_limit_from_urdf=urdf_limit,
+        log_every=log_every,
     )
     if sc.q0 is not None and "offset" in initial:
         raise ScenarioError("[initial] takes either 'q' or 'offset' (from y_des(0)), not both")
     cases = []
-    for i, table in enumerate(data.get("initial_conditions", [])):
+    tables = data.get("initial_conditions", [])
+    if not isinstance(tables, list):
+        raise ScenarioError(
+            "'initial_conditions' must be an array of tables [[initial_conditions]]"
+        )
+    for i, table in enumerate(tables):
         _check_keys(table, {"label", "q", "v"}, f"initial_conditions #{i + 1}")
         if "q" not in table or "v" not in table:
             raise ScenarioError(f"[[initial_conditions]] #{i + 1} needs both 'q' and 'v'")
-        label = str(table.get("label", f"case {i + 1}"))
+        label = safe_name(
+            table.get("label", f"case{i + 1}"), f"[[initial_conditions]] #{i + 1} label"
+        )
         cases.append((label, _floats(table["q"], f"{label} q"), _floats(table["v"], f"{label} v")))
     return replace(sc, initial_conditions=tuple(cases))
 
@@ -370,12 +459,28 @@ def build_system(sc: Scenario) -> System:
     else:
         from .robot import Perturbation, load_robot
 
+        source = system["source"]
+        if not isinstance(source, str):
+            raise ScenarioError(
+                f"[system] source must be a string (robots/ folder, URDF path or "
+                f"example-robot-data name), got {source!r}"
+            )
+        package_dirs = system.get("package_dirs")
+        if sc.path is not None:  # relative paths of a scenario file: from the scenario's folder
+            base = Path(sc.path).resolve().parent
+            if not Path(source).is_absolute() and (base / source).exists():
+                source = str(base / source)
+            if isinstance(package_dirs, list):
+                package_dirs = [
+                    str(base / p) if isinstance(p, str) and not Path(p).is_absolute() else p
+                    for p in package_dirs
+                ]
         robot = load_robot(
-            system["source"],
+            source,
             joints=system.get("joints"),
             lock=system.get("lock"),
             locked_configuration=system.get("locked_configuration"),
-            package_dirs=system.get("package_dirs"),
+            package_dirs=package_dirs,
         )
         pert = system.get("perturbation", "default")
         if pert == "default":
@@ -394,7 +499,10 @@ def build_system(sc: Scenario) -> System:
         limits = robot.position_limits
         effort = robot.effort_limit
     nv = model.nv
-    reference = reference_from_dict(dict(sc.reference), nv=nv, robot_limits=limits)
+    base_dir = Path(sc.path).resolve().parent if sc.path is not None else None
+    reference = reference_from_dict(
+        dict(sc.reference), nv=nv, robot_limits=limits, base_dir=base_dir
+    )
     disturbance = signal_from_dict(dict(sc.disturbance), nv=nv)
     if sc.q0 is None:
         offset = np.asarray(sc.q0_offset, dtype=float)
@@ -411,9 +519,24 @@ def build_system(sc: Scenario) -> System:
                 f"({', '.join(joint_names)})"
             )
     torque_limit = sc.options.torque_limit
+    if torque_limit is not None:
+        entries = np.atleast_1d(np.asarray(torque_limit, dtype=float))
+        if entries.size not in (1, nv):
+            raise ScenarioError(
+                f"[simulation] torque_limit has {entries.size} entries but the system has {nv} "
+                f"controlled joints ({', '.join(joint_names)}): give one number for every joint "
+                f"or exactly {nv}"
+            )
     if sc.torque_limit_from_urdf:
         if effort is None or not np.all(np.isfinite(effort)):
             raise ScenarioError("torque_limit = 'urdf' but the URDF gives no effort limit")
+        zero = [j for j, e in zip(joint_names, effort, strict=True) if not e > 0]
+        if zero:
+            raise ScenarioError(
+                f"torque_limit = 'urdf' but the URDF gives joint(s) {', '.join(zero)} an effort "
+                "limit of 0 N·m (no torque at all): set a positive effort in the URDF, or give "
+                "[simulation] torque_limit = [...] with one limit per joint"
+            )
         torque_limit = tuple(float(e) for e in effort)
     return System(
         model=model,
@@ -521,8 +644,76 @@ class Prepared:
     options: SimulationOptions
 
 
+#: Bytes per logged sample and joint: the arrays of a Result but the time (float64).
+_BYTES_PER_SAMPLE_JOINT = 8 * (len(ARRAY_FIELDS) - 1)
+
+#: Working copies beyond the log itself (metrics, the .npz writer, figures) [× log size].
+MEMORY_HEADROOM = 2.0
+
+
+@dataclass(frozen=True)
+class LogEstimate:
+    """The memory the log of one run needs.
+
+    Attributes:
+        samples: logged samples (every ``log_every``-th control period, and t = 0).
+        nbytes: bytes of the log arrays [B].
+        needed: bytes planned for, with the working copies (``MEMORY_HEADROOM`` × ``nbytes``).
+    """
+
+    samples: int
+    nbytes: int
+    needed: int
+
+
+def estimate_log(options: SimulationOptions, nv: int, log_every: int = 1) -> LogEstimate:
+    """The size of the log of a run of ``options`` on ``nv`` joints, recording every
+    ``log_every``-th period."""
+    samples = options.n_steps // log_every + 1
+    nbytes = samples * (nv * _BYTES_PER_SAMPLE_JOINT + 8)
+    return LogEstimate(samples=samples, nbytes=nbytes, needed=int(MEMORY_HEADROOM * nbytes))
+
+
+def check_memory(
+    options: SimulationOptions,
+    nv: int,
+    log_every: int = 1,
+    runs: int = 1,
+    budget: int | None = None,
+) -> LogEstimate:
+    """Refuse, before anything is allocated, a run whose log does not fit in memory.
+
+    Args:
+        options: the run's options (duration, dt).
+        nv: number of joints.
+        log_every: periods between two recorded samples.
+        runs: runs held in memory at once (a sweep's workers).
+        budget: bytes available (default :func:`~ftsmc_pin.outputs.memory_budget`).
+
+    Raises:
+        MemoryBudgetError: the log would not fit; the message names the ``log_every`` that
+            would make it fit.
+    """
+    est = estimate_log(options, nv, log_every)
+    budget = memory_budget() if budget is None else budget
+    if est.needed * runs <= budget:
+        return est
+    per_period = est.needed / max(est.samples, 1) * log_every
+    k = max(log_every + 1, math.ceil(per_period * options.n_steps * runs / max(budget, 1)))
+    times = f"{runs} runs at once × " if runs > 1 else ""
+    raise MemoryBudgetError(
+        f"the run would log {est.samples} samples ({times}{format_bytes(est.nbytes)}, "
+        f"{format_bytes(est.needed * runs)} with working copies) but only "
+        f"{format_bytes(budget)} of memory is available: record every k-th period with "
+        f"[simulation] log_every = {k} (or --log-every {k}), or shorten the duration"
+    )
+
+
 def prepare(
-    sc: Scenario, controllers: list[str] | None = None, duration: float | None = None
+    sc: Scenario,
+    controllers: list[str] | None = None,
+    duration: float | None = None,
+    log_every: int | None = None,
 ) -> Prepared:
     """Build and validate everything before the first step is simulated.
 
@@ -530,9 +721,24 @@ def prepare(
         sc: the scenario.
         controllers: names (or types) of the controllers to run; None = all of the scenario's.
         duration: override of the duration [s].
+        log_every: override of ``[simulation] log_every`` (record every k-th period).
+
+    Raises:
+        ScenarioError: an invalid scenario (see :func:`parse_scenario`).
+        MemoryBudgetError: the log of one run would not fit in memory.
     """
     if duration is not None:
-        sc = sc.with_duration(duration)
+        try:
+            sc = sc.with_duration(duration)
+        except InvalidParameter as exc:
+            raise ScenarioError(f"--duration: {exc}") from None
+    if log_every is not None:
+        sc = _replace(sc, log_every=check_log_every(log_every, "--log-every"))
+    check_timing(sc.options)
+    if sc.log_every != 1 and "log_every" not in SimulationOptions.__dataclass_fields__:
+        raise ScenarioError(
+            "log_every is not supported by this version's simulator; leave log_every at 1"
+        )
     specs = list(sc.controllers)
     if controllers:
         chosen = []
@@ -549,6 +755,7 @@ def prepare(
             chosen.extend(match)
         specs = chosen
     system = build_system(sc)
+    check_memory(sc.options, system.model.nv, sc.log_every)
     ctrls = {s.name: build_controller(s, system.model.nv, sc.options.dt) for s in specs}
     opts = sc.options
     if system.torque_limit is not opts.torque_limit:
@@ -571,7 +778,10 @@ def run_prepared(
         extra["robot"] = system.robot.name
     extra["kind"] = system.kind
     extra["t_bound"] = getattr(ctrl, "t_bound", None)
-    opts = SimulationOptions(**{**_options_dict(prep.options), "extra": extra})
+    changes: dict[str, Any] = {"extra": extra}
+    if prep.scenario.log_every != 1:  # only then: a simulator without the field still runs
+        changes["log_every"] = prep.scenario.log_every
+    opts = SimulationOptions(**{**_options_dict(prep.options), **changes})
     return simulate(
         system.plant,
         system.model,
@@ -611,7 +821,8 @@ def robot_scenario(
     robot = load_robot(source, lock=lock, package_dirs=package_dirs)
     effort = robot.effort_limit
     has_effort = effort is not None and bool(np.all(np.isfinite(effort)) and np.all(effort > 0))
-    stem = Path(str(source)).stem if str(source).endswith(".urdf") else str(source)
+    stem = Path(str(source)).stem if str(source).endswith(".urdf") else Path(str(source)).name
+    stem = sanitized(stem)
     data: dict[str, Any] = {
         "name": f"{stem}_tracking",
         "description": f"FTSMC tracking on {robot.name}: sinusoids within the joint limits, "
@@ -639,6 +850,11 @@ def robot_scenario(
 
 
 __all__ = [
+    "LogEstimate",
+    "check_log_every",
+    "check_memory",
+    "check_timing",
+    "estimate_log",
     "robot_scenario",
     "CONTROLLERS",
     "ControllerSpec",
