@@ -216,7 +216,9 @@ def build_parser() -> argparse.ArgumentParser:
     view.set_defaults(func=_cmd_view)
 
     sweep = sub.add_parser("sweep", help="settling time over many initial states")
-    sweep.add_argument("scenario", help="scenario name or .toml path")
+    sweep.add_argument(
+        "scenario", nargs="?", help="scenario name or .toml path (left out with --resume)"
+    )
     sweep.add_argument("--n", type=int, default=200, help="number of random initial states")
     sweep.add_argument("--seed", type=int, default=0)
     sweep.add_argument("--workers", type=int, default=None, help="processes (default: CPUs)")
@@ -233,6 +235,12 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--min-error", type=float, default=1e-2, help="[rad] (log mode)")
     sweep.add_argument("--max-error", type=float, default=10.0, help="[rad] (log mode)")
     sweep.add_argument("--out", metavar="DIR")
+    sweep.add_argument(
+        "--resume",
+        metavar="DIR",
+        help="continue the interrupted sweep in DIR (its settings are read from "
+        "DIR/sweep-config.json; only --workers may be given again)",
+    )
     sweep.set_defaults(func=_cmd_sweep)
     return parser
 
