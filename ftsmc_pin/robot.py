@@ -31,8 +31,10 @@ from __future__ import annotations
 import math
 import os
 import sys
+import tempfile
 import xml.etree.ElementTree as ET
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from types import MappingProxyType
@@ -111,6 +113,10 @@ class FrameNotFound(FtsmcError, KeyError):
 
 class UnsupportedJoint(UrdfError):
     """The robot has a joint this package cannot control (floating base, spherical, planar...)."""
+
+
+class UnsupportedRobot(UrdfError):
+    """A robot source that exists but cannot be used (e.g. described only in SDF)."""
 
 
 class ModelConfigError(FtsmcError, ValueError):
@@ -1118,6 +1124,38 @@ def _example_robot_names() -> tuple[str, ...]:
     return tuple(ROBOTS)
 
 
+def _named_robot(text: str) -> tuple[str, str] | None:
+    """How a bare robot name (no path separator, no suffix) resolves: ("robots/ folder",
+    its path) or ("example-robot-data robot", the name); None for paths and unknown names.
+    Named robots come before a file or folder of the current folder of the same name (write
+    ``./name`` for that one)."""
+    if not text or os.sep in text or "/" in text or text.startswith(".") or Path(text).suffix:
+        return None
+    for folder in default_robots_dirs():
+        if (folder / text).is_dir():
+            return "robots/ folder", str(folder / text)
+    if text in _example_robot_names():
+        return "example-robot-data robot", text
+    return None
+
+
+def _check_example_is_urdf(name: str) -> None:
+    """An example-robot-data robot described only in SDF cannot be loaded: say so."""
+    try:
+        from example_robot_data.robots_loader import ROBOTS
+    except ImportError:  # pragma: no cover - example-robot-data is a dependency
+        return
+    loader = ROBOTS.get(name)
+    if loader is None or getattr(loader, "urdf_filename", "x"):
+        return
+    sdf = getattr(loader, "sdf_filename", "") or "an SDF file"
+    raise UnsupportedRobot(
+        f"example-robot-data robot {name!r} is described only in SDF ({sdf}), not in URDF: "
+        "ftsmc_pin loads URDF robots; give a URDF robot (a robots/ folder, a .urdf path or an "
+        "example-robot-data name with a URDF, e.g. ur5 or panda)"
+    )
+
+
 def _local_robot_names() -> list[str]:
     names = []
     for folder in default_robots_dirs():
@@ -1150,6 +1188,8 @@ def _check_urdf(urdf: Path, package_dirs: Sequence[Path]) -> None:
         raise UrdfError(f"{urdf}: malformed URDF (XML error: {error}); fix the file") from None
     if root.tag != "robot":
         raise UrdfError(f"{urdf}: not a URDF, the root element is <{root.tag}> instead of <robot>")
+    for link in root.iter("link"):
+        _check_inertial_xml(urdf, link)
     for mesh in root.iter("mesh"):
         filename = mesh.get("filename", "")
         if _resolve_mesh(filename, urdf.parent, package_dirs) is None:
@@ -1158,6 +1198,92 @@ def _check_urdf(urdf: Path, package_dirs: Sequence[Path]) -> None:
                 f"{urdf}: mesh {filename!r} not found (package folders searched: {searched}); pass "
                 "package_dirs=[folder that contains the package folder] or fix the path"
             )
+
+
+def _check_inertial_xml(urdf: Path, link: ET.Element) -> None:
+    """A link's <inertial>: mass finite and >= 0, rotational inertia positive semi-definite."""
+    name = link.get("name", "?")
+    inertial = link.find("inertial")
+    if inertial is None:
+        return
+    mass_el = inertial.find("mass")
+    try:
+        mass = float(mass_el.get("value", "0")) if mass_el is not None else 0.0
+    except ValueError:
+        raise UrdfError(
+            f"{urdf}: link {name!r}: <mass value={mass_el.get('value')!r}> is not a number; "
+            "fix the URDF"
+        ) from None
+    if not (math.isfinite(mass) and mass >= 0.0):
+        raise UrdfError(
+            f"{urdf}: link {name!r} has mass {mass:g} kg, which is not physical: a mass must be "
+            ">= 0 kg; fix <mass value=...> in the URDF"
+        )
+    inertia_el = inertial.find("inertia")
+    if inertia_el is None:
+        return
+    keys = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+    try:
+        xx, xy, xz, yy, yz, zz = (float(inertia_el.get(k, "0")) for k in keys)
+    except ValueError:
+        raise UrdfError(
+            f"{urdf}: link {name!r}: an <inertia> entry is not a number; fix the URDF"
+        ) from None
+    matrix = np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
+    if not np.all(np.isfinite(matrix)):
+        raise UrdfError(f"{urdf}: link {name!r}: <inertia> is not finite; fix the URDF")
+    moments = np.linalg.eigvalsh(matrix)
+    tolerance = 1e-12 * max(1.0, float(np.sum(np.abs(moments))))
+    if moments[0] < -tolerance:
+        raise UrdfError(
+            f"{urdf}: link {name!r} has a rotational inertia with principal moments "
+            f"{', '.join(f'{m:.4g}' for m in moments)} kg·m², which is not physical: they must "
+            "be >= 0 (e.g. ixx, iyy, izz >= 0 with small products); fix <inertia> in the URDF"
+        )
+
+
+def _check_model_inertias(model: pin.Model, name: str) -> None:
+    """Every body of a built model has a mass >= 0 (for models not read from our URDF check)."""
+    for joint_id in range(1, model.njoints):
+        mass = float(model.inertias[joint_id].mass)
+        if not (math.isfinite(mass) and mass >= 0.0):
+            raise UrdfError(
+                f"robot {name!r}: the body of joint {model.names[joint_id]!r} has mass "
+                f"{mass:g} kg, which is not physical (a mass must be >= 0 kg); fix the URDF"
+            )
+
+
+@contextmanager
+def _stderr_captured() -> Iterator[list[str]]:
+    """Capture what C++ code (urdfdom) writes on file descriptor 2; the lines end up in the
+    yielded list when the block ends (and are not shown)."""
+    lines: list[str] = []
+    try:
+        sys.stderr.flush()
+        saved = os.dup(2)
+    except (OSError, ValueError):  # no usable fd 2: nothing to capture
+        yield lines
+        return
+    with tempfile.TemporaryFile() as tmp:
+        os.dup2(tmp.fileno(), 2)
+        try:
+            yield lines
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            tmp.seek(0)
+            lines.extend(tmp.read().decode("utf-8", "replace").splitlines())
+
+
+def _urdfdom_message(lines: Sequence[str]) -> str:
+    """urdfdom's error lines without the ``at line N in file.cpp`` locations."""
+    kept = []
+    for line in lines:
+        text = line.strip()
+        if not text or text.startswith("at line"):
+            continue
+        kept.append(text.removeprefix("Error:").strip())
+    return "; ".join(kept)
 
 
 def _pin_package_dirs(package_dirs: Sequence[Path]) -> list[str]:
@@ -1183,9 +1309,16 @@ def _load_urdf(
             raise MeshNotFound(f"package folder(s) not found: {', '.join(missing)}")
     _check_urdf(urdf, dirs)
     try:
-        model = pin.buildModelFromUrdf(str(urdf))
+        with _stderr_captured() as parser_output:
+            model = pin.buildModelFromUrdf(str(urdf))
     except (RuntimeError, ValueError) as error:
-        raise UrdfError(f"{urdf}: Pinocchio cannot build a model: {error}") from None
+        cause = _urdfdom_message(parser_output) or _urdfdom_message(
+            str(error).split("model.", 1)[-1].splitlines()
+        )
+        detail = f": {cause}" if cause else f": {error}"
+        raise UrdfError(
+            f"{urdf}: not a valid URDF model (urdfdom says{detail}); fix the file"
+        ) from None
     pin_dirs = _pin_package_dirs(dirs)
     try:
         visual = pin.buildGeomFromUrdf(
@@ -1284,7 +1417,20 @@ def load_robot(
     path = Path(text).expanduser()
     config = _ModelConfig()
     example = None
-    if path.suffix == ".urdf" or path.is_file():
+    named = _named_robot(text)
+    if named is not None:  # a bare name: a robots/ folder or an example-robot-data robot
+        kind, where = named
+        if path.exists():
+            print(
+                f"ftsmc-pin: note: robot {text!r} read as the {kind} {where}, not as "
+                f"{'the folder' if path.is_dir() else 'the file'} ./{text} of the current "
+                f"folder (write ./{text} for that one)",
+                file=sys.stderr,
+            )
+        path = Path(where) if kind == "robots/ folder" else path
+    if named is not None and named[0] == "example-robot-data robot":
+        example, name, urdf = text, text, None
+    elif path.suffix == ".urdf" or (path.is_file() and named is None):
         if not path.is_file():
             raise RobotNotFound(text)
         urdf, name = path, path.stem
@@ -1305,15 +1451,20 @@ def load_robot(
         urdf, name = urdfs[0], folder.name
         if (folder / "model.toml").is_file():
             config = _read_model_toml(folder / "model.toml")
-    elif text in _example_robot_names():
-        example, name, urdf = text, text, None
     else:
         raise RobotNotFound(text, [*_local_robot_names(), *_example_robot_names()])
 
     if example is not None:
         import example_robot_data
 
-        wrapper = example_robot_data.load(example)
+        _check_example_is_urdf(example)
+        try:
+            wrapper = example_robot_data.load(example)
+        except (ImportError, RuntimeError, ValueError, OSError) as error:
+            raise UrdfError(
+                f"example-robot-data robot {example!r} cannot be loaded: {error}; give a URDF "
+                "robot (a robots/ folder, a .urdf path or another name)"
+            ) from None
         model, visual, collision = wrapper.model, wrapper.visual_model, wrapper.collision_model
         urdf_path = Path(wrapper.urdf).resolve() if getattr(wrapper, "urdf", None) else None
         dirs = tuple(urdf_path.parents) if urdf_path is not None else ()
@@ -1340,7 +1491,13 @@ def load_robot(
     if config.gravity is not None:
         model.gravity = pin.Motion(np.array([*config.gravity, 0.0, 0.0, 0.0]))
 
-    link_inertias = _link_inertias(model)
+    _check_model_inertias(model, name)
+    try:
+        link_inertias = _link_inertias(model)
+    except RuntimeError as error:  # Pinocchio refuses a non-physical inertia
+        raise UrdfError(
+            f"robot {name!r}: a link inertia is not physical ({error}); fix the URDF"
+        ) from None
     model, (visual, collision) = _reduce(
         model, [visual, collision], joints, lock, locked_configuration
     )

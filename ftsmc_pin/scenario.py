@@ -468,7 +468,8 @@ def build_system(sc: Scenario) -> System:
         package_dirs = system.get("package_dirs")
         if sc.path is not None:  # relative paths of a scenario file: from the scenario's folder
             base = Path(sc.path).resolve().parent
-            if not Path(source).is_absolute() and (base / source).exists():
+            looks_like_path = "/" in source or source.startswith(".") or bool(Path(source).suffix)
+            if looks_like_path and not Path(source).expanduser().is_absolute():
                 source = str(base / source)
             if isinstance(package_dirs, list):
                 package_dirs = [
@@ -528,8 +529,15 @@ def build_system(sc: Scenario) -> System:
                 f"or exactly {nv}"
             )
     if sc.torque_limit_from_urdf:
-        if effort is None or not np.all(np.isfinite(effort)):
+        if effort is None or not np.any(np.isfinite(effort)):
             raise ScenarioError("torque_limit = 'urdf' but the URDF gives no effort limit")
+        missing = [j for j, e in zip(joint_names, effort, strict=True) if not np.isfinite(e)]
+        if missing:
+            raise ScenarioError(
+                f"torque_limit = 'urdf' but the URDF gives joint(s) {', '.join(missing)} no "
+                "effort limit: add <limit effort=...> to them, or give [simulation] "
+                "torque_limit = [...] with one limit per joint"
+            )
         zero = [j for j, e in zip(joint_names, effort, strict=True) if not e > 0]
         if zero:
             raise ScenarioError(
@@ -820,7 +828,9 @@ def robot_scenario(
         lock = ["panda_finger_joint1", "panda_finger_joint2"]
     robot = load_robot(source, lock=lock, package_dirs=package_dirs)
     effort = robot.effort_limit
-    has_effort = effort is not None and bool(np.all(np.isfinite(effort)) and np.all(effort > 0))
+    # any effort limit in the URDF: use them (a joint with effort 0 or none is refused with a
+    # message in build_system, instead of silently dropping every joint's limit)
+    has_effort = effort is not None and bool(np.any(np.isfinite(effort) & (effort > 0)))
     stem = Path(str(source)).stem if str(source).endswith(".urdf") else Path(str(source)).name
     stem = sanitized(stem)
     data: dict[str, Any] = {
