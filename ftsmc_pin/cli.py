@@ -94,7 +94,10 @@ def _check_out(out: str | None) -> None:
 def _interrupted_status() -> int:
     """Exit status after an interruption: 143 after SIGTERM, 130 after SIGINT (Ctrl-C)."""
     guard = SignalGuard.active
-    return guard.exit_status if guard is not None else 130
+    status = guard.exit_status if guard is not None else 130
+    what = "terminated (SIGTERM)" if status == 143 else "interrupted"
+    print(f"ftsmc-pin: {what}; the results finished so far are kept", file=sys.stderr)
+    return status
 
 
 def _cmd_bounds(args: argparse.Namespace) -> int:
