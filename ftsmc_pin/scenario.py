@@ -196,8 +196,10 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         raise ScenarioError(f"{path}: not valid TOML: {exc}") from exc
     try:
         sc = parse_scenario(data, default_name=path.stem)
-    except FtsmcError as exc:
-        raise ScenarioError(f"{path.name}: {exc}") from exc
+    except FtsmcError as exc:  # keep the kind of a scenario error (e.g. UnsafeName)
+        same = isinstance(exc, ScenarioError) and type(exc).__init__ is ScenarioError.__init__
+        kind = type(exc) if same else ScenarioError
+        raise kind(f"{path.name}: {exc}") from exc
     return _replace(sc, path=path)
 
 

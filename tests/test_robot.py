@@ -691,3 +691,73 @@ def test_bad_model_toml_raises(tmp_path):
     toml.write_text(text.replace("viscous_friction = 0.5     #", "viscous = 0.5     #", 1))
     with pytest.raises(ModelConfigError, match=r"unknown perturbation key\(s\) viscous"):
         load_robot(folder)
+
+
+# ---------------------------------------------------------------------------------------------
+# Issue 14: every bad robot input gets its named error
+
+
+def one_joint(mass: str = "1", ixx: str = "0.01", effort: str = "1", joint_type="revolute"):
+    return (
+        f'<joint name="j" type="{joint_type}"><parent link="base"/><child link="b"/>'
+        f'<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="{effort}" velocity="1"/>'
+        f'</joint>\n<link name="b"><inertial><origin xyz="0.1 0 0"/><mass value="{mass}"/>'
+        f'<inertia ixx="{ixx}" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>'
+        "</link>\n"
+    )
+
+
+def test_negative_link_mass_is_refused_at_load(tmp_path):
+    """A negative mass used to load (and 'diverge' at t = 0): now a UrdfError naming the link."""
+    with pytest.raises(UrdfError, match=r"link 'b' has mass -1 kg.*must be >= 0 kg"):
+        load_robot(write(tmp_path, one_joint(mass="-1")))
+
+
+def test_negative_inertia_is_refused_at_load(tmp_path):
+    """A negative principal moment used to raise Pinocchio's RuntimeError: now a UrdfError."""
+    with pytest.raises(UrdfError, match=r"link 'b'.*principal moments -0\.01.*must be >= 0"):
+        load_robot(write(tmp_path, one_joint(ixx="-0.01")))
+
+
+def test_urdf_parse_error_carries_urdfdoms_message(tmp_path, capfd):
+    """An unknown joint type: the message says what urdfdom found, not only 'not valid'."""
+    with pytest.raises(UrdfError, match=r"urdfdom says: Joint \[j\] has no known type"):
+        load_robot(write(tmp_path, one_joint(joint_type="revolutex")))
+    assert "has no known type" not in capfd.readouterr().err  # captured, not printed
+
+
+def test_sdf_only_example_robot_is_named():
+    """cassie is described only in SDF: a clear UnsupportedRobot, not an ImportError."""
+    from ftsmc_pin.robot import UnsupportedRobot
+
+    with pytest.raises(UnsupportedRobot, match=r"'cassie' is described only in SDF"):
+        load_robot("cassie")
+
+
+def test_bare_name_prefers_the_named_robot_over_a_local_folder(tmp_path, monkeypatch, capsys):
+    """A folder ./two_link_arm (or ./ur5) in the current folder no longer hides the named
+    robot; a note says how each was read, and ./NAME reaches the local folder."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "two_link_arm").mkdir()
+    robot = load_robot("two_link_arm")
+    assert robot.nv == 2 and robot.urdf_path.parent.parent.name == "robots"
+    note = capsys.readouterr().err
+    assert "read as the robots/ folder" in note and "./two_link_arm" in note
+    with pytest.raises(UrdfError, match="exactly one .urdf"):
+        load_robot("./two_link_arm")  # the local (empty) folder, as asked
+
+
+def test_effort_zero_is_refused_instead_of_dropping_every_limit(tmp_path):
+    """A joint with effort 0 made --robot silently drop every joint's torque limit."""
+    from ftsmc_pin.errors import ScenarioError
+    from ftsmc_pin.scenario import prepare, robot_scenario
+
+    two = one_joint() + (
+        '<joint name="j2" type="revolute"><parent link="b"/><child link="c"/>'
+        '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="0" velocity="1"/></joint>\n'
+        '<link name="c"><inertial><mass value="1"/>'
+        '<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>\n'
+    )
+    sc = robot_scenario(str(write(tmp_path, two, "two.urdf")), duration=0.1)
+    with pytest.raises(ScenarioError, match=r"joint\(s\) j2 an effort limit of 0"):
+        prepare(sc)

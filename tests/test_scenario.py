@@ -192,3 +192,117 @@ def test_gain_block_that_is_not_a_table_and_bad_ftsmc_options(tmp_path):
         text = example2_text(**{'preset = "example2"': f'preset = "example2"\n{extra}'})
         with pytest.raises(ScenarioError, match=match):
             prepare(load_scenario(write(tmp_path, text)), controllers=["ftsmc"])
+
+
+# ---------------------------------------------------------------------------------------------
+# Issue 14: every bad scenario input gets its named error
+
+
+def test_non_utf8_and_binary_scenario_files(tmp_path):
+    """A Latin-1 file or a binary file: a ScenarioError, not a UnicodeDecodeError."""
+    latin = tmp_path / "latin.toml"
+    latin.write_bytes(example2_text().replace("Example 2", "Exemple 2 é").encode("latin-1"))
+    with pytest.raises(ScenarioError, match="not a text file in UTF-8"):
+        load_scenario(latin)
+    binary = tmp_path / "bin.toml"
+    binary.write_bytes(bytes(range(256)) * 4)
+    with pytest.raises(ScenarioError, match="UTF-8|NUL bytes"):
+        load_scenario(binary)
+    nul = tmp_path / "nul.toml"
+    nul.write_bytes(b"duration = 1.0\x00\n")
+    with pytest.raises(ScenarioError, match="NUL bytes"):
+        load_scenario(nul)
+
+
+def test_negative_seed_is_refused(tmp_path):
+    path = write(tmp_path, example2_text() + "\n[simulation]\nseed = -1\n")
+    with pytest.raises(ScenarioError, match=r"seed = -1 must be an integer >= 0"):
+        load_scenario(path)
+
+
+def test_torque_limit_of_the_wrong_length(tmp_path):
+    path = write(tmp_path, example2_text() + "\n[simulation]\ntorque_limit = [1.0, 2.0, 3.0]\n")
+    with pytest.raises(ScenarioError, match=r"torque_limit has 3 entries but the system has 2"):
+        prepare(load_scenario(path))
+
+
+def test_a_string_where_a_table_is_expected(tmp_path):
+    """system = "two_link_arm" (and the other tables) name the table."""
+    text = 'name = "t"\nduration = 1.0\nsystem = "two_link_arm"\n'
+    text += '[reference]\ntype = "paper_eq51"\n[[controllers]]\ntype = "ftsmc"\n'
+    with pytest.raises(ScenarioError, match=r"system must be a table.*str 'two_link_arm'"):
+        load_scenario(write(tmp_path, text))
+    text = 'simulation = "fast"\n' + example2_text()
+    with pytest.raises(ScenarioError, match="simulation must be a table"):
+        load_scenario(write(tmp_path, text))
+
+
+def test_duration_not_a_multiple_of_dt(tmp_path):
+    """duration = 0.0015 with dt = 0.001 used to run to 0.002 s silently."""
+    path = write(tmp_path, example2_text(**{"duration = 20.0": "duration = 0.0015"}))
+    with pytest.raises(ScenarioError, match=r"not a whole number of control periods.*0\.001 or"):
+        load_scenario(path)
+    with pytest.raises(ScenarioError, match="whole number"):
+        prepare(load_scenario("paper_example2"), duration=0.0015)
+
+
+def test_input_gain_floor_must_be_positive(tmp_path):
+    path = write(tmp_path, example2_text() + "\n[simulation]\ninput_gain_floor = -1\n")
+    with pytest.raises(ScenarioError, match=r"input_gain_floor = -1 must be a finite number > 0"):
+        load_scenario(path)
+
+
+def test_log_every_is_checked(tmp_path):
+    for bad in ("0", "-3", "2.5", '"10"', "true"):
+        path = write(tmp_path, example2_text() + f"\n[simulation]\nlog_every = {bad}\n")
+        with pytest.raises(ScenarioError, match="log_every must be an integer >= 1"):
+            load_scenario(path)
+    path = write(tmp_path, example2_text() + "\n[simulation]\nlog_every = 10\n")
+    assert load_scenario(path).log_every == 10
+
+
+def test_unsafe_names_are_refused(tmp_path):
+    """Names that become file names: controller names, case labels, the scenario name."""
+    from ftsmc_pin.errors import UnsafeName
+
+    for old, new in (
+        ('type = "ftsmc"', 'type = "ftsmc"\nname = "../escaped"'),
+        ('type = "ftsmc"', 'type = "ftsmc"\nname = "a/b"'),
+        ('name = "paper_example2"', 'name = "/abs/dir"'),
+        ('name = "paper_example2"', 'name = "two words"'),
+    ):
+        with pytest.raises(UnsafeName, match="cannot be used as a file name"):
+            load_scenario(write(tmp_path, example2_text(**{old: new})))
+    text = (SCENARIO_DIR / "paper_example1.toml").read_text().replace('"IV1"', '"../IV1"')
+    with pytest.raises(UnsafeName, match=r"initial_conditions\]\] #1 label"):
+        load_scenario(write(tmp_path, text))
+
+
+def test_csv_reference_resolves_from_the_scenario_folder(tmp_path, monkeypatch):
+    """A relative CSV path is read from the scenario's folder, whatever the current folder."""
+    folder = tmp_path / "scen"
+    folder.mkdir()
+    t = np.linspace(0.0, 2.0, 21)
+    rows = ["t,joint1,joint2"] + [f"{x},{0.1 * np.sin(x)},{0.2 * np.cos(x)}" for x in t]
+    (folder / "traj.csv").write_text("\n".join(rows) + "\n")
+    text = example2_text(**{'type = "paper_eq51"': 'type = "csv"\npath = "traj.csv"'})
+    path = write(folder, text)
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    prep = prepare(load_scenario(path))
+    np.testing.assert_allclose(prep.system.reference.sample(0.0).q, [0.0, 0.2], atol=1e-12)
+
+
+def test_memory_estimate_refuses_before_allocating():
+    """1e9 s at 1 ms on 2 joints: a MemoryBudgetError naming log_every, in no time."""
+    from ftsmc_pin.errors import MemoryBudgetError
+    from ftsmc_pin.scenario import check_memory, estimate_log
+
+    sc = load_scenario("paper_example2").with_duration(1e9)
+    est = estimate_log(sc.options, 2)
+    assert est.samples == 10**12 + 1 and est.nbytes == est.samples * (2 * 13 * 8 + 8)
+    with pytest.raises(MemoryBudgetError, match=r"log_every = \d+ \(or --log-every \d+\)"):
+        prepare(sc)
+    assert estimate_log(sc.options, 2, log_every=1000).samples == 10**9 + 1
+    check_memory(sc.options.__class__(duration=1e5), 2, log_every=100, budget=1024**3)
