@@ -347,9 +347,9 @@ def run_sweep(
     records: list[SweepRecord] = []
 
     def keep(record: SweepRecord) -> None:
-        records.append(record)
         if on_record is not None:
             on_record(record)
+        records.append(record)
 
     def ordered() -> list[SweepRecord]:
         return sorted(records, key=lambda r: (order[r.controller], r.index))
@@ -704,7 +704,11 @@ def run_sweep_cli(args) -> int:
         finally:
             journal.close()
         order = {name: k for k, name in enumerate(names)}
-        records = sorted([*previous, *records], key=lambda r: (order[r.controller], r.index))
+        if interrupted:  # the journal holds exactly the runs finished (a run is journaled first)
+            records = list({(r.controller, r.index): r for r in journal.read()}.values())
+        else:
+            records = [*previous, *records]
+        records = sorted(records, key=lambda r: (order[r.controller], r.index))
         if interrupted:
             guard = SignalGuard.active
             if guard is not None:

@@ -80,3 +80,119 @@ def test_bounds_json(example, capsys):
     report = json.loads(capsys.readouterr().out)
     t_obs = [v for k, v in report.items() if "obs" in k.lower() and isinstance(v, float)]
     assert any(abs(v - 4.916) < 0.01 for v in t_obs), report
+
+
+# ---------------------------------------------------------------------------------------------
+# Issue 14: options that used to be ignored or accepted silently, and the meshcat child
+
+
+def test_lock_and_package_dir_without_robot_are_errors(tmp_path, capsys):
+    for flag in ("--lock", "--package-dir"):
+        assert main(["run", flag, "x", "--out", str(tmp_path / "o")]) == 2
+        err = capsys.readouterr().err
+        assert f"{flag} applies only with --robot" in err
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize(
+    ("option", "value", "match"),
+    [
+        ("--duration", "0", "--duration must be a finite time > 0"),
+        ("--band", "0", "--band must be a finite settling band > 0"),
+        ("--band", "-1", "--band must be a finite settling band > 0"),
+        ("--n", "0", "n must be >= 1"),
+        ("--seed", "-1", "--seed must be an integer >= 0"),
+    ],
+)
+def test_sweep_options_are_checked(tmp_path, capsys, option, value, match):
+    """sweep --duration 0 and --band 0 used to be ignored, --band -1 accepted."""
+    code = main(["sweep", "paper_example1", option, value, "--out", str(tmp_path / "s")])
+    assert code == 2 and match in capsys.readouterr().err
+    assert not (tmp_path / "s").exists()
+
+
+def test_sweep_workers_are_capped_to_the_runs(tmp_path, capsys):
+    """--workers 1000 for 2 runs: a note and 2 processes, not 1000."""
+    out = tmp_path / "s"
+    code = main(["sweep", "paper_example1", "--n", "2", "--controller", "li_cai",
+                 "--duration", "0.2", "--workers", "1000", "--out", str(out)])  # fmt: skip
+    assert code == 0
+    assert "--workers 1000 capped to 2" in capsys.readouterr().out
+    assert len((out / "sweep.csv").read_text().splitlines()) == 3
+
+
+def test_absurd_sweep_is_refused_upfront(tmp_path, capsys):
+    """--n 100000000 used to grow by 30 MB/s building states: now refused at once."""
+    import time
+
+    start = time.perf_counter()
+    code = main(["sweep", "paper_example1", "--n", "100000000", "--out", str(tmp_path / "s")])
+    assert code == 2 and "too large" in capsys.readouterr().err
+    assert time.perf_counter() - start < 20 and not (tmp_path / "s").exists()
+
+
+def test_resume_of_a_folder_that_is_not_a_sweep(tmp_path, capsys):
+    assert main(["sweep", "--resume", str(tmp_path)]) == 2
+    assert "no sweep-config.json there" in capsys.readouterr().err
+    assert main(["sweep"]) == 2
+    assert "give a scenario" in capsys.readouterr().err
+
+
+def _children(pid: int) -> list[int]:
+    try:
+        with open(f"/proc/{pid}/task/{pid}/children") as f:
+            return [int(x) for x in f.read().split()]
+    except OSError:
+        return []
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().split()[2] != "Z"
+    except OSError:
+        return False
+
+
+@pytest.mark.parametrize(
+    ("command", "signum"),
+    [("view", 15), ("view", 2), ("run", 15)],
+    ids=["view-SIGTERM", "view-SIGINT", "run-meshcat-SIGTERM"],
+)
+def test_meshcat_server_is_stopped_on_a_signal(tmp_path, command, signum):
+    """`ftsmc-pin view` or `run --meshcat` sent SIGTERM (or SIGINT): exit 143 (130), no
+    traceback, and the meshcat server it started is stopped (SIGTERM used to leave it
+    listening)."""
+    import os
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    args = ["view", "two_link_arm"]
+    ready = "press Ctrl-C"
+    if command == "run":
+        args = ["run", "--duration", "0.1", "--no-plots", "--no-html", "--meshcat", "--out",
+                str(tmp_path / "o")]  # fmt: skip
+        ready = "waiting for a browser"
+    proc = subprocess.Popen(
+        [sys.executable, "-u", "-m", "ftsmc_pin.cli", *args],
+        cwd=root,
+        env={**os.environ, "PYTHONPATH": str(root)},
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    deadline = time.monotonic() + 120
+    for line in proc.stdout:
+        if ready in line or time.monotonic() > deadline:
+            break
+    servers = _children(proc.pid)
+    assert servers, "the meshcat server child was not found"
+    proc.send_signal(signum)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 128 + signum, err
+    assert "Traceback" not in err
+    time.sleep(0.2)
+    assert not any(_alive(pid) for pid in servers)

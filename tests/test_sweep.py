@@ -120,3 +120,81 @@ def test_bad_worker_counts_fail_clearly(short_pendulum, states):
     for workers in (0, -1, 1.5):
         with pytest.raises(SweepError, match="workers must be an integer"):
             run_sweep(short_pendulum, states, controllers=["li_cai"], workers=workers)
+
+
+# ---------------------------------------------------------------------------------------------
+# Issue 14: lazy states, per-run records, resume, size refusal
+
+
+def test_lazy_states_equal_the_lists():
+    """The generators give the same states as the list builders, one at a time."""
+    from ftsmc_pin.sweep import iter_random_initial_states, iter_uniform_initial_states
+
+    lazy = iter_random_initial_states(np.zeros(2), np.ones(2), n=50, seed=4)
+    assert not isinstance(lazy, list)
+    assert list(lazy) == random_initial_states(np.zeros(2), np.ones(2), n=50, seed=4)
+    assert list(iter_uniform_initial_states([-1.0], [1.0], 20, seed=2)) == (
+        uniform_initial_states([-1.0], [1.0], 20, seed=2)
+    )
+    with pytest.raises(SweepError, match="n must be >= 1"):
+        iter_random_initial_states(np.zeros(1), np.zeros(1), n=0)  # checked at the call
+
+
+def test_huge_lazy_sweep_is_refused_before_building_any_state(short_pendulum):
+    """10^8 states: refused from the count, the generator is never advanced."""
+    from ftsmc_pin.sweep import MAX_SWEEP_RUNS
+
+    def never():
+        raise AssertionError("a state was built")
+        yield
+
+    with pytest.raises(SweepError, match=f"at most {MAX_SWEEP_RUNS} runs"):
+        run_sweep(short_pendulum, never(), controllers=["li_cai"], count=10**8, workers=1)
+
+
+def test_each_run_is_reported_when_it_ends_and_done_runs_are_skipped(
+    short_pendulum, states, serial
+):
+    """on_record sees every run as it ends; resuming with `done` runs only the others and
+    together they give the serial records."""
+    seen = []
+    first = run_sweep(
+        short_pendulum,
+        iter(states[:2]),
+        controllers=["ftsmc", "li_cai"],
+        workers=2,
+        count=2,
+        on_record=seen.append,
+    )
+    assert sorted((r.controller, r.index) for r in seen) == sorted(
+        (r.controller, r.index) for r in first
+    )
+    rest = run_sweep(
+        short_pendulum,
+        states,
+        controllers=["ftsmc", "li_cai"],
+        workers=1,
+        done={(r.controller, r.index) for r in first},
+    )
+    assert len(rest) == 2
+    merged = sorted([*first, *rest], key=lambda r: (r.controller != "ftsmc", r.index))
+    assert key(merged) == key(serial)
+
+
+def test_interrupt_keeps_the_finished_runs(short_pendulum, states):
+    """Ctrl-C while the second run is reported (in process): SweepInterrupted holds the
+    first; the second reached on_record (the CLI's journal) before the interrupt."""
+    from ftsmc_pin.sweep import SweepInterrupted
+
+    reported = []
+
+    def stop_after_two(record):
+        reported.append(record)
+        if len(reported) == 2:
+            raise KeyboardInterrupt
+
+    with pytest.raises(SweepInterrupted) as info:
+        run_sweep(short_pendulum, states, controllers=["li_cai"], workers=1,
+                  on_record=stop_after_two)  # fmt: skip
+    assert [r.index for r in info.value.records] == [0]
+    assert len(reported) == 2  # the second was journaled: --resume will not redo it
