@@ -830,9 +830,11 @@ def robot_scenario(
         lock = ["panda_finger_joint1", "panda_finger_joint2"]
     robot = load_robot(source, lock=lock, package_dirs=package_dirs)
     effort = robot.effort_limit
-    # any effort limit in the URDF: use them (a joint with effort 0 or none is refused with a
-    # message in build_system, instead of silently dropping every joint's limit)
-    has_effort = effort is not None and bool(np.any(np.isfinite(effort) & (effort > 0)))
+    # the URDF's effort limits when every joint has one; a joint with effort 0 is refused
+    # with a message in build_system (it used to drop every joint's limit silently)
+    has_effort = effort is not None and bool(
+        np.all(np.isfinite(effort)) or np.any(np.isfinite(effort) & ~(effort > 0))
+    )
     stem = Path(str(source)).stem if str(source).endswith(".urdf") else Path(str(source)).name
     stem = sanitized(stem)
     data: dict[str, Any] = {

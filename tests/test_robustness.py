@@ -350,7 +350,7 @@ def test_log_every_records_every_kth_period(tmp_path):
 @pytest.mark.skipif(not _log_every_supported(), reason="SimulationOptions has no log_every yet")
 @pytest.mark.skipif(
     os.environ.get("FTSMC_PIN_SLOW_TESTS") != "1",
-    reason="a 1e5 s run takes ~20 min; set FTSMC_PIN_SLOW_TESTS=1",
+    reason="a 1e5 s run takes ~1.5 h (50 µs per period); set FTSMC_PIN_SLOW_TESTS=1",
 )
 def test_a_1e5_s_run_with_log_every_stays_under_1_gib(tmp_path):
     """The issue's long run: 1e5 s at 1 ms (1e8 periods) with log_every = 1000."""
@@ -362,12 +362,14 @@ def test_a_1e5_s_run_with_log_every_stays_under_1_gib(tmp_path):
 
 @pytest.mark.skipif(not _log_every_supported(), reason="SimulationOptions has no log_every yet")
 def test_memory_of_a_long_run_does_not_grow_with_log_every(tmp_path):
-    """CI-sized version of the 1e5 s run: 300 s (3e5 periods) with log_every = 1000 peaks
-    within 100 MiB of a 1 s run, while the full log would be 65 MiB more per 1e5 s."""
+    """CI-sized version of the 1e5 s run (~15 s): 300 s (3e5 periods) with log_every = 1000
+    peaks within 32 MiB of a 1 s run, while its full log alone would be 65 MiB (3e5 samples
+    × 216 B), so a run that kept every period fails this."""
     base, code = _peak_rss(["run", "--duration", "1", "--controller", "ftsmc", "--no-plots",
                             "--no-html", "--out", str(tmp_path / "a")], tmp_path)  # fmt: skip
     assert code == 0
     long, code = _peak_rss(["run", "--duration", "300", "--log-every", "1000", "--controller",
                             "ftsmc", "--no-plots", "--no-html", "--out", str(tmp_path / "b")],
                            tmp_path)  # fmt: skip
-    assert code == 0 and long - base < 100 * 1024**2, (base, long)
+    assert code == 0 and long - base < 32 * 1024**2, (base, long)
+    assert Result.load(tmp_path / "b" / "ftsmc.npz").n_samples == 301
