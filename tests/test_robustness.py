@@ -350,7 +350,7 @@ def test_log_every_records_every_kth_period(tmp_path):
 @pytest.mark.skipif(not _log_every_supported(), reason="SimulationOptions has no log_every yet")
 @pytest.mark.skipif(
     os.environ.get("FTSMC_PIN_SLOW_TESTS") != "1",
-    reason="a 1e5 s run takes ~1.5 h (50 µs per period); set FTSMC_PIN_SLOW_TESTS=1",
+    reason="a 1e5 s run (1e8 periods) takes tens of minutes; set FTSMC_PIN_SLOW_TESTS=1",
 )
 def test_a_1e5_s_run_with_log_every_stays_under_1_gib(tmp_path):
     """The issue's long run: 1e5 s at 1 ms (1e8 periods) with log_every = 1000."""
