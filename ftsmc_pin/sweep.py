@@ -245,8 +245,10 @@ def _run_one(task: tuple[Scenario, str, int, InitialState, float, float]) -> Swe
 
 def _ignore_sigint() -> None:
     """Initializer of the pool's workers: Ctrl-C (sent to the whole process group) is handled
-    by the parent, which stops the workers itself; a worker prints no traceback."""
+    by the parent, which stops the workers itself (SIGTERM ends a worker at once, whatever
+    handler it inherited from the parent); a worker prints no traceback."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 def check_sweep_size(runs: int, nv: int, budget: int | None = None) -> None:
@@ -392,18 +394,23 @@ def _drain(
     as it arrives (out of order)."""
     pending: set[Future] = set()
     exhausted = False
-    while True:
-        while not exhausted and len(pending) < window:
-            task = next(tasks, None)
-            if task is None:
-                exhausted = True
-                break
-            pending.add(executor.submit(_run_one, task))
-        if not pending:
-            return
-        finished, pending = wait(pending, return_when=FIRST_COMPLETED)
-        for future in finished:
-            keep(future.result())
+    try:
+        while True:
+            while not exhausted and len(pending) < window:
+                task = next(tasks, None)
+                if task is None:
+                    exhausted = True
+                    break
+                pending.add(executor.submit(_run_one, task))
+            if not pending:
+                return
+            finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for future in finished:
+                keep(future.result())
+    except BaseException:
+        for future in pending:  # an external executor (Dask, Ray) drops what is queued
+            future.cancel()
+        raise
 
 
 def _stop_pool(pool: ProcessPoolExecutor) -> None:
