@@ -137,8 +137,34 @@ def _cmd_view(args: argparse.Namespace) -> int:
     return 0
 
 
+#: Defaults of the sweep options that fix its runs (``--resume`` refuses other values).
+_SWEEP_DEFAULTS: dict[str, object] = {
+    "n": 200,
+    "seed": 0,
+    "mode": "auto",
+    "min_error": 1e-2,
+    "max_error": 10.0,
+    "controller": None,
+    "duration": None,
+    "band": None,
+    "out": None,
+}
+
+
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from .sweep import run_sweep_cli
+
+    if args.resume is not None:
+        given = [
+            "--" + key.replace("_", "-")
+            for key, default in _SWEEP_DEFAULTS.items()
+            if getattr(args, key) != default
+        ]
+        if given:
+            raise UsageError(
+                f"--resume continues a sweep with its own settings (DIR/sweep-config.json): "
+                f"leave out {', '.join(given)} (only --workers may be given)"
+            )
 
     return run_sweep_cli(args)
 
@@ -222,21 +248,27 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument(
         "scenario", nargs="?", help="scenario name or .toml path (left out with --resume)"
     )
-    sweep.add_argument("--n", type=int, default=200, help="number of random initial states")
-    sweep.add_argument("--seed", type=int, default=0)
+    sweep.add_argument(
+        "--n", type=int, default=_SWEEP_DEFAULTS["n"], help="number of random initial states"
+    )
+    sweep.add_argument("--seed", type=int, default=_SWEEP_DEFAULTS["seed"])
     sweep.add_argument("--workers", type=int, default=None, help="processes (default: CPUs)")
     sweep.add_argument("--controller", action="append", metavar="NAME")
     sweep.add_argument("--duration", type=float, metavar="S")
     sweep.add_argument(
         "--mode",
         choices=["auto", "log", "uniform"],
-        default="auto",
+        default=_SWEEP_DEFAULTS["mode"],
         help="log: error size log-uniform (pendulum default); uniform: q(0) "
         "uniform over the joint range (robot default)",
     )
     sweep.add_argument("--band", type=float, help="settling band [rad] (default: scenario's)")
-    sweep.add_argument("--min-error", type=float, default=1e-2, help="[rad] (log mode)")
-    sweep.add_argument("--max-error", type=float, default=10.0, help="[rad] (log mode)")
+    sweep.add_argument(
+        "--min-error", type=float, default=_SWEEP_DEFAULTS["min_error"], help="[rad] (log mode)"
+    )
+    sweep.add_argument(
+        "--max-error", type=float, default=_SWEEP_DEFAULTS["max_error"], help="[rad] (log mode)"
+    )
     sweep.add_argument("--out", metavar="DIR")
     sweep.add_argument(
         "--resume",

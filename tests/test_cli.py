@@ -136,6 +136,8 @@ def test_resume_of_a_folder_that_is_not_a_sweep(tmp_path, capsys):
     assert "no sweep-config.json there" in capsys.readouterr().err
     assert main(["sweep"]) == 2
     assert "give a scenario" in capsys.readouterr().err
+    assert main(["sweep", "--resume", str(tmp_path), "--n", "5", "--seed", "3"]) == 2
+    assert "leave out --n, --seed" in capsys.readouterr().err
 
 
 def _children(pid: int) -> list[int]:
