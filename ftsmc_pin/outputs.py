@@ -149,13 +149,18 @@ def atomic_move(source: Path, target: Path) -> Path:
 def staging(folder: Path) -> Iterator[Path]:
     """A temporary folder inside ``folder`` for files written by code that is not atomic
     (figures, animation): move each finished file with :func:`atomic_move`; the folder and
-    whatever is left in it are removed at the end."""
+    whatever is left in it are removed at the end. An ``OSError`` inside (disk full) becomes
+    an :class:`~ftsmc_pin.errors.OutputError`."""
     try:
         tmp = Path(tempfile.mkdtemp(prefix=".staging-", dir=folder))
     except OSError as exc:
         raise output_error(exc, folder) from None
     try:
         yield tmp
+    except OutputError:
+        raise
+    except OSError as exc:  # e.g. a figure that does not fit on the disk
+        raise output_error(exc, Path(exc.filename) if exc.filename else folder) from None
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 

@@ -206,14 +206,45 @@ def read_only_disk(tmp_path):
     subprocess.run(["umount", "-l", str(disk)], check=False)
 
 
-def test_full_disk_gives_a_one_line_error_and_no_partial_file(small_disk, capsys):
-    """A result that does not fit: exit 2, one line naming the fix, no partial file left."""
+@pytest.mark.parametrize(
+    "args",
+    [["--duration", "2.0", "--no-plots"], ["--duration", "0.2"]],
+    ids=["npz-does-not-fit", "figures-do-not-fit"],
+)
+def test_full_disk_gives_a_one_line_error_and_no_partial_file(small_disk, capsys, args):
+    """A result (or the figures) that does not fit: exit 2, one line naming the fix, no
+    partial file left; what was written before still loads."""
     out = small_disk / "run"
-    code = main(["run", "--duration", "2.0", "--no-plots", "--no-html", "--out", str(out)])
+    code = main(["run", *args, "--no-html", "--out", str(out)])
     err = [line for line in capsys.readouterr().err.splitlines() if "[" not in line]  # no bars
     assert code == 2
     assert len(err) == 1 and "the disk is full" in err[0] and "--out" in err[0], err
-    check_folder(out)
+    results = check_folder(out)
+    if "--no-plots" not in args:  # the results were written before the figures failed
+        assert set(results) == {"ftsmc", "boukattaya"}
+
+
+def test_a_run_interrupted_before_its_first_sample(tmp_path, monkeypatch):
+    """Ctrl-C before the first sample used to end in 'ValueError: the result holds no sample'
+    and no metrics.json: now the empty result is saved with a metrics stub, no figure."""
+    import ftsmc_pin.runner as runner
+    from ftsmc_pin.scenario import prepare
+
+    real = runner.run_prepared
+
+    def cut_at_zero(prep, name, **kw):
+        res = real(prep, name, **kw)
+        empty = {f: getattr(res, f)[:0] for f in ("t", "q", "v", "q_des", "v_des", "a_des",
+                 "tau", "tau_cmd", "tau_d", "a", "s", "d_hat", "d_true", "obs_error")}  # fmt: skip
+        return Result(**empty, controller=name, status="interrupted", message="at t = 0")
+
+    monkeypatch.setattr(runner, "run_prepared", cut_at_zero)
+    prep = prepare(load_scenario("paper_example2"), duration=0.05)
+    run = runner.run_and_write(prep, tmp_path / "o", progress=False)
+    assert run.interrupted and list(run.results) == ["ftsmc"]
+    results = check_folder(tmp_path / "o")
+    assert results["ftsmc"].n_samples == 0
+    assert json.loads((tmp_path / "o" / "metrics.json").read_text())["ftsmc"]["samples"] == 0
 
 
 def test_read_only_folder_is_a_clear_error(read_only_disk, capsys):
