@@ -745,6 +745,9 @@ def test_bare_name_prefers_the_named_robot_over_a_local_folder(tmp_path, monkeyp
     assert "read as the robots/ folder" in note and "./two_link_arm" in note
     with pytest.raises(UrdfError, match="exactly one .urdf"):
         load_robot("./two_link_arm")  # the local (empty) folder, as asked
+    (tmp_path / "ur5").mkdir()
+    assert load_robot("ur5").nv == 6
+    assert "read as the example-robot-data robot ur5" in capsys.readouterr().err
 
 
 def test_effort_zero_is_refused_instead_of_dropping_every_limit(tmp_path):
