@@ -192,9 +192,11 @@ def run_and_write(
         OutputInUse: another process is writing into ``out``.
     """
     folder = make_output_dir(out)
+    log = log if log is not None else sys.stderr
     with OutputLock(folder):
-        return _run_and_write_locked(prep, folder, plots=plots, html=html, progress=progress,
-                                     log=log if log is not None else sys.stderr)  # fmt: skip
+        return _run_and_write_locked(
+            prep, folder, plots=plots, html=html, progress=progress, log=log
+        )
 
 
 def _run_and_write_locked(

@@ -703,9 +703,14 @@ def run_sweep_cli(args) -> int:
         interrupted = False
         try:
             records = run_sweep(
-                prep.scenario, states, controllers=names, workers=workers, count=settings.n,
-                done=done, on_record=journal.append,
-            )  # fmt: skip
+                prep.scenario,
+                states,
+                controllers=names,
+                workers=workers,
+                count=settings.n,
+                done=done,
+                on_record=journal.append,
+            )
         except SweepInterrupted as exc:
             records, interrupted = exc.records, True
         finally:
