@@ -63,7 +63,7 @@ def test_two_concurrent_runs_on_one_out(tmp_path):
     """Two runs started together on one --out: one writes everything, the other is refused
     with a message naming the first one's PID; the folder holds one consistent run."""
     out = tmp_path / "shared"
-    args = ("run", "paper_example1", "--duration", "1.0", "--no-plots", "--no-html")
+    args = ("run", "paper_example1", "--duration", "2.0", "--no-plots", "--no-html")
     procs = [cli(*args, "--out", str(out)) for _ in range(2)]
     outputs = [p.communicate(timeout=300) for p in procs]
     codes = [p.returncode for p in procs]
