@@ -285,7 +285,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     start = time.perf_counter()
-    with SignalGuard() as guard:
+    with SignalGuard(restore=argv is not None) as guard:  # the console script exits next
         try:
             code = args.func(args)
             if args.command == "run" and code == 0:

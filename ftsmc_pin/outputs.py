@@ -292,13 +292,16 @@ class SignalGuard:
     inside :func:`critical` sections and raised when the outermost one ends.
 
     Install it once, in the main thread (the CLI does), with ``with SignalGuard():``; the
-    previous handlers come back on exit. :attr:`received` is the first signal number received
-    (None if none), from which the CLI derives the exit status 128 + signal.
+    previous handlers come back on exit, unless ``restore`` is False (the console script,
+    which exits right after: a signal arriving then is recorded, not a traceback or a kill).
+    :attr:`received` is the first signal number received (None if none), from which the CLI
+    derives the exit status 128 + signal.
     """
 
     active: SignalGuard | None = None
 
-    def __init__(self) -> None:
+    def __init__(self, restore: bool = True) -> None:
+        self.restore = restore
         self.received: int | None = None
         self._depth = 0
         self._pending: int | None = None
@@ -313,6 +316,9 @@ class SignalGuard:
         return self
 
     def __exit__(self, *exc: object) -> None:
+        if not self.restore:  # the process is exiting: a late signal is only recorded
+            self.silence()
+            return
         for sig, handler in self._previous.items():
             signal.signal(sig, handler)  # type: ignore[arg-type]
         self._previous.clear()

@@ -40,7 +40,8 @@ def run_child(out: Path, plots: bool) -> int:
             signal.signal(signal.SIGTERM, signal.SIG_DFL)
             from ftsmc_pin.cli import main
 
-            code = main(child_args(out, plots))
+            sys.argv = ["ftsmc-pin", *child_args(out, plots)]
+            code = main()  # as the console script calls it
             sys.stdout.flush()
             sys.stderr.flush()
         finally:

@@ -101,8 +101,12 @@ def test_signals_at_20_random_instants_keep_every_result_loadable(tmp_path):
         stderr = Path(f"{out}.stderr").read_text()
         assert "Traceback" not in stderr, stderr
         expected = 128 + child["signal"]
-        assert code in (0, expected), (child, stderr)
         results = check_folder(out)
+        if code in (-child["signal"], 70):  # before main() installed its handlers (a few ms)
+            assert not out.exists(), child
+            seen["nothing"] += 1
+            continue
+        assert code in (0, expected), (child, stderr)
         if code == expected and results:
             statuses = [r.status for r in results.values()]
             # finished runs completed; at most the last one interrupted
