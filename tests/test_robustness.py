@@ -150,7 +150,7 @@ def test_sigint_during_a_sweep_keeps_each_finished_run_and_resume_is_identical(t
     """Ctrl-C (SIGINT to the whole process group, as a terminal sends it) during a sweep:
     exit 130, the partial sweep.csv and summary.json are written from the finished runs, and
     --resume gives the same sweep.csv as an uninterrupted sweep."""
-    common = ("--n", "4", "--duration", "0.5", "--controller", "ftsmc", "--controller",
+    common = ("--n", "6", "--duration", "0.5", "--controller", "ftsmc", "--controller",
               "li_cai", "--workers", "2")  # fmt: skip
     full = tmp_path / "full"
     ref = cli("sweep", "paper_example1", *common, "--out", str(full))
@@ -169,7 +169,7 @@ def test_sigint_during_a_sweep_keeps_each_finished_run_and_resume_is_identical(t
     assert proc.returncode == 130, (out, err)
     assert "Traceback" not in err
     summary = json.loads((cut / "summary.json").read_text())
-    assert summary["complete"] is False and 2 <= summary["runs_done"] < 8
+    assert summary["complete"] is False and 2 <= summary["runs_done"] < 12
     rows = (cut / "sweep.csv").read_text().splitlines()
     assert len(rows) == 1 + summary["runs_done"]
     resumed = cli("sweep", "--resume", str(cut), "--workers", "2")
