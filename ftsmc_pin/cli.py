@@ -11,19 +11,31 @@ from datetime import datetime
 from pathlib import Path
 
 from .errors import FtsmcError
+from .outputs import SignalGuard, critical, exit_status_of
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
     from .runner import format_metrics_table, run_and_write
-    from .scenario import load_scenario, prepare
+    from .scenario import check_log_every, load_scenario, prepare
 
     if args.robot is not None:
         from .scenario import robot_scenario
 
         sc = robot_scenario(args.robot, lock=args.lock, package_dirs=args.package_dir)
     else:
+        for flag, value in (("--lock", args.lock), ("--package-dir", args.package_dir)):
+            if value:
+                raise UsageError(
+                    f"{flag} applies only with --robot (it would be ignored for scenario "
+                    f"{args.scenario!r}); give --robot NAME, or set [system] lock / "
+                    "package_dirs in the scenario file"
+                )
         sc = load_scenario(args.scenario)
-    prep = prepare(sc, controllers=args.controller or None, duration=args.duration)
+    _check_out(args.out)
+    log_every = None if args.log_every is None else check_log_every(args.log_every, "--log-every")
+    prep = prepare(
+        sc, controllers=args.controller or None, duration=args.duration, log_every=log_every
+    )
     sc = prep.scenario
     stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
     out = Path(args.out) if args.out else Path("runs") / f"{sc.name}-{stamp}"
@@ -43,17 +55,43 @@ def _cmd_run(args: argparse.Namespace) -> int:
     print(format_metrics_table(run.metrics, "N" if prep.system.kind == "pendulum" else "N·m"))
     print()
     print(f"wrote {len(run.files)} files into {out}")
-    if args.meshcat and not run.interrupted:
-        from .viewer import watch_live
+    if run.interrupted:
+        return _interrupted_status()
+    if args.meshcat:
+        from .viewer import MeshcatViewer, watch_live
 
-        watch_live(
-            list(run.results.values()),
-            prep.system.robot,
-            speed=args.speed,
-            zmq_url=args.zmq_url,
-            kind=prep.system.kind,
-        )
-    return 130 if run.interrupted else 0
+        with critical():  # a signal during the server's start-up waits for it to be owned
+            viewer = MeshcatViewer(zmq_url=args.zmq_url)
+        try:
+            watch_live(
+                list(run.results.values()),
+                prep.system.robot,
+                speed=args.speed,
+                kind=prep.system.kind,
+                viewer=viewer,
+            )
+        finally:
+            viewer.close()  # always stops the server child
+    return 0
+
+
+class UsageError(FtsmcError, ValueError):
+    """A command-line option that does not apply, or an invalid combination of options."""
+
+
+def _check_out(out: str | None) -> None:
+    """``--out ''`` is an error (it would write into the current folder)."""
+    if out is not None and not out.strip():
+        raise UsageError("--out is empty: give the output folder, e.g. --out runs/test")
+
+
+def _interrupted_status() -> int:
+    """Exit status after an interruption: 143 after SIGTERM, 130 after SIGINT (Ctrl-C)."""
+    guard = SignalGuard.active
+    status = guard.exit_status if guard is not None else 130
+    what = "terminated (SIGTERM)" if status == 143 else "interrupted"
+    print(f"ftsmc-pin: {what}; the results finished so far are kept", file=sys.stderr)
+    return status
 
 
 def _cmd_bounds(args: argparse.Namespace) -> int:
@@ -73,15 +111,54 @@ def _cmd_bounds(args: argparse.Namespace) -> int:
 
 def _cmd_view(args: argparse.Namespace) -> int:
     from .robot import load_robot
-    from .viewer import view_robot
+    from .viewer import MeshcatViewer, show
 
     robot = load_robot(args.source, lock=args.lock)
-    view_robot(robot, zmq_url=args.zmq_url, block=not args.no_block)
+    with critical():  # a signal during the server's start-up waits for it to be owned
+        viewer = MeshcatViewer(zmq_url=args.zmq_url)
+    try:
+        show(viewer, robot)
+        print(f"meshcat viewer: {viewer.url}", flush=True)
+        if not args.no_block:
+            print("press Ctrl-C to stop the viewer", flush=True)
+            try:
+                while True:
+                    time.sleep(1.0)
+            except KeyboardInterrupt:  # Ctrl-C or SIGTERM: stop the server, exit 130 / 143
+                return _interrupted_status()
+    finally:
+        viewer.close()  # always stops the server child
     return 0
+
+
+#: Defaults of the sweep options that fix its runs (``--resume`` refuses other values).
+_SWEEP_DEFAULTS: dict[str, object] = {
+    "n": 200,
+    "seed": 0,
+    "mode": "auto",
+    "min_error": 1e-2,
+    "max_error": 10.0,
+    "controller": None,
+    "duration": None,
+    "band": None,
+    "out": None,
+}
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from .sweep import run_sweep_cli
+
+    if args.resume is not None:
+        given = [
+            "--" + key.replace("_", "-")
+            for key, default in _SWEEP_DEFAULTS.items()
+            if getattr(args, key) != default
+        ]
+        if given:
+            raise UsageError(
+                f"--resume continues a sweep with its own settings (DIR/sweep-config.json): "
+                f"leave out {', '.join(given)} (only --workers may be given)"
+            )
 
     return run_sweep_cli(args)
 
@@ -129,6 +206,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     run.add_argument("--duration", type=float, metavar="S", help="simulated time [s]")
     run.add_argument("--out", metavar="DIR", help="output folder (default runs/<scenario>-<time>)")
+    run.add_argument(
+        "--log-every",
+        type=int,
+        metavar="K",
+        help="record every K-th control period (long runs; metrics stay exact); default: the "
+        "scenario's [simulation] log_every, normally 1",
+    )
     run.add_argument("--no-plots", action="store_true", help="do not write the PNG figures")
     run.add_argument("--no-html", action="store_true", help="do not write animation.html")
     run.add_argument("--meshcat", action="store_true", help="play the run live in meshcat")
@@ -149,23 +233,37 @@ def build_parser() -> argparse.ArgumentParser:
     view.set_defaults(func=_cmd_view)
 
     sweep = sub.add_parser("sweep", help="settling time over many initial states")
-    sweep.add_argument("scenario", help="scenario name or .toml path")
-    sweep.add_argument("--n", type=int, default=200, help="number of random initial states")
-    sweep.add_argument("--seed", type=int, default=0)
+    sweep.add_argument(
+        "scenario", nargs="?", help="scenario name or .toml path (left out with --resume)"
+    )
+    sweep.add_argument(
+        "--n", type=int, default=_SWEEP_DEFAULTS["n"], help="number of random initial states"
+    )
+    sweep.add_argument("--seed", type=int, default=_SWEEP_DEFAULTS["seed"])
     sweep.add_argument("--workers", type=int, default=None, help="processes (default: CPUs)")
     sweep.add_argument("--controller", action="append", metavar="NAME")
     sweep.add_argument("--duration", type=float, metavar="S")
     sweep.add_argument(
         "--mode",
         choices=["auto", "log", "uniform"],
-        default="auto",
+        default=_SWEEP_DEFAULTS["mode"],
         help="log: error size log-uniform (pendulum default); uniform: q(0) "
         "uniform over the joint range (robot default)",
     )
     sweep.add_argument("--band", type=float, help="settling band [rad] (default: scenario's)")
-    sweep.add_argument("--min-error", type=float, default=1e-2, help="[rad] (log mode)")
-    sweep.add_argument("--max-error", type=float, default=10.0, help="[rad] (log mode)")
+    sweep.add_argument(
+        "--min-error", type=float, default=_SWEEP_DEFAULTS["min_error"], help="[rad] (log mode)"
+    )
+    sweep.add_argument(
+        "--max-error", type=float, default=_SWEEP_DEFAULTS["max_error"], help="[rad] (log mode)"
+    )
     sweep.add_argument("--out", metavar="DIR")
+    sweep.add_argument(
+        "--resume",
+        metavar="DIR",
+        help="continue the interrupted sweep in DIR (its settings are read from "
+        "DIR/sweep-config.json; only --workers may be given again)",
+    )
     sweep.set_defaults(func=_cmd_sweep)
     return parser
 
@@ -175,16 +273,30 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     start = time.perf_counter()
-    try:
-        code = args.func(args)
-    except FtsmcError as exc:
-        print(f"ftsmc-pin: error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("ftsmc-pin: interrupted", file=sys.stderr)
-        return 130
-    if args.command == "run":
-        print(f"done in {time.perf_counter() - start:.1f} s")
+    with SignalGuard(restore=argv is not None) as guard:  # the console script exits next
+        try:
+            code = args.func(args)
+            if args.command == "run" and code == 0:
+                print(f"done in {time.perf_counter() - start:.1f} s")
+        except FtsmcError as exc:
+            guard.silence()
+            print(f"ftsmc-pin: error: {exc}", file=sys.stderr)
+            return 2
+        except KeyboardInterrupt as exc:
+            guard.silence()
+            status = exit_status_of(exc)
+            what = "terminated (SIGTERM)" if status == 143 else "interrupted"
+            print(f"ftsmc-pin: {what}; the results finished so far are kept", file=sys.stderr)
+            return status
+        except MemoryError:
+            print(
+                "ftsmc-pin: error: out of memory: shorten the run, or record fewer samples "
+                "with --log-every K ([simulation] log_every = K)",
+                file=sys.stderr,
+            )
+            return 2
+    if code in (130, 143) and guard.received is not None:
+        return guard.exit_status
     return code
 
 

@@ -32,7 +32,6 @@ so its period runs in the kernel but for the controller's law.
 from __future__ import annotations
 
 import math
-import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -42,7 +41,7 @@ import pinocchio as pin
 
 from ._jit import CompileTimer, jit
 from .controllers.base import CompiledController, Controller, IOBuffer, io_inputs, io_outputs
-from .errors import InvalidParameter, StateError
+from .errors import InvalidParameter, MemoryBudgetError, StateError
 from .friction import add_friction
 from .interfaces import (
     ControlModel,
@@ -53,6 +52,7 @@ from .interfaces import (
     Reference,
     ReferenceSample,
 )
+from .outputs import format_bytes, memory_budget
 from .pendulum import Pendulum
 from .pendulum import drift as pendulum_drift
 from .pendulum import forward_dynamics as pendulum_forward_dynamics
@@ -692,17 +692,9 @@ def _python_terms(terms: NominalTerms, nv: int) -> tuple[FloatArray, FloatArray,
     )
 
 
-def _available_bytes() -> float:
-    """Physical memory of the machine [bytes] (inf where the OS does not say)."""
-    try:
-        return float(os.sysconf("SC_PHYS_PAGES")) * float(os.sysconf("SC_PAGE_SIZE"))
-    except (ValueError, OSError, AttributeError):  # pragma: no cover - non-POSIX
-        return math.inf
-
-
-def log_bytes(nv: int, options: SimulationOptions) -> int:
-    """Memory of a run's log [bytes] (every logged sample holds t and 13 vectors of nv)."""
-    return 8 * options.n_logged * (13 * nv + 1)
+def log_bytes(nv: int, samples: int) -> int:
+    """Memory of a run's log [bytes]: every logged sample holds t and 13 vectors of nv."""
+    return 8 * samples * ((len(ARRAY_FIELDS) - 1) * nv + 1)
 
 
 def simulate(
@@ -754,14 +746,13 @@ def simulate(
         raise InvalidParameter(
             "dt", options.dt, f"the controller was built for dt = {controller.dt} s"
         )
-    need = log_bytes(nv, options)
-    if need > 0.8 * _available_bytes():
-        raise InvalidParameter(
-            "duration",
-            options.duration,
-            f"the log of {options.n_logged} samples needs {need / 2**30:.1f} GiB, more than "
-            "this machine's memory; record fewer samples with log_every (for example "
-            f"log_every = {math.ceil(need / (0.1 * _available_bytes()))}) or shorten the run",
+    need = log_bytes(nv, options.n_logged)
+    budget = memory_budget()
+    if need > budget:
+        raise MemoryBudgetError(
+            f"the log of {options.n_logged} samples needs {format_bytes(need)} but only "
+            f"{format_bytes(budget)} of memory is available: record every k-th period with "
+            f"log_every = {math.ceil(need * options.log_every / budget) + 1} or shorten the run"
         )
     q = _check_vector("initial q", q0, nv).copy()
     v = _check_vector("initial v", v0, nv).copy()
