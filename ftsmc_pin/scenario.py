@@ -621,6 +621,25 @@ CONTROLLERS: dict[str, Callable[[ControllerSpec, int, float], Controller]] = {
 }
 
 
+def register_controller(
+    type_name: str, builder: Callable[[ControllerSpec, int, float], Controller]
+) -> None:
+    """Let scenario files name a controller type of your own (``type = "type_name"``).
+
+    Args:
+        type_name: the name used in ``[[controllers]] type = ...``.
+        builder: ``builder(spec, nv, dt)`` returns the controller; ``spec.options`` holds the
+            entry's other keys.
+    """
+    if not isinstance(type_name, str) or not type_name.isidentifier():
+        raise InvalidParameter("type_name", type_name, "must be an identifier such as 'my_smc'")
+    if type_name in CONTROLLERS and CONTROLLERS[type_name] is not builder:
+        raise InvalidParameter(
+            "type_name", type_name, "is already a controller type; choose another name"
+        )
+    CONTROLLERS[type_name] = builder
+
+
 def build_controller(spec: ControllerSpec, nv: int, dt: float) -> Controller:
     """Instantiate one controller of a scenario (parameters validated here)."""
     try:
@@ -857,6 +876,7 @@ __all__ = [
     "Scenario",
     "System",
     "build_controller",
+    "register_controller",
     "build_system",
     "load_scenario",
     "parse_scenario",
