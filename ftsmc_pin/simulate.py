@@ -40,7 +40,7 @@ import numpy as np
 import pinocchio as pin
 
 from ._jit import CompileTimer, jit
-from .controllers.base import CompiledController, Controller, IOBuffer, io_inputs, io_outputs
+from .controllers.base import CompiledController, Controller, IOBuffer, io_offsets
 from .errors import InvalidParameter, MemoryBudgetError, StateError
 from .friction import add_friction
 from .interfaces import (
@@ -180,8 +180,8 @@ S_RUNNING, S_COMPLETED, S_BAD_COMMAND, S_NAN_STATE, S_BLOWUP, S_BAD_TERMS = rang
  # offsets into ws
  O_IO, O_Q, O_V, O_QS, O_VS, O_U, O_QREQ, O_VREQ, O_ACC, O_TAU, O_TAU_CMD, O_A_PREV, O_LIMIT,
  O_VISCOUS, O_COULOMB, O_TRUE_G, O_TRUE_H, O_REF, O_TD, O_NOISE, O_LOG_T, O_LOG, O_PEND,
- O_SCALARS,
- I_TABLES) = range(49)  # fmt: skip
+ O_SCALARS, O_U_HELD,
+ I_TABLES) = range(50)  # fmt: skip
 # ws scalars (at O_SCALARS): dt, RK4 step h, blow-up bound, Coulomb smoothing.
 W_DT, W_H, W_BLOWUP, W_SMOOTHING = range(4)
 #: Logged fields after t, in the order of :data:`ftsmc_pin.result.ARRAY_FIELDS`.
@@ -191,190 +191,108 @@ L_Q, L_V, L_Q_DES, L_V_DES, L_A_DES, L_TAU, L_TAU_CMD, L_TAU_D, L_A, L_S, L_D_HA
 
 
 @jit
-def _configuration(q, out, iv):
-    """Pinocchio configuration of joint coordinates ``q``: angles of continuous joints become
-    (cos, sin); other joints are copied (index tables at ``iv[I_TABLES:]``)."""
+def _configuration(ws, src, dst, iv):
+    """Pinocchio configuration at ``ws[dst:]`` of the joint coordinates at ``ws[src:]``: angles
+    of continuous joints become (cos, sin), other joints are copied (index tables at
+    ``iv[I_TABLES:]``)."""
     ns = iv[I_N_SIMPLE]
     nc = iv[I_N_CONT]
     base = I_TABLES
     for j in range(ns):
-        out[iv[base + j]] = q[iv[base + ns + j]]
+        ws[dst + iv[base + j]] = ws[src + iv[base + ns + j]]
     base += 2 * ns
     for j in range(nc):
-        angle = q[iv[base + nc + j]]
-        out[iv[base + j]] = math.cos(angle)
-        out[iv[base + j] + 1] = math.sin(angle)
+        angle = ws[src + iv[base + nc + j]]
+        ws[dst + iv[base + j]] = math.cos(angle)
+        ws[dst + iv[base + j] + 1] = math.sin(angle)
 
 
 @jit
-def _copy(src, dst):
-    """dst[i] = src[i] for the entries of ``src`` (a loop: no shape-check machinery to
-    compile)."""
-    for i in range(src.size):
-        dst[i] = src[i]
-
-
-@jit
-def _finite(x):
-    for i in range(x.size):
-        if not math.isfinite(x[i]):
-            return False
-    return True
-
-
-@jit
-def _log(ws, iv):
-    """The logging view (13, rows, nv) and the time column."""
+def _request(ws, iv, q, v, u, dynamics):
+    """Prepare the request of the true acceleration at the state ``ws[q:]``, ``ws[v:]`` under
+    the torque ``ws[u:]`` (``dynamics``; friction is added here), or of the nominal terms at
+    that state. The pendulum's are computed in place (returns False); otherwise Python must
+    compute them from the request slots (returns True)."""
     nv = iv[I_NV]
-    rows = iv[I_N] // iv[I_LOG_EVERY] + 1
-    log = ws[iv[O_LOG] : iv[O_LOG] + 13 * rows * nv].reshape((13, rows, nv))
-    return ws[iv[O_LOG_T] : iv[O_LOG_T] + rows], log
-
-
-@jit
-def _slot(ws, iv, which):
-    return ws[iv[which] : iv[which] + iv[I_NV]]
-
-
-@jit
-def _tau_d(ws, iv, half_steps):
-    """τ_d at t_k + half_steps·h/2 (sampled in the chunk)."""
-    nv = iv[I_NV]
-    width = 2 * iv[I_SUB] + 1
-    row = (iv[I_K] - iv[I_CHUNK0]) * width + half_steps
-    start = iv[O_TD] + row * nv
-    return ws[start : start + nv]
-
-
-@jit
-def _pendulum_terms(q, v, c, g, h, h_inv):
-    g[0] = pendulum_drift(q[0], v[0], c)
-    h[0, 0] = pendulum_input_gain(q[0], c)
-    h_inv[0, 0] = 1.0 / h[0, 0]
-
-
-@jit
-def _request_fd(ws, iv, q, v, u):
-    """Ask for (or compute) the true acceleration at (q, v) under the torque u (+ friction)."""
-    nv = iv[I_NV]
-    ureq = _slot(ws, iv, O_U)
-    if iv[I_FRICTION]:
-        s = ws[iv[O_SCALARS] + W_SMOOTHING]
-        add_friction(u, v, _slot(ws, iv, O_VISCOUS), _slot(ws, iv, O_COULOMB), s, ureq)
-    else:
-        _copy(u, ureq)
-    vreq = _slot(ws, iv, O_VREQ)
-    _copy(v, vreq)
-    qreq = ws[iv[O_QREQ] : iv[O_QREQ] + iv[I_NQ]]
-    if iv[I_FD_KIND] == K_PIN:
-        _configuration(q, qreq, iv)
-    else:
-        _copy(q, qreq)
-    if iv[I_FD_KIND] == K_PENDULUM:
-        acc = ws[iv[O_ACC] : iv[O_ACC] + 4 * nv]
-        c = ws[iv[O_PEND] : iv[O_PEND] + 5]
-        acc[iv[I_STAGE] * nv] = pendulum_forward_dynamics(q[0], v[0], ureq[0], c)
-        return False
-    return True
-
-
-@jit
-def _request_terms(ws, iv, q, v):
-    """Ask for (or compute) the nominal terms at (q, v) into the io array."""
-    nv = iv[I_NV]
-    qreq = ws[iv[O_QREQ] : iv[O_QREQ] + iv[I_NQ]]
-    vreq = _slot(ws, iv, O_VREQ)
-    _copy(v, vreq)
-    if iv[I_TERMS_KIND] == K_PIN:
-        _configuration(q, qreq, iv)
-        return True
-    _copy(q, qreq)
-    if iv[I_TERMS_KIND] == K_PYTHON:
-        return True
-    io = ws[iv[O_IO] :]
-    qq, vv, q_des, v_des, a_des, g, h, h_inv, tau_applied, a_meas = io_inputs(io, nv)
-    c = ws[iv[O_PEND] : iv[O_PEND] + 5]
-    if iv[I_PHASE] == P_TRUE_TERMS:
-        g = _slot(ws, iv, O_TRUE_G)
-        h = ws[iv[O_TRUE_H] : iv[O_TRUE_H] + nv * nv].reshape((nv, nv))
-        _pendulum_terms(q, v, c, g, h, np.empty((1, 1)))
-    else:
-        _pendulum_terms(q, v, c, g, h, h_inv)
-    return False
-
-
-@jit
-def _store_terms(ws, iv, m, second, third):
-    """Keep the terms Python computed: (M, nle, M⁻¹) from Pinocchio or (h⁻¹, g, h) from a
-    model; at the true state only g and h are kept."""
-    nv = iv[I_NV]
-    io = ws[iv[O_IO] :]
-    qq, vv, q_des, v_des, a_des, g, h, h_inv, tau_applied, a_meas = io_inputs(io, nv)
-    if iv[I_PHASE] == P_TRUE_TERMS:
-        g = _slot(ws, iv, O_TRUE_G)
-        h = ws[iv[O_TRUE_H] : iv[O_TRUE_H] + nv * nv].reshape((nv, nv))
-    else:
-        for i in range(nv):
-            for j in range(nv):
-                h_inv[i, j] = m[i, j]
+    kind = iv[I_FD_KIND] if dynamics else iv[I_TERMS_KIND]
+    q_req, v_req, u_req = iv[O_QREQ], iv[O_VREQ], iv[O_U]
     for i in range(nv):
-        for j in range(nv):
-            h[i, j] = third[i, j]
-    if iv[I_TERMS_KIND] == K_PIN:
-        for i in range(nv):  # g = −M⁻¹ nle
-            acc = 0.0
-            for j in range(nv):
-                acc += third[i, j] * second[j]
-            g[i] = -acc
+        ws[v_req + i] = ws[v + i]
+    if dynamics:
+        if iv[I_FRICTION]:
+            add_friction(
+                ws[u : u + nv], ws[v : v + nv], ws[iv[O_VISCOUS] : iv[O_VISCOUS] + nv],
+                ws[iv[O_COULOMB] : iv[O_COULOMB] + nv], ws[iv[O_SCALARS] + W_SMOOTHING],
+                ws[u_req : u_req + nv],
+            )  # fmt: skip
+        else:
+            for i in range(nv):
+                ws[u_req + i] = ws[u + i]
+    if kind == K_PIN:
+        _configuration(ws, q, q_req, iv)
+        return True
+    for i in range(nv):
+        ws[q_req + i] = ws[q + i]
+    if kind == K_PYTHON:
+        return True
+    c = ws[iv[O_PEND] : iv[O_PEND] + 5]
+    x1, x2 = ws[q], ws[v]
+    if dynamics:
+        stage = iv[I_STAGE]
+        ws[iv[O_ACC] + stage * nv] = pendulum_forward_dynamics(x1, x2, ws[u_req], c)
+        return False
+    h = pendulum_input_gain(x1, c)
+    g = pendulum_drift(x1, x2, c)
+    if iv[I_PHASE] == P_TRUE_TERMS:
+        ws[iv[O_TRUE_G]] = g
+        ws[iv[O_TRUE_H]] = h
     else:
-        for i in range(nv):
-            g[i] = second[i]
+        o = io_offsets(1)
+        io = iv[O_IO]
+        ws[io + o[5]] = g
+        ws[io + o[8]] = h
+        ws[io + o[9]] = 1.0 / h
+    return False
 
 
 @jit
 def _log_row(ws, iv):
     """Write the period's row: state, reference, torques, acceleration, signals, D_a."""
     nv = iv[I_NV]
-    k = iv[I_K]
-    t_log, log = _log(ws, iv)
+    rows = iv[I_N] // iv[I_LOG_EVERY] + 1
     row = iv[I_ROW]
-    io = ws[iv[O_IO] :]
-    qq, vv, q_des, v_des, a_des, g, h, h_inv, tau_applied, a_meas = io_inputs(io, nv)
-    tau_out, s, d_hat, obs_error = io_outputs(io, nv)
-    if iv[I_NOISY]:
-        g = _slot(ws, iv, O_TRUE_G)
-        h = ws[iv[O_TRUE_H] : iv[O_TRUE_H] + nv * nv].reshape((nv, nv))
-    q = _slot(ws, iv, O_Q)
-    v = _slot(ws, iv, O_V)
-    tau = _slot(ws, iv, O_TAU)
-    a = ws[iv[O_ACC] : iv[O_ACC] + nv]
-    tau_d = _tau_d(ws, iv, 0)
-    t_log[row] = k * ws[iv[O_SCALARS] + W_DT]
-    for i in range(nv):
-        log[L_Q, row, i] = q[i]
-        log[L_V, row, i] = v[i]
-        log[L_Q_DES, row, i] = q_des[i]
-        log[L_V_DES, row, i] = v_des[i]
-        log[L_A_DES, row, i] = a_des[i]
-        log[L_TAU, row, i] = tau[i]
-        log[L_TAU_CMD, row, i] = ws[iv[O_TAU_CMD] + i]
-        log[L_TAU_D, row, i] = tau_d[i]
-        log[L_A, row, i] = a[i]
-        log[L_S, row, i] = s[i]
-        log[L_D_HAT, row, i] = d_hat[i]
-        log[L_OBS, row, i] = obs_error[i]
-        hu = 0.0
-        for j in range(nv):
-            hu += h[i, j] * tau[j]
-        log[L_D_TRUE, row, i] = a[i] - g[i] - hu
+    io = iv[O_IO]
+    o = io_offsets(nv)
+    if iv[I_NOISY]:  # D_a at the true state
+        g, h = iv[O_TRUE_G], iv[O_TRUE_H]
+    else:
+        g, h = io + o[5], io + o[8]
+    tau, acc = iv[O_TAU], iv[O_ACC]
+    width = 2 * iv[I_SUB] + 1
+    tau_d = iv[O_TD] + (iv[I_K] - iv[I_CHUNK0]) * width * nv
+    ws[iv[O_LOG_T] + row] = iv[I_K] * ws[iv[O_SCALARS] + W_DT]
+    sources = (iv[O_Q], iv[O_V], io + o[2], io + o[3], io + o[4], tau, iv[O_TAU_CMD], tau_d, acc,
+               io + o[11], io + o[12], -1, io + o[13])  # fmt: skip
+    for column in range(13):
+        out = iv[O_LOG] + (column * rows + row) * nv
+        src = sources[column]
+        for i in range(nv):
+            if column == L_D_TRUE:  # D_a = q̈ − g(x) − h(x) τ
+                hu = 0.0
+                for j in range(nv):
+                    hu += ws[h + i * nv + j] * ws[tau + j]
+                ws[out + i] = ws[acc + i] - ws[g + i] - hu
+            else:
+                ws[out + i] = ws[src + i]
     iv[I_ROW] = row + 1
 
 
 @jit
-def _stop(iv, status):
-    iv[I_STATUS] = status
-    iv[I_STATUS_K] = iv[I_K]
-    return R_DONE
+def _finite(ws, start, size):
+    for i in range(start, start + size):
+        if not math.isfinite(ws[i]):
+            return False
+    return True
 
 
 @jit
@@ -382,187 +300,179 @@ def _advance(ws, iv):
     """Run the loop until it needs Python (returns the request) or ends (:data:`R_DONE`)."""
     nv = iv[I_NV]
     n = iv[I_N]
-    io = ws[iv[O_IO] :]
-    qq, vv, q_des, v_des, a_des, g, h, h_inv, tau_applied, a_meas = io_inputs(io, nv)
-    tau_out, s_out, d_hat_out, obs_out = io_outputs(io, nv)
-    q = _slot(ws, iv, O_Q)
-    v = _slot(ws, iv, O_V)
-    qs = _slot(ws, iv, O_QS)
-    vs = _slot(ws, iv, O_VS)
-    acc = ws[iv[O_ACC] : iv[O_ACC] + 4 * nv]
-    tau = _slot(ws, iv, O_TAU)
-    tau_cmd = _slot(ws, iv, O_TAU_CMD)
-    u = np.empty(nv)
+    io = iv[O_IO]
+    o = io_offsets(nv)
+    q, v, qs, vs, acc = iv[O_Q], iv[O_V], iv[O_QS], iv[O_VS], iv[O_ACC]
+    tau, tau_cmd, u = iv[O_TAU], iv[O_TAU_CMD], iv[O_U_HELD]
     dt = ws[iv[O_SCALARS] + W_DT]
     hstep = ws[iv[O_SCALARS] + W_H]
     half = 0.5 * hstep
     sixth = hstep / 6.0
+    width = 2 * iv[I_SUB] + 1
     while True:
         phase = iv[I_PHASE]
+        k = iv[I_K]
+        tau_d = iv[O_TD] + (k - iv[I_CHUNK0]) * width * nv  # τ_d at t_k + j·h/2: tau_d + j·nv
         if phase == P_IDLE:  # compile or load the kernels without running anything
             return R_DONE
         if phase == P_START:
-            if iv[I_ACCELEROMETER]:
+            iv[I_PHASE] = P_MEASURE
+            if iv[I_ACCELEROMETER]:  # what the accelerometer reads before the first command
                 iv[I_PHASE] = P_ACCEL0
                 iv[I_STAGE] = 0
-                if _request_fd(ws, iv, q, v, _tau_d(ws, iv, 0)):
+                if _request(ws, iv, q, v, tau_d, True):
                     return R_FD
-                continue
-            iv[I_PHASE] = P_MEASURE
         elif phase == P_ACCEL0 or phase == P_ACCEL:
             for i in range(nv):
-                ws[iv[O_A_PREV] + i] = acc[i]
-            if phase == P_ACCEL:
-                iv[I_K] += 1
+                ws[iv[O_A_PREV] + i] = ws[acc + i]
             iv[I_PHASE] = P_MEASURE
-            if phase == P_ACCEL and iv[I_K] % iv[I_PROGRESS_EVERY] == 0:
-                return R_PROGRESS
+            if phase == P_ACCEL:
+                iv[I_K] = k + 1
+                if (k + 1) % iv[I_PROGRESS_EVERY] == 0:
+                    return R_PROGRESS
         elif phase == P_MEASURE:
-            k = iv[I_K]
             if k >= iv[I_CHUNK0] + iv[I_CHUNK]:
                 return R_REFILL
-            io[0] = k * dt
+            ws[io] = k * dt
+            ws[io + 1] = 1.0 if iv[I_ACCELEROMETER] else 0.0
             row = k - iv[I_CHUNK0]
-            ref = ws[iv[O_REF] + row * 3 * nv : iv[O_REF] + (row + 1) * 3 * nv]
-            noise = ws[iv[O_NOISE] + row * 2 * nv : iv[O_NOISE] + (row + 1) * 2 * nv]
+            ref = iv[O_REF] + row * 3 * nv
+            noise = iv[O_NOISE] + row * 2 * nv
             for i in range(nv):
-                q_des[i] = ref[i]
-                v_des[i] = ref[nv + i]
-                a_des[i] = ref[2 * nv + i]
-                if iv[I_NOISY]:
-                    qq[i] = q[i] + noise[i]
-                    vv[i] = v[i] + noise[nv + i]
-                else:
-                    qq[i] = q[i]
-                    vv[i] = v[i]
-                if k == 0:
-                    tau_applied[i] = 0.0
-                else:
-                    tau_applied[i] = tau[i]
-                if iv[I_ACCELEROMETER]:
-                    a_meas[i] = ws[iv[O_A_PREV] + i]
-                else:
-                    a_meas[i] = np.nan
-            io[1] = 1.0 if iv[I_ACCELEROMETER] else 0.0
+                ws[io + o[2] + i] = ws[ref + i]
+                ws[io + o[3] + i] = ws[ref + nv + i]
+                ws[io + o[4] + i] = ws[ref + 2 * nv + i]
+                ws[io + o[0] + i] = ws[q + i] + (ws[noise + i] if iv[I_NOISY] else 0.0)
+                ws[io + o[1] + i] = ws[v + i] + (ws[noise + nv + i] if iv[I_NOISY] else 0.0)
+                ws[io + o[6] + i] = ws[tau + i] if k > 0 else 0.0
+                ws[io + o[7] + i] = ws[iv[O_A_PREV] + i] if iv[I_ACCELEROMETER] else np.nan
             iv[I_PHASE] = P_TERMS
-            if _request_terms(ws, iv, qq, vv):
+            if _request(ws, iv, io + o[0], io + o[1], u, False):
                 return R_TERMS
         elif phase == P_TERMS:
-            ok = _finite(g)
-            for i in range(nv):
-                for j in range(nv):
-                    if not (math.isfinite(h[i, j]) and math.isfinite(h_inv[i, j])):
-                        ok = False
-            if not ok:
-                return _stop(iv, S_BAD_TERMS)
+            if not (_finite(ws, io + o[5], nv) and _finite(ws, io + o[8], 2 * nv * nv)):
+                iv[I_STATUS], iv[I_STATUS_K] = S_BAD_TERMS, k
+                return R_DONE
+            iv[I_PHASE] = P_GAIN
             if iv[I_NOISY]:
                 iv[I_PHASE] = P_TRUE_TERMS
-                if _request_terms(ws, iv, q, v):
+                if _request(ws, iv, q, v, u, False):
                     return R_TERMS
-            else:
-                iv[I_PHASE] = P_GAIN
         elif phase == P_TRUE_TERMS:
             iv[I_PHASE] = P_GAIN
         elif phase == P_GAIN:
             iv[I_PHASE] = P_CONTROL
-            if iv[I_GAIN_CHECK]:
-                return R_GAIN
-            return R_CONTROL
+            return R_GAIN if iv[I_GAIN_CHECK] else R_CONTROL
         elif phase == P_CONTROL:
             # The controller wrote τ into io: saturate, hold, first RK4 stage.
             for i in range(nv):
-                tau_cmd[i] = tau_out[i]
+                command = ws[io + o[10] + i]
+                ws[tau_cmd + i] = command
                 if iv[I_LIMITED]:
-                    lim = ws[iv[O_LIMIT] + i]
-                    tau[i] = min(max(tau_out[i], -lim), lim)
-                else:
-                    tau[i] = tau_out[i]
-            tau_d = _tau_d(ws, iv, 0)
-            for i in range(nv):
-                u[i] = tau[i] + tau_d[i]
+                    limit = ws[iv[O_LIMIT] + i]
+                    command = min(max(command, -limit), limit)
+                ws[tau + i] = command
+                ws[u + i] = command + ws[tau_d + i]
             iv[I_SUBSTEP] = 0
             iv[I_STAGE] = 0
             iv[I_PHASE] = P_STAGE
-            if not _finite(u):
+            if not _finite(ws, u, nv):
                 for i in range(nv):
-                    acc[i] = np.nan
+                    ws[acc + i] = np.nan
                 _log_row(ws, iv)
-                return _stop(iv, S_BAD_COMMAND)
-            if _request_fd(ws, iv, q, v, u):
+                iv[I_STATUS], iv[I_STATUS_K] = S_BAD_COMMAND, k
+                return R_DONE
+            if _request(ws, iv, q, v, u, True):
                 return R_FD
         elif phase == P_STAGE:
             stage = iv[I_STAGE]
             sub = iv[I_SUBSTEP]
-            a_stage = acc[stage * nv : (stage + 1) * nv]
+            a_stage = acc + stage * nv
             if stage == 0 and sub == 0:  # the acceleration at t_k: log the period
-                k = iv[I_K]
-                if k % iv[I_LOG_EVERY] == 0 or not (_finite(tau) and _finite(a_stage)):
+                good = _finite(ws, tau, nv) and _finite(ws, acc, nv)
+                if k % iv[I_LOG_EVERY] == 0 or not good:
                     _log_row(ws, iv)
-                if not (_finite(tau) and _finite(a_stage)):
-                    return _stop(iv, S_BAD_COMMAND)
+                if not good:
+                    iv[I_STATUS], iv[I_STATUS_K] = S_BAD_COMMAND, k
+                    return R_DONE
                 if k == n:
-                    return _stop(iv, S_COMPLETED)
-            a1 = acc[0:nv]
-            a2 = acc[nv : 2 * nv]
-            a3 = acc[2 * nv : 3 * nv]
-            a4 = acc[3 * nv : 4 * nv]
-            if stage < 3:
+                    iv[I_STATUS], iv[I_STATUS_K] = S_COMPLETED, k
+                    return R_DONE
+            if stage < 3:  # next stage: q + c·v_prev, v + c·a_prev, τ_d at its time
                 step = half if stage < 2 else hstep
-                base_v = v if stage == 0 else vs
+                later = 1 if stage < 2 else 2  # half-steps from the substep's start
                 for i in range(nv):
-                    qs_i = q[i] + step * base_v[i]
-                    vs[i] = v[i] + step * a_stage[i]
-                    qs[i] = qs_i
+                    v_prev = ws[v + i] if stage == 0 else ws[vs + i]
+                    ws[qs + i] = ws[q + i] + step * v_prev
+                    ws[vs + i] = ws[v + i] + step * ws[a_stage + i]
+                    ws[u + i] = ws[tau + i] + ws[tau_d + (2 * sub + later) * nv + i]
                 iv[I_STAGE] = stage + 1
-                tau_d = _tau_d(ws, iv, 2 * sub + (1 if stage < 2 else 2))
-                for i in range(nv):
-                    u[i] = tau[i] + tau_d[i]
-                if _request_fd(ws, iv, qs, vs, u):
+                if _request(ws, iv, qs, vs, u, True):
                     return R_FD
                 continue
-            # stage 3 done: combine. The stage states are recomputed from q, v and the
-            # accelerations (q2 = q + h/2 v, v2 = v + h/2 a1, ...).
-            for i in range(nv):
-                v2 = v[i] + half * a1[i]
-                v3 = v[i] + half * a2[i]
-                v4 = v[i] + hstep * a3[i]
-                q[i] = q[i] + sixth * (v[i] + 2.0 * v2 + 2.0 * v3 + v4)
-                v[i] = v[i] + sixth * (a1[i] + 2.0 * a2[i] + 2.0 * a3[i] + a4[i])
+            # The fourth stage is in: combine (v2 = v + h/2 a1, v3 = v + h/2 a2, v4 = v + h a3).
             bound = ws[iv[O_SCALARS] + W_BLOWUP]
-            if not (_finite(q) and _finite(v)):
-                return _stop(iv, S_NAN_STATE)
+            blown = False
             for i in range(nv):
-                if abs(q[i]) > bound or abs(v[i]) > bound:
-                    return _stop(iv, S_BLOWUP)
+                a1, a2 = ws[acc + i], ws[acc + nv + i]
+                a3, a4 = ws[acc + 2 * nv + i], ws[acc + 3 * nv + i]
+                v0 = ws[v + i]
+                v2, v3, v4 = v0 + half * a1, v0 + half * a2, v0 + hstep * a3
+                q_new = ws[q + i] + sixth * (v0 + 2.0 * v2 + 2.0 * v3 + v4)
+                v_new = v0 + sixth * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+                ws[q + i] = q_new
+                ws[v + i] = v_new
+                if abs(q_new) > bound or abs(v_new) > bound:
+                    blown = True
+            if not (_finite(ws, q, nv) and _finite(ws, v, nv)):
+                iv[I_STATUS], iv[I_STATUS_K] = S_NAN_STATE, k
+                return R_DONE
+            if blown:
+                iv[I_STATUS], iv[I_STATUS_K] = S_BLOWUP, k
+                return R_DONE
             sub += 1
+            iv[I_STAGE] = 0
             if sub < iv[I_SUB]:
                 iv[I_SUBSTEP] = sub
-                iv[I_STAGE] = 0
-                tau_d = _tau_d(ws, iv, 2 * sub)
                 for i in range(nv):
-                    u[i] = tau[i] + tau_d[i]
-                if _request_fd(ws, iv, q, v, u):
+                    ws[u + i] = ws[tau + i] + ws[tau_d + 2 * sub * nv + i]
+                if _request(ws, iv, q, v, u, True):
                     return R_FD
                 continue
             if iv[I_ACCELEROMETER]:
                 iv[I_PHASE] = P_ACCEL
-                iv[I_STAGE] = 0
-                tau_d = _tau_d(ws, iv, 2 * iv[I_SUB])
                 for i in range(nv):
-                    u[i] = tau[i] + tau_d[i]
-                if _request_fd(ws, iv, q, v, u):
+                    ws[u + i] = ws[tau + i] + ws[tau_d + (width - 1) * nv + i]
+                if _request(ws, iv, q, v, u, True):
                     return R_FD
                 continue
-            iv[I_K] += 1
+            iv[I_K] = k + 1
             iv[I_PHASE] = P_MEASURE
-            if iv[I_K] % iv[I_PROGRESS_EVERY] == 0:
+            if (k + 1) % iv[I_PROGRESS_EVERY] == 0:
                 return R_PROGRESS
 
 
 @jit
 def after_terms(ws, iv, first, second, third):
-    """Resume after Python computed the nominal terms (see :func:`_store_terms`)."""
-    _store_terms(ws, iv, first, second, third)
+    """Resume after Python computed the nominal terms: (M, nle, M⁻¹) from Pinocchio, or
+    (h⁻¹, g, h) from a model; at the true state only g and h are kept."""
+    nv = iv[I_NV]
+    io = iv[O_IO]
+    o = io_offsets(nv)
+    if iv[I_PHASE] == P_TRUE_TERMS:
+        g, h = iv[O_TRUE_G], iv[O_TRUE_H]
+    else:
+        g, h = io + o[5], io + o[8]
+        for i in range(nv):
+            for j in range(nv):
+                ws[io + o[9] + i * nv + j] = first[i, j]
+    pin_terms = iv[I_TERMS_KIND] == K_PIN
+    for i in range(nv):
+        acc = 0.0
+        for j in range(nv):
+            ws[h + i * nv + j] = third[i, j]
+            acc += third[i, j] * second[j]
+        ws[g + i] = -acc if pin_terms else second[i]  # g = −M⁻¹ nle
     return _advance(ws, iv)
 
 
@@ -802,8 +712,9 @@ class _Loop:
         layout = _Layout()
         for slot, size in (
             (O_IO, IOBuffer.size(nv)), (O_Q, nv), (O_V, nv), (O_QS, nv), (O_VS, nv),
-            (O_U, nv), (O_QREQ, max(nq, nv)), (O_VREQ, nv), (O_ACC, 4 * nv), (O_TAU, nv),
-            (O_TAU_CMD, nv), (O_A_PREV, nv), (O_LIMIT, nv), (O_VISCOUS, nv), (O_COULOMB, nv),
+            (O_U, nv), (O_U_HELD, nv), (O_QREQ, max(nq, nv)), (O_VREQ, nv), (O_ACC, 4 * nv),
+            (O_TAU, nv), (O_TAU_CMD, nv), (O_A_PREV, nv), (O_LIMIT, nv), (O_VISCOUS, nv),
+            (O_COULOMB, nv),
             (O_TRUE_G, nv), (O_TRUE_H, nv * nv), (O_PEND, 5), (O_SCALARS, 4),
             (O_REF, chunk * 3 * nv), (O_TD, chunk * (2 * sub + 1) * nv),
             (O_NOISE, chunk * 2 * nv), (O_LOG_T, rows), (O_LOG, 13 * rows * nv),

@@ -110,34 +110,34 @@ class Controller(ABC):
 
 
 @jit
-def io_inputs(io, nv):
-    """Views (q, q̇, y_des, ẏ_des, ÿ_des, g, h, h⁻¹, τ_applied, q̈_meas) of an io array.
+def io_offsets(nv):
+    """Where each field of an io array starts: (q, q̇, y_des, ẏ_des, ÿ_des, g, τ_applied,
+    q̈_meas, h, h⁻¹, τ, s, D̂a, Θ̃1). Element 0 is the time t [s], element 1 is 1.0 when
+    q̈_meas holds a measured acceleration; h and h⁻¹ are nv × nv, row by row."""
+    q = 2
+    h = q + 8 * nv
+    tau = h + 2 * nv * nv
+    return (q, q + nv, q + 2 * nv, q + 3 * nv, q + 4 * nv, q + 5 * nv, q + 6 * nv, q + 7 * nv,
+            h, h + nv * nv, tau, tau + nv, tau + 2 * nv, tau + 3 * nv)  # fmt: skip
 
-    Element 0 is the time t [s], element 1 is 1.0 when q̈_meas holds a measured acceleration.
-    """
-    q = io[2 : 2 + nv]
-    v = io[2 + nv : 2 + 2 * nv]
-    q_des = io[2 + 2 * nv : 2 + 3 * nv]
-    v_des = io[2 + 3 * nv : 2 + 4 * nv]
-    a_des = io[2 + 4 * nv : 2 + 5 * nv]
-    g = io[2 + 5 * nv : 2 + 6 * nv]
-    tau_applied = io[2 + 6 * nv : 2 + 7 * nv]
-    a_meas = io[2 + 7 * nv : 2 + 8 * nv]
-    start = 2 + 8 * nv
-    h = io[start : start + nv * nv].reshape((nv, nv))
-    h_inv = io[start + nv * nv : start + 2 * nv * nv].reshape((nv, nv))
-    return q, v, q_des, v_des, a_des, g, h, h_inv, tau_applied, a_meas
+
+@jit
+def io_inputs(io, nv):
+    """Views (q, q̇, y_des, ẏ_des, ÿ_des, g, h, h⁻¹, τ_applied, q̈_meas) of an io array."""
+    o = io_offsets(nv)
+    m = nv * nv
+    return (io[o[0] : o[0] + nv], io[o[1] : o[1] + nv], io[o[2] : o[2] + nv],
+            io[o[3] : o[3] + nv], io[o[4] : o[4] + nv], io[o[5] : o[5] + nv],
+            io[o[8] : o[8] + m].reshape((nv, nv)), io[o[9] : o[9] + m].reshape((nv, nv)),
+            io[o[6] : o[6] + nv], io[o[7] : o[7] + nv])  # fmt: skip
 
 
 @jit
 def io_outputs(io, nv):
     """Views (τ, s, D̂a, Θ̃1) of an io array: what a law writes."""
-    start = 2 + 8 * nv + 2 * nv * nv
-    tau = io[start : start + nv]
-    s = io[start + nv : start + 2 * nv]
-    d_hat = io[start + 2 * nv : start + 3 * nv]
-    obs_error = io[start + 3 * nv : start + 4 * nv]
-    return tau, s, d_hat, obs_error
+    o = io_offsets(nv)
+    return (io[o[10] : o[10] + nv], io[o[11] : o[11] + nv], io[o[12] : o[12] + nv],
+            io[o[13] : o[13] + nv])  # fmt: skip
 
 
 @jit
@@ -162,23 +162,18 @@ class IOBuffer:
     def __init__(self, nv: int, array: FloatArray | None = None) -> None:
         self.nv = nv
         self.array = np.zeros(self.size(nv)) if array is None else array
-        a = self.array
-        n = nv
-        blocks = [a[2 + i * n : 2 + (i + 1) * n] for i in range(8)]
+        a, n = self.array, nv
+        o = io_offsets.py_func(n)
         (self.q, self.v, self.q_des, self.v_des, self.a_des, self.g, self.tau_applied,
-         self.a_meas) = blocks  # fmt: skip
-        start = 2 + 8 * n
-        self.h = a[start : start + n * n].reshape(n, n)
-        self.h_inv = a[start + n * n : start + 2 * n * n].reshape(n, n)
-        start += 2 * n * n
-        self.tau, self.s, self.d_hat, self.obs_error = (
-            a[start + i * n : start + (i + 1) * n] for i in range(4)
-        )
+         self.a_meas) = (a[o[i] : o[i] + n] for i in range(8))  # fmt: skip
+        self.h = a[o[8] : o[8] + n * n].reshape(n, n)
+        self.h_inv = a[o[9] : o[9] + n * n].reshape(n, n)
+        self.tau, self.s, self.d_hat, self.obs_error = (a[o[i] : o[i] + n] for i in range(10, 14))
 
     @staticmethod
     def size(nv: int) -> int:
         """Number of float64 elements of the io array for ``nv`` joints."""
-        return 2 + 12 * nv + 2 * nv * nv
+        return io_offsets.py_func(nv)[13] + nv
 
     def load(self, measurement: Measurement, reference: ReferenceSample, model: ControlModel):
         """Fill the inputs from one control instant; the nominal terms come from ``model``."""
