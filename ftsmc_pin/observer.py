@@ -102,11 +102,6 @@ def error_rate_scalar(x, p):
     )
 
 
-@jit
-def _block(state, row, nv):
-    return state[2 + row * nv : 2 + (row + 1) * nv]
-
-
 def fvecdo_reset(state: FloatArray, nv: int, xi2_hat0: FloatArray, has_xi2_hat0: bool,
                  theta1_hat0: FloatArray) -> None:  # fmt: skip
     """Forget the past: Ξ̂2(0) = ``xi2_hat0`` (or Ξ2(0) at the first update when
@@ -135,24 +130,27 @@ def fvecdo_step(p, state, xi2, drift, h, tau_applied, xi2_dot, measured, dt):
         dt: control period [s].
     """
     nv = xi2.size
-    xi2_hat = _block(state, _XI2_HAT, nv)
-    theta1 = _block(state, _THETA1, nv)
-    theta1_hat = _block(state, _THETA1_HAT, nv)
-    theta1_tilde = _block(state, _THETA1_TILDE, nv)
-    d_hat = _block(state, _D_HAT, nv)
-    xi2_prev = _block(state, _XI2_PREV, nv)
-    drift_prev = _block(state, _DRIFT_PREV, nv)
+    # The state's rows (module constants _XI2_HAT … _THETA1_HAT0, in this order).
+    xi2_hat = state[2 : 2 + nv]
+    theta1 = state[2 + nv : 2 + 2 * nv]
+    theta1_hat = state[2 + 2 * nv : 2 + 3 * nv]
+    theta1_tilde = state[2 + 3 * nv : 2 + 4 * nv]
+    d_hat = state[2 + 4 * nv : 2 + 5 * nv]
+    xi2_prev = state[2 + 5 * nv : 2 + 6 * nv]
+    drift_prev = state[2 + 6 * nv : 2 + 7 * nv]
+    xi2_hat0 = state[2 + 7 * nv : 2 + 8 * nv]
+    theta1_hat0 = state[2 + 8 * nv : 2 + 9 * nv]
     start = 2 + _BLOCKS * nv
     h_prev = state[start : start + nv * nv].reshape((nv, nv))
     if state[_STARTED] == 0.0:
         state[_STARTED] = 1.0
         for i in range(nv):
             if state[_HAS_XI2_HAT0] != 0.0:
-                xi2_hat[i] = _block(state, _XI2_HAT0, nv)[i]
+                xi2_hat[i] = xi2_hat0[i]
             else:
                 xi2_hat[i] = xi2[i]
             theta1[i] = xi2[i] - xi2_hat[i]
-            theta1_hat[i] = _block(state, _THETA1_HAT0, nv)[i]
+            theta1_hat[i] = theta1_hat0[i]
             theta1_tilde[i] = theta1[i] - theta1_hat[i]
         for i in range(nv):
             if measured:
@@ -198,7 +196,9 @@ def fvecdo_step(p, state, xi2, drift, h, tau_applied, xi2_dot, measured, dt):
 @jit
 def fvecdo_estimate(state, nv):
     """Views (D̂a, Θ̃1) of an observer state after :func:`fvecdo_step`."""
-    return _block(state, _D_HAT, nv), _block(state, _THETA1_TILDE, nv)
+    return state[2 + _D_HAT * nv : 2 + (_D_HAT + 1) * nv], state[
+        2 + _THETA1_TILDE * nv : 2 + (_THETA1_TILDE + 1) * nv
+    ]
 
 
 @jit

@@ -247,7 +247,7 @@ def _request(ws, iv, q, v, u, dynamics):
         ws[iv[O_TRUE_G]] = g
         ws[iv[O_TRUE_H]] = h
     else:
-        o = io_offsets(1)
+        o = io_offsets(nv)
         io = iv[O_IO]
         ws[io + o[5]] = g
         ws[io + o[8]] = h
