@@ -18,7 +18,9 @@ from ftsmc_pin.controllers.base import (
     float_dtype,
     io_inputs,
     io_outputs,
+    no_observer,
     record,
+    torque,
 )
 from ftsmc_pin.scenario import register_controller
 
@@ -39,13 +41,8 @@ def my_step(params, state, io):
         s = e2 + p.c * e1
         bracket[i] = g[i] - a_des[i] + p.c * e2 + p.k * s + p.K * math.tanh(s / p.eps)
         s_out[i] = s
-        d_hat[i] = np.nan
-        obs_error[i] = np.nan
-    for i in range(nv):
-        acc = 0.0
-        for j in range(nv):
-            acc += h_inv[i, j] * bracket[j]
-        tau[i] = -acc
+    no_observer(d_hat, obs_error)
+    torque(h_inv, bracket, -1.0, tau)
     return 0
 
 

@@ -141,14 +141,23 @@ def io_outputs(io, nv):
 
 
 @jit
-def matvec(a, x, out):
-    """out = a @ x for a square matrix (a plain loop: no BLAS, same result on every CPU)."""
-    n = x.size
+def torque(h_inv, accel, sign, tau):
+    """τ = sign · h(x)⁻¹ · accel for every joint [N·m] (Eq. 20 is sign = −1): a plain loop, no
+    BLAS, so the same result on every CPU."""
+    n = accel.size
     for i in range(n):
         acc = 0.0
         for j in range(n):
-            acc += a[i, j] * x[j]
-        out[i] = acc
+            acc += h_inv[i, j] * accel[j]
+        tau[i] = sign * acc
+
+
+@jit
+def no_observer(d_hat, obs_error):
+    """Log D̂a and Θ̃1 as NaN: the law has no disturbance observer."""
+    for i in range(d_hat.size):
+        d_hat[i] = np.nan
+        obs_error[i] = np.nan
 
 
 class IOBuffer:
@@ -257,6 +266,37 @@ class CompiledController(Controller):
         """Whether the simulator may call :attr:`law` directly: ``update`` is the one of this
         class (a subclass that overrides ``update`` in Python runs through it instead)."""
         return type(self).update is CompiledController.update
+
+
+class StatelessLaw(CompiledController):
+    """A compiled law without internal state, whose gains are one parameter dataclass.
+
+    Subclasses set :attr:`law`, :attr:`params_type` (its defaults are the default gains) and
+    :attr:`dtype` (the record the law reads; its fields are read from the parameters by
+    :meth:`record_fields`).
+
+    Args:
+        nv: number of controlled joints.
+        dt: control period [s] (the law is static; dt is kept for the common interface).
+        params: gains; ``params_type()`` by default.
+    """
+
+    params_type: ClassVar[type]
+    dtype: ClassVar[np.dtype]
+
+    def __init__(self, nv: int, dt: float, params: Any | None = None) -> None:
+        super().__init__(nv, dt)
+        self.params = params if params is not None else self.params_type()
+        self.law_params = record(self.dtype, self.nv, **self.record_fields())
+        self.law_state = np.zeros(0)
+
+    def record_fields(self) -> dict[str, Any]:
+        """The values of the record's fields (default: the parameters' fields of that name)."""
+        return {name: getattr(self.params, name) for name in self.dtype.names}
+
+    def reset(self) -> None:
+        """No internal state: only clears the logged signals."""
+        self.signals.s[:] = np.nan
 
 
 def record(dtype: np.dtype, nv: int, **fields: Any) -> np.ndarray:

@@ -62,7 +62,16 @@ from .._jit import jit
 from ..functions import sig, smooth_sign
 from ..interfaces import FloatArray
 from ..validation import ParamSet
-from .base import CompiledController, float_dtype, io_inputs, io_outputs, per_joint, record
+from .base import (
+    CompiledController,
+    float_dtype,
+    io_inputs,
+    io_outputs,
+    no_observer,
+    per_joint,
+    record,
+    torque,
+)
 
 
 @dataclass(frozen=True)
@@ -175,13 +184,8 @@ def boukattaya_step(params, state, io):
         state[nv + i] += p.dt * p.lambda1 * rate * q_norm
         state[2 * nv + i] += p.dt * p.lambda2 * rate * v_norm_sq
         s_out[i] = s
-        d_hat_out[i] = np.nan
-        obs_error_out[i] = np.nan
-    for i in range(nv):
-        acc = 0.0
-        for j in range(nv):
-            acc += h_inv[i, j] * accel[j]
-        tau[i] = acc
+    no_observer(d_hat_out, obs_error_out)
+    torque(h_inv, accel, 1.0, tau)
     return 0
 
 

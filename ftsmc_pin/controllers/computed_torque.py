@@ -23,7 +23,14 @@ import numpy as np
 from .._jit import jit
 from ..interfaces import FloatArray
 from ..validation import Gain, ParamSet, broadcast
-from .base import CompiledController, float_dtype, io_inputs, io_outputs, record
+from .base import (
+    StatelessLaw,
+    float_dtype,
+    io_inputs,
+    io_outputs,
+    no_observer,
+    torque,
+)
 
 
 @dataclass(frozen=True)
@@ -73,17 +80,12 @@ def computed_torque_step(params, state, io):
         p = params[i]
         accel[i] = a_des[i] - p.kp * (q[i] - q_des[i]) - p.kd * (v[i] - v_des[i]) - g[i]
         s_out[i] = np.nan
-        d_hat_out[i] = np.nan
-        obs_error_out[i] = np.nan
-    for i in range(nv):
-        acc = 0.0
-        for j in range(nv):
-            acc += h_inv[i, j] * accel[j]
-        tau[i] = acc
+    no_observer(d_hat_out, obs_error_out)
+    torque(h_inv, accel, 1.0, tau)
     return 0
 
 
-class ComputedTorquePD(CompiledController):
+class ComputedTorquePD(StatelessLaw):
     """Computed torque with PD feedback on the nominal model (no sliding variable); law:
     :func:`computed_torque_step`.
 
@@ -101,13 +103,17 @@ class ComputedTorquePD(CompiledController):
     name = "computed_torque"
     label = "Computed torque (PD)"
     law = computed_torque_step
+    params_type = ComputedTorqueParams
+    dtype = COMPUTED_TORQUE_DTYPE
 
     def __init__(self, nv: int, dt: float, params: ComputedTorqueParams | None = None) -> None:
-        super().__init__(nv, dt)
-        self.params = params if params is not None else ComputedTorqueParams()
+        super().__init__(nv, dt, params)
         self.kp, self.kd = self.params.gains(self.nv)
-        self.law_params = record(COMPUTED_TORQUE_DTYPE, self.nv, kp=self.kp, kd=self.kd)
-        self.law_state = np.zeros(0)
+
+    def record_fields(self) -> dict[str, FloatArray]:
+        """K_p and K_d per joint."""
+        kp, kd = self.params.gains(self.nv)
+        return {"kp": kp, "kd": kd}
 
     def reset(self) -> None:
         """Stateless: nothing to restore."""

@@ -50,7 +50,7 @@ from ..observer import (
     state_size,
 )
 from ..params import ObserverParams, SlidingParams, preset
-from .base import CompiledController, float_dtype, io_inputs, io_outputs, record
+from .base import CompiledController, float_dtype, io_inputs, io_outputs, record, torque
 
 #: Sliding gains of one joint, as the compiled law reads them (fields of SlidingParams).
 SLIDING_FIELDS: tuple[str, ...] = SlidingParams._gain_fields
@@ -165,11 +165,7 @@ def ftsmc_step(params, state, io):
         s_out[i] = s
         d_hat_out[i] = d_hat[i]
         obs_error_out[i] = theta1_tilde[i]
-    for i in range(nv):
-        acc = 0.0
-        for j in range(nv):
-            acc += h_inv[i, j] * (u_a[j] + u_b[j])
-        tau[i] = -acc
+    torque(h_inv, u_a + u_b, -1.0, tau)  # Eq. 20
     return 0
 
 

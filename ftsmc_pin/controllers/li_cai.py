@@ -36,7 +36,15 @@ from .._jit import jit, ufunc
 from ..functions import sig
 from ..interfaces import FloatArray
 from ..validation import ParamSet, positive, real, require
-from .base import CompiledController, float_dtype, io_inputs, io_outputs, per_joint, record
+from .base import (
+    StatelessLaw,
+    float_dtype,
+    io_inputs,
+    io_outputs,
+    no_observer,
+    per_joint,
+    torque,
+)
 
 
 @ufunc
@@ -132,17 +140,12 @@ def li_cai_step(params, state, io):
             + smooth_reaching(s, p.c1, p.c2, p.o1, p.o2, p.k, p.rho)
         )
         s_out[i] = s
-        d_hat_out[i] = np.nan
-        obs_error_out[i] = np.nan
-    for i in range(nv):
-        acc = 0.0
-        for j in range(nv):
-            acc += h_inv[i, j] * bracket[j]
-        tau[i] = -acc
+    no_observer(d_hat_out, obs_error_out)
+    torque(h_inv, bracket, -1.0, tau)
     return 0
 
 
-class LiCai(CompiledController):
+class LiCai(StatelessLaw):
     """Li & Cai's fixed-time SMC (Eq. 43–45), joint by joint for nv >= 1 (law:
     :func:`li_cai_step`).
 
@@ -155,17 +158,8 @@ class LiCai(CompiledController):
     name = "li_cai"
     label = "Li & Cai (fixed-time)"
     law = li_cai_step
-
-    def __init__(self, nv: int, dt: float, params: LiCaiParams | None = None) -> None:
-        super().__init__(nv, dt)
-        self.params = params if params is not None else LiCaiParams()
-        fields = {n: getattr(self.params, n) for n in LI_CAI_DTYPE.names}
-        self.law_params = record(LI_CAI_DTYPE, self.nv, **fields)
-        self.law_state = np.zeros(0)
-
-    def reset(self) -> None:
-        """No internal state: only clears the logged signals."""
-        self.signals.s[:] = np.nan
+    params_type = LiCaiParams
+    dtype = LI_CAI_DTYPE
 
     def sliding_variable(self, xi1: FloatArray, xi2: FloatArray) -> FloatArray:
         """s of Eq. 43 for errors Ξ1 [rad] and Ξ2 [rad/s]."""

@@ -40,7 +40,14 @@ from .._jit import jit
 from ..functions import phi, sig
 from ..interfaces import FloatArray
 from ..validation import ParamSet
-from .base import CompiledController, float_dtype, io_inputs, io_outputs, record
+from .base import (
+    StatelessLaw,
+    float_dtype,
+    io_inputs,
+    io_outputs,
+    no_observer,
+    torque,
+)
 
 
 @dataclass(frozen=True)
@@ -114,17 +121,12 @@ def variable_exponent_step(params, state, io):
         s = xi2 + p.c * xi1
         bracket[i] = g[i] - a_des[i] + p.c * xi2 + reaching(s, p)
         s_out[i] = s
-        d_hat_out[i] = np.nan
-        obs_error_out[i] = np.nan
-    for i in range(nv):
-        acc = 0.0
-        for j in range(nv):
-            acc += h_inv[i, j] * bracket[j]
-        tau[i] = -acc
+    no_observer(d_hat_out, obs_error_out)
+    torque(h_inv, bracket, -1.0, tau)
     return 0
 
 
-class VariableExponentStandIn(CompiledController):
+class VariableExponentStandIn(StatelessLaw):
     """Variable-exponent reaching-law SMC, a labelled stand-in for Moulay et al. (nv >= 1);
     law: :func:`variable_exponent_step`.
 
@@ -137,17 +139,8 @@ class VariableExponentStandIn(CompiledController):
     name = "ve_standin"
     label = "Variable-exponent stand-in (not Moulay et al.)"
     law = variable_exponent_step
-
-    def __init__(self, nv: int, dt: float, params: VariableExponentParams | None = None) -> None:
-        super().__init__(nv, dt)
-        self.params = params if params is not None else VariableExponentParams()
-        fields = {n: getattr(self.params, n) for n in VARIABLE_EXPONENT_DTYPE.names}
-        self.law_params = record(VARIABLE_EXPONENT_DTYPE, self.nv, **fields)
-        self.law_state = np.zeros(0)
-
-    def reset(self) -> None:
-        """No internal state: only clears the logged signals."""
-        self.signals.s[:] = np.nan
+    params_type = VariableExponentParams
+    dtype = VARIABLE_EXPONENT_DTYPE
 
     def exponent(self, s: ArrayLike) -> FloatArray | float:
         """a(s) of the first joint's gains at ``s`` (scalar or array)."""

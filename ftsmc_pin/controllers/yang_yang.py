@@ -49,7 +49,15 @@ from .._jit import jit
 from ..functions import sig
 from ..interfaces import FloatArray
 from ..validation import ParamSet
-from .base import CompiledController, float_dtype, io_inputs, io_outputs, per_joint, record
+from .base import (
+    StatelessLaw,
+    float_dtype,
+    io_inputs,
+    io_outputs,
+    no_observer,
+    per_joint,
+    torque,
+)
 from .li_cai import check_reaching_gains, smooth_reaching
 
 #: The equivalent terms offered for Eq. 47 (module docstring).
@@ -146,17 +154,12 @@ def yang_yang_step(params, state, io):
             + smooth_reaching(s, p.c1, p.c2, p.o1, p.o2, p.k, p.rho)
         )
         s_out[i] = s
-        d_hat_out[i] = np.nan
-        obs_error_out[i] = np.nan
-    for i in range(nv):
-        acc = 0.0
-        for j in range(nv):
-            acc += h_inv[i, j] * bracket[j]
-        tau[i] = -acc
+    no_observer(d_hat_out, obs_error_out)
+    torque(h_inv, bracket, -1.0, tau)
     return 0
 
 
-class YangYang(CompiledController):
+class YangYang(StatelessLaw):
     """Yang & Yang's finite-time SMC (Eq. 46–47), joint by joint for nv >= 1 (law:
     :func:`yang_yang_step`).
 
@@ -169,21 +172,19 @@ class YangYang(CompiledController):
     name = "yang_yang"
     label = "Yang & Yang (finite-time)"
     law = yang_yang_step
+    params_type = YangYangParams
+    dtype = YANG_YANG_DTYPE
 
     def __init__(self, nv: int, dt: float, params: YangYangParams | None = None) -> None:
-        super().__init__(nv, dt)
-        self.params = params if params is not None else YangYangParams()
-        p = self.params
-        fields = {n: getattr(p, n) for n in YANG_YANG_DTYPE.names if n != "variant"}
-        variant = float(VARIANTS.index(p.variant))
-        self.law_params = record(YANG_YANG_DTYPE, self.nv, **fields, variant=variant)
-        self.law_state = np.zeros(0)
-        if p.variant != "derived":
-            self.label = f"Yang & Yang (finite-time, Eq. 47 {p.variant.replace('_', ' ')})"
+        super().__init__(nv, dt, params)
+        if self.params.variant != "derived":
+            variant = self.params.variant.replace("_", " ")
+            self.label = f"Yang & Yang (finite-time, Eq. 47 {variant})"
 
-    def reset(self) -> None:
-        """No internal state: only clears the logged signals."""
-        self.signals.s[:] = np.nan
+    def record_fields(self) -> dict[str, float]:
+        """The gains, with the variant as its index in :data:`VARIANTS`."""
+        fields = {n: getattr(self.params, n) for n in YANG_YANG_DTYPE.names if n != "variant"}
+        return {**fields, "variant": float(VARIANTS.index(self.params.variant))}
 
     def sliding_variable(self, xi1: FloatArray, xi2: FloatArray) -> FloatArray:
         """s of Eq. 46 for errors Ξ1 [rad] and Ξ2 [rad/s]."""
