@@ -20,8 +20,10 @@ from pathlib import Path
 
 
 def child_args(out: Path, plots: bool) -> list[str]:
-    """The command line of every run: Example 2, 1 s, both controllers."""
-    args = ["run", "--duration", "1.0", "--no-html", "--out", str(out)]
+    """The command line of every run: Example 2, 10 s, both controllers (10 000 periods each:
+    long enough that the simulations take a good part of the run, so that random instants
+    hit them)."""
+    args = ["run", "--duration", "10.0", "--no-html", "--out", str(out)]
     return args if plots else [*args, "--no-plots"]
 
 

@@ -114,7 +114,7 @@ def test_signals_at_20_random_instants_keep_every_result_loadable(tmp_path):
             if "interrupted" in statuses:
                 seen["interrupted"] += 1
                 cut = next(r for r in results.values() if r.status == "interrupted")
-                assert cut.n_samples < 1001
+                assert cut.n_samples < 10_001
         elif code == expected:
             seen["nothing"] += 1
         if code == 0:
@@ -129,12 +129,14 @@ def test_sigterm_saves_the_running_controller_with_its_samples(tmp_path):
     """A real `ftsmc-pin run` sent SIGTERM mid-run: exit 143, no traceback, the finished
     controllers are complete, the running one is 'interrupted' with the samples it had."""
     out = tmp_path / "term"
-    proc = cli("run", "paper_example1", "--duration", "3.0", "--no-plots", "--no-html",
+    # Example 2 for 100 s: each controller runs for about a second (100 000 periods), so the
+    # signal sent 0.3 s after the first one is written finds the second one running.
+    proc = cli("run", "paper_example2", "--duration", "100", "--no-plots", "--no-html",
                "--out", str(out))  # fmt: skip
     deadline = time.monotonic() + 120
     while not (out / "metrics.json").exists() and time.monotonic() < deadline:
         time.sleep(0.05)  # the first controller is written: the second one is running
-    time.sleep(0.5)
+    time.sleep(0.3)
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 143, err
@@ -143,7 +145,7 @@ def test_sigterm_saves_the_running_controller_with_its_samples(tmp_path):
     statuses = [r.status for r in results.values()]
     assert statuses.count("interrupted") == 1 and "completed" in statuses
     cut = next(r for r in results.values() if r.status == "interrupted")
-    assert 0 < cut.n_samples < 3001
+    assert 0 < cut.n_samples < 100_001
 
 
 def test_sigint_during_a_sweep_keeps_each_finished_run_and_resume_is_identical(tmp_path):
