@@ -1118,6 +1118,15 @@ def _example_robot_names() -> tuple[str, ...]:
     return tuple(ROBOTS)
 
 
+def _fixed_base_example_names() -> tuple[str, ...]:
+    """The example-robot-data names whose loader has no free flyer (the ones that can load)."""
+    try:
+        from example_robot_data.robots_loader import ROBOTS
+    except ImportError:  # pragma: no cover - example-robot-data is a dependency
+        return ()
+    return tuple(name for name, loader in ROBOTS.items() if not getattr(loader, "free_flyer", True))
+
+
 def _local_robot_names() -> list[str]:
     names = []
     for folder in default_robots_dirs():
@@ -1308,7 +1317,7 @@ def load_robot(
     elif text in _example_robot_names():
         example, name, urdf = text, text, None
     else:
-        raise RobotNotFound(text, [*_local_robot_names(), *_example_robot_names()])
+        raise RobotNotFound(text, [*_local_robot_names(), *_fixed_base_example_names()])
 
     if example is not None:
         import example_robot_data
