@@ -359,8 +359,10 @@ class SettlingTimeReport:
 
     Attributes:
         t_obs: T_Obs, Eq. (13).
-        t_obs_quadrature: exact worst case of Eq. (12)'s comparison system.
-        t_obs_exact: sup over Θ̃1(0) of the true continuous error dynamics.
+        t_obs_eq12_worst_case: the worst case over Θ̃1(0) of Eq. (12)'s comparison system
+            V̇1 = −β1V1^((p1+1)/2) − β2V1 − β3V1^((Υ+1)/2), by quadrature: what T_Obs bounds.
+        t_obs_true_dynamics_worst_case: the worst case over Θ̃1(0) of the observer's true
+            continuous error dynamics, which Eq. (12) simplifies (drops ℓ2ℓ3's linear term).
         t_reach: T'_r, Eq. (23) (Eq. 22 law, α4).
         t_slide: T'_s derived from Eq. (29) (2/κ2 + 2/(κ1(Ω − 1))).
         t_slide_printed: T'_s as printed (2/(κ1(Ω + 1)) + 2/κ2).
@@ -377,8 +379,8 @@ class SettlingTimeReport:
     """
 
     t_obs: float
-    t_obs_quadrature: float
-    t_obs_exact: float
+    t_obs_eq12_worst_case: float
+    t_obs_true_dynamics_worst_case: float
     t_reach: float
     t_slide: float
     t_slide_printed: float
@@ -402,8 +404,8 @@ class SettlingTimeReport:
         rows = [
             ("Observer", None, None),
             ("T_Obs, Eq. 13", self.t_obs, "s"),
-            ("  exact worst case of Eq. 12 (quadrature)", self.t_obs_quadrature, "s"),
-            ("  true error dynamics, sup over Θ̃1(0)", self.t_obs_exact, "s"),
+            ("  worst case of Eq. 12's comparison system", self.t_obs_eq12_worst_case, "s"),
+            ("  worst case of the true error dynamics", self.t_obs_true_dynamics_worst_case, "s"),
             ("Controller, Eq. 22 law (α4)", None, None),
             ("T'_r, Eq. 23", self.t_reach, "s"),
             ("T'_s, derived from Eq. 29 (2/κ2 + 2/(κ1(Ω−1)))", self.t_slide, "s"),
@@ -434,8 +436,8 @@ def settling_time_report(
     _check_delta0(delta0)
     return SettlingTimeReport(
         t_obs=t_obs(observer),
-        t_obs_quadrature=t_obs_quadrature(observer),
-        t_obs_exact=observer_settling_time(observer),
+        t_obs_eq12_worst_case=t_obs_quadrature(observer),
+        t_obs_true_dynamics_worst_case=observer_settling_time(observer),
         t_reach=t_reach(sliding),
         t_slide=t_slide(sliding),
         t_slide_printed=t_slide_printed(sliding),
@@ -450,3 +452,18 @@ def settling_time_report(
         residual_xi1=residual_xi1(sliding, delta0),
         reaching_law=sliding.reaching_law,
     )
+
+
+#: How each preset's gains relate to the paper's §4 (the first line of ``ftsmc-pin bounds``).
+GAINS_LABELS = {
+    "example1": "Gains: example1, as printed in §4 of the paper",
+    "example2": (
+        "Gains: example2, as printed in §4 except Ω = 1.2 (Example 1's value);\n"
+        "  the printed Ω = 0.4 violates Eq. 16's Ω > 1 (docs/paper-notes.md, item 1)"
+    ),
+}
+
+
+def gains_label(preset: str) -> str:
+    """The line that says where a preset's gains come from (``example1``, ``example2``)."""
+    return GAINS_LABELS.get(preset, f"Gains: {preset}")

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import sys
 import time
 from collections.abc import Sequence
@@ -44,7 +43,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
                 f"  compiled the simulation loop in {fastloop.compile_seconds():.1f} s "
                 "(numba caches it for the next runs)"
             )
-    run = run_and_write(prep, out, plots=not args.no_plots, html=not args.no_html)
+    run = run_and_write(
+        prep, out, plots=not args.no_plots, html=not args.no_html, progress=not args.quiet
+    )
     print()
     print(format_metrics_table(run.metrics, "N" if prep.system.kind == "pendulum" else "N·m"))
     print()
@@ -64,15 +65,16 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 def _cmd_bounds(args: argparse.Namespace) -> int:
     from . import params
-    from .bounds import settling_time_report
+    from .bounds import gains_label, settling_time_report
+    from .metrics import strict_json
 
     presets = {"example1": params.example1, "example2": params.example2}
     obs, sld = presets[args.example]()
     report = settling_time_report(obs, sld)
     if args.json:
-        print(json.dumps(report.as_dict(), indent=2))
+        print(strict_json(report.as_dict(), indent=2))
     else:
-        print(f"Gains: {args.example}, as printed in §4 of the paper")
+        print(gains_label(args.example))
         print(report.format())
     return 0
 
@@ -146,6 +148,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="simulation loop: compiled (numba; FTSMC on a robot), numpy, or auto (default: "
         "the scenario's, normally auto); both give the same results bit for bit",
     )
+    run.add_argument("--quiet", action="store_true", help="no progress bars (off unless a tty)")
     run.set_defaults(func=_cmd_run)
 
     bounds = sub.add_parser("bounds", help="print the paper's settling-time bounds")
@@ -178,6 +181,7 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--min-error", type=float, default=1e-2, help="[rad] (log mode)")
     sweep.add_argument("--max-error", type=float, default=10.0, help="[rad] (log mode)")
     sweep.add_argument("--out", metavar="DIR")
+    sweep.add_argument("--quiet", action="store_true", help="no progress bar (off unless a tty)")
     sweep.set_defaults(func=_cmd_sweep)
     return parser
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import asdict, dataclass
 
@@ -165,3 +166,99 @@ def compute_metrics(result: Result, band: float = 1e-3, observer_band: float = 5
         wall_time_s=float(result.wall_time),
         simulated_time_s=float(t[-1]),
     )
+
+
+# --------------------------------------------------------------------------------------------
+# Conventions of every table and JSON file the toolkit writes
+# --------------------------------------------------------------------------------------------
+
+#: What a table shows for a time that was never reached (a run that never settles, an
+#: observer that never converges). JSON holds ``null`` for it.
+NEVER = "never"
+
+#: What a table shows for a value that does not apply (no observer, a run that did not
+#: complete) or was not measured. JSON holds ``null`` for it too.
+NOT_APPLICABLE = "—"
+
+
+def strict(obj: object) -> object:
+    """A copy of ``obj`` (dicts, lists, tuples, NumPy scalars and arrays) that strict JSON
+    accepts: every non-finite float (NaN, ±inf) becomes ``None``."""
+    if isinstance(obj, dict):
+        return {str(k): strict(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [strict(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return strict(obj.tolist())
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, float | np.floating):
+        x = float(obj)
+        return x if math.isfinite(x) else None
+    return obj
+
+
+def strict_json(obj: object, **kwargs) -> str:
+    """``json.dumps`` of :func:`strict` (``obj``) that refuses NaN (``allow_nan=False``): the
+    text is standard JSON, readable by any parser. ``kwargs`` go to ``json.dumps``."""
+    return json.dumps(strict(obj), allow_nan=False, **kwargs)
+
+
+def _cell(m: dict, key: str, spec: str = ".3g") -> str:
+    """One table cell, with the conventions :data:`NEVER` and :data:`NOT_APPLICABLE`."""
+    x = m.get(key)
+    if x is None:
+        if key == "settling_time_s" and m.get("status") == "completed":
+            return NEVER
+        if key == "observer_convergence_time_s" and m.get("dhat_rms_error") is not None:
+            return NEVER  # an observer ran and its estimate never stayed in the band
+        return NOT_APPLICABLE
+    if isinstance(x, float):
+        return format(x, spec)
+    return str(x)
+
+
+def format_metrics_table(metrics: dict[str, dict], effort_unit: str = "N·m") -> str:
+    """A plain-text table of the main metrics, one row per controller, with a legend.
+
+    "never" marks a time never reached (settling, observer convergence), "—" a value that
+    does not apply (no observer, a run that did not complete). The headers name the windows:
+    errors are over the second half of the run (t ≥ T/2), the torque over the whole run.
+
+    Args:
+        metrics: metrics per controller (``Metrics.as_dict()``).
+        effort_unit: unit of the control input (N·m for a robot, N for the pendulum's force).
+    """
+    u = effort_unit
+    bands = {m.get("band_rad") for m in metrics.values()}
+    band = f" <{bands.pop():g} rad" if len(bands) == 1 and None not in bands else ""
+    cols = [
+        ("controller", None),
+        ("status", "status"),
+        (f"settle{band} [s]", "settling_time_s"),
+        ("RMS err t≥T/2 [rad]", "rms_error_rad"),
+        ("max err t≥T/2 [rad]", "max_error_rad"),
+        (f"max|u| [{u}]", "max_torque_nm"),
+        (f"RMS u [{u}]", "rms_torque_nm"),
+        (f"TV u [{u}/s]", "chattering"),
+        ("D̂a conv [s]", "observer_convergence_time_s"),
+        ("wall [s]", "wall_time_s"),
+    ]
+    if any(m.get("assumption1_violations") is not None for m in metrics.values()):
+        cols.insert(-1, ("|h|<b samples", "assumption1_violations"))
+    if any(m.get("saturated_fraction") for m in metrics.values()):
+        cols.insert(-1, ("saturated", "saturated_fraction"))
+    rows = [[c for c, _ in cols]]
+    for name, m in metrics.items():
+        rows.append([name] + [_cell(m, key) for _, key in cols[1:]])
+    widths = [max(len(r[i]) for r in rows) for i in range(len(cols))]
+    lines = ["  ".join(cell.ljust(w) for cell, w in zip(r, widths, strict=True)) for r in rows]
+    lines.insert(1, "  ".join("-" * w for w in widths))
+    lines.append(
+        f'"{NEVER}": not reached by the end of the run; "{NOT_APPLICABLE}": does not apply. '
+        "TV u: total variation of u per second over the whole run (chattering index); "
+        "D̂a conv: D̂a[k] within the observer band of D_a[k-1] from then on."
+    )
+    return "\n".join(lines)

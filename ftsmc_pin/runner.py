@@ -7,7 +7,6 @@ has), the extra initial-condition cases, ``metrics.json``, the figures and ``ani
 
 from __future__ import annotations
 
-import json
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -16,81 +15,14 @@ from typing import TextIO
 import numpy as np
 
 from .errors import FtsmcError
-from .metrics import compute_metrics
+from .metrics import (
+    compute_metrics,
+    format_metrics_table,  # noqa: F401  (re-exported: examples import it here)
+    strict_json,
+)
+from .progress import Reporter
 from .result import Result
 from .scenario import Prepared, run_prepared
-
-
-class ProgressBar:
-    """A minimal progress bar: a redrawn bar on a terminal, a few lines in a log file.
-
-    Args:
-        label: what is running.
-        width: bar width [characters].
-        stream: where to write (default stderr).
-    """
-
-    def __init__(self, label: str, width: int = 30, stream: TextIO | None = None) -> None:
-        self.label = label
-        self.width = width
-        self.stream = stream if stream is not None else sys.stderr
-        self._last = -1.0
-        self._tty = bool(getattr(self.stream, "isatty", lambda: False)())
-
-    def __call__(self, k: int, n: int) -> None:
-        frac = 1.0 if n <= 0 else min(max(k / n, 0.0), 1.0)
-        step = 0.01 if self._tty else 0.25
-        if frac - self._last < step and frac < 1.0:
-            return
-        self._last = frac
-        filled = int(round(frac * self.width))
-        bar = "#" * filled + "-" * (self.width - filled)
-        lead = "\r" if self._tty else ""
-        self.stream.write(f"{lead}  {self.label:<18} [{bar}] {100 * frac:5.1f}%")
-        if frac >= 1.0 or not self._tty:
-            self.stream.write("\n")
-        self.stream.flush()
-
-
-def _fmt(x: object, spec: str = ".3g") -> str:
-    if x is None:
-        return "—"
-    if isinstance(x, float):
-        return format(x, spec)
-    return str(x)
-
-
-def format_metrics_table(metrics: dict[str, dict], effort_unit: str = "N·m") -> str:
-    """A plain-text table of the main metrics, one row per controller.
-
-    Args:
-        metrics: metrics per controller (``Metrics.as_dict()``).
-        effort_unit: unit of the control input (N·m for a robot, N for the pendulum's force).
-    """
-    u = effort_unit
-    cols = [
-        ("controller", None),
-        ("status", "status"),
-        ("settle [s]", "settling_time_s"),
-        ("RMS err [rad]", "rms_error_rad"),
-        ("max err [rad]", "max_error_rad"),
-        (f"max|u| [{u}]", "max_torque_nm"),
-        (f"RMS u [{u}]", "rms_torque_nm"),
-        (f"TV u [{u}/s]", "chattering"),
-        ("D̂a conv [s]", "observer_convergence_time_s"),
-        ("wall [s]", "wall_time_s"),
-    ]
-    if any(m.get("assumption1_violations") is not None for m in metrics.values()):
-        cols.insert(-1, ("|h|<b samples", "assumption1_violations"))
-    if any(m.get("saturated_fraction") for m in metrics.values()):
-        cols.insert(-1, ("saturated", "saturated_fraction"))
-    rows = [[c for c, _ in cols]]
-    for name, m in metrics.items():
-        rows.append([name] + [_fmt(m.get(key)) for _, key in cols[1:]])
-    widths = [max(len(r[i]) for r in rows) for i in range(len(cols))]
-    lines = ["  ".join(cell.ljust(w) for cell, w in zip(r, widths, strict=True)) for r in rows]
-    lines.insert(1, "  ".join("-" * w for w in widths))
-    return "\n".join(lines)
 
 
 @dataclass
@@ -143,16 +75,22 @@ def run_and_write(
         out: output folder (created).
         plots: write the PNG figures.
         html: write ``animation.html``.
-        progress: show a progress bar per run on stderr.
+        progress: show a progress bar per run and a line per output on stderr (only when it
+            is a terminal, see :class:`~ftsmc_pin.progress.Reporter`).
         log: where warnings go (default stderr).
     """
     log = log if log is not None else sys.stderr
     sc = prep.scenario
     run = RunOutput(out=Path(out))
     run.out.mkdir(parents=True, exist_ok=True)
+    reporter = Reporter(quiet=not progress)
 
     def simulate_one(name: str, label: str, **initial: np.ndarray) -> Result:
-        res = run_prepared(prep, name, progress=ProgressBar(label) if progress else None, **initial)
+        bar = reporter.run_bar(label)
+        try:
+            res = run_prepared(prep, name, progress=bar, **initial)
+        finally:
+            bar.close()
         if initial:
             res.meta["initial_condition"] = label
         run.files.append(res.save(run.out / f"{label}.npz"))
@@ -177,28 +115,29 @@ def run_and_write(
             if run.interrupted:
                 break
     metrics_path = run.out / "metrics.json"
-    metrics_path.write_text(json.dumps(run.metrics, indent=2))
+    metrics_path.write_text(strict_json(run.metrics, indent=2))
     run.files.append(metrics_path)
     results = list(run.results.values())
     kind = prep.system.kind
     if plots:
         from .plots import plot_all
 
-        run.files += plot_all(
-            results,
-            run.out,
-            kind="pendulum" if kind == "pendulum" else "arm",
-            markers=_markers(run.results),
-            band=sc.band,
-            initial_conditions=run.cases or None,
-        )
+        with reporter.writing("figures"):
+            run.files += plot_all(
+                results,
+                run.out,
+                kind="pendulum" if kind == "pendulum" else "arm",
+                markers=_markers(run.results),
+                band=sc.band,
+                initial_conditions=run.cases or None,
+            )
     if html:
         from .viewer import export_animation
 
         try:
-            run.files.append(
-                export_animation(results, prep.system.robot, run.out / "animation.html", kind=kind)
-            )
+            with reporter.writing("animation.html"):
+                html_path = run.out / "animation.html"
+                run.files.append(export_animation(results, prep.system.robot, html_path, kind=kind))
         except FtsmcError as exc:
             print(f"animation not written: {exc}", file=log)
     return run

@@ -9,10 +9,9 @@ metrics, never its trajectories, so memory stays flat however many runs it holds
 from __future__ import annotations
 
 import csv
-import json
 import math
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import Executor, ProcessPoolExecutor
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
@@ -20,6 +19,8 @@ from pathlib import Path
 import numpy as np
 
 from .errors import SweepError
+from .metrics import strict_json
+from .progress import Reporter
 from .scenario import Scenario, load_scenario, prepare, run_prepared
 
 
@@ -186,6 +187,7 @@ def run_sweep(
     controllers: Sequence[str] | None = None,
     executor: Executor | None = None,
     workers: int | None = None,
+    progress: Callable[[SweepRecord], None] | None = None,
 ) -> list[SweepRecord]:
     """Run every controller from every initial state.
 
@@ -195,6 +197,8 @@ def run_sweep(
         controllers: controller names; None = the scenario's.
         executor: where to run; None = a process pool of ``workers`` processes (1 = in process).
         workers: number of processes of the default pool (default: number of CPUs).
+        progress: called with each record as it is collected (in order), e.g. a
+            :class:`~ftsmc_pin.progress.SweepBar`.
 
     Returns:
         Records in a deterministic order (controller, then state index), whatever the executor.
@@ -212,18 +216,23 @@ def run_sweep(
     ):
         raise SweepError(f"workers must be an integer >= 1 (or None for all CPUs), got {workers!r}")
     records: list[SweepRecord] = []
+
+    def collect(it) -> list[SweepRecord]:
+        for record in it:
+            records.append(record)
+            if progress is not None:
+                progress(record)
+        return records
+
     try:
         if executor is not None:
-            records.extend(executor.map(_run_one, tasks))
-            return records
+            return collect(executor.map(_run_one, tasks))
         workers = workers or os.cpu_count() or 1
         if workers == 1:
-            records.extend(_run_one(t) for t in tasks)
-            return records
+            return collect(_run_one(t) for t in tasks)
         with ProcessPoolExecutor(max_workers=workers) as pool:
-            chunk = max(1, len(tasks) // (4 * workers))
-            records.extend(pool.map(_run_one, tasks, chunksize=chunk))
-        return records
+            chunk = max(1, min(4, len(tasks) // (4 * workers)))  # small: progress stays live
+            return collect(pool.map(_run_one, tasks, chunksize=chunk))
     except KeyboardInterrupt as exc:
         raise SweepInterrupted(records) from exc
 
@@ -241,18 +250,7 @@ def write_records(records: Sequence[SweepRecord], out: Path) -> list[Path]:
                 {k: (" ".join(map(str, v)) if isinstance(v, tuple) else v) for k, v in row.items()}
             )
     json_path = out / "sweep.json"
-    json_path.write_text(
-        json.dumps(
-            [
-                {
-                    k: (None if isinstance(v, float) and not math.isfinite(v) else v)
-                    for k, v in row.items()
-                }
-                for row in rows
-            ],
-            indent=1,
-        )
-    )
+    json_path.write_text(strict_json(rows, indent=1))
     return [csv_path, json_path]
 
 
@@ -318,26 +316,30 @@ def run_sweep_cli(args) -> int:
         f"{len(names)} controllers"
     )
     interrupted = False
+    reporter = Reporter(quiet=getattr(args, "quiet", False))
+    bar = reporter.sweep_bar(len(states) * len(names))
     try:
-        records = run_sweep(sc, states, controllers=names, workers=args.workers)
+        records = run_sweep(sc, states, controllers=names, workers=args.workers, progress=bar)
     except SweepInterrupted as exc:
         records, interrupted = exc.records, True
         print(f"ftsmc-pin sweep: interrupted; keeping the {len(records)} runs completed")
         if not records:
             return 130
+    finally:
+        bar.close()
     stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
     out = Path(args.out) if args.out else Path("runs") / f"sweep-{sc.name}-{stamp}"
-    written = write_records(records, out)
+    with reporter.writing("sweep.csv, sweep.json"):
+        written = write_records(records, out)
     summary = summarize(records)
     bound = _t_bound(prep)
     summary_path = out / "summary.json"
-    summary_path.write_text(
-        json.dumps({"bound_s": bound, "controllers": summary}, indent=2, default=_json_default)
-    )
+    summary_path.write_text(strict_json({"bound_s": bound, "controllers": summary}, indent=2))
     written.append(summary_path)
     from .plots import plot_sweep
 
-    written += plot_sweep([asdict(r) for r in records], out, bound=bound)
+    with reporter.writing("sweep_settling_time.png"):
+        written += plot_sweep([asdict(r) for r in records], out, bound=bound)
     for name, s in summary.items():
         print(
             f"  {name:<16} converged {s['converged']}/{s['runs']}, settling median "
@@ -348,10 +350,6 @@ def run_sweep_cli(args) -> int:
         print(f"  T' bound of the FTSMC's reaching law (Eq. 24 or Eq. 41 + T'_s): {bound:.3g} s")
     print(f"wrote {len(written)} files into {out}")
     return 130 if interrupted else 0
-
-
-def _json_default(x):
-    return None if isinstance(x, float) and not math.isfinite(x) else x
 
 
 def _t_bound(prep) -> float | None:

@@ -187,3 +187,39 @@ def test_invalid_bound_arguments_raise(call, match: str) -> None:
     """Bound functions reject arguments outside their hypotheses."""
     with pytest.raises(InvalidParameter, match=match):
         call()
+
+
+def test_report_names_say_what_each_observer_time_is() -> None:
+    """The JSON keys and the text name the same two worst cases, in the same order: Eq. 12's
+    comparison system (what T_Obs bounds, 3.5 s) and the true error dynamics (0.03 s)."""
+    observer, sliding = example1()
+    report = bounds.settling_time_report(observer, sliding)
+    data = report.as_dict()
+    assert "t_obs_exact" not in data and "t_obs_quadrature" not in data
+    assert data["t_obs_eq12_worst_case"] == pytest.approx(bounds.t_obs_quadrature(observer))
+    assert data["t_obs_true_dynamics_worst_case"] == pytest.approx(
+        bounds.observer_settling_time(observer)
+    )
+    assert data["t_obs_true_dynamics_worst_case"] < data["t_obs_eq12_worst_case"] < data["t_obs"]
+    text = report.format()
+    assert "exact worst case" not in text
+    assert text.index("Eq. 12's comparison system") < text.index("true error dynamics")
+
+
+def test_bounds_cli_says_which_gains_are_not_as_printed(capsys) -> None:
+    """`ftsmc-pin bounds example2` says Ω = 1.2 replaces the printed 0.4; example1 is as printed;
+    `--json` is strict JSON with the report's keys."""
+    from ftsmc_pin.cli import main
+
+    assert main(["bounds", "example2"]) == 0
+    out = capsys.readouterr().out
+    assert "except Ω = 1.2" in out and "printed Ω = 0.4" in out
+    assert main(["bounds", "example1"]) == 0
+    assert "Gains: example1, as printed in §4 of the paper" in capsys.readouterr().out
+    assert main(["bounds", "example2", "--json"]) == 0
+
+    def reject(name: str) -> None:
+        raise ValueError(f"non-standard JSON constant {name}")
+
+    data = json.loads(capsys.readouterr().out, parse_constant=reject)
+    assert set(data) == set(bounds.settling_time_report(*example2()).as_dict())

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -91,3 +92,44 @@ def test_diverged_run_has_no_steady_metrics():
     assert m.status == "diverged"
     assert m.settling_time_s is None and m.rms_error_rad is None
     assert m.simulated_time_s == 1.0
+
+
+def _reject(name: str) -> None:
+    raise ValueError(f"non-standard JSON constant {name}")
+
+
+def test_strict_json_turns_non_finite_into_null():
+    """NaN and ±inf, as Python or NumPy floats, nested anywhere, become null; the text parses
+    with a parser that rejects NaN."""
+    from ftsmc_pin.metrics import strict_json
+
+    obj = {"a": math.nan, "b": [1.0, np.float64(np.inf), (np.float32(-np.inf),)], "c": np.arange(2)}
+    text = strict_json(obj)
+    assert json.loads(text, parse_constant=_reject) == {
+        "a": None,
+        "b": [1.0, None, [None]],
+        "c": [0, 1],
+    }
+
+
+def test_table_says_never_for_times_not_reached_and_names_windows():
+    """A completed run that never settles and an observer that never converges both read
+    "never"; a controller without observer reads "—"; the error headers name t ≥ T/2."""
+    from ftsmc_pin.metrics import NEVER, NOT_APPLICABLE, format_metrics_table
+
+    t = np.linspace(0.0, 2.0, 201)
+    q = np.full((t.size, 1), 0.5)  # never inside the band
+    d_true = np.sin(10 * t)[:, None]
+    with_obs = compute_metrics(make_result(t, q, d_hat=d_true + 1.0, d_true=d_true))
+    without = compute_metrics(make_result(t, q))
+    assert with_obs.observer_convergence_time_s is None and with_obs.dhat_rms_error is not None
+    table = format_metrics_table({"obs": with_obs.as_dict(), "plain": without.as_dict()})
+    lines = table.splitlines()
+    header, obs_row, plain_row = lines[0], lines[2], lines[3]
+    assert "RMS err t≥T/2 [rad]" in header and "max err t≥T/2 [rad]" in header
+    assert "settle <0.001 rad [s]" in header
+    start = header.index("D̂a conv")
+    assert obs_row[start:].split()[0] == NEVER
+    assert plain_row[start:].split()[0] == NOT_APPLICABLE
+    assert obs_row.split()[2] == NEVER and plain_row.split()[2] == NEVER  # settling
+    assert NEVER in lines[-1] and NOT_APPLICABLE in lines[-1]  # the legend

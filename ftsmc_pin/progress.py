@@ -1,0 +1,185 @@
+"""Progress reports for the command line: bars that tell time, and a line per output written.
+
+Built on ``tqdm``. A :class:`Reporter` is enabled only when its stream is a terminal and it
+is not told to be quiet (``--quiet``), so logs, pipes, notebooks and tests see nothing of it:
+
+- :meth:`Reporter.run_bar` — one bar per simulated controller, fed by the ``(k, n)`` progress
+  callback of :func:`ftsmc_pin.simulate.simulate`: percentage, elapsed time, ETA and the rate
+  in control steps per second;
+- :meth:`Reporter.sweep_bar` — runs done out of the total with elapsed time, ETA, rate and the
+  failures so far (diverged runs, runs that did not settle);
+- :meth:`Reporter.writing` — a context manager that prints ``writing <what> ... <s> s`` around
+  an output being written (figures and ``animation.html`` take seconds).
+"""
+
+from __future__ import annotations
+
+import math
+import shutil
+import sys
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from typing import Any, TextIO
+
+from tqdm import tqdm
+
+#: Bar layout of a simulated run: ``ftsmc  42%|####   | [elapsed 00:01, ETA 00:02, 9.1kstep/s]``.
+RUN_FORMAT = (
+    "  {desc:<18}{percentage:3.0f}%|{bar:24}| [elapsed {elapsed}, ETA {remaining}, {rate_fmt}]"
+)
+
+#: Bar layout of a sweep: runs done / total, elapsed, ETA, rate, then the failures so far.
+SWEEP_FORMAT = (
+    "  {desc} {n_fmt}/{total_fmt} runs |{bar:24}| [elapsed {elapsed}, ETA {remaining}, "
+    "{rate_fmt}]{postfix}"
+)
+
+
+def _size() -> tuple[int, int]:
+    """Terminal (columns, rows) [characters]; (100, 24) where the terminal reports 0 (a fresh
+    pseudo-terminal does, and tqdm then hides every bar as below the screen)."""
+    size = shutil.get_terminal_size((100, 24))
+    return size.columns or 100, size.lines or 24
+
+
+def _is_terminal(stream: TextIO) -> bool:
+    try:
+        return bool(stream.isatty())
+    except (AttributeError, ValueError):  # closed or not a file
+        return False
+
+
+class RunBar:
+    """A ``(k, n)`` progress callback that draws one tqdm bar [control steps].
+
+    Args:
+        label: the controller's name.
+        stream: where the bar is drawn.
+        enabled: draw it (a disabled bar only counts).
+    """
+
+    def __init__(self, label: str, stream: TextIO, enabled: bool) -> None:
+        self.label = label
+        self._stream = stream
+        self._enabled = enabled
+        self._bar: tqdm | None = None
+
+    def __call__(self, k: int, n: int) -> None:
+        if not self._enabled:
+            return
+        if self._bar is None:
+            self._bar = tqdm(
+                total=max(int(n), 1),
+                desc=self.label,
+                unit="step",
+                unit_scale=True,
+                file=self._stream,
+                bar_format=RUN_FORMAT,
+                ncols=_size()[0],
+                nrows=_size()[1],
+                leave=True,
+            )
+        self._bar.update(max(0, min(int(k), self._bar.total) - self._bar.n))
+        if k >= n:
+            self.close()
+
+    def close(self) -> None:
+        """End the bar (a run that stopped early leaves it where it stopped)."""
+        if self._bar is not None:
+            self._bar.close()
+            self._bar = None
+
+
+class SweepBar:
+    """Counts the runs of a sweep as they finish and draws runs done / total with an ETA.
+
+    Call it with each finished :class:`~ftsmc_pin.sweep.SweepRecord` (anything with
+    ``status`` and ``settling_time_s``); it counts as failures the runs that did not complete
+    (``diverged``) and the completed ones that never settled (``settling_time_s`` NaN).
+
+    Args:
+        total: number of runs of the sweep.
+        stream: where the bar is drawn.
+        enabled: draw it (a disabled bar still counts).
+    """
+
+    def __init__(self, total: int, stream: TextIO, enabled: bool) -> None:
+        self.total = int(total)
+        self.done = 0
+        self.diverged = 0
+        self.unsettled = 0
+        self._bar = (
+            tqdm(
+                total=self.total,
+                desc="sweep",
+                unit="run",
+                file=stream,
+                bar_format=SWEEP_FORMAT,
+                ncols=_size()[0],
+                nrows=_size()[1],
+                leave=True,
+            )
+            if enabled
+            else None
+        )
+        if self._bar is not None:
+            self._bar.set_postfix_str(self._failures(), refresh=True)
+
+    def _failures(self) -> str:
+        return f" diverged {self.diverged}, not settled {self.unsettled}"
+
+    def __call__(self, record: Any) -> None:
+        self.done += 1
+        if record.status != "completed":
+            self.diverged += 1
+        elif not math.isfinite(record.settling_time_s):
+            self.unsettled += 1
+        if self._bar is not None:
+            self._bar.set_postfix_str(self._failures(), refresh=False)
+            self._bar.update(1)
+
+    def close(self) -> None:
+        """End the bar."""
+        if self._bar is not None:
+            self._bar.close()
+            self._bar = None
+
+
+class Reporter:
+    """Where progress goes, and whether it is shown at all.
+
+    Args:
+        quiet: show nothing (``--quiet``).
+        stream: where to write (default stderr).
+        enabled: force on or off; default: on when ``stream`` is a terminal and not quiet.
+    """
+
+    def __init__(
+        self, quiet: bool = False, stream: TextIO | None = None, enabled: bool | None = None
+    ) -> None:
+        self.stream = stream if stream is not None else sys.stderr
+        self.enabled = (not quiet and _is_terminal(self.stream)) if enabled is None else enabled
+
+    def run_bar(self, label: str) -> RunBar:
+        """A progress callback ``(k, n)`` for one simulated run, labelled ``label``."""
+        return RunBar(label, self.stream, self.enabled)
+
+    def sweep_bar(self, total: int) -> SweepBar:
+        """A callback counting the ``total`` runs of a sweep as they finish."""
+        return SweepBar(total, self.stream, self.enabled)
+
+    @contextmanager
+    def writing(self, what: str) -> Iterator[None]:
+        """Print ``writing <what> ...`` before the block and its duration [s] after it."""
+        if not self.enabled:
+            yield
+            return
+        self.stream.write(f"  writing {what} ...")
+        self.stream.flush()
+        start = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.stream.write(f" {time.perf_counter() - start:.1f} s\n")
+            self.stream.flush()
