@@ -122,7 +122,9 @@ class Result:
         header = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ARRAY_FIELDS}
         header["joint_names"] = list(self.joint_names)
         arrays = {name: getattr(self, name) for name in ARRAY_FIELDS}
-        np.savez_compressed(path, header=np.array(json.dumps(header)), **arrays)
+        from .metrics import strict_json  # strict JSON (NaN -> null); metrics imports Result
+
+        np.savez_compressed(path, header=np.array(strict_json(header)), **arrays)
         return path
 
     @classmethod
