@@ -64,6 +64,9 @@ DEFAULT_LABELS: Mapping[str, str] = MappingProxyType(
     }
 )
 
+#: x label of the sweep figure: the norm mixes the position error [rad] and the rate [rad/s].
+SWEEP_X_LABEL = "initial error ‖(Ξ1(0), Ξ2(0))‖₂ (Ξ1 in rad, Ξ2 in rad/s)"
+
 #: Key of :attr:`Result.meta` listing the times where Assumption 1 fails (|h(x)| < b).
 ASSUMPTION1_KEY = "assumption1_violation_times"
 
@@ -490,22 +493,38 @@ def has_observer(result: Result) -> bool:
     return bool(result.n_samples) and not bool(np.isnan(result.d_hat).all())
 
 
+def _zoom_slice(result: Result, samples: int) -> slice:
+    """The last ``samples`` finite samples of a run (its steady state, after T_Obs)."""
+    n = result.n_samples
+    finite = np.flatnonzero(np.all(np.isfinite(result.tau), axis=1))
+    end = int(finite[-1]) + 1 if finite.size else n
+    return slice(max(0, end - samples), end)
+
+
 def disturbance_figure(
     result: Result,
     *,
     markers: Mapping[str, float] | None = None,
     style: PlotStyle | None = None,
+    zoom_samples: int = 30,
 ) -> Figure:
-    """Lumped disturbance D_a against its estimate D̂a (Eq. 10), and the estimation error.
+    """Lumped disturbance D_a against its estimate D̂a (Eq. 10), a zoom, and the estimation error.
 
-    Paper: Fig. 12 (arm), Fig. 6 (pendulum). Top row: D_a = q̈ − g(x) − h(x)τ (Eq. 2) and
-    D̂a per joint; bottom row: |D̂a − D_a| in log scale, which by Eq. 14–15 equals ℓ1|Θ̃1|
-    and reaches zero in a fixed time bounded by T_Obs (Eq. 13).
+    Paper: Fig. 12 (arm), Fig. 6 (pendulum). Per joint (columns):
+
+    - top: D_a = q̈ − g(x) − h(x)τ (Eq. 2), thin black, drawn over D̂a, wide and translucent,
+      so both stay visible where they chatter together;
+    - middle: the last ``zoom_samples`` samples, D_a[k] and D̂a[k] as markers: with the
+      finite-difference acceleration D̂a[k] follows D_a one control period late;
+    - bottom (log): the same-instant error |D̂a[k] − D_a[k]| and the lagged error
+      |D̂a[k] − D_a[k−1]|, the one the observer's own error dynamics (Eq. 14–15, ℓ1|Θ̃1|)
+      drive to zero within T_Obs (Eq. 13).
 
     Args:
         result: a run whose controller has an observer (see :func:`has_observer`).
         markers: named times [s] drawn as vertical lines, e.g. ``{"T_Obs": 4.92}``.
         style: labels, units and dpi (default :data:`ARM_STYLE`).
+        zoom_samples: number of samples of the middle row (≥ 2).
     """
     style = style or ARM_STYLE
     (series,) = _series_of([result], style)
@@ -514,57 +533,292 @@ def disturbance_figure(
             f"result of controller {result.controller!r} has no observer estimate "
             "(d_hat is all NaN); filter with has_observer()"
         )
+    if not (isinstance(zoom_samples, int) and zoom_samples >= 2):
+        raise InvalidParameter("zoom_samples", zoom_samples, "must be an integer >= 2")
     unit = style.acceleration_unit
     names = _joint_names(result)
-    fig = Figure(figsize=(style.width, 0.9 + style.row_height * 2), layout="constrained")
-    axes = fig.subplots(2, len(names), sharex=True, squeeze=False)
+    fig = Figure(figsize=(style.width, 0.9 + style.row_height * 3), layout="constrained")
+    axes = fig.subplots(3, len(names), squeeze=False)
     fig.suptitle(f"Lumped disturbance and its estimate: {series.label}")
+    zoom = _zoom_slice(result, zoom_samples)
+    t = result.t
     for j, name in enumerate(names):
-        top, bottom = axes[0, j], axes[1, j]
+        top, mid, bottom = axes[0, j], axes[1, j], axes[2, j]
         d_true = _finite(result.d_true[:, j])
         d_hat = _finite(result.d_hat[:, j])
-        top.plot(result.t, d_true, color="k", lw=1.3, label=r"$D_a$ (true)")
-        top.plot(result.t, d_hat, color=series.color, lw=1.1, ls="--", label=r"$\hat{D}_a$")
+        top.plot(t, d_hat, color=series.color, lw=2.6, alpha=0.45, label=r"$\hat{D}_a$")
+        top.plot(t, d_true, color="k", lw=0.6, label=r"$D_a$ (true)")
         top.set_title(name, fontsize="medium", loc="left")
         top.set_ylabel(f"disturbance [{unit}]")
+        top.set_xlabel("time t [s]")
+        if zoom.stop - zoom.start >= 2:
+            top.axvspan(t[zoom.start], t[zoom.stop - 1], color="0.5", alpha=0.25, lw=0)
+            mid.plot(t[zoom], d_true[zoom], "o-", color="k", ms=3.5, lw=0.7, label="_D_a zoom")
+            mid.plot(
+                t[zoom],
+                d_hat[zoom],
+                "x--",
+                color=series.color,
+                ms=6,
+                mew=1.5,
+                lw=0.7,
+                label="_D_hat zoom",
+            )
+            mid.set_title(
+                f"zoom: last {zoom.stop - zoom.start} samples (shaded above)",
+                fontsize="small",
+                loc="left",
+            )
+        mid.set_ylabel(f"disturbance [{unit}]")
+        mid.set_xlabel("time t [s]")
+        same = np.abs(d_hat - d_true)
+        lagged = np.full_like(same, np.nan)
+        lagged[1:] = np.abs(d_hat[1:] - d_true[:-1])
         bottom.semilogy(
-            result.t,
-            np.abs(d_hat - d_true),
+            t,
+            same,
             color=series.color,
-            lw=1.0,
-            label=r"$|\hat{D}_a - D_a|$",
+            lw=0.8,
+            alpha=0.6,
+            label=r"$|\hat{D}_a[k] - D_a[k]|$ (same instant)",
         )
-        bottom.set_ylabel(rf"$|\hat{{D}}_a - D_a|$ [{unit}]")
+        bottom.semilogy(
+            t, lagged, color="k", lw=0.8, label=r"$|\hat{D}_a[k] - D_a[k-1]|$ (one period lag)"
+        )
+        _ensure_log_range(bottom, [same, lagged])
+        bottom.set_ylabel(f"estimation error [{unit}]")
         bottom.set_xlabel("time t [s]")
         for ax in (top, bottom):
             _mark_time_markers(ax, markers)
+        for ax in (top, mid, bottom):
             ax.grid(True, alpha=0.3)
     _legend(fig, axes.ravel())
     return fig
 
 
-def torque_figure(result: Result, *, style: PlotStyle | None = None) -> Figure:
+def _effort_unit(style: PlotStyle) -> str:
+    """The unit inside the brackets of the effort label (``N·m``, ``N``)."""
+    found = re.search(r"\[([^\]]+)\]", style.effort_label)
+    return found.group(1) if found else ""
+
+
+def _torque_limit(result: Result) -> FloatArray | None:
+    """The symmetric torque limit per joint [N·m] of a run (``meta["torque_limit"]``)."""
+    limit = result.meta.get("torque_limit")
+    if limit is None:
+        return None
+    lim = np.broadcast_to(np.asarray(limit, dtype=float), (result.nv,))
+    return lim if np.all(np.isfinite(lim)) else None
+
+
+def _draw_limit(ax: Axes, limit: float | None, unit: str) -> None:
+    """Dashed red lines at ±limit, labelled once."""
+    if limit is None:
+        return
+    ax.axhline(limit, color="tab:red", ls="--", lw=1.0, label=f"torque limit (±{limit:.3g} {unit})")
+    ax.axhline(-limit, color="tab:red", ls="--", lw=1.0, label="_limit")
+
+
+def robust_range(ys: Sequence[FloatArray], outlier_factor: float = 4.0) -> tuple[float, float]:
+    """A y-range that keeps every "typical" curve readable.
+
+    Each curve's typical range is its 0.5 % – 99.5 % quantile range, so rare spikes do not
+    count. A curve whose typical amplitude exceeds ``outlier_factor`` times the median
+    amplitude of all curves (Ω = 0.4's thousands of N·m next to tens) does not count either.
+    Returns the union of the counted ranges, padded by 10 %.
+    """
+    ranges = []
+    for y in ys:
+        y = np.asarray(y, dtype=float)
+        y = y[np.isfinite(y)]
+        if y.size:
+            ranges.append((float(np.quantile(y, 0.005)), float(np.quantile(y, 0.995))))
+    if not ranges:
+        return (-1.0, 1.0)
+    amps = np.array([max(abs(lo), abs(hi)) for lo, hi in ranges])
+    typical = float(np.median(amps))
+    kept = [r for r, a in zip(ranges, amps, strict=True) if a <= outlier_factor * typical]
+    lo = min(r[0] for r in kept)
+    hi = max(r[1] for r in kept)
+    span = max(hi - lo, 1e-9 * max(1.0, abs(hi)), 1e-12)
+    return lo - 0.1 * span, hi + 0.1 * span
+
+
+def _clip_and_annotate(
+    ax: Axes,
+    series: Sequence[_Series],
+    ys: Sequence[FloatArray],
+    unit: str,
+    limit: float | None,
+) -> list[str]:
+    """Set a robust y-range (see :func:`robust_range`) and mark the peaks it cuts off.
+
+    Each curve that leaves the range gets a triangle at the axis edge at the time of its
+    largest |value| and a line of text "label: peak P unit at t = T s", in a box at the top
+    of the axes, above the curves; a curve whose typical range is itself off scale is drawn
+    faintly, behind the others. The ±limit lines stay in range when within 3× of it.
+    Returns the notes written (empty: nothing was cut off and the range is matplotlib's).
+    """
+    lo, hi = robust_range(ys)
+    kept_lo, kept_hi = lo, hi
+    if limit is not None and limit <= 3.0 * max(abs(lo), abs(hi)):
+        lo, hi = min(lo, -1.1 * limit), max(hi, 1.1 * limit)
+    every = [np.asarray(y, dtype=float)[np.isfinite(y)] for y in ys]
+    every = [y for y in every if y.size]
+    if every:
+        lo_all = min(float(y.min()) for y in every)
+        hi_all = max(float(y.max()) for y in every)
+        if lo_all >= lo - 0.5 * (hi - lo) and hi_all <= hi + 0.5 * (hi - lo):
+            return []  # nothing far off scale: matplotlib's own range shows everything
+    cut = []
+    for s, y, line in zip(series, ys, _lines_of(ax, series), strict=True):
+        y = np.asarray(y, dtype=float)
+        ok = np.isfinite(y)
+        if ok.any() and (y[ok].min() < lo or y[ok].max() > hi):
+            cut.append((s, y, line))
+    if not cut:
+        return []
+    share = min(0.6, 0.1 + 0.08 * len(cut))  # top share of the axes kept for the notes
+    ax.set_ylim(lo, hi + share / (1.0 - share) * (hi - lo))
+    edge = blended_transform_factory(ax.transData, ax.transAxes)
+    notes = []
+    for s, y, line in cut:
+        finite = y[np.isfinite(y)]
+        typical = np.quantile(finite, [0.005, 0.995])
+        if line is not None and (typical[0] < kept_lo or typical[1] > kept_hi):
+            line.set_zorder(1.5)  # mostly off scale: drawn faintly, behind the readable curves
+            line.set_alpha(0.2)
+        k = int(np.argmax(np.where(np.isfinite(y), np.abs(y), -np.inf)))
+        above = y[k] > 0
+        ax.plot(
+            [s.result.t[k]],
+            [0.985 if above else 0.015],
+            "^" if above else "v",
+            color=s.color,
+            ms=7,
+            transform=edge,
+            clip_on=False,
+            label="_peak",
+        )
+        peak = f"{y[k]:.0f}" if abs(y[k]) >= 100 else f"{y[k]:.3g}"
+        who = f"{s.result.controller or s.label}: " if len(series) > 1 else ""
+        notes.append(f"{who}peak {peak} {unit} at t = {s.result.t[k]:.3g} s")
+    note = ax.text(
+        0.01,
+        0.97,
+        "off scale (▲▼): " + "\n".join(notes),
+        transform=ax.transAxes,
+        va="top",
+        ha="left",
+        fontsize="x-small",
+        bbox={"facecolor": "white", "alpha": 0.85, "edgecolor": "0.7"},
+        zorder=5,
+    )
+    note.set_in_layout(False)
+    return notes
+
+
+def torque_panels_figure(
+    results: Sequence[Result],
+    *,
+    markers: Mapping[str, float] | None = None,
+    style: PlotStyle | None = None,
+) -> Figure:
+    """The control input of every controller, one row per controller, one column per joint.
+
+    Each panel has its own robust range (:func:`robust_range`): a controller's rare spikes
+    are cut off, marked at the edge and written out with value and time, so its steady
+    torque and chatter stay readable whatever the other controllers do. The torque limit of
+    each run (``meta["torque_limit"]``) is drawn as dashed red lines.
+    """
+    style = style or ARM_STYLE
+    series = _series_of(results, style)
+    names = _joint_names(series[0].result)
+    unit = _effort_unit(style)
+    fig = Figure(
+        figsize=(style.width, 0.9 + 0.75 * style.row_height * len(series)), layout="constrained"
+    )
+    axes = fig.subplots(len(series), len(names), sharex=True, squeeze=False)
+    fig.suptitle("Control input of each controller (own scale per panel)")
+    for i, s in enumerate(series):
+        limit = _torque_limit(s.result)
+        for j, name in enumerate(names):
+            ax = axes[i, j]
+            tau = _finite(s.result.tau[:, j])
+            ax.plot(s.result.t, tau, color=s.color, lw=0.7, label=s.label)
+            lim = None if limit is None else float(limit[j])
+            _draw_limit(ax, lim, unit)
+            _clip_and_annotate(ax, [s], [tau], unit, lim)
+            _mark_time_markers(ax, markers)
+            ax.grid(True, alpha=0.3)
+            ax.set_title(f"{s.label}, {name}", fontsize="small", loc="left")
+            if j == 0:
+                ax.set_ylabel(style.effort_label)
+    for ax in axes[-1]:
+        ax.set_xlabel("time t [s]")
+    _legend(fig, axes.ravel())
+    return fig
+
+
+def _lines_of(ax: Axes, series: Sequence[_Series]) -> list[Any]:
+    """The line of each series on ``ax`` (by legend label; None where there is none)."""
+    by_label = {ln.get_label(): ln for ln in ax.get_lines()}
+    return [by_label.get(s.label) for s in series]
+
+
+def torque_figure(
+    result: Result, *, style: PlotStyle | None = None, zoom_samples: int = 40
+) -> Figure:
     """Control input of one controller per joint (Fig. 13 for the FTSMC, Fig. 14 for Boukattaya).
 
-    The applied torque τ is drawn solid; the commanded τ_cmd dashed, only where saturation
-    made it differ.
+    Left, the whole run: the applied torque τ solid; the commanded τ_cmd dashed, only where
+    saturation made it differ; the torque limit (``meta["torque_limit"]``) as dashed red lines.
+    Right, a zoom on the last ``zoom_samples`` samples (the steady state, shaded on the left)
+    with every sample marked, where a period-two chatter shows as a zigzag.
     """
     style = style or ARM_STYLE
     (series,) = _series_of([result], style)
+    if not (isinstance(zoom_samples, int) and zoom_samples >= 2):
+        raise InvalidParameter("zoom_samples", zoom_samples, "must be an integer >= 2")
     names = _joint_names(result)
-    fig, axes = _new_figure(len(names), 1, style, f"Control input: {series.label}")
+    unit = _effort_unit(style)
+    limit = _torque_limit(result)
+    fig = Figure(figsize=(style.width, 0.9 + style.row_height * len(names)), layout="constrained")
+    grid = fig.add_gridspec(len(names), 2, width_ratios=(3.0, 1.0))
+    main = [fig.add_subplot(grid[j, 0]) for j in range(len(names))]
+    zooms = [fig.add_subplot(grid[j, 1]) for j in range(len(names))]
+    for ax in main[1:]:
+        ax.sharex(main[0])
+    fig.suptitle(f"Control input: {series.label}")
+    zoom = _zoom_slice(result, zoom_samples)
+    t = result.t
     for j, name in enumerate(names):
-        ax = axes[j, 0]
+        ax, zax = main[j], zooms[j]
         applied = _finite(result.tau[:, j])
-        ax.plot(result.t, applied, color=series.color, lw=0.9, label="applied")
+        ax.plot(t, applied, color=series.color, lw=0.9, label="applied")
         commanded = _finite(result.tau_cmd[:, j])
-        if not np.allclose(commanded, applied, equal_nan=True):
-            ax.plot(result.t, commanded, color="0.3", lw=0.8, ls="--", label="commanded")
+        saturated = not np.allclose(commanded, applied, equal_nan=True)
+        if saturated:
+            ax.plot(t, commanded, color="0.3", lw=0.8, ls="--", label="commanded")
+        _draw_limit(ax, None if limit is None else float(limit[j]), unit)
         ax.set_title(name, fontsize="medium", loc="left")
         ax.set_ylabel(style.effort_label)
         ax.grid(True, alpha=0.3)
-    axes[-1, 0].set_xlabel("time t [s]")
-    _legend(fig, axes.ravel())
+        if zoom.stop - zoom.start >= 2:
+            ax.axvspan(t[zoom.start], t[zoom.stop - 1], color="0.5", alpha=0.3, lw=0)
+            zax.plot(t[zoom], applied[zoom], "o-", color=series.color, ms=2.5, lw=0.8)
+            if saturated:
+                zax.plot(t[zoom], commanded[zoom], "--", color="0.3", lw=0.8)
+            zax.set_title(
+                f"zoom: last {1e3 * (t[zoom.stop - 1] - t[zoom.start]):.3g} ms",
+                fontsize="small",
+                loc="left",
+            )
+            zax.tick_params(axis="x", labelsize="x-small")
+        zax.grid(True, alpha=0.3)
+    main[-1].set_xlabel("time t [s]")
+    zooms[-1].set_xlabel("time t [s]")
+    _legend(fig, main)
     return fig
 
 
@@ -575,7 +829,13 @@ def overlay_figure(
     markers: Mapping[str, float] | None = None,
     style: PlotStyle | None = None,
 ) -> Figure:
-    """All controllers in one comparison: |Ξ1| in log scale (left) and τ (right) per joint."""
+    """All controllers in one comparison: |Ξ1| in log scale (left) and τ (right) per joint.
+
+    The torque axes keep every controller readable: their range is :func:`robust_range` of
+    the curves, and the peaks it cuts off (the FTSMC's spikes, Ω = 0.4's thousands of N·m)
+    are marked at the edge and written out with their value and time. The first run's torque
+    limit is drawn as dashed red lines.
+    """
     style = style or ARM_STYLE
     _check_band("band", band)
     series = _series_of(results, style)
@@ -594,7 +854,11 @@ def overlay_figure(
             tau_ax.plot(s.result.t, tau, color=s.color, lw=0.8, alpha=0.85, label=s.label)
         _clip_to_completed(err_ax, series, errs)
         _ensure_log_range(err_ax, errs)
-        _clip_to_completed(tau_ax, series, taus)
+        limit = _torque_limit(series[0].result)
+        _draw_limit(tau_ax, None if limit is None else float(limit[j]), _effort_unit(style))
+        _clip_and_annotate(
+            tau_ax, series, taus, _effort_unit(style), None if limit is None else float(limit[j])
+        )
         if band is not None:
             err_ax.axhline(band, color="0.4", ls="--", lw=1.0, label=f"band {band:g} {unit}")
         for ax in (err_ax, tau_ax):
@@ -662,7 +926,7 @@ def sweep_figure(
     *,
     bound: float | None = None,
     labels: Mapping[str, str] | None = None,
-    x_label: str = "initial error [rad]",
+    x_label: str = SWEEP_X_LABEL,
     style: PlotStyle | None = None,
 ) -> Figure:
     """Settling time against the size of the initial error, per controller (log x).
@@ -837,6 +1101,19 @@ def plot_overlay(
     return [_save(fig, Path(out) / "comparison.png", style)]
 
 
+def plot_torque_panels(
+    results: Sequence[Result],
+    out: str | Path,
+    *,
+    markers: Mapping[str, float] | None = None,
+    style: PlotStyle | None = None,
+) -> list[Path]:
+    """Write ``comparison_torque.png``: every controller's τ in its own row of panels."""
+    style = style or ARM_STYLE
+    fig = torque_panels_figure(results, markers=markers, style=style)
+    return [_save(fig, Path(out) / "comparison_torque.png", style)]
+
+
 def plot_initial_conditions(
     results_by_iv: Mapping[str, Result],
     out: str | Path,
@@ -869,7 +1146,7 @@ def plot_sweep(
     out: str | Path,
     bound: float | None = None,
     *,
-    x_label: str = "initial error [rad]",
+    x_label: str = SWEEP_X_LABEL,
     style: PlotStyle | None = None,
 ) -> list[Path]:
     """Write ``sweep_settling_time.png`` (see :func:`sweep_figure`)."""
@@ -912,6 +1189,7 @@ def plot_all(
     paths += plot_disturbance(results, out, markers=markers, style=style)
     paths += plot_torques(results, out, style=style)
     paths += plot_overlay(results, out, band=band, markers=markers, style=style)
+    paths += plot_torque_panels(results, out, markers=markers, style=style)
     if initial_conditions:
         paths += plot_initial_conditions(
             initial_conditions, out, band=band, markers=markers, style=style

@@ -177,21 +177,29 @@ def test_velocity_error_figure_matches_xi2(results):
     np.testing.assert_allclose(line.get_ydata(), results[0].error_rate[:, 1])
 
 
-def test_disturbance_figure_draws_d_true_d_hat_and_log_error(results):
-    """Top row D_a and D̂a, bottom row |D̂a − D_a| on a log axis, per joint."""
+def test_disturbance_figure_draws_d_true_d_hat_a_zoom_and_both_errors(results):
+    """Top row D_a (drawn over D̂a, so visible) and D̂a; middle row the last 30 samples;
+    bottom row the same-instant and the one-period-lagged errors on a log axis, per joint."""
     r = results[0]
     fig = plots.disturbance_figure(r)
-    axes = np.array(fig.axes).reshape(2, 2)
+    axes = np.array(fig.axes).reshape(3, 2)
     for j in range(2):
-        top, bottom = axes[0, j], axes[1, j]
-        np.testing.assert_array_equal(
-            line_by_label(top, r"$D_a$ (true)").get_ydata(), r.d_true[:, j]
-        )
-        np.testing.assert_array_equal(line_by_label(top, r"$\hat{D}_a$").get_ydata(), r.d_hat[:, j])
+        top, mid, bottom = axes[:, j]
+        true = line_by_label(top, r"$D_a$ (true)")
+        est = line_by_label(top, r"$\hat{D}_a$")
+        np.testing.assert_array_equal(true.get_ydata(), r.d_true[:, j])
+        np.testing.assert_array_equal(est.get_ydata(), r.d_hat[:, j])
+        assert true.get_zorder() >= est.get_zorder() and true.get_linewidth() < est.get_linewidth()
+        zoom_true, zoom_hat = mid.get_lines()
+        np.testing.assert_array_equal(zoom_true.get_xdata(), r.t[-30:])
+        np.testing.assert_array_equal(zoom_hat.get_ydata(), r.d_hat[-30:, j])
         assert bottom.get_yscale() == "log"
-        err = line_by_label(bottom, r"$|\hat{D}_a - D_a|$").get_ydata()
+        same = line_by_label(bottom, r"$|\hat{D}_a[k] - D_a[k]|$ (same instant)").get_ydata()
         # D̂a − D_a = exp(−3t) by construction; rounding of d_true + exp(−3t) − d_true.
-        np.testing.assert_allclose(err, np.exp(-3 * r.t), rtol=0, atol=1e-15)
+        np.testing.assert_allclose(same, np.exp(-3 * r.t), rtol=0, atol=1e-15)
+        lag = line_by_label(bottom, r"$|\hat{D}_a[k] - D_a[k-1]|$ (one period lag)").get_ydata()
+        assert np.isnan(lag[0])
+        np.testing.assert_allclose(lag[1:], np.abs(r.d_hat[1:, j] - r.d_true[:-1, j]), rtol=1e-15)
 
 
 def test_disturbance_figure_rejects_a_result_without_observer(results):
@@ -272,6 +280,7 @@ def test_plot_all_returns_every_file_it_wrote(results, tmp_path):
         "torque_ftsmc.png",
         "torque_boukattaya.png",
         "comparison.png",
+        "comparison_torque.png",
     }
     for p in paths:
         assert_png(p)
@@ -421,8 +430,86 @@ def test_run_that_diverged_at_its_first_step_plots_without_warnings(tmp_path):
         warnings.simplefilter("error")  # a singular axis range would warn
         paths = plots.plot_all([make_result(), empty], tmp_path / "pair")
         paths += plots.plot_all([empty], tmp_path / "alone", initial_conditions={"IV1": empty})
-    # pair: 2 tracking, 2 error, 1 disturbance, 2 torque, 1 comparison; alone: no disturbance,
-    # 1 torque, plus 2 initial-condition figures.
-    assert len(paths) == 8 + 6 + 2
+    # pair: 2 tracking, 2 error, 1 disturbance, 2 torque, 2 comparison; alone: no disturbance,
+    # 1 torque, 2 comparison, plus 2 initial-condition figures.
+    assert len(paths) == 9 + 7 + 2
     for p in paths:
         assert p.is_file() and p.read_bytes()[:8] == PNG_SIGNATURE
+
+
+def make_spiky(controller: str = "ftsmc", spike: float = 500.0) -> Result:
+    """A run whose torque chatters with period two around cos(3t) plus one spike at t = 1 s."""
+    r = make_result(controller)
+    r.tau[:, 0] = np.cos(3 * r.t) + 0.2 * (-1.0) ** np.arange(r.n_samples)
+    r.tau[200, 0] = spike
+    r.tau_cmd[:] = r.tau
+    return r
+
+
+def test_torque_figure_zooms_on_the_last_samples_and_shows_the_period_two_chatter():
+    """The zoom panel holds the last 40 samples, every one marked; the alternation is there."""
+    r = make_spiky()
+    fig = plots.torque_figure(r)
+    main, zoom = fig.axes[0], fig.axes[2]
+    np.testing.assert_array_equal(main.get_lines()[0].get_ydata(), r.tau[:, 0])
+    (line,) = zoom.get_lines()
+    np.testing.assert_array_equal(line.get_xdata(), r.t[-40:])
+    assert line.get_marker() == "o"
+    steps = np.diff(line.get_ydata())
+    assert np.all(steps[:-1] * steps[1:] < 0)  # period two: every step reverses the last
+    assert "zoom: last" in zoom.get_title(loc="left")
+
+
+def test_torque_limits_are_drawn_on_the_torque_figures():
+    """meta['torque_limit'] gives ±limit lines on the torque, overlay and panel figures."""
+    r = make_result(meta={"torque_limit": [1.5, 3.0]})
+    label = "torque limit (±1.5 N·m)"
+    for fig, ax_index in (
+        (plots.torque_figure(r), 0),
+        (plots.overlay_figure([r]), 1),
+        (plots.torque_panels_figure([r]), 0),
+    ):
+        ax = fig.axes[ax_index]
+        ys = sorted(ln.get_ydata()[0] for ln in ax.get_lines() if "limit" in ln.get_label())
+        assert ys == [-1.5, 1.5], fig
+        assert label in [ln.get_label() for ln in ax.get_lines()]
+    assert not any(
+        "limit" in ln.get_label() for ln in plots.torque_figure(make_result()).axes[0].get_lines()
+    )
+
+
+def test_one_controller_s_spikes_do_not_flatten_the_others():
+    """A spike 100 times the others' torques is cut off the comparison's torque axes, marked
+    at the edge and written out; the readable range still holds every controller's steady
+    torque. Without spikes the range is matplotlib's."""
+    spiky, other = make_spiky("ftsmc", spike=-500.0), make_result("boukattaya", e0=(0.3, 0.4))
+    fig = plots.overlay_figure([spiky, other])
+    tau_ax = fig.axes[1]
+    lo, hi = tau_ax.get_ylim()
+    assert -5 < lo < -1.2 and 1.2 < hi < 10  # |cos 3t| + 0.2 and cos 3t fit; -500 does not
+    (note,) = tau_ax.texts
+    assert "ftsmc: peak -500 N·m at t = 1 s" in note.get_text()
+    markers = [ln for ln in tau_ax.get_lines() if ln.get_label() == "_peak"]
+    assert len(markers) == 1 and markers[0].get_xdata()[0] == pytest.approx(1.0)
+    calm = plots.overlay_figure([make_result("ftsmc"), other])
+    assert len(calm.axes[1].texts) == 0 and calm.axes[1].get_autoscaley_on()
+
+
+def test_torque_panels_give_each_controller_its_own_scale(results):
+    """One row per controller, one column per joint, each panel with its own range."""
+    runs = [make_spiky("ftsmc", spike=-500.0), results[1]]
+    fig = plots.torque_panels_figure(runs)
+    axes = np.array(fig.axes).reshape(2, 2)
+    for i, r in enumerate(runs):
+        for j in range(2):
+            label = plots.DEFAULT_LABELS[r.controller]
+            np.testing.assert_array_equal(line_by_label(axes[i, j], label).get_ydata(), r.tau[:, j])
+    assert axes[0, 0].get_ylim()[0] > -5 and "peak -500" in axes[0, 0].texts[0].get_text()
+    assert len(axes[1, 0].texts) == 0
+
+
+def test_sweep_figure_x_label_names_the_mixed_norm():
+    """The sweep's x axis says it is the norm of (Ξ1(0) [rad], Ξ2(0) [rad/s])."""
+    fig = plots.sweep_figure([{"controller": "ftsmc", "initial_error": 1.0, "settling_time_s": 1}])
+    label = fig.axes[0].get_xlabel()
+    assert "Ξ1 in rad" in label and "Ξ2 in rad/s" in label and label != "initial error [rad]"
