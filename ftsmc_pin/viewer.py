@@ -101,6 +101,10 @@ ACTOR_COLORS = (
 )
 #: Vertical field of view of meshcat's default camera [deg].
 _CAMERA_FOV_DEG = 75.0
+#: Width / height of the window the camera framing assumes (wider windows only add margin).
+CAMERA_ASPECT = 4.0 / 3.0
+#: Height of an actor's label, as a fraction of the view's height.
+LABEL_HEIGHT_FRACTION = 0.045
 #: Seconds to wait for a meshcat server to start or to answer.
 DEFAULT_TIMEOUT = 5.0
 _ROOT = "ftsmc"
@@ -487,7 +491,7 @@ class _SceneRecorder:
         blobs[0] = bytes(inline)
         return blobs, commands
 
-    def html(self, title: str = "ftsmc_pin") -> str:
+    def html(self, title: str = "ftsmc_pin", time_offset: float | None = None) -> str:
         """A self-contained page: three.js/meshcat inline, the scene, a seek hook.
 
         The scene travels as gzip-compressed blobs (base64) that the page inflates with the
@@ -496,6 +500,10 @@ class _SceneRecorder:
         t = 2.5 s (for screenshots). Once loaded, ``window.ftsmcReady`` is true and
         ``<body data-ftsmc>`` is "ready", or "error" with the error shown on the page (a command
         that throws does not stop the others).
+
+        With ``time_offset`` [s] (the run's time at the animation's first frame) the page shows
+        a time readout ``t = 2.50 s`` at its top left (``<div id="ftsmc-time">``), redrawn at
+        every animation frame, while playing, after a seek and on opening with ``#t=``.
         """
         main_js = (Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js").read_text()
         blobs, commands = self.packed_page_data()
@@ -508,13 +516,31 @@ class _SceneRecorder:
             + html_escape(title)
             + "</title>\n<style>body{margin:0}#meshcat-pane{width:100vw;height:100vh;"
             "overflow:hidden}#ftsmc-error{position:fixed;top:1em;left:1em;color:#b00;"
-            'font:16px sans-serif}</style></head>\n<body>\n<div id="meshcat-pane"></div>\n'
-            "<script>\n" + main_js + "\n</script>\n<script>\n"
+            "font:16px sans-serif}#ftsmc-time{position:fixed;top:0.5em;left:0.5em;"
+            "padding:0.15em 0.5em;background:rgba(20,20,30,0.65);color:#fff;"
+            "font:bold 20px monospace;border-radius:4px}</style></head>\n<body>\n"
+            '<div id="meshcat-pane"></div>\n'
+            + ("" if time_offset is None else '<div id="ftsmc-time">t = ? s</div>\n')
+            + "<script>\n"
+            + main_js
+            + "\n</script>\n<script>\n"
             'var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));\n'
             "var ftsmcBlobs = [\n" + blob_text + "\n];\n"
             "var ftsmcCommands = " + json.dumps(commands, separators=(",", ":")) + ";\n"
             "window.ftsmcReady = false;\n"
-            "function ftsmcBytes(s) {\n"
+            + (
+                ""
+                if time_offset is None
+                else "var ftsmcT0 = " + repr(float(time_offset)) + ";\n"
+                "function ftsmcClock() {\n"
+                '  var div = document.getElementById("ftsmc-time"), t = 0;\n'
+                "  viewer.animator.actions.forEach(function (a) { t = Math.max(t, a.time); });\n"
+                '  var text = "t = " + (ftsmcT0 + t).toFixed(2) + " s";\n'
+                "  if (div.textContent !== text) div.textContent = text;\n"
+                "}\n"
+                "function ftsmcTick() { ftsmcClock(); requestAnimationFrame(ftsmcTick); }\n"
+            )
+            + "function ftsmcBytes(s) {\n"
             "  var b = atob(s), a = new Uint8Array(b.length);\n"
             "  for (var i = 0; i < b.length; i++) a[i] = b.charCodeAt(i);\n"
             "  return a;\n"
@@ -542,9 +568,12 @@ class _SceneRecorder:
             "  var ftsmcSeek = /[#?&]t=([0-9.eE+-]+)/.exec(location.hash || location.search);\n"
             "  if (ftsmcSeek && viewer.animator.actions.length > 0) {\n"
             "    viewer.animator.pause();\n"
-            "    viewer.animator.seek(parseFloat(ftsmcSeek[1]));\n"
+            "    viewer.animator.seek(parseFloat(ftsmcSeek[1])"
+            + ("" if time_offset is None else " - ftsmcT0")
+            + ");\n"
             "  }\n"
-            "  window.ftsmcReady = true;\n"
+            + ("" if time_offset is None else "  ftsmcClock(); ftsmcTick();\n")
+            + "  window.ftsmcReady = true;\n"
             '  if (!document.body.dataset.ftsmc) document.body.dataset.ftsmc = "ready";\n'
             "}\n"
             "function ftsmcFail(message) {\n"
@@ -857,6 +886,41 @@ class CameraPreset:
         eye = np.asarray(center, dtype=float) + distance * direction
         return CameraPreset(tuple(map(float, center)), tuple(map(float, eye)))
 
+    @staticmethod
+    def fit_box(
+        lower: FloatArray,
+        upper: FloatArray,
+        azimuth_deg: float,
+        elevation_deg: float,
+        aspect: float = CAMERA_ASPECT,
+        margin: float = 1.08,
+    ) -> CameraPreset:
+        """A camera looking at the box [lower, upper] [m] from a direction, as close as it can
+        be with every corner in view (a window of width/height ``aspect``, meshcat's 75°
+        vertical field of view), times ``margin``.
+
+        azimuth 0° looks along +y (camera on the −y side); positive azimuths move the camera
+        towards +x; elevation is above the horizontal.
+        """
+        lo, hi = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
+        center = (lo + hi) / 2
+        az, el = math.radians(azimuth_deg), math.radians(elevation_deg)
+        back = np.array([math.cos(el) * math.sin(az), -math.cos(el) * math.cos(az), math.sin(el)])
+        right = np.cross(-back, [0.0, 0.0, 1.0])
+        right /= np.linalg.norm(right)
+        up = np.cross(right, -back)
+        tan_half = math.tan(math.radians(_CAMERA_FOV_DEG) / 2)
+        corners = np.array(
+            [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
+        )
+        rel = corners - center
+        needed = rel @ back + np.maximum(
+            np.abs(rel @ up) / tan_half, np.abs(rel @ right) / (tan_half * aspect)
+        )
+        distance = max(margin * float(needed.max()), 0.3)
+        eye = center + distance * back
+        return CameraPreset(tuple(map(float, center)), tuple(map(float, eye)))
+
 
 def _label_png(text: str, rgb: Sequence[float]) -> tuple[bytes, float]:
     """A PNG of ``text`` on a translucent dark card, and its aspect ratio (width / height)."""
@@ -935,25 +999,44 @@ class Scene:
         self.paths = tuple(_safe_label(label, used) for label in self.labels)
         self.ghosts = ghosts
         n = len(self.labels)
-        spacing = 0.7 if body.planar else 2.2 * body.reach
-        self.offsets = np.array([[0.0, k * spacing, 0.0] for k in range(n)])
         if bounds is None:
             r = body.reach
             lo, hi = np.array([-r, -0.2, -0.2 * r]), np.array([r, 0.2, r])
         else:
             lo, hi = (np.asarray(b, dtype=float) for b in bounds)
         lo = np.minimum(lo, [0.0, 0.0, body.base_bottom])
-        hi = np.maximum(hi, 0.0) + [0.0, (n - 1) * spacing, 0.0]
-        center = (lo + hi) / 2
-        radius = max(0.5 * float(np.linalg.norm(hi - lo)), 0.3)
+        hi = np.maximum(hi, 0.0)
+        self.plate = 0.5 if body.planar else 0.6 * body.reach
         if body.planar:
-            azimuth = 0.0 if n == 1 else 35.0
-            self.camera = CameraPreset.framing(center, radius, azimuth, 10.0)
+            # the motion is in the x-z plane: actors side by side along x, seen exactly from
+            # the side (looking along +y), so that none hides another
+            width = max(float(hi[0] - lo[0]), self.plate)
+            step = np.array([width + 0.25 * body.reach, 0.0, 0.0])
+            azimuth, elevation = 0.0, 0.0
         else:
-            # several actors stand along +y: look at the row from its +x side, so none hides
-            # another, instead of the 3/4 view of a single robot
-            azimuth = 50.0 if n == 1 else 75.0
-            self.camera = CameraPreset.framing(center, radius, azimuth, 25.0)
+            # spatial robots stand along +y; one is seen in 3/4 view, a row from its +x side
+            step = np.array([0.0, 2.2 * body.reach, 0.0])
+            azimuth, elevation = (50.0, 25.0) if n == 1 else (75.0, 25.0)
+        self.offsets = np.array([k * step for k in range(n)])
+        row_lo, row_hi = lo, hi + (n - 1) * step
+        az = math.radians(azimuth)
+        #: horizontal unit vector from an actor's base towards the camera
+        self._towards_camera = np.array([math.sin(az), -math.cos(az), 0.0])
+        # frame the row, then size the labels to the view and frame again with them
+        first = CameraPreset.fit_box(row_lo, row_hi, azimuth, elevation)
+        view_height = (
+            2.0
+            * math.tan(math.radians(_CAMERA_FOV_DEG) / 2)
+            * float(np.linalg.norm(np.subtract(first.eye, first.target)))
+        )
+        self.label_height = LABEL_HEIGHT_FRACTION * view_height
+        self.label_position = np.array(
+            [*(0.5 * self.plate * self._towards_camera[:2]), body.base_bottom - self.label_height]
+        )
+        label_lo = self.label_position - [0.0, 0.0, 0.8 * self.label_height]
+        self.camera = CameraPreset.fit_box(
+            np.minimum(row_lo, label_lo), np.maximum(row_hi, label_lo), azimuth, elevation
+        )
         self._build()
 
     def _actor(self, k: int) -> meshcat.Visualizer:
@@ -976,7 +1059,7 @@ class Scene:
             rgb = ACTOR_COLORS[k % len(ACTOR_COLORS)]
             actor = self._actor(k)
             actor.set_transform(_translation(self.offsets[k]))
-            plate = 0.5 if self.body.planar else 0.6 * self.body.reach
+            plate = self.plate
             actor["plate"].set_object(
                 mg.Box([plate, plate, 0.01]), mg.MeshPhongMaterial(color=_rgba_int(rgb))
             )
@@ -989,11 +1072,10 @@ class Scene:
                     _SpriteMaterial(map=texture, transparent=True, depthTest=False),
                 )
             )
-            height = 0.12 if self.body.planar else 0.08 * max(self.body.reach, 1.0)
+            height = self.label_height
             scale = np.diag([height * aspect, height, 1.0, 1.0])
-            actor["label"].set_transform(
-                _translation([0.0, -plate / 2, self.body.base_bottom - 1.5 * height]) @ scale
-            )
+            # under its own robot, on the camera's side of its base plate
+            actor["label"].set_transform(_translation(self.label_position) @ scale)
             self.body.load(actor["robot"], None)
             if self.ghosts:
                 self.body.load(actor["ghost"], (*rgb, GHOST_OPACITY))
@@ -1205,7 +1287,10 @@ def record_html(
     path = Path(path)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(recorder.html(title=f"ftsmc_pin: {body.name}"), encoding="utf-8")
+        path.write_text(
+            recorder.html(title=f"ftsmc_pin: {body.name}", time_offset=float(times[0])),
+            encoding="utf-8",
+        )
     except OSError as exc:
         raise ViewerError(f"cannot write the animation to {path}: {exc.strerror}") from exc
     return path

@@ -409,3 +409,76 @@ def test_view_robot_no_block_shows_every_geometry_at_neutral(source, capsys):
     sent = transforms[f"/meshcat/ftsmc/{label}/robot/joints/{last}"]
     # 1e-9: float64 through msgpack
     np.testing.assert_allclose(sent, joint_pose(robot, robot.neutral(), last), atol=1e-9)
+
+
+# --------------------------------------------------------------------------------------------
+# What a newcomer sees: a time readout, a true side view, labels under their robot, framing
+
+
+@needs_chromium
+def test_animation_page_shows_its_time_readout_at_two_seek_times(arm, tmp_path):
+    """Opened at #t=0.5 and at #t=2.5, headless Chromium's DOM holds the readout of that time
+    (the readout is redrawn from the animation clock at each frame)."""
+    from browser import dump_dom
+
+    page = viewer.record_html([fake_result("FTSMC", 3.0)], arm, tmp_path / "a.html", fps=25)
+    for seek, text in (("0.5", "t = 0.50 s"), ("2.5", "t = 2.50 s")):
+        dom = dump_dom(f"file://{page}#t={seek}", budget_ms=1500)
+        assert 'data-ftsmc="ready"' in dom
+        found = re.search(r'<div id="ftsmc-time">([^<]*)</div>', dom)
+        assert found is not None and found[1] == text, (seek, found and found[1])
+
+
+def test_planar_actors_stand_along_x_and_are_seen_exactly_from_the_side(arm):
+    """Planar robots (the arm, the pendulum) stand side by side in their plane of motion and
+    the camera looks along +y, horizontally: a true side view where none hides another."""
+    for robot in (arm, None):
+        vis = viewer.meshcat.Visualizer(window=viewer._SceneRecorder())
+        body = viewer._as_body(robot)
+        scene = viewer.Scene(vis, body, ["a", "b", "c"], ghosts=False)
+        assert np.all(scene.offsets[:, 1:] == 0) and np.all(np.diff(scene.offsets[:, 0]) > 0)
+        # actors at least a plate apart: their boxes do not overlap
+        assert np.diff(scene.offsets[:, 0]).min() > scene.plate
+        look = np.subtract(scene.camera.target, scene.camera.eye)
+        assert look[0] == pytest.approx(0, abs=1e-9) and look[2] == pytest.approx(0, abs=1e-9)
+        assert look[1] > 0
+
+
+def test_labels_sit_under_their_own_robot(arm):
+    """Each label is below its own base, nearer its own actor than any neighbour."""
+    for robot in (arm, None):
+        vis = viewer.meshcat.Visualizer(window=viewer._SceneRecorder())
+        scene = viewer.Scene(vis, viewer._as_body(robot), ["a", "b", "c", "d"], ghosts=False)
+        labels = scene.offsets + scene.label_position
+        assert np.all(labels[:, 2] < scene.body.base_bottom)
+        gaps = np.linalg.norm(labels[:, None, :2] - scene.offsets[None, :, :2], axis=2)
+        assert np.all(np.argmin(gaps, axis=1) == np.arange(4))
+
+
+def _worst_in_view(corners: np.ndarray, eye: np.ndarray, target: np.ndarray) -> float:
+    """The largest of |u|/(depth·tan 37.5°) and |r|/(depth·tan 37.5°·4/3) over the corners
+    seen from ``eye`` looking at ``target``: ≤ 1 when every corner is in a 4:3 view."""
+    forward = (target - eye) / np.linalg.norm(target - eye)
+    right = np.cross(forward, [0, 0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, forward)
+    tan_half = np.tan(np.radians(75.0) / 2)
+    rel = corners - eye
+    depth = rel @ forward
+    return max(
+        np.max(np.abs(rel @ up) / (depth * tan_half)),
+        np.max(np.abs(rel @ right) / (depth * tan_half * 4 / 3)),
+    )
+
+
+def test_camera_frames_the_workspace_tightly():
+    """fit_box puts every corner of the box in view, and the box fills the view: some corner
+    would leave the view from 20 % closer."""
+    lo, hi = np.array([-0.6, -0.2, -0.1]), np.array([0.9, 0.3, 1.0])
+    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
+                        for z in (lo[2], hi[2])])  # fmt: skip
+    for azimuth, elevation in ((0.0, 0.0), (50.0, 25.0), (75.0, 25.0)):
+        cam = viewer.CameraPreset.fit_box(lo, hi, azimuth, elevation, aspect=4 / 3)
+        eye, target = np.array(cam.eye), np.array(cam.target)
+        assert _worst_in_view(corners, eye, target) <= 1.0
+        assert _worst_in_view(corners, target + 0.8 * (eye - target), target) > 1.0
