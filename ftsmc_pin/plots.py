@@ -565,7 +565,7 @@ def disturbance_figure(
                 label="_D_hat zoom",
             )
             mid.set_title(
-                f"zoom: last {zoom.stop - zoom.start} samples (shaded above)",
+                f"zoom, last {zoom.stop - zoom.start} samples (shaded above): ● D_a, × D̂a",
                 fontsize="small",
                 loc="left",
             )
