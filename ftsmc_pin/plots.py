@@ -797,8 +797,12 @@ def torque_figure(
         applied = _finite(result.tau[:, j])
         ax.plot(t, applied, color=series.color, lw=0.9, label="applied")
         commanded = _finite(result.tau_cmd[:, j])
-        saturated = not np.allclose(commanded, applied, equal_nan=True)
+        differs = ~np.isclose(commanded, applied, equal_nan=True)
+        saturated = bool(differs.any())
         if saturated:
+            # only where it differs (one sample of margin each side, so short episodes show)
+            near = differs | np.roll(differs, 1) | np.roll(differs, -1)
+            commanded = np.where(near, commanded, np.nan)
             ax.plot(t, commanded, color="0.3", lw=0.8, ls="--", label="commanded")
         _draw_limit(ax, None if limit is None else float(limit[j]), unit)
         ax.set_title(name, fontsize="medium", loc="left")

@@ -225,8 +225,11 @@ def test_torque_figure_shows_commanded_only_under_saturation():
     r.tau_cmd[:, 0] = 3.0 * r.tau[:, 0]
     r.tau[:, 0] = np.clip(r.tau_cmd[:, 0], -1.0, 1.0)
     fig = plots.torque_figure(r)
-    commanded = line_by_label(fig.axes[0], "commanded")
-    np.testing.assert_array_equal(commanded.get_ydata(), r.tau_cmd[:, 0])
+    commanded = line_by_label(fig.axes[0], "commanded").get_ydata()
+    differs = r.tau_cmd[:, 0] != r.tau[:, 0]
+    near = differs | np.roll(differs, 1) | np.roll(differs, -1)
+    np.testing.assert_array_equal(commanded[near], r.tau_cmd[near, 0])
+    assert np.isnan(commanded[~near]).all() and (~near).any()  # hidden where equal
     assert "N·m" in fig.axes[0].get_ylabel()
 
 
