@@ -114,6 +114,8 @@ class SweepBar:
                 total=self.total,
                 desc="sweep",
                 unit="run",
+                mininterval=0.0,  # every finished run redraws: runs take far longer than a line
+                miniters=1,
                 file=stream,
                 bar_format=SWEEP_FORMAT,
                 ncols=_size()[0],
