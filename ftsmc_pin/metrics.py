@@ -232,12 +232,12 @@ def format_metrics_table(metrics: dict[str, dict], effort_unit: str = "N·m") ->
         effort_unit: unit of the control input (N·m for a robot, N for the pendulum's force).
     """
     u = effort_unit
-    bands = {m.get("band_rad") for m in metrics.values()}
-    band = f" <{bands.pop():g} rad" if len(bands) == 1 and None not in bands else ""
+    bands = sorted({m["band_rad"] for m in metrics.values() if m.get("band_rad") is not None})
+    band = " or ".join(f"{b:g}" for b in bands) or "the band"
     cols = [
         ("controller", None),
         ("status", "status"),
-        (f"settle{band} [s]", "settling_time_s"),
+        ("settle [s]", "settling_time_s"),
         ("RMS err t≥T/2 [rad]", "rms_error_rad"),
         ("max err t≥T/2 [rad]", "max_error_rad"),
         (f"max|u| [{u}]", "max_torque_nm"),
@@ -257,8 +257,9 @@ def format_metrics_table(metrics: dict[str, dict], effort_unit: str = "N·m") ->
     lines = ["  ".join(cell.ljust(w) for cell, w in zip(r, widths, strict=True)) for r in rows]
     lines.insert(1, "  ".join("-" * w for w in widths))
     lines.append(
-        f'"{NEVER}": not reached by the end of the run; "{NOT_APPLICABLE}": does not apply. '
-        "TV u: total variation of u per second over the whole run (chattering index); "
-        "D̂a conv: D̂a[k] within the observer band of D_a[k-1] from then on."
+        f"settle: max|Ξ1| below {band} rad from then on; "
+        "TV u: total variation of u per second, whole run (chattering index); "
+        "D̂a conv: D̂a[k] within the observer band of D_a[k-1] from then on; "
+        f'"{NEVER}": not reached by the end of the run; "{NOT_APPLICABLE}": does not apply.'
     )
     return "\n".join(lines)

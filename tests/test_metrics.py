@@ -127,7 +127,7 @@ def test_table_says_never_for_times_not_reached_and_names_windows():
     lines = table.splitlines()
     header, obs_row, plain_row = lines[0], lines[2], lines[3]
     assert "RMS err t≥T/2 [rad]" in header and "max err t≥T/2 [rad]" in header
-    assert "settle <0.001 rad [s]" in header
+    assert "settle [s]" in header and "below 0.001 rad" in lines[-1]
     start = header.index("D̂a conv")
     assert obs_row[start:].split()[0] == NEVER
     assert plain_row[start:].split()[0] == NOT_APPLICABLE
