@@ -171,8 +171,8 @@ needs_git = pytest.mark.skipif(
 
 @needs_git
 def test_no_tracked_file_refers_outside_the_repository() -> None:
-    """Nothing tracked points at ../shared (the paper notes live in docs/paper-notes.md), and
-    no build product (egg-info) is tracked."""
+    """Nothing tracked points at the shared folder beside the repository (the paper notes
+    live in docs/paper-notes.md), and no build product (egg-info) is tracked."""
     hits = subprocess.run(
         ["git", "grep", "-n", "-I", "-F", "-e", "../" + "shared"],
         cwd=REPO,
