@@ -896,24 +896,40 @@ class CameraPreset:
         margin: float = 1.08,
     ) -> CameraPreset:
         """A camera looking at the box [lower, upper] [m] from a direction, as close as it can
-        be with every corner in view (a window of width/height ``aspect``, meshcat's 75°
-        vertical field of view), times ``margin``.
+        be with every corner in view (see :meth:`fit_points`)."""
+        lo, hi = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
+        corners = np.array(
+            [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
+        )
+        return CameraPreset.fit_points(corners, azimuth_deg, elevation_deg, aspect, margin)
+
+    @staticmethod
+    def fit_points(
+        points: FloatArray,
+        azimuth_deg: float,
+        elevation_deg: float,
+        aspect: float = CAMERA_ASPECT,
+        margin: float = 1.08,
+    ) -> CameraPreset:
+        """A camera looking at the middle of ``points`` (N, 3) [m] from a direction, as close
+        as it can be with every point in view (a window of width/height ``aspect``, meshcat's
+        75° vertical field of view), its distance times ``margin``.
 
         azimuth 0° looks along +y (camera on the −y side); positive azimuths move the camera
         towards +x; elevation is above the horizontal.
         """
-        lo, hi = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
-        center = (lo + hi) / 2
+        pts = np.asarray(points, dtype=float).reshape(-1, 3)
+        pts = pts[np.all(np.isfinite(pts), axis=1)]
+        if len(pts) == 0:
+            raise ViewerError("the camera has nothing to frame (no finite point)")
+        center = (pts.min(axis=0) + pts.max(axis=0)) / 2
         az, el = math.radians(azimuth_deg), math.radians(elevation_deg)
         back = np.array([math.cos(el) * math.sin(az), -math.cos(el) * math.cos(az), math.sin(el)])
         right = np.cross(-back, [0.0, 0.0, 1.0])
         right /= np.linalg.norm(right)
         up = np.cross(right, -back)
         tan_half = math.tan(math.radians(_CAMERA_FOV_DEG) / 2)
-        corners = np.array(
-            [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
-        )
-        rel = corners - center
+        rel = pts - center
         needed = rel @ back + np.maximum(
             np.abs(rel @ up) / tan_half, np.abs(rel @ right) / (tan_half * aspect)
         )
@@ -989,6 +1005,7 @@ class Scene:
         labels: Sequence[str],
         ghosts: bool,
         bounds: tuple[FloatArray, FloatArray] | None = None,
+        points: FloatArray | None = None,
     ) -> None:
         if not labels:
             raise ViewerError("a scene needs at least one actor (label, robot)")
@@ -1004,9 +1021,10 @@ class Scene:
             lo, hi = np.array([-r, -0.2, -0.2 * r]), np.array([r, 0.2, r])
         else:
             lo, hi = (np.asarray(b, dtype=float) for b in bounds)
-        lo = np.minimum(lo, [0.0, 0.0, body.base_bottom])
-        hi = np.maximum(hi, 0.0)
-        self.plate = 0.5 if body.planar else 0.6 * body.reach
+        self.plate = 0.5 if body.planar else 0.35 * body.reach
+        half = self.plate / 2  # the base plate is part of what the camera frames
+        lo = np.minimum(lo, [-half, -half, body.base_bottom])
+        hi = np.maximum(hi, [half, half, 0.0])
         if body.planar:
             # the motion is in the x-z plane: actors side by side along x, seen exactly from
             # the side (looking along +y), so that none hides another
@@ -1018,12 +1036,19 @@ class Scene:
             step = np.array([0.0, 2.2 * body.reach, 0.0])
             azimuth, elevation = (50.0, 25.0) if n == 1 else (75.0, 25.0)
         self.offsets = np.array([k * step for k in range(n)])
-        row_lo, row_hi = lo, hi + (n - 1) * step
         az = math.radians(azimuth)
         #: horizontal unit vector from an actor's base towards the camera
         self._towards_camera = np.array([math.sin(az), -math.cos(az), 0.0])
         # frame the row, then size the labels to the view and frame again with them
-        first = CameraPreset.fit_box(row_lo, row_hi, azimuth, elevation)
+        if points is None:  # the box of one actor, repeated along the row
+            corners = np.array(
+                [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
+            )
+        else:  # the points each actor reaches, and its base plate
+            plate = [[x, y, body.base_bottom] for x in (-half, half) for y in (-half, half)]
+            corners = np.vstack([np.asarray(points, dtype=float).reshape(-1, 3), plate])
+        cloud = np.vstack([corners + offset for offset in self.offsets])
+        first = CameraPreset.fit_points(cloud, azimuth, elevation)
         view_height = (
             2.0
             * math.tan(math.radians(_CAMERA_FOV_DEG) / 2)
@@ -1034,8 +1059,8 @@ class Scene:
             [*(0.5 * self.plate * self._towards_camera[:2]), body.base_bottom - self.label_height]
         )
         label_lo = self.label_position - [0.0, 0.0, 0.8 * self.label_height]
-        self.camera = CameraPreset.fit_box(
-            np.minimum(row_lo, label_lo), np.maximum(row_hi, label_lo), azimuth, elevation
+        self.camera = CameraPreset.fit_points(
+            np.vstack([cloud, label_lo + self.offsets]), azimuth, elevation
         )
         self._build()
 
@@ -1203,12 +1228,21 @@ def _labels(results: Sequence[Result]) -> list[str]:
 def _result_scene(
     vis: meshcat.Visualizer, results: Sequence[Result], body: _Body, tips: Sequence[FloatArray]
 ) -> Scene:
-    """The scene of ``results``, framed on the end-effector paths ``tips`` [m]."""
-    points = np.vstack([np.zeros((1, 3)), *tips])
+    """The scene of ``results``, framed on the space the robot sweeps: the end-effector paths
+    ``tips`` [m] and the joint origins along the runs (200 samples each), plus a margin of
+    8 % of the reach for the links' thickness."""
+    joints = []
+    for result in results:
+        finite = result.q[np.all(np.isfinite(result.q), axis=1)]
+        for q in finite[:: max(1, len(finite) // 200)]:
+            joints += [np.asarray(pose)[:3, 3] for pose in body.poses(q).values()]
+    points = np.vstack([np.zeros((1, 3)), *tips, *(np.array(joints).reshape(-1, 3),)])
     points = points[np.all(np.isfinite(points), axis=1)]
-    margin = 0.15 * max(body.reach, 0.5)  # room for the links around the end effector
+    margin = 0.08 * max(body.reach, 0.5)
     bounds = (points.min(axis=0) - margin, points.max(axis=0) + margin)
-    return Scene(vis, body, _labels(results), ghosts=True, bounds=bounds)
+    cube = margin * np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)])
+    padded = (points[:, None, :] + cube[None, :, :]).reshape(-1, 3)
+    return Scene(vis, body, _labels(results), ghosts=True, bounds=bounds, points=padded)
 
 
 # --------------------------------------------------------------------------------------------

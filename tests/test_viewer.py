@@ -482,3 +482,26 @@ def test_camera_frames_the_workspace_tightly():
         eye, target = np.array(cam.eye), np.array(cam.target)
         assert _worst_in_view(corners, eye, target) <= 1.0
         assert _worst_in_view(corners, target + 0.8 * (eye - target), target) > 1.0
+
+
+@pytest.mark.parametrize("source", ["two_link_arm", "ur5"])
+def test_result_scene_frames_the_space_the_robot_sweeps(source):
+    """Every joint origin along the runs is in view, and the robots fill the view: some
+    joint sits beyond 45 % of the half-view from its middle (a UR5 no longer looks small)."""
+    robot = load_robot(source)
+    body = viewer._as_body(robot)
+    one = [fake_result("A", 2.0, nv=robot.nv)]
+    for runs in (one, one + [fake_result("B", 2.0, nv=robot.nv)]):
+        tips = [viewer._tips(body, r.q[::20]) for r in runs]
+        vis = viewer.meshcat.Visualizer(window=viewer._SceneRecorder())
+        scene = viewer._result_scene(vis, runs, body, tips)
+        joints = np.array(
+            [
+                np.asarray(pose)[:3, 3] + scene.offsets[k]
+                for k, r in enumerate(runs)
+                for q in r.q[::20]
+                for pose in body.poses(q).values()
+            ]
+        )
+        worst = _worst_in_view(joints, np.array(scene.camera.eye), np.array(scene.camera.target))
+        assert 0.45 < worst <= 1.0, (source, len(runs), worst)
