@@ -727,8 +727,9 @@ def run_sweep_cli(args) -> int:
                 f"ftsmc-pin sweep: interrupted; keeping the {len(records)} of {runs} runs "
                 f"finished (continue with --resume {folder})"
             )
-        with reporter.writing("sweep.csv, sweep.json, summary.json and the figure"):
-            written = _write_outputs(records, folder, prep, complete=not interrupted, runs=runs)
+        written = _write_outputs(
+            records, folder, prep, complete=not interrupted, runs=runs, reporter=reporter
+        )
     if interrupted:
         return SignalGuard.active.exit_status if SignalGuard.active is not None else 130
     summary = summarize(records)
@@ -746,12 +747,20 @@ def run_sweep_cli(args) -> int:
 
 
 def _write_outputs(
-    records: list[SweepRecord], folder: Path, prep: Any, *, complete: bool, runs: int
+    records: list[SweepRecord],
+    folder: Path,
+    prep: Any,
+    *,
+    complete: bool,
+    runs: int,
+    reporter: Reporter | None = None,
 ) -> list[Path]:
     """sweep.csv, sweep.json, summary.json and the figure (when there is a record)."""
     if not records:
         return []
-    written = write_records(records, folder)
+    reporter = reporter if reporter is not None else Reporter(enabled=False)
+    with reporter.writing("sweep.csv, sweep.json"):
+        written = write_records(records, folder)
     bound = _t_bound(prep)
     summary = {
         "bound_s": bound,
@@ -764,7 +773,7 @@ def _write_outputs(
     if complete:
         from .plots import plot_sweep
 
-        with staging(folder) as tmp:
+        with reporter.writing("sweep_settling_time.png"), staging(folder) as tmp:
             for p in plot_sweep([asdict(r) for r in records], tmp, bound=bound):
                 written.append(atomic_move(p, folder / p.name))
     return written

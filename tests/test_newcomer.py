@@ -91,7 +91,7 @@ def test_sweep_on_a_terminal_shows_runs_done_and_an_eta_before_it_ends(tmp_path:
     assert "diverged 0, not settled" in text
     assert "writing sweep_settling_time.png" in text
     files = sorted((tmp_path / "sweep").glob("*.json"))
-    assert {p.name for p in files} == {"sweep.json", "summary.json"}
+    assert {p.name for p in files} == {"sweep.json", "summary.json", "sweep-config.json"}
     for path in files:
         json.loads(path.read_text(), parse_constant=_reject)
 
