@@ -1109,11 +1109,12 @@ def _read_model_toml(path: Path) -> _ModelConfig:
 
 
 def default_robots_dirs() -> tuple[Path, ...]:
-    """Folders searched for robot folders: ``$FTSMC_PIN_ROBOTS`` entries, then robots/."""
-    import ftsmc_pin
+    """Folders searched for robot folders: ``$FTSMC_PIN_ROBOTS`` entries, then the shipped
+    robots (package data: the repository's top-level robots/, also in an installed wheel)."""
+    from ._data import shipped_robots_dir
 
     extra = [Path(p) for p in os.environ.get(ROBOTS_ENV_VAR, "").split(os.pathsep) if p]
-    return (*extra, Path(ftsmc_pin.__file__).resolve().parents[1] / "robots")
+    return (*extra, shipped_robots_dir())
 
 
 def _example_robot_names() -> tuple[str, ...]:

@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from ._data import shipped_scenarios_dir
 from .controllers.base import Controller
 from .errors import FtsmcError, InvalidParameter, MemoryBudgetError, ScenarioError
 from .interfaces import ControlModel, Plant, Reference
@@ -28,8 +29,9 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-#: Folder of the scenarios shipped with the repository.
-SCENARIO_DIR = Path(__file__).resolve().parents[1] / "examples" / "scenarios"
+#: Folder of the shipped scenarios: package data (the repository's examples/scenarios/, also
+#: in an installed wheel).
+SCENARIO_DIR = shipped_scenarios_dir()
 
 _TOP_KEYS = {
     "name",
