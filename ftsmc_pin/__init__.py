@@ -3,6 +3,110 @@
 The paper's FTSMC (Eq. 16-22, 30) fed by one FVECDO per joint (Eq. 8-10), on any robot
 described by a URDF through Pinocchio, with the paper's baselines, a sampled-data simulator,
 metrics, plots and a meshcat viewer.
+
+The public API is here::
+
+    import ftsmc_pin as fp
+
+    robot = fp.load_robot("two_link_arm")
+    observer, sliding = fp.example2()
+    controller = fp.FTSMC(robot.nv, 1e-3, observer=observer, sliding=sliding)
+
+Every name of ``__all__`` is imported on first use (PEP 562), so ``import ftsmc_pin`` stays
+fast: Pinocchio, numba and the compiled laws load only when a name that needs them is used.
 """
 
+from __future__ import annotations
+
+from importlib import import_module
+from typing import Any
+
 __version__ = "0.1.0"
+
+#: Public name -> the module (relative to the package) that defines it.
+_LOCATIONS: dict[str, str] = {
+    # Robot models and the perturbed plant
+    "load_robot": "robot",
+    "Robot": "robot",
+    "PerturbedRobot": "robot",
+    "Perturbation": "robot",
+    # Controllers and their parameters
+    "Controller": "controllers.base",
+    "CompiledController": "controllers.base",
+    "FTSMC": "controllers.ftsmc",
+    "FVECDO": "observer",
+    "ObserverParams": "params",
+    "SlidingParams": "params",
+    "example1": "params",
+    "example2": "params",
+    "preset": "params",
+    "Boukattaya": "controllers.boukattaya",
+    "BoukattayaParams": "controllers.boukattaya",
+    "LiCai": "controllers.li_cai",
+    "LiCaiParams": "controllers.li_cai",
+    "YangYang": "controllers.yang_yang",
+    "YangYangParams": "controllers.yang_yang",
+    "VariableExponentStandIn": "controllers.variable_exponent",
+    "VariableExponentParams": "controllers.variable_exponent",
+    "ComputedTorquePD": "controllers.computed_torque",
+    "ComputedTorqueParams": "controllers.computed_torque",
+    # Trajectories (references and disturbance signals)
+    "Trajectory": "reference",
+    "Sinusoids": "reference",
+    "SineTerm": "reference",
+    "QuinticWaypoints": "reference",
+    "CsvTrajectory": "reference",
+    "ConstantReference": "reference",
+    "sinusoids_within_limits": "reference",
+    # Simulation, results and metrics
+    "simulate": "simulate",
+    "SimulationOptions": "simulate",
+    "Result": "result",
+    "compute_metrics": "metrics",
+    # Scenarios
+    "Scenario": "scenario",
+    "load_scenario": "scenario",
+    "prepare": "scenario",
+    "run_prepared": "scenario",
+    "register_controller": "scenario",
+    "run_and_write": "runner",
+    # Errors: one hierarchy under FtsmcError
+    "FtsmcError": "errors",
+    "InvalidParameter": "errors",
+    "RobotNotFound": "errors",
+    "UrdfError": "errors",
+    "MeshNotFound": "errors",
+    "JointNotFound": "errors",
+    "StateError": "errors",
+    "PerturbationError": "errors",
+    "ScenarioError": "errors",
+    "SimulationDiverged": "errors",
+    "ViewerError": "errors",
+    "SweepError": "errors",
+    "OutputError": "errors",
+    "OutputInUse": "errors",
+    "UnsafeName": "errors",
+    "MemoryBudgetError": "errors",
+    "FrameNotFound": "robot",
+    "UnsupportedJoint": "robot",
+    "UnsupportedRobot": "robot",
+    "ModelConfigError": "robot",
+    "TrajectoryError": "reference",
+    "TrajectoryFileNotFound": "reference",
+    "PlotError": "plots",
+}
+
+__all__ = list(_LOCATIONS)
+
+
+def __getattr__(name: str) -> Any:
+    module = _LOCATIONS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'ftsmc_pin' has no attribute {name!r}")
+    value = getattr(import_module(f".{module}", __name__), name)
+    globals()[name] = value  # later look-ups skip this function
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})
