@@ -1,0 +1,50 @@
+"""The README's Python examples run as written.
+
+Every ```python block of README.md is run, in order, each in a fresh interpreter with an empty
+temporary folder as the working directory (so the files they write land there). Nothing in
+the blocks is substituted: they run with the durations they print.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+README = ROOT / "README.md"
+_BLOCK = re.compile(r"^```python\n(.*?)^```$", re.MULTILINE | re.DOTALL)
+
+
+def python_blocks(text: str) -> list[str]:
+    """The bodies of the ```python fenced blocks of a Markdown text, in order."""
+    return [m.group(1) for m in _BLOCK.finditer(text)]
+
+
+def test_python_blocks_are_found():
+    text = "a\n```python\nx = 1\n```\n```bash\nls\n```\n```python\ny = 2\n```\n"
+    assert python_blocks(text) == ["x = 1\n", "y = 2\n"]
+    blocks = python_blocks(README.read_text(encoding="utf-8"))
+    assert len(blocks) >= 2
+    assert all("import ftsmc_pin as fp" in b for b in blocks[:2])
+
+
+@pytest.mark.parametrize("index", range(len(python_blocks(README.read_text(encoding="utf-8")))))
+def test_readme_python_block_runs(index, tmp_path):
+    code = python_blocks(README.read_text(encoding="utf-8"))[index]
+    # This checkout's package, whatever the interpreter has installed.
+    path = os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))
+    proc = subprocess.run(
+        [sys.executable, "-c", code],
+        cwd=tmp_path,
+        env={**os.environ, "PYTHONPATH": path},
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert proc.returncode == 0, f"README block {index + 1} failed:\n{code}\n{proc.stderr}"
+    assert proc.stdout.strip(), "the README's examples print their result"
