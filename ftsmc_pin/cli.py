@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from collections.abc import Sequence
@@ -44,7 +43,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
         f"{sc.options.dt * 1e3:g} ms, controllers: {', '.join(prep.controllers)}"
     )
     print(f"  output: {out}")
-    run = run_and_write(prep, out, plots=not args.no_plots, html=not args.no_html)
+    run = run_and_write(
+        prep, out, plots=not args.no_plots, html=not args.no_html, progress=not args.quiet
+    )
     compile_seconds = sum(r.meta.get("compile_seconds", 0.0) for r in run.results.values())
     if compile_seconds > 0.5:
         print(
@@ -96,15 +97,16 @@ def _interrupted_status() -> int:
 
 def _cmd_bounds(args: argparse.Namespace) -> int:
     from . import params
-    from .bounds import settling_time_report
+    from .bounds import gains_label, settling_time_report
+    from .metrics import strict_json
 
     presets = {"example1": params.example1, "example2": params.example2}
     obs, sld = presets[args.example]()
     report = settling_time_report(obs, sld)
     if args.json:
-        print(json.dumps(report.as_dict(), indent=2))
+        print(strict_json(report.as_dict(), indent=2))
     else:
-        print(f"Gains: {args.example}, as printed in §4 of the paper")
+        print(gains_label(args.example))
         print(report.format())
     return 0
 
@@ -218,6 +220,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--meshcat", action="store_true", help="play the run live in meshcat")
     run.add_argument("--zmq-url", help="connect to this meshcat server instead of starting one")
     run.add_argument("--speed", type=float, default=1.0, help="playback speed (1 = real time)")
+    run.add_argument("--quiet", action="store_true", help="no progress bars (off unless a tty)")
     run.set_defaults(func=_cmd_run)
 
     bounds = sub.add_parser("bounds", help="print the paper's settling-time bounds")
@@ -264,6 +267,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="continue the interrupted sweep in DIR (its settings are read from "
         "DIR/sweep-config.json; only --workers may be given again)",
     )
+    sweep.add_argument("--quiet", action="store_true", help="no progress bar (off unless a tty)")
     sweep.set_defaults(func=_cmd_sweep)
     return parser
 

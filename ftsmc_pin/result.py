@@ -135,7 +135,9 @@ class Result:
         header = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ARRAY_FIELDS}
         header["joint_names"] = list(self.joint_names)
         arrays = {name: getattr(self, name) for name in ARRAY_FIELDS}
-        text = np.array(json.dumps(header))
+        from .metrics import strict_json  # strict JSON (NaN -> null); metrics imports Result
+
+        text = np.array(strict_json(header))
         return atomic_write(path, lambda f: np.savez_compressed(f, header=text, **arrays))
 
     @classmethod

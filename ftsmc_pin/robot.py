@@ -1157,6 +1157,15 @@ def _check_example_is_urdf(name: str) -> None:
     )
 
 
+def _fixed_base_example_names() -> tuple[str, ...]:
+    """The example-robot-data names whose loader has no free flyer (the ones that can load)."""
+    try:
+        from example_robot_data.robots_loader import ROBOTS
+    except ImportError:  # pragma: no cover - example-robot-data is a dependency
+        return ()
+    return tuple(name for name, loader in ROBOTS.items() if not getattr(loader, "free_flyer", True))
+
+
 def _local_robot_names() -> list[str]:
     names = []
     for folder in default_robots_dirs():
@@ -1453,7 +1462,7 @@ def load_robot(
         if (folder / "model.toml").is_file():
             config = _read_model_toml(folder / "model.toml")
     else:
-        raise RobotNotFound(text, [*_local_robot_names(), *_example_robot_names()])
+        raise RobotNotFound(text, [*_local_robot_names(), *_fixed_base_example_names()])
 
     if example is not None:
         import example_robot_data

@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from .errors import MemoryBudgetError, SweepError
+from .metrics import strict_json
 from .outputs import (
     OutputLock,
     atomic_move,
@@ -34,6 +35,7 @@ from .outputs import (
     output_error,
     staging,
 )
+from .progress import Reporter
 from .scenario import Scenario, check_memory, load_scenario, prepare, run_prepared
 
 #: Most runs (initial states × controllers) one sweep accepts: its records stay in memory.
@@ -437,19 +439,7 @@ def write_records(records: Sequence[SweepRecord], out: Path) -> list[Path]:
             {k: (" ".join(map(str, v)) if isinstance(v, tuple) else v) for k, v in row.items()}
         )
     csv_path = atomic_write_text(out / "sweep.csv", text.getvalue())
-    json_path = atomic_write_text(
-        out / "sweep.json",
-        json.dumps(
-            [
-                {
-                    k: (None if isinstance(v, float) and not math.isfinite(v) else v)
-                    for k, v in row.items()
-                }
-                for row in rows
-            ],
-            indent=1,
-        ),
-    )
+    json_path = atomic_write_text(out / "sweep.json", strict_json(rows, indent=1))
     return [csv_path, json_path]
 
 
@@ -701,6 +691,13 @@ def run_sweep_cli(args) -> int:
             + (f"; resuming: {len(done)} runs done" if resume is not None else "")
         )
         interrupted = False
+        reporter = Reporter(quiet=getattr(args, "quiet", False))
+        bar = reporter.sweep_bar(runs - len(done))
+
+        def on_record(record: SweepRecord) -> None:
+            journal.append(record)
+            bar(record)
+
         try:
             records = run_sweep(
                 prep.scenario,
@@ -709,11 +706,12 @@ def run_sweep_cli(args) -> int:
                 workers=workers,
                 count=settings.n,
                 done=done,
-                on_record=journal.append,
+                on_record=on_record,
             )
         except SweepInterrupted as exc:
             records, interrupted = exc.records, True
         finally:
+            bar.close()
             journal.close()
         order = {name: k for k, name in enumerate(names)}
         if interrupted:  # the journal holds exactly the runs finished (a run is journaled first)
@@ -729,7 +727,8 @@ def run_sweep_cli(args) -> int:
                 f"ftsmc-pin sweep: interrupted; keeping the {len(records)} of {runs} runs "
                 f"finished (continue with --resume {folder})"
             )
-        written = _write_outputs(records, folder, prep, complete=not interrupted, runs=runs)
+        with reporter.writing("sweep.csv, sweep.json, summary.json and the figure"):
+            written = _write_outputs(records, folder, prep, complete=not interrupted, runs=runs)
     if interrupted:
         return SignalGuard.active.exit_status if SignalGuard.active is not None else 130
     summary = summarize(records)
@@ -761,11 +760,7 @@ def _write_outputs(
         "runs_total": runs,
         "controllers": summarize(records),
     }
-    written.append(
-        atomic_write_text(
-            folder / "summary.json", json.dumps(summary, indent=2, default=_json_default)
-        )
-    )
+    written.append(atomic_write_text(folder / "summary.json", strict_json(summary, indent=2)))
     if complete:
         from .plots import plot_sweep
 
@@ -773,10 +768,6 @@ def _write_outputs(
             for p in plot_sweep([asdict(r) for r in records], tmp, bound=bound):
                 written.append(atomic_move(p, folder / p.name))
     return written
-
-
-def _json_default(x):
-    return None if isinstance(x, float) and not math.isfinite(x) else x
 
 
 def _t_bound(prep) -> float | None:
