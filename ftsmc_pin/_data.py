@@ -11,6 +11,9 @@ from __future__ import annotations
 from importlib.resources import files
 from pathlib import Path
 
+#: Package-data folder -> the repository's top-level folder it is a symlink to.
+_TOP_LEVEL = {"robots": ("robots",), "scenarios": ("examples", "scenarios")}
+
 
 def data_dir(name: str) -> Path:
     """The package-data folder ``name`` (``"robots"`` or ``"scenarios"``) as a file-system path.
@@ -18,8 +21,14 @@ def data_dir(name: str) -> Path:
     Pinocchio's URDF parser and the mesh lookup need real paths, so the package must be
     installed as files (pip's wheels always are), not imported from a zip archive.
     """
-    resource = files("ftsmc_pin").joinpath("data", name)
-    return Path(str(resource))
+    resource = Path(str(files("ftsmc_pin").joinpath("data", name)))
+    if not resource.is_dir():
+        # A checkout where git wrote the symlinks as small text files (Windows without
+        # core.symlinks): read the repository's top-level folder itself.
+        top = Path(__file__).resolve().parents[1].joinpath(*_TOP_LEVEL[name])
+        if top.is_dir():
+            return top
+    return resource
 
 
 def shipped_robots_dir() -> Path:

@@ -87,3 +87,20 @@ def test_relative_paths_of_a_scenario_resolve_from_its_top_level_folder():
     relative path written in it means what it means to the user reading that folder."""
     shipped = resolve_scenario_path("paper_example2")
     assert shipped.resolve().parent == FOLDERS["scenarios"].resolve()
+
+
+def test_a_checkout_without_symlinks_reads_the_top_level_folders(tmp_path, monkeypatch):
+    """Where git wrote the symlinks as text files, the lookups use robots/ and
+    examples/scenarios/ of the checkout."""
+    import ftsmc_pin._data as data
+
+    package = tmp_path / "ftsmc_pin"
+    (package / "data").mkdir(parents=True)
+    (package / "data" / "robots").write_text("../../robots")  # what git writes then
+    (tmp_path / "robots").mkdir()
+    monkeypatch.setattr(data, "files", lambda _name: package)
+    monkeypatch.setattr(data, "__file__", str(package / "_data.py"))
+    assert data.shipped_robots_dir() == (tmp_path / "robots").resolve()
+    # A real package-data folder (an installed wheel) is used as is.
+    (package / "data" / "scenarios").mkdir()
+    assert data.shipped_scenarios_dir() == package / "data" / "scenarios"
