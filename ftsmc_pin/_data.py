@@ -16,7 +16,8 @@ _TOP_LEVEL = {"robots": ("robots",), "scenarios": ("examples", "scenarios")}
 
 
 def data_dir(name: str) -> Path:
-    """The package-data folder ``name`` (``"robots"`` or ``"scenarios"``) as a file-system path.
+    """The package-data folder ``name`` (``"robots"`` or ``"scenarios"``) as a file-system path
+    with its symlinks resolved.
 
     Pinocchio's URDF parser and the mesh lookup need real paths, so the package must be
     installed as files (pip's wheels always are), not imported from a zip archive.
@@ -28,7 +29,8 @@ def data_dir(name: str) -> Path:
         top = Path(__file__).resolve().parents[1].joinpath(*_TOP_LEVEL[name])
         if top.is_dir():
             return top
-    return resource
+    # Resolved: in a checkout, paths in messages name robots/ and examples/scenarios/.
+    return resource.resolve()
 
 
 def shipped_robots_dir() -> Path:

@@ -66,8 +66,10 @@ def test_package_data_globs_cover_every_shipped_file():
 
 def test_lookups_use_the_package_data():
     data = Path(str(files("ftsmc_pin").joinpath("data")))
-    assert SCENARIO_DIR == data / "scenarios"
-    assert default_robots_dirs()[-1] == data / "robots"
+    assert SCENARIO_DIR == (data / "scenarios").resolve()
+    assert default_robots_dirs()[-1] == (data / "robots").resolve()
+    # In a checkout, what messages print is the folder users look in.
+    assert SCENARIO_DIR == FOLDERS["scenarios"].resolve()
 
 
 def test_shipped_scenarios_and_robots_are_found_from_another_folder(tmp_path, monkeypatch):
@@ -103,4 +105,4 @@ def test_a_checkout_without_symlinks_reads_the_top_level_folders(tmp_path, monke
     assert data.shipped_robots_dir() == (tmp_path / "robots").resolve()
     # A real package-data folder (an installed wheel) is used as is.
     (package / "data" / "scenarios").mkdir()
-    assert data.shipped_scenarios_dir() == package / "data" / "scenarios"
+    assert data.shipped_scenarios_dir() == (package / "data" / "scenarios").resolve()
