@@ -18,7 +18,9 @@ fast: Pinocchio, numba and the compiled laws load only when a name that needs th
 
 from __future__ import annotations
 
+import sys
 from importlib import import_module
+from types import ModuleType
 from typing import Any
 
 __version__ = "0.1.0"
@@ -98,6 +100,24 @@ _LOCATIONS: dict[str, str] = {
 
 __all__ = list(_LOCATIONS)
 
+#: Public names that are also the name of a submodule (``simulate``): the name means the
+#: function, as ``from .simulate import simulate`` here would make it.
+_SHADOWED = frozenset(name for name, module in _LOCATIONS.items() if module == name)
+
+
+class _Package(ModuleType):
+    """The package's module type: loading a submodule does not replace a public name.
+
+    Python's import system sets ``ftsmc_pin.<submodule>`` on the package when it first loads
+    a submodule; without this, ``fp.simulate`` would be the function or the module depending
+    on what was imported first.
+    """
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        if name in _SHADOWED and isinstance(value, ModuleType):
+            return  # the submodule stays reachable through sys.modules and ``from ... import``
+        super().__setattr__(name, value)
+
 
 def __getattr__(name: str) -> Any:
     module = _LOCATIONS.get(name)
@@ -110,3 +130,6 @@ def __getattr__(name: str) -> Any:
 
 def __dir__() -> list[str]:
     return sorted({*globals(), *__all__})
+
+
+sys.modules[__name__].__class__ = _Package

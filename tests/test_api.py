@@ -11,11 +11,14 @@ import inspect
 import pkgutil
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
 import ftsmc_pin as fp
 from ftsmc_pin import errors
+
+ROOT = Path(__file__).resolve().parents[1]  # python -c imports this checkout from there
 
 #: The names the package promises at the top (issue 15); ``__all__`` may hold more.
 PROMISED = {
@@ -86,6 +89,22 @@ def test_exports_are_the_defining_modules_objects():
         assert getattr(module, name) is obj, f"fp.{name} is not {obj.__module__}.{name}"
 
 
+def test_a_submodule_of_the_same_name_does_not_replace_the_function():
+    """``ftsmc_pin.simulate`` is also a module: loading it first must not shadow the function."""
+    code = (
+        "import ftsmc_pin.scenario, ftsmc_pin.simulate as module\n"  # loads the module first
+        "import ftsmc_pin as fp\n"
+        "from ftsmc_pin.simulate import simulate\n"
+        "print(fp.simulate is simulate, callable(fp.simulate))\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True
+    ).stdout.split()
+    assert out == ["True", "True"]
+    for name in fp.__all__:
+        assert not isinstance(getattr(fp, name), type(fp)), f"fp.{name} is a module"
+
+
 def test_unknown_attribute_is_an_attribute_error():
     with pytest.raises(AttributeError, match="no attribute 'not_a_name'"):
         _ = fp.not_a_name
@@ -123,7 +142,7 @@ def test_import_is_lazy_and_fast():
         "print('ftsmc_pin.controllers.ftsmc' in sys.modules)\n"
     )
     out = subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, check=True
+        [sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True
     ).stdout.split()
     assert out == ["False", "False", "True"]
 
