@@ -133,7 +133,7 @@ def test_every_errors_subclass_is_exported():
             assert issubclass(obj, errors.FtsmcError), name
 
 
-def test_import_is_lazy_and_fast():
+def test_import_is_lazy():
     """``import ftsmc_pin`` loads neither Pinocchio nor numba; the first use of a name does."""
     code = (
         "import sys, ftsmc_pin as fp\n"
