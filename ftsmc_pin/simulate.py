@@ -854,13 +854,19 @@ class _Loop:
             try:
                 self._refill()
                 code = resume(ws, iv)
+                # The requests by frequency: four dynamics, one terms, one control per period.
+                fd, terms_req, control, gain = R_FD, R_TERMS, R_CONTROL, R_GAIN
+                law_params, law_state = (
+                    getattr(ctrl, "law_params", None),
+                    getattr(ctrl, "law_state", None),
+                )
                 while True:
-                    if code == R_FD:
+                    if code == fd:
                         if fd_pin:
                             code = after_fd(ws, iv, aba(pm, pd, qreq, vreq, ureq))
                         else:
                             code = after_fd(ws, iv, self._python_dynamics(qreq, vreq, ureq))
-                    elif code == R_TERMS:
+                    elif code == terms_req:
                         if terms_pin:
                             mass = crba(nm, nd, qreq)
                             bias = nle(nm, nd, qreq, vreq)
@@ -869,18 +875,18 @@ class _Loop:
                         else:
                             terms = model.terms(qreq[:nv].copy(), vreq.copy())
                             code = after_terms(ws, iv, *_python_terms(terms, nv))
-                    elif code == R_CONTROL or code == R_GAIN:
-                        if code == R_GAIN:
+                    elif code == control or code == gain:
+                        if code == gain:
                             self._check_gain()
-                        k = int(iv[I_K])
                         try:
                             if law is not None:
-                                failed = law(ctrl.law_params, ctrl.law_state, io_array)
+                                failed = law(law_params, law_state, io_array)
                                 if failed:
                                     raise StateError(ctrl.error_message(failed))
                             else:
                                 self._python_control()
                         except StateError as error:
+                            k = int(iv[I_K])
                             if k == 0:  # the first update: a bad input, not a divergence
                                 raise
                             status = "diverged"  # e.g. G(x) overflowed: keep the run so far
