@@ -351,6 +351,15 @@ class SignalGuard:
             return Terminated("terminated (SIGTERM)")
         return KeyboardInterrupt()
 
+    def stop_if_pending(self) -> None:
+        """Inside a critical section, raise a signal received meanwhile now, for a loop that
+        ends cleanly on it (the simulator catches it and keeps its samples as
+        'interrupted'): the signal is then handled and no longer pending, as when it arrives
+        outside a section. :attr:`received` still tells the exit status."""
+        if self._pending is not None and not self._silent:
+            signum, self._pending = self._pending, None
+            raise self._exception(signum)
+
     def enter(self) -> None:
         self._depth += 1
 
@@ -375,6 +384,20 @@ def critical() -> Iterator[None]:
         yield
     finally:
         guard.leave()
+
+
+def stoppable(callback: Callable[[int, int], None] | None) -> Callable[[int, int], None]:
+    """A simulator progress callback that also ends the run on a signal held back by the
+    enclosing :func:`critical` section (see :meth:`SignalGuard.stop_if_pending`)."""
+
+    def progress(k: int, n: int) -> None:
+        guard = SignalGuard.active
+        if guard is not None:
+            guard.stop_if_pending()
+        if callback is not None:
+            callback(k, n)
+
+    return progress
 
 
 def exit_status_of(exc: BaseException) -> int:

@@ -29,6 +29,7 @@ from .outputs import (
     critical,
     make_output_dir,
     staging,
+    stoppable,
 )
 from .progress import Reporter
 from .result import Result
@@ -144,11 +145,14 @@ def _run_and_write_locked(
 
     def simulate_one(name: str, label: str, **initial: np.ndarray) -> Result:
         bar = reporter.run_bar(label)
-        try:
-            res = run_prepared(prep, name, progress=bar, **initial)
-        finally:
-            bar.close()
-        with critical():  # the result and its metrics entry, or neither
+        # The run and the writing of its result form one section that a signal cannot cut: a
+        # signal ends the simulation at its next progress call (kept as 'interrupted'), the
+        # result and its metrics entry are written, then the signal takes effect.
+        with critical():
+            try:
+                res = run_prepared(prep, name, progress=stoppable(bar), **initial)
+            finally:
+                bar.close()
             if initial:
                 res.meta["initial_condition"] = label
             run.files.append(res.save(folder / f"{label}.npz"))
