@@ -61,8 +61,6 @@ FINGERPRINT = _fingerprint()
 #: Where the compiled code of this version of the source is cached.
 CACHE_DIR = _cache_root() / FINGERPRINT
 
-_DISPATCHERS: list[Any] = []
-
 
 class _PackageCache:
     """Point numba's cache at :data:`CACHE_DIR` while a package function is decorated (numba
@@ -76,22 +74,11 @@ class _PackageCache:
         numba.config.CACHE_DIR = self._old
 
 
-def jit(fn: F | None = None, *, inline: bool = False) -> F:
+def jit(fn: F) -> F:
     """Compile ``fn`` with numba in nopython mode, cached (no ``fastmath``: IEEE arithmetic;
-    ``error_model="numpy"``: x/0 gives ±inf or NaN as in NumPy, never an exception).
-
-    ``@jit(inline=True)`` marks a small helper that numba inlines into its callers instead of
-    compiling it on its own (fewer compilation units: a faster first run).
-    """
-    if fn is None:
-        return lambda f: jit(f, inline=inline)  # type: ignore[return-value]
-    options: dict[str, Any] = {"cache": True, "error_model": "numpy"}
-    if inline:
-        options["inline"] = "always"
+    ``error_model="numpy"``: x/0 gives ±inf or NaN as in NumPy, never an exception)."""
     with _PackageCache():
-        compiled = numba.njit(**options)(fn)
-    _DISPATCHERS.append(compiled)
-    return compiled  # type: ignore[return-value]
+        return numba.njit(cache=True, error_model="numpy")(fn)  # type: ignore[return-value]
 
 
 def ufunc(fn: F) -> F:
@@ -103,17 +90,11 @@ def ufunc(fn: F) -> F:
     return compiled  # type: ignore[return-value]
 
 
-def compiled_functions() -> tuple[Any, ...]:
-    """Every function of the package compiled with :func:`jit` (imported so far)."""
-    return tuple(_DISPATCHERS)
-
-
 class CompileTimer:
     """Wall time spent in the first calls of compiled functions (compiling or loading)."""
 
     def __init__(self) -> None:
         self.seconds = 0.0
-        self.compiled = 0
 
     def first_call(self, fn: Callable[..., Any], *args: Any) -> Any:
         """Call ``fn(*args)``; if it had no compiled version for these types yet, add the
@@ -123,7 +104,4 @@ class CompileTimer:
         out = fn(*args)
         if len(getattr(fn, "signatures", ())) > before:
             self.seconds += time.perf_counter() - start
-            stats = getattr(fn, "stats", None)
-            if stats is not None and sum(stats.cache_misses.values()):
-                self.compiled += 1
         return out

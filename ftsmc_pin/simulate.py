@@ -548,7 +548,7 @@ class _LoopModel:
         return getattr(self._model, name)
 
 
-def _kind_of_terms(model: ControlModel, plant: Plant) -> int:
+def _kind_of_terms(model: ControlModel) -> int:
     if type(model) is Robot and type(model).terms is Robot.terms:
         return K_PIN
     if type(model) is Pendulum:
@@ -695,7 +695,7 @@ class _Loop:
         self.plant, self.model, self.controller = plant, model, controller
         self.options = options
         self.limit = limit
-        self.terms_kind = _kind_of_terms(model, plant)
+        self.terms_kind = _kind_of_terms(model)
         self.fd_kind = _kind_of_dynamics(plant)
         if self.terms_kind == K_PIN and self.fd_kind == K_PIN:
             if model.model.nq != plant.model.nq:  # type: ignore[attr-defined]
