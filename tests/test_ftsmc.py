@@ -373,3 +373,16 @@ def test_sampled_tracking_on_nonlinear_plant(acceleration: str) -> None:
     assert entry < bounds.t_total_practical(SLIDING)
     assert entry < 1.0  # measured ≈ 0.73 s
     assert err[-1000:].max() < 1e-6  # measured ≈ 1e-8 in steady state
+
+
+def test_observer_attribute_is_the_live_observer_of_the_law() -> None:
+    """``ctrl.observer`` reads the FVECDO state the compiled law updates (Θ̃1, D̂a)."""
+    ctrl = FTSMC(1, DT, theta1_hat0=0.3)
+    for k in range(5):
+        meas = Measurement(k * DT, np.array([0.1]), np.array([0.2 - 0.01 * k]), np.zeros(1))
+        ctrl.update(meas, ZERO_REF, DoubleIntegrator())
+        np.testing.assert_array_equal(ctrl.observer.theta1_tilde, ctrl.signals.obs_error)
+        np.testing.assert_array_equal(ctrl.observer.d_hat, ctrl.signals.d_hat)
+    assert ctrl.observer.theta1_tilde[0] != 0.0
+    ctrl.reset()
+    assert ctrl.observer.theta1_hat[0] == pytest.approx(0.3)

@@ -172,7 +172,7 @@ def ftsmc_step(params, state, io):
 def _ftsmc_reset(state: np.ndarray, nv: int, theta1_hat0: np.ndarray) -> None:
     state[:] = 0.0
     state[2 : 2 + nv] = np.nan  # α6 before the first update
-    fvecdo_reset(state[2 + 3 * nv :], nv, theta1_hat0, False, theta1_hat0)
+    fvecdo_reset(state[2 + 3 * nv :], nv, np.zeros(nv), False, theta1_hat0)  # Ξ̂2(0) = Ξ2(0)
 
 
 class FTSMC(CompiledController):
@@ -244,6 +244,9 @@ class FTSMC(CompiledController):
             )
         self._t_obs = float(t_obs)
         self.law_state = np.zeros(2 + 3 * self.nv + state_size(self.nv))
+        # The observer's state is the law's observer block: ``self.observer`` shows the live
+        # FVECDO (Θ̃1, D̂a, ...) of this controller, not a second copy.
+        self.observer.state = self.law_state[2 + 3 * self.nv :]
         self._build_params()
         self.reset()
 
