@@ -174,6 +174,10 @@ def _check_port_free(host: str, port: int, what: str) -> None:
             ) from exc
 
 
+#: Slice in which a blocking wait on the meshcat server polls its socket [ms].
+_POLL_MS = 100
+
+
 class _TimedWindow(meshcat.visualizer.ViewerWindow):
     """meshcat's client window, but every request times out instead of blocking forever."""
 
@@ -222,6 +226,16 @@ class _TimedWindow(meshcat.visualizer.ViewerWindow):
             raise ViewerError(
                 f"the meshcat server at {self.zmq_url} did not send its scene"
             ) from exc
+
+    def wait(self) -> str:
+        """Block until a browser has connected. The reply is polled in short slices, not
+        awaited in one blocking receive: a SIGTERM or SIGINT that the kernel delivers to
+        another thread of the process (BLAS, progress bars) does not interrupt a blocking
+        receive of the main thread, whose Python handler would then never run."""
+        self.zmq_socket.send(b"wait")
+        while not self.zmq_socket.poll(_POLL_MS):
+            pass  # Python runs pending signal handlers between the slices
+        return self.zmq_socket.recv().decode("utf-8")
 
     def close(self) -> None:
         self.zmq_socket.close(linger=0)
@@ -334,11 +348,7 @@ class MeshcatViewer:
 
     def wait_for_browser(self) -> None:
         """Block until a browser has opened :attr:`url` (Ctrl-C to give up)."""
-        self._window.zmq_socket.setsockopt(zmq.RCVTIMEO, -1)
-        try:
-            self._window.wait()
-        finally:
-            self._window.zmq_socket.setsockopt(zmq.RCVTIMEO, self._window._timeout_ms)
+        self._window.wait()
 
     def close(self) -> None:
         """Disconnect, and stop the server if this viewer started it. Idempotent."""

@@ -505,3 +505,47 @@ def test_result_scene_frames_the_space_the_robot_sweeps(source):
         )
         worst = _worst_in_view(joints, np.array(scene.camera.eye), np.array(scene.camera.target))
         assert 0.45 < worst <= 1.0, (source, len(runs), worst)
+
+
+_SIGNAL_ON_ANOTHER_THREAD = """
+import signal, threading, time
+from ftsmc_pin.outputs import SignalGuard
+from ftsmc_pin.viewer import MeshcatViewer
+
+def send_to_this_thread():
+    time.sleep(1.0)
+    signal.pthread_kill(threading.get_ident(), signal.SIGTERM)
+
+with SignalGuard():
+    view = MeshcatViewer()
+    try:
+        threading.Thread(target=send_to_this_thread, daemon=True).start()
+        start = time.monotonic()
+        try:
+            view.wait_for_browser()
+        except BaseException as exc:
+            print(type(exc).__name__, time.monotonic() - start)
+    finally:
+        view.close()
+"""
+
+
+def test_waiting_for_a_browser_ends_on_a_signal_delivered_to_another_thread():
+    """The kernel may deliver SIGTERM to any thread of the process (BLAS workers, progress
+    bars). A blocking receive in the main thread is then never interrupted and its Python
+    handler never runs: `run --meshcat` waiting for a browser hung until killed. The wait must
+    end within a poll slice of the signal."""
+    import subprocess
+
+    root = Path(__file__).resolve().parents[1]
+    proc = subprocess.run(
+        [sys.executable, "-c", _SIGNAL_ON_ANOTHER_THREAD],
+        cwd=root,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == 0, proc.stderr
+    name, seconds = proc.stdout.split()
+    assert name == "Terminated"
+    assert 0.9 < float(seconds) < 3.0  # signal at 1 s, noticed within a 0.1 s poll slice
