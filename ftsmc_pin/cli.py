@@ -9,7 +9,7 @@ from collections.abc import Sequence
 from datetime import datetime
 from pathlib import Path
 
-from .errors import FtsmcError
+from .errors import FtsmcError, UsageError
 from .outputs import SignalGuard, critical, exit_status_of
 
 
@@ -74,10 +74,6 @@ def _cmd_run(args: argparse.Namespace) -> int:
         finally:
             viewer.close()  # always stops the server child
     return 0
-
-
-class UsageError(FtsmcError, ValueError):
-    """A command-line option that does not apply, or an invalid combination of options."""
 
 
 def _check_out(out: str | None) -> None:

@@ -7,6 +7,9 @@ is wrong *and* how to fix it.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import Any
+
 
 class FtsmcError(Exception):
     """Root of every error raised by ftsmc_pin."""
@@ -68,6 +71,45 @@ class JointNotFound(FtsmcError, KeyError):
         return str(self.args[0])
 
 
+class FrameNotFound(FtsmcError, KeyError):
+    """A frame name is not in the model.
+
+    Attributes:
+        frame: the requested name.
+        available: the model's frame names.
+    """
+
+    def __init__(self, frame: str, available: Sequence[str]) -> None:
+        self.frame = frame
+        self.available = tuple(available)
+        super().__init__(
+            f"frame {frame!r} not found; the model's frames are: {', '.join(self.available)}"
+        )
+
+    def __str__(self) -> str:  # KeyError quotes its message otherwise
+        return str(self.args[0])
+
+
+class UnsupportedJoint(UrdfError):
+    """The robot has a joint this package cannot control (floating base, spherical, planar...)."""
+
+
+class UnsupportedRobot(UrdfError):
+    """A robot source that exists but cannot be used (e.g. described only in SDF)."""
+
+
+class ModelConfigError(FtsmcError, ValueError):
+    """A robot folder's ``model.toml`` is malformed (unknown key, wrong type or length)."""
+
+
+class TrajectoryError(FtsmcError, ValueError):
+    """A trajectory's data are malformed (CSV content, non-monotonic time, NaN...)."""
+
+
+class TrajectoryFileNotFound(FtsmcError, FileNotFoundError):
+    """A trajectory file does not exist."""
+
+
 class StateError(FtsmcError, ValueError):
     """A state, torque or reference vector has the wrong shape or is not finite."""
 
@@ -98,6 +140,18 @@ class ViewerError(FtsmcError, RuntimeError):
 
 class SweepError(FtsmcError, ValueError):
     """A sweep grid or random set is empty or malformed."""
+
+
+class PlotError(FtsmcError, ValueError):
+    """The data handed to a plotting function cannot be plotted (empty, mixed joint counts...)."""
+
+
+class MetricsError(FtsmcError, ValueError):
+    """A result cannot be measured (it holds no sample, or a band is not positive)."""
+
+
+class UsageError(FtsmcError, ValueError):
+    """A command-line option that does not apply, or an invalid combination of options."""
 
 
 class OutputError(FtsmcError, OSError):
@@ -131,3 +185,20 @@ class UnsafeName(ScenarioError):
 
 class MemoryBudgetError(FtsmcError, MemoryError):
     """A run or a sweep would need more memory than is available; nothing was allocated."""
+
+
+# --------------------------------------------------------------------------------------------
+# Interruptions. These are not errors: they derive from KeyboardInterrupt, as Ctrl-C does, so
+# that code catching Exception does not swallow them.
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM (a job scheduler, ``timeout``, ``kill``): handled like Ctrl-C, exit status 143."""
+
+
+class SweepInterrupted(KeyboardInterrupt):
+    """Ctrl-C during a sweep; ``records`` holds the runs completed before it, in order."""
+
+    def __init__(self, records: list[Any]) -> None:
+        self.records = records
+        super().__init__(f"sweep interrupted after {len(records)} runs")

@@ -8,6 +8,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from .errors import MetricsError
 from .interfaces import FloatArray
 from .result import Result
 
@@ -101,12 +102,18 @@ def compute_metrics(result: Result, band: float = 1e-3, observer_band: float = 5
         observer_band: relative settling band of the disturbance estimate (fraction of the
             RMS of D_a on each joint).
     """
+    for what, value in (("band", band), ("observer_band", observer_band)):
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+            raise MetricsError(f"{what} = {value!r} must be a finite number > 0")
     t = result.t
     duration = float(result.meta.get("duration", t[-1] if len(t) else 0.0))
     steady = t >= 0.5 * duration
     err = result.error
     if len(t) == 0:
-        raise ValueError("the result holds no sample")
+        raise MetricsError(
+            "the result holds no sample (the run stopped before its first period): nothing to "
+            "measure; run it again, or check its status and message"
+        )
     completed_steady = steady.any() and result.completed
     e_s = err[steady] if completed_steady else np.full((1, result.nv), np.nan)
 

@@ -30,7 +30,7 @@ from pathlib import Path
 from types import FrameType
 from typing import BinaryIO
 
-from .errors import FtsmcError, OutputError, OutputInUse, UnsafeName
+from .errors import FtsmcError, OutputError, OutputInUse, Terminated, UnsafeName
 
 #: Characters a name that becomes a file name may hold (and it starts with a letter or digit).
 NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]{0,99}")
@@ -281,10 +281,6 @@ def _lock_holder(fd: int) -> int | None:
 
 # --------------------------------------------------------------------------------------------
 # Signals
-
-
-class Terminated(KeyboardInterrupt):
-    """SIGTERM (a job scheduler, ``timeout``, ``kill``): handled like Ctrl-C, exit status 143."""
 
 
 class SignalGuard:

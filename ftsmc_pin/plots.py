@@ -45,7 +45,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.transforms import blended_transform_factory
 
-from .errors import FtsmcError, InvalidParameter
+from .errors import InvalidParameter, PlotError
 from .interfaces import FloatArray
 from .result import Result
 
@@ -72,10 +72,6 @@ ASSUMPTION1_KEY = "assumption1_violation_times"
 
 _Quantity = Literal["position", "velocity"]
 _MARKER_STYLES = (":", "-.", (0, (5, 2, 1, 2, 1, 2)), "--")
-
-
-class PlotError(FtsmcError, ValueError):
-    """The data handed to a plotting function cannot be plotted (empty, mixed joint counts...)."""
 
 
 @dataclass(frozen=True)

@@ -40,7 +40,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.interpolate import CubicSpline
 
-from .errors import FtsmcError, InvalidParameter, ScenarioError
+from .errors import InvalidParameter, ScenarioError, TrajectoryError, TrajectoryFileNotFound
 from .interfaces import FloatArray, ReferenceSample
 
 __all__ = [
@@ -66,14 +66,6 @@ UNBOUNDED_LIMIT = 1e10
 #: Fewest rows a CSV trajectory must have: with fewer, the not-a-knot cubic spline degenerates
 #: to a single polynomial of degree < 3 and cannot describe a varying acceleration.
 MIN_CSV_ROWS = 4
-
-
-class TrajectoryError(FtsmcError, ValueError):
-    """A trajectory's data are malformed (CSV content, non-monotonic time, NaN...)."""
-
-
-class TrajectoryFileNotFound(FtsmcError, FileNotFoundError):
-    """A trajectory file does not exist."""
 
 
 # --------------------------------------------------------------------------------------------

@@ -44,13 +44,16 @@ import numpy as np
 import pinocchio as pin
 
 from .errors import (
-    FtsmcError,
+    FrameNotFound,
     InvalidParameter,
     JointNotFound,
     MeshNotFound,
+    ModelConfigError,
     PerturbationError,
     RobotNotFound,
     StateError,
+    UnsupportedJoint,
+    UnsupportedRobot,
     UrdfError,
 )
 from .friction import add_friction
@@ -91,37 +94,6 @@ _PRISMATIC = frozenset(
     {"JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned"}
 )
 _NO_LIMIT = 1e300  # Pinocchio writes ±max(double) for an absent limit: treat |x| ≥ this as ±inf.
-
-
-class FrameNotFound(FtsmcError, KeyError):
-    """A frame name is not in the model.
-
-    Attributes:
-        frame: the requested name.
-        available: the model's frame names.
-    """
-
-    def __init__(self, frame: str, available: Sequence[str]) -> None:
-        self.frame = frame
-        self.available = tuple(available)
-        super().__init__(
-            f"frame {frame!r} not found; the model's frames are: {', '.join(self.available)}"
-        )
-
-    def __str__(self) -> str:  # KeyError quotes its message otherwise
-        return str(self.args[0])
-
-
-class UnsupportedJoint(UrdfError):
-    """The robot has a joint this package cannot control (floating base, spherical, planar...)."""
-
-
-class UnsupportedRobot(UrdfError):
-    """A robot source that exists but cannot be used (e.g. described only in SDF)."""
-
-
-class ModelConfigError(FtsmcError, ValueError):
-    """A robot folder's ``model.toml`` is malformed (unknown key, wrong type or length)."""
 
 
 # --------------------------------------------------------------------------------------------

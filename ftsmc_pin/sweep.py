@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import MemoryBudgetError, SweepError
+from .errors import MemoryBudgetError, SweepError, SweepInterrupted
 from .metrics import strict_json
 from .outputs import (
     OutputLock,
@@ -84,14 +84,6 @@ class SweepRecord:
     max_torque_nm: float
     status: str
     assumption1_violations: int
-
-
-class SweepInterrupted(KeyboardInterrupt):
-    """Ctrl-C during a sweep; ``records`` holds the runs completed before it, in order."""
-
-    def __init__(self, records: list[SweepRecord]) -> None:
-        self.records = records
-        super().__init__(f"sweep interrupted after {len(records)} runs")
 
 
 def _validate_state(i: int, st: InitialState, nv: int) -> InitialState:

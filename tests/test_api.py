@@ -114,23 +114,20 @@ def test_unknown_attribute_is_an_attribute_error():
 def test_every_errors_subclass_is_exported():
     """Every ``FtsmcError`` subclass defined in a public module is at the top."""
     for info in pkgutil.walk_packages(fp.__path__, "ftsmc_pin."):
-        if info.name != "ftsmc_pin.cli":  # the CLI's own usage error is not library API
-            importlib.import_module(info.name)
+        importlib.import_module(info.name)
     found, todo = set(), [errors.FtsmcError]
     while todo:
         cls = todo.pop()
         for sub in cls.__subclasses__():
-            if sub.__module__.startswith("ftsmc_pin.") and not sub.__module__.startswith(
-                "ftsmc_pin.cli"
-            ):
+            if sub.__module__.startswith("ftsmc_pin."):
                 found.add(sub.__name__)
             todo.append(sub)
     assert found, "no FtsmcError subclass found"
     assert found <= set(fp.__all__), sorted(found - set(fp.__all__))
     for name in fp.__all__:
         obj = getattr(fp, name)
-        if _is_exception(obj):
-            assert issubclass(obj, errors.FtsmcError), name
+        if _is_exception(obj):  # the interruptions behave as Ctrl-C does
+            assert issubclass(obj, (errors.FtsmcError, KeyboardInterrupt)), name
 
 
 def test_import_is_lazy():
@@ -196,3 +193,21 @@ def test_misspelt_keyword_with_valid_arguments():
         fp.SimulationOptions(durration=1.0)
     with pytest.raises(TypeError, match="theta_1"):
         fp.SlidingParams(theta_1=1.0)
+
+
+def test_every_exception_of_the_package_is_defined_in_errors():
+    """One hierarchy in one module: every FtsmcError subclass of the package (and the two
+    interruptions, Terminated and SweepInterrupted) is defined in ``ftsmc_pin.errors``; other
+    modules only import them."""
+    for info in pkgutil.walk_packages(fp.__path__, "ftsmc_pin."):
+        importlib.import_module(info.name)
+    defined_elsewhere, todo = [], [errors.FtsmcError, KeyboardInterrupt]
+    while todo:
+        cls = todo.pop()
+        for sub in cls.__subclasses__():
+            todo.append(sub)
+            if sub.__module__.startswith("ftsmc_pin") and sub.__module__ != "ftsmc_pin.errors":
+                defined_elsewhere.append(f"{sub.__module__}.{sub.__name__}")
+    assert not defined_elsewhere, defined_elsewhere
+    assert issubclass(fp.Terminated, KeyboardInterrupt)
+    assert issubclass(fp.SweepInterrupted, KeyboardInterrupt)
