@@ -552,7 +552,6 @@ def build_system(sc: Scenario) -> System:
 
 
 def _ftsmc(spec: ControllerSpec, nv: int, dt: float) -> Controller:
-    from . import bounds
     from . import params as P
     from .controllers.ftsmc import FTSMC
 
@@ -581,7 +580,7 @@ def _ftsmc(spec: ControllerSpec, nv: int, dt: float) -> Controller:
         obs = obs.with_overrides(**dict(opts["observer"]))
     if "sliding" in opts:
         sld = sld.with_overrides(**dict(opts["sliding"]))
-    ctrl = FTSMC(
+    return FTSMC(
         nv,
         dt,
         observer=obs,
@@ -589,14 +588,8 @@ def _ftsmc(spec: ControllerSpec, nv: int, dt: float) -> Controller:
         acceleration=opts.get("acceleration", "finite_difference"),
         t_obs=opts.get("t_obs"),
         theta1_hat0=opts.get("theta1_hat0"),
+        name=spec.name,
     )
-    # The proven bound of the law in use: Eq. 24 (with the derived T'_s) for the Eq. 22 law,
-    # T'_r of Eq. 41 plus T'_s for the Eq. 30 law (practical fixed time, delta0 = 0.5).
-    if sld.reaching_law == "eq22":
-        ctrl.t_bound = bounds.t_total(sld)
-    else:
-        ctrl.t_bound = bounds.t_total_practical(sld)
-    return ctrl
 
 
 def _simple(
@@ -607,7 +600,7 @@ def _simple(
 
         mod = importlib.import_module(f".controllers.{module}", __package__)
         params = getattr(mod, params_cls).from_dict(dict(spec.options))
-        return getattr(mod, cls)(nv, dt, params)
+        return getattr(mod, cls)(nv, dt, params, name=spec.name)
 
     return build
 
@@ -643,12 +636,18 @@ def register_controller(
 
 
 def build_controller(spec: ControllerSpec, nv: int, dt: float) -> Controller:
-    """Instantiate one controller of a scenario (parameters validated here)."""
+    """Instantiate one controller of a scenario (parameters validated here); the builder
+    passes the entry's name to the controller's constructor."""
     try:
         ctrl = CONTROLLERS[spec.type](spec, nv, dt)
     except FtsmcError as exc:
         raise ScenarioError(f"controller {spec.name!r}: {exc}") from exc
-    ctrl.name = spec.name
+    if getattr(ctrl, "name", None) != spec.name:
+        raise ScenarioError(
+            f"controller {spec.name!r}: the builder of type {spec.type!r} returned a "
+            f"controller named {getattr(ctrl, 'name', None)!r}; pass name=spec.name to its "
+            f"constructor"
+        )
     return ctrl
 
 
@@ -790,7 +789,7 @@ def run_prepared(
     if system.robot is not None:
         extra["robot"] = system.robot.name
     extra["kind"] = system.kind
-    extra["t_bound"] = getattr(ctrl, "t_bound", None)
+    extra["t_bound"] = ctrl.t_bound
     changes: dict[str, Any] = {"extra": extra, "log_every": prep.scenario.log_every}
     opts = SimulationOptions(**{**_options_dict(prep.options), **changes})
     return simulate(

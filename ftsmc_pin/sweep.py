@@ -773,7 +773,7 @@ def _write_outputs(
 
 def _t_bound(prep) -> float | None:
     for ctrl in prep.controllers.values():
-        bound = getattr(ctrl, "t_bound", None)
+        bound = ctrl.t_bound
         if bound is not None:
             return float(bound)
     return None

@@ -53,8 +53,8 @@ class MySMC(CompiledController):
     label = "boundary-layer SMC (example)"
     law = my_step
 
-    def __init__(self, nv: int, dt: float, c=5.0, k=5.0, K=2.0, eps=0.01) -> None:
-        super().__init__(nv, dt)
+    def __init__(self, nv: int, dt: float, c=5.0, k=5.0, K=2.0, eps=0.01, name=None) -> None:
+        super().__init__(nv, dt, name=name)
         self.law_params = record(MY_DTYPE, self.nv, c=c, k=k, K=K, eps=eps)
         self.law_state = np.zeros(0)
 
@@ -64,4 +64,6 @@ class MySMC(CompiledController):
 
 def register() -> None:
     """Make ``type = "my_smc"`` available in scenario files."""
-    register_controller("my_smc", lambda spec, nv, dt: MySMC(nv, dt, **dict(spec.options)))
+    register_controller(
+        "my_smc", lambda spec, nv, dt: MySMC(nv, dt, **dict(spec.options), name=spec.name)
+    )

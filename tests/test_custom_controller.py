@@ -154,3 +154,38 @@ def test_register_controller_refuses_a_taken_name() -> None:
         register_controller("ftsmc", lambda spec, nv, dt: None)
     with pytest.raises(InvalidParameter, match="identifier"):
         register_controller("my law", lambda spec, nv, dt: None)
+
+
+def test_controllers_take_their_name_and_state_their_bound_in_the_constructor(tmp_path) -> None:
+    """The scenario does not patch built controllers: the name reaches the constructor, the
+    FTSMC states the bound of its own reaching law (Eq. 24 for Eq. 22, Eq. 41 + T'_s for
+    Eq. 30), baselines state none, and a builder that drops the name is refused by name."""
+    from ftsmc_pin import bounds, params
+    from ftsmc_pin.errors import ScenarioError, UnsafeName
+
+    obs, sld = params.example2()
+    ctrl = FTSMC(2, DT, observer=obs, sliding=sld, name="ftsmc_eq30")
+    assert ctrl.name == "ftsmc_eq30" and FTSMC(2, DT).name == "ftsmc"
+    assert ctrl.t_bound == pytest.approx(bounds.t_total_practical(sld), rel=1e-15)
+    eq22 = sld.with_overrides(reaching_law="eq22")
+    assert FTSMC(2, DT, observer=obs, sliding=eq22).t_bound == pytest.approx(
+        bounds.t_total(eq22), rel=1e-15
+    )
+    assert ComputedTorquePD(2, DT, name="pd").t_bound is None
+    with pytest.raises(UnsafeName, match="path separator"):
+        ComputedTorquePD(2, DT, name="../escaped")
+
+    register_controller("nameless_pd", lambda spec, nv, dt: ComputedTorquePD(nv, dt))
+    head = load_scenario("paper_example2").path.read_text(encoding="utf-8")
+    path = tmp_path / "s.toml"
+    path.write_text(
+        head.split("[[controllers]]")[0]
+        + textwrap.dedent("""
+        [[controllers]]
+        type = "nameless_pd"
+        name = "my_pd"
+        """),
+        encoding="utf-8",
+    )
+    with pytest.raises(ScenarioError, match=r"'my_pd'.*pass name=spec.name"):
+        prepare(load_scenario(path), duration=0.1)

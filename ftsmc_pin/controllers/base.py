@@ -37,6 +37,7 @@ from numpy.typing import ArrayLike
 from .._jit import jit
 from ..errors import InvalidParameter, StateError
 from ..interfaces import ControlModel, FloatArray, Measurement, ReferenceSample
+from ..outputs import safe_name
 
 
 @dataclass
@@ -65,22 +66,34 @@ class ControllerSignals:
 class Controller(ABC):
     """Base class: ``reset()`` then one ``update()`` per control period.
 
-    Subclasses set :attr:`name` (a short identifier used in file names and metrics) and fill
+    Subclasses set the class attribute :attr:`name` (their default name) and fill
     :attr:`signals` in :meth:`update`.
 
     Args:
         nv: number of controlled joints.
         dt: control period [s].
+        name: a short identifier of this instance, used in file names and metrics (letters,
+            digits, ``_ . + -``: it names the run's ``.npz`` file); the class's default name if
+            omitted.
+
+    Attributes:
+        name: the instance's name.
+        label: the legend label of its figures.
+        t_bound: the settling-time bound the law proves for its gains [s], or None when it
+            states none (every baseline); figures mark it and sweeps compare against it.
     """
 
     name: str = "controller"
     label: str = "controller"
+    t_bound: float | None = None
 
-    def __init__(self, nv: int, dt: float) -> None:
+    def __init__(self, nv: int, dt: float, *, name: str | None = None) -> None:
         if isinstance(nv, bool) or not isinstance(nv, (int, np.integer)) or nv < 1:
             raise InvalidParameter("nv", nv, "the number of joints must be an integer >= 1")
         if not (isinstance(dt, (int, float, np.floating)) and np.isfinite(dt) and dt > 0):
             raise InvalidParameter("dt", dt, "the control period must be a finite time > 0 s")
+        if name is not None:
+            self.name = safe_name(name, "controller name")  # it names the run's .npz file
         self.nv = int(nv)
         self.dt = float(dt)
         self.signals = ControllerSignals.empty(self.nv)
@@ -238,8 +251,8 @@ class CompiledController(Controller):
     #: Messages of the law's non-zero return codes.
     errors: ClassVar[dict[int, str]] = {}
 
-    def __init__(self, nv: int, dt: float) -> None:
-        super().__init__(nv, dt)
+    def __init__(self, nv: int, dt: float, *, name: str | None = None) -> None:
+        super().__init__(nv, dt, name=name)
         self.io = IOBuffer(self.nv)
         self.law_params: np.ndarray
         self.law_state: FloatArray
@@ -279,13 +292,16 @@ class StatelessLaw(CompiledController):
         nv: number of controlled joints.
         dt: control period [s] (the law is static; dt is kept for the common interface).
         params: gains; ``params_type()`` by default.
+        name: the instance's name (see :class:`Controller`).
     """
 
     params_type: ClassVar[type]
     dtype: ClassVar[np.dtype]
 
-    def __init__(self, nv: int, dt: float, params: Any | None = None) -> None:
-        super().__init__(nv, dt)
+    def __init__(
+        self, nv: int, dt: float, params: Any | None = None, *, name: str | None = None
+    ) -> None:
+        super().__init__(nv, dt, name=name)
         self.params = params if params is not None else self.params_type()
         self.law_params = record(self.dtype, self.nv, **self.record_fields())
         self.law_state = np.zeros(0)

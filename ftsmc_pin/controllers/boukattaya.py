@@ -207,8 +207,10 @@ class Boukattaya(CompiledController):
     label = "Boukattaya et al."
     law = boukattaya_step
 
-    def __init__(self, nv: int, dt: float, params: BoukattayaParams | None = None) -> None:
-        super().__init__(nv, dt)
+    def __init__(
+        self, nv: int, dt: float, params: BoukattayaParams | None = None, *, name: str | None = None
+    ) -> None:
+        super().__init__(nv, dt, name=name)
         self.params = params if params is not None else BoukattayaParams()
         p = self.params
         self.law_params = record(

@@ -106,8 +106,15 @@ class ComputedTorquePD(StatelessLaw):
     params_type = ComputedTorqueParams
     dtype = COMPUTED_TORQUE_DTYPE
 
-    def __init__(self, nv: int, dt: float, params: ComputedTorqueParams | None = None) -> None:
-        super().__init__(nv, dt, params)
+    def __init__(
+        self,
+        nv: int,
+        dt: float,
+        params: ComputedTorqueParams | None = None,
+        *,
+        name: str | None = None,
+    ) -> None:
+        super().__init__(nv, dt, params, name=name)
         self.kp, self.kd = self.params.gains(self.nv)
 
     def record_fields(self) -> dict[str, FloatArray]:

@@ -193,6 +193,12 @@ class FTSMC(CompiledController):
             so Θ̃1(0) = 0 (the observer starts consistent). A non-zero value starts the
             observer with the error Θ̃1(0) = −Θ̂1(0), to watch its fixed-time convergence
             (Theorem 1) inside the closed loop.
+        name: the instance's name (files, metrics); ``"ftsmc"`` by default.
+
+    Attributes:
+        t_bound: the proven bound of the law in use [s]: Eq. 24 (with the derived T'_s) for
+            the Eq. 22 law, T'_r of Eq. 41 plus T'_s for the Eq. 30 law (practical fixed
+            time, δ0 = 0.5).
     """
 
     name = "ftsmc"
@@ -212,8 +218,9 @@ class FTSMC(CompiledController):
         acceleration: AccelerationSource = "finite_difference",
         t_obs: float | None = None,
         theta1_hat0: float | ArrayLike | None = None,
+        name: str | None = None,
     ) -> None:
-        super().__init__(nv, dt)
+        super().__init__(nv, dt, name=name)
         self.theta1_hat0 = None
         if theta1_hat0 is not None:
             try:
@@ -243,6 +250,10 @@ class FTSMC(CompiledController):
                 "t_obs", t_obs, "the switching time of Eq. 19 must be a finite time ≥ 0 s"
             )
         self._t_obs = float(t_obs)
+        if self.sliding_params.reaching_law == "eq22":
+            self.t_bound = bounds.t_total(self.sliding_params)
+        else:
+            self.t_bound = bounds.t_total_practical(self.sliding_params)
         self.law_state = np.zeros(2 + 3 * self.nv + state_size(self.nv))
         # The observer's state is the law's observer block: ``self.observer`` shows the live
         # FVECDO (Θ̃1, D̂a, ...) of this controller, not a second copy.

@@ -175,8 +175,10 @@ class YangYang(StatelessLaw):
     params_type = YangYangParams
     dtype = YANG_YANG_DTYPE
 
-    def __init__(self, nv: int, dt: float, params: YangYangParams | None = None) -> None:
-        super().__init__(nv, dt, params)
+    def __init__(
+        self, nv: int, dt: float, params: YangYangParams | None = None, *, name: str | None = None
+    ) -> None:
+        super().__init__(nv, dt, params, name=name)
         if self.params.variant != "derived":
             variant = self.params.variant.replace("_", " ")
             self.label = f"Yang & Yang (finite-time, Eq. 47 {variant})"
