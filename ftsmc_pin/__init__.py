@@ -64,6 +64,7 @@ _LOCATIONS: dict[str, str] = {
     "simulate": "simulate",
     "SimulationOptions": "simulate",
     "Result": "result",
+    "RunInfo": "result",
     "compute_metrics": "metrics",
     # Scenarios
     "Scenario": "scenario",

@@ -46,7 +46,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     run = run_and_write(
         prep, out, plots=not args.no_plots, html=not args.no_html, progress=not args.quiet
     )
-    compile_seconds = sum(r.meta.get("compile_seconds", 0.0) for r in run.results.values())
+    compile_seconds = sum(r.info.compile_seconds for r in run.results.values())
     if compile_seconds > 0.5:
         print(
             f"  numba: compiled or loaded the control laws and the loop in {compile_seconds:.1f} s "

@@ -106,7 +106,8 @@ def compute_metrics(result: Result, band: float = 1e-3, observer_band: float = 5
         if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
             raise MetricsError(f"{what} = {value!r} must be a finite number > 0")
     t = result.t
-    duration = float(result.meta.get("duration", t[-1] if len(t) else 0.0))
+    info = result.info
+    duration = info.duration if info.duration is not None else (t[-1] if len(t) else 0.0)
     steady = t >= 0.5 * duration
     err = result.error
     if len(t) == 0:
@@ -124,7 +125,7 @@ def compute_metrics(result: Result, band: float = 1e-3, observer_band: float = 5
     span_s = float(t[steady][-1] - t[steady][0]) if np.count_nonzero(steady) > 1 else math.nan
     tv_s = np.sum(np.abs(np.diff(tau_s, axis=0))) if tau_s.shape[0] > 1 else math.nan
 
-    limit = result.meta.get("torque_limit")
+    limit = info.torque_limit
     if limit is None:
         saturated = 0.0
     else:
@@ -140,7 +141,7 @@ def compute_metrics(result: Result, band: float = 1e-3, observer_band: float = 5
             scale = np.where(scale > 0, scale, 1.0)
             rel = (result.d_hat[1:] - result.d_true[:-1]) / scale
             obs_time = _num(settling_time(t[1:], rel, observer_band))
-        t_obs = result.meta.get("t_obs") or 0.0
+        t_obs = info.t_obs or 0.0
         after = t >= t_obs
         if np.count_nonzero(after) > 1:
             diff = result.d_hat[after] - result.d_true[after]
@@ -151,7 +152,7 @@ def compute_metrics(result: Result, band: float = 1e-3, observer_band: float = 5
             dhat_lag = _nums(np.sqrt(np.mean(lag**2, axis=0)))
             d_rms = _nums(np.sqrt(np.mean(result.d_true[after] ** 2, axis=0)))
 
-    a1_times = result.meta.get("assumption1_violation_times")
+    a1_times = info.assumption1_violation_times
     return Metrics(
         status=result.status,
         settling_time_s=_num(settling_time(t, err, band)) if result.completed else None,

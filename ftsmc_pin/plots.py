@@ -116,7 +116,7 @@ class PlotStyle:
         name = result.controller
         if name in self.labels:
             return self.labels[name]
-        return str(result.meta.get("controller_label", name or "controller"))
+        return result.info.controller_label or name or "controller"
 
 
 #: The arm (Example 2, and any URDF robot with revolute joints).
@@ -335,7 +335,7 @@ def _mark_time_markers(ax: Axes, markers: Mapping[str, float] | None) -> None:
 def _mark_assumption1(ax: Axes, series: Sequence[_Series]) -> None:
     """Shade where a run reports Assumption 1 violated (|h(x)| < b, PAPER-NOTES §2)."""
     for s in series:
-        times = s.result.meta.get(ASSUMPTION1_KEY)
+        times = s.result.info.assumption1_violation_times
         if times is None or len(times) == 0:
             continue
         mark_events(ax, times, f"|h(x)| < b ({s.label})", color=s.color, alpha=0.12)
@@ -599,8 +599,8 @@ def _effort_unit(style: PlotStyle) -> str:
 
 
 def _torque_limit(result: Result) -> FloatArray | None:
-    """The symmetric torque limit per joint [N·m] of a run (``meta["torque_limit"]``)."""
-    limit = result.meta.get("torque_limit")
+    """The symmetric torque limit per joint [N·m] of a run (``info.torque_limit``)."""
+    limit = result.info.torque_limit
     if limit is None:
         return None
     lim = np.broadcast_to(np.asarray(limit, dtype=float), (result.nv,))

@@ -34,6 +34,66 @@ ARRAY_FIELDS = (
 )
 
 
+@dataclass(frozen=True)
+class RunInfo:
+    """The typed facts of one run, read from :attr:`Result.meta` (see :attr:`Result.info`).
+
+    A fact the run did not record (an older file, a plain Python plant) has its default.
+
+    Attributes:
+        controller_label: legend label of the controller.
+        duration: requested simulated time [s] (the run may have stopped earlier).
+        t_obs: switching time of Eq. 19 [s] (FTSMC only).
+        t_bound: settling-time bound the controller proves [s], if it states one.
+        torque_limit: symmetric torque limit per joint [N·m], None if unlimited.
+        substeps: RK4 substeps of the plant per control period.
+        noise_q, noise_v: standard deviations of the measurement noise [rad], [rad/s].
+        accelerometer: whether the controller measured the acceleration.
+        log_every: every how many periods a sample was recorded.
+        compiled_law: whether the simulator called the compiled law directly.
+        compile_seconds: time spent compiling or loading compiled code in this run [s].
+        input_gain_floor: the b of Assumption 1 that was monitored (pendulum), if any.
+        assumption1_violation_times: times where |h(x)| < b [s], None if not monitored.
+        kind: ``"robot"`` or ``"pendulum"`` (runs from a scenario).
+        robot: the robot's name (robot runs from a scenario).
+        scenario_path: the scenario file the run came from.
+        initial_condition: the label of an extra initial condition, if the run is one.
+    """
+
+    controller_label: str = ""
+    duration: float | None = None
+    t_obs: float | None = None
+    t_bound: float | None = None
+    torque_limit: tuple[float, ...] | None = None
+    substeps: int = 1
+    noise_q: float = 0.0
+    noise_v: float = 0.0
+    accelerometer: bool = False
+    log_every: int = 1
+    compiled_law: bool = False
+    compile_seconds: float = 0.0
+    input_gain_floor: float | None = None
+    assumption1_violation_times: tuple[float, ...] | None = None
+    kind: str | None = None
+    robot: str | None = None
+    scenario_path: str | None = None
+    initial_condition: str | None = None
+
+    @classmethod
+    def from_meta(cls, meta: dict) -> RunInfo:
+        """The typed view of a ``meta`` dict (unknown keys are ignored, missing ones default)."""
+        known = {f.name: f for f in fields(cls)}
+        values = {}
+        for key, value in meta.items():
+            if key not in known or value is None:
+                continue
+            if key in ("torque_limit", "assumption1_violation_times"):
+                # a saved file holds null for an infinite limit (strict JSON)
+                value = tuple(np.inf if x is None else float(x) for x in np.ravel(value))
+            values[key] = value
+        return cls(**values)
+
+
 @dataclass
 class Result:
     """Logged signals of one run, sampled at every control instant.
@@ -89,6 +149,11 @@ class Result:
             arr = getattr(self, name)
             if arr.ndim != 2 or arr.shape[0] != n:
                 raise StateError(f"Result.{name} must have shape (N={n}, nv), got {arr.shape}")
+
+    @property
+    def info(self) -> RunInfo:
+        """The run's facts as a typed record (read from :attr:`meta`)."""
+        return RunInfo.from_meta(self.meta)
 
     @property
     def nv(self) -> int:

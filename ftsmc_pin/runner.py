@@ -63,8 +63,8 @@ def _markers(results: dict[str, Result]) -> dict[str, float]:
     markers: dict[str, float] = {}
     for res in results.values():
         end = float(res.t[-1]) if res.n_samples else 0.0
-        for key, label in (("t_obs", "T_Obs (Eq. 13)"), ("t_bound", "T' bound")):
-            value = res.meta.get(key)
+        info = res.info
+        for value, label in ((info.t_obs, "T_Obs (Eq. 13)"), (info.t_bound, "T' bound")):
             if value and float(value) <= end:
                 markers[label] = float(value)
     return markers
