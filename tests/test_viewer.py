@@ -10,6 +10,7 @@ import socket
 import sys
 from pathlib import Path
 
+import meshcat
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -194,7 +195,9 @@ def hidden_robot_copy(html: Path, out: Path) -> Path:
         "\nviewer.scene.traverse(function (o) {\n"
         "  if (/^(robot|ghost)$/.test(o.name)) o.visible = false; });\n"
     )
-    # three.js names each meshcat group after its path element
+    # three.js names each meshcat group after its path element; the player (animation.js)
+    # seeks right after applying the scene's commands
+    assert text.count("var ftsmcSeek") == 1
     text = text.replace("var ftsmcSeek", hide + "var ftsmcSeek", 1)
     out.write_text(text)
     return out
@@ -293,7 +296,7 @@ def test_mesh_ghost_is_the_file_geometry_in_one_translucent_actor_color(tmp_path
     assert ghost["object"]["material"] == material["uuid"]
     assert material["opacity"] == pytest.approx(viewer.GHOST_OPACITY) and material["transparent"]
     rgb = viewer.actor_color(0)
-    assert material["color"] == viewer._rgba_int(rgb)
+    assert material["color"] == viewer.bodies._rgba_int(rgb)
     robot_path = path.replace("/ghost/", "/robot/")
     (robot,) = [
         c["object"] for c in commands if c["type"] == "set_object" and c["path"] == robot_path
@@ -401,7 +404,7 @@ def test_view_robot_no_block_shows_every_geometry_at_neutral(source, capsys):
         objects, transforms = server_scene(view)
     finally:
         view.close()
-    label = viewer._safe_label(robot.name, set())
+    label = viewer.scene._safe_label(robot.name, set())
     for obj in robot.visual_model.geometryObjects:
         joint = robot.model.names[obj.parentJoint]
         assert f"/meshcat/ftsmc/{label}/robot/joints/{joint}/{obj.name}" in objects
@@ -433,8 +436,8 @@ def test_planar_actors_stand_along_x_and_are_seen_exactly_from_the_side(arm):
     """Planar robots (the arm, the pendulum) stand side by side in their plane of motion and
     the camera looks along +y, horizontally: a true side view where none hides another."""
     for robot in (arm, None):
-        vis = viewer.meshcat.Visualizer(window=viewer._SceneRecorder())
-        body = viewer._as_body(robot)
+        vis = meshcat.Visualizer(window=viewer.page._SceneRecorder())
+        body = viewer.bodies._as_body(robot)
         scene = viewer.Scene(vis, body, ["a", "b", "c"], ghosts=False)
         assert np.all(scene.offsets[:, 1:] == 0) and np.all(np.diff(scene.offsets[:, 0]) > 0)
         # actors at least a plate apart: their boxes do not overlap
@@ -447,8 +450,8 @@ def test_planar_actors_stand_along_x_and_are_seen_exactly_from_the_side(arm):
 def test_labels_sit_under_their_own_robot(arm):
     """Each label is below its own base, nearer its own actor than any neighbour."""
     for robot in (arm, None):
-        vis = viewer.meshcat.Visualizer(window=viewer._SceneRecorder())
-        scene = viewer.Scene(vis, viewer._as_body(robot), ["a", "b", "c", "d"], ghosts=False)
+        vis = meshcat.Visualizer(window=viewer.page._SceneRecorder())
+        scene = viewer.Scene(vis, viewer.bodies._as_body(robot), ["a", "b", "c", "d"], ghosts=False)
         labels = scene.offsets + scene.label_position
         assert np.all(labels[:, 2] < scene.body.base_bottom)
         gaps = np.linalg.norm(labels[:, None, :2] - scene.offsets[None, :, :2], axis=2)
@@ -489,12 +492,12 @@ def test_result_scene_frames_the_space_the_robot_sweeps(source):
     """Every joint origin along the runs is in view, and the robots fill the view: some
     joint sits beyond 45 % of the half-view from its middle (a UR5 no longer looks small)."""
     robot = load_robot(source)
-    body = viewer._as_body(robot)
+    body = viewer.bodies._as_body(robot)
     one = [fake_result("A", 2.0, nv=robot.nv)]
     for runs in (one, one + [fake_result("B", 2.0, nv=robot.nv)]):
-        tips = [viewer._tips(body, r.q[::20]) for r in runs]
-        vis = viewer.meshcat.Visualizer(window=viewer._SceneRecorder())
-        scene = viewer._result_scene(vis, runs, body, tips)
+        tips = [viewer.scene._tips(body, r.q[::20]) for r in runs]
+        vis = meshcat.Visualizer(window=viewer.page._SceneRecorder())
+        scene = viewer.scene._result_scene(vis, runs, body, tips)
         joints = np.array(
             [
                 np.asarray(pose)[:3, 3] + scene.offsets[k]
