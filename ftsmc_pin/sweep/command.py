@@ -1,0 +1,357 @@
+"""``ftsmc-pin sweep``: settings, the journal of finished runs (``--resume``), the outputs."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Iterator, Sequence
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import SweepError, SweepInterrupted
+from ..metrics import strict_json
+from ..outputs import (
+    OutputLock,
+    atomic_move,
+    atomic_write_text,
+    critical,
+    make_output_dir,
+    output_error,
+    staging,
+)
+from ..progress import Reporter
+from ..scenario import Scenario, load_scenario, prepare
+from .runs import (
+    CONFIG_NAME,
+    JOURNAL_NAME,
+    SweepRecord,
+    check_sweep_size,
+    run_sweep,
+    summarize,
+    write_records,
+)
+from .states import InitialState, iter_random_initial_states, iter_uniform_initial_states
+
+
+@dataclass(frozen=True)
+class SweepSettings:
+    """What determines the runs of a CLI sweep, saved as ``sweep-config.json`` so that
+    ``--resume DIR`` continues it with identical results.
+
+    Attributes:
+        scenario: the scenario file (absolute path) or shipped name.
+        controllers: controller names, in order.
+        n: number of random initial states.
+        seed: seed of the initial states.
+        mode: "log" or "uniform" (resolved from "auto").
+        min_error, max_error: error range of the log mode [rad].
+        duration: duration override [s] (None: the scenario's).
+        band: settling band override [rad] (None: the scenario's).
+    """
+
+    scenario: str
+    controllers: tuple[str, ...]
+    n: int
+    seed: int
+    mode: str
+    min_error: float
+    max_error: float
+    duration: float | None
+    band: float | None
+
+    def to_json(self) -> str:
+        """The settings as JSON."""
+        return json.dumps({**asdict(self), "controllers": list(self.controllers)}, indent=1)
+
+    @classmethod
+    def from_json(cls, text: str, where: str) -> SweepSettings:
+        """Settings read from ``sweep-config.json`` (``where`` names it in errors)."""
+        try:
+            data = json.loads(text)
+            data["controllers"] = tuple(data["controllers"])
+            return cls(**data)
+        except (ValueError, TypeError, KeyError) as exc:
+            raise SweepError(
+                f"{where} is not a sweep configuration ({exc}); it cannot be resumed"
+            ) from None
+
+
+def _record_from_json(line: str) -> SweepRecord | None:
+    """A record of the journal, or None for a line cut by a crash."""
+    try:
+        data = json.loads(line)
+        data["q0"], data["v0"] = tuple(data["q0"]), tuple(data["v0"])
+        return SweepRecord(**data)
+    except (ValueError, TypeError, KeyError):
+        return None
+
+
+class _Journal:
+    """``runs.jsonl``: one JSON line per finished run, appended and fsynced at once."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self._file: Any = None
+
+    def read(self) -> list[SweepRecord]:
+        if not self.path.is_file():
+            return []
+        records = []
+        for line in self.path.read_text(encoding="utf-8").splitlines():
+            record = _record_from_json(line)
+            if record is not None:
+                records.append(record)
+        return records
+
+    def open(self, records: Sequence[SweepRecord]) -> None:
+        """Rewrite the journal with ``records`` only (drops a line cut by a crash), then
+        append to it."""
+        atomic_write_text(self.path, "".join(json.dumps(asdict(r)) + "\n" for r in records))
+        try:
+            self._file = open(self.path, "a", encoding="utf-8")
+        except OSError as exc:
+            raise output_error(exc, self.path) from None
+
+    def append(self, record: SweepRecord) -> None:
+        with critical():
+            try:
+                self._file.write(json.dumps(asdict(record)) + "\n")
+                self._file.flush()
+                os.fsync(self._file.fileno())
+            except OSError as exc:
+                raise output_error(exc, self.path) from None
+
+    def close(self) -> None:
+        if self._file is not None:
+            self._file.close()
+            self._file = None
+
+
+def _settings_from_args(args: Any) -> tuple[SweepSettings, Any]:
+    """Settings of a new sweep from the command line (validated), and the prepared scenario."""
+    from ..scenario import resolve_scenario_path
+
+    if args.duration is not None and not (args.duration > 0 and math.isfinite(args.duration)):
+        raise SweepError(f"--duration must be a finite time > 0 s, got {args.duration:g}")
+    if args.band is not None and not (args.band > 0 and math.isfinite(args.band)):
+        raise SweepError(f"--band must be a finite settling band > 0 rad, got {args.band:g}")
+    path = resolve_scenario_path(args.scenario)
+    scenario = str(path.resolve())
+    sc = _scenario_of(scenario, args.duration, args.band)
+    prep = prepare(sc, controllers=args.controller)
+    mode = args.mode
+    if mode == "auto":
+        mode = "log" if prep.system.kind == "pendulum" else "uniform"
+    settings = SweepSettings(
+        scenario=scenario,
+        controllers=tuple(prep.controllers),
+        n=args.n,
+        seed=args.seed,
+        mode=mode,
+        min_error=args.min_error,
+        max_error=args.max_error,
+        duration=args.duration,
+        band=args.band,
+    )
+    return settings, prep
+
+
+def _scenario_of(scenario: str, duration: float | None, band: float | None) -> Scenario:
+    sc = load_scenario(scenario)
+    if duration is not None:
+        sc = sc.with_duration(duration)
+    if band is not None:
+        sc = replace(sc, band=float(band))
+    return sc
+
+
+def _states_of(settings: SweepSettings, prep: Any) -> Iterator[InitialState]:
+    """The initial states of a CLI sweep, generated lazily (identical on every call)."""
+    if settings.seed < 0:
+        raise SweepError(f"--seed must be an integer >= 0, got {settings.seed}")
+    if settings.mode == "log":
+        ref0 = prep.system.reference.sample(0.0)
+        return iter_random_initial_states(
+            ref0.q,
+            ref0.v,
+            settings.n,
+            seed=settings.seed,
+            min_error=settings.min_error,
+            max_error=settings.max_error,
+        )
+    lo, hi = (
+        prep.system.robot.position_limits
+        if prep.system.robot is not None
+        else (np.full(1, -np.pi), np.full(1, np.pi))
+    )
+    lo = np.where(np.isfinite(lo), lo, -np.pi)
+    hi = np.where(np.isfinite(hi), hi, np.pi)
+    return iter_uniform_initial_states(lo, hi, settings.n, seed=settings.seed)
+
+
+def run_sweep_cli(args) -> int:
+    """``ftsmc-pin sweep SCENARIO`` (or ``--resume DIR``): run, print a summary, write the
+    CSV/JSON, ``summary.json`` and the figure.
+
+    Every finished run is appended to ``DIR/runs.jsonl`` at once; on Ctrl-C or SIGTERM the
+    partial ``sweep.csv``, ``sweep.json`` and ``summary.json`` are written from the finished
+    runs and ``--resume DIR`` runs the others (identical results).
+    """
+    from datetime import datetime
+
+    from ..outputs import SignalGuard
+
+    resume = getattr(args, "resume", None)
+    if resume is not None:
+        folder = Path(resume)
+        config = folder / CONFIG_NAME
+        if not config.is_file():
+            raise SweepError(
+                f"--resume {resume}: no {CONFIG_NAME} there; give the folder of an earlier "
+                "ftsmc-pin sweep"
+            )
+        settings = SweepSettings.from_json(config.read_text(encoding="utf-8"), str(config))
+        if args.scenario is not None and Path(args.scenario).stem != Path(settings.scenario).stem:
+            raise SweepError(
+                f"--resume {resume} continues the sweep of {settings.scenario}, not "
+                f"{args.scenario!r}: leave the scenario out"
+            )
+        sc = _scenario_of(settings.scenario, settings.duration, settings.band)
+        prep = prepare(sc, controllers=list(settings.controllers))
+    else:
+        if args.scenario is None:
+            raise SweepError("give a scenario (name or .toml path), or --resume DIR")
+        settings, prep = _settings_from_args(args)
+        stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
+        folder = (
+            Path(args.out)
+            if args.out is not None
+            else Path("runs") / f"sweep-{prep.scenario.name}-{stamp}"
+        )
+        if args.out is not None and not args.out.strip():
+            raise SweepError("--out is empty: give the output folder, e.g. --out runs/sweep")
+    names = list(settings.controllers)
+    runs = settings.n * len(names)
+    check_sweep_size(runs, prep.system.model.nv)
+    states = _states_of(settings, prep)  # checks n, seed and the ranges before anything runs
+    workers = args.workers
+    if workers is not None and not isinstance(workers, bool) and workers > runs:
+        print(f"ftsmc-pin sweep: --workers {workers} capped to {runs} (one per run)")
+        workers = runs
+    folder = make_output_dir(folder)
+    with OutputLock(folder):
+        journal = _Journal(folder / JOURNAL_NAME)
+        if resume is None:
+            with critical():
+                for stale in ("sweep.csv", "sweep.json", "summary.json", JOURNAL_NAME):
+                    (folder / stale).unlink(missing_ok=True)
+                atomic_write_text(folder / CONFIG_NAME, settings.to_json())
+            previous: list[SweepRecord] = []
+        else:
+            previous = journal.read()
+        journal.open(previous)
+        done = {(r.controller, r.index) for r in previous}
+        print(
+            f"ftsmc-pin sweep: {prep.scenario.name}, {settings.n} initial states "
+            f"({settings.mode}) x {len(names)} controllers"
+            + (f"; resuming: {len(done)} runs done" if resume is not None else "")
+        )
+        interrupted = False
+        reporter = Reporter(quiet=getattr(args, "quiet", False))
+        bar = reporter.sweep_bar(runs - len(done))
+
+        def on_record(record: SweepRecord) -> None:
+            journal.append(record)
+            bar(record)
+
+        try:
+            records = run_sweep(
+                prep.scenario,
+                states,
+                controllers=names,
+                workers=workers,
+                count=settings.n,
+                done=done,
+                on_record=on_record,
+            )
+        except SweepInterrupted as exc:
+            records, interrupted = exc.records, True
+        finally:
+            bar.close()
+            journal.close()
+        order = {name: k for k, name in enumerate(names)}
+        if interrupted:  # the journal holds exactly the runs finished (a run is journaled first)
+            records = list({(r.controller, r.index): r for r in journal.read()}.values())
+        else:
+            records = [*previous, *records]
+        records = sorted(records, key=lambda r: (order[r.controller], r.index))
+        if interrupted:
+            guard = SignalGuard.active
+            if guard is not None:
+                guard.silence()  # the partial outputs are written whatever comes now
+            print(
+                f"ftsmc-pin sweep: interrupted; keeping the {len(records)} of {runs} runs "
+                f"finished (continue with --resume {folder})"
+            )
+        written = _write_outputs(
+            records, folder, prep, complete=not interrupted, runs=runs, reporter=reporter
+        )
+    if interrupted:
+        return SignalGuard.active.exit_status if SignalGuard.active is not None else 130
+    summary = summarize(records)
+    for name, s in summary.items():
+        print(
+            f"  {name:<16} converged {s['converged']}/{s['runs']}, settling median "
+            f"{s['settling_median_s']:.3g} s, max {s['settling_max_s']:.3g} s, "
+            f"corr(T, log e0) = {s['corr_settling_log_error']:.2f}"
+        )
+    bound = _t_bound(prep)
+    if bound is not None:
+        print(f"  T' bound of the FTSMC's reaching law (Eq. 24 or Eq. 41 + T'_s): {bound:.3g} s")
+    print(f"wrote {len(written)} files into {folder}")
+    return 0
+
+
+def _write_outputs(
+    records: list[SweepRecord],
+    folder: Path,
+    prep: Any,
+    *,
+    complete: bool,
+    runs: int,
+    reporter: Reporter | None = None,
+) -> list[Path]:
+    """sweep.csv, sweep.json, summary.json and the figure (when there is a record)."""
+    if not records:
+        return []
+    reporter = reporter if reporter is not None else Reporter(enabled=False)
+    with reporter.writing("sweep.csv, sweep.json"):
+        written = write_records(records, folder)
+    bound = _t_bound(prep)
+    summary = {
+        "bound_s": bound,
+        "complete": complete,
+        "runs_done": len(records),
+        "runs_total": runs,
+        "controllers": summarize(records),
+    }
+    written.append(atomic_write_text(folder / "summary.json", strict_json(summary, indent=2)))
+    if complete:
+        from ..plots import plot_sweep
+
+        with reporter.writing("sweep_settling_time.png"), staging(folder) as tmp:
+            for p in plot_sweep([asdict(r) for r in records], tmp, bound=bound):
+                written.append(atomic_move(p, folder / p.name))
+    return written
+
+
+def _t_bound(prep) -> float | None:
+    for ctrl in prep.controllers.values():
+        bound = ctrl.t_bound
+        if bound is not None:
+            return float(bound)
+    return None
