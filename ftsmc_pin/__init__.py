@@ -79,6 +79,7 @@ _LOCATIONS: dict[str, str] = {
     "RobotNotFound": "errors",
     "UrdfError": "errors",
     "MeshNotFound": "errors",
+    "NameNotFound": "errors",
     "JointNotFound": "errors",
     "StateError": "errors",
     "PerturbationError": "errors",

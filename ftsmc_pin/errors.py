@@ -52,7 +52,27 @@ class MeshNotFound(FtsmcError, FileNotFoundError):
     """A mesh referenced by a URDF (package:// or relative path) cannot be resolved."""
 
 
-class JointNotFound(FtsmcError, KeyError):
+class NameNotFound(FtsmcError, KeyError):
+    """A joint or frame name is not in the model; the message lists the model's names.
+
+    Attributes:
+        available: the names of that kind the model has.
+    """
+
+    kind = "name"
+
+    def __init__(self, name: str, available: Sequence[str]) -> None:
+        self.available = tuple(available)
+        super().__init__(
+            f"{self.kind} {name!r} not found; the model's {self.kind}s are: "
+            f"{', '.join(self.available)}"
+        )
+
+    def __str__(self) -> str:  # KeyError quotes its message otherwise
+        return str(self.args[0])
+
+
+class JointNotFound(NameNotFound):
     """A joint name is not in the model.
 
     Attributes:
@@ -60,18 +80,14 @@ class JointNotFound(FtsmcError, KeyError):
         available: the joint names the model has.
     """
 
-    def __init__(self, joint: str, available: list[str] | tuple[str, ...]) -> None:
+    kind = "joint"
+
+    def __init__(self, joint: str, available: Sequence[str]) -> None:
         self.joint = joint
-        self.available = tuple(available)
-        super().__init__(
-            f"joint {joint!r} not found; the model's joints are: {', '.join(self.available)}"
-        )
-
-    def __str__(self) -> str:  # KeyError quotes its message otherwise
-        return str(self.args[0])
+        super().__init__(joint, available)
 
 
-class FrameNotFound(FtsmcError, KeyError):
+class FrameNotFound(NameNotFound):
     """A frame name is not in the model.
 
     Attributes:
@@ -79,15 +95,11 @@ class FrameNotFound(FtsmcError, KeyError):
         available: the model's frame names.
     """
 
+    kind = "frame"
+
     def __init__(self, frame: str, available: Sequence[str]) -> None:
         self.frame = frame
-        self.available = tuple(available)
-        super().__init__(
-            f"frame {frame!r} not found; the model's frames are: {', '.join(self.available)}"
-        )
-
-    def __str__(self) -> str:  # KeyError quotes its message otherwise
-        return str(self.args[0])
+        super().__init__(frame, available)
 
 
 class UnsupportedJoint(UrdfError):
