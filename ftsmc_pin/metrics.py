@@ -96,6 +96,12 @@ def settling_time(t: FloatArray, error: FloatArray, band: float) -> float:
 def compute_metrics(result: Result, band: float = 1e-3, observer_band: float = 5e-2) -> Metrics:
     """All metrics of a run.
 
+    A run recorded every k-th period (``log_every`` > 1) carries the metrics of every period,
+    accumulated while it ran (``meta["full_rate"]``, see :mod:`ftsmc_pin.streaming`); they are
+    used when their bands are the ones asked for, so the metrics do not depend on how often
+    the run was recorded. Otherwise (other bands, an older file) they come from the recorded
+    samples.
+
     Args:
         result: the run.
         band: settling band of the tracking error [rad].
@@ -105,6 +111,9 @@ def compute_metrics(result: Result, band: float = 1e-3, observer_band: float = 5
     for what, value in (("band", band), ("observer_band", observer_band)):
         if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
             raise MetricsError(f"{what} = {value!r} must be a finite number > 0")
+    full = result.meta.get("full_rate")
+    if full and full.get("band") == band and full.get("observer_band") == observer_band:
+        return _from_full_rate(result, full)
     t = result.t
     info = result.info
     duration = info.duration if info.duration is not None else (t[-1] if len(t) else 0.0)
@@ -137,10 +146,7 @@ def compute_metrics(result: Result, band: float = 1e-3, observer_band: float = 5
     dhat_err = dhat_lag = d_rms = None
     if has_observer:
         if len(t) > 1:
-            scale = np.sqrt(np.mean(result.d_true**2, axis=0))
-            scale = np.where(scale > 0, scale, 1.0)
-            rel = (result.d_hat[1:] - result.d_true[:-1]) / scale
-            obs_time = _num(settling_time(t[1:], rel, observer_band))
+            obs_time = _num(_observer_time_from_samples(result, observer_band))
         t_obs = info.t_obs or 0.0
         after = t >= t_obs
         if np.count_nonzero(after) > 1:
@@ -174,6 +180,60 @@ def compute_metrics(result: Result, band: float = 1e-3, observer_band: float = 5
         wall_time_s=float(result.wall_time),
         simulated_time_s=float(t[-1]),
     )
+
+
+def _from_full_rate(result: Result, full: dict) -> Metrics:
+    """The metrics of a run from the quantities its loop accumulated at every period."""
+    completed = result.completed
+    steady = completed and full["steady_samples"] > 0
+
+    def value(key: str) -> float | None:  # a saved file holds null for NaN
+        x = full[key]
+        return None if x is None else _num(x)
+
+    has_observer = bool(full["has_observer"])
+    obs_time = value("observer_convergence_time_s")
+    if has_observer and full["observer_stack_overflow"]:  # not known: from the samples
+        obs_time = _num(_observer_time_from_samples(result, full["observer_band"]))
+    a1_times = result.info.assumption1_violation_times
+
+    def lists(key: str) -> list[float | None] | None:
+        value = full.get(key)
+        return _nums(np.array(value, dtype=float)) if has_observer and value is not None else None
+
+    return Metrics(
+        status=result.status,
+        settling_time_s=value("settling_time_s") if completed else None,
+        band_rad=full["band"],
+        rms_error_rad=value("rms_error_rad") if steady else None,
+        max_error_rad=value("max_error_rad") if steady else None,
+        rms_error_per_joint_rad=_nums(np.array(full["rms_error_per_joint_rad"], dtype=float))
+        if steady
+        else [None] * result.nv,
+        max_torque_nm=value("max_torque_nm"),
+        rms_torque_nm=value("rms_torque_nm"),
+        chattering=value("chattering"),
+        chattering_steady=value("chattering_steady"),
+        saturated_fraction=float(full["saturated_fraction"]),
+        observer_convergence_time_s=obs_time if has_observer else None,
+        dhat_rms_error=lists("dhat_rms_error"),
+        dhat_rms_error_lagged=lists("dhat_rms_error_lagged"),
+        d_true_rms=lists("d_true_rms"),
+        assumption1_violations=None if a1_times is None else len(a1_times),
+        assumption1_first_time_s=(float(a1_times[0]) if a1_times else None),
+        wall_time_s=float(result.wall_time),
+        simulated_time_s=float(full["simulated_time_s"]),
+    )
+
+
+def _observer_time_from_samples(result: Result, observer_band: float) -> float:
+    t = result.t
+    if len(t) < 2:
+        return math.nan
+    scale = np.sqrt(np.mean(result.d_true**2, axis=0))
+    scale = np.where(scale > 0, scale, 1.0)
+    rel = (result.d_hat[1:] - result.d_true[:-1]) / scale
+    return settling_time(t[1:], rel, observer_band)
 
 
 # --------------------------------------------------------------------------------------------

@@ -790,7 +790,12 @@ def run_prepared(
         extra["robot"] = system.robot.name
     extra["kind"] = system.kind
     extra["t_bound"] = ctrl.t_bound
-    changes: dict[str, Any] = {"extra": extra, "log_every": prep.scenario.log_every}
+    changes: dict[str, Any] = {
+        "extra": extra,
+        "log_every": prep.scenario.log_every,
+        "band": prep.scenario.band,
+        "observer_band": prep.scenario.observer_band,
+    }
     opts = SimulationOptions(**{**_options_dict(prep.options), **changes})
     return simulate(
         system.plant,

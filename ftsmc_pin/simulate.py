@@ -39,6 +39,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
+from . import streaming
 from ._jit import CompileTimer, jit
 from .controllers.base import CompiledController, Controller, IOBuffer, io_offsets
 from .errors import InvalidParameter, MemoryBudgetError, StateError
@@ -59,6 +60,7 @@ from .pendulum import forward_dynamics as pendulum_forward_dynamics
 from .pendulum import input_gain as pendulum_input_gain
 from .result import ARRAY_FIELDS, Result
 from .robot import PerturbedRobot, Robot
+from .streaming import lumped_disturbance, stream_period
 
 #: A progress callback ``(k, n)``: called every few hundred steps with the step index and count.
 ProgressCallback = Callable[[int, int], None]
@@ -100,7 +102,11 @@ class SimulationOptions:
             the smallest |eigenvalue| of h(x) falls below it (the pendulum's cos x1 → 0).
         progress_every: call the progress callback every this many steps.
         log_every: record every this many control periods (1: every period; the loop still
-            runs at every period).
+            runs at every period). With k > 1 the loop also keeps the metrics of every period
+            (``Result.meta["full_rate"]``, see :mod:`ftsmc_pin.streaming`), so that
+            :func:`~ftsmc_pin.metrics.compute_metrics` stays exact.
+        band: settling band of the tracking error for those full-rate metrics [rad].
+        observer_band: relative settling band of the disturbance estimate, likewise.
         extra: facts copied into ``Result.meta``.
     """
 
@@ -116,6 +122,8 @@ class SimulationOptions:
     input_gain_floor: float | None = None
     progress_every: int = 200
     log_every: int = 1
+    band: float = 1e-3
+    observer_band: float = 5e-2
     extra: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -140,6 +148,10 @@ class SimulationOptions:
                 )
         if not self.blowup > 0:
             raise InvalidParameter("blowup", self.blowup, "must be > 0")
+        for name in ("band", "observer_band"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise InvalidParameter(name, value, "a settling band must be a finite number > 0")
         for name in ("progress_every", "log_every"):
             value = getattr(self, name)
             if isinstance(value, bool) or int(value) != value or value < 1:
@@ -180,8 +192,8 @@ S_RUNNING, S_COMPLETED, S_BAD_COMMAND, S_NAN_STATE, S_BLOWUP, S_BAD_TERMS = rang
  # offsets into ws
  O_IO, O_Q, O_V, O_QS, O_VS, O_U, O_QREQ, O_VREQ, O_ACC, O_TAU, O_TAU_CMD, O_A_PREV, O_LIMIT,
  O_VISCOUS, O_COULOMB, O_TRUE_G, O_TRUE_H, O_REF, O_TD, O_NOISE, O_LOG_T, O_LOG, O_PEND,
- O_SCALARS, O_U_HELD,
- I_TABLES) = range(50)  # fmt: skip
+ O_SCALARS, O_U_HELD, O_STATS, I_STREAM,
+ I_TABLES) = range(52)  # fmt: skip
 # ws scalars (at O_SCALARS): dt, RK4 step h, blow-up bound, Coulomb smoothing.
 W_DT, W_H, W_BLOWUP, W_SMOOTHING = range(4)
 #: Logged fields after t, in the order of :data:`ftsmc_pin.result.ARRAY_FIELDS`.
@@ -278,13 +290,30 @@ def _log_row(ws, iv):
         src = sources[column]
         for i in range(nv):
             if column == L_D_TRUE:  # D_a = q̈ − g(x) − h(x) τ
-                hu = 0.0
-                for j in range(nv):
-                    hu += ws[h + i * nv + j] * ws[tau + j]
-                ws[out + i] = ws[acc + i] - ws[g + i] - hu
+                ws[out + i] = lumped_disturbance(ws, acc, g, h, tau, nv, i)
             else:
                 ws[out + i] = ws[src + i]
     iv[I_ROW] = row + 1
+
+
+@jit
+def _record_period(ws, iv, log):
+    """The period's sample: into the full-rate metrics (when a run keeps them), and into the
+    log if ``log``."""
+    if iv[I_STREAM]:
+        nv = iv[I_NV]
+        io = iv[O_IO]
+        o = io_offsets(nv)
+        if iv[I_NOISY]:  # D_a at the true state
+            g, h = iv[O_TRUE_G], iv[O_TRUE_H]
+        else:
+            g, h = io + o[5], io + o[8]
+        stream_period(
+            ws, iv[O_STATS], nv, iv[I_K], iv[I_K] * ws[iv[O_SCALARS] + W_DT], iv[O_Q], io + o[2],
+            iv[O_TAU], iv[O_TAU_CMD], io + o[12], iv[O_ACC], g, h, iv[O_LIMIT], iv[I_LIMITED] != 0,
+        )  # fmt: skip
+    if log:
+        _log_row(ws, iv)
 
 
 @jit
@@ -379,7 +408,7 @@ def _advance(ws, iv):
             if not _finite(ws, u, nv):
                 for i in range(nv):
                     ws[acc + i] = np.nan
-                _log_row(ws, iv)
+                _record_period(ws, iv, True)
                 iv[I_STATUS], iv[I_STATUS_K] = S_BAD_COMMAND, k
                 return R_DONE
             if _request(ws, iv, q, v, u, True):
@@ -390,8 +419,7 @@ def _advance(ws, iv):
             a_stage = acc + stage * nv
             if stage == 0 and sub == 0:  # the acceleration at t_k: log the period
                 good = _finite(ws, tau, nv) and _finite(ws, acc, nv)
-                if k % iv[I_LOG_EVERY] == 0 or not good:
-                    _log_row(ws, iv)
+                _record_period(ws, iv, k % iv[I_LOG_EVERY] == 0 or not good)
                 if not good:
                     iv[I_STATUS], iv[I_STATUS_K] = S_BAD_COMMAND, k
                     return R_DONE
@@ -708,6 +736,7 @@ class _Loop:
         sub = options.substeps
         n = options.n_steps
         rows = options.n_logged
+        self.streams = options.log_every > 1  # a full log holds the metrics already
         chunk = min(CHUNK, n + 1)
         layout = _Layout()
         for slot, size in (
@@ -718,6 +747,7 @@ class _Loop:
             (O_TRUE_G, nv), (O_TRUE_H, nv * nv), (O_PEND, 5), (O_SCALARS, 4),
             (O_REF, chunk * 3 * nv), (O_TD, chunk * (2 * sub + 1) * nv),
             (O_NOISE, chunk * 2 * nv), (O_LOG_T, rows), (O_LOG, 13 * rows * nv),
+            (O_STATS, streaming.block_size(nv, n + 1) if self.streams else 0),
         ):  # fmt: skip
             layout.add(slot, size)
         self.ws = ws = np.empty(layout.size)
@@ -735,6 +765,13 @@ class _Loop:
         iv[I_GAIN_CHECK] = options.input_gain_floor is not None
         iv[I_LOG_EVERY], iv[I_PROGRESS_EVERY] = options.log_every, options.progress_every
         iv[I_FRICTION] = friction
+        iv[I_STREAM] = self.streams
+        if self.streams:
+            streaming.initialize(
+                self._view(O_STATS, streaming.block_size(nv, n + 1)), nv, n + 1,
+                0.5 * options.duration, float(getattr(controller, "t_obs", None) or 0.0),
+                options.band, options.observer_band,
+            )  # fmt: skip
         iv[I_N_SIMPLE], iv[I_N_CONT] = tables[0].size, tables[2].size
         iv[I_CHUNK] = chunk
         iv[I_CHUNK0] = -chunk  # nothing sampled yet
@@ -994,6 +1031,9 @@ class _Loop:
             "compiled_law": isinstance(ctrl, CompiledController) and ctrl.runs_compiled(),
             "compile_seconds": round(timer.seconds, 3),
         }
+        if self.streams:
+            block = self._view(O_STATS, streaming.block_size(nv, opts.n_steps + 1))
+            meta["full_rate"] = streaming.finish(block, nv, opts.dt)
         if opts.input_gain_floor is not None:
             meta["input_gain_floor"] = opts.input_gain_floor
             meta["assumption1_violation_times"] = self.low_gain_times
