@@ -31,6 +31,10 @@ torque τ_{k−1} computed at t_{k−1} was held over [t_{k−1}, t_k] and arriv
   explicit step overshoots once dt·F(x) > 2|x|: with the printed gains at 1 ms the sampled
   error converges only from |Θ̃1(0)| < 12.51 rad/s (measured, tests/test_observer.py) — the
   default initialization Θ̃1(0) = 0 never goes there.
+* ``discretization="implicit"``: the correction is a backward-Euler step of the set-valued
+  law, Θ̃1[k] = z with z + dt·F(z) ∋ Θ̃1[k−1] (:func:`implicit_error_step`; Sgn(0) = [−1, 1],
+  so z = 0 once |Θ̃1[k−1]| ≤ dt·α1). |Θ̃1| then never increases, reaches 0 exactly and stays
+  there, from any initial error (Acary & Brogliato 2010; Polyakov, Efimov & Brogliato 2019).
 * ``acceleration="finite_difference"`` (default): Θ̇1 ≈ ΔΘ1/dt, and D̂a[k] is Eq. (10)
   evaluated at the start of the period, t_{k−1}:
   D̂a[k] = ℓ1 Θ̂1[k−1] + ΔΘ1/dt − ℓ1 Ξ2[k−1] − G(x_{k−1})
@@ -73,6 +77,22 @@ from .params import ObserverArrays, ObserverParams
 
 AccelerationSource = Literal["finite_difference", "measured"]
 ACCELERATION_SOURCES: tuple[str, ...] = ("finite_difference", "measured")
+Discretization = Literal["explicit", "implicit"]
+#: How the correction terms (and the FTSMC's reaching law) are sampled: ``"explicit"`` (the
+#: paper's explicit Euler) or ``"implicit"`` (backward Euler of the set-valued law).
+DISCRETIZATIONS: tuple[str, ...] = ("explicit", "implicit")
+
+
+def check_discretization(value: object) -> Discretization:
+    """``value`` if it names a discretization, else :class:`InvalidParameter`."""
+    if value not in DISCRETIZATIONS:
+        raise InvalidParameter(
+            "discretization",
+            value,
+            "must be 'explicit' (the paper's explicit Euler step) or 'implicit' (backward "
+            "Euler of the set-valued law: no numerical chattering, any initial state)",
+        )
+    return value  # type: ignore[return-value]
 
 #: Observer gains of one joint, as the compiled step reads them (fields of ObserverParams).
 OBSERVER_FIELDS: tuple[str, ...] = ObserverParams._gain_fields
@@ -102,6 +122,58 @@ def error_rate_scalar(x, p):
     )
 
 
+@jit
+def _error_rate_and_slope(x, p):
+    """F(x) and F'(x) for x > 0 (χ(x) = 1 + x), one joint's gains ``p``."""
+    k = p.l2 * p.l3 + p.alpha2
+    chi_x = 1.0 + x
+    x2 = x * x
+    den = 1.0 + p.mu1 * x2
+    phi_x = (p.p1 + p.lambda1 * x2) / den
+    power = chi_x**phi_x
+    dphi = 2.0 * x * (p.lambda1 - p.p1 * p.mu1) / (den * den)
+    dpower = power * (dphi * math.log(chi_x) + phi_x / chi_x)
+    xu = x**p.upsilon
+    f = k * x + p.alpha1 * power + p.alpha3 * xu
+    df = k + p.alpha1 * dpower + p.alpha3 * p.upsilon * xu / x
+    return f, df
+
+
+@jit
+def implicit_error_step(prev, p, dt):
+    r"""Backward-Euler step of dΘ̃1/dt = −F(Θ̃1): the z with z + dt·F(z) ∋ ``prev`` [rad/s].
+
+    F's sign term is read as the set-valued Sgn, so z = 0 when |prev| ≤ dt·F(0⁺) = dt·α1;
+    otherwise z has the sign of ``prev`` and 0 < |z| < |prev| solves |z| + dt·F(|z|) = |prev|
+    (F is increasing on z > 0), by Newton's method kept inside a shrinking bracket (bisection
+    when a step leaves it) to 1e-13 relative.
+    """
+    a = abs(prev)
+    if not a > dt * p.alpha1:  # the Sgn case (also NaN in, NaN out below)
+        return prev * 0.0
+    lo = 0.0
+    hi = a
+    x = a
+    for _ in range(200):
+        f, df = _error_rate_and_slope(x, p)
+        r = x + dt * f - a
+        if r > 0.0:
+            hi = x
+        elif r < 0.0:
+            lo = x
+        else:
+            break
+        step = r / (1.0 + dt * df)
+        xn = x - step
+        if not (lo < xn < hi):
+            xn = 0.5 * (lo + hi)
+        if abs(xn - x) <= 1e-13 * xn or hi - lo <= 1e-13 * hi:
+            x = xn
+            break
+        x = xn
+    return x if prev > 0.0 else -x
+
+
 def fvecdo_reset(state: FloatArray, nv: int, xi2_hat0: FloatArray, has_xi2_hat0: bool,
                  theta1_hat0: FloatArray) -> None:  # fmt: skip
     """Forget the past: Ξ̂2(0) = ``xi2_hat0`` (or Ξ2(0) at the first update when
@@ -114,7 +186,7 @@ def fvecdo_reset(state: FloatArray, nv: int, xi2_hat0: FloatArray, has_xi2_hat0:
 
 
 @jit
-def fvecdo_step(p, state, xi2, drift, h, tau_applied, xi2_dot, measured, dt):
+def fvecdo_step(p, state, xi2, drift, h, tau_applied, xi2_dot, measured, dt, implicit):
     r"""One control period of the FVECDO (Eq. 8–10) for every joint; D̂a is left in the state.
 
     Args:
@@ -128,6 +200,8 @@ def fvecdo_step(p, state, xi2, drift, h, tau_applied, xi2_dot, measured, dt):
         xi2_dot: Ξ̇2(t_k) [rad/s²] when ``measured``, else unused.
         measured: use the measured acceleration (else the difference of Ξ2).
         dt: control period [s].
+        implicit: correction by backward Euler (:func:`implicit_error_step`), else by
+            explicit Euler (the paper's scheme).
     """
     nv = xi2.size
     # The state's rows (module constants _XI2_HAT … _THETA1_HAT0, in this order).
@@ -176,7 +250,11 @@ def fvecdo_step(p, state, xi2, drift, h, tau_applied, xi2_dot, measured, dt):
             delta_theta1 = theta1[i] - theta1_prev
             # Eq. (10): ∫Θ̇1 = ΔΘ1 exactly; the correction terms −ℓ2ℓ3Θ̂1 + ℓ3Θ2 + … add up to
             # F(Θ̃1) (module docstring), integrated by explicit Euler.
-            theta1_hat[i] = hat_prev + delta_theta1 + dt * error_rate_scalar(tilde_prev, p[i])
+            if implicit:  # Θ̃1[k] = z with z + dt·F(z) ∋ Θ̃1[k−1]
+                correction = tilde_prev - implicit_error_step(tilde_prev, p[i], dt)
+            else:
+                correction = dt * error_rate_scalar(tilde_prev, p[i])
+            theta1_hat[i] = hat_prev + delta_theta1 + correction
             theta1_tilde[i] = theta1[i] - theta1_hat[i]
             if measured:
                 hu = 0.0
@@ -258,6 +336,8 @@ class FVECDO:
         acceleration: ``"finite_difference"`` (Θ̇1 from the measured velocity error over the
             last period; causal, D̂a refers to the previous instant) or ``"measured"``
             (a supplied acceleration error at the current instant).
+        discretization: ``"explicit"`` (default, the paper's explicit Euler correction) or
+            ``"implicit"`` (Θ̃1[k] = z with z + dt·F(z) ∋ Θ̃1[k−1], Sgn set-valued).
     """
 
     def __init__(
@@ -266,6 +346,7 @@ class FVECDO:
         dt: float,
         params: ObserverParams,
         acceleration: AccelerationSource = "finite_difference",
+        discretization: Discretization = "explicit",
     ) -> None:
         if isinstance(nv, bool) or not isinstance(nv, (int, np.integer)) or nv < 1:
             raise InvalidParameter("nv", nv, "the observer needs at least one joint")
@@ -284,6 +365,7 @@ class FVECDO:
         self.dt = float(dt)
         self.params = params
         self.acceleration: AccelerationSource = acceleration
+        self.discretization = check_discretization(discretization)
         self.gains = params.broadcast(self.nv)
         self.law_params = observer_record(self.gains)
         self.state = np.zeros(state_size(self.nv))
@@ -386,7 +468,10 @@ class FVECDO:
             acc = self._vec("xi2_dot", xi2_dot)
         else:
             acc = self._no_xi2_dot
-        fvecdo_step(self.law_params, self.state, xi2, drift, h, tau, acc, measured, self.dt)
+        implicit = self.discretization == "implicit"
+        fvecdo_step(
+            self.law_params, self.state, xi2, drift, h, tau, acc, measured, self.dt, implicit
+        )
         return ObserverOutput(
             d_hat=self.d_hat,
             theta1=self.theta1,

@@ -559,7 +559,8 @@ def _ftsmc(spec: ControllerSpec, nv: int, dt: float) -> Controller:
     opts = dict(spec.options)
     _check_keys(
         opts,
-        {"preset", "observer", "sliding", "acceleration", "t_obs", "theta1_hat0"},
+        {"preset", "observer", "sliding", "acceleration", "t_obs", "theta1_hat0",
+         "discretization"},  # fmt: skip
         f"controllers.{spec.name}",
     )
     preset = opts.get("preset", "example2")
@@ -589,6 +590,7 @@ def _ftsmc(spec: ControllerSpec, nv: int, dt: float) -> Controller:
         acceleration=opts.get("acceleration", "finite_difference"),
         t_obs=opts.get("t_obs"),
         theta1_hat0=opts.get("theta1_hat0"),
+        discretization=opts.get("discretization", "explicit"),
     )
     # The proven bound of the law in use: Eq. 24 (with the derived T'_s) for the Eq. 22 law,
     # T'_r of Eq. 41 plus T'_s for the Eq. 30 law (practical fixed time, delta0 = 0.5).
@@ -823,7 +825,8 @@ def robot_scenario(
     end effector, joint viscous friction 0.5 N·m·s/rad and Coulomb friction 0.2 N·m. Start
     0.1 rad off the reference. Torques are limited to the URDF's effort limits when it has
     them. Controllers: the FTSMC with Example 2's gains (in acceleration units, so they carry
-    over to any arm once multiplied by M0) and a computed-torque PD for reference.
+    over to any arm once multiplied by M0), sampled with ``discretization = "implicit"``
+    (backward Euler: no numerical chattering at 1 ms), and a computed-torque PD for reference.
     """
     from .robot import load_robot
 
@@ -858,7 +861,11 @@ def robot_scenario(
         "reference": {"type": "within_limits", "amplitude": 0.3, "periods": [8.0, 3.0]},
         "disturbance": {"type": "zero"},
         "initial": {"offset": 0.1},
-        "controllers": [{"type": "ftsmc", "preset": "example2"}, {"type": "computed_torque"}],
+        # the implicit (backward-Euler) reaching law: no numerical chattering at 1 ms
+        "controllers": [
+            {"type": "ftsmc", "preset": "example2", "discretization": "implicit"},
+            {"type": "computed_torque"},
+        ],
         "simulation": {"torque_limit": "urdf"} if has_effort else {},
     }
     return parse_scenario(data)

@@ -26,6 +26,13 @@ the loop converges only from |s(0)| < 89.1 rad/s (beyond, dt·ψχ^φ > 2|s| and
 a few samples; ``high_degree_limit=100`` removes the limit). In steady state the printed law
 oscillates with period two (|s| ≈ 2·10⁻³ rad/s before T_Obs, 6.6·10⁻⁴ after);
 ``smooth_sign`` removes it only where dt·(c1c4 + α6)/ν1 < 2, i.e. after T_Obs with η = 2.
+
+``discretization="implicit"`` samples the set-valued law by backward Euler instead (Acary &
+Brogliato 2010; Polyakov, Efimov & Brogliato 2019): with s_k measured, z solves
+z + dt·R(z) ∋ s_k (:func:`implicit_sliding`) and u_b = (s_k − z)/dt, so the nominal
+discrete loop lands on s_{k+1} = z: |s| never increases, reaches 0 exactly (z = 0 once
+|s_k| ≤ dt·R(0⁺)) and stays there, from any s(0). The FVECDO's correction is sampled the same
+way. One compiled law: the choice is a field of the record (``implicit``).
 """
 
 from __future__ import annotations
@@ -44,6 +51,8 @@ from ..observer import (
     FVECDO,
     OBSERVER_FIELDS,
     AccelerationSource,
+    Discretization,
+    check_discretization,
     fvecdo_estimate,
     fvecdo_reset,
     fvecdo_step,
@@ -55,8 +64,11 @@ from .base import CompiledController, float_dtype, io_inputs, io_outputs, record
 #: Sliding gains of one joint, as the compiled law reads them (fields of SlidingParams).
 SLIDING_FIELDS: tuple[str, ...] = SlidingParams._gain_fields
 #: Options of the law, the same in every joint's record: reaching law (0: Eq. 30, 1: Eq. 22),
-#: smooth_sign (0/1), high_degree_limit (inf: none), T_Obs [s], dt [s], measured Θ̇1 (0/1).
-OPTION_FIELDS: tuple[str, ...] = ("eq22", "smooth", "limit", "t_obs", "dt", "measured")
+#: smooth_sign (0/1), high_degree_limit (inf: none), T_Obs [s], dt [s], measured Θ̇1 (0/1),
+#: discretization (0: explicit, 1: implicit).
+OPTION_FIELDS: tuple[str, ...] = (
+    "eq22", "smooth", "limit", "t_obs", "dt", "measured", "implicit",
+)  # fmt: skip
 # (Observer fields last: a record that began with them would pass for the observer's own
 # record type, and numba would reuse the observer's compiled step for it.)
 FTSMC_DTYPE = float_dtype(*OPTION_FIELDS, *SLIDING_FIELDS, *OBSERVER_FIELDS)
@@ -121,6 +133,75 @@ def reaching_term(s, alpha6, p):
 
 
 @jit
+def _reaching_and_slope(x, alpha6, p):
+    """R(x) and R'(x) for x ≥ 0 with χ(x) = 1 + x, sign = +1 (so R(0) is R(0⁺)): the reaching
+    term of :func:`reaching_term` on the positive side, and its slope (x > 0 only)."""
+    chi_x = 1.0 + x
+    x2 = x * x
+    den = 1.0 + p.mu2 * x2
+    phi_x = (p.p2 + p.lambda2 * x2) / den
+    power = chi_x**phi_x
+    dpower = power * (2.0 * x * (p.lambda2 - p.p2 * p.mu2) / (den * den) * math.log(chi_x)
+                      + phi_x / chi_x)  # fmt: skip
+    if power > p.limit:
+        power = p.limit
+        dpower = 0.0
+    th = math.tanh(x / p.nu1)
+    dth = (1.0 - th * th) / p.nu1
+    if p.eq22 != 0.0:
+        return (p.alpha4 * power + p.alpha5 * x + alpha6,
+                p.alpha4 * dpower + p.alpha5)  # fmt: skip
+    xc = x**p.c3
+    q = 1.0 + p.c2 * xc
+    gain = (1.0 + p.c1 - 1.0 / q) * p.c4  # ψ(x)
+    dgain = p.c4 * p.c2 * p.c3 * xc / (x * q * q) if x > 0.0 else 0.0
+    first, dfirst = 1.0, 0.0
+    if p.smooth != 0.0:
+        first, dfirst = th, dth
+    r = gain * power * first + p.alpha5 * x + alpha6 * th
+    dr = (dgain * power + gain * dpower) * first + gain * power * dfirst + p.alpha5 + alpha6 * dth
+    return r, dr
+
+
+@jit
+def implicit_sliding(s, alpha6, p):
+    r"""Backward-Euler step of ṡ = −R(s): the z with z + dt·R(z) ∋ ``s`` [rad/s], one joint.
+
+    R is the reaching term (Eq. 30, or Eq. 22 when ``p.eq22``) with sign read as the
+    set-valued Sgn (Sgn(0) = [−1, 1]); R is odd and increasing, so z is unique and lies
+    between 0 and s. When |s| ≤ dt·R(0⁺) (c1c4 for Eq. 30, α4 + α6 for Eq. 22, 0 with
+    ``smooth``), z = 0. Otherwise |z| + dt·R(|z|) = |s| is solved by Newton's method kept
+    inside a shrinking bracket (0, |s|) (bisection when a step leaves it) to 1e-13 relative.
+    The applied reaching term is u_b = (s − z)/dt, an element of R(z).
+    """
+    dt = p.dt
+    a = abs(s)
+    r0, _ = _reaching_and_slope(0.0, alpha6, p)
+    if not a > dt * r0:  # the Sgn case (NaN in, NaN out)
+        return s * 0.0
+    lo = 0.0
+    hi = a
+    x = a
+    for _ in range(200):
+        r, dr = _reaching_and_slope(x, alpha6, p)
+        res = x + dt * r - a
+        if res > 0.0:
+            hi = x
+        elif res < 0.0:
+            lo = x
+        else:
+            break
+        xn = x - res / (1.0 + dt * dr)
+        if not (lo < xn < hi):
+            xn = 0.5 * (lo + hi)
+        if abs(xn - x) <= 1e-13 * xn or hi - lo <= 1e-13 * hi:
+            x = xn
+            break
+        x = xn
+    return x if s > 0.0 else -x
+
+
+@jit
 def ftsmc_step(params, state, io):
     r"""One control period of the FTSMC with its FVECDO (Eq. 8–10, 16–22, 30), all joints.
 
@@ -148,7 +229,10 @@ def ftsmc_step(params, state, io):
     xi2 = v - v_des
     drift = g - a_des  # G(x) = g(x) − ÿ_des
     xi2_dot = a_meas - a_des
-    fvecdo_step(params, observer, xi2, drift, h, tau_applied, xi2_dot, measured, params[0].dt)
+    implicit = params[0].implicit != 0.0
+    fvecdo_step(
+        params, observer, xi2, drift, h, tau_applied, xi2_dot, measured, params[0].dt, implicit
+    )
     d_hat, theta1_tilde = fvecdo_estimate(observer, nv)
     t = io[0]
     if state[0] == 0.0:
@@ -161,7 +245,10 @@ def ftsmc_step(params, state, io):
         alpha6[i] = switching_gain(elapsed, d_hat[i], p)
         s = sliding_variable(xi1, xi2[i], p)
         u_a[i] = drift[i] + d_hat[i] + sliding_rate_terms(xi1, xi2[i], p)
-        u_b[i] = reaching_term(s, alpha6[i], p)
+        if implicit:  # u_b = (s_k − z)/dt ∈ R(z), z + dt·R(z) ∋ s_k
+            u_b[i] = (s - implicit_sliding(s, alpha6[i], p)) / p.dt
+        else:
+            u_b[i] = reaching_term(s, alpha6[i], p)
         s_out[i] = s
         d_hat_out[i] = d_hat[i]
         obs_error_out[i] = theta1_tilde[i]
@@ -193,6 +280,11 @@ class FTSMC(CompiledController):
             so Θ̃1(0) = 0 (the observer starts consistent). A non-zero value starts the
             observer with the error Θ̃1(0) = −Θ̂1(0), to watch its fixed-time convergence
             (Theorem 1) inside the closed loop.
+        discretization: how the law is sampled: ``"explicit"`` (default, the paper's scheme:
+            Eq. 30/22 evaluated at s_k, the observer's correction by explicit Euler) or
+            ``"implicit"`` (backward Euler of the set-valued law: u_b = (s_k − z)/dt with
+            z + dt·R(z) ∋ s_k, :func:`implicit_sliding`, and the observer's correction by
+            :func:`~ftsmc_pin.observer.implicit_error_step`).
     """
 
     name = "ftsmc"
@@ -212,8 +304,10 @@ class FTSMC(CompiledController):
         acceleration: AccelerationSource = "finite_difference",
         t_obs: float | None = None,
         theta1_hat0: float | ArrayLike | None = None,
+        discretization: Discretization = "explicit",
     ) -> None:
         super().__init__(nv, dt)
+        self.discretization = check_discretization(discretization)
         self.theta1_hat0 = None
         if theta1_hat0 is not None:
             try:
@@ -233,7 +327,9 @@ class FTSMC(CompiledController):
             raise InvalidParameter("sliding", sliding, "must be a SlidingParams")
         self.gains = self.sliding_params.broadcast(self.nv)
         # Validates the observer gains and the acceleration source.
-        self.observer = FVECDO(self.nv, self.dt, self.observer_params, acceleration)
+        self.observer = FVECDO(
+            self.nv, self.dt, self.observer_params, acceleration, self.discretization
+        )
         if t_obs is None:
             t_obs = bounds.t_obs(self.observer_params)
         if isinstance(t_obs, bool) or not isinstance(t_obs, (int, float, np.floating)):
@@ -265,6 +361,7 @@ class FTSMC(CompiledController):
             t_obs=self._t_obs,
             dt=self.dt,
             measured=1.0 if self.observer.acceleration == "measured" else 0.0,
+            implicit=1.0 if self.discretization == "implicit" else 0.0,
         )
 
     @property
@@ -284,12 +381,13 @@ class FTSMC(CompiledController):
         """Controller with a named preset's gains (``"example1"``, ``"example2"``).
 
         Each override goes to the parameter set that has it (observer or sliding gains), or
-        to the constructor (``acceleration``, ``t_obs``); unknown names are an error.
+        to the constructor (``acceleration``, ``t_obs``, ``theta1_hat0``,
+        ``discretization``); unknown names are an error.
         """
         observer, sliding = preset(name)
         obs_keys = set(ObserverParams.field_names())
         sl_keys = set(SlidingParams.field_names())
-        ctor_keys = {"acceleration", "t_obs", "theta1_hat0"}
+        ctor_keys = {"acceleration", "t_obs", "theta1_hat0", "discretization"}
         unknown = sorted(set(overrides) - obs_keys - sl_keys - ctor_keys)
         if unknown:
             valid = sorted(obs_keys) + sorted(sl_keys) + sorted(ctor_keys)
