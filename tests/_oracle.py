@@ -231,3 +231,52 @@ class OracleComputedTorque:
     def update(self, t, q, v, ref_q, ref_v, ref_a, g_x, h, h_inv, tau_applied, a_meas=None):
         self.s = np.full(q.shape, np.nan)
         return h_inv @ (ref_a - self.kp * (q - ref_q) - self.kd * (v - ref_v)) - h_inv @ g_x
+
+
+# --- implicit (backward-Euler) discretization ------------------------------------------------
+# Written from the inclusion z + dt·R(z) ∋ s with R the printed reaching term (Eq. 30 or 22)
+# and F of the observer error (Eq. 9–10), Sgn(0) = [−1, 1], solved by scipy's brentq: an
+# independent check of the compiled bracketed Newton of ftsmc.implicit_sliding and
+# observer.implicit_error_step.
+
+
+def oracle_reaching(s, alpha6, sg, sp):
+    """R(s) of Eq. (30) (or Eq. 22) for one joint, s ≠ 0; ``sg`` holds scalar gains."""
+    power = _chi(s) ** _phi(s, sg.p2, sg.lambda2, sg.mu2)
+    if sp.high_degree_limit is not None:
+        power = min(power, sp.high_degree_limit)
+    if sp.reaching_law == "eq22":
+        return sg.alpha4 * power * _sign(s) + sg.alpha5 * s + alpha6 * _sign(s)
+    psi = (1 + sg.c1 - 1 / (1 + sg.c2 * abs(s) ** sg.c3)) * sg.c4
+    first = np.tanh(s / sg.nu1) if sp.smooth_sign else _sign(s)
+    return psi * power * first + sg.alpha5 * s + alpha6 * np.tanh(s / sg.nu1)
+
+
+def oracle_reaching_at_zero(alpha6, sg, sp):
+    """R(0⁺), the half-height of Sgn's jump of R at 0: c1c4 (Eq. 30), α4 + α6 (Eq. 22), 0
+    with smooth_sign (χ(0⁺)^φ(0) = 1, ψ(0) = c1c4, tanh(0) = 0)."""
+    if sp.reaching_law == "eq22":
+        return sg.alpha4 + alpha6
+    return 0.0 if sp.smooth_sign else sg.c1 * sg.c4
+
+
+def oracle_error_rate(x, g):
+    """F(x) of the observer error (dΘ̃1/dt = −F), x ≠ 0, scalar gains ``g``."""
+    return (
+        g.l2 * g.l3 * x
+        + g.alpha1 * _chi(x) ** _phi(x, g.p1, g.lambda1, g.mu1) * _sign(x)
+        + g.alpha2 * x
+        + g.alpha3 * _sig(x, g.upsilon)
+    )
+
+
+def oracle_implicit(s, rate, rate0, dt):
+    """The z with z + dt·rate(z) ∋ s, rate odd and increasing with rate(0⁺) = rate0."""
+    from scipy.optimize import brentq
+
+    a = abs(s)
+    if a <= dt * rate0:
+        return 0.0
+    x = brentq(lambda x: x + dt * rate(x) - a, 0.0, a, xtol=1e-300, rtol=4 * np.finfo(float).eps,
+               maxiter=500)  # fmt: skip
+    return x if s > 0 else -x

@@ -176,7 +176,12 @@ def implicit_sliding(s, alpha6, p):
     """
     dt = p.dt
     a = abs(s)
-    r0, _ = _reaching_and_slope(0.0, alpha6, p)
+    if p.eq22 != 0.0:  # R(0⁺) exactly: χ(0⁺)^φ(0) = 1 ≤ L, ψ(0) = c1c4, tanh(0) = 0
+        r0 = p.alpha4 + alpha6
+    elif p.smooth != 0.0:
+        r0 = 0.0
+    else:
+        r0 = p.c1 * p.c4
     if not a > dt * r0:  # the Sgn case (NaN in, NaN out)
         return s * 0.0
     lo = 0.0
