@@ -376,6 +376,15 @@ class SettlingTimeReport:
         residual_s: |s| radius of Φ, Eq. (40) [rad/s].
         residual_xi1: |Ξ1| radius from Eq. (29) and Lemma 1 [rad].
         reaching_law: the law the parameters select.
+        dt: control period of the discrete-time view [s].
+        discrete_s_max: largest |s(0)| and |Θ̃1(0)| of its grid [rad/s].
+        implicit_reach_periods: periods the implicit (backward-Euler) reaching law takes to
+            bring s to 0 exactly on the nominal loop (s_{k+1} = z_k), worst over the grid, with
+            α6 = α6* (its smallest value, Eq. 19).
+        implicit_reach_worst_s0: the |s(0)| of that worst case [rad/s].
+        implicit_obs_periods: periods the implicit observer correction takes to bring Θ̃1 to 0
+            exactly, worst over the grid.
+        implicit_obs_worst_error0: the |Θ̃1(0)| of that worst case [rad/s].
     """
 
     t_obs: float
@@ -394,6 +403,12 @@ class SettlingTimeReport:
     residual_s: float
     residual_xi1: float
     reaching_law: str
+    dt: float
+    discrete_s_max: float
+    implicit_reach_periods: int
+    implicit_reach_worst_s0: float
+    implicit_obs_periods: int
+    implicit_obs_worst_error0: float
 
     def as_dict(self) -> dict[str, float | str]:
         """Plain dict (for JSON)."""
@@ -419,7 +434,15 @@ class SettlingTimeReport:
             ("|s| residual, Eq. 38", self.residual_s_eq38, "rad/s"),
             ("|s| residual Φ, Eq. 40", self.residual_s, "rad/s"),
             ("|Ξ1| residual, Eq. 29 + Lemma 1", self.residual_xi1, "rad"),
-        ]
+            (f"Discrete time, implicit scheme at dt = {self.dt:g} s, worst over a grid of "
+             f"|x(0)| up to {self.discrete_s_max:g} rad/s", None, None),
+            ("reaching law to s = 0 (α6 = α6*)", self.implicit_reach_periods, "periods"),
+            ("  in seconds, beside T'_r above", self.implicit_reach_periods * self.dt, "s"),
+            ("  from the worst |s(0)| of the grid", self.implicit_reach_worst_s0, "rad/s"),
+            ("observer to Θ̃1 = 0", self.implicit_obs_periods, "periods"),
+            ("  in seconds, beside T_Obs above", self.implicit_obs_periods * self.dt, "s"),
+            ("  from the worst |Θ̃1(0)| of the grid", self.implicit_obs_worst_error0, "rad/s"),
+        ]  # fmt: skip
         lines = [f"Settling-time bounds (reaching law of the parameters: {self.reaching_law})"]
         for label, value, unit in rows:
             if value is None:
@@ -429,11 +452,55 @@ class SettlingTimeReport:
         return "\n".join(lines)
 
 
+def implicit_periods(
+    observer: ObserverParams,
+    sliding: SlidingParams,
+    dt: float = 1e-3,
+    s_max: float = 1e6,
+    n: int = 241,
+) -> tuple[int, float, int, float]:
+    """The discrete-time view of the implicit scheme: periods to s = 0 and to Θ̃1 = 0.
+
+    Iterates the implicit maps (the nominal loop: s_{k+1} = z_k with z_k + dt·R(z_k) ∋ s_k,
+    α6 = α6*; Θ̃1[k] = z with z + dt·F(z) ∋ Θ̃1[k−1]) from every point of a log grid of
+    ``n`` values in [1e-6, ``s_max``] (R and F are odd: one sign suffices), worst joint.
+
+    Returns:
+        (reaching periods, worst |s(0)|, observer periods, worst |Θ̃1(0)|).
+    """
+    from .controllers.ftsmc import FTSMC, implicit_reaching_periods
+    from .observer import implicit_error_periods
+
+    if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
+        raise InvalidParameter("dt", dt, "the control period must be a finite time > 0 s")
+    if not (isinstance(s_max, (int, float)) and 1e-6 < s_max < math.inf):
+        raise InvalidParameter("s_max", s_max, "must be a finite number above 1e-6 rad/s")
+    nv = max(np.size(getattr(sliding, f)) for f in sliding._gain_fields)
+    nv = max(nv, max(np.size(getattr(observer, f)) for f in observer._gain_fields))
+    ctrl = FTSMC(nv, float(dt), observer=observer, sliding=sliding, discretization="implicit")
+    grid = np.logspace(-6, math.log10(s_max), n)
+    most = 10_000_000
+    reach, reach_at, obs, obs_at = -1, math.nan, -1, math.nan
+    for rec in ctrl.law_params:
+        for x0 in grid:
+            k = int(implicit_reaching_periods(x0, rec["alpha6_star"], rec, 0.0, most))
+            if k > reach:
+                reach, reach_at = k, float(x0)
+            k = int(implicit_error_periods(x0, rec, float(dt), 0.0, most))
+            if k > obs:
+                obs, obs_at = k, float(x0)
+    return reach, reach_at, obs, obs_at
+
+
 def settling_time_report(
-    observer: ObserverParams, sliding: SlidingParams, delta0: float = 0.5
+    observer: ObserverParams, sliding: SlidingParams, delta0: float = 0.5, dt: float = 1e-3
 ) -> SettlingTimeReport:
-    """Every bound for one parameter set (worst joint for per-joint gains)."""
+    """Every bound for one parameter set (worst joint for per-joint gains), and the
+    discrete-time view of the implicit scheme at the control period ``dt``
+    (:func:`implicit_periods`)."""
     _check_delta0(delta0)
+    s_max = 1e6
+    reach, reach_at, obs, obs_at = implicit_periods(observer, sliding, dt, s_max)
     return SettlingTimeReport(
         t_obs=t_obs(observer),
         t_obs_eq12_worst_case=t_obs_quadrature(observer),
@@ -451,6 +518,12 @@ def settling_time_report(
         residual_s=residual_s(sliding, delta0),
         residual_xi1=residual_xi1(sliding, delta0),
         reaching_law=sliding.reaching_law,
+        dt=float(dt),
+        discrete_s_max=s_max,
+        implicit_reach_periods=reach,
+        implicit_reach_worst_s0=reach_at,
+        implicit_obs_periods=obs,
+        implicit_obs_worst_error0=obs_at,
     )
 
 

@@ -174,6 +174,18 @@ def implicit_error_step(prev, p, dt):
     return x if prev > 0.0 else -x
 
 
+@jit
+def implicit_error_periods(x0, p, dt, band, max_periods):
+    """Periods the implicit error map (:func:`implicit_error_step`) takes from Θ̃1(0) = x0 into
+    |Θ̃1| ≤ ``band`` (``max_periods`` + 1 if it does not within that many)."""
+    x = x0
+    for k in range(max_periods + 1):
+        if abs(x) <= band:
+            return k
+        x = implicit_error_step(x, p, dt)
+    return max_periods + 1
+
+
 def fvecdo_reset(state: FloatArray, nv: int, xi2_hat0: FloatArray, has_xi2_hat0: bool,
                  theta1_hat0: FloatArray) -> None:  # fmt: skip
     """Forget the past: Ξ̂2(0) = ``xi2_hat0`` (or Ξ2(0) at the first update when

@@ -207,6 +207,18 @@ def implicit_sliding(s, alpha6, p):
 
 
 @jit
+def implicit_reaching_periods(s0, alpha6, p, band, max_periods):
+    """Periods the implicit reaching map s ↦ z(s) (:func:`implicit_sliding`, α6 fixed) takes
+    from s0 into |s| ≤ ``band`` (``max_periods`` + 1 if it does not within that many)."""
+    s = s0
+    for k in range(max_periods + 1):
+        if abs(s) <= band:
+            return k
+        s = implicit_sliding(s, alpha6, p)
+    return max_periods + 1
+
+
+@jit
 def ftsmc_step(params, state, io):
     r"""One control period of the FTSMC with its FVECDO (Eq. 8–10, 16–22, 30), all joints.
 
