@@ -84,11 +84,14 @@ def part_pendulum() -> None:
                       default=math.nan)  # fmt: skip
             statuses = sorted({r.status for r in bad})
             a1 = sum(r.assumption1_violations > 0 for r in rs)
+            bad_a1 = sum(r.assumption1_violations > 0 for r in bad)
             print(
                 f"pendulum max-error {max_error:g}: {name:9s} settled {s['converged']}/{s['runs']}"
                 f" | median {_g(s['settling_median_s'])} s max {_g(s['settling_max_s'])} s | "
                 f"not settled from |Ξ1(0)| >= {_g(first_bad)} rad ({', '.join(statuses)}) | "
-                f"max |u| of settled {big:.3g} N | runs meeting |h| < b: {a1}",
+                f"max |u| of settled {big:.3g} N | runs meeting |h| < b: {a1} (of the "
+                f"{len(bad)} not settled: {bad_a1}) | not settled from |Ξ1(0)| = "
+                f"{sorted(round(r.initial_position_error, 1) for r in bad)}",
                 flush=True,
             )
 

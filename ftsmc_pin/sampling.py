@@ -185,15 +185,16 @@ def sampling_figure(
     import matplotlib.pyplot as plt
 
     fig, (ax_e, ax_t) = plt.subplots(1, 2, figsize=(12, 4.4))
-    inset = ax_t.inset_axes([0.5, 0.52, 0.47, 0.44])
+    inset = ax_t.inset_axes([0.4, 0.06, 0.57, 0.36])
     peaks = []
     for label, res in results.items():
+        top = 3 if "implicit" in label else 2  # the implicit law's lines over the others
         err = np.max(np.abs(res.q - res.q_des), axis=1)
-        ax_e.semilogy(res.t, np.maximum(err, 1e-16), lw=0.9, label=label)
-        line = ax_t.plot(res.t, res.tau[:, joint], lw=0.7, label=label)[0]
+        ax_e.semilogy(res.t, np.maximum(err, 1e-16), lw=0.9, label=label, zorder=top)
+        line = ax_t.plot(res.t, res.tau[:, joint], lw=0.7, label=label, zorder=top)[0]
         end = res.t >= res.t[-1] - zoom
         inset.plot(res.t[end], res.tau[end, joint], lw=0.9, marker=".", ms=2.5,
-                   color=line.get_color())  # fmt: skip
+                   color=line.get_color(), zorder=top)  # fmt: skip
         peaks.append(float(np.percentile(np.abs(res.tau[:, joint]), 99.5)))
     ax_e.set_xlabel("t [s]")
     ax_e.set_ylabel("max over joints |Ξ1| [rad]")
@@ -210,6 +211,7 @@ def sampling_figure(
     ax_t.grid(True, alpha=0.3)
     inset.set_title(f"last {zoom * 1e3:g} ms", fontsize=8)
     inset.tick_params(labelsize=7)
+    inset.xaxis.set_major_locator(plt.MaxNLocator(4))
     fig.tight_layout()
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
