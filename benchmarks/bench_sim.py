@@ -18,6 +18,11 @@ median of the per-repeat ratios). Also printed:
   86620ef) the same period in that checkout's NumPy loop, measured in a subprocess, and the
   speed-up;
 * ``FTSMC.update`` called from Python on the two-link arm (nominal terms included);
+* the implicit discretization's cost (issue 17): the compiled implicit step (reaching law and
+  observer correction, :func:`~ftsmc_pin.controllers.ftsmc.implicit_sliding` and
+  :func:`~ftsmc_pin.observer.implicit_error_step`) against the explicit terms it replaces, per
+  joint and period, on the values of s and Θ̃1 of a recorded Example 2 run and on |x| log-uniform
+  in [1e-6, 1e6]; and Example 2's closed loop with each discretization;
 * the first ``ftsmc-pin run`` (the default command, figures and HTML included) in a fresh
   process with the numba cache empty: the compile time the run prints and its wall time; then
   the same command with the cache filled (and, with ``--baseline``, the baseline's warm
@@ -45,11 +50,13 @@ import pinocchio as pin
 
 from ftsmc_pin.controllers.boukattaya import Boukattaya
 from ftsmc_pin.controllers.computed_torque import ComputedTorquePD
-from ftsmc_pin.controllers.ftsmc import FTSMC
+from ftsmc_pin._jit import jit
+from ftsmc_pin.controllers.ftsmc import FTSMC, implicit_sliding, reaching_term
 from ftsmc_pin.controllers.li_cai import LiCai
 from ftsmc_pin.controllers.variable_exponent import VariableExponentStandIn
 from ftsmc_pin.controllers.yang_yang import YangYang
 from ftsmc_pin.interfaces import Measurement, ReferenceSample
+from ftsmc_pin.observer import error_rate_scalar, implicit_error_step
 from ftsmc_pin.scenario import load_scenario, prepare, robot_scenario, run_prepared
 
 HERE = Path(__file__).resolve().parent
@@ -145,6 +152,54 @@ def bench_update(prep, repeats: int, n: int = 2000) -> float:
             ctrl.update(meas, ref, model)
         runs.append((time.perf_counter() - start) / k)
     return statistics.median(runs)
+
+
+@jit
+def _steps(values, alpha6, p, implicit):
+    """Sum of the reaching and observer steps over ``values`` (so nothing is optimized out)."""
+    acc = 0.0
+    dt = p.dt
+    for x in values:
+        if implicit:
+            acc += implicit_sliding(x, alpha6, p) + implicit_error_step(x, p, dt)
+        else:
+            acc += reaching_term(x, alpha6, p) + dt * error_rate_scalar(x, p)
+    return acc
+
+
+def bench_implicit(repeats: int) -> dict:
+    """µs per joint and period that the implicit step adds (see the module docstring)."""
+    prep = prepare(load_scenario("paper_example2_variants"),
+                   controllers=["ftsmc", "ftsmc_implicit"])  # fmt: skip
+    rec = prep.controllers["ftsmc_implicit"].law_params[0]
+    res = run_prepared(prep, "ftsmc_implicit")
+    recorded = np.ascontiguousarray(np.concatenate([res.s.ravel(), res.obs_error.ravel()]))
+    rng = np.random.default_rng(0)
+    far = 10.0 ** rng.uniform(-6, 6, recorded.size) * rng.choice([-1.0, 1.0], recorded.size)
+    out: dict = {}
+    for label, values in (("recorded", recorded), ("log_uniform_1e-6_1e6", far)):
+        cost = {}
+        for implicit in (False, True):
+            _steps(values[:10], 2.6, rec, implicit)  # compile
+            runs = []
+            for _ in range(repeats):
+                start = time.perf_counter()
+                _steps(values, 2.6, rec, implicit)
+                runs.append((time.perf_counter() - start) / values.size)
+            cost[implicit] = statistics.median(runs)
+        out[label] = {"explicit_us": cost[False] * 1e6, "implicit_us": cost[True] * 1e6,
+                      "added_us": (cost[True] - cost[False]) * 1e6}  # fmt: skip
+    loops = {}
+    for name in ("ftsmc", "ftsmc_implicit"):
+        runs = []
+        for _ in range(repeats):
+            start = time.perf_counter()
+            r = run_prepared(prep, name)
+            runs.append((time.perf_counter() - start) / len(r.t))
+        loops[name] = statistics.median(runs) * 1e6
+    out["example2_loop_us"] = loops
+    out["example2_loop_added_per_joint_us"] = (loops["ftsmc_implicit"] - loops["ftsmc"]) / res.nv
+    return out
 
 
 PENDULUM_CODE = """
@@ -266,6 +321,15 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{label:<14}{r['nv']:>3}{r['floor_us']:>10.1f}  {cells}")
     update_us = results["two_link_arm"]["ftsmc_update_us"]
     print(f"FTSMC.update from Python, two-link arm: {update_us:.1f} µs")
+    implicit = bench_implicit(args.repeats)
+    for label in ("recorded", "log_uniform_1e-6_1e6"):
+        c = implicit[label]
+        print(f"implicit step, {label} s and Θ̃1: {c['implicit_us']:.3f} µs per joint and "
+              f"period against {c['explicit_us']:.3f} µs explicit: +{c['added_us']:.3f} µs")
+    loops = implicit["example2_loop_us"]
+    print(f"Example 2 closed loop: explicit {loops['ftsmc']:.1f} µs, implicit "
+          f"{loops['ftsmc_implicit']:.1f} µs per period "
+          f"({implicit['example2_loop_added_per_joint_us']:+.2f} µs per joint)")
     pendulum = bench_pendulum(10.0, args.repeats, args.baseline)
     for name, us in pendulum["here"].items():
         line = f"pendulum {name}: {us:.2f} µs per period"
@@ -294,6 +358,7 @@ def main(argv: list[str] | None = None) -> int:
         "pinocchio": pin.__version__,
         "machine": platform.machine(),
         "results": results,
+        "implicit_step": implicit,
         "pendulum_us": pendulum,
         "command": command,
     }

@@ -223,8 +223,8 @@ def test_pendulum_sweep_from_large_errors() -> None:
     """``ftsmc-pin sweep``'s states (seed 0, --n 60 --min-error 1 --max-error 100) on Example 1:
     the implicit law settles in 59 of 60 runs (max 3.23 s) against the explicit law's 36; the
     one run it loses crosses x1 ≡ π/2 (mod 2π) where h(x) = 0 (Assumption 1 fails: the run
-    records |h| < b) and the torque −h⁻¹(u_a + u_b) blows up. Every explicit failure starts
-    farther out than the implicit law's."""
+    records |h| < b) and the torque −h⁻¹(u_a + u_b) blows up (the explicit law, on another
+    trajectory from the same state, passes there)."""
     from ftsmc_pin.sweep import iter_random_initial_states, run_sweep
 
     both = [
