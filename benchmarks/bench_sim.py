@@ -186,7 +186,7 @@ def bench_implicit(repeats: int) -> dict:
                 start = time.perf_counter()
                 _steps(values, 2.6, rec, implicit)
                 runs.append((time.perf_counter() - start) / values.size)
-            cost[implicit] = statistics.median(runs)
+            cost[implicit] = min(runs)  # the least disturbed repeat (shared machine)
         out[label] = {"explicit_us": cost[False] * 1e6, "implicit_us": cost[True] * 1e6,
                       "added_us": (cost[True] - cost[False]) * 1e6}  # fmt: skip
     loops = {}
@@ -196,7 +196,7 @@ def bench_implicit(repeats: int) -> dict:
             start = time.perf_counter()
             r = run_prepared(prep, name)
             runs.append((time.perf_counter() - start) / len(r.t))
-        loops[name] = statistics.median(runs) * 1e6
+        loops[name] = min(runs) * 1e6
     out["example2_loop_us"] = loops
     out["example2_loop_added_per_joint_us"] = (loops["ftsmc_implicit"] - loops["ftsmc"]) / res.nv
     return out

@@ -53,6 +53,7 @@ from ..observer import (
     AccelerationSource,
     Discretization,
     check_discretization,
+    next_iterate,
     fvecdo_estimate,
     fvecdo_reset,
     fvecdo_step,
@@ -140,8 +141,9 @@ def _reaching_and_slope(x, alpha6, p):
     x2 = x * x
     den = 1.0 + p.mu2 * x2
     phi_x = (p.p2 + p.lambda2 * x2) / den
-    power = chi_x**phi_x
-    dpower = power * (2.0 * x * (p.lambda2 - p.p2 * p.mu2) / (den * den) * math.log(chi_x)
+    log_chi = math.log1p(x)
+    power = math.exp(phi_x * log_chi)
+    dpower = power * (2.0 * x * (p.lambda2 - p.p2 * p.mu2) / (den * den) * log_chi
                       + phi_x / chi_x)  # fmt: skip
     if power > p.limit:
         power = p.limit
@@ -170,8 +172,9 @@ def implicit_sliding(s, alpha6, p):
     R is the reaching term (Eq. 30, or Eq. 22 when ``p.eq22``) with sign read as the
     set-valued Sgn (Sgn(0) = [−1, 1]); R is odd and increasing, so z is unique and lies
     between 0 and s. When |s| ≤ dt·R(0⁺) (c1c4 for Eq. 30, α4 + α6 for Eq. 22, 0 with
-    ``smooth``), z = 0. Otherwise |z| + dt·R(|z|) = |s| is solved by Newton's method kept
-    inside a shrinking bracket (0, |s|) (bisection when a step leaves it) to 1e-13 relative.
+    ``smooth``), z = 0. Otherwise |z| + dt·R(|z|) = |s| is solved by Newton steps kept
+    inside a shrinking bracket (0, |s|) (:func:`~ftsmc_pin.observer.next_iterate`) to 1e-13
+    relative.
     The applied reaching term is u_b = (s − z)/dt, an element of R(z).
     """
     dt = p.dt
@@ -190,15 +193,13 @@ def implicit_sliding(s, alpha6, p):
     for _ in range(200):
         r, dr = _reaching_and_slope(x, alpha6, p)
         res = x + dt * r - a
+        if abs(res) <= 8.9e-16 * a:  # zero to rounding (4 ulp of |s|): x is the root
+            break
         if res > 0.0:
             hi = x
-        elif res < 0.0:
-            lo = x
         else:
-            break
-        xn = x - res / (1.0 + dt * dr)
-        if not (lo < xn < hi):
-            xn = 0.5 * (lo + hi)
+            lo = x
+        xn = next_iterate(x, x + dt * r, 1.0 + dt * dr, a, lo, hi)
         if abs(xn - x) <= 1e-13 * xn or hi - lo <= 1e-13 * hi:
             x = xn
             break
