@@ -39,8 +39,8 @@ def _phi(x, p, lam, mu):
 class OracleFVECDO:
     """Eq. (8)–(10), sampled; ``g`` holds arrays of the observer gains (nv,)."""
 
-    def __init__(self, g, dt, measured=False, xi2_hat0=None, theta1_hat0=None):
-        self.g, self.dt, self.measured = g, dt, measured
+    def __init__(self, g, dt, measured=False, xi2_hat0=None, theta1_hat0=None, implicit=False):
+        self.g, self.dt, self.measured, self.implicit = g, dt, measured, implicit
         self.xi2_hat0, self.theta1_hat0 = xi2_hat0, theta1_hat0
         self.k = 0
 
@@ -77,7 +77,14 @@ class OracleFVECDO:
                 + g.alpha2 * tilde_old
                 + g.alpha3 * _sig(tilde_old, g.upsilon)
             )  # fmt: skip
-            self.theta1_hat = theta1_hat_old + (self.theta1 - theta1_old) + dt * rest
+            if self.implicit:  # Θ̃1[k] = z with z + dt·F(z) ∋ Θ̃1[k−1], joint by joint
+                z = np.array([
+                    oracle_implicit(x, lambda y, gi=gi: oracle_error_rate(y, gi), gi.alpha1, dt)
+                    for x, gi in zip(tilde_old, _joints(g, tilde_old.size))
+                ])  # fmt: skip
+                self.theta1_hat = theta1_hat_old + (self.theta1 - theta1_old) + (tilde_old - z)
+            else:
+                self.theta1_hat = theta1_hat_old + (self.theta1 - theta1_old) + dt * rest
             if self.measured:
                 theta1_dot = xi2_dot - (-g.l1 * self.xi2_hat + h @ tau)
                 d_star = (g.l1 * g.l2 * self.theta1_hat + g.l2 * theta1_dot) / g.l2
@@ -97,9 +104,9 @@ class OracleFTSMC:
     """Eq. (16)–(22), (30) with the FVECDO; ``og``, ``sg`` hold observer and sliding gains
     (arrays (nv,)), ``sp`` the SlidingParams (law and options)."""
 
-    def __init__(self, og, sg, sp, dt, t_obs, measured=False, theta1_hat0=None):
-        self.sg, self.sp, self.t_obs = sg, sp, t_obs
-        self.obs = OracleFVECDO(og, dt, measured, theta1_hat0=theta1_hat0)
+    def __init__(self, og, sg, sp, dt, t_obs, measured=False, theta1_hat0=None, implicit=False):
+        self.sg, self.sp, self.t_obs, self.dt, self.implicit = sg, sp, t_obs, dt, implicit
+        self.obs = OracleFVECDO(og, dt, measured, theta1_hat0=theta1_hat0, implicit=implicit)
         self.t0 = None
 
     def update(self, t, q, v, ref_q, ref_v, ref_a, g_x, h, h_inv, tau_applied, a_meas=None):
@@ -130,6 +137,15 @@ class OracleFTSMC:
             psi = (1 + sg.c1 - 1 / (1 + sg.c2 * np.abs(s) ** sg.c3)) * sg.c4
             first = np.tanh(s / sg.nu1) if sp.smooth_sign else _sign(s)
             u_b = psi * power * first + sg.alpha5 * s + alpha6 * np.tanh(s / sg.nu1)
+        if self.implicit:  # u_b = (s − z)/dt with z + dt·R(z) ∋ s, joint by joint
+            z = np.array([
+                oracle_implicit(
+                    si, lambda x, a6=a6, gi=gi: oracle_reaching(x, a6, gi, sp),
+                    oracle_reaching_at_zero(a6, gi, sp), self.dt,
+                )
+                for si, a6, gi in zip(s, alpha6, _joints(sg, s.size))
+            ])  # fmt: skip
+            u_b = (s - z) / self.dt
         self.s = s
         return -h_inv @ (u_a + u_b)  # Eq. 20
 
@@ -268,6 +284,15 @@ def oracle_error_rate(x, g):
         + g.alpha2 * x
         + g.alpha3 * _sig(x, g.upsilon)
     )
+
+
+def _joints(gains, nv):
+    """Per-joint scalar views of a gains object whose fields are arrays (nv,)."""
+    from types import SimpleNamespace
+
+    names = [n for n in vars(gains) if not n.startswith("_")]
+    return [SimpleNamespace(**{n: float(np.asarray(getattr(gains, n))[i]) for n in names})
+            for i in range(nv)]  # fmt: skip
 
 
 def oracle_implicit(s, rate, rate0, dt):
