@@ -48,9 +48,9 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from ftsmc_pin._jit import jit
 from ftsmc_pin.controllers.boukattaya import Boukattaya
 from ftsmc_pin.controllers.computed_torque import ComputedTorquePD
-from ftsmc_pin._jit import jit
 from ftsmc_pin.controllers.ftsmc import FTSMC, implicit_sliding, reaching_term
 from ftsmc_pin.controllers.li_cai import LiCai
 from ftsmc_pin.controllers.variable_exponent import VariableExponentStandIn
@@ -324,12 +324,16 @@ def main(argv: list[str] | None = None) -> int:
     implicit = bench_implicit(args.repeats)
     for label in ("recorded", "log_uniform_1e-6_1e6"):
         c = implicit[label]
-        print(f"implicit step, {label} s and Θ̃1: {c['implicit_us']:.3f} µs per joint and "
-              f"period against {c['explicit_us']:.3f} µs explicit: +{c['added_us']:.3f} µs")
+        print(
+            f"implicit step, {label} s and Θ̃1: {c['implicit_us']:.3f} µs per joint and "
+            f"period against {c['explicit_us']:.3f} µs explicit: +{c['added_us']:.3f} µs"
+        )
     loops = implicit["example2_loop_us"]
-    print(f"Example 2 closed loop: explicit {loops['ftsmc']:.1f} µs, implicit "
-          f"{loops['ftsmc_implicit']:.1f} µs per period "
-          f"({implicit['example2_loop_added_per_joint_us']:+.2f} µs per joint)")
+    print(
+        f"Example 2 closed loop: explicit {loops['ftsmc']:.1f} µs, implicit "
+        f"{loops['ftsmc_implicit']:.1f} µs per period "
+        f"({implicit['example2_loop_added_per_joint_us']:+.2f} µs per joint)"
+    )
     pendulum = bench_pendulum(10.0, args.repeats, args.baseline)
     for name, us in pendulum["here"].items():
         line = f"pendulum {name}: {us:.2f} µs per period"

@@ -20,7 +20,7 @@ sys.path.insert(0, str(ROOT))
 
 from ftsmc_pin import sampling  # noqa: E402
 from ftsmc_pin.metrics import compute_metrics  # noqa: E402
-from ftsmc_pin.params import example1, example2  # noqa: E402
+from ftsmc_pin.params import example2  # noqa: E402
 from ftsmc_pin.scenario import load_scenario, prepare, run_prepared  # noqa: E402
 from ftsmc_pin.sweep import iter_random_initial_states, run_sweep, summarize  # noqa: E402
 

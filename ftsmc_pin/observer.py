@@ -94,6 +94,7 @@ def check_discretization(value: object) -> Discretization:
         )
     return value  # type: ignore[return-value]
 
+
 #: Observer gains of one joint, as the compiled step reads them (fields of ObserverParams).
 OBSERVER_FIELDS: tuple[str, ...] = ObserverParams._gain_fields
 OBSERVER_DTYPE = float_dtype(*OBSERVER_FIELDS)

@@ -559,8 +559,15 @@ def _ftsmc(spec: ControllerSpec, nv: int, dt: float) -> Controller:
     opts = dict(spec.options)
     _check_keys(
         opts,
-        {"preset", "observer", "sliding", "acceleration", "t_obs", "theta1_hat0",
-         "discretization"},  # fmt: skip
+        {
+            "preset",
+            "observer",
+            "sliding",
+            "acceleration",
+            "t_obs",
+            "theta1_hat0",
+            "discretization",
+        },
         f"controllers.{spec.name}",
     )
     preset = opts.get("preset", "example2")

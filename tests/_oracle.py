@@ -80,7 +80,7 @@ class OracleFVECDO:
             if self.implicit:  # Θ̃1[k] = z with z + dt·F(z) ∋ Θ̃1[k−1], joint by joint
                 z = np.array([
                     oracle_implicit(x, lambda y, gi=gi: oracle_error_rate(y, gi), gi.alpha1, dt)
-                    for x, gi in zip(tilde_old, _joints(g, tilde_old.size))
+                    for x, gi in zip(tilde_old, _joints(g, tilde_old.size), strict=True)
                 ])  # fmt: skip
                 self.theta1_hat = theta1_hat_old + (self.theta1 - theta1_old) + (tilde_old - z)
             else:
@@ -143,7 +143,7 @@ class OracleFTSMC:
                     si, lambda x, a6=a6, gi=gi: oracle_reaching(x, a6, gi, sp),
                     oracle_reaching_at_zero(a6, gi, sp), self.dt,
                 )
-                for si, a6, gi in zip(s, alpha6, _joints(sg, s.size))
+                for si, a6, gi in zip(s, alpha6, _joints(sg, s.size), strict=True)
             ])  # fmt: skip
             u_b = (s - z) / self.dt
         self.s = s

@@ -20,10 +20,8 @@ from _oracle import (
     oracle_reaching_at_zero,
 )
 
-from ftsmc_pin.controllers.ftsmc import FTSMC, implicit_sliding, sliding_variable
-from ftsmc_pin.errors import InvalidParameter
-from ftsmc_pin.interfaces import Measurement, NominalTerms, ReferenceSample
-from ftsmc_pin.observer import FVECDO, implicit_error_step, observer_record
+from ftsmc_pin.controllers.ftsmc import FTSMC, implicit_sliding
+from ftsmc_pin.observer import implicit_error_step, observer_record
 from ftsmc_pin.params import ObserverParams, SlidingParams
 
 DT = 1e-3  # [s]
@@ -74,7 +72,7 @@ def test_reaching_inclusion_solved_to_1e12(variant: str) -> None:
                 assert abs(z) < abs(s)
                 res = z + DT * oracle_reaching(z, alpha6, g, sp) - s
                 assert abs(res) <= RES_TOL * abs(s), (s, z, res)
-            ref = oracle_implicit(s, lambda x: oracle_reaching(x, alpha6, g, sp), r0, DT)
+            ref = oracle_implicit(s, lambda x, a6=alpha6: oracle_reaching(x, a6, g, sp), r0, DT)
             assert abs(z - ref) <= RES_TOL * abs(s), (s, z, ref)
 
 
@@ -119,7 +117,7 @@ def _continuous_reaching_periods(s0: float, alpha6: float, g, sp) -> float:
     knots = [0.0] + [x for x in 10.0 ** np.arange(-6, 7) if x < abs(s0)] + [abs(s0)]
     total = sum(
         quad(lambda s: 1.0 / oracle_reaching(s, alpha6, g, sp), a, b, limit=200)[0]
-        for a, b in zip(knots[:-1], knots[1:])
+        for a, b in zip(knots[:-1], knots[1:], strict=True)
     )
     return total / DT
 

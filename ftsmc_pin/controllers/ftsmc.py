@@ -53,10 +53,10 @@ from ..observer import (
     AccelerationSource,
     Discretization,
     check_discretization,
-    next_iterate,
     fvecdo_estimate,
     fvecdo_reset,
     fvecdo_step,
+    next_iterate,
     state_size,
 )
 from ..params import ObserverParams, SlidingParams, preset
