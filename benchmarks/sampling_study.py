@@ -3,7 +3,7 @@
 Run from the repository root: ``python benchmarks/sampling_study.py [PART ...]`` with PART in
 ``example2 pendulum arm observer closed_loop`` (default: all). Prints the numbers of the README
 section "Sampling the fixed-time law" and, for ``example2``, writes its figure
-``docs/figures/sampling_example2.png``. Takes about 15 minutes on 2 cores.
+``docs/figures/sampling_example2.png``. Takes about a minute on 2 cores (numba cache filled).
 """
 
 from __future__ import annotations
