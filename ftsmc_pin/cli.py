@@ -20,9 +20,16 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if args.robot is not None:
         from .scenario import robot_scenario
 
-        sc = robot_scenario(args.robot, lock=args.lock, package_dirs=args.package_dir)
+        sc = robot_scenario(
+            args.robot, lock=args.lock, package_dirs=args.package_dir,
+            torque_limit=args.torque_limit or "urdf",
+        )  # fmt: skip
+        print("\n".join(sc.defaults.lines()))
     else:
-        for flag, value in (("--lock", args.lock), ("--package-dir", args.package_dir)):
+        for flag, value in (
+            ("--lock", args.lock), ("--package-dir", args.package_dir),
+            ("--torque-limit", args.torque_limit),
+        ):  # fmt: skip
             if value:
                 raise UsageError(
                     f"{flag} applies only with --robot (it would be ignored for scenario "
@@ -55,6 +62,12 @@ def _cmd_run(args: argparse.Namespace) -> int:
     print()
     print(format_metrics_table(run.metrics, "N" if prep.system.kind == "pendulum" else "N·m"))
     print()
+    if sc.defaults is not None:  # what the robot's default scenario chose, to reproduce it
+        import json
+
+        from .outputs import atomic_write_text
+
+        atomic_write_text(out / "default_scenario.json", json.dumps(sc.defaults.as_dict(), indent=1))
     print(f"wrote {len(run.files)} files into {out}")
     if run.interrupted:
         return _interrupted_status()
@@ -192,6 +205,12 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         metavar="JOINT",
         help="joint to lock at its neutral position (repeatable; with --robot)",
+    )
+    run.add_argument(
+        "--torque-limit",
+        choices=["urdf", "none"],
+        default=None,
+        help="with --robot: limit torques to the URDF's effort limits (default) or not at all",
     )
     run.add_argument(
         "--package-dir",

@@ -131,3 +131,11 @@ class UnsafeName(ScenarioError):
 
 class MemoryBudgetError(FtsmcError, MemoryError):
     """A run or a sweep would need more memory than is available; nothing was allocated."""
+
+
+class InfeasibleReference(ScenarioError):
+    """The default reference needs more torque than a joint's effort limit allows."""
+
+
+class NonPhysicalInertia(UrdfError):
+    """A URDF link's own inertia is not that of a rigid body (triangle inequality)."""

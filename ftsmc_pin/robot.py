@@ -48,6 +48,7 @@ from .errors import (
     InvalidParameter,
     JointNotFound,
     MeshNotFound,
+    NonPhysicalInertia,
     PerturbationError,
     RobotNotFound,
     StateError,
@@ -633,8 +634,39 @@ def _psd_rounded(inertia: pin.Inertia) -> pin.Inertia:
     return pin.Inertia(inertia.mass, inertia.lever, axes @ np.diag(moments) @ axes.T)
 
 
-def _check_physical(link: str, mass: float, rotational: FloatArray) -> None:
-    """Mass > 0, rotational inertia PSD, principal moments satisfy the triangle inequality."""
+#: Relative excess (I3 − I1 − I2)/(I1 + I2 + I3) of a URDF link's principal moments accepted as
+#: rounding of the printed values; beyond it the URDF's inertia is not a rigid body's.
+TRIANGLE_TOLERANCE = 1e-6
+
+
+def _triangle_excess(rotational: FloatArray) -> float:
+    """(I3 − I1 − I2)/(I1 + I2 + I3) of the principal moments (≤ 0 for a rigid body; 0 for
+    no inertia)."""
+    moments = np.linalg.eigvalsh(0.5 * (rotational + rotational.T))
+    total = float(np.sum(np.abs(moments)))
+    return 0.0 if total == 0.0 else float(moments[2] - moments[0] - moments[1]) / total
+
+
+def _check_urdf_inertias(links: Mapping[str, pin.Inertia], name: str) -> None:
+    """Every link's own inertia (as the URDF gives it) satisfies the triangle inequality."""
+    for link, inertia in links.items():
+        if inertia.mass <= 0.0:
+            continue
+        excess = _triangle_excess(inertia.inertia)
+        if excess > TRIANGLE_TOLERANCE:
+            moments = np.linalg.eigvalsh(0.5 * (inertia.inertia + inertia.inertia.T))
+            raise NonPhysicalInertia(
+                f"robot {name!r}: the URDF gives link {link!r} principal moments "
+                f"{', '.join(f'{m:.4g}' for m in moments)} kg·m², which violate the triangle "
+                "inequality I3 ≤ I1 + I2 of every rigid body (by "
+                f"{excess:.1%} of their sum): fix that link's <inertia> in the URDF"
+            )
+
+
+def _check_physical(link: str, mass: float, rotational: FloatArray, slack: float = 0.0) -> None:
+    """Mass > 0, rotational inertia PSD, principal moments satisfy the triangle inequality
+    (up to ``slack``, the relative excess the URDF's own inertia of the link already has,
+    within :data:`TRIANGLE_TOLERANCE`)."""
     if not (mass > 0.0 and math.isfinite(mass)):
         raise PerturbationError(
             f"link {link!r}: perturbed mass {mass} kg is not physical (must be > 0)"
@@ -646,7 +678,8 @@ def _check_physical(link: str, mass: float, rotational: FloatArray) -> None:
             f"link {link!r}: perturbed rotational inertia has principal moments {moments} kg·m²; "
             "they must be ≥ 0 (positive semi-definite)"
         )
-    if moments[2] > moments[0] + moments[1] + tolerance:
+    allowed = tolerance + (max(slack, 0.0) + 1e-9) * float(np.sum(np.abs(moments)))
+    if moments[2] > moments[0] + moments[1] + allowed:
         raise PerturbationError(
             f"link {link!r}: perturbed principal moments {moments} kg·m² violate the triangle "
             "inequality I3 ≤ I1 + I2 that every rigid body satisfies"
@@ -874,7 +907,7 @@ class PerturbedRobot(_RigidBody):
                 mass, lever, rotational = _random_inertia(
                     mass, lever, rotational, perturbation.random_percent, rng
                 )
-            _check_physical(link, mass, rotational)
+            _check_physical(link, mass, rotational, _triangle_excess(old.inertia))
             new = pin.Inertia(mass, lever, rotational)
             delta = (
                 entry.placement.act(new).toDynamicParameters()
@@ -1508,6 +1541,7 @@ def load_robot(
         raise UrdfError(
             f"robot {name!r}: a link inertia is not physical ({error}); fix the URDF"
         ) from None
+    _check_urdf_inertias(link_inertias, name)
     model, (visual, collision) = _reduce(
         model, [visual, collision], joints, lock, locked_configuration
     )

@@ -113,6 +113,8 @@ class Scenario:
         initial_conditions: extra (label, q0, v0) cases run for the first controller
             (the paper's IV1-IV3 of Figures 7-8).
         log_every: record every this many control periods (``[simulation] log_every``).
+        defaults: for :func:`robot_scenario`, what it chose and why
+            (:class:`~ftsmc_pin.defaults.RobotDefaults`); None otherwise.
     """
 
     name: str
@@ -131,6 +133,7 @@ class Scenario:
     torque_limit_from_urdf: bool = False
     initial_conditions: tuple[tuple[str, tuple[float, ...], tuple[float, ...]], ...] = ()
     log_every: int = 1
+    defaults: Any = None
 
     @property
     def controller_names(self) -> tuple[str, ...]:
@@ -343,7 +346,11 @@ def parse_scenario(data: Mapping[str, Any], default_name: str = "scenario") -> S
         options = SimulationOptions(
             duration=_real(data, "duration", None, "top level"),
             dt=_real(data, "dt", 1e-3, "top level"),
-            substeps=_int(data, "substeps", 1, "top level"),
+            substeps=(
+                "auto"
+                if data.get("substeps", "auto") == "auto"
+                else _int(data, "substeps", 1, "top level")
+            ),
             torque_limit=torque_limit,
             noise_q=_real(sim, "noise_q", 0.0, "simulation"),
             noise_v=_real(sim, "noise_v", 0.0, "simulation"),
@@ -813,55 +820,67 @@ def robot_scenario(
     lock: list[str] | None = None,
     duration: float = 10.0,
     package_dirs: list[str] | None = None,
+    torque_limit: str = "urdf",
 ) -> Scenario:
-    """The default tracking scenario for any fixed-base robot (``ftsmc-pin run --robot``).
+    """The default tracking scenario for any fixed-base robot (``ftsmc-pin run --robot``),
+    scaled to the robot by :func:`ftsmc_pin.defaults.robot_defaults` (locked grippers and
+    hands, payload, friction, ranges, amplitude, torque limits: every choice is explicit in the
+    scenario and listed by ``Scenario.defaults.lines()``).
 
     ``package_dirs`` name folders holding the URDF's ``package://`` packages (default: the
-    URDF's folder and its parents). Controlled joints: all actuated joints except ``lock``
-    (Panda's fingers are locked by default). Reference: per-joint sums of sinusoids around
-    the middle of the joint range that stay inside the limits. Plant: a 1 kg payload on the
-    end effector, joint viscous friction 0.5 N·m·s/rad and Coulomb friction 0.2 N·m. Start
-    0.1 rad off the reference. Torques are limited to the URDF's effort limits when it has
-    them. Controllers: the FTSMC with Example 2's gains (in acceleration units, so they carry
-    over to any arm once multiplied by M0) and a computed-torque PD for reference.
-    """
-    from .robot import load_robot
+    URDF's folder and its parents); ``torque_limit`` is "urdf" or "none". Start 0.1 rad off the
+    reference; the plant is integrated with automatic RK4 substeps. Controllers: the FTSMC
+    with Example 2's gains (in acceleration units, so they carry over to any arm once
+    multiplied by M0) and a computed-torque PD for reference.
 
-    if lock is None and str(source).lower() == "panda":
-        lock = ["panda_finger_joint1", "panda_finger_joint2"]
-    robot = load_robot(source, lock=lock, package_dirs=package_dirs)
-    effort = robot.effort_limit
-    # the URDF's effort limits when every joint has one; a joint with effort 0 is refused
-    # with a message in build_system (it used to drop every joint's limit silently)
-    has_effort = effort is not None and bool(
-        np.all(np.isfinite(effort)) or np.any(np.isfinite(effort) & ~(effort > 0))
-    )
+    Raises:
+        InfeasibleReference: the reference needs more than a joint's effort limit at rest.
+    """
+    from .defaults import robot_defaults
+
+    if torque_limit not in ("urdf", "none"):
+        raise ScenarioError(f"torque_limit must be 'urdf' or 'none', got {torque_limit!r}")
+    chosen = robot_defaults(source, lock=lock, package_dirs=package_dirs, torque_limit=torque_limit)
     stem = Path(str(source)).stem if str(source).endswith(".urdf") else Path(str(source)).name
     stem = sanitized(stem)
     data: dict[str, Any] = {
         "name": f"{stem}_tracking",
-        "description": f"FTSMC tracking on {robot.name}: sinusoids within the joint limits, "
-        "1 kg payload and joint friction in the plant.",
+        "description": f"FTSMC tracking on {chosen.robot}; " + "; ".join(
+            line.strip() for line in chosen.lines()[1:]
+        ),
         "duration": duration,
         "dt": 1e-3,
+        "substeps": "auto",
         "system": {
             "kind": "robot",
             "source": str(source),
-            "lock": list(lock or []),
+            "lock": list(chosen.locked),
             **({"package_dirs": [str(p) for p in package_dirs]} if package_dirs else {}),
             "perturbation": {
-                "payload_mass": 1.0,
-                "viscous_friction": 0.5,
-                "coulomb_friction": 0.2,
+                "payload_mass": chosen.payload_mass,
+                "payload_frame": chosen.payload_frame,
+                "payload_offset": list(chosen.payload_offset),
+                "viscous_friction": list(chosen.viscous),
+                "coulomb_friction": list(chosen.coulomb),
+                "coulomb_smoothing": chosen.coulomb_smoothing,
             },
         },
-        "reference": {"type": "within_limits", "amplitude": 0.3, "periods": [8.0, 3.0]},
+        "reference": {
+            "type": "within_limits",
+            "home": list(chosen.home),
+            "lower": list(chosen.lower),
+            "upper": list(chosen.upper),
+            "amplitude": list(chosen.amplitude),
+            "periods": [8.0, 3.0],
+        },
         "disturbance": {"type": "zero"},
         "initial": {"offset": 0.1},
         "controllers": [{"type": "ftsmc", "preset": "example2"}, {"type": "computed_torque"}],
-        "simulation": {"torque_limit": "urdf"} if has_effort else {},
+        "simulation": (
+            {"torque_limit": list(chosen.torque_limit)} if chosen.torque_limit is not None else {}
+        ),
     }
-    return parse_scenario(data)
+    return replace(parse_scenario(data), defaults=chosen)
 
 
 __all__ = [

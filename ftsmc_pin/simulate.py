@@ -3,7 +3,9 @@
 Every control period ``dt`` the controller reads the measured state (optionally noisy), its
 torque is saturated and held (zero-order hold) while the true plant plus the external torque
 τ_d(t) is integrated by fixed-step RK4 (``substeps`` steps per period; one step of 1 ms is the
-paper's setting). The simulator owns time, hold, integration, noise, saturation, the NaN and
+paper's setting). ``substeps = "auto"`` (the default) takes as many RK4 steps per period as the
+plant's fastest dissipative mode needs (:func:`auto_substeps`): joint friction on a light link
+is stiff, and RK4 is stable only for h·rate < 2.785. The simulator owns time, hold, integration, noise, saturation, the NaN and
 blow-up guard and logging; it knows nothing of the paper's mathematics.
 
 A run that produces NaN, blows up or is interrupted (Ctrl-C) stops early and returns what it
@@ -34,7 +36,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import pinocchio as pin
@@ -87,7 +89,9 @@ class SimulationOptions:
     Attributes:
         duration: simulated time [s].
         dt: control period [s] (the paper: 1 ms).
-        substeps: RK4 steps per control period (1 = the paper's fixed 1 ms step).
+        substeps: RK4 steps per control period (1 = the paper's fixed 1 ms step), or "auto":
+            the fewest steps that keep h·rate ≤ :data:`AUTO_STEP_RATE` for the plant's fastest
+            friction mode along the run (:func:`auto_substeps`; 1 for Examples 1 and 2).
         torque_limit: symmetric actuator limit per joint [N·m] (scalar or (nv,)); None = none.
         noise_q: standard deviation of the position measurement noise [rad].
         noise_v: standard deviation of the velocity measurement noise [rad/s].
@@ -106,7 +110,7 @@ class SimulationOptions:
 
     duration: float
     dt: float = 1e-3
-    substeps: int = 1
+    substeps: int | str = "auto"
     torque_limit: float | tuple[float, ...] | None = None
     noise_q: float = 0.0
     noise_v: float = 0.0
@@ -125,9 +129,16 @@ class SimulationOptions:
             raise InvalidParameter(
                 "dt", self.dt, f"the control period must be > 0 and <= duration ({self.duration} s)"
             )
-        if int(self.substeps) != self.substeps or self.substeps < 1:
-            raise InvalidParameter("substeps", self.substeps, "must be an integer >= 1")
-        object.__setattr__(self, "substeps", int(self.substeps))  # 2.0 → 2
+        if self.substeps != "auto":
+            if (
+                isinstance(self.substeps, (str, bool))
+                or int(self.substeps) != self.substeps
+                or self.substeps < 1
+            ):
+                raise InvalidParameter(
+                    "substeps", self.substeps, 'must be an integer >= 1 or "auto"'
+                )
+            object.__setattr__(self, "substeps", int(self.substeps))  # 2.0 → 2
         if self.noise_q < 0 or self.noise_v < 0:
             raise InvalidParameter(
                 "noise", (self.noise_q, self.noise_v), "noise standard deviations must be >= 0"
@@ -602,6 +613,56 @@ def _python_terms(terms: NominalTerms, nv: int) -> tuple[FloatArray, FloatArray,
     )
 
 
+#: h·rate that ``substeps = "auto"`` keeps for the plant's fastest friction mode (RK4's
+#: real-axis stability limit is 2.785: the margin covers states off the sampled path).
+AUTO_STEP_RATE = 1.0
+#: Most RK4 steps per period ``substeps = "auto"`` takes before it refuses the plant.
+MAX_AUTO_SUBSTEPS = 1000
+#: Configurations sampled along the reference by :func:`auto_substeps`.
+AUTO_SAMPLES = 64
+
+
+def auto_substeps(
+    plant: Plant, reference: Reference, q0: FloatArray, options: SimulationOptions
+) -> tuple[int, float]:
+    """RK4 steps per control period for ``substeps = "auto"``, and the rate they resolve [1/s].
+
+    The stiff part of a robot plant is its dissipation: viscous plus smoothed Coulomb friction
+    damp q̇ near zero speed at the rate λ_max(M⁻¹·diag(viscous + coulomb/ε))
+    (:meth:`~ftsmc_pin.robot.PerturbedRobot.friction_rate`), which reaches 10⁴ s⁻¹ on a light
+    wrist. The rate is evaluated at q(0) and at :data:`AUTO_SAMPLES` configurations of the
+    reference over the run; the step h = dt/substeps keeps h·rate ≤ :data:`AUTO_STEP_RATE`.
+    A plant without ``friction_rate`` (the pendulum, a user's plant) gets 1 step.
+
+    Raises:
+        InvalidParameter: the rate is infinite (Coulomb friction with exact sign, ε = 0) or
+            needs more than :data:`MAX_AUTO_SUBSTEPS` steps; give ``substeps`` explicitly.
+    """
+    rate_of = getattr(plant, "friction_rate", None)
+    if rate_of is None or not getattr(plant, "_has_friction", True):
+        return 1, 0.0
+    times = np.linspace(0.0, options.duration, AUTO_SAMPLES)
+    many = getattr(reference, "sample_many", None)
+    if many is not None:
+        path = np.asarray(many(times)[0], dtype=float)
+    else:
+        path = np.array([reference.sample(float(t)).q for t in times], dtype=float)
+    rate = max(float(rate_of(q)) for q in (q0, *path))
+    if not math.isfinite(rate):
+        raise InvalidParameter(
+            "substeps", "auto", "the plant's Coulomb friction uses the exact sign (ε = 0), an "
+            "infinitely stiff term: give coulomb_smoothing > 0 or an explicit substeps"
+        )
+    need = max(1, math.ceil(options.dt * rate / AUTO_STEP_RATE))
+    if need > MAX_AUTO_SUBSTEPS:
+        raise InvalidParameter(
+            "substeps", "auto", f"the plant's friction damps at {rate:.3g} 1/s, which needs "
+            f"{need} RK4 steps per {options.dt:g} s period (more than {MAX_AUTO_SUBSTEPS}): "
+            "the friction is not physical for links this light; reduce it or give substeps"
+        )
+    return need, rate
+
+
 def log_bytes(nv: int, samples: int) -> int:
     """Memory of a run's log [bytes]: every logged sample holds t and 13 vectors of nv."""
     return 8 * samples * ((len(ARRAY_FIELDS) - 1) * nv + 1)
@@ -671,6 +732,10 @@ def simulate(
         limit = None
     else:
         limit = np.broadcast_to(np.asarray(options.torque_limit, dtype=float), (nv,)).copy()
+    if options.substeps == "auto":
+        sub, rate = auto_substeps(plant, reference, q, options)
+        extra = {**options.extra, "substeps_auto": True, "plant_friction_rate": rate}
+        options = replace(options, substeps=sub, extra=extra)
     return _Loop(plant, model, controller, reference, tau_d_signal, q, v, options, limit).run(
         progress, scenario, tuple(joint_names)
     )

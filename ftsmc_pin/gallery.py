@@ -1,0 +1,122 @@
+"""The robot gallery: the default scenario on every fixed-base robot of example-robot-data.
+
+``python benchmarks/robot_gallery.py`` (or :func:`gallery_rows`) runs ``robot_scenario(NAME)``
+for each robot, both controllers, and tabulates what the default scenario chose and how the
+controllers did; a robot the default scenario refuses gets its one-line reason.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import FtsmcError
+from .metrics import compute_metrics
+
+#: Settling band [rad] and the steady window start [s] of the gallery's verdict.
+BAND, STEADY_FROM = 1e-3, 1.0
+
+
+@dataclass
+class GalleryRow:
+    """One robot: what the default scenario chose and each controller's metrics (or why not)."""
+
+    robot: str
+    outcome: str  # "ran" or the error class name
+    message: str = ""
+    joints: int = 0
+    min_inertia: float = float("nan")
+    payload: str = ""
+    amplitude: str = ""
+    integration: str = ""
+    metrics: dict | None = None  # controller -> dict
+    wall: float = 0.0
+
+
+def robot_row(name: str, duration: float = 2.0, controllers=("ftsmc", "computed_torque")):
+    """Run the default scenario of one robot; never raises an FtsmcError (it is the row)."""
+    from .scenario import prepare, robot_scenario, run_prepared
+
+    start = time.perf_counter()
+    try:
+        with contextlib.redirect_stderr(io.StringIO()):
+            sc = robot_scenario(name, duration=duration)
+            prep = prepare(sc, controllers=list(controllers))
+    except FtsmcError as error:
+        return GalleryRow(name, type(error).__name__, str(error), wall=time.perf_counter() - start)
+    chosen = sc.defaults
+    row = GalleryRow(
+        name, "ran", joints=len(chosen.joints), min_inertia=chosen.min_inertia,
+        payload=f"{chosen.payload_mass:.3g} kg", metrics={},
+        amplitude=f"{min(chosen.amplitude):.2g}–{max(chosen.amplitude):.2g}"
+        if min(chosen.amplitude) != max(chosen.amplitude) else f"{chosen.amplitude[0]:.2g}",
+    )  # fmt: skip
+    for ctrl in controllers:
+        res = run_prepared(prep, ctrl)
+        row.integration = f"RK4 × {res.meta['substeps']}"
+        row.metrics[ctrl] = steady_metrics(res, prep.options.torque_limit)
+    row.wall = time.perf_counter() - start
+    return row
+
+
+def steady_metrics(res, torque_limit) -> dict:
+    """Settling time to :data:`BAND`, RMS error from :data:`STEADY_FROM`, max |τ|/limit,
+    saturated fraction and wall time of one result."""
+    m = compute_metrics(res, band=BAND)
+    err = res.q - res.q_des
+    late = res.t >= STEADY_FROM
+    rms = float(np.sqrt(np.mean(err[late] ** 2))) if res.status == "completed" else float("nan")
+    if torque_limit is None:
+        ratio = float("nan")
+    else:
+        lim = np.broadcast_to(np.asarray(torque_limit, dtype=float), (res.tau.shape[1],))
+        ratio = float(np.max(np.abs(res.tau) / lim))
+    return {
+        "status": res.status,
+        "settling_s": m.settling_time_s,
+        "rms_rad": rms,
+        "tau_ratio": ratio,
+        "saturated": m.saturated_fraction,
+        "wall_s": float(res.wall_time),
+    }
+
+
+def _fmt_settle(x) -> str:
+    return "never" if x is None else f"{x:.2f}"
+
+
+def format_rows(rows: list[GalleryRow]) -> str:
+    """The README's Markdown table."""
+    head = (
+        "| robot | joints | λ_min(M) [kg·m²] | payload | amplitude [rad] | plant integration "
+        "| FTSMC settling [s] | CT settling [s] | FTSMC RMS, t ≥ 1 s [rad] | CT RMS [rad] "
+        "| FTSMC max \\|τ\\|/limit | FTSMC saturated | wall [s] |\n|" + "---|" * 13
+    )
+    lines = [head]
+    for r in rows:
+        if r.outcome != "ran":
+            lines.append(f"| {r.robot} | {r.outcome}: {r.message} |" + " |" * 11)
+            continue
+        f, c = r.metrics["ftsmc"], r.metrics["computed_torque"]
+        ratio = "—" if np.isnan(f["tau_ratio"]) else f"{f['tau_ratio']:.2f}"
+        lines.append(
+            f"| {r.robot} | {r.joints} | {r.min_inertia:.2g} | {r.payload} | {r.amplitude} "
+            f"| {r.integration} | {_fmt_settle(f['settling_s'])} | {_fmt_settle(c['settling_s'])} "
+            f"| {f['rms_rad']:.1e} | {c['rms_rad']:.1e} | {ratio} | {f['saturated']:.0%} "
+            f"| {r.wall:.1f} |"
+        )
+    return "\n".join(lines)
+
+
+def fixed_base_robots() -> tuple[str, ...]:
+    """Every fixed-base robot of example-robot-data."""
+    from .robot import _fixed_base_example_names
+
+    return _fixed_base_example_names()
+
+
+__all__ = ["GalleryRow", "fixed_base_robots", "format_rows", "robot_row", "steady_metrics"]
