@@ -11,9 +11,10 @@ model and says why, so the run is reproducible from what it prints:
 * **payload**: :data:`PAYLOAD_FRACTION` of the mass of the last moving link of the controlled
   chain (the deepest joint's body, locked joints merged), at that link's centre of mass, so it
   adds mass and inertia in proportion; reduced until λ_max(M0⁻¹M) ≤ :data:`MAX_INERTIA_RATIO`;
-* **friction**: viscous 0.5 N·m·s/rad and Coulomb 0.2 N·m, scaled down per joint to
-  M_ii(home)/:data:`FRICTION_TIME` where that is smaller (friction that stops a joint's free
-  motion faster than that is not physical);
+* **friction**: viscous 0.5 N·m·s/rad and Coulomb 0.2 N·m (tanh(q̇/0.05)), scaled down per
+  joint where its damping rate (viscous + Coulomb/ε)·(M⁻¹)_ii exceeds :data:`FRICTION_RATE`,
+  then all together until λ_max(M⁻¹D) ≤ :data:`FRICTION_RATE` at home (on a 1e-4 kg·m² wrist
+  the fixed values would stop the joint in 20 µs, which no real joint does);
 * **reference**: sinusoids of amplitude 0.3 rad around home, scaled down until the plant's
   inverse dynamics (RNEA with payload and friction) along the whole reference stays within
   :data:`TORQUE_FRACTION` of the URDF effort limits.
@@ -47,10 +48,12 @@ FREE_RANGE = math.pi
 PAYLOAD_FRACTION = 0.5
 #: Largest eigenvalue of M0⁻¹M (plant over model) the default payload may cause.
 MAX_INERTIA_RATIO = 1.5
-#: Shortest time constant M_ii/viscous the default friction may have [s].
-FRICTION_TIME = 0.02
-#: Viscous [N·m·s/rad] and Coulomb [N·m] friction of a heavy joint.
-VISCOUS, COULOMB = 0.5, 0.2
+#: Largest damping rate λ_max(M⁻¹D) the default friction may have at home [1/s]: a fifth of
+#: the 1 kHz control rate, so the friction the controller does not know varies slowly
+#: against its sampling.
+FRICTION_RATE = 200.0
+#: Viscous [N·m·s/rad] and Coulomb [N·m] friction of a heavy joint, and ε of tanh(q̇/ε) [rad/s].
+VISCOUS, COULOMB, SMOOTHING = 0.5, 0.2, 0.05
 #: Fraction of the URDF effort limit the reference's inverse dynamics may use.
 TORQUE_FRACTION = 0.8
 #: Requested reference amplitude [rad or m] and periods [s].
@@ -130,8 +133,8 @@ class RobotDefaults:
         )
         out.append(
             f"  friction: viscous {_span(self.viscous)} N·m·s/rad, Coulomb {_span(self.coulomb)} "
-            f"N·m (ε = {self.coulomb_smoothing:g} rad/s; scaled to M_ii/{FRICTION_TIME:g} s "
-            "where smaller)"
+            f"N·m (ε = {self.coulomb_smoothing:g} rad/s; scaled down where the damping rate "
+            f"exceeds {FRICTION_RATE:g} 1/s)"
         )
         scale = "" if self.amplitude_scale == 1.0 else f", scaled by {self.amplitude_scale:.3g}"
         out.append(
@@ -236,8 +239,14 @@ def robot_defaults(
     if distal <= 0.0:
         distal = float(robot.model.inertias[joint].mass)
     mass0 = robot.mass_matrix(q_home)
-    # friction scaled to the joints' inertia
-    scale = np.minimum(1.0, np.diag(mass0) / (VISCOUS * FRICTION_TIME))
+    # friction scaled to the joints' inertia: the damping rate D_i·(M⁻¹)_ii of each joint
+    # (D_i = viscous + Coulomb/ε near q̇ = 0), then λ_max(M⁻¹D) of all, at most FRICTION_RATE
+    damping = VISCOUS + COULOMB / SMOOTHING
+    inverse = np.linalg.inv(mass0)
+    scale = np.minimum(1.0, FRICTION_RATE / (damping * np.diag(inverse)))
+    root = np.sqrt(damping * scale)
+    rate = float(np.linalg.eigvalsh(root[:, None] * inverse * root[None, :])[-1])
+    scale = scale * min(1.0, FRICTION_RATE / rate)
     viscous = VISCOUS * scale
     coulomb = COULOMB * scale
 
@@ -245,6 +254,7 @@ def robot_defaults(
         pert = Perturbation(
             payload_mass=payload, payload_frame=frame, payload_offset=offset,
             viscous_friction=tuple(viscous), coulomb_friction=tuple(coulomb),
+            coulomb_smoothing=SMOOTHING,
         )  # fmt: skip
         return pert, robot.perturbed(pert)
 
