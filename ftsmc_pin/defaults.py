@@ -60,6 +60,9 @@ TORQUE_FRACTION = 0.8
 AMPLITUDE, PERIODS, MARGIN = 0.3, (8.0, 3.0), 0.05
 #: Limit given to a joint the URDF gives no positive effort limit, when others have one [N·m].
 NO_EFFORT_LIMIT = 1e12
+#: limit_note of a URDF that gives some joints a positive effort limit and others 0 N·m: the
+#: scenario asks for the URDF's limits and building it says which joints are at 0.
+ZERO_EFFORT = "the URDF's effort limits, some of them 0 N·m"
 #: Samples of the reference checked against the effort limits.
 REFERENCE_SAMPLES = 801
 
@@ -196,6 +199,8 @@ def _effort(robot: Robot) -> tuple[np.ndarray | None, str]:
     usable = np.isfinite(effort) & (effort > 0.0)
     if not np.any(usable):
         return None, "the URDF gives no positive effort limit"
+    if np.any(effort == 0.0):  # some joints limited, some at 0: the URDF's call, refused
+        return None, ZERO_EFFORT
     if np.all(usable):
         return effort, "the URDF's effort limits"
     missing = [n for n, u in zip(robot.joint_names, usable, strict=True) if not u]

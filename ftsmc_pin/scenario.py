@@ -836,7 +836,7 @@ def robot_scenario(
     Raises:
         InfeasibleReference: the reference needs more than a joint's effort limit at rest.
     """
-    from .defaults import robot_defaults
+    from .defaults import ZERO_EFFORT, robot_defaults
 
     if torque_limit not in ("urdf", "none"):
         raise ScenarioError(f"torque_limit must be 'urdf' or 'none', got {torque_limit!r}")
@@ -877,7 +877,11 @@ def robot_scenario(
         "initial": {"offset": 0.1},
         "controllers": [{"type": "ftsmc", "preset": "example2"}, {"type": "computed_torque"}],
         "simulation": (
-            {"torque_limit": list(chosen.torque_limit)} if chosen.torque_limit is not None else {}
+            {"torque_limit": list(chosen.torque_limit)}
+            if chosen.torque_limit is not None
+            else {"torque_limit": "urdf"}
+            if chosen.limit_note == ZERO_EFFORT  # build_system names the joints at 0 N·m
+            else {}
         ),
     }
     return replace(parse_scenario(data), defaults=chosen)

@@ -1,35 +1,162 @@
-"""Any URDF: the FTSMC tracks real manipulators under a perturbed payload (the default robot
-scenario of ``ftsmc-pin run --robot``)."""
+"""Any URDF: the default robot scenario of ``ftsmc-pin run --robot`` on every fixed-base robot
+of example-robot-data, either settled or refused with the one-line reason."""
 
 from __future__ import annotations
 
+import contextlib
+import io
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from ftsmc_pin.errors import JointNotFound, RobotNotFound
+from ftsmc_pin.defaults import TORQUE_FRACTION, robot_defaults
+from ftsmc_pin.errors import (
+    FtsmcError,
+    InfeasibleReference,
+    JointNotFound,
+    NonPhysicalInertia,
+    RobotNotFound,
+)
+from ftsmc_pin.gallery import fixed_base_robots
 from ftsmc_pin.metrics import compute_metrics
+from ftsmc_pin.robot import Perturbation, load_robot
 from ftsmc_pin.scenario import prepare, robot_scenario, run_prepared
 
 MIXED = Path(__file__).parent / "data" / "mixed_arm" / "urdf" / "mixed_arm.urdf"
 
+#: What the default scenario does on each robot (measured; a change is a regression or an
+#: improvement to look at): "settles" = completes 2 s with the FTSMC settled to 1e-3 rad,
+#: steady RMS < 1e-4 rad under the URDF's effort limits; otherwise the error it exits with.
+EXPECTED = {
+    "alex_nub_hands": "settles",
+    "alex_psyonic_hands": "NonPhysicalInertia",  # LeftPsyonicAbilityBaseLink, by 4.6 %
+    "alex_sake_hands": "settles",
+    "allegro_left_hand": "NonPhysicalInertia",  # link_3.0, by 11.3 %
+    "allegro_right_hand": "NonPhysicalInertia",
+    "asr_twodof": "settles",
+    "baxter": "InfeasibleReference",  # right_s1 needs 48.9 of 50 N·m at rest
+    "bravo7_gripper": "settles",
+    "bravo7_no_ee": "settles",
+    "double_pendulum": "settles",
+    "double_pendulum_continuous": "settles",
+    "double_pendulum_simple": "settles",
+    "finger_edu": "settles",
+    "kinova": "settles",
+    "panda": "settles",
+    "panda_collision": "settles",
+    "talos_arm": "settles",
+    "tiago": "settles",
+    "tiago_dual": "settles",
+    "tiago_no_hand": "settles",
+    "tiago_pro": "settles",
+    "ur3": "settles",
+    "ur3_gripper": "settles",
+    "ur3_limited": "settles",
+    "ur5": "settles",
+    "ur5_gripper": "settles",
+    "ur5_limited": "settles",
+    "ur10": "settles",
+    "ur10_limited": "settles",
+    "xarm7": "settles",
+    "z1": "settles",
+}
 
-@pytest.mark.parametrize("source", ["ur5", "panda"])
-def test_ftsmc_tracks_real_arms_under_payload(source):
-    """UR5 and Panda (fingers locked), 1 kg payload and friction unknown to the controller,
-    URDF torque limits: steady-state RMS error (t ≥ T/2 of 4 s) below 1e-3 rad."""
-    prep = prepare(robot_scenario(source, duration=4.0), controllers=["ftsmc"])
-    assert prep.system.plant.perturbation.payload_mass == 1.0
-    if source == "panda":
-        assert "panda_finger_joint1" not in prep.system.joint_names
-        assert prep.system.model.nv == 7
+
+def _quiet(call, *args, **kwargs):
+    with contextlib.redirect_stderr(io.StringIO()):  # urdfdom's warnings on some URDFs
+        return call(*args, **kwargs)
+
+
+def test_every_fixed_base_robot_has_an_expectation():
+    """A robot added to example-robot-data must be added here (and to the gallery)."""
+    assert set(fixed_base_robots()) == set(EXPECTED)
+
+
+@pytest.mark.parametrize("name", sorted(EXPECTED))
+def test_default_scenario_on_every_fixed_base_robot(name):
+    """2 s of the default scenario: the FTSMC settles to 1e-3 rad within 2 s, RMS error over
+    t ≥ 1 s below 1e-4 rad and |τ| within the URDF effort limits; or the scenario is refused
+    with a one-line message naming what is wrong and how to proceed."""
+    expected = EXPECTED[name]
+    if expected != "settles":
+        with pytest.raises(FtsmcError) as info:
+            _quiet(robot_scenario, name, duration=2.0)
+        assert type(info.value).__name__ == expected, str(info.value)
+        message = str(info.value)
+        assert "\n" not in message
+        if expected == "InfeasibleReference":
+            assert "--torque-limit none" in message and "N·m at joint" in message
+        if expected == "NonPhysicalInertia":
+            assert "link '" in message and "triangle inequality" in message
+        return
+    sc = _quiet(robot_scenario, name, duration=2.0)
+    prep = prepare(sc, controllers=["ftsmc"])
     res = run_prepared(prep, "ftsmc")
     m = compute_metrics(res)
-    assert m.status == "completed"
-    assert m.rms_error_rad < 1e-3, m.rms_error_rad
-    limit = np.asarray(prep.options.torque_limit)
-    assert np.all(np.abs(res.tau) <= limit + 1e-12)  # the applied torque respects the URDF
+    assert m.status == "completed", res.message
+    assert m.settling_time_s is not None and m.settling_time_s <= 2.0, m.settling_time_s
+    assert m.rms_error_rad < 1e-4, m.rms_error_rad
+    if prep.options.torque_limit is not None:
+        limit = np.asarray(prep.options.torque_limit)
+        assert np.all(np.abs(res.tau) <= limit + 1e-12)
+        assert max(sc.defaults.peak_torque) <= TORQUE_FRACTION + 1e-9
+
+
+def test_payload_is_on_the_last_moving_link_never_on_the_base():
+    """The payload frame moves with the deepest controlled joint, for robots whose last body
+    frame is on the fixed base (the failure of the fixed default)."""
+    for name in ("baxter", "tiago_no_hand", "ur5"):
+        try:
+            chosen = _quiet(robot_defaults, name, torque_limit="none")
+        except InfeasibleReference:  # pragma: no cover - not with torque_limit = "none"
+            raise
+        robot = _quiet(load_robot, name, lock=list(chosen.locked))
+        frame = robot.model.frames[robot.model.getFrameId(chosen.payload_frame)]
+        assert frame.parentJoint > 0
+        assert chosen.payload_mass > 0.0
+        assert chosen.inertia_ratio <= 1.5 + 1e-12
+
+
+def test_joints_without_limits_get_a_range_around_home():
+    """The double pendulum's URDF gives lower = upper = 0: the reference moves ±π around home."""
+    chosen = _quiet(robot_defaults, "double_pendulum")
+    assert set(chosen.free_joints) == {"joint1", "joint2"}
+    assert np.allclose(np.array(chosen.upper) - np.array(chosen.lower), 2 * np.pi)
+    assert min(chosen.amplitude) > 0.0
+
+
+def test_infeasible_reference_names_the_joint_and_torques():
+    with pytest.raises(InfeasibleReference, match=r"right_s1.*effort limit is 50 N·m"):
+        _quiet(robot_scenario, "baxter")
+    sc = _quiet(robot_scenario, "baxter", torque_limit="none")  # the way out it names
+    assert sc.options.torque_limit is None
+
+
+def test_perturbed_valid_robots_never_violate_the_triangle_inequality():
+    """Random inertial errors of up to 30 % and inertia scales on physically valid robots
+    (the UR5, the Panda, the Kinova): never the triangle-inequality error."""
+    for name in ("ur5", "panda", "kinova"):
+        robot = _quiet(load_robot, name)
+        for seed in range(20):
+            robot.perturbed(Perturbation(random_percent=30.0, seed=seed, inertia_scale=1.3))
+
+
+def test_invalid_urdf_inertia_gets_the_urdfs_own_error(tmp_path):
+    """A URDF link with principal moments 1, 1, 3 (I3 > I1 + I2) is refused at load, naming
+    the link; no perturbation is involved."""
+    urdf = tmp_path / "bad.urdf"
+    urdf.write_text(
+        """<?xml version="1.0"?>
+<robot name="bad"><link name="base"/>
+  <link name="rod"><inertial><origin xyz="0 0 0.1"/><mass value="1"/>
+    <inertia ixx="1" iyy="1" izz="3" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="j" type="revolute"><parent link="base"/><child link="rod"/><axis xyz="0 0 1"/>
+    <limit lower="-1" upper="1" effort="10" velocity="1"/></joint>
+</robot>"""
+    )
+    with pytest.raises(NonPhysicalInertia, match="link 'rod'.*triangle inequality"):
+        load_robot(str(urdf))
 
 
 def test_reference_stays_inside_the_joint_limits():

@@ -12,6 +12,7 @@ import pytest
 from ftsmc_pin.errors import (
     JointNotFound,
     MeshNotFound,
+    NonPhysicalInertia,
     PerturbationError,
     RobotNotFound,
     StateError,
@@ -658,7 +659,8 @@ def test_perturbation_names_are_checked_against_the_robot(arm):
 
 
 def test_non_physical_link_inertia_is_rejected(tmp_path):
-    """A link inertia violating the triangle inequality makes the perturbed plant raise."""
+    """A link inertia violating the triangle inequality is the URDF's error, raised at load and
+    naming the link (it used to surface as a perturbation error)."""
     urdf = write(
         tmp_path,
         '<joint name="j" type="revolute"><parent link="base"/><child link="b"/><axis xyz="0 0 1"/>'
@@ -666,9 +668,8 @@ def test_non_physical_link_inertia_is_rejected(tmp_path):
         '<link name="b"><inertial><origin xyz="0.1 0 0"/><mass value="1"/>'
         '<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.05"/></inertial></link>\n',
     )
-    robot = load_robot(urdf)
-    with pytest.raises(PerturbationError, match="triangle inequality"):
-        robot.perturbed(mass_scale=1.1)
+    with pytest.raises(NonPhysicalInertia, match="link 'b'.*triangle inequality"):
+        load_robot(urdf)
 
 
 def test_bad_model_toml_raises(tmp_path):
