@@ -1,8 +1,8 @@
 """FTSMC + FVECDO tracking on the Franka Panda (example-robot-data), beyond the paper's arm.
 
 The default robot scenario on the Franka Panda (also ``ftsmc-pin run --robot panda``): the
-seven arm joints (fingers locked) track sums of sinusoids inside the joint limits under a 1 kg
-payload and joint friction the controller does not know, with the URDF's torque limits. See
+seven arm joints (fingers locked) track sums of sinusoids inside the joint limits under a
+payload and joint friction sized to the robot that the controller does not know, with the URDF's torque limits. See
 robot_tracking.py, which this runs with ``--robot panda``; the options are the same.
 
     python examples/panda_tracking.py                       # 10 s, FTSMC only

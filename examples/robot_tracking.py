@@ -1,8 +1,9 @@
 """FTSMC + FVECDO tracking on any fixed-base robot, beyond the paper's two-link arm.
 
 The default robot scenario (``robot_scenario``, also ``ftsmc-pin run --robot NAME``): the
-actuated joints (Panda's fingers locked) track sums of sinusoids inside the joint limits; the
-plant carries a 1 kg payload and joint friction the controller does not know; torques are
+actuated joints (grippers, fingers and wheels locked) track sums of sinusoids inside the joint
+limits; the plant carries a payload and joint friction sized to the robot
+(``ftsmc_pin.defaults``) that the controller does not know; torques are
 limited to the URDF's efforts. The FTSMC uses Example 2's gains in acceleration units
 (multiplied by the nominal inertia M0), so they carry over from the paper's arm. Writes into
 --out: one .npz per controller, metrics.json, the figures (PNG) and animation.html (each mesh

@@ -93,13 +93,15 @@ def format_rows(rows: list[GalleryRow]) -> str:
     """The README's Markdown table."""
     head = (
         "| robot | joints | λ_min(M) [kg·m²] | payload | amplitude [rad] | plant integration "
-        "| FTSMC settling [s] | CT settling [s] | FTSMC RMS, t ≥ 1 s [rad] | CT RMS [rad] "
-        "| FTSMC max \\|τ\\|/limit | FTSMC saturated | wall [s] |\n|" + "---|" * 13
+        "| FTSMC settling [s] | CT settling [s] | FTSMC RMS, t ≥ 1 s [rad] | CT RMS, t ≥ 1 s [rad] "
+        "| FTSMC max \\|τ\\|/limit | FTSMC saturated | wall, both runs [s] |\n|" + "---|" * 13
     )
     lines = [head]
+    refused = []
     for r in rows:
         if r.outcome != "ran":
-            lines.append(f"| {r.robot} | {r.outcome}: {r.message} |" + " |" * 11)
+            lines.append(f"| {r.robot} | refused: `{r.outcome}` (below) |" + " |" * 11)
+            refused.append(f"- **{r.robot}**: {r.message}")
             continue
         f, c = r.metrics["ftsmc"], r.metrics["computed_torque"]
         ratio = "—" if np.isnan(f["tau_ratio"]) else f"{f['tau_ratio']:.2f}"
@@ -109,7 +111,7 @@ def format_rows(rows: list[GalleryRow]) -> str:
             f"| {f['rms_rad']:.1e} | {c['rms_rad']:.1e} | {ratio} | {f['saturated']:.0%} "
             f"| {r.wall:.1f} |"
         )
-    return "\n".join(lines)
+    return "\n".join(lines + ([""] + refused if refused else []))
 
 
 def fixed_base_robots() -> tuple[str, ...]:

@@ -104,25 +104,34 @@ def test_default_scenario_on_the_light_link_settles(tmp_path):
     assert compute_metrics(res).settling_time_s is not None
 
 
-def _stiffest(names, count=2):
-    rates = []
-    for name in names:
-        prep = prepare(robot_scenario(name, duration=2.0), controllers=["ftsmc"])
-        rates.append((prep.system.plant.friction_rate(prep.system.q0), name))
-    return [n for _, n in sorted(rates)[-count:]]
-
-
-#: The two robots of the gallery whose default plant is stiffest (largest friction rate at
-#: q(0), measured: see the README's robot gallery).
-STIFFEST = ("kinova", "xarm7")
+#: The two robots of the gallery with the lightest mode, λ_min(M) at home: 4.0e-6 and
+#: 8.8e-5 kg·m² (see the README's robot gallery).
+STIFFEST = ("tiago_no_hand", "kinova")
 
 
 @pytest.mark.parametrize("name", STIFFEST)
 def test_plant_matches_radau_on_the_stiffest_robots(name):
-    """2 s of the default scenario's closed loop (FTSMC): the simulator's sampled q agrees
-    with Radau (rtol 1e-10) under the same torque held per period within 1e-6 rad."""
+    """2 s of the default scenario's closed loop (FTSMC). Every period, Radau (rtol 1e-10)
+    integrates the plant from the simulator's state under the torque the simulator held: the
+    simulator's next sample agrees within 1e-6 rad (measured: 2.3e-9 rad on the Kinova) and
+    1e-5 rad/s (measured 1.0e-6 rad/s). Restarting each period compares the integration, not
+    the open-loop plant's sensitivity: replayed open-loop from t = 0, the two trajectories of
+    the unstable arm separate by e-folds of about 0.1 s (README, robot gallery)."""
     prep = prepare(robot_scenario(name, duration=2.0), controllers=["ftsmc"])
     res = run_prepared(prep, "ftsmc")
     assert res.status == "completed"
-    replay = radau_replay(prep.system.plant, res)
-    assert np.max(np.abs(replay - res.q)) < 1e-6
+    plant, nv = prep.system.plant, prep.system.plant.nv
+    worst_q = worst_v = 0.0
+    for k in range(res.t.size - 1):
+        tau = res.tau[k]
+
+        def rhs(_t, y, tau=tau):
+            return np.concatenate([y[nv:], plant.forward_dynamics(y[:nv], y[nv:], tau)])
+
+        x0 = np.concatenate([res.q[k], res.v[k]])
+        sol = solve_ivp(rhs, (0.0, res.dt), x0, method="Radau", rtol=1e-10, atol=1e-12)
+        assert sol.success, sol.message
+        worst_q = max(worst_q, float(np.max(np.abs(sol.y[:nv, -1] - res.q[k + 1]))))
+        worst_v = max(worst_v, float(np.max(np.abs(sol.y[nv:, -1] - res.v[k + 1]))))
+    assert worst_q < 1e-6, worst_q
+    assert worst_v < 1e-5, worst_v
