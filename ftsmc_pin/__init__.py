@@ -89,6 +89,8 @@ _LOCATIONS: dict[str, str] = {
     "OutputInUse": "errors",
     "UnsafeName": "errors",
     "MemoryBudgetError": "errors",
+    "InfeasibleReference": "errors",
+    "NonPhysicalInertia": "errors",
     "FrameNotFound": "robot",
     "UnsupportedJoint": "robot",
     "UnsupportedRobot": "robot",
