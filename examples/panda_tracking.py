@@ -2,8 +2,9 @@
 
 The default robot scenario on the Franka Panda (also ``ftsmc-pin run --robot panda``): the
 seven arm joints (fingers locked) track sums of sinusoids inside the joint limits under a
-payload and joint friction sized to the robot that the controller does not know, with the URDF's torque limits. See
-robot_tracking.py, which this runs with ``--robot panda``; the options are the same.
+payload and joint friction sized to the robot that the controller does not know, with the
+URDF's torque limits. See robot_tracking.py, which this runs with ``--robot panda``; the
+options are the same.
 
     python examples/panda_tracking.py                       # 10 s, FTSMC only
     python examples/panda_tracking.py --duration 4 --controller ftsmc --controller computed_torque

@@ -2,8 +2,8 @@
 
 The default robot scenario on the UR5 (also ``ftsmc-pin run --robot ur5``): the six joints
 track sums of sinusoids inside the joint limits under a payload and joint friction sized to the
-robot that the controller does not know, with the URDF's torque limits. See robot_tracking.py, which this
-runs with ``--robot ur5``; the options are the same.
+robot that the controller does not know, with the URDF's torque limits. See
+robot_tracking.py, which this runs with ``--robot ur5``; the options are the same.
 
     python examples/ur5_tracking.py                       # 10 s, FTSMC only
     python examples/ur5_tracking.py --duration 4 --controller ftsmc --controller computed_torque

@@ -67,7 +67,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
         from .outputs import atomic_write_text
 
-        atomic_write_text(out / "default_scenario.json", json.dumps(sc.defaults.as_dict(), indent=1))
+        text = json.dumps(sc.defaults.as_dict(), indent=1)
+        atomic_write_text(out / "default_scenario.json", text)
     print(f"wrote {len(run.files)} files into {out}")
     if run.interrupted:
         return _interrupted_status()

@@ -74,7 +74,8 @@ class RobotDefaults:
     Attributes:
         robot: robot name; joints: the controlled joints; locked: joints locked by default.
         free_joints: joints without limits (given home ± FREE_RANGE).
-        home, lower, upper: centre (home_label: which candidate) and range of the reference per joint [rad or m].
+        home, lower, upper: centre (home_label: which candidate) and range of the reference
+            per joint [rad or m].
         amplitude: reference amplitude per joint [rad or m]; amplitude_scale the factor
             applied to fit the effort limits (1: none needed).
         payload_mass [kg], payload_frame, payload_offset [m]: the plant's payload.

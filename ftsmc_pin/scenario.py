@@ -845,9 +845,8 @@ def robot_scenario(
     stem = sanitized(stem)
     data: dict[str, Any] = {
         "name": f"{stem}_tracking",
-        "description": f"FTSMC tracking on {chosen.robot}; " + "; ".join(
-            line.strip() for line in chosen.lines()[1:]
-        ),
+        "description": f"FTSMC tracking on {chosen.robot}; "
+        + "; ".join(line.strip() for line in chosen.lines()[1:]),
         "duration": duration,
         "dt": 1e-3,
         "substeps": "auto",

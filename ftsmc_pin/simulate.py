@@ -5,8 +5,9 @@ torque is saturated and held (zero-order hold) while the true plant plus the ext
 τ_d(t) is integrated by fixed-step RK4 (``substeps`` steps per period; one step of 1 ms is the
 paper's setting). ``substeps = "auto"`` (the default) takes as many RK4 steps per period as the
 plant's fastest dissipative mode needs (:func:`auto_substeps`): joint friction on a light link
-is stiff, and RK4 is stable only for h·rate < 2.785. The simulator owns time, hold, integration, noise, saturation, the NaN and
-blow-up guard and logging; it knows nothing of the paper's mathematics.
+is stiff, and RK4 is stable only for h·rate < 2.785. The simulator owns time, hold,
+integration, noise, saturation, the NaN and blow-up guard and logging; it knows nothing of the
+paper's mathematics.
 
 A run that produces NaN, blows up or is interrupted (Ctrl-C) stops early and returns what it
 computed so far, with ``Result.status`` saying why.
@@ -650,15 +651,19 @@ def auto_substeps(
     rate = max(float(rate_of(q)) for q in (q0, *path))
     if not math.isfinite(rate):
         raise InvalidParameter(
-            "substeps", "auto", "the plant's Coulomb friction uses the exact sign (ε = 0), an "
-            "infinitely stiff term: give coulomb_smoothing > 0 or an explicit substeps"
+            "substeps",
+            "auto",
+            "the plant's Coulomb friction uses the exact sign (ε = 0), an "
+            "infinitely stiff term: give coulomb_smoothing > 0 or an explicit substeps",
         )
     need = max(1, math.ceil(options.dt * rate / AUTO_STEP_RATE))
     if need > MAX_AUTO_SUBSTEPS:
         raise InvalidParameter(
-            "substeps", "auto", f"the plant's friction damps at {rate:.3g} 1/s, which needs "
+            "substeps",
+            "auto",
+            f"the plant's friction damps at {rate:.3g} 1/s, which needs "
             f"{need} RK4 steps per {options.dt:g} s period (more than {MAX_AUTO_SUBSTEPS}): "
-            "the friction is not physical for links this light; reduce it or give substeps"
+            "the friction is not physical for links this light; reduce it or give substeps",
         )
     return need, rate
 

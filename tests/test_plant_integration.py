@@ -56,8 +56,9 @@ def radau_replay(plant, result, tau_d=None):
 def test_light_link_with_friction_is_stable_at_1ms(tmp_path):
     """A 1e-6 kg·m² link behind a joint with friction (viscous 5e-3 N·m·s/rad, Coulomb 4e-4
     N·m, ε = 0.05 rad/s): friction alone damps it at ~1.3e4 1/s, the viscous part alone at
-    5e3 1/s, beyond RK4's stability limit (2.785/h) at 1 ms. With automatic substeps the run completes and matches Radau within 1e-6
-    rad; one RK4 step per period diverges (the failure this guards against)."""
+    5e3 1/s, beyond RK4's stability limit (2.785/h) at 1 ms. With automatic substeps the run
+    completes and matches Radau within 1e-6 rad; one RK4 step per period diverges (the failure
+    this guards against)."""
     urdf = tmp_path / "tiny_wrist.urdf"
     urdf.write_text(TINY_ARM)
     robot = load_robot(str(urdf))
