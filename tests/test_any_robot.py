@@ -183,3 +183,29 @@ def test_bad_robot_sources_fail_clearly(tmp_path):
         robot_scenario(str(tmp_path / "nope.urdf"))
     with pytest.raises(JointNotFound, match="the model's joints are"):
         robot_scenario("ur5", lock=["elbow_jiont"])
+
+
+def test_cli_prints_and_writes_the_choices(tmp_path, capsys):
+    """`ftsmc-pin run --robot ur5` prints every choice of the default scenario and writes them
+    to default_scenario.json; the payload there is the scenario's."""
+    import json
+
+    from ftsmc_pin.cli import main
+
+    out = tmp_path / "run"
+    argv = ["run", "--robot", "ur5", "--duration", "0.05", "--no-plots", "--no-html"]
+    assert main([*argv, "--controller", "ftsmc", "--quiet", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "default scenario for ur5" in printed and "payload" in printed
+    chosen = json.loads((out / "default_scenario.json").read_text())
+    sc = robot_scenario("ur5")
+    assert chosen["payload_mass"] == sc.system["perturbation"]["payload_mass"]
+    assert chosen["payload_frame"] == "wrist_3_link"
+
+
+def test_cli_torque_limit_none_and_its_misuse(capsys):
+    """--torque-limit applies only with --robot."""
+    from ftsmc_pin.cli import main
+
+    assert main(["run", "--torque-limit", "none", "--duration", "0.01"]) != 0
+    assert "--torque-limit applies only with --robot" in capsys.readouterr().err
