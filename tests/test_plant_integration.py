@@ -138,3 +138,23 @@ def test_plant_matches_radau_on_the_stiffest_robots(name):
         worst_v = max(worst_v, float(np.max(np.abs(sol.y[nv:, -1] - res.v[k + 1]))))
     assert worst_q < 1e-6, worst_q
     assert worst_v < 1e-3, worst_v
+
+
+def test_auto_substeps_leave_the_papers_examples_at_one_step():
+    """Example 2's plant (J = 5 kg·m² armature, friction 0.5 + 0.2/0.01) damps at 4.0 1/s:
+    "auto" gives the paper's single 1 ms step, so its results cannot change; the pendulum
+    has no friction."""
+    from ftsmc_pin.scenario import load_scenario
+    from ftsmc_pin.simulate import auto_substeps
+
+    for name in ("paper_example2", "paper_example1"):
+        prep = prepare(load_scenario(name))
+        sub, rate = auto_substeps(prep.system.plant, prep.system.reference, prep.system.q0,
+                                  prep.options)  # fmt: skip
+        assert sub == 1 and rate < 10.0, (name, sub, rate)
+
+
+@pytest.mark.parametrize("bad", ["fast", 0, 1.5, True])
+def test_substeps_must_be_auto_or_a_positive_integer(bad):
+    with pytest.raises(InvalidParameter, match="substeps"):
+        SimulationOptions(duration=1.0, substeps=bad)
