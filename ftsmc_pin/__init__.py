@@ -91,6 +91,8 @@ _LOCATIONS: dict[str, str] = {
     "OutputInUse": "errors",
     "UnsafeName": "errors",
     "MemoryBudgetError": "errors",
+    "InfeasibleReference": "errors",
+    "NonPhysicalInertia": "errors",
     "FrameNotFound": "errors",
     "UnsupportedJoint": "errors",
     "UnsupportedRobot": "errors",
