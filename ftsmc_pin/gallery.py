@@ -116,7 +116,7 @@ def format_rows(rows: list[GalleryRow]) -> str:
 
 def fixed_base_robots() -> tuple[str, ...]:
     """Every fixed-base robot of example-robot-data."""
-    from .robot import _fixed_base_example_names
+    from .robot.loading import _fixed_base_example_names
 
     return _fixed_base_example_names()
 

@@ -333,6 +333,8 @@ class FTSMC(CompiledController):
     ) -> None:
         super().__init__(nv, dt, name=name)
         self.discretization = check_discretization(discretization)
+        if self.discretization == "implicit":
+            self.label = "FTSMC (proposed), implicit discretization"
         self.theta1_hat0 = None
         if theta1_hat0 is not None:
             try:

@@ -23,6 +23,7 @@ DEFAULT_LABELS: Mapping[str, str] = MappingProxyType(
     {
         "ftsmc": "FTSMC + FVECDO (proposed)",
         "ftsmc_smooth": "FTSMC + FVECDO, smoothed sign",
+        "ftsmc_implicit": "FTSMC + FVECDO, implicit (backward Euler)",
         "li_cai": "Li & Cai",
         "yang_yang": "Yang & Yang",
         "boukattaya": "Boukattaya et al.",

@@ -1,0 +1,175 @@
+"""Link inertias as the URDF gave them, their physical checks (triangle inequality) and the
+per-link and per-joint values of a perturbation."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from ..errors import (
+    NonPhysicalInertia,
+    PerturbationError,
+)
+from ..interfaces import FloatArray
+
+
+@dataclass(frozen=True)
+class _Link:
+    """One URDF link of a (possibly reduced) model: its own inertia and where it is attached.
+
+    Attributes:
+        joint_id: joint that carries it.
+        placement: its body frame in that joint's frame.
+        inertia: its own inertia (URDF ``<inertial>``), in its body frame.
+    """
+
+    joint_id: int
+    placement: pin.SE3
+    inertia: pin.Inertia
+
+
+def _link_inertias(model: pin.Model) -> dict[str, pin.Inertia]:
+    """Each moving link's own inertia, in its body frame, from a model fresh from the URDF parser.
+
+    Pinocchio's URDF parser adds the inertia of a link attached by a fixed joint to the parent
+    joint's inertia and keeps a copy on the FIXED_JOINT frame; the child link of a moving joint
+    is the joint's inertia minus those copies. (``buildReducedModel`` breaks this convention:
+    a locked joint's frame carries the whole subtree, so this must run before reduction.)
+    """
+    carried: dict[int, FloatArray] = {}
+    for frame in model.frames:
+        if frame.type == pin.FrameType.FIXED_JOINT and frame.parentJoint > 0:
+            params = frame.placement.act(frame.inertia).toDynamicParameters()
+            carried[frame.parentJoint] = carried.get(frame.parentJoint, 0.0) + params
+    out: dict[str, pin.Inertia] = {}
+    for frame in model.frames:
+        if frame.type != pin.FrameType.BODY or frame.parentJoint == 0:
+            continue
+        previous = model.frames[frame.parentFrame]
+        joint_id = int(frame.parentJoint)
+        if previous.type == pin.FrameType.FIXED_JOINT:
+            in_joint = previous.placement.act(previous.inertia)
+        else:
+            params = model.inertias[joint_id].toDynamicParameters() - carried.get(joint_id, 0.0)
+            if abs(params[0]) <= 1e-12 * max(1.0, model.inertias[joint_id].mass):
+                out[frame.name] = pin.Inertia.Zero()
+                continue
+            in_joint = pin.Inertia.FromDynamicParameters(params)
+        if in_joint.mass <= 0.0:
+            out[frame.name] = pin.Inertia.Zero()
+        else:
+            out[frame.name] = _psd_rounded(frame.placement.actInv(in_joint))
+    return out
+
+
+def _link_table(model: pin.Model, inertias: Mapping[str, pin.Inertia]) -> dict[str, _Link]:
+    """Links of ``model`` that move with a joint (those on the fixed base are left out)."""
+    table: dict[str, _Link] = {}
+    for frame in model.frames:
+        if frame.type == pin.FrameType.BODY and frame.parentJoint > 0 and frame.name in inertias:
+            table[frame.name] = _Link(
+                int(frame.parentJoint), pin.SE3(frame.placement), inertias[frame.name]
+            )
+    return table
+
+
+def _psd_rounded(inertia: pin.Inertia) -> pin.Inertia:
+    """``inertia`` with rounding-level negative principal moments (from a subtraction) set to 0."""
+    moments, axes = np.linalg.eigh(0.5 * (inertia.inertia + inertia.inertia.T))
+    tolerance = 1e-12 * max(1.0, inertia.mass * float(inertia.lever @ inertia.lever))
+    moments = np.where(np.abs(moments) <= tolerance, 0.0, moments)
+    return pin.Inertia(inertia.mass, inertia.lever, axes @ np.diag(moments) @ axes.T)
+
+
+#: Relative excess (I3 − I1 − I2)/(I1 + I2 + I3) of a URDF link's principal moments accepted as
+#: rounding of the printed values; beyond it the URDF's inertia is not a rigid body's.
+TRIANGLE_TOLERANCE = 1e-6
+
+
+def _triangle_excess(rotational: FloatArray) -> float:
+    """(I3 − I1 − I2)/(I1 + I2 + I3) of the principal moments (≤ 0 for a rigid body; 0 for
+    no inertia)."""
+    moments = np.linalg.eigvalsh(0.5 * (rotational + rotational.T))
+    total = float(np.sum(np.abs(moments)))
+    return 0.0 if total == 0.0 else float(moments[2] - moments[0] - moments[1]) / total
+
+
+def _check_urdf_inertias(links: Mapping[str, pin.Inertia], name: str) -> None:
+    """Every link's own inertia (as the URDF gives it) satisfies the triangle inequality."""
+    for link, inertia in links.items():
+        if inertia.mass <= 0.0:
+            continue
+        excess = _triangle_excess(inertia.inertia)
+        if excess > TRIANGLE_TOLERANCE:
+            moments = np.linalg.eigvalsh(0.5 * (inertia.inertia + inertia.inertia.T))
+            raise NonPhysicalInertia(
+                f"robot {name!r}: the URDF gives link {link!r} principal moments "
+                f"{', '.join(f'{m:.4g}' for m in moments)} kg·m², which violate the triangle "
+                "inequality I3 ≤ I1 + I2 of every rigid body (by "
+                f"{excess:.1%} of their sum): fix that link's <inertia> in the URDF"
+            )
+
+
+def _check_physical(link: str, mass: float, rotational: FloatArray, slack: float = 0.0) -> None:
+    """Mass > 0, rotational inertia PSD, principal moments satisfy the triangle inequality
+    (up to ``slack``, the relative excess the URDF's own inertia of the link already has,
+    within :data:`TRIANGLE_TOLERANCE`)."""
+    if not (mass > 0.0 and math.isfinite(mass)):
+        raise PerturbationError(
+            f"link {link!r}: perturbed mass {mass} kg is not physical (must be > 0)"
+        )
+    moments = np.linalg.eigvalsh(0.5 * (rotational + rotational.T))
+    tolerance = 1e-12 * max(1.0, float(np.sum(np.abs(moments))))  # rounding of eigvalsh
+    if moments[0] < -tolerance:
+        raise PerturbationError(
+            f"link {link!r}: perturbed rotational inertia has principal moments {moments} kg·m²; "
+            "they must be ≥ 0 (positive semi-definite)"
+        )
+    allowed = tolerance + (max(slack, 0.0) + 1e-9) * float(np.sum(np.abs(moments)))
+    if moments[2] > moments[0] + moments[1] + allowed:
+        raise PerturbationError(
+            f"link {link!r}: perturbed principal moments {moments} kg·m² violate the triangle "
+            "inequality I3 ≤ I1 + I2 that every rigid body satisfies"
+        )
+
+
+def _random_inertia(
+    mass: float, lever: FloatArray, rotational: FloatArray, percent: float, rng: np.random.Generator
+) -> tuple[float, FloatArray, FloatArray]:
+    """Each of m, c_x, c_y, c_z and the three principal second moments times (1 + u), |u| ≤ x %."""
+    u = rng.uniform(-percent / 100.0, percent / 100.0, size=7)
+    moments, axes = np.linalg.eigh(0.5 * (rotational + rotational.T))
+    second = np.maximum(0.5 * moments.sum() - moments, 0.0) * (1.0 + u[4:])
+    new_moments = second.sum() - second
+    return mass * (1.0 + u[0]), lever * (1.0 + u[1:4]), axes @ np.diag(new_moments) @ axes.T
+
+
+def _per_joint(
+    name: str, value: float | tuple[float, ...], joint_names: tuple[str, ...]
+) -> FloatArray:
+    if isinstance(value, tuple):
+        if len(value) != len(joint_names):
+            raise PerturbationError(
+                f"{name} has {len(value)} entries but the robot has {len(joint_names)} joints "
+                f"({', '.join(joint_names)}): give one value per joint or a single number"
+            )
+        return np.array(value, dtype=float)
+    return np.full(len(joint_names), float(value))
+
+
+def _per_link(
+    name: str, value: float | Mapping[str, float], table: Mapping[str, _Link]
+) -> dict[str, float]:
+    if isinstance(value, Mapping):
+        unknown = sorted(set(value) - set(table))
+        if unknown:
+            raise PerturbationError(
+                f"{name}: unknown link(s) {', '.join(unknown)}; "
+                f"the moving links are: {', '.join(table)}"
+            )
+        return {link: float(value.get(link, 1.0)) for link in table}
+    return dict.fromkeys(table, float(value))

@@ -1,0 +1,459 @@
+"""Finding and loading a robot: robot folders, URDF paths, example-robot-data names, meshes,
+URDF checks with urdfdom's messages, locked joints."""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+import tempfile
+import xml.etree.ElementTree as ET
+from collections.abc import Iterator, Mapping, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+from types import MappingProxyType
+
+import numpy as np
+import pinocchio as pin
+
+from ..errors import (
+    InvalidParameter,
+    JointNotFound,
+    MeshNotFound,
+    ModelConfigError,
+    RobotNotFound,
+    UnsupportedRobot,
+    UrdfError,
+)
+from ..interfaces import FloatArray
+from .config import _ModelConfig, _read_model_toml
+from .inertia import _check_urdf_inertias, _link_inertias
+from .models import Robot
+from .rigid_body import _joint_kind
+
+ROBOTS_ENV_VAR = "FTSMC_PIN_ROBOTS"
+"""Environment variable: extra folders (``os.pathsep``-separated) searched for robot folders."""
+
+DEFAULT_LOCKED_JOINTS: Mapping[str, tuple[str, ...]] = MappingProxyType(
+    {"panda": ("panda_finger_joint1", "panda_finger_joint2")}
+)
+"""Joints locked by default for some example-robot-data robots (when neither ``joints`` nor
+``lock`` is given): the Panda's gripper fingers are not arm joints."""
+
+
+def default_robots_dirs() -> tuple[Path, ...]:
+    """Folders searched for robot folders: ``$FTSMC_PIN_ROBOTS`` entries, then the shipped
+    robots (package data: the repository's top-level robots/, also in an installed wheel)."""
+    from .._data import shipped_robots_dir
+
+    extra = [Path(p) for p in os.environ.get(ROBOTS_ENV_VAR, "").split(os.pathsep) if p]
+    return (*extra, shipped_robots_dir())
+
+
+def _example_robot_names() -> tuple[str, ...]:
+    try:
+        from example_robot_data.robots_loader import ROBOTS
+    except ImportError:  # pragma: no cover - example-robot-data is a dependency
+        return ()
+    return tuple(ROBOTS)
+
+
+def _named_robot(text: str) -> tuple[str, str] | None:
+    """How a bare robot name (no path separator, no suffix) resolves: ("robots/ folder",
+    its path) or ("example-robot-data robot", the name); None for paths and unknown names.
+    Named robots come before a file or folder of the current folder of the same name (write
+    ``./name`` for that one)."""
+    if not text or os.sep in text or "/" in text or text.startswith(".") or Path(text).suffix:
+        return None
+    for folder in default_robots_dirs():
+        if (folder / text).is_dir():
+            return "robots/ folder", str(folder / text)
+    if text in _example_robot_names():
+        return "example-robot-data robot", text
+    return None
+
+
+def _check_example_is_urdf(name: str) -> None:
+    """An example-robot-data robot described only in SDF cannot be loaded: say so."""
+    try:
+        from example_robot_data.robots_loader import ROBOTS
+    except ImportError:  # pragma: no cover - example-robot-data is a dependency
+        return
+    loader = ROBOTS.get(name)
+    if loader is None or getattr(loader, "urdf_filename", "x"):
+        return
+    sdf = getattr(loader, "sdf_filename", "") or "an SDF file"
+    raise UnsupportedRobot(
+        f"example-robot-data robot {name!r} is described only in SDF ({sdf}), not in URDF: "
+        "ftsmc_pin loads URDF robots; give a URDF robot (a robots/ folder, a .urdf path or an "
+        "example-robot-data name with a URDF, e.g. ur5 or panda)"
+    )
+
+
+def _fixed_base_example_names() -> tuple[str, ...]:
+    """The example-robot-data names whose loader has no free flyer (the ones that can load)."""
+    try:
+        from example_robot_data.robots_loader import ROBOTS
+    except ImportError:  # pragma: no cover - example-robot-data is a dependency
+        return ()
+    return tuple(name for name, loader in ROBOTS.items() if not getattr(loader, "free_flyer", True))
+
+
+def _local_robot_names() -> list[str]:
+    names = []
+    for folder in default_robots_dirs():
+        if folder.is_dir():
+            names += [p.name for p in folder.iterdir() if p.is_dir() and any(p.glob("*.urdf"))]
+    return names
+
+
+def _resolve_mesh(filename: str, urdf_dir: Path, package_dirs: Sequence[Path]) -> Path | None:
+    if filename.startswith("package://"):
+        relative = filename[len("package://") :]
+        package, _, rest = relative.partition("/")
+        for folder in package_dirs:
+            for candidate in (folder / relative, folder / rest if folder.name == package else None):
+                if candidate is not None and candidate.is_file():
+                    return candidate
+        return None
+    if filename.startswith("file://"):
+        filename = filename[len("file://") :]
+    path = Path(filename)
+    path = path if path.is_absolute() else urdf_dir / path
+    return path if path.is_file() else None
+
+
+def _check_urdf(urdf: Path, package_dirs: Sequence[Path]) -> None:
+    """Parse the XML (clear error if malformed) and resolve every mesh before Pinocchio does."""
+    try:
+        root = ET.parse(urdf).getroot()
+    except ET.ParseError as error:
+        raise UrdfError(f"{urdf}: malformed URDF (XML error: {error}); fix the file") from None
+    if root.tag != "robot":
+        raise UrdfError(f"{urdf}: not a URDF, the root element is <{root.tag}> instead of <robot>")
+    for link in root.iter("link"):
+        _check_inertial_xml(urdf, link)
+    for mesh in root.iter("mesh"):
+        filename = mesh.get("filename", "")
+        if _resolve_mesh(filename, urdf.parent, package_dirs) is None:
+            searched = ", ".join(str(p) for p in package_dirs)
+            raise MeshNotFound(
+                f"{urdf}: mesh {filename!r} not found (package folders searched: {searched}); pass "
+                "package_dirs=[folder that contains the package folder] or fix the path"
+            )
+
+
+def _check_inertial_xml(urdf: Path, link: ET.Element) -> None:
+    """A link's <inertial>: mass finite and >= 0, rotational inertia positive semi-definite."""
+    name = link.get("name", "?")
+    inertial = link.find("inertial")
+    if inertial is None:
+        return
+    mass_el = inertial.find("mass")
+    try:
+        mass = float(mass_el.get("value", "0")) if mass_el is not None else 0.0
+    except ValueError:
+        raise UrdfError(
+            f"{urdf}: link {name!r}: <mass value={mass_el.get('value')!r}> is not a number; "
+            "fix the URDF"
+        ) from None
+    if not (math.isfinite(mass) and mass >= 0.0):
+        raise UrdfError(
+            f"{urdf}: link {name!r} has mass {mass:g} kg, which is not physical: a mass must be "
+            ">= 0 kg; fix <mass value=...> in the URDF"
+        )
+    inertia_el = inertial.find("inertia")
+    if inertia_el is None:
+        return
+    keys = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+    try:
+        xx, xy, xz, yy, yz, zz = (float(inertia_el.get(k, "0")) for k in keys)
+    except ValueError:
+        raise UrdfError(
+            f"{urdf}: link {name!r}: an <inertia> entry is not a number; fix the URDF"
+        ) from None
+    matrix = np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
+    if not np.all(np.isfinite(matrix)):
+        raise UrdfError(f"{urdf}: link {name!r}: <inertia> is not finite; fix the URDF")
+    moments = np.linalg.eigvalsh(matrix)
+    tolerance = 1e-12 * max(1.0, float(np.sum(np.abs(moments))))
+    if moments[0] < -tolerance:
+        raise UrdfError(
+            f"{urdf}: link {name!r} has a rotational inertia with principal moments "
+            f"{', '.join(f'{m:.4g}' for m in moments)} kg·m², which is not physical: they must "
+            "be >= 0 (e.g. ixx, iyy, izz >= 0 with small products); fix <inertia> in the URDF"
+        )
+
+
+def _check_model_inertias(model: pin.Model, name: str) -> None:
+    """Every body of a built model has a mass >= 0 (for models not read from our URDF check)."""
+    for joint_id in range(1, model.njoints):
+        mass = float(model.inertias[joint_id].mass)
+        if not (math.isfinite(mass) and mass >= 0.0):
+            raise UrdfError(
+                f"robot {name!r}: the body of joint {model.names[joint_id]!r} has mass "
+                f"{mass:g} kg, which is not physical (a mass must be >= 0 kg); fix the URDF"
+            )
+
+
+@contextmanager
+def _stderr_captured() -> Iterator[list[str]]:
+    """Capture what C++ code (urdfdom) writes on file descriptor 2; the lines end up in the
+    yielded list when the block ends (and are not shown)."""
+    lines: list[str] = []
+    try:
+        sys.stderr.flush()
+        saved = os.dup(2)
+    except (OSError, ValueError):  # no usable fd 2: nothing to capture
+        yield lines
+        return
+    with tempfile.TemporaryFile() as tmp:
+        os.dup2(tmp.fileno(), 2)
+        try:
+            yield lines
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            tmp.seek(0)
+            lines.extend(tmp.read().decode("utf-8", "replace").splitlines())
+
+
+def _urdfdom_message(lines: Sequence[str]) -> str:
+    """urdfdom's error lines without the ``at line N in file.cpp`` locations."""
+    kept = []
+    for line in lines:
+        text = line.strip()
+        if not text or text.startswith("at line"):
+            continue
+        kept.append(text.removeprefix("Error:").strip())
+    return "; ".join(kept)
+
+
+def _pin_package_dirs(package_dirs: Sequence[Path]) -> list[str]:
+    """Pinocchio looks for package://pkg/x at dir/pkg/x: also give each folder's parent."""
+    out: list[str] = []
+    for folder in package_dirs:
+        for candidate in (folder, folder.parent):
+            if str(candidate) not in out:
+                out.append(str(candidate))
+    return out
+
+
+def _load_urdf(
+    urdf: Path, package_dirs: Sequence[Path] | None
+) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel, tuple[Path, ...]]:
+    urdf = urdf.resolve()
+    if package_dirs is None:
+        dirs = (urdf.parent, *urdf.parents[1:])
+    else:
+        dirs = tuple(Path(p).expanduser().resolve() for p in package_dirs)
+        missing = [str(p) for p in dirs if not p.is_dir()]
+        if missing:
+            raise MeshNotFound(f"package folder(s) not found: {', '.join(missing)}")
+    _check_urdf(urdf, dirs)
+    try:
+        with _stderr_captured() as parser_output:
+            model = pin.buildModelFromUrdf(str(urdf))
+    except (RuntimeError, ValueError) as error:
+        cause = _urdfdom_message(parser_output) or _urdfdom_message(
+            str(error).split("model.", 1)[-1].splitlines()
+        )
+        detail = f": {cause}" if cause else f": {error}"
+        raise UrdfError(
+            f"{urdf}: not a valid URDF model (urdfdom says{detail}); fix the file"
+        ) from None
+    pin_dirs = _pin_package_dirs(dirs)
+    try:
+        visual = pin.buildGeomFromUrdf(
+            model, str(urdf), pin.GeometryType.VISUAL, package_dirs=pin_dirs
+        )
+        collision = pin.buildGeomFromUrdf(
+            model, str(urdf), pin.GeometryType.COLLISION, package_dirs=pin_dirs
+        )
+    except ValueError as error:
+        raise MeshNotFound(f"{urdf}: {error}; pass package_dirs=[...]") from None
+    return model, visual, collision, dirs
+
+
+def _set_joint_value(
+    model: pin.Model, q_pin: FloatArray, joint_id: int, value: float, name: str
+) -> None:
+    joint = model.joints[joint_id]
+    kind = _joint_kind(joint)
+    if kind == "continuous":
+        q_pin[joint.idx_q : joint.idx_q + 2] = (math.cos(value), math.sin(value))
+    elif joint.nq == 1:
+        q_pin[joint.idx_q] = value
+    else:
+        raise InvalidParameter(
+            "locked_configuration", {name: value}, f"joint {name!r} ({kind}) is not a 1-DoF joint"
+        )
+
+
+def _reduce(
+    model: pin.Model,
+    geometry: list[pin.GeometryModel],
+    joints: Sequence[str] | None,
+    lock: Sequence[str] | None,
+    locked_configuration: Mapping[str, float] | None,
+) -> tuple[pin.Model, list[pin.GeometryModel]]:
+    names = list(model.names[1:])
+    for given in (joints or ()), (lock or ()), (locked_configuration or {}):
+        for joint in given:
+            if joint not in names:
+                raise JointNotFound(joint, names)
+    to_lock = set(lock or ())
+    if joints is not None:
+        if len(set(joints)) == 0:
+            raise InvalidParameter("joints", list(joints), "select at least one joint to control")
+        both = to_lock & set(joints)
+        if both:
+            raise InvalidParameter(
+                "lock", sorted(both), "these joints are both selected (joints=) and locked"
+            )
+        to_lock |= set(names) - set(joints)
+    if locked_configuration:
+        free = sorted(set(locked_configuration) - to_lock)
+        if free:
+            raise InvalidParameter(
+                "locked_configuration",
+                free,
+                "these joints are not locked: their value is the state's",
+            )
+    if not to_lock:
+        return model, geometry
+    reference = pin.neutral(model)
+    for joint, value in (locked_configuration or {}).items():
+        _set_joint_value(model, reference, model.getJointId(joint), float(value), joint)
+    ids = sorted(model.getJointId(joint) for joint in to_lock)
+    reduced, reduced_geometry = pin.buildReducedModel(model, geometry, ids, reference)
+    return reduced, list(reduced_geometry)
+
+
+def load_robot(
+    source: str | os.PathLike[str],
+    joints: Sequence[str] | None = None,
+    lock: Sequence[str] | None = None,
+    locked_configuration: Mapping[str, float] | None = None,
+    package_dirs: Sequence[str | os.PathLike[str]] | None = None,
+) -> Robot:
+    """Load a fixed-base robot as the nominal :class:`Robot`.
+
+    Args:
+        source: a folder name under robots/ (or under a folder of ``$FTSMC_PIN_ROBOTS``), a path
+            to a robot folder (one .urdf, optionally a model.toml), a path to a .urdf file, or an
+            example-robot-data name ("ur5", "panda", ...).
+        joints: names of the joints to control (default: all); the others are locked.
+        lock: names of joints to lock (default: none, except the Panda's fingers for "panda").
+        locked_configuration: joint name -> value [rad or m] of locked joints (default neutral).
+        package_dirs: folders searched for ``package://`` meshes (default: the URDF's folder and
+            its parents).
+
+    Raises:
+        RobotNotFound: no such file, folder or robot name (valid names listed).
+        UrdfError: malformed URDF; :class:`UnsupportedJoint` for a joint that is not 1-DoF.
+        MeshNotFound: a mesh or a package folder cannot be found.
+        JointNotFound: a name in ``joints``, ``lock`` or ``locked_configuration`` is not a joint.
+        ModelConfigError: a malformed model.toml.
+    """
+    text = os.fspath(source)
+    path = Path(text).expanduser()
+    config = _ModelConfig()
+    example = None
+    named = _named_robot(text)
+    if named is not None:  # a bare name: a robots/ folder or an example-robot-data robot
+        kind, where = named
+        if path.exists():
+            print(
+                f"ftsmc-pin: note: robot {text!r} read as the {kind} {where}, not as "
+                f"{'the folder' if path.is_dir() else 'the file'} ./{text} of the current "
+                f"folder (write ./{text} for that one)",
+                file=sys.stderr,
+            )
+        path = Path(where) if kind == "robots/ folder" else path
+    if named is not None and named[0] == "example-robot-data robot":
+        example, name, urdf = text, text, None
+    elif path.suffix == ".urdf" or (path.is_file() and named is None):
+        if not path.is_file():
+            raise RobotNotFound(text)
+        urdf, name = path, path.stem
+    elif path.is_dir() or (
+        not path.is_absolute() and any((d / text).is_dir() for d in default_robots_dirs())
+    ):
+        folder = (
+            path
+            if path.is_dir()
+            else next(d / text for d in default_robots_dirs() if (d / text).is_dir())
+        )
+        urdfs = sorted(folder.glob("*.urdf"))
+        if len(urdfs) != 1:
+            found = ", ".join(p.name for p in urdfs) or "none"
+            raise UrdfError(
+                f"robot folder {folder} must hold exactly one .urdf file (found: {found})"
+            )
+        urdf, name = urdfs[0], folder.name
+        if (folder / "model.toml").is_file():
+            config = _read_model_toml(folder / "model.toml")
+    else:
+        raise RobotNotFound(text, [*_local_robot_names(), *_fixed_base_example_names()])
+
+    if example is not None:
+        import example_robot_data
+
+        _check_example_is_urdf(example)
+        try:
+            wrapper = example_robot_data.load(example)
+        except (ImportError, RuntimeError, ValueError, OSError) as error:
+            raise UrdfError(
+                f"example-robot-data robot {example!r} cannot be loaded: {error}; give a URDF "
+                "robot (a robots/ folder, a .urdf path or another name)"
+            ) from None
+        model, visual, collision = wrapper.model, wrapper.visual_model, wrapper.collision_model
+        urdf_path = Path(wrapper.urdf).resolve() if getattr(wrapper, "urdf", None) else None
+        dirs = tuple(urdf_path.parents) if urdf_path is not None else ()
+        if lock is None and joints is None:
+            lock = DEFAULT_LOCKED_JOINTS.get(example)
+    else:
+        model, visual, collision, dirs = _load_urdf(urdf, package_dirs)
+        urdf_path = urdf.resolve()
+
+    full_names = list(model.names[1:])
+    if config.armature is not None:
+        armature = config.armature
+        if not isinstance(armature, Mapping):
+            if len(armature) != model.nv:
+                raise ModelConfigError(
+                    f"model.toml armature has {len(armature)} values but {name!r} has {model.nv} "
+                    f"joints ({', '.join(full_names)})"
+                )
+            armature = dict(zip(full_names, armature, strict=True))
+        for joint, value in armature.items():
+            if joint not in full_names:
+                raise JointNotFound(joint, full_names)
+            model.armature[model.joints[model.getJointId(joint)].idx_v] = value
+    if config.gravity is not None:
+        model.gravity = pin.Motion(np.array([*config.gravity, 0.0, 0.0, 0.0]))
+
+    _check_model_inertias(model, name)
+    try:
+        link_inertias = _link_inertias(model)
+    except RuntimeError as error:  # Pinocchio refuses a non-physical inertia
+        raise UrdfError(
+            f"robot {name!r}: a link inertia is not physical ({error}); fix the URDF"
+        ) from None
+    _check_urdf_inertias(link_inertias, name)
+    model, (visual, collision) = _reduce(
+        model, [visual, collision], joints, lock, locked_configuration
+    )
+    return Robot(
+        model,
+        visual,
+        collision,
+        name=name,
+        urdf_path=urdf_path,
+        package_dirs=dirs,
+        end_effector_frame=config.end_effector_frame,
+        perturbations=config.perturbations,
+        default_perturbation=config.default_perturbation,
+        link_inertias=link_inertias,
+    )
