@@ -32,7 +32,8 @@ from .interfaces import FloatArray
 from .observer import FVECDO, Discretization
 from .params import ObserverParams
 from .result import Result
-from .scenario import Scenario, parse_scenario, resolve_scenario_path, tomllib
+from .scenario import Scenario, parse_scenario, resolve_scenario_path
+from .scenario.file import tomllib
 
 
 def scenario_variant(

@@ -1,0 +1,93 @@
+"""The default scenario of ``ftsmc-pin run --robot NAME``, scaled to the robot."""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+from ..errors import ScenarioError
+from ..outputs import sanitized
+from .file import Scenario, parse_scenario
+
+if sys.version_info >= (3, 11):
+    pass
+else:  # pragma: no cover
+    pass
+
+
+def robot_scenario(
+    source: str,
+    lock: list[str] | None = None,
+    duration: float = 10.0,
+    package_dirs: list[str] | None = None,
+    torque_limit: str = "urdf",
+) -> Scenario:
+    """The default tracking scenario for any fixed-base robot (``ftsmc-pin run --robot``),
+    scaled to the robot by :func:`ftsmc_pin.defaults.robot_defaults` (locked grippers and
+    hands, payload, friction, ranges, amplitude, torque limits: every choice is explicit in the
+    scenario and listed by ``Scenario.defaults.lines()``).
+
+    ``package_dirs`` name folders holding the URDF's ``package://`` packages (default: the
+    URDF's folder and its parents); ``torque_limit`` is "urdf" or "none". Start 0.1 rad off the
+    reference; the plant is integrated with automatic RK4 substeps. Controllers: the FTSMC
+    with Example 2's gains (in acceleration units, so they carry over to any arm once
+    multiplied by M0), sampled with ``discretization = "implicit"`` (backward Euler: no
+    numerical chattering at 1 ms), and a computed-torque PD for reference.
+
+    Raises:
+        InfeasibleReference: the reference needs more than a joint's effort limit at rest.
+    """
+    from ..defaults import ZERO_EFFORT, robot_defaults
+
+    if torque_limit not in ("urdf", "none"):
+        raise ScenarioError(f"torque_limit must be 'urdf' or 'none', got {torque_limit!r}")
+    chosen = robot_defaults(source, lock=lock, package_dirs=package_dirs, torque_limit=torque_limit)
+    stem = Path(str(source)).stem if str(source).endswith(".urdf") else Path(str(source)).name
+    stem = sanitized(stem)
+    data: dict[str, Any] = {
+        "name": f"{stem}_tracking",
+        "description": f"FTSMC tracking on {chosen.robot}; "
+        + "; ".join(line.strip() for line in chosen.lines()[1:]),
+        "duration": duration,
+        "dt": 1e-3,
+        "substeps": "auto",
+        "system": {
+            "kind": "robot",
+            "source": str(source),
+            "lock": list(chosen.locked),
+            **({"package_dirs": [str(p) for p in package_dirs]} if package_dirs else {}),
+            "perturbation": {
+                "payload_mass": chosen.payload_mass,
+                "payload_frame": chosen.payload_frame,
+                "payload_offset": list(chosen.payload_offset),
+                "viscous_friction": list(chosen.viscous),
+                "coulomb_friction": list(chosen.coulomb),
+                "coulomb_smoothing": chosen.coulomb_smoothing,
+            },
+        },
+        "reference": {
+            "type": "within_limits",
+            "home": list(chosen.home),
+            "lower": list(chosen.lower),
+            "upper": list(chosen.upper),
+            "amplitude": list(chosen.amplitude),
+            "periods": [8.0, 3.0],
+        },
+        "disturbance": {"type": "zero"},
+        "initial": {"offset": 0.1},
+        # the implicit (backward-Euler) reaching law: no numerical chattering at 1 ms
+        "controllers": [
+            {"type": "ftsmc", "preset": "example2", "discretization": "implicit"},
+            {"type": "computed_torque"},
+        ],
+        "simulation": (
+            {"torque_limit": list(chosen.torque_limit)}
+            if chosen.torque_limit is not None
+            else {"torque_limit": "urdf"}
+            if chosen.limit_note == ZERO_EFFORT  # build_system names the joints at 0 N·m
+            else {}
+        ),
+    }
+    return replace(parse_scenario(data), defaults=chosen)
