@@ -1,0 +1,146 @@
+"""Sampled-data closed-loop simulation, as on a real robot.
+
+Every control period ``dt`` the controller reads the measured state (optionally noisy), its
+torque is saturated and held (zero-order hold) while the true plant plus the external torque
+τ_d(t) is integrated by fixed-step RK4 (``substeps`` steps per period; one step of 1 ms is the
+paper's setting). ``substeps = "auto"`` (the default) takes as many RK4 steps per period as the
+plant's fastest dissipative mode needs (:func:`auto_substeps`): joint friction on a light link
+is stiff, and RK4 is stable only for h·rate < 2.785. The simulator owns time, hold,
+integration, noise, saturation, the NaN and blow-up guard and logging; it knows nothing of the
+paper's mathematics.
+
+A run that produces NaN, blows up or is interrupted (Ctrl-C) stops early and returns what it
+computed so far, with ``Result.status`` saying why.
+
+**One loop for every plant and controller.** The period is a compiled state machine
+(:func:`_advance`) that stops only when it needs something it cannot compute itself, and the
+Python loop of :func:`simulate` provides it:
+
+* the nominal terms g(x), h(x), h(x)⁻¹ of the controller's model: four Pinocchio calls for a
+  :class:`~ftsmc_pin.robot.Robot` (``crba``, ``nonLinearEffects``, Cholesky ``decompose`` and
+  ``computeMinv``), ``model.terms(q, v)`` for any other model;
+* the true acceleration of each RK4 stage: ``pin.aba`` for a
+  :class:`~ftsmc_pin.robot.PerturbedRobot` (its friction is added by the kernel),
+  ``plant.forward_dynamics`` for any other plant;
+* the command: a :class:`~ftsmc_pin.controllers.base.CompiledController`'s law is called
+  directly on the loop's io array; any other controller (a user's plain Python class, or a
+  subclass that overrides ``update``) through ``update(measurement, reference, model)``;
+* the reference and τ_d, sampled in chunks of periods ahead (``sample_many`` where the
+  object has it), and the measurement noise.
+
+Modules: ``options`` (:class:`SimulationOptions`, automatic substeps), ``kernel`` (the
+compiled period), ``loop`` (its Python side and the :class:`~ftsmc_pin.result.Result`).
+
+The analytic pendulum of Example 1 needs none of these: its terms and dynamics are compiled,
+so its period runs in the kernel but for the controller's law.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+
+from ..controllers.base import Controller
+from ..errors import InvalidParameter, MemoryBudgetError, StateError
+from ..interfaces import ControlModel, FloatArray, Plant, Reference
+from ..outputs import format_bytes, memory_budget
+from ..result import Result
+from .loop import _check_vector, _Loop
+from .options import (
+    AUTO_SAMPLES,
+    AUTO_STEP_RATE,
+    CHUNK,
+    MAX_AUTO_SUBSTEPS,
+    ProgressCallback,
+    SimulationOptions,
+    _ZeroSignal,
+    auto_substeps,
+    log_bytes,
+)
+
+__all__ = [
+    "AUTO_SAMPLES",
+    "AUTO_STEP_RATE",
+    "CHUNK",
+    "MAX_AUTO_SUBSTEPS",
+    "ProgressCallback",
+    "SimulationOptions",
+    "auto_substeps",
+    "log_bytes",
+    "simulate",
+]
+
+
+def simulate(
+    plant: Plant,
+    model: ControlModel,
+    controller: Controller,
+    reference: Reference,
+    q0: FloatArray,
+    v0: FloatArray,
+    options: SimulationOptions,
+    disturbance: object | None = None,
+    progress: ProgressCallback | None = None,
+    scenario: str = "",
+    joint_names: tuple[str, ...] = (),
+) -> Result:
+    """Run one closed loop and log it.
+
+    Args:
+        plant: the true system (perturbed robot or analytic plant).
+        model: the nominal model the controller believes (also used to compute the exact D_a).
+        controller: the controller; it is reset before the run.
+        reference: the desired trajectory.
+        q0: initial joint positions [rad].
+        v0: initial joint velocities [rad/s].
+        options: timing, noise, saturation.
+        disturbance: external torque τ_d(t) with a ``value(t) -> (nv,)`` method [N·m];
+            None = zero.
+        progress: optional progress callback.
+        scenario: scenario name stored in the result.
+        joint_names: joint names stored in the result.
+
+    Returns:
+        The :class:`~ftsmc_pin.result.Result`; ``status`` is ``"completed"``, ``"diverged"``
+        (NaN or blow-up: ``message`` says when and what) or ``"interrupted"``.
+    """
+    nv = plant.nv
+    if model.nv != nv or controller.nv != nv or reference.nv != nv:
+        raise StateError(
+            f"dimension mismatch: plant has {nv} joints, model {model.nv}, controller "
+            f"{controller.nv}, reference {reference.nv}"
+        )
+    channels = getattr(disturbance, "nv", nv)
+    if channels != nv:
+        raise StateError(
+            f"dimension mismatch: the disturbance τ_d has {channels} channels, the plant {nv} "
+            "joints; give one channel per joint"
+        )
+    if abs(controller.dt - options.dt) > 1e-12:
+        raise InvalidParameter(
+            "dt", options.dt, f"the controller was built for dt = {controller.dt} s"
+        )
+    need = log_bytes(nv, options.n_logged)
+    budget = memory_budget()
+    if need > budget:
+        raise MemoryBudgetError(
+            f"the log of {options.n_logged} samples needs {format_bytes(need)} but only "
+            f"{format_bytes(budget)} of memory is available: record every k-th period with "
+            f"log_every = {math.ceil(need * options.log_every / budget) + 1} or shorten the run"
+        )
+    q = _check_vector("initial q", q0, nv).copy()
+    v = _check_vector("initial v", v0, nv).copy()
+    tau_d_signal = disturbance if disturbance is not None else _ZeroSignal(nv)
+    if options.torque_limit is None:
+        limit = None
+    else:
+        limit = np.broadcast_to(np.asarray(options.torque_limit, dtype=float), (nv,)).copy()
+    if options.substeps == "auto":
+        sub, rate = auto_substeps(plant, reference, q, options)
+        extra = {**options.extra, "substeps_auto": True, "plant_friction_rate": rate}
+        options = replace(options, substeps=sub, extra=extra)
+    return _Loop(plant, model, controller, reference, tau_d_signal, q, v, options, limit).run(
+        progress, scenario, tuple(joint_names)
+    )
