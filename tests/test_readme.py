@@ -48,3 +48,38 @@ def test_readme_python_block_runs(index, tmp_path):
     )
     assert proc.returncode == 0, f"README block {index + 1} failed:\n{code}\n{proc.stderr}"
     assert proc.stdout.strip(), "the README's examples print their result"
+
+
+def test_layout_names_every_module_and_no_module_is_long_without_a_reason():
+    """README "Layout" has a row for every module of the package (a package's modules as
+    ``package/module``), names no module that does not exist, and no module is far over
+    500 lines unless its docstring says why."""
+    import re
+
+    import ftsmc_pin
+
+    root = Path(ftsmc_pin.__file__).parent
+    text = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
+    layout = text.split("## Layout", 1)[1].split("\n## ", 1)[0]
+    named = set()
+    for row in layout.splitlines():
+        if row.startswith("| `"):
+            named |= set(re.findall(r"`([A-Za-z_/.*]+)`", row.split("|")[1]))
+    modules = set()  # a package's __init__ only gathers its modules' names: not listed
+    for path in root.rglob("*.py"):
+        rel = path.relative_to(root).with_suffix("")
+        if rel.name != "__init__" and rel.parts[0] != "data":
+            modules.add("/".join(rel.parts))
+    # a package's modules may be named together ("controllers/*")
+    covered = {
+        m for m in modules
+        if m in named or any(n.endswith("/*") and m.startswith(n[:-1]) for n in named)
+    }  # fmt: skip
+    assert modules - covered == set(), sorted(modules - covered)
+    stale = {n.rstrip("/") for n in named if not n.endswith("/*") and "." not in n} - modules
+    packages = {p.relative_to(root).as_posix() for p in root.rglob("*") if p.is_dir()}
+    assert stale - packages == set(), sorted(stale - packages)
+    for path in root.rglob("*.py"):
+        lines = path.read_text(encoding="utf-8").count("\n")
+        doc = path.read_text(encoding="utf-8").split('"""')[1] if '"""' in path.read_text() else ""
+        assert lines < 600 or "lines" in doc, f"{path.relative_to(root)}: {lines} lines"
