@@ -66,6 +66,9 @@ _LOCATIONS: dict[str, str] = {
     "Result": "result",
     "RunInfo": "result",
     "compute_metrics": "metrics",
+    "Metrics": "metrics",
+    "NotMeasured": "metrics",
+    "format_metrics_table": "metrics",
     # Scenarios
     "Scenario": "scenario",
     "load_scenario": "scenario",

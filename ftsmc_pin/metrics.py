@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -67,6 +68,32 @@ class Metrics:
     def as_dict(self) -> dict:
         """A JSON-serializable dict."""
         return asdict(self)
+
+
+@dataclass(frozen=True)
+class NotMeasured:
+    """The metrics entry of a run that stopped before its first sample: nothing to measure.
+
+    Attributes:
+        status: the run's status (``interrupted``, ``diverged``).
+        message: why it stopped.
+        samples: the samples it holds (0).
+    """
+
+    status: str
+    message: str
+    samples: int = 0
+
+    def as_dict(self) -> dict:
+        """A JSON-serializable dict."""
+        return asdict(self)
+
+
+def metrics_or_not(result: Result, band: float = 1e-3, observer_band: float = 5e-2):
+    """:func:`compute_metrics` of a run, or :class:`NotMeasured` for a run without samples."""
+    if result.n_samples == 0:
+        return NotMeasured(status=result.status, message=result.message)
+    return compute_metrics(result, band=band, observer_band=observer_band)
 
 
 def _num(x: float) -> float | None:
@@ -288,7 +315,9 @@ def _cell(m: dict, key: str, spec: str = ".3g") -> str:
     return str(x)
 
 
-def format_metrics_table(metrics: dict[str, dict], effort_unit: str = "N·m") -> str:
+def format_metrics_table(
+    metrics: Mapping[str, Metrics | NotMeasured | Mapping], effort_unit: str = "N·m"
+) -> str:
     """A plain-text table of the main metrics, one row per controller, with a legend.
 
     "never" marks a time never reached (settling, observer convergence), "—" a value that
@@ -296,10 +325,12 @@ def format_metrics_table(metrics: dict[str, dict], effort_unit: str = "N·m") ->
     errors are over the second half of the run (t ≥ T/2), the torque over the whole run.
 
     Args:
-        metrics: metrics per controller (``Metrics.as_dict()``).
+        metrics: metrics per controller (:class:`Metrics` records, or their dicts as
+            ``metrics.json`` holds them).
         effort_unit: unit of the control input (N·m for a robot, N for the pendulum's force).
     """
     u = effort_unit
+    metrics = {k: (m.as_dict() if hasattr(m, "as_dict") else dict(m)) for k, m in metrics.items()}
     bands = sorted({m["band_rad"] for m in metrics.values() if m.get("band_rad") is not None})
     band = " or ".join(f"{b:g}" for b in bands) or "the band"
     cols = [

@@ -17,8 +17,10 @@ import numpy as np
 
 from .errors import FtsmcError, OutputError
 from .metrics import (
-    compute_metrics,
+    Metrics,
+    NotMeasured,
     format_metrics_table,  # noqa: F401  (re-exported: examples import it here)
+    metrics_or_not,
     strict_json,
 )
 from .outputs import (
@@ -43,7 +45,9 @@ class RunOutput:
     Attributes:
         out: the output folder.
         results: one result per controller, in the scenario's order.
-        metrics: metrics per controller (and per ``controller@case``), as written.
+        metrics: metrics per controller (and per ``controller@case``): typed
+            :class:`~ftsmc_pin.metrics.Metrics` records (:class:`~ftsmc_pin.metrics.NotMeasured`
+            for a run stopped before its first sample); ``metrics.json`` holds their dicts.
         cases: results of the extra initial conditions, keyed by their legend label.
         files: every file written.
         interrupted: whether a run was interrupted (Ctrl-C); later runs were skipped.
@@ -51,7 +55,7 @@ class RunOutput:
 
     out: Path
     results: dict[str, Result] = field(default_factory=dict)
-    metrics: dict[str, dict] = field(default_factory=dict)
+    metrics: dict[str, Metrics | NotMeasured] = field(default_factory=dict)
     cases: dict[str, Result] = field(default_factory=dict)
     files: list[Path] = field(default_factory=list)
     interrupted: bool = False
@@ -87,12 +91,9 @@ def _remove_previous_run(out: Path) -> None:
     metrics_path.unlink(missing_ok=True)
 
 
-def _metrics_of(res: Result, band: float, observer_band: float) -> dict:
-    """The metrics of one result as written in metrics.json (a stub for a run interrupted
-    before its first sample, which has nothing to measure)."""
-    if res.n_samples == 0:
-        return {"status": res.status, "message": res.message, "samples": 0}
-    return compute_metrics(res, band=band, observer_band=observer_band).as_dict()
+def _metrics_json(metrics: dict[str, Metrics | NotMeasured]) -> str:
+    """``metrics.json``: one entry per run, in the order they ran (strict JSON)."""
+    return strict_json({label: m.as_dict() for label, m in metrics.items()}, indent=2)
 
 
 def run_and_write(
@@ -156,8 +157,8 @@ def _run_and_write_locked(
             if initial:
                 res.meta["initial_condition"] = label
             run.files.append(res.save(folder / f"{label}.npz"))
-            run.metrics[label] = _metrics_of(res, sc.band, sc.observer_band)
-            atomic_write_text(folder / "metrics.json", strict_json(run.metrics, indent=2))
+            run.metrics[label] = metrics_or_not(res, sc.band, sc.observer_band)
+            atomic_write_text(folder / "metrics.json", _metrics_json(run.metrics))
         if res.status != "completed":
             print(f"  {label}: {res.status}: {res.message} (partial result saved)", file=log)
         run.interrupted = res.status == "interrupted"
@@ -177,7 +178,7 @@ def _run_and_write_locked(
                 break
     metrics_path = folder / "metrics.json"
     if not metrics_path.is_file():  # no run at all (nothing to list): an empty table
-        atomic_write_text(metrics_path, strict_json(run.metrics, indent=2))
+        atomic_write_text(metrics_path, _metrics_json(run.metrics))
     run.files.append(metrics_path)
     results = [r for r in run.results.values() if r.n_samples > 0]
     cases = {k: r for k, r in run.cases.items() if r.n_samples > 0}

@@ -47,3 +47,20 @@ def test_metrics_read_the_limit_through_info(run):
 def test_an_old_or_foreign_meta_gets_defaults():
     info = fp.RunInfo.from_meta({"duration": 3.0, "something_else": 1})
     assert info.duration == 3.0 and info.t_bound is None and info.torque_limit is None
+
+
+def test_run_metrics_are_typed_records(tmp_path):
+    """run_and_write keeps Metrics records (NotMeasured for a run without samples) and writes
+    their dicts to metrics.json."""
+    import json
+
+    prep = fp.prepare(fp.load_scenario("paper_example2"), controllers=["ftsmc"], duration=0.2)
+    run = fp.run_and_write(prep, tmp_path / "o", plots=False, html=False, progress=False)
+    m = run.metrics["ftsmc"]
+    assert isinstance(m, fp.Metrics) and m.status == "completed"
+    written = json.loads((tmp_path / "o" / "metrics.json").read_text(encoding="utf-8"))
+    assert written["ftsmc"]["max_torque_nm"] == pytest.approx(m.max_torque_nm, rel=1e-15)
+    assert "ftsmc" in fp.format_metrics_table(run.metrics)
+    empty = fp.NotMeasured(status="interrupted", message="stopped before its first period")
+    assert empty.as_dict()["samples"] == 0
+    assert "interrupted" in fp.format_metrics_table({"x": empty})
