@@ -64,7 +64,8 @@ def test_fingerprint_covers_every_file_with_compiled_code() -> None:
         for p in PACKAGE.rglob("*.py")
         if "@jit" in p.read_text(encoding="utf-8") or "@ufunc" in p.read_text(encoding="utf-8")
     )
-    for name in ("functions.py", "observer.py", "simulate.py", "controllers/ftsmc.py",
+    for name in ("functions.py", "observer.py", "simulate/kernel.py", "streaming.py",
+                 "controllers/ftsmc.py",
                  "controllers/boukattaya.py", "friction.py", "pendulum.py"):  # fmt: skip
         assert name in marked
     assert _jit.CACHE_DIR.name == _jit.FINGERPRINT
