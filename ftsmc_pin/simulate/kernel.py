@@ -117,6 +117,17 @@ def _request(ws, iv, q, v, u, dynamics):
 
 
 @jit
+def _disturbance_terms(iv):
+    """Offsets of the g(x) and h(x) that D_a = q̈ − g − hτ is taken with: the nominal terms
+    at the true state (the measured ones when the measurement is exact)."""
+    if iv[I_NOISY]:
+        return iv[O_TRUE_G], iv[O_TRUE_H]
+    io = iv[O_IO]
+    o = io_offsets(iv[I_NV])
+    return io + o[5], io + o[8]
+
+
+@jit
 def _log_row(ws, iv):
     """Write the period's row: state, reference, torques, acceleration, signals, D_a."""
     nv = iv[I_NV]
@@ -124,10 +135,7 @@ def _log_row(ws, iv):
     row = iv[I_ROW]
     io = iv[O_IO]
     o = io_offsets(nv)
-    if iv[I_NOISY]:  # D_a at the true state
-        g, h = iv[O_TRUE_G], iv[O_TRUE_H]
-    else:
-        g, h = io + o[5], io + o[8]
+    g, h = _disturbance_terms(iv)
     tau, acc = iv[O_TAU], iv[O_ACC]
     width = 2 * iv[I_SUB] + 1
     tau_d = iv[O_TD] + (iv[I_K] - iv[I_CHUNK0]) * width * nv
@@ -153,10 +161,7 @@ def _record_period(ws, iv, log):
         nv = iv[I_NV]
         io = iv[O_IO]
         o = io_offsets(nv)
-        if iv[I_NOISY]:  # D_a at the true state
-            g, h = iv[O_TRUE_G], iv[O_TRUE_H]
-        else:
-            g, h = io + o[5], io + o[8]
+        g, h = _disturbance_terms(iv)
         stream_period(
             ws, iv[O_STATS], nv, iv[I_K], iv[I_K] * ws[iv[O_SCALARS] + W_DT], iv[O_Q], io + o[2],
             iv[O_TAU], iv[O_TAU_CMD], io + o[12], iv[O_ACC], g, h, iv[O_LIMIT], iv[I_LIMITED] != 0,
