@@ -38,12 +38,13 @@ STACK_CAPACITY = 1 << 15
 
 def block_size(nv: int, n_max: int) -> int:
     """Floats of the block for ``nv`` joints and at most ``n_max`` periods."""
-    return N_HEADER + N_ARRAYS * nv + 2 * nv * stack_capacity(n_max)
+    return N_HEADER + N_ARRAYS * nv + 2 * nv * int(stack_capacity(n_max))
 
 
-def stack_capacity(n_max: int) -> int:
+@jit
+def stack_capacity(n_max):
     """Entries of each joint's observer stack (never more than the periods of the run)."""
-    return int(min(STACK_CAPACITY, max(n_max, 1)))
+    return min(STACK_CAPACITY, max(n_max, 1))
 
 
 def initialize(block: np.ndarray, nv: int, n_max: int, steady_from: float, t_obs: float,
@@ -89,7 +90,7 @@ def stream_period(ws, base, nv, k, t, q, q_des, tau, tau_cmd, d_hat, acc, g, h, 
     torque limit per joint)."""
     arrays = base + N_HEADER
     stacks = arrays + N_ARRAYS * nv
-    cap = min(STACK_CAPACITY, max(int(ws[base + H_N_MAX]), 1))
+    cap = stack_capacity(int(ws[base + H_N_MAX]))
     first = ws[base + H_SAMPLES] == 0.0
     ws[base + H_SAMPLES] += 1.0
     if first:
@@ -201,7 +202,7 @@ def finish(block: np.ndarray, nv: int, dt: float) -> dict:
     b = block
     arrays = N_HEADER
     stacks = arrays + N_ARRAYS * nv
-    cap = stack_capacity(int(b[H_N_MAX]))
+    cap = int(stack_capacity(int(b[H_N_MAX])))
 
     def per_joint(index: int) -> np.ndarray:
         return b[arrays + index * nv : arrays + (index + 1) * nv]
