@@ -17,6 +17,7 @@ One place for what every ``XParams.__post_init__`` and ``XParams.from_dict`` nee
 
 from __future__ import annotations
 
+import difflib
 import math
 import numbers
 from collections.abc import Iterable, Mapping
@@ -131,6 +132,24 @@ def broadcast(name: str, value: Gain, nv: int) -> FloatArray:
     return np.broadcast_to(entries, (nv,)).copy()
 
 
+def closest_keys_hint(unknown: Iterable[str], valid: Iterable[str]) -> str:
+    """`` (did you mean 'duration'?)`` for the unknown keys that are close to a valid one
+    (a typo), or ``""`` when none is.
+
+    Args:
+        unknown: the keys given that are not valid.
+        valid: the accepted keys.
+    """
+    valid = [str(v) for v in valid]
+    unknown = [str(k) for k in unknown]
+    guesses = []
+    for key in unknown:
+        close = difflib.get_close_matches(key, valid, n=1, cutoff=0.6)
+        if close:
+            guesses.append(f"{key!r} → {close[0]!r}" if len(unknown) > 1 else repr(close[0]))
+    return f" (did you mean {', '.join(guesses)}?)" if guesses else ""
+
+
 def reject_unknown_keys(what: str, keys: Iterable[str], valid: Iterable[str]) -> None:
     """Raise :class:`ScenarioError` if some of ``keys`` are not in ``valid``.
 
@@ -143,7 +162,8 @@ def reject_unknown_keys(what: str, keys: Iterable[str], valid: Iterable[str]) ->
     unknown = sorted(set(keys) - set(valid))
     if unknown:
         raise ScenarioError(
-            f"unknown {what} key(s) {', '.join(map(repr, unknown))}; valid keys are: "
+            f"unknown {what} key(s) {', '.join(map(repr, unknown))}"
+            f"{closest_keys_hint(unknown, valid)}; valid keys are: "
             f"{', '.join(valid)}"
         )
 

@@ -12,6 +12,7 @@ from numpy.typing import ArrayLike
 
 from ..errors import InvalidParameter, ScenarioError
 from ..interfaces import FloatArray, ReferenceSample
+from ..validation import closest_keys_hint
 
 #: A joint limit whose magnitude is at least this is treated as absent [rad or m]. Pinocchio
 #: stores "no limit" (continuous joints, free models) as ±numeric_limits<double>::max().
@@ -56,7 +57,8 @@ def _check_keys(where: str, d: Mapping[str, object], valid: Sequence[str]) -> No
     unknown = sorted(set(d) - set(valid))
     if unknown:
         raise ScenarioError(
-            f"{where}: unknown key(s) {', '.join(map(repr, unknown))}; "
+            f"{where}: unknown key(s) {', '.join(map(repr, unknown))}"
+            f"{closest_keys_hint(unknown, valid)}; "
             f"valid keys are: {', '.join(valid)}"
         )
 

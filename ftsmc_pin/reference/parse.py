@@ -8,6 +8,7 @@ from pathlib import Path
 from numpy.typing import ArrayLike
 
 from ..errors import InvalidParameter, ScenarioError, TrajectoryError, TrajectoryFileNotFound
+from ..validation import closest_keys_hint
 from .base import Trajectory, _check_keys
 from .csv_file import CsvTrajectory
 from .sinusoids import Sinusoids, default_home, sinusoids_within_limits
@@ -28,16 +29,39 @@ REFERENCE_TYPES = (
 WITHIN_LIMITS_KEYS = ("home", "lower", "upper", "amplitude", "periods", "margin", "detune")
 CSV_KEYS = ("path", "joint_names", "bc_type", "outside")
 SIGNAL_TYPES = ("sinusoids", "paper_eq50", "zero")
+#: Reference type -> the keys its table accepts besides ``type`` (checked here, listed by the
+#: documentation's scenario reference).
+REFERENCE_KEYS: dict[str, tuple[str, ...]] = {
+    "sinusoids": Sinusoids.DICT_KEYS,
+    "paper_eq51": (),
+    "paper_example1": (),
+    "within_limits": WITHIN_LIMITS_KEYS,
+    "quintic": QuinticWaypoints.DICT_KEYS,
+    "csv": CSV_KEYS,
+    "constant": ("q",),
+}
+#: Disturbance (τ_d) type -> the keys its table accepts besides ``type``.
+SIGNAL_KEYS: dict[str, tuple[str, ...]] = {
+    "sinusoids": Sinusoids.DICT_KEYS,
+    "paper_eq50": (),
+    "zero": ("nv",),
+}
 
 
 def _split_type(d: Mapping[str, object], where: str, valid: Sequence[str]) -> tuple[str, dict]:
     if not isinstance(d, Mapping):
         raise ScenarioError(f"{where} must be a table, got {d!r}")
     if "type" not in d:
-        raise ScenarioError(f"{where} needs a 'type' key, one of: {', '.join(valid)}")
+        given = [str(k) for k in d]
+        hint = closest_keys_hint(given, ("type",))
+        named = f"; it has {', '.join(map(repr, given))}{hint}" if given else ""
+        raise ScenarioError(f"[{where}] needs a 'type' key, one of: {', '.join(valid)}{named}")
     kind = d["type"]
     if kind not in valid:
-        raise ScenarioError(f"{where}.type = {kind!r} is unknown; valid types: {', '.join(valid)}")
+        raise ScenarioError(
+            f"{where}.type = {kind!r} is unknown{closest_keys_hint([str(kind)], valid)}; "
+            f"valid types: {', '.join(valid)}"
+        )
     rest = {k: v for k, v in d.items() if k != "type"}
     return str(kind), rest
 
@@ -81,10 +105,10 @@ def reference_from_dict(
         if kind == "sinusoids":
             ref = Sinusoids.from_dict(rest, nv=nv)
         elif kind in ("paper_eq51", "paper_example1"):
-            _check_keys(where, rest, ())
+            _check_keys(where, rest, REFERENCE_KEYS[kind])
             ref = Sinusoids.paper_eq51() if kind == "paper_eq51" else Sinusoids.paper_example1()
         elif kind == "within_limits":
-            _check_keys(where, rest, WITHIN_LIMITS_KEYS)
+            _check_keys(where, rest, REFERENCE_KEYS[kind])
             if robot_limits is not None:
                 lower, upper = robot_limits
             else:
@@ -110,7 +134,7 @@ def reference_from_dict(
         elif kind == "quintic":
             ref = QuinticWaypoints.from_dict(rest)
         elif kind == "csv":
-            _check_keys(where, rest, CSV_KEYS)
+            _check_keys(where, rest, REFERENCE_KEYS[kind])
             if "path" not in rest:
                 raise ScenarioError(f"{where}: missing 'path' (valid keys: {', '.join(CSV_KEYS)})")
             path = Path(str(rest["path"]))
@@ -124,7 +148,7 @@ def reference_from_dict(
                 outside=str(rest.get("outside", "hold")),
             )
         else:  # constant
-            _check_keys(where, rest, ("q",))
+            _check_keys(where, rest, REFERENCE_KEYS[kind])
             q = rest.get("q", home)
             if q is None:
                 raise ScenarioError(f"{where}: missing 'q' (the target configuration)")
@@ -156,10 +180,10 @@ def signal_from_dict(d: Mapping[str, object], nv: int | None = None) -> Sinusoid
         if kind == "sinusoids":
             sig = Sinusoids.from_dict(rest, nv=nv)
         elif kind == "paper_eq50":
-            _check_keys(where, rest, ())
+            _check_keys(where, rest, SIGNAL_KEYS[kind])
             sig = Sinusoids.paper_eq50_disturbance()
         else:
-            _check_keys(where, rest, ("nv",))
+            _check_keys(where, rest, SIGNAL_KEYS[kind])
             n = rest.get("nv", nv)
             if n is None:
                 raise ScenarioError(f"{where}: number of channels unknown; give 'nv'")

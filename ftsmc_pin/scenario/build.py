@@ -174,24 +174,26 @@ def build_system(sc: Scenario) -> System:
     )
 
 
+#: The keys of a ``[[controllers]]`` table of type ``ftsmc`` (besides ``type`` and ``name``),
+#: with what each one takes; ``observer`` and ``sliding`` take the fields of
+#: :class:`~ftsmc_pin.params.ObserverParams` and :class:`~ftsmc_pin.params.SlidingParams`.
+FTSMC_KEYS: dict[str, str] = {
+    "preset": 'the gains to start from: "example1", "example2" (default), "example2_printed"',
+    "observer": "a table of ObserverParams fields overriding the preset",
+    "sliding": "a table of SlidingParams fields overriding the preset",
+    "acceleration": '"finite_difference" (default) or "measured" (needs accelerometer = true)',
+    "t_obs": "when α6 switches (Eq. 19) [s]; default T_Obs of Eq. 13",
+    "theta1_hat0": "the observer's initial Θ̂1 [rad/s] (per joint or one); default 0",
+    "discretization": '"explicit" (the paper\'s, default) or "implicit" (backward Euler)',
+}
+
+
 def _ftsmc(spec: ControllerSpec, nv: int, dt: float) -> Controller:
     from .. import params as P
     from ..controllers.ftsmc import FTSMC
 
     opts = dict(spec.options)
-    _check_keys(
-        opts,
-        {
-            "preset",
-            "observer",
-            "sliding",
-            "acceleration",
-            "t_obs",
-            "theta1_hat0",
-            "discretization",
-        },
-        f"controllers.{spec.name}",
-    )
+    _check_keys(opts, set(FTSMC_KEYS), f"controllers.{spec.name}")
     preset = opts.get("preset", "example2")
     presets: dict[str, Callable[[], tuple[Any, Any]]] = {
         "example1": P.example1,
@@ -234,6 +236,8 @@ def _simple(
         params = getattr(mod, params_cls).from_dict(dict(spec.options))
         return getattr(mod, cls)(nv, dt, params, name=spec.name)
 
+    #: where the keys of this type's table are (the parameter dataclass's fields)
+    build.params_class = f"ftsmc_pin.controllers.{module}.{params_cls}"  # type: ignore[attr-defined]
     return build
 
 

@@ -16,6 +16,8 @@ from .._data import shipped_scenarios_dir
 from ..errors import FtsmcError, InvalidParameter, ScenarioError
 from ..outputs import safe_name
 from ..simulate import SimulationOptions
+from ..validation import closest_keys_hint
+from .keys import key_names
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -27,42 +29,11 @@ else:  # pragma: no cover
 #: in an installed wheel).
 SCENARIO_DIR = shipped_scenarios_dir()
 
-_TOP_KEYS = {
-    "name",
-    "description",
-    "duration",
-    "dt",
-    "substeps",
-    "system",
-    "disturbance",
-    "reference",
-    "initial",
-    "controllers",
-    "simulation",
-    "metrics",
-    "initial_conditions",
-}
-_SYSTEM_KEYS = {
-    "kind",
-    "source",
-    "joints",
-    "lock",
-    "locked_configuration",
-    "package_dirs",
-    "perturbation",
-}
-_INITIAL_KEYS = {"q", "v", "offset"}
-_SIM_KEYS = {
-    "torque_limit",
-    "noise_q",
-    "noise_v",
-    "seed",
-    "accelerometer",
-    "blowup",
-    "input_gain_floor",
-    "log_every",
-}
-_METRIC_KEYS = {"band", "observer_band"}
+_TOP_KEYS = key_names("top level")
+_SYSTEM_KEYS = key_names("system")
+_INITIAL_KEYS = key_names("initial")
+_SIM_KEYS = key_names("simulation")
+_METRIC_KEYS = key_names("metrics")
 
 
 def _check_keys(table: Mapping[str, Any], allowed: set[str], where: str) -> None:
@@ -71,7 +42,8 @@ def _check_keys(table: Mapping[str, Any], allowed: set[str], where: str) -> None
     unknown = sorted(set(table) - allowed)
     if unknown:
         raise ScenarioError(
-            f"unknown key(s) {', '.join(map(repr, unknown))} in [{where}]; valid keys are: "
+            f"unknown key(s) {', '.join(map(repr, unknown))}{closest_keys_hint(unknown, allowed)} "
+            f"in [{where}]; valid keys are: "
             f"{', '.join(sorted(allowed))}"
         )
 
@@ -388,7 +360,7 @@ def parse_scenario(data: Mapping[str, Any], default_name: str = "scenario") -> S
             "'initial_conditions' must be an array of tables [[initial_conditions]]"
         )
     for i, table in enumerate(tables):
-        _check_keys(table, {"label", "q", "v"}, f"initial_conditions #{i + 1}")
+        _check_keys(table, key_names("initial_conditions"), f"initial_conditions #{i + 1}")
         if "q" not in table or "v" not in table:
             raise ScenarioError(f"[[initial_conditions]] #{i + 1} needs both 'q' and 'v'")
         label = safe_name(
