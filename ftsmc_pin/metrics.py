@@ -21,7 +21,9 @@ class Metrics:
     Attributes:
         status: ``completed``, ``diverged`` or ``interrupted``.
         settling_time_s: first time after which max_j |Ξ1_j| stays below ``band_rad`` until the
-            end [s]; None if it never does.
+            end [s], provided it then stays there for at least :data:`MIN_DWELL_FRACTION` of
+            the run; None if it never does, or too late to tell (see
+            ``settling_inconclusive_s``).
         band_rad: the settling band [rad].
         rms_error_rad: RMS of Ξ1 over all joints for t ≥ T/2 [rad].
         max_error_rad: max |Ξ1| over all joints for t ≥ T/2 [rad].
@@ -43,6 +45,10 @@ class Metrics:
         assumption1_first_time_s: first such instant [s].
         wall_time_s: wall-clock time of the simulation [s].
         simulated_time_s: simulated time reached [s].
+        settling_inconclusive_s: when the error entered the band for good only in the last
+            :data:`MIN_DWELL_FRACTION` of the run, that instant [s] (``settling_time_s`` is
+            then None: a run this short cannot tell a settling from a passage through the
+            band); None otherwise.
     """
 
     status: str
@@ -64,6 +70,7 @@ class Metrics:
     assumption1_first_time_s: float | None
     wall_time_s: float
     simulated_time_s: float
+    settling_inconclusive_s: float | None = None
 
     def as_dict(self) -> dict:
         """A JSON-serializable dict."""
@@ -103,6 +110,29 @@ def _num(x: float) -> float | None:
 
 def _nums(x: FloatArray) -> list[float | None]:
     return [_num(v) for v in np.asarray(x).ravel()]
+
+
+#: The error must stay in the band for at least this fraction of the run after its settling
+#: time, else the settling is inconclusive: an entry into the band in the last tenth of a run
+#: is as likely a passage through it (a 4 s sweep run "settling" at 3.83 s with an RMS error
+#: above the band) as a settling.
+MIN_DWELL_FRACTION = 0.1
+
+
+def conclusive_settling(
+    settling: float | None, t_start: float, t_end: float
+) -> tuple[float | None, float | None]:
+    """(settling time, inconclusive entry time) of a run from ``t_start`` to ``t_end`` [s].
+
+    A settling time ``settling`` [s] (None or NaN: never) is kept when the error then stays in
+    the band for at least :data:`MIN_DWELL_FRACTION` of the run; otherwise it is returned as
+    the second value, the first being None.
+    """
+    if settling is None or not math.isfinite(settling):
+        return None, None
+    if t_end - settling < MIN_DWELL_FRACTION * (t_end - t_start):
+        return None, float(settling)
+    return float(settling), None
 
 
 def settling_time(t: FloatArray, error: FloatArray, band: float) -> float:
@@ -186,9 +216,15 @@ def compute_metrics(result: Result, band: float = 1e-3, observer_band: float = 5
             d_rms = _nums(np.sqrt(np.mean(result.d_true[after] ** 2, axis=0)))
 
     a1_times = info.assumption1_violation_times
+    settled, inconclusive = (
+        conclusive_settling(_num(settling_time(t, err, band)), float(t[0]), float(t[-1]))
+        if result.completed
+        else (None, None)
+    )
     return Metrics(
         status=result.status,
-        settling_time_s=_num(settling_time(t, err, band)) if result.completed else None,
+        settling_time_s=settled,
+        settling_inconclusive_s=inconclusive,
         band_rad=band,
         rms_error_rad=_num(np.sqrt(np.mean(e_s**2))),
         max_error_rad=_num(np.max(np.abs(e_s))),
@@ -223,6 +259,11 @@ def _from_full_rate(result: Result, full: dict) -> Metrics:
     if has_observer and full["observer_stack_overflow"]:  # not known: from the samples
         obs_time = _num(_observer_time_from_samples(result, full["observer_band"]))
     a1_times = result.info.assumption1_violation_times
+    settled, inconclusive = (
+        conclusive_settling(value("settling_time_s"), 0.0, float(full["simulated_time_s"]))
+        if completed
+        else (None, None)
+    )
 
     def lists(key: str) -> list[float | None] | None:
         value = full.get(key)
@@ -230,7 +271,8 @@ def _from_full_rate(result: Result, full: dict) -> Metrics:
 
     return Metrics(
         status=result.status,
-        settling_time_s=value("settling_time_s") if completed else None,
+        settling_time_s=settled,
+        settling_inconclusive_s=inconclusive,
         band_rad=full["band"],
         rms_error_rad=value("rms_error_rad") if steady else None,
         max_error_rad=value("max_error_rad") if steady else None,
@@ -271,6 +313,11 @@ def _observer_time_from_samples(result: Result, observer_band: float) -> float:
 #: observer that never converges). JSON holds ``null`` for it.
 NEVER = "never"
 
+#: What a table shows for a settling time too late in the run to tell (see
+#: :data:`MIN_DWELL_FRACTION`). JSON holds ``null`` for ``settling_time_s`` and the instant in
+#: ``settling_inconclusive_s``.
+INCONCLUSIVE = "inconclusive"
+
 #: What a table shows for a value that does not apply (no observer, a run that did not
 #: complete) or was not measured. JSON holds ``null`` for it too.
 NOT_APPLICABLE = "—"
@@ -305,6 +352,8 @@ def _cell(m: dict, key: str, spec: str = ".3g") -> str:
     """One table cell, with the conventions :data:`NEVER` and :data:`NOT_APPLICABLE`."""
     x = m.get(key)
     if x is None:
+        if key == "settling_time_s" and m.get("settling_inconclusive_s") is not None:
+            return INCONCLUSIVE
         if key == "settling_time_s" and m.get("status") == "completed":
             return NEVER
         if key == "observer_convergence_time_s" and m.get("dhat_rms_error") is not None:
@@ -359,6 +408,8 @@ def format_metrics_table(
         f"settle: max|Ξ1| below {band} rad from then on; "
         "TV u: total variation of u per second, whole run (chattering index); "
         "D̂a conv: D̂a[k] within the observer band of D_a[k-1] from then on; "
-        f'"{NEVER}": not reached by the end of the run; "{NOT_APPLICABLE}": does not apply.'
+        f'"{NEVER}": not reached by the end of the run; "{INCONCLUSIVE}": in the band only '
+        f"over the last {MIN_DWELL_FRACTION:.0%} of the run, too short to tell; "
+        f'"{NOT_APPLICABLE}": does not apply.'
     )
     return "\n".join(lines)

@@ -61,7 +61,12 @@ def _agrees(result, ref: dict) -> list[str]:
         return problems
     if ref["status"] != "completed":
         return problems
-    st, st_ref = metrics["settling_time_s"], ref["settling_time_s"]
+    # The instant the error entered the band for good, conclusive or not: the stand-in enters
+    # it at 9.688 s of 10 s, too late for the metrics to call it settled (MIN_DWELL_FRACTION),
+    # and that instant is still the dynamics' to reproduce.
+    st = metrics["settling_time_s"]
+    st = metrics["settling_inconclusive_s"] if st is None else st
+    st_ref = ref["settling_time_s"]
     if (st is None) != (st_ref is None) or (st is not None and abs(st - st_ref) > 2 * DT + 1e-12):
         problems.append(f"settling time {st} != {st_ref}")
     for key, rel in (

@@ -81,18 +81,25 @@ def sweep_figure(
     labels: Mapping[str, str] | None = None,
     x_label: str = SWEEP_X_LABEL,
     style: PlotStyle | None = None,
+    duration: float | None = None,
 ) -> Figure:
     """Settling time against the size of the initial error, per controller (log x).
 
     Fixed-time stability (Eq. 24) predicts a settling time below T' whatever the initial
     error; PAPER-NOTES §9 explains why a sampled loop loses this far away. Runs that did not
-    settle (settling time NaN/None) are drawn as crosses near the top edge of the axes, at
-    0.97, 0.945, 0.92, 0.895 of its height for the 1st..4th controller (then repeating).
+    settle (settling time NaN/None) are drawn as crosses: at the run's duration when it is
+    given (they did not settle within it), else near the top edge of the axes, staggered by
+    controller (0.97, 0.945, 0.92, 0.895 of its height for the 1st..4th, then repeating).
+    Runs whose record has a finite ``settling_inconclusive_s`` (in the band only over the end
+    of the run) are drawn as open circles at that instant. Only what is drawn is in the
+    legend.
 
     Args:
         records: mappings or objects with ``controller``, ``initial_error`` (> 0) and
-            ``settling_time_s`` [s] (NaN or None when the run did not settle).
+            ``settling_time_s`` [s] (NaN or None when the run did not settle); optionally
+            ``settling_inconclusive_s`` [s].
         bound: the bound T' [s] drawn as a horizontal line (None: no line).
+        duration: the runs' duration [s]; the "did not settle" crosses are drawn there.
         labels: controller name → legend label (default: the style's labels).
         x_label: label of the x axis, with its unit.
         style: labels, units and dpi (default :data:`ARM_STYLE`).
@@ -103,17 +110,25 @@ def sweep_figure(
         raise PlotError("no sweep records to plot")
     if bound is not None and not (np.isfinite(bound) and bound > 0):
         raise InvalidParameter("bound", bound, "the settling-time bound must be finite and > 0 s")
-    by_controller: dict[str, list[tuple[float, float]]] = {}
+    if duration is not None and not (np.isfinite(duration) and duration > 0):
+        raise InvalidParameter("duration", duration, "the runs' duration must be finite and > 0 s")
+    by_controller: dict[str, list[tuple[float, float, float]]] = {}
     for rec in records:
         ctrl = str(_record_value(rec, "controller"))
         x = float(_record_value(rec, "initial_error"))
         raw = _record_value(rec, "settling_time_s")
         y = math.nan if raw is None else float(raw)
+        late = (
+            rec.get("settling_inconclusive_s")
+            if isinstance(rec, Mapping)
+            else getattr(rec, "settling_inconclusive_s", None)
+        )
+        late = math.nan if late is None else float(late)
         if not (np.isfinite(x) and x > 0):
             raise PlotError(
                 f"initial_error must be finite and > 0 for a log axis, got {x} ({ctrl})"
             )
-        by_controller.setdefault(ctrl, []).append((x, y))
+        by_controller.setdefault(ctrl, []).append((x, y, late))
     fig = Figure(figsize=(style.width * 0.8, 4.6), layout="constrained")
     ax = fig.add_subplot()
     top = blended_transform_factory(ax.transData, ax.transAxes)
@@ -122,25 +137,40 @@ def sweep_figure(
         points.sort()
         xs = np.array([p[0] for p in points])
         ys = np.array([p[1] for p in points])
+        lates = np.array([p[2] for p in points])
         ok = np.isfinite(ys)
+        late = ~ok & np.isfinite(lates)
+        missed = ~ok & ~late
         finite_y.extend(ys[ok])
         label = names.get(ctrl, ctrl)
-        ax.plot(xs, np.where(ok, ys, np.nan), "o", color=_color(i), ms=4, label=label)
-        if (~ok).any():
+        if ok.any():
+            ax.plot(xs[ok], ys[ok], "o", color=_color(i), ms=4, label=label)
+        if late.any():
+            finite_y.extend(lates[late])
             ax.plot(
-                xs[~ok],
-                np.full((~ok).sum(), 0.97 - 0.025 * (i % 4)),
+                xs[late], lates[late], "o", mfc="none", color=_color(i), ms=6,
+                label=f"{label}: inconclusive (in the band only at the end)",
+            )  # fmt: skip
+        if missed.any():
+            on_duration = duration is not None
+            ax.plot(
+                xs[missed],
+                np.full(missed.sum(), duration if on_duration else 0.97 - 0.025 * (i % 4)),
                 "x",
                 color=_color(i),
                 ms=8,
                 mew=2,
-                transform=top,
+                transform=ax.transData if on_duration else top,
                 clip_on=False,
-                label=f"{label}: did not settle",
+                label=f"{label}: did not settle"
+                + (f" within the run ({duration:g} s)" if on_duration else ""),
             )
     if bound is not None:
         ax.axhline(bound, color="k", ls="--", lw=1.0, label=f"bound T' = {bound:.3g} s")
         finite_y.append(bound)
+    if duration is not None:
+        ax.axhline(duration, color="0.5", ls=":", lw=1.0, label=f"end of the runs, {duration:g} s")
+        finite_y.append(duration)
     ax.set_xscale("log")
     # Leave the top 15 % of the axes free for the "did not settle" crosses (staggered by
     # controller so that coincident ones stay visible).

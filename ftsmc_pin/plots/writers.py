@@ -167,10 +167,12 @@ def plot_sweep(
     *,
     x_label: str = SWEEP_X_LABEL,
     style: PlotStyle | None = None,
+    duration: float | None = None,
 ) -> list[Path]:
-    """Write ``sweep_settling_time.png`` (see :func:`sweep_figure`)."""
+    """Write ``sweep_settling_time.png`` (see :func:`sweep_figure`; ``duration``: the runs'
+    duration [s], where the "did not settle" crosses are drawn)."""
     style = style or ARM_STYLE
-    fig = sweep_figure(records, bound=bound, x_label=x_label, style=style)
+    fig = sweep_figure(records, bound=bound, x_label=x_label, style=style, duration=duration)
     return [_save(fig, Path(out) / "sweep_settling_time.png", style)]
 
 

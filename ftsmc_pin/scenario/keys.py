@@ -72,14 +72,16 @@ TABLES: dict[str, tuple[Key, ...]] = {
         Key("package_dirs", "list of string", "-", "[]", "folders holding ROS packages"),
         Key(
             "perturbation",
-            'string or table',
+            "string or table",
             "-",
             '"default"',
             '"default", "none" or a table of Perturbation fields',
         ),
     ),
     "initial": (
-        Key("q", "list of float", "rad or m", "y_des(0) + offset", "one per joint; not with offset"),
+        Key(
+            "q", "list of float", "rad or m", "y_des(0) + offset", "one per joint; not with offset"
+        ),
         Key("v", "list of float", "rad/s or m/s", "zeros", "one per joint"),
         Key("offset", "float or list of float", "rad or m", "0", "1 or nv entries; not with q"),
     ),
@@ -89,7 +91,7 @@ TABLES: dict[str, tuple[Key, ...]] = {
             'float, list of float or "urdf"',
             "N·m (N)",
             "none",
-            'finite, 1 or nv entries; "urdf" needs effort limits > 0',
+            'each > 0, 1 or nv entries; "urdf" needs effort limits > 0',
         ),
         Key("noise_q", "float", "rad", "0", "≥ 0 (standard deviation)"),
         Key("noise_v", "float", "rad/s", "0", "≥ 0 (standard deviation)"),

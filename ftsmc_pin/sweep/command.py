@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import SweepError, SweepInterrupted
-from ..metrics import strict_json
+from ..metrics import MIN_DWELL_FRACTION, strict_json
 from ..outputs import (
     OutputLock,
     atomic_move,
@@ -303,16 +303,30 @@ def run_sweep_cli(args) -> int:
     if interrupted:
         return SignalGuard.active.exit_status if SignalGuard.active is not None else 130
     summary = summarize(records)
+    late = False
     for name, s in summary.items():
+        line = f"  {name:<16} converged {s['converged']}/{s['runs']}"
+        if s["inconclusive"]:
+            line += f" ({s['inconclusive']} inconclusive)"
+            late = True
+        if s["converged"]:
+            line += (
+                f", settling median {s['settling_median_s']:.3g} s, max {s['settling_max_s']:.3g} s"
+            )
+        if math.isfinite(s["corr_settling_log_error"]):
+            line += f", corr(T, log e0) = {s['corr_settling_log_error']:.2f}"
+        print(line)
+    if late:
         print(
-            f"  {name:<16} converged {s['converged']}/{s['runs']}, settling median "
-            f"{s['settling_median_s']:.3g} s, max {s['settling_max_s']:.3g} s, "
-            f"corr(T, log e0) = {s['corr_settling_log_error']:.2f}"
+            f"  inconclusive: in the band only over the last {MIN_DWELL_FRACTION:.0%} of the "
+            "run, too short to tell a settling from a passage; give a longer --duration"
         )
     bound = _t_bound(prep)
     if bound is not None:
         print(f"  T' bound of the FTSMC's reaching law (Eq. 24 or Eq. 41 + T'_s): {bound:.3g} s")
-    print(f"wrote {len(written)} files into {folder}")
+    written = [*written, folder / JOURNAL_NAME, folder / CONFIG_NAME]
+    names_written = ", ".join(sorted(p.name for p in written))
+    print(f"wrote {len(written)} files into {folder}: {names_written}")
     return 0
 
 
@@ -344,7 +358,8 @@ def _write_outputs(
         from ..plots import plot_sweep
 
         with reporter.writing("sweep_settling_time.png"), staging(folder) as tmp:
-            for p in plot_sweep([asdict(r) for r in records], tmp, bound=bound):
+            duration = prep.scenario.options.duration
+            for p in plot_sweep([asdict(r) for r in records], tmp, bound=bound, duration=duration):
                 written.append(atomic_move(p, folder / p.name))
     return written
 

@@ -47,11 +47,15 @@ class SweepRecord:
         q0, v0: initial state [rad], [rad/s].
         initial_error: ‖(Ξ1(0), Ξ2(0))‖₂, the size of the initial tracking error.
         initial_position_error: max_j |Ξ1_j(0)| [rad].
-        settling_time_s: first time after which max |Ξ1| stays below the band [s]; NaN if never.
+        settling_time_s: first time after which max |Ξ1| stays below the band [s]; NaN if never,
+            or too late in the run to tell (see ``settling_inconclusive_s``).
         rms_error_rad: steady-state RMS error over t ≥ T/2 [rad] (NaN if not completed).
         max_torque_nm: max |τ| [N·m].
         status: completed / diverged / interrupted.
         assumption1_violations: samples with |h(x)| < b, when monitored (else -1).
+        settling_inconclusive_s: the instant the error entered the band for good when that
+            was in the last :data:`~ftsmc_pin.metrics.MIN_DWELL_FRACTION` of the run, too late
+            to count as settled [s]; NaN otherwise.
     """
 
     controller: str
@@ -65,6 +69,7 @@ class SweepRecord:
     max_torque_nm: float
     status: str
     assumption1_violations: int
+    settling_inconclusive_s: float = math.nan
 
 
 #: The prepared scenario of this worker process (one at a time: memory stays flat).
@@ -102,6 +107,9 @@ def _run_one(task: tuple[Scenario, str, int, InitialState, float, float]) -> Swe
         max_torque_nm=math.nan if m.max_torque_nm is None else m.max_torque_nm,
         status=m.status,
         assumption1_violations=-1 if m.assumption1_violations is None else m.assumption1_violations,
+        settling_inconclusive_s=(
+            math.nan if m.settling_inconclusive_s is None else m.settling_inconclusive_s
+        ),
     )
 
 
@@ -304,8 +312,9 @@ def write_records(records: Sequence[SweepRecord], out: Path) -> list[Path]:
 
 
 def summarize(records: Sequence[SweepRecord]) -> dict[str, dict[str, float]]:
-    """Per controller: runs, converged fraction, settling time median / max, and the
-    correlation of settling time with log(initial error) over the converged runs."""
+    """Per controller: runs, converged runs, runs whose settling was inconclusive (in the band
+    only over the end of the run), settling time median / max, and the correlation of settling
+    time with log(initial error) over the converged runs."""
     out: dict[str, dict[str, float]] = {}
     for name in dict.fromkeys(r.controller for r in records):
         rs = [r for r in records if r.controller == name]
@@ -320,6 +329,7 @@ def summarize(records: Sequence[SweepRecord]) -> dict[str, dict[str, float]]:
         out[name] = {
             "runs": len(rs),
             "converged": len(ok),
+            "inconclusive": sum(math.isfinite(r.settling_inconclusive_s) for r in rs),
             "settling_median_s": float(np.median(ts)) if len(ok) else math.nan,
             "settling_max_s": float(np.max(ts)) if len(ok) else math.nan,
             "corr_settling_log_error": corr,
