@@ -66,7 +66,8 @@ def notebook_markdown(nb) -> str:
                 parts.append("```text\n" + html.unescape(data["text/plain"]).rstrip() + "\n```")
             elif out.output_type == "error":
                 raise RuntimeError(f"notebook cell failed: {out.ename}: {out.evalue}")
-    return "\n\n".join(parts) + "\n"
+    # the notebook links the repository's docs/ from examples/; the site holds them here
+    return "\n\n".join(parts).replace("](../docs/", "](") + "\n"
 
 
 _executed: dict[str, str] = {}

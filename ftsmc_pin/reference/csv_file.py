@@ -177,7 +177,8 @@ class CsvTrajectory(Trajectory):
             joint_names: if given, the columns to use, in this order (others are ignored).
             nv: if given, the number of joint columns the file must have (without
                 ``joint_names``) or the number of names (with them).
-            bc_type, outside: see :class:`CsvTrajectory`.
+            bc_type: the spline's end conditions, see :class:`CsvTrajectory`.
+            outside: what happens beyond the file's times, see :class:`CsvTrajectory`.
 
         Raises:
             TrajectoryFileNotFound: the file does not exist.

@@ -334,7 +334,8 @@ def sinusoids_within_limits(
 
     Args:
         home: centre configuration, shape (nv,) [rad or m].
-        lower, upper: joint limits, shape (nv,) [rad or m].
+        lower: lower joint limits, shape (nv,) [rad or m].
+        upper: upper joint limits, shape (nv,) [rad or m].
         amplitude: requested total amplitude A, scalar or (nv,) [rad or m]; reduced per joint
             to fit the limits.
         periods: periods of the K terms [s] (> 0).

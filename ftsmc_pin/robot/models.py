@@ -318,7 +318,8 @@ class PerturbedRobot(_RigidBody):
 
         Args:
             nominal: the controller's model (same joints).
-            q, v: state [rad, rad/s].
+            q: joint positions [rad].
+            v: joint velocities [rad/s].
             tau: control torque [N·m].
             tau_d: external disturbance torque [N·m].
         """
