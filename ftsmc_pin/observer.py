@@ -478,7 +478,8 @@ class FVECDO:
             xi2: velocity error Ξ2 = q̇ − ẏ_des at t_k [rad/s].
             drift: G(x_k) = g(x_k) − ÿ_des(t_k) [rad/s²].
             h: input gain h(x_k) = M0⁻¹, shape (nv, nv) [1/(kg·m²)].
-            tau_applied: torque held over the last period, from t_{k−1} to t_k [N·m] (ignored at the first update).
+            tau_applied: torque held over the last period, from t_{k−1} to t_k [N·m] (ignored
+                at the first update).
             xi2_dot: acceleration error Ξ̇2 = q̈ − ÿ_des at t_k [rad/s²]; required with
                 ``acceleration="measured"``, ignored otherwise.
 

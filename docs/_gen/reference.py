@@ -377,10 +377,98 @@ def api() -> str:
     return "\n".join(lines)
 
 
+def package_imports() -> dict[str, tuple[set[str], set[str]]]:
+    """Module (``robot/models``) -> (package modules it imports at load, those it imports
+    only inside functions), read from the ``import`` statements of its source."""
+    import ast
+    from pathlib import Path
+
+    import ftsmc_pin
+
+    root = Path(ftsmc_pin.__file__).parent
+    modules = {
+        "/".join(p.relative_to(root).with_suffix("").parts): p
+        for p in root.rglob("*.py")
+        if p.relative_to(root).parts[0] != "data"
+    }
+
+    def name_of(parts: list[str]) -> str | None:
+        """The module a dotted path inside the package names (a package: its __init__)."""
+        for k in range(len(parts), 0, -1):
+            cand = "/".join(parts[:k])
+            if cand in modules:
+                return cand
+            if cand + "/__init__" in modules:
+                return cand
+        return None
+
+    out = {}
+    for mod, path in sorted(modules.items()):
+        if mod.endswith("__init__"):
+            continue
+        here = mod.split("/")[:-1]
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        at_load, deferred = set(), set()
+        top = {id(n) for n in tree.body}
+        for node in ast.walk(tree):
+            targets = []
+            if isinstance(node, ast.ImportFrom):
+                if node.level:
+                    base = here[: len(here) - node.level + 1]
+                elif node.module and node.module.startswith("ftsmc_pin"):
+                    base, node_module = [], node.module.split(".", 1)[1:]
+                    targets = [base + (node_module[0].split(".") if node_module else [])]
+                    base = None
+                else:
+                    continue
+                if base is not None:
+                    dotted = base + (node.module.split(".") if node.module else [])
+                    targets = [dotted + [a.name] for a in node.names]
+            elif isinstance(node, ast.Import):
+                targets = [
+                    a.name.split(".")[1:] for a in node.names if a.name.startswith("ftsmc_pin.")
+                ]
+            for t in targets:
+                name = name_of(t)
+                if name is None or name == mod:
+                    continue
+                (at_load if id(node) in top or _in_type_checking(tree, node) else deferred).add(
+                    name
+                )
+        out[mod] = (at_load, deferred - at_load)
+    return out
+
+
+def _in_type_checking(tree, node) -> bool:
+    """Whether ``node`` is a top-level ``if TYPE_CHECKING:`` import (counted as at load)."""
+    import ast
+
+    for top in tree.body:
+        if isinstance(top, ast.If) and "TYPE_CHECKING" in ast.unparse(top.test):
+            if any(n is node for n in ast.walk(top)):
+                return True
+        if isinstance(top, ast.Try) and any(n is node for n in ast.walk(top)):
+            return True
+    return False
+
+
+def imports() -> str:
+    """Markdown: the package modules each module imports, at load and inside functions."""
+    lines = ["| module | imports at load | imports inside functions |", "|---|---|---|"]
+    for mod, (at_load, deferred) in package_imports().items():
+
+        def names(ms: set[str]) -> str:
+            return ", ".join(f"`{m}`" for m in sorted(ms)) or "—"
+
+        lines.append(f"| `{mod}` | {names(at_load)} | {names(deferred)} |")
+    return "\n".join(lines)
+
+
 #: Generated blocks by the name a page writes in ``<!-- generated: NAME -->``.
 GENERATORS: dict[str, Callable[[], str]] = {
     "scenario_keys": scenario_keys,
     "cli": cli,
     "errors": errors,
     "api": api,
+    "imports": imports,
 }

@@ -283,6 +283,11 @@ def _ftsmc_reset(state: np.ndarray, nv: int, theta1_hat0: np.ndarray) -> None:
 class FTSMC(CompiledController):
     r"""The proposed controller: FTSMC (Eq. 20–22/30) with the FVECDO (Eq. 8–10).
 
+    With the tracking error Ξ1 = y − y_des and its rate Ξ2 = ẏ − ẏ_des, the sliding variable
+    is s = Ξ2 + ϑ1 sig(Ξ1)^Ω + ϑ2 tanh(Ξ1/ν1) (Eq. 16, :func:`sliding_variable`). The torque
+    is u = −h(x)⁻¹(u_a + u_b) (Eq. 20): u_a is the equivalent term of Eq. 21, which uses the
+    observer's estimate D̂a, and u_b the reaching law of Eq. 30,
+    ψ(s) χ^φ(s) sign(s) + α5 s + α6 tanh(s/ν1), or of Eq. 22 (:func:`reaching_term`).
     The law is :func:`ftsmc_step`.
 
     Args:
