@@ -96,12 +96,13 @@ def _check_out(out: str | None) -> None:
         raise UsageError("--out is empty: give the output folder, e.g. --out runs/test")
 
 
-def _interrupted_status() -> int:
-    """Exit status after an interruption: 143 after SIGTERM, 130 after SIGINT (Ctrl-C)."""
+def _interrupted_status(kept: str = "the results finished so far are kept") -> int:
+    """Exit status after an interruption: 143 after SIGTERM, 130 after SIGINT (Ctrl-C); the
+    message ends with ``kept``, what is left (a run's results; for ``view``, nothing)."""
     guard = SignalGuard.active
     status = guard.exit_status if guard is not None else 130
     what = "terminated (SIGTERM)" if status == 143 else "interrupted"
-    print(f"ftsmc-pin: {what}; the results finished so far are kept", file=sys.stderr)
+    print(f"ftsmc-pin: {what}; {kept}", file=sys.stderr)
     return status
 
 
@@ -137,7 +138,7 @@ def _cmd_view(args: argparse.Namespace) -> int:
                 while True:
                     time.sleep(1.0)
             except KeyboardInterrupt:  # Ctrl-C or SIGTERM: stop the server, exit 130 / 143
-                return _interrupted_status()
+                return _interrupted_status("the viewer is stopped")
     finally:
         viewer.close()  # always stops the server child
     return 0
@@ -306,7 +307,12 @@ def main(argv: Sequence[str] | None = None) -> int:
             guard.silence()
             status = exit_status_of(exc)
             what = "terminated (SIGTERM)" if status == 143 else "interrupted"
-            print(f"ftsmc-pin: {what}; the results finished so far are kept", file=sys.stderr)
+            kept = (
+                "the viewer is stopped"  # view shows a robot: it has no results
+                if args.command == "view"
+                else "the results finished so far are kept"
+            )
+            print(f"ftsmc-pin: {what}; {kept}", file=sys.stderr)
             return status
         except MemoryError:
             print(

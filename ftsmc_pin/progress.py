@@ -64,9 +64,10 @@ class RunBar:
         self._stream = stream
         self._enabled = enabled
         self._bar: tqdm | None = None
+        self._finished = False  # a call after the last step must not draw a second bar
 
     def __call__(self, k: int, n: int) -> None:
-        if not self._enabled:
+        if not self._enabled or self._finished:
             return
         if self._bar is None:
             self._bar = tqdm(
@@ -82,6 +83,7 @@ class RunBar:
             )
         self._bar.update(max(0, min(int(k), self._bar.total) - self._bar.n))
         if k >= n:
+            self._finished = True
             self.close()
 
     def close(self) -> None:

@@ -1,8 +1,10 @@
-"""The README's Python examples run as written.
+"""The Python examples of the README and of the guide pages run as written.
 
-Every ```python block of README.md is run, in order, each in a fresh interpreter with an empty
-temporary folder as the working directory (so the files they write land there). Nothing in
-the blocks is substituted: they run with the durations they print.
+Every ```python block of README.md and of the guides under docs/ is run, each in a fresh
+interpreter with an empty temporary folder as the working directory (so the files they write
+land there); a block that two pages share runs once. Nothing in the blocks is substituted:
+they run with the durations they print. The README stays a first visit (at most 250 lines),
+and the architecture page's module table names every module.
 """
 
 from __future__ import annotations
@@ -17,6 +19,10 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
+#: The pages whose Python blocks are examples to run (the notebook page is generated, the
+#: API page is docstrings).
+GUIDES = ("README.md", "docs/getting-started.md", "docs/controller.md", "docs/robots.md")
+ARCHITECTURE = ROOT / "docs" / "architecture.md"
 _BLOCK = re.compile(r"^```python\n(.*?)^```$", re.MULTILINE | re.DOTALL)
 
 
@@ -33,9 +39,30 @@ def test_python_blocks_are_found():
     assert all("import ftsmc_pin as fp" in b for b in blocks[:2])
 
 
-@pytest.mark.parametrize("index", range(len(python_blocks(README.read_text(encoding="utf-8")))))
+def guide_blocks() -> list[tuple[str, str]]:
+    """(page, block) for every Python block of the guides, each distinct block once."""
+    seen, out = set(), []
+    for page in GUIDES:
+        for block in python_blocks((ROOT / page).read_text(encoding="utf-8")):
+            if block not in seen:
+                seen.add(block)
+                out.append((page, block))
+    return out
+
+
+def test_readme_is_a_first_visit():
+    """The README has at most 250 lines and links into the site's pages that exist."""
+    text = README.read_text(encoding="utf-8")
+    assert text.count("\n") <= 250
+    links = re.findall(r"\]\((docs/[^)#]+)", text)
+    assert len(links) >= 8
+    for link in links:
+        assert (ROOT / link).is_file(), link
+
+
+@pytest.mark.parametrize("index", range(len(guide_blocks())))
 def test_readme_python_block_runs(index, tmp_path):
-    code = python_blocks(README.read_text(encoding="utf-8"))[index]
+    page, code = guide_blocks()[index]
     # This checkout's package, whatever the interpreter has installed.
     path = os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))
     proc = subprocess.run(
@@ -46,21 +73,21 @@ def test_readme_python_block_runs(index, tmp_path):
         text=True,
         timeout=600,
     )
-    assert proc.returncode == 0, f"README block {index + 1} failed:\n{code}\n{proc.stderr}"
-    assert proc.stdout.strip(), "the README's examples print their result"
+    assert proc.returncode == 0, f"{page} block failed:\n{code}\n{proc.stderr}"
+    assert proc.stdout.strip(), f"{page}: the examples print their result"
 
 
 def test_layout_names_every_module_and_no_module_is_long_without_a_reason():
-    """README "Layout" has a row for every module of the package (a package's modules as
-    ``package/module``), names no module that does not exist, and no module is far over
-    500 lines unless its docstring says why."""
+    """The architecture page's "Modules" table has a row for every module of the package (a
+    package's modules as ``package/module``), names no module that does not exist, and no
+    module is far over 500 lines unless its docstring says why."""
     import re
 
     import ftsmc_pin
 
     root = Path(ftsmc_pin.__file__).parent
-    text = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
-    layout = text.split("## Layout", 1)[1].split("\n## ", 1)[0]
+    text = ARCHITECTURE.read_text(encoding="utf-8")
+    layout = text.split("## Modules", 1)[1].split("\n## ", 1)[0]
     named = set()
     for row in layout.splitlines():
         if row.startswith("| `"):

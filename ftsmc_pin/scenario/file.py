@@ -106,8 +106,18 @@ class Scenario:
         """Names of the scenario's controllers, in order."""
         return tuple(c.name for c in self.controllers)
 
+    @property
+    def duration(self) -> float:
+        """Simulated time [s] (held by :attr:`options`; change it with :meth:`with_duration`)."""
+        return self.options.duration
+
     def with_duration(self, duration: float) -> Scenario:
-        """The same scenario with another duration [s]."""
+        """The same scenario with another duration [s].
+
+        This is the supported way to shorten a run from Python (or ``prepare(scenario,
+        duration=...)``): ``dataclasses.replace(scenario, duration=...)`` does not apply, the
+        duration being a field of :attr:`options`, not of the scenario.
+        """
         opts = SimulationOptions(**{**_options_dict(self.options), "duration": duration})
         return _replace(self, options=opts)
 
