@@ -170,14 +170,16 @@ def test_per_joint_length_mismatch_raises() -> None:
 
 
 def test_from_dict_rejects_unknown_keys_listing_valid_ones() -> None:
-    """from_dict and with_overrides reject unknown keys (ScenarioError) and list the valid ones."""
+    """from_dict and with_overrides reject unknown keys (ScenarioError), suggest the closest
+    valid key for a typo and list the valid ones."""
     with pytest.raises(
         ScenarioError, match=r"unknown observer key\(s\) 'gamma'; valid keys are: l1, l2"
     ):
         ObserverParams.from_dict({"l1": 0.05, "gamma": 1.0})
     with pytest.raises(
         ScenarioError,
-        match=r"unknown sliding key\(s\) 'omgea'; valid keys are: theta1, theta2, omega",
+        match=r"unknown sliding key\(s\) 'omgea' \(did you mean 'omega'\?\); valid keys are: "
+        r"theta1, theta2, omega",
     ):
         SlidingParams().with_overrides(omgea=1.3)
 

@@ -365,8 +365,10 @@ def test_sweep_figure_puts_non_converged_runs_at_the_top():
     ax = fig.axes[0]
     assert ax.get_xscale() == "log"
     ftsmc = line_by_label(ax, plots.DEFAULT_LABELS["ftsmc"])
-    np.testing.assert_array_equal(ftsmc.get_xdata(), [0.1, 1.0, 10.0])  # sorted by x
-    np.testing.assert_array_equal(ftsmc.get_ydata(), [2.5, 2.8, np.nan])
+    np.testing.assert_array_equal(ftsmc.get_xdata(), [0.1, 1.0])  # sorted by x, settled only
+    np.testing.assert_array_equal(ftsmc.get_ydata(), [2.5, 2.8])
+    # no "settled" entry for a controller with no settled run (no legend line without dots)
+    assert plots.DEFAULT_LABELS["li_cai"] not in [ln.get_label() for ln in ax.get_lines()]
     crosses = line_by_label(ax, "Li & Cai: did not settle")
     np.testing.assert_array_equal(crosses.get_xdata(), [1.0])
     # Axes fraction, staggered 0.025 below the first controller's row of crosses.
@@ -374,6 +376,32 @@ def test_sweep_figure_puts_non_converged_runs_at_the_top():
     bound = line_by_label(ax, "bound T' = 3.3 s")
     np.testing.assert_array_equal(bound.get_ydata(), [3.3, 3.3])
     assert ax.get_ylim()[1] > 3.3
+
+
+def test_sweep_figure_draws_unsettled_runs_at_the_duration_and_late_ones_apart():
+    """Given the runs' duration, unsettled runs are crosses at that time (not above a bound
+    far beyond the run), and runs in the band only at the end are open circles at their
+    entry time, each with its own legend entry."""
+    records = [
+        {"controller": "ftsmc", "initial_error": 1.0, "settling_time_s": None},
+        {
+            "controller": "ftsmc",
+            "initial_error": 2.0,
+            "settling_time_s": None,
+            "settling_inconclusive_s": 3.83,
+        },
+    ]
+    fig = plots.sweep_figure(records, bound=21.3, duration=4.0)
+    ax = fig.axes[0]
+    label = plots.DEFAULT_LABELS["ftsmc"]
+    crosses = line_by_label(ax, f"{label}: did not settle within 4 s")
+    np.testing.assert_array_equal(crosses.get_xdata(), [1.0])
+    np.testing.assert_array_equal(crosses.get_ydata(), [4.0])  # data coordinates [s]
+    late = line_by_label(ax, f"{label}: inconclusive")
+    np.testing.assert_array_equal(late.get_ydata(), [3.83])
+    assert label not in [ln.get_label() for ln in ax.get_lines()]  # nothing settled
+    with pytest.raises(InvalidParameter):
+        plots.sweep_figure(records, duration=0.0)
 
 
 def test_sweep_accepts_objects_and_rejects_bad_records():

@@ -91,7 +91,7 @@ def sweep_figure(
     given (they did not settle within it), else near the top edge of the axes, staggered by
     controller (0.97, 0.945, 0.92, 0.895 of its height for the 1st..4th, then repeating).
     Runs whose record has a finite ``settling_inconclusive_s`` (in the band only over the end
-    of the run) are drawn as open circles at that instant. Only what is drawn is in the
+    of the run) are drawn as open circles at that instant ("inconclusive"). Only what is drawn is in the
     legend.
 
     Args:
@@ -149,7 +149,7 @@ def sweep_figure(
             finite_y.extend(lates[late])
             ax.plot(
                 xs[late], lates[late], "o", mfc="none", color=_color(i), ms=6,
-                label=f"{label}: inconclusive (in the band only at the end)",
+                label=f"{label}: inconclusive",
             )  # fmt: skip
         if missed.any():
             on_duration = duration is not None
@@ -163,7 +163,7 @@ def sweep_figure(
                 transform=ax.transData if on_duration else top,
                 clip_on=False,
                 label=f"{label}: did not settle"
-                + (f" within the run ({duration:g} s)" if on_duration else ""),
+                + (f" within {duration:g} s" if on_duration else ""),
             )
     if bound is not None:
         ax.axhline(bound, color="k", ls="--", lw=1.0, label=f"bound T' = {bound:.3g} s")

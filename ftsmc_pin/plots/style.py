@@ -168,6 +168,12 @@ def _new_figure(n_rows: int, n_cols: int, style: PlotStyle, title: str) -> tuple
     return fig, axes
 
 
+def _legend_columns(longest: int) -> int:
+    """Columns of a figure legend whose longest label has ``longest`` characters: three for
+    short labels, two, one for labels that would not fit side by side."""
+    return 3 if longest < 36 else 2 if longest < 56 else 1
+
+
 def _legend(fig: Figure, axes: Iterable[Axes]) -> None:
     """One legend for the whole figure, below the axes so it never covers data."""
     handles, labels, seen = [], [], set()
@@ -182,7 +188,7 @@ def _legend(fig: Figure, axes: Iterable[Axes]) -> None:
             handles,
             labels,
             loc="outside lower center",
-            ncols=min(len(labels), 3 if max(len(lab) for lab in labels) < 36 else 2),
+            ncols=min(len(labels), _legend_columns(max(len(lab) for lab in labels))),
             fontsize="small",
             frameon=False,
         )
