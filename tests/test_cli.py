@@ -121,6 +121,25 @@ def test_sweep_workers_are_capped_to_the_runs(tmp_path, capsys):
     assert len((out / "sweep.csv").read_text().splitlines()) == 3
 
 
+def test_short_sweep_reports_late_settlings_as_inconclusive(tmp_path, capsys):
+    """The issue's 4 s sweep: the stand-in enters the band only near the end of every run
+    (3.83 s of 4 s); it is counted inconclusive, not converged, no median of nothing is
+    printed as nan, and the file count is the files in the folder."""
+    import json
+
+    out = tmp_path / "s"
+    code = main(["sweep", "paper_example1", "--n", "3", "--controller", "ve_standin",
+                 "--duration", "4", "--workers", "1", "--out", str(out), "--quiet"])  # fmt: skip
+    assert code == 0
+    text = capsys.readouterr().out
+    assert "converged 0/3 (3 inconclusive)" in text, text
+    assert "nan" not in text
+    files = sorted(p.name for p in out.iterdir())
+    assert f"wrote {len(files)} files into {out}: {', '.join(files)}" in text, (text, files)
+    summary = json.loads((out / "summary.json").read_text())["controllers"]["ve_standin"]
+    assert summary["converged"] == 0 and summary["inconclusive"] == 3
+
+
 def test_absurd_sweep_is_refused_upfront(tmp_path, capsys):
     """--n 100000000 used to grow by 30 MB/s building states: now refused at once."""
     import time
@@ -196,5 +215,7 @@ def test_meshcat_server_is_stopped_on_a_signal(tmp_path, command, signum):
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 128 + signum, err
     assert "Traceback" not in err
+    if command == "view":  # view shows a robot: no results to keep
+        assert "the viewer is stopped" in err and "results" not in err, err
     time.sleep(0.2)
     assert not any(_alive(pid) for pid in servers)

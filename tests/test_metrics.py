@@ -56,6 +56,27 @@ def test_settling_time_counts_late_excursions_and_never():
     assert math.isnan(settling_time(t, err, 1e-3))
 
 
+def test_a_settling_in_the_last_tenth_of_the_run_is_inconclusive():
+    """e(t) = e^{-t} enters the band 1e-3 at ln(1000) = 6.91 s: settled in a 10 s run (3.1 s
+    in the band, over 10 % of it), inconclusive in a 7.5 s run (0.59 s, under 10 %), where
+    the entry time is kept apart and the table says so."""
+    from ftsmc_pin.metrics import MIN_DWELL_FRACTION, conclusive_settling, format_metrics_table
+
+    assert MIN_DWELL_FRACTION == 0.1
+    for duration, conclusive in ((10.0, True), (7.5, False)):
+        t = np.arange(0, duration + 1e-9, 1e-3)
+        m = compute_metrics(make_result(t, np.exp(-t)[:, None]))
+        entry = m.settling_time_s if conclusive else m.settling_inconclusive_s
+        assert abs(entry - math.log(1000)) <= 1e-3, duration
+        assert (m.settling_time_s is None) is not conclusive
+        assert (m.settling_inconclusive_s is None) is conclusive
+    assert "inconclusive" in format_metrics_table({"c": m}).splitlines()[2]
+    # the rule at its edge: 10 % of the run in the band settles, a period less does not
+    assert conclusive_settling(9.0, 0.0, 10.0) == (9.0, None)
+    assert conclusive_settling(9.001, 0.0, 10.0) == (None, 9.001)
+    assert conclusive_settling(float("nan"), 0.0, 10.0) == (None, None)
+
+
 def test_steady_rms_max_and_chattering():
     """RMS and max use t ≥ T/2; chattering is the total variation of τ per second."""
     t = np.linspace(0, 10, 10001)

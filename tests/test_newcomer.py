@@ -132,6 +132,19 @@ def test_run_bar_reports_elapsed_eta_and_rate() -> None:
     assert silent.getvalue() == "" and not quiet.enabled
 
 
+def test_run_bar_draws_one_bar_even_when_called_again_at_the_end() -> None:
+    """The loop may report the last step twice (the end of the run, then its result): the
+    second call must not draw a second, instant 0→100 % bar."""
+    import io
+
+    stream = io.StringIO()
+    bar = Reporter(stream=stream, enabled=True).run_bar("ftsmc")
+    for k in (0, 500, 1000, 1000):
+        bar(k, 1000)
+    bar.close()
+    assert len(re.findall(r"\s0%\|", stream.getvalue())) == 1, stream.getvalue()
+
+
 def test_every_json_a_run_writes_is_strict(tmp_path: Path) -> None:
     """metrics.json and the .npz headers hold null, never NaN, even for a run that diverges."""
     from ftsmc_pin.result import Result

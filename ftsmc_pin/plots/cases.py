@@ -91,8 +91,8 @@ def sweep_figure(
     given (they did not settle within it), else near the top edge of the axes, staggered by
     controller (0.97, 0.945, 0.92, 0.895 of its height for the 1st..4th, then repeating).
     Runs whose record has a finite ``settling_inconclusive_s`` (in the band only over the end
-    of the run) are drawn as open circles at that instant ("inconclusive"). Only what is drawn is in the
-    legend.
+    of the run) are drawn as open circles at that instant ("inconclusive"). Only what is
+    drawn is in the legend.
 
     Args:
         records: mappings or objects with ``controller``, ``initial_error`` (> 0) and
