@@ -110,6 +110,9 @@ def test_scenario_reference_lists_every_key_of_the_validator():
     for table, keys in tables.items():
         for key in keys:
             assert f"`{key}`" in text, (table, key)
+    # every row says what the key means (its dataclass documents every field)
+    empty = [r for r in text.splitlines() if r.startswith("| `") and r.rstrip().endswith("|  |")]
+    assert empty == [], empty
 
 
 def test_cli_reference_lists_every_option():

@@ -33,16 +33,18 @@ def _attribute_docs(cls: type) -> dict[str, str]:
         return {}
     body = doc.split("Attributes:", 1)[1]
     out: dict[str, str] = {}
-    name = None
+    names: list[str] = []
     for line in body.splitlines():
         if line and not line.startswith(" "):
             break  # the next section
-        m = re.match(r"^    (\w+)(?: \([^)]*\))?: ?(.*)$", line)
-        if m:
-            name = m.group(1)
-            out[name] = m.group(2).strip()
-        elif name and line.strip():
-            out[name] += " " + line.strip()
+        m = re.match(r"^    (\w+(?:, \w+)*)(?: \([^)]*\))?: ?(.*)$", line)
+        if m:  # "name: text" or "c1, c2: text" (one text for several fields)
+            names = m.group(1).split(", ")
+            for name in names:
+                out[name] = m.group(2).strip()
+        elif names and line.strip():
+            for name in names:
+                out[name] += " " + line.strip()
     return out
 
 
