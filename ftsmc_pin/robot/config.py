@@ -15,6 +15,7 @@ from ..errors import (
     ModelConfigError,
     PerturbationError,
 )
+from ..validation import closest_keys_hint
 from .perturbation import Perturbation
 
 if sys.version_info >= (3, 11):
@@ -45,7 +46,8 @@ def _read_model_toml(path: Path) -> _ModelConfig:
     unknown = sorted(set(data) - known)
     if unknown:
         raise ModelConfigError(
-            f"{path}: unknown key(s) {', '.join(unknown)}; valid keys: {', '.join(sorted(known))}"
+            f"{path}: unknown key(s) {', '.join(unknown)}{closest_keys_hint(unknown, known)}; "
+            f"valid keys: {', '.join(sorted(known))}"
         )
     gravity = data.get("gravity")
     if gravity is not None:

@@ -14,6 +14,7 @@ import numpy as np
 from ..errors import (
     PerturbationError,
 )
+from ..validation import closest_keys_hint
 
 
 def _finite_float(name: str, value: object) -> float:
@@ -197,8 +198,8 @@ class Perturbation:
         unknown = sorted(set(data) - known)
         if unknown:
             raise PerturbationError(
-                f"unknown perturbation key(s) {', '.join(unknown)}; "
-                f"valid keys: {', '.join(sorted(known))}"
+                f"unknown perturbation key(s) {', '.join(unknown)}"
+                f"{closest_keys_hint(unknown, known)}; valid keys: {', '.join(sorted(known))}"
             )
         values = dict(data)
         if name is not None:

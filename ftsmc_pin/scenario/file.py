@@ -278,13 +278,17 @@ def parse_scenario(data: Mapping[str, Any], default_name: str = "scenario") -> S
     specs = []
     for i, table in enumerate(ctrl_tables):
         if not isinstance(table, Mapping) or "type" not in table:
+            given = [str(k) for k in table] if isinstance(table, Mapping) else []
+            hint = closest_keys_hint(given, ("type",))
             raise ScenarioError(
                 f"[[controllers]] #{i + 1} needs a 'type' ({', '.join(CONTROLLERS)})"
+                + (f"; it has {', '.join(map(repr, given))}{hint}" if given else "")
             )
         ctype = table["type"]
         if ctype not in CONTROLLERS:
             raise ScenarioError(
-                f"unknown controller type {ctype!r}; valid types: {', '.join(CONTROLLERS)}"
+                f"unknown controller type {ctype!r}{closest_keys_hint([str(ctype)], CONTROLLERS)}"
+                f"; valid types: {', '.join(CONTROLLERS)}"
             )
         opts = {k: v for k, v in table.items() if k not in ("type", "name")}
         name = safe_name(table.get("name", ctype), f"[[controllers]] #{i + 1} name")
