@@ -64,6 +64,22 @@ def test_unknown_key_is_an_error(tmp_path):
         load_scenario(path)
 
 
+def test_a_misspelt_key_names_the_closest_valid_one(tmp_path):
+    """A typo is named with the valid key it is closest to, at the top level, in a
+    controller entry and in [reference] (whose check runs when the scenario is prepared)."""
+    from ftsmc_pin.scenario import prepare
+
+    path = write(tmp_path, example2_text(**{"substeps = 1": "substeps = 1\nduraton = 3"}))
+    with pytest.raises(ScenarioError, match=r"'duraton' \(did you mean 'duration'\?\)"):
+        load_scenario(path)
+    path = write(tmp_path, example2_text(**{'type = "ftsmc"': 'typ = "ftsmc"'}))
+    with pytest.raises(ScenarioError, match=r"needs a 'type'.*'typ'.*did you mean 'typ' → 'type'"):
+        load_scenario(path)
+    path = write(tmp_path, example2_text(**{'type = "paper_eq51"': 'typ = "paper_eq51"'}))
+    with pytest.raises(ScenarioError, match=r"\[reference\] needs a 'type'.*did you mean 'type'"):
+        prepare(load_scenario(path))
+
+
 def test_wrong_length_initial_state_fails_before_simulating(tmp_path):
     """q(0) with three entries for a two-joint arm fails in prepare(), naming the joints."""
     path = write(tmp_path, example2_text(**{"q = [1.0, 0.2]": "q = [1.0, 0.2, 0.3]"}))
