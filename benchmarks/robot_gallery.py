@@ -1,4 +1,4 @@
-"""Regenerate the README's robot gallery: the default scenario of ``ftsmc-pin run --robot`` on
+"""Regenerate the gallery of docs/robots.md: the default scenario of ``ftsmc-pin run --robot`` on
 every fixed-base robot of example-robot-data (2 s, FTSMC and computed torque).
 
     python benchmarks/robot_gallery.py [NAME ...] [--duration S] [--json PATH]

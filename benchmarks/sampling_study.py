@@ -1,8 +1,8 @@
-"""Sampling the fixed-time law: explicit against implicit discretization (README numbers).
+"""Sampling the fixed-time law: explicit against implicit discretization (docs/sampling.md).
 
 Run from the repository root: ``python benchmarks/sampling_study.py [PART ...]`` with PART in
-``example2 pendulum arm observer closed_loop`` (default: all). Prints the numbers of the README
-section "Sampling the fixed-time law" and, for ``example2``, writes its figure
+``example2 pendulum arm observer closed_loop`` (default: all). Prints the numbers of
+docs/sampling.md and, for ``example2``, writes its figure
 ``docs/figures/sampling_example2.png``. Takes about a minute on 2 cores (numba cache filled).
 """
 
@@ -32,7 +32,7 @@ def _g(x: float | None, fmt: str = ".3g") -> str:
 
 
 def part_example2() -> None:
-    """Example 2 at 1 ms: the four laws of the README table and figure."""
+    """Example 2 at 1 ms: the four laws of the table and figure of docs/sampling.md."""
     names = {
         "ftsmc": "explicit, as printed",
         "ftsmc_smooth": "explicit, smooth_sign",

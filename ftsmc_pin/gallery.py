@@ -90,7 +90,7 @@ def _fmt_settle(x) -> str:
 
 
 def format_rows(rows: list[GalleryRow]) -> str:
-    """The README's Markdown table."""
+    """The Markdown table of the robot gallery (docs/robots.md)."""
     head = (
         "| robot | joints | λ_min(M) [kg·m²] | payload | amplitude [rad] | plant integration "
         "| FTSMC settling [s] | CT settling [s] | FTSMC RMS, t ≥ 1 s [rad] | CT RMS, t ≥ 1 s [rad] "

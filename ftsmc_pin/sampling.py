@@ -4,7 +4,7 @@ The FTSMC and the FVECDO are continuous-time laws; at the 1 ms control period th
 evaluates them explicitly (Eq. 30 at s_k, the observer's correction by explicit Euler). The
 implicit scheme (``discretization="implicit"``, :mod:`ftsmc_pin.controllers.ftsmc`) computes
 the reaching term from the state it produces instead. This module holds the studies that
-compare the two, run by ``benchmarks/sampling_study.py`` for the README, and its figure:
+compare the two, run by ``benchmarks/sampling_study.py`` for docs/sampling.md, and its figure:
 
 * :func:`scenario_variant`: a shipped scenario with other controllers (e.g. the FTSMC in both
   discretizations) and another initial state;

@@ -1,4 +1,4 @@
-"""A controller written the way the README's "Change the controller" section says: one file.
+"""A controller written the way docs/controller.md ("Change the controller") says: one file.
 
 A boundary-layer sliding mode law, s = Ξ2 + c Ξ1, u = −h⁻¹ [G + c Ξ2 + k s + K tanh(s/ε)],
 written once as a compiled function over (gains record, state, io) and wrapped in a

@@ -106,7 +106,7 @@ def test_default_scenario_on_the_light_link_settles(tmp_path):
 
 
 #: The two robots of the gallery with the lightest mode, λ_min(M) at home: 4.0e-6 and
-#: 8.8e-5 kg·m² (see the README's robot gallery).
+#: 8.8e-5 kg·m² (see the robot gallery in docs/robots.md).
 STIFFEST = ("tiago_no_hand", "kinova")
 
 
@@ -119,7 +119,7 @@ def test_plant_matches_radau_on_the_stiffest_robots(name):
     its band) and 1e-3 rad/s (a velocity error that moves q by at most 1e-6 rad over the next
     period; measured 1.0e-6 and 4.0e-4 rad/s). Restarting each period compares the
     integration, not the open-loop plant's sensitivity: replayed open-loop from t = 0, the two
-    trajectories of the unstable arm separate by e-folds of about 0.1 s (README)."""
+    trajectories of the unstable arm separate by e-folds of about 0.1 s (docs/robots.md)."""
     prep = prepare(robot_scenario(name, duration=2.0), controllers=["ftsmc"])
     res = run_prepared(prep, "ftsmc")
     assert res.status == "completed"

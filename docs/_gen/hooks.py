@@ -74,7 +74,13 @@ _executed: dict[str, str] = {}
 
 
 def render_notebook() -> str:
-    """Execute the tour notebook headless and return it as Markdown (once per process)."""
+    """Execute the tour notebook headless and return it as Markdown (once per process).
+
+    With ``FTSMC_PIN_DOCS_NOTEBOOK=skip`` (the tests' own build of the site, which does not
+    look at this page) the page says it was not executed instead.
+    """
+    if os.environ.get("FTSMC_PIN_DOCS_NOTEBOOK") == "skip":
+        return "*(This build skipped executing the notebook: FTSMC_PIN_DOCS_NOTEBOOK=skip.)*\n"
     if "md" not in _executed:
         import nbformat
         from nbclient import NotebookClient
