@@ -277,7 +277,7 @@ def errors() -> str:
         children = sorted((c for c in classes if parent in c.__bases__), key=lambda c: c.__name__)
         for c in children:
             builtins = [b.__name__ for b in c.__bases__ if b.__module__ == "builtins"]
-            also = f" (also a `{'`, `'.join(builtins)}`)" if builtins else ""
+            also = f" (derives from `{'`, `'.join(builtins)}` too)" if builtins else ""
             lines.append(f"{'    ' * depth}- **`{c.__name__}`**{also}: {first_line(c)}")
             walk(c, depth + 1)
 
