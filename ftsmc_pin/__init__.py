@@ -58,6 +58,10 @@ _LOCATIONS: dict[str, str] = {
     "SineTerm": "reference",
     "QuinticWaypoints": "reference",
     "CsvTrajectory": "reference",
+    "TaskSpaceReference": "reference",
+    "CirclePath": "reference",
+    "LinePath": "reference",
+    "WaypointPath": "reference",
     "ConstantReference": "reference",
     "sinusoids_within_limits": "reference",
     # Simulation, results and metrics
@@ -102,6 +106,7 @@ _LOCATIONS: dict[str, str] = {
     "ModelConfigError": "errors",
     "TrajectoryError": "errors",
     "TrajectoryFileNotFound": "errors",
+    "PathNotFollowed": "errors",
     "PlotError": "errors",
     "MetricsError": "errors",
     "UsageError": "errors",

@@ -22,13 +22,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
         sc = robot_scenario(
             args.robot, lock=args.lock, package_dirs=args.package_dir,
-            torque_limit=args.torque_limit or "urdf",
+            torque_limit=args.torque_limit or "urdf", circle=args.circle,
+            circle_period=args.circle_period,
         )  # fmt: skip
         print("\n".join(sc.defaults.lines()))
     else:
         for flag, value in (
             ("--lock", args.lock), ("--package-dir", args.package_dir),
-            ("--torque-limit", args.torque_limit),
+            ("--torque-limit", args.torque_limit), ("--circle", args.circle),
         ):  # fmt: skip
             if value:
                 raise UsageError(
@@ -215,6 +216,20 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         metavar="DIR",
         help="folder holding a package:// package of the URDF (repeatable; with --robot)",
+    )
+    run.add_argument(
+        "--circle",
+        type=float,
+        metavar="RADIUS",
+        help="with --robot: track an end-effector circle of this radius [m] in the world xy "
+        "plane (inverse kinematics by pink) instead of the joint sinusoids",
+    )
+    run.add_argument(
+        "--circle-period",
+        type=float,
+        default=4.0,
+        metavar="S",
+        help="with --circle: one turn in S seconds (default 4)",
     )
     run.add_argument(
         "--controller",

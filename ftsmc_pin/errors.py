@@ -122,6 +122,29 @@ class TrajectoryFileNotFound(FtsmcError, FileNotFoundError):
     """A trajectory file does not exist."""
 
 
+class PathNotFollowed(TrajectoryError):
+    """A task-space path cannot be turned into a joint reference within its tolerance: the
+    inverse kinematics and its spline miss the path somewhere.
+
+    Attributes:
+        time: the first time at which the miss exceeds the tolerance [s].
+        distance: the distance between the frame and the path there [m].
+        cause: why: ``unreachable: ...``, ``joint limit: ...`` or ``singularity: ...``.
+    """
+
+    def __init__(self, time: float, distance: float, cause: str, detail: str = "") -> None:
+        self.time = time
+        self.distance = distance
+        self.cause = cause
+        extra = f" ({detail})" if detail else ""
+        super().__init__(
+            f"the task-space path cannot be followed: at t = {time:.4g} s the frame is "
+            f"{distance:.3g} m from the path{extra}; cause: {cause}. Make the path smaller or "
+            "move it (centre, radius, waypoints), or start the IK from another configuration "
+            "(start = [...])"
+        )
+
+
 class StateError(FtsmcError, ValueError):
     """A state, torque or reference vector has the wrong shape or is not finite."""
 

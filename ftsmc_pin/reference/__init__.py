@@ -15,11 +15,14 @@ differences) through :meth:`sample`, which the simulator calls once per control 
 * :class:`QuinticWaypoints` — minimum-jerk segments through waypoints, at rest at each one (C2).
 * :class:`CsvTrajectory` — a recorded trajectory, interpolated by a C2 cubic spline.
 * :class:`ConstantReference` — regulation to a fixed configuration.
+* :class:`TaskSpaceReference` — a path of the end effector (:class:`CirclePath`,
+  :class:`LinePath`, :class:`WaypointPath`) turned into joints by pink's inverse kinematics
+  and a quintic spline, checked within 1e-5 m of the path.
 
 Scenario files build them with :func:`reference_from_dict` and :func:`signal_from_dict`.
 
 Modules: ``base`` (the interface), ``sinusoids``, ``waypoints`` (quintic, constant),
-``csv_file``, ``parse`` (scenario tables).
+``csv_file``, ``task_space`` (IK of a frame's path), ``parse`` (scenario tables).
 
 Units: positions in rad (revolute/continuous joints) or m (prismatic), velocities in rad/s,
 accelerations in rad/s², time in s. When a :class:`Sinusoids` is used as a torque signal its
@@ -36,9 +39,23 @@ from .base import UNBOUNDED_LIMIT, Trajectory
 from .csv_file import CsvTrajectory
 from .parse import reference_from_dict, signal_from_dict
 from .sinusoids import SineTerm, Sinusoids, default_home, sinusoids_within_limits
+from .task_space import (
+    CirclePath,
+    FramePath,
+    LinePath,
+    TaskSpaceReference,
+    WaypointPath,
+    ready_configuration,
+)
 from .waypoints import ConstantReference, QuinticWaypoints
 
 __all__ = [
+    "CirclePath",
+    "FramePath",
+    "LinePath",
+    "TaskSpaceReference",
+    "WaypointPath",
+    "ready_configuration",
     "ConstantReference",
     "CsvTrajectory",
     "QuinticWaypoints",

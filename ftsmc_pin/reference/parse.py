@@ -7,10 +7,17 @@ from pathlib import Path
 
 from numpy.typing import ArrayLike
 
-from ..errors import InvalidParameter, ScenarioError, TrajectoryError, TrajectoryFileNotFound
+from ..errors import (
+    InvalidParameter,
+    PathNotFollowed,
+    ScenarioError,
+    TrajectoryError,
+    TrajectoryFileNotFound,
+)
 from .base import Trajectory, _check_keys
 from .csv_file import CsvTrajectory
 from .sinusoids import Sinusoids, default_home, sinusoids_within_limits
+from .task_space import TASK_SPACE_TYPES, task_space_from_dict
 from .waypoints import ConstantReference, QuinticWaypoints
 
 # --------------------------------------------------------------------------------------------
@@ -24,6 +31,9 @@ REFERENCE_TYPES = (
     "quintic",
     "csv",
     "constant",
+    "circle",
+    "line",
+    "waypoints",
 )
 WITHIN_LIMITS_KEYS = ("home", "lower", "upper", "amplitude", "periods", "margin", "detune")
 CSV_KEYS = ("path", "joint_names", "bc_type", "outside")
@@ -49,6 +59,9 @@ def reference_from_dict(
     *,
     home: ArrayLike | None = None,
     base_dir: str | Path | None = None,
+    robot: object | None = None,
+    duration: float | None = None,
+    dt: float | None = None,
 ) -> Trajectory:
     """Build a reference from a scenario table keyed by ``type``.
 
@@ -62,6 +75,10 @@ def reference_from_dict(
     * ``quintic``: times, waypoints.
     * ``csv``: path (relative to ``base_dir``), joint_names, bc_type, outside.
     * ``constant``: q (defaults to the ``home`` argument).
+    * ``circle``, ``line``, ``waypoints``: a path of one frame (the end effector by default),
+      turned into joint space by inverse kinematics (see
+      :func:`~ftsmc_pin.reference.task_space.task_space_from_dict`); they need ``robot``,
+      ``duration`` and ``dt``.
 
     Args:
         d: the table.
@@ -69,10 +86,14 @@ def reference_from_dict(
         robot_limits: (lower, upper) joint limits [rad or m], e.g. from the Pinocchio model.
         home: the robot's home configuration [rad or m].
         base_dir: folder against which a relative CSV path is resolved (the scenario's).
+        robot: the nominal Robot (task-space types only).
+        duration: the run's length [s] (task-space types only).
+        dt: the control period [s] (task-space types only).
 
     Raises:
         ScenarioError: unknown type or key, missing value, nv mismatch, invalid value.
         TrajectoryFileNotFound: the CSV file does not exist.
+        PathNotFollowed: a task-space path that the IK cannot follow within its tolerance.
     """
     kind, rest = _split_type(d, "reference", REFERENCE_TYPES)
     where = f"reference (type {kind!r})"
@@ -109,6 +130,13 @@ def reference_from_dict(
             ref = sinusoids_within_limits(h, lower, upper, **options)  # type: ignore[arg-type]
         elif kind == "quintic":
             ref = QuinticWaypoints.from_dict(rest)
+        elif kind in TASK_SPACE_TYPES:
+            if robot is None or duration is None or dt is None:
+                raise ScenarioError(
+                    f"{where}: a task-space path needs a robot ([system] kind = 'robot'), "
+                    "the run's duration and dt"
+                )
+            ref = task_space_from_dict(kind, rest, robot, duration=duration, dt=dt, home=home)
         elif kind == "csv":
             _check_keys(where, rest, CSV_KEYS)
             if "path" not in rest:
@@ -131,7 +159,7 @@ def reference_from_dict(
             ref = ConstantReference(q)  # type: ignore[arg-type]
     except ScenarioError:
         raise
-    except TrajectoryFileNotFound:
+    except (TrajectoryFileNotFound, PathNotFollowed):
         raise
     except (InvalidParameter, TrajectoryError, TypeError, ValueError) as exc:
         raise ScenarioError(f"{where}: {exc}") from exc

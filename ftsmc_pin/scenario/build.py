@@ -116,7 +116,13 @@ def build_system(sc: Scenario) -> System:
     nv = model.nv
     base_dir = Path(sc.path).resolve().parent if sc.path is not None else None
     reference = reference_from_dict(
-        dict(sc.reference), nv=nv, robot_limits=limits, base_dir=base_dir
+        dict(sc.reference),
+        nv=nv,
+        robot_limits=limits,
+        base_dir=base_dir,
+        robot=robot,
+        duration=sc.options.duration,
+        dt=sc.options.dt,
     )
     disturbance = signal_from_dict(dict(sc.disturbance), nv=nv)
     if sc.q0 is None:

@@ -23,6 +23,8 @@ def robot_scenario(
     duration: float = 10.0,
     package_dirs: list[str] | None = None,
     torque_limit: str = "urdf",
+    circle: float | None = None,
+    circle_period: float = 4.0,
 ) -> Scenario:
     """The default tracking scenario for any fixed-base robot (``ftsmc-pin run --robot``),
     scaled to the robot by :func:`ftsmc_pin.defaults.robot_defaults` (locked grippers and
@@ -30,7 +32,11 @@ def robot_scenario(
     scenario and listed by ``Scenario.defaults.lines()``).
 
     ``package_dirs`` name folders holding the URDF's ``package://`` packages (default: the
-    URDF's folder and its parents); ``torque_limit`` is "urdf" or "none". Start 0.1 rad off the
+    URDF's folder and its parents); ``torque_limit`` is "urdf" or "none". With ``circle`` = r
+    [m], the reference is instead the end effector's circle of radius r in the world xy plane
+    through its start position, one turn per ``circle_period`` [s], turned into joints by
+    inverse kinematics (:class:`~ftsmc_pin.reference.TaskSpaceReference`, started from
+    :func:`~ftsmc_pin.reference.ready_configuration`). Start 0.1 rad off the
     reference; the plant is integrated with automatic RK4 substeps. Controllers: the FTSMC
     with Example 2's gains (in acceleration units, so they carry over to any arm once
     multiplied by M0), sampled with ``discretization = "implicit"`` (backward Euler: no
@@ -90,4 +96,11 @@ def robot_scenario(
             else {}
         ),
     }
+    if circle is not None:
+        data["reference"] = {"type": "circle", "radius": circle, "period": circle_period}
+        data["name"] = f"{stem}_circle"
+        data["description"] = (
+            f"FTSMC tracking of a {circle:g} m end-effector circle on {chosen.robot}; "
+            + "; ".join(line.strip() for line in chosen.lines()[1:])
+        )
     return replace(parse_scenario(data), defaults=chosen)
