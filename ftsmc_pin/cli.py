@@ -74,6 +74,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if run.interrupted:
         return _interrupted_status()
     if args.meshcat:
+        from .runner import task_space_target
         from .viewer import MeshcatViewer, watch_live
 
         with critical():  # a signal during the server's start-up waits for it to be owned
@@ -85,6 +86,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
                 speed=args.speed,
                 kind=prep.system.kind,
                 viewer=viewer,
+                target=task_space_target(prep, list(run.results.values())),
             )
         finally:
             viewer.close()  # always stops the server child

@@ -43,6 +43,10 @@ class Metrics:
         assumption1_first_time_s: first such instant [s].
         wall_time_s: wall-clock time of the simulation [s].
         simulated_time_s: simulated time reached [s].
+        ee_rms_error_mm: for a task-space reference, the RMS distance between the end
+            effector and its path over t ≥ T/2 [mm] (None otherwise; see
+            :func:`task_space_fields`).
+        ee_max_error_mm: the largest such distance over t ≥ T/2 [mm].
     """
 
     status: str
@@ -64,6 +68,8 @@ class Metrics:
     assumption1_first_time_s: float | None
     wall_time_s: float
     simulated_time_s: float
+    ee_rms_error_mm: float | None = None
+    ee_max_error_mm: float | None = None
 
     def as_dict(self) -> dict:
         """A JSON-serializable dict."""
@@ -94,6 +100,20 @@ def metrics_or_not(result: Result, band: float = 1e-3, observer_band: float = 5e
     if result.n_samples == 0:
         return NotMeasured(status=result.status, message=result.message)
     return compute_metrics(result, band=band, observer_band=observer_band)
+
+
+def task_space_fields(result: Result) -> dict[str, float | None]:
+    """The end-effector error of a task-space run [mm], from ``meta["task_space"]`` (which
+    :func:`~ftsmc_pin.scenario.run_prepared` writes from the recorded samples and the path,
+    see :meth:`~ftsmc_pin.reference.TaskSpaceReference.run_summary`); None for other runs and
+    for a run that did not complete."""
+    summary = result.meta.get("task_space")
+    if not isinstance(summary, Mapping) or not result.completed:
+        return {"ee_rms_error_mm": None, "ee_max_error_mm": None}
+    return {
+        key: (None if summary.get(key) is None else _num(summary[key]))
+        for key in ("ee_rms_error_mm", "ee_max_error_mm")
+    }
 
 
 def _num(x: float) -> float | None:
@@ -206,6 +226,7 @@ def compute_metrics(result: Result, band: float = 1e-3, observer_band: float = 5
         assumption1_first_time_s=(float(a1_times[0]) if a1_times else None),
         wall_time_s=float(result.wall_time),
         simulated_time_s=float(t[-1]),
+        **task_space_fields(result),
     )
 
 
@@ -250,6 +271,7 @@ def _from_full_rate(result: Result, full: dict) -> Metrics:
         assumption1_first_time_s=(float(a1_times[0]) if a1_times else None),
         wall_time_s=float(result.wall_time),
         simulated_time_s=float(full["simulated_time_s"]),
+        **task_space_fields(result),
     )
 
 
@@ -349,6 +371,9 @@ def format_metrics_table(
         cols.insert(-1, ("|h|<b samples", "assumption1_violations"))
     if any(m.get("saturated_fraction") for m in metrics.values()):
         cols.insert(-1, ("saturated", "saturated_fraction"))
+    if any(m.get("ee_rms_error_mm") is not None for m in metrics.values()):  # task space
+        cols.insert(5, ("EE max t≥T/2 [mm]", "ee_max_error_mm"))
+        cols.insert(5, ("EE RMS t≥T/2 [mm]", "ee_rms_error_mm"))
     rows = [[c for c, _ in cols]]
     for name, m in metrics.items():
         rows.append([name] + [_cell(m, key) for _, key in cols[1:]])
@@ -361,4 +386,6 @@ def format_metrics_table(
         "D̂a conv: D̂a[k] within the observer band of D_a[k-1] from then on; "
         f'"{NEVER}": not reached by the end of the run; "{NOT_APPLICABLE}": does not apply.'
     )
+    if any(m.get("ee_rms_error_mm") is not None for m in metrics.values()):
+        lines.append("EE: distance between the end effector and its task-space path.")
     return "\n".join(lines)

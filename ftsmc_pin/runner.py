@@ -183,6 +183,7 @@ def _run_and_write_locked(
     results = [r for r in run.results.values() if r.n_samples > 0]
     cases = {k: r for k, r in run.cases.items() if r.n_samples > 0}
     kind = prep.system.kind
+    target = task_space_target(prep, results)
     if plots and results:
         from .plots import plot_all
 
@@ -196,13 +197,19 @@ def _run_and_write_locked(
                 initial_conditions=cases or None,
             )
             run.files += [atomic_move(p, folder / p.relative_to(tmp)) for p in written]
+        if target is not None:  # a task-space reference: commanded vs followed path
+            from .plots.task_space import plot_task_space
+
+            with reporter.writing("task_space.png"), staging(folder) as tmp:
+                written = plot_task_space(results, prep.system.reference, tmp)
+                run.files += [atomic_move(p, folder / p.relative_to(tmp)) for p in written]
     if html and results:
         from .viewer import export_animation
 
         try:
             with reporter.writing("animation.html"), staging(folder) as tmp:
                 page = export_animation(
-                    results, prep.system.robot, tmp / "animation.html", kind=kind
+                    results, prep.system.robot, tmp / "animation.html", kind=kind, target=target
                 )
                 run.files.append(atomic_move(page, folder / "animation.html"))
         except OutputError:
@@ -210,3 +217,15 @@ def _run_and_write_locked(
         except FtsmcError as exc:
             print(f"animation not written: {exc}", file=log)
     return run
+
+
+def task_space_target(prep: Prepared, results: list[Result]) -> np.ndarray | None:
+    """The commanded end-effector path (N, 3) [m] at the first run's sample times, when the
+    scenario's reference is a task-space path (else None): the line the viewer draws."""
+    from .reference.task_space import TaskSpaceReference
+
+    reference = prep.system.reference
+    if not isinstance(reference, TaskSpaceReference) or not results:
+        return None
+    longest = max(results, key=lambda r: r.n_samples)
+    return reference.target_positions(longest.t)

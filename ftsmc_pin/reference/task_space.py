@@ -188,9 +188,7 @@ class LinePath(FramePath):
         object.__setattr__(self, "period", _positive("period", self.period))
         if isinstance(self.direction, str):
             if self.direction not in ("x", "y", "z"):
-                raise InvalidParameter(
-                    "direction", self.direction, "must be x, y, z or a 3-vector"
-                )
+                raise InvalidParameter("direction", self.direction, "must be x, y, z or a 3-vector")
         else:
             object.__setattr__(self, "direction", tuple(_unit("direction", self.direction)))
         object.__setattr__(self, "centre", tuple(_float_vector("centre", self.centre, 3)))
@@ -356,9 +354,7 @@ def ready_configuration(
     for a in (0.0, 0.25, 0.5, 0.75, 1.0):
         for sign in (1.0, -1.0):
             q = np.clip(q_home + a * sign * alternating, lower, upper)
-            ratio = _jacobian_ratio(
-                model, data, robot.configuration(q), frame_id, position_only
-            )
+            ratio = _jacobian_ratio(model, data, robot.configuration(q), frame_id, position_only)
             if ratio > best_ratio * (1.0 + 1e-9):
                 best, best_ratio = q, ratio
             if a == 0.0:
@@ -477,6 +473,33 @@ class TaskSpaceReference(Trajectory):
         """The path's positions (N, 3) [m] at the times ``t`` [s]."""
         return self.path.positions_at(t, self.start_pose)
 
+    def tracking_error(self, t: ArrayLike, q: ArrayLike) -> FloatArray:
+        """Distance (N,) [m] between the frame at the configurations ``q`` (N, nv) and the
+        path at the times ``t`` (N,) [s]: the task-space error of a run."""
+        return np.linalg.norm(self.frame_positions(q) - self.target_positions(t), axis=1)
+
+    def run_summary(self, t: ArrayLike, q: ArrayLike, duration: float) -> dict:
+        """What a run's ``meta["task_space"]`` holds (JSON-friendly): the frame, the path,
+        the end-effector error in mm (RMS and max over t ≥ duration/2, NaN → None), the
+        reference's own residual [m] and the IK's wall time [s]."""
+        t = np.asarray(t, dtype=float).reshape(-1)
+        error = self.tracking_error(t, q) if t.size else np.zeros(0)
+        steady = error[t >= 0.5 * duration]
+
+        def num(x: float) -> float | None:
+            return float(x) if math.isfinite(x) else None
+
+        return {
+            "frame": self.frame,
+            "path": self.path.describe(),
+            "ee_rms_error_mm": num(1e3 * float(np.sqrt(np.mean(steady**2))))
+            if steady.size
+            else None,
+            "ee_max_error_mm": num(1e3 * float(np.max(steady))) if steady.size else None,
+            "reference_residual_m": self.residual,
+            "ik_seconds": self.ik_seconds,
+        }
+
     # -- IK ------------------------------------------------------------------------------------
 
     def _solve(self, posture_cost: float, orientation_cost: float, corrections: int) -> FloatArray:
@@ -545,7 +568,9 @@ class TaskSpaceReference(Trajectory):
             chain.append(data.oMi[joint].translation.copy())
             joint = model.parents[joint]
         points = [frame_pos, *chain]
-        reach = sum(float(np.linalg.norm(a - b)) for a, b in zip(points, points[1:]))
+        reach = sum(
+            float(np.linalg.norm(a - b)) for a, b in zip(points[:-1], points[1:], strict=True)
+        )
         base = chain[-1] if chain else np.zeros(3)
         target_dist = float(np.linalg.norm(target.translation - base))
         if target_dist > reach:

@@ -168,7 +168,7 @@ def run_prepared(
         "observer_band": prep.scenario.observer_band,
     }
     opts = SimulationOptions(**{**_options_dict(prep.options), **changes})
-    return simulate(
+    result = simulate(
         system.plant,
         system.model,
         ctrl,
@@ -181,3 +181,10 @@ def run_prepared(
         scenario=prep.scenario.name,
         joint_names=system.joint_names,
     )
+    from ..reference.task_space import TaskSpaceReference
+
+    if isinstance(system.reference, TaskSpaceReference):  # the end effector's error, in mm
+        result.meta["task_space"] = system.reference.run_summary(
+            result.t, result.q, prep.options.duration
+        )
+    return result

@@ -29,6 +29,7 @@ def play(
     robot: RobotLike | None,
     speed: float = 1.0,
     fps: float = 30.0,
+    target: FloatArray | None = None,
 ) -> Scene:
     """Build the scene in ``viewer`` and play the runs live at ``speed`` × real time.
 
@@ -38,6 +39,8 @@ def play(
         robot: the robot they ran on (``None``: the pendulum of Example 1).
         speed: playback rate (2 = twice real time); > 0.
         fps: frames sent per second of wall time [1/s].
+        target: the commanded end-effector path (N, 3) [m] of a task-space reference, drawn
+            as the desired path (default: the end effector at y_des).
 
     The desired end-effector path is drawn at once, the actual one grows as the run plays.
     Returns the scene (left showing the last frame).
@@ -48,7 +51,7 @@ def play(
     _check_results(results, body)
     times, qs, qds = _frames(results, fps / speed)
     tips = [_tips(body, q) for q in qs]
-    tips_des = [_tips(body, qd) for qd in qds]
+    tips_des = [_tips(body, qd) for qd in qds] if target is None else [_target(target)] * len(qs)
     scene = _result_scene(viewer.visualizer, results, body, tips + tips_des)
     for k, tip_des in enumerate(tips_des):
         scene.set_traces(k, None, tip_des)
@@ -70,12 +73,15 @@ def record_html(
     robot: RobotLike | None,
     path: str | Path,
     fps: float = 25.0,
+    target: FloatArray | None = None,
 ) -> Path:
     """Write a self-contained HTML animation of the runs (no server, works offline).
 
     The runs are resampled at ``fps`` [1/s] (linear interpolation of q and q_des), which keeps
     the file small; the end-effector paths are drawn from the full-rate samples. The page plays
-    once on opening; ``animation.html#t=2.5`` opens it paused at t = 2.5 s. Returns the path.
+    once on opening; ``animation.html#t=2.5`` opens it paused at t = 2.5 s. ``target``: the
+    commanded end-effector path (N, 3) [m] of a task-space reference, drawn as the desired
+    path (default: the end effector at y_des). Returns the path.
     """
     body = _as_body(robot)
     _check_results(results, body)
@@ -85,7 +91,12 @@ def record_html(
     paths = []
     for result in results:
         step = max(1, len(result.t) // 2000)  # ≤ 2000 points per path
-        paths.append((_tips(body, result.q[::step]), _tips(body, result.q_des[::step])))
+        desired = (
+            _tips(body, result.q_des[::step])
+            if target is None
+            else _target(target)[:: max(1, len(target) // 2000)]
+        )
+        paths.append((_tips(body, result.q[::step]), desired))
     scene = _result_scene(vis, results, body, [p for pair in paths for p in pair])
     for k, (actual, desired) in enumerate(paths):
         scene.set_traces(k, actual, desired)
@@ -123,13 +134,15 @@ def export_animation(
     path: str | Path,
     fps: float = 25.0,
     kind: str = "robot",
+    target: FloatArray | None = None,
 ) -> Path:
-    """CLI entry: write ``path`` (an ``animation.html``); ``kind="pendulum"`` for Example 1."""
+    """CLI entry: write ``path`` (an ``animation.html``); ``kind="pendulum"`` for Example 1;
+    ``target``: a task-space reference's commanded end-effector path (N, 3) [m]."""
     if kind not in ("robot", "pendulum"):
         raise ViewerError(f"kind = {kind!r}: use 'robot' or 'pendulum'")
     if kind == "robot" and robot is None:
         raise ViewerError("export_animation(kind='robot') needs the robot the runs were made on")
-    return record_html(results, None if kind == "pendulum" else robot, path, fps)
+    return record_html(results, None if kind == "pendulum" else robot, path, fps, target)
 
 
 def watch_live(
@@ -142,6 +155,7 @@ def watch_live(
     hold: bool = True,
     kind: str = "robot",
     viewer: MeshcatViewer | None = None,
+    target: FloatArray | None = None,
 ) -> Scene:
     """CLI entry of ``run --meshcat``: start (or connect to) a viewer, print its URL, play.
 
@@ -157,6 +171,8 @@ def watch_live(
         kind: "robot" or "pendulum".
         viewer: an open viewer to play in (left open); by default one is started for the
             call and stopped on return (tests pass their own to inspect the scene).
+        target: a task-space reference's commanded end-effector path (N, 3) [m], drawn as
+            the desired path.
 
     Returns the scene (showing the last frame).
     """
@@ -179,7 +195,7 @@ def watch_live(
             view.wait_for_browser()
         duration = max(float(r.t[-1] - r.t[0]) for r in results) if results else 0.0
         print(f"playing {duration:g} s at {speed:g}x real time", flush=True)
-        scene = play(view, results, body_robot, speed=speed)
+        scene = play(view, results, body_robot, speed=speed, target=target)
         if hold:
             _hold()
     finally:
@@ -218,6 +234,16 @@ def view_robot(
         raise
     viewer.close()
     return None
+
+
+def _target(target: FloatArray) -> FloatArray:
+    """A commanded end-effector path as a finite (N, 3) array [m], else ViewerError."""
+    points = np.asarray(target, dtype=float)
+    if points.ndim != 2 or points.shape[1] != 3 or not len(points):
+        raise ViewerError(f"target must be an (N, 3) array of positions [m], got {points.shape}")
+    if not np.isfinite(points).all():
+        raise ViewerError("target holds non-finite positions")
+    return points
 
 
 def _hold() -> None:
