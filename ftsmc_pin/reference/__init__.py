@@ -22,7 +22,8 @@ differences) through :meth:`sample`, which the simulator calls once per control 
 Scenario files build them with :func:`reference_from_dict` and :func:`signal_from_dict`.
 
 Modules: ``base`` (the interface), ``sinusoids``, ``waypoints`` (quintic, constant),
-``csv_file``, ``task_space`` (IK of a frame's path), ``parse`` (scenario tables).
+``csv_file``, ``frame_paths`` (circle, line, waypoints of a frame), ``task_space`` (their
+IK), ``parse`` (scenario tables).
 
 Units: positions in rad (revolute/continuous joints) or m (prismatic), velocities in rad/s,
 accelerations in rad/s², time in s. When a :class:`Sinusoids` is used as a torque signal its
@@ -37,16 +38,10 @@ from __future__ import annotations
 from ..errors import TrajectoryError, TrajectoryFileNotFound
 from .base import UNBOUNDED_LIMIT, Trajectory
 from .csv_file import CsvTrajectory
+from .frame_paths import CirclePath, FramePath, LinePath, WaypointPath
 from .parse import reference_from_dict, signal_from_dict
 from .sinusoids import SineTerm, Sinusoids, default_home, sinusoids_within_limits
-from .task_space import (
-    CirclePath,
-    FramePath,
-    LinePath,
-    TaskSpaceReference,
-    WaypointPath,
-    ready_configuration,
-)
+from .task_space import TaskSpaceReference, ready_configuration
 from .waypoints import ConstantReference, QuinticWaypoints
 
 __all__ = [
