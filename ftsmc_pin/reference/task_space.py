@@ -291,6 +291,10 @@ class TaskSpaceReference(Trajectory):
                     detail=f"pink found no solution ({type(exc).__name__})",
                 ) from exc
             q = robot.joint_coordinates(config.q)
+            # the spline passes through the nodes: a node off the path is refused at once
+            miss = float(np.linalg.norm(self._pose(q).translation - target.translation))
+            if not miss <= self.tolerance:
+                raise PathNotFollowed(float(t), miss, self._cause(q, target))
             if cont.size:  # keep continuous joints' angles continuous in time
                 q[cont] = previous[cont] + np.angle(np.exp(1j * (q[cont] - previous[cont])))
             nodes[k] = q
@@ -338,7 +342,11 @@ class TaskSpaceReference(Trajectory):
                     f"Jacobian, σ_min/σ_max = {ratio:.2g}) and the target lies farther out"
                 )
             return f"singularity: the frame Jacobian lost rank (σ_min/σ_max = {ratio:.2g})"
-        return "unreachable: the IK did not converge to the target from the previous sample"
+        return (
+            "unreachable: the IK did not converge to the target from the previous sample (the "
+            f"target is {target_dist:.3g} m from the first joint, the chain's reach at most "
+            f"{reach:.3g} m; the path may move faster than the arm can follow from there)"
+        )
 
     def _check(self) -> float:
         """Largest distance [m] between the path and the frame at the spline's q, at every

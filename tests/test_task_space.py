@@ -1,0 +1,147 @@
+"""Task-space references: a frame's path through pink's IK and a quintic spline.
+
+Every check compares with the path's closed form (a circle: c + r(cos ωt, sin ωt, 0)), through
+Pinocchio's kinematics evaluated here, not through the reference's own helpers.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import ftsmc_pin as fp
+from ftsmc_pin.errors import InvalidParameter, PathNotFollowed, ScenarioError
+from ftsmc_pin.reference import CirclePath, TaskSpaceReference, WaypointPath, reference_from_dict
+from ftsmc_pin.scenario import ControllerSpec, prepare, robot_scenario, run_prepared
+
+RADIUS = 0.05  # [m]: a circle of 10 cm diameter
+PERIOD = 4.0  # [s]: one turn
+DT = 1e-3  # [s]
+#: The Panda's usual ready pose [rad] (its zero is near a wrist singularity).
+PANDA_READY = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]
+START = {"ur5": None, "panda": PANDA_READY}
+
+
+def _frame_kinematics(robot, frame: str, q, v=None, a=None):
+    """Frame position [m], velocity [m/s] and classical acceleration [m/s²] by Pinocchio."""
+    model = robot.model
+    data = model.createData()
+    fid = model.getFrameId(frame)
+    zero = np.zeros(robot.nv)
+    pin.forwardKinematics(
+        model, data, robot.configuration(q), zero if v is None else v, zero if a is None else a
+    )
+    pin.updateFramePlacements(model, data)
+    frame_ref = pin.LOCAL_WORLD_ALIGNED
+    return (
+        data.oMf[fid].translation.copy(),
+        pin.getFrameVelocity(model, data, fid, frame_ref).linear.copy(),
+        pin.getFrameClassicalAcceleration(model, data, fid, frame_ref).linear.copy(),
+    )
+
+
+def _circle(ref: TaskSpaceReference, t: np.ndarray):
+    """The closed form of the default circle (xy plane, through the start position)."""
+    p0, _, _ = _frame_kinematics(ref.robot, ref.frame, ref.start)
+    w = 2.0 * math.pi / PERIOD
+    c = p0 - np.array([RADIUS, 0.0, 0.0])
+    cos, sin, zero = np.cos(w * t), np.sin(w * t), np.zeros_like(t)
+    pos = c + RADIUS * np.stack([cos, sin, zero], axis=1)
+    vel = RADIUS * w * np.stack([-sin, cos, zero], axis=1)
+    acc = -RADIUS * w * w * np.stack([cos, sin, zero], axis=1)
+    return pos, vel, acc
+
+
+@pytest.fixture(scope="module", params=["ur5", "panda"])
+def circle(request):
+    """The robot's default scenario with a 10 cm circle in 4 s, its FTSMC in both
+    discretizations (the IK runs once per robot)."""
+    name = request.param
+    sc = robot_scenario(name, duration=PERIOD, circle=RADIUS, circle_period=PERIOD)
+    reference = dict(sc.reference)
+    if START[name] is not None:
+        reference["start"] = START[name]
+    ftsmc = [
+        ControllerSpec("ftsmc", f"ftsmc_{d}", {"preset": "example2", "discretization": d})
+        for d in ("implicit", "explicit")
+    ]
+    sc = replace(sc, reference=reference, controllers=tuple(ftsmc))
+    return prepare(sc)
+
+
+def test_reference_stays_on_the_circle_at_every_sample(circle):
+    """y_des puts the end effector within 1e-5 m of the circle at every control sample and
+    midpoint; ẏ_des and ÿ_des give the circle's velocity and acceleration through J and J̇."""
+    ref = circle.system.reference
+    assert isinstance(ref, TaskSpaceReference)
+    t = np.arange(0.0, PERIOD + DT / 4, DT / 2)
+    q, v, a = ref.sample_many(t)
+    pos, vel, acc = _circle(ref, t)
+    got = np.array([_frame_kinematics(ref.robot, ref.frame, *x) for x in zip(q, v, a, strict=True)])
+    distance = np.linalg.norm(got[:, 0] - pos, axis=1)
+    assert distance.max() <= 1e-5, distance.max()
+    # the IK converges to 1e-11 m per sample; the quintic spline between samples adds
+    # O(dt^6) of a smooth path: both far below the 1e-5 m the reference promises
+    assert distance.max() < 1e-8
+    # velocity (|ṗ| = rω = 7.9 cm/s): node errors of 1e-11 m differentiate to ~1e-8 m/s
+    assert np.abs(got[:, 1] - vel).max() < 1e-6
+    # acceleration (|p̈| = rω² = 0.12 m/s²): the same errors twice differentiated, ~1e-5
+    assert np.abs(got[:, 2] - acc).max() < 1e-3
+    assert ref.residual <= 1e-5
+
+
+def test_ftsmc_follows_the_circle_within_a_tenth_of_a_millimetre(circle):
+    """After settling (t ≥ T/2) the end effector stays within 0.1 mm of the circle with the
+    FTSMC, implicit and explicit, on the perturbed plant; the metrics report the same error."""
+    ref = circle.system.reference
+    for name in circle.controllers:
+        res = run_prepared(circle, name)
+        assert res.completed, res.message
+        steady = res.t >= 0.5 * PERIOD
+        pos, _, _ = _circle(ref, res.t[steady])
+        ee = np.array([_frame_kinematics(ref.robot, ref.frame, q)[0] for q in res.q[steady]])
+        error_mm = 1e3 * np.linalg.norm(ee - pos, axis=1)
+        assert error_mm.max() <= 0.1, (name, error_mm.max())
+        m = fp.compute_metrics(res)
+        assert m.ee_max_error_mm == pytest.approx(error_mm.max(), rel=1e-6, abs=1e-9)
+        assert m.ee_rms_error_mm == pytest.approx(np.sqrt(np.mean(error_mm**2)), rel=1e-6, abs=1e-9)
+
+
+def test_a_3_m_circle_on_the_ur5_is_refused_with_time_and_distance():
+    """A circle of 3 m radius leaves the UR5's reach (0.85 m): PathNotFollowed names when,
+    how far and why."""
+    robot = fp.load_robot("ur5")
+    with pytest.raises(PathNotFollowed) as info:
+        TaskSpaceReference(robot, CirclePath(3.0, PERIOD), duration=PERIOD)
+    err = info.value
+    assert 0.0 < err.time < PERIOD and err.distance > 1e-5
+    assert err.cause.startswith(("unreachable", "joint limit", "singularity"))
+    assert f"t = {err.time:.4g} s" in str(err) and f"{err.distance:.3g} m" in str(err)
+
+
+def test_waypoint_times_must_increase():
+    """A waypoint list whose times do not increase is refused, from Python and from a
+    scenario table."""
+    positions = [[0, 0, 0], [0.01, 0, 0], [0.02, 0, 0]]
+    for times in ([0.0, 1.0, 1.0], [0.0, 2.0, 1.0]):
+        with pytest.raises(InvalidParameter, match="strictly increasing"):
+            WaypointPath(times=times, positions=positions)
+    robot = fp.load_robot("ur5")
+    table = {"type": "waypoints", "times": [0.0, 1.0, 0.5], "positions": positions}
+    with pytest.raises(ScenarioError, match="strictly increasing"):
+        reference_from_dict(table, nv=robot.nv, robot=robot, duration=1.0, dt=DT)
+
+
+def test_scenario_tables_are_checked():
+    """Unknown keys are refused with the valid ones listed; a task-space type needs a robot."""
+    robot = fp.load_robot("ur5")
+    with pytest.raises(ScenarioError, match="valid keys"):
+        reference_from_dict(
+            {"type": "circle", "radius": 0.05, "speed": 1}, robot=robot, duration=1.0, dt=DT
+        )
+    with pytest.raises(ScenarioError, match="needs a robot"):
+        reference_from_dict({"type": "circle", "radius": 0.05}, nv=2)
