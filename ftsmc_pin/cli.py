@@ -25,17 +25,22 @@ def _cmd_run(args: argparse.Namespace) -> int:
             torque_limit=args.torque_limit or "urdf", circle=args.circle,
             circle_period=args.circle_period,
         )  # fmt: skip
-        print("\n".join(sc.defaults.lines()))
+        lines = sc.defaults.lines()
+        if args.circle is not None:
+            from .scenario.robot_default import circle_lines
+
+            lines = circle_lines(lines, args.circle)
+        print("\n".join(lines))
     else:
         for flag, value in (
             ("--lock", args.lock), ("--package-dir", args.package_dir),
             ("--torque-limit", args.torque_limit), ("--circle", args.circle),
         ):  # fmt: skip
-            if value:
+            if value is not None:
                 raise UsageError(
                     f"{flag} applies only with --robot (it would be ignored for scenario "
                     f"{args.scenario!r}); give --robot NAME, or set [system] lock / "
-                    "package_dirs in the scenario file"
+                    "package_dirs / [reference] type = 'circle' in the scenario file"
                 )
         sc = load_scenario(args.scenario)
     _check_out(args.out)
@@ -44,6 +49,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
         sc, controllers=args.controller or None, duration=args.duration, log_every=log_every
     )
     sc = prep.scenario
+    ik_seconds = getattr(prep.system.reference, "ik_seconds", None)
+    if ik_seconds is not None:  # a task-space reference: what the IK did before the run
+        print(f"  {prep.system.reference.describe()}; IK in {ik_seconds:.1f} s")
     stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
     out = Path(args.out) if args.out else Path("runs") / f"{sc.name}-{stamp}"
     print(

@@ -145,3 +145,22 @@ def test_scenario_tables_are_checked():
         )
     with pytest.raises(ScenarioError, match="needs a robot"):
         reference_from_dict({"type": "circle", "radius": 0.05}, nv=2)
+
+
+def test_cli_circle_writes_the_task_space_figure_and_metrics(tmp_path, capsys):
+    """`ftsmc-pin run --robot ur5 --circle R` writes task_space.png and the end-effector
+    error into metrics.json and the table; --circle without --robot is a usage error."""
+    import json
+
+    from ftsmc_pin.cli import main
+
+    out = tmp_path / "run"
+    argv = ["run", "--robot", "ur5", "--circle", "0.05", "--duration", "1", "--out", str(out)]
+    assert main([*argv, "--controller", "ftsmc", "--no-html", "--quiet"]) == 0
+    printed = capsys.readouterr().out
+    assert "EE RMS t≥T/2 [mm]" in printed and "circle of radius 0.05 m" in printed
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert 0.0 < metrics["ftsmc"]["ee_max_error_mm"] <= 0.1
+    assert (out / "task_space.png").stat().st_size > 0
+    assert main(["run", "--circle", "0.05", "--out", str(tmp_path / "x")]) == 2
+    assert "--circle applies only with --robot" in capsys.readouterr().err

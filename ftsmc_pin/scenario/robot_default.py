@@ -101,6 +101,23 @@ def robot_scenario(
         data["name"] = f"{stem}_circle"
         data["description"] = (
             f"FTSMC tracking of a {circle:g} m end-effector circle on {chosen.robot}; "
-            + "; ".join(line.strip() for line in chosen.lines()[1:])
+            + "; ".join(line.strip() for line in circle_lines(chosen.lines(), circle)[1:])
         )
     return replace(parse_scenario(data), defaults=chosen)
+
+
+def circle_lines(lines: list[str], radius: float) -> list[str]:
+    """The default scenario's lines (``defaults.lines()``) when ``--circle`` replaced its
+    joint sinusoids: the reference line says so, the torque check says what it was made on."""
+    out = []
+    for line in lines:
+        if line.strip().startswith("reference:"):
+            indent = line[: len(line) - len(line.lstrip())]
+            line = (
+                f"{indent}reference: an end-effector circle of radius {radius:g} m in the world "
+                "xy plane (--circle), through pink's inverse kinematics"
+            )
+        elif "the reference needs" in line:
+            line += " (checked on the joint sinusoids the circle replaces)"
+        out.append(line)
+    return out
