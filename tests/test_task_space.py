@@ -164,3 +164,36 @@ def test_cli_circle_writes_the_task_space_figure_and_metrics(tmp_path, capsys):
     assert (out / "task_space.png").stat().st_size > 0
     assert main(["run", "--circle", "0.05", "--out", str(tmp_path / "x")]) == 2
     assert "--circle applies only with --robot" in capsys.readouterr().err
+
+
+def test_viewer_draws_the_commanded_path(tmp_path, monkeypatch):
+    """The HTML animation (and the live view, through the same Scene) draws the target path it
+    is given as the desired trace, next to the traced end effector."""
+    from ftsmc_pin import viewer
+    from ftsmc_pin.result import Result
+    from ftsmc_pin.viewer.scene import Scene
+
+    robot = fp.load_robot("two_link_arm")
+    t = np.arange(0.0, 1.0 + 1e-9, 0.01)
+    q = np.column_stack([0.3 * np.sin(t), 0.2 * np.cos(t)])
+    zero = np.zeros_like(q)
+    arrays = dict(q=q, v=zero, q_des=q, v_des=zero, a_des=zero, tau=zero, tau_cmd=zero)
+    arrays.update(tau_d=zero, a=zero, s=zero, d_hat=zero, d_true=zero, obs_error=zero)
+    result = Result(t=t, **arrays, controller="ftsmc", dt=0.01)
+    # a target away from the end effector at q_des: only a drawn target can match it
+    target = np.column_stack([0.5 + 0.1 * np.cos(t), 0.1 * np.sin(t), 0.2 + 0 * t])
+    drawn = []
+    original = Scene.set_traces
+
+    def spy(self, k, actual, desired):
+        drawn.append((actual, desired))
+        return original(self, k, actual, desired)
+
+    monkeypatch.setattr(Scene, "set_traces", spy)
+    viewer.export_animation([result], robot, tmp_path / "a.html", target=target)
+    ((actual, desired),) = drawn
+    np.testing.assert_array_equal(desired, target)
+    tip = np.array([robot.frame_position(x) for x in q])
+    np.testing.assert_allclose(actual, tip, atol=1e-12)
+    with pytest.raises(fp.ViewerError, match="target must be an"):
+        viewer.export_animation([result], robot, tmp_path / "b.html", target=target[:, :2])
