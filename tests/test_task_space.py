@@ -197,3 +197,12 @@ def test_viewer_draws_the_commanded_path(tmp_path, monkeypatch):
     np.testing.assert_allclose(actual, tip, atol=1e-12)
     with pytest.raises(fp.ViewerError, match="target must be an"):
         viewer.export_animation([result], robot, tmp_path / "b.html", target=target[:, :2])
+
+
+def test_a_joint_at_its_limit_is_named():
+    """From the pose ready_configuration picks on the Panda, a 10 cm circle drives joint 3
+    (range ±2.8973 rad) into its limit: refused with the cause 'joint limit' naming it."""
+    robot = fp.load_robot("panda", lock=["panda_finger_joint1", "panda_finger_joint2"])
+    with pytest.raises(PathNotFollowed) as info:
+        TaskSpaceReference(robot, CirclePath(RADIUS, PERIOD), duration=PERIOD)
+    assert info.value.cause.startswith("joint limit") and "panda_joint3" in info.value.cause

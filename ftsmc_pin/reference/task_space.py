@@ -43,7 +43,7 @@ POSITION_CONVERGED = 1e-11
 ORIENTATION_CONVERGED = 1e-10
 
 #: A joint closer than this to a position limit counts as "at the limit" [rad or m].
-LIMIT_MARGIN = 1e-3
+LIMIT_MARGIN = 1e-2
 
 #: Time constant of the posture task's pull toward the start configuration [s].
 POSTURE_TIME = 1.0
@@ -52,7 +52,11 @@ POSTURE_TIME = 1.0
 READY_MARGIN = 0.15
 
 #: Jacobian whose smallest singular value is below this fraction of its largest is singular.
-SINGULAR_RATIO = 1e-3
+SINGULAR_RATIO = 1e-2
+
+#: |cos| between the Jacobian's weakest direction and the radial one above which a singular
+#: arm counts as stretched out (at its workspace's boundary).
+STRETCHED_ALIGNMENT = 0.9
 
 
 # --------------------------------------------------------------------------------------------
@@ -336,7 +340,16 @@ class TaskSpaceReference(Trajectory):
         ratio = _jacobian_ratio(model, data, robot.configuration(q), self.frame_id,
                                 self.position_only)  # fmt: skip
         if ratio < SINGULAR_RATIO:
-            if target_dist > float(np.linalg.norm(frame_pos - base)):
+            # the direction the position Jacobian can hardly move along: the radial one when
+            # the arm is stretched out (the workspace's boundary), another one inside
+            jac = pin.computeFrameJacobian(
+                model, data, robot.configuration(q), self.frame_id, pin.LOCAL_WORLD_ALIGNED
+            )[:3]
+            weakest = np.linalg.svd(jac)[0][:, -1]
+            radial = frame_pos - base
+            radial = radial / max(float(np.linalg.norm(radial)), 1e-12)
+            stretched = abs(float(weakest @ radial)) > STRETCHED_ALIGNMENT
+            if stretched and target_dist > float(np.linalg.norm(frame_pos - base)):
                 return (
                     "unreachable: the arm is stretched out toward the target (singular "
                     f"Jacobian, σ_min/σ_max = {ratio:.2g}) and the target lies farther out"
