@@ -206,3 +206,32 @@ def test_a_joint_at_its_limit_is_named():
     with pytest.raises(PathNotFollowed) as info:
         TaskSpaceReference(robot, CirclePath(RADIUS, PERIOD), duration=PERIOD)
     assert info.value.cause.startswith("joint limit") and "panda_joint3" in info.value.cause
+
+
+def test_panda_waypoint_scenario_reaches_its_poses():
+    """The shipped panda_waypoints scenario (shortened to 2.5 s) runs: y_des puts the hand at
+    the waypoint poses at their times (positions from the start, rotations in the hand's
+    axes), and the implicit FTSMC follows within 0.1 mm after T/2."""
+    from ftsmc_pin.scenario import load_scenario
+
+    prep = prepare(load_scenario("panda_waypoints"), controllers=["ftsmc"], duration=2.5)
+    ref = prep.system.reference
+    model, data = ref.robot.model, ref.robot.model.createData()
+    fid = model.getFrameId(ref.frame)
+
+    def pose(q):
+        pin.framesForwardKinematics(model, data, ref.robot.configuration(q))
+        return data.oMf[fid].copy()
+
+    start = pose(np.array(PANDA_READY))
+    for t, offset, rpy in (
+        (1.0, [0.06, 0, 0], [0, 0, 0.3]),
+        (2.0, [0.06, 0.06, -0.04], [0.2, 0, 0.3]),
+    ):
+        got = pose(ref.sample(t).q)
+        np.testing.assert_allclose(got.translation, start.translation + offset, atol=1e-5)
+        want = start.rotation @ pin.rpy.rpyToMatrix(*rpy)
+        # the orientation is tracked by the same IK (cost 1/rad) to its 1e-10 rad stop
+        assert np.linalg.norm(pin.log3(want.T @ got.rotation)) < 1e-6
+    res = run_prepared(prep, "ftsmc")
+    assert res.completed and 0.0 < fp.compute_metrics(res).ee_max_error_mm <= 0.1
