@@ -28,6 +28,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
@@ -37,6 +38,9 @@ from ..errors import InvalidParameter, PathNotFollowed, ScenarioError
 from ..interfaces import FloatArray, ReferenceSample
 from .base import Trajectory, _check_keys, _float_vector, _fmt
 from .frame_paths import CirclePath, FramePath, LinePath, WaypointPath, _positive
+
+if TYPE_CHECKING:
+    from ..robot import Robot
 
 #: Pose error below which the per-sample correction stops [m], [rad].
 POSITION_CONVERGED = 1e-11
@@ -77,7 +81,7 @@ def _jacobian_ratio(model: pin.Model, data: pin.Data, q_pin: FloatArray, frame_i
 
 
 def ready_configuration(
-    robot, home: ArrayLike, frame: str | None = None, *, position_only: bool = False
+    robot: Robot, home: ArrayLike, frame: str | None = None, *, position_only: bool = False
 ) -> FloatArray:
     """A start configuration away from singularities, near ``home`` [rad or m].
 
@@ -144,7 +148,7 @@ class TaskSpaceReference(Trajectory):
 
     def __init__(
         self,
-        robot,
+        robot: Robot,
         path: FramePath,
         *,
         duration: float,
@@ -416,7 +420,7 @@ WAYPOINT_KEYS = ("times", "positions", "orientations", "path_frame", *_COMMON_KE
 def task_space_from_dict(
     kind: str,
     d: Mapping[str, object],
-    robot,
+    robot: Robot,
     *,
     duration: float,
     dt: float,
