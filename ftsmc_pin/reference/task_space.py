@@ -9,10 +9,11 @@ is usually stated for the tool. :class:`TaskSpaceReference` bridges the two befo
 2. **Inverse kinematics, offline, at the control rate.** At every sample t_k = k·dt, pink's
    ``solve_ik`` (a QP, solved by daqp) computes a joint step from q_{k−1} toward T*(t_k), with
    a posture task that keeps the solution near the start configuration and the model's
-   configuration limits as constraints. Then the same frame task alone (limits kept) is
-   solved again from the new configuration, a few times, until the pose error is below
-   1e-11 m and 1e-10 rad: a Gauss–Newton iteration on the pose, which removes the lag of a
-   single differential-IK step (about 80 µm on a 10 cm circle in 4 s at 1 ms).
+   configuration limits as constraints. Aiming each step at the sample's own target (task
+   gain 1) feeds the path's motion over the period forward: one solve per sample misses a
+   10 cm circle on the UR5 by at most 1.4e-8 m. Then the same frame task alone (limits kept)
+   is solved again from the new configuration, a few times, until the pose error is below
+   1e-11 m and 1e-10 rad: a Gauss–Newton iteration on the pose (the miss falls to 6.5e-16 m).
 3. **A twice-differentiable joint path.** The joint samples q_k are interpolated by a
    quintic spline (C4), which gives y_des, ẏ_des and ÿ_des exactly (Assumption 3).
 4. **A check.** At every sample and at every midpoint between samples, the frame's position
@@ -121,7 +122,7 @@ class TaskSpaceReference(Trajectory):
     r"""A frame's path as a joint reference: pink IK at every sample, then a quintic spline.
 
     See the module docstring for the method. The IK runs in the constructor (for a 10 cm
-    circle in 4 s at 1 ms on a UR5: about 1 s here).
+    circle in 4 s at 1 ms on a UR5: 1.2–2.7 s measured here, more on a loaded machine).
 
     Args:
         robot: the nominal :class:`~ftsmc_pin.robot.Robot` (its kinematics and limits).
