@@ -195,6 +195,17 @@ def test_viewer_draws_the_commanded_path(tmp_path, monkeypatch):
     np.testing.assert_array_equal(desired, target)
     tip = np.array([robot.frame_position(x) for x in q])
     np.testing.assert_allclose(actual, tip, atol=1e-12)
+    # the live view draws it too (a recording window stands in for the meshcat server)
+    import meshcat
+
+    from ftsmc_pin.viewer.page import _SceneRecorder
+
+    class Recording:
+        visualizer = meshcat.Visualizer(window=_SceneRecorder())
+
+    drawn.clear()
+    viewer.play(Recording(), [result], robot, speed=1000.0, target=target)
+    np.testing.assert_array_equal(drawn[0][1], target)
     with pytest.raises(fp.ViewerError, match="target must be an"):
         viewer.export_animation([result], robot, tmp_path / "b.html", target=target[:, :2])
 
