@@ -56,6 +56,7 @@ nav:
   - Guides:
       - Your robot: robots.md
       - Change the controller: controller.md
+      - End-effector paths: task-space.md
   - Reference:
       - Scenario files: scenario-reference.md
       - Command line: cli.md

@@ -22,19 +22,25 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
         sc = robot_scenario(
             args.robot, lock=args.lock, package_dirs=args.package_dir,
-            torque_limit=args.torque_limit or "urdf",
+            torque_limit=args.torque_limit or "urdf", circle=args.circle,
+            circle_period=args.circle_period,
         )  # fmt: skip
-        print("\n".join(sc.defaults.lines()))
+        lines = sc.defaults.lines()
+        if args.circle is not None:
+            from .scenario.robot_default import circle_lines
+
+            lines = circle_lines(lines, args.circle)
+        print("\n".join(lines))
     else:
         for flag, value in (
             ("--lock", args.lock), ("--package-dir", args.package_dir),
-            ("--torque-limit", args.torque_limit),
+            ("--torque-limit", args.torque_limit), ("--circle", args.circle),
         ):  # fmt: skip
-            if value:
+            if value is not None:
                 raise UsageError(
                     f"{flag} applies only with --robot (it would be ignored for scenario "
                     f"{args.scenario!r}); give --robot NAME, or set [system] lock / "
-                    "package_dirs in the scenario file"
+                    "package_dirs / [reference] type = 'circle' in the scenario file"
                 )
         sc = load_scenario(args.scenario)
     _check_out(args.out)
@@ -43,6 +49,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
         sc, controllers=args.controller or None, duration=args.duration, log_every=log_every
     )
     sc = prep.scenario
+    ik_seconds = getattr(prep.system.reference, "ik_seconds", None)
+    if ik_seconds is not None:  # a task-space reference: what the IK did before the run
+        print(f"  {prep.system.reference.describe()}; IK in {ik_seconds:.1f} s")
     stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
     out = Path(args.out) if args.out else Path("runs") / f"{sc.name}-{stamp}"
     print(
@@ -73,6 +82,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if run.interrupted:
         return _interrupted_status()
     if args.meshcat:
+        from .runner import task_space_target
         from .viewer import MeshcatViewer, watch_live
 
         with critical():  # a signal during the server's start-up waits for it to be owned
@@ -84,6 +94,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
                 speed=args.speed,
                 kind=prep.system.kind,
                 viewer=viewer,
+                target=task_space_target(prep, list(run.results.values())),
             )
         finally:
             viewer.close()  # always stops the server child
@@ -216,6 +227,20 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         metavar="DIR",
         help="folder holding a package:// package of the URDF (repeatable; with --robot)",
+    )
+    run.add_argument(
+        "--circle",
+        type=float,
+        metavar="RADIUS",
+        help="with --robot: track an end-effector circle of this radius [m] in the world xy "
+        "plane (inverse kinematics by pink) instead of the joint sinusoids",
+    )
+    run.add_argument(
+        "--circle-period",
+        type=float,
+        default=4.0,
+        metavar="S",
+        help="with --circle: one turn in S seconds (default 4)",
     )
     run.add_argument(
         "--controller",
