@@ -22,19 +22,19 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
         sc = robot_scenario(
             args.robot, lock=args.lock, package_dirs=args.package_dir,
-            torque_limit=args.torque_limit or "urdf",
+            torque_limit=args.torque_limit or "urdf", repair_inertia=args.repair_inertia,
         )  # fmt: skip
         print("\n".join(sc.defaults.lines()))
     else:
         for flag, value in (
             ("--lock", args.lock), ("--package-dir", args.package_dir),
-            ("--torque-limit", args.torque_limit),
+            ("--torque-limit", args.torque_limit), ("--repair-inertia", args.repair_inertia),
         ):  # fmt: skip
             if value:
                 raise UsageError(
                     f"{flag} applies only with --robot (it would be ignored for scenario "
                     f"{args.scenario!r}); give --robot NAME, or set [system] lock / "
-                    "package_dirs in the scenario file"
+                    "package_dirs / repair_inertia in the scenario file"
                 )
         sc = load_scenario(args.scenario)
     _check_out(args.out)
@@ -43,6 +43,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
         sc, controllers=args.controller or None, duration=args.duration, log_every=log_every
     )
     sc = prep.scenario
+    robot = getattr(prep.system, "robot", None)
+    if args.robot is None and robot is not None:  # --robot printed them with its choices
+        for line in robot.readings:
+            print(f"  {line}")
     stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
     out = Path(args.out) if args.out else Path("runs") / f"{sc.name}-{stamp}"
     print(
@@ -208,6 +212,13 @@ def build_parser() -> argparse.ArgumentParser:
         choices=["urdf", "none"],
         default=None,
         help="with --robot: limit torques to the URDF's effort limits (default) or not at all",
+    )
+    run.add_argument(
+        "--repair-inertia",
+        action="store_true",
+        help="with --robot: make a URDF link inertia that violates the triangle inequality "
+        "physical (its two smallest principal moments raised just enough; each change printed) "
+        "instead of refusing the robot",
     )
     run.add_argument(
         "--package-dir",

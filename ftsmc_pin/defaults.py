@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from .errors import InfeasibleReference
+from .errors import InfeasibleReference, UrdfError
 from .reference import UNBOUNDED_LIMIT, default_home, sinusoids_within_limits
 from .robot import Perturbation, Robot, load_robot
 
@@ -63,6 +63,8 @@ NO_EFFORT_LIMIT = 1e12
 #: limit_note of a URDF that gives some joints a positive effort limit and others 0 N·m: the
 #: scenario asks for the URDF's limits and building it says which joints are at 0.
 ZERO_EFFORT = "the URDF's effort limits, some of them 0 N·m"
+#: Starts of the home search (the middle, the neutral configuration and seeded uniform ones).
+HOME_STARTS = 8
 #: Samples of the reference checked against the effort limits.
 REFERENCE_SAMPLES = 801
 
@@ -84,6 +86,8 @@ class RobotDefaults:
         torque_limit: per joint [N·m] or None (unlimited); limit_note says which source.
         peak_torque: max over the reference of |RNEA|/limit per joint (None: unlimited).
         min_inertia: λ_min(M) of the plant at home [kg·m²].
+        readings: how the URDF was read where not literally, and each inertia repair
+            (``Robot.readings``); repair_inertia: whether the repair was asked for.
     """
 
     robot: str
@@ -107,6 +111,8 @@ class RobotDefaults:
     limit_note: str
     peak_torque: tuple[float, ...] | None
     min_inertia: float
+    readings: tuple[str, ...] = ()
+    repair_inertia: bool = False
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready (inf written as the string "inf")."""
@@ -123,6 +129,7 @@ class RobotDefaults:
     def lines(self) -> list[str]:
         """One line per choice, as ``ftsmc-pin run --robot`` prints them."""
         out = [f"default scenario for {self.robot}: {len(self.joints)} joints controlled"]
+        out += [f"  {line}" for line in self.readings]
         if self.locked:
             out.append(f"  locked (grippers, hands, wheels, massless): {', '.join(self.locked)}")
         if self.free_joints:
@@ -145,6 +152,7 @@ class RobotDefaults:
             f"  reference: sinusoids of amplitude {_span(self.amplitude)} rad around the "
             f"{self.home_label}{scale}"
         )
+        out.append(f"  home: {', '.join(f'{x:.3g}' for x in self.home)} rad (or m)")
         if self.torque_limit is None:
             out.append(f"  torques unlimited ({self.limit_note})")
         else:
@@ -169,16 +177,33 @@ def default_lock(robot: Robot) -> list[str]:
     lock = by_name if len(by_name) < len(names) else []
     model = robot.model
     mass = pin.crba(model, robot.data, pin.neutral(model))
-    for i, name in enumerate(names):
-        if name not in lock and not mass[i, i] > 1e-12:
+    massless = [name for i, name in enumerate(names) if not mass[i, i] > 1e-12]
+    if len(massless) == len(names):
+        raise UrdfError(
+            f"robot {robot.name!r}: every joint moves no mass (M(q) = 0 at the neutral "
+            "configuration: the links after the joints have no <inertial> mass), so there is "
+            "nothing to control; give the links their <inertial> mass and inertia"
+        )
+    for name in massless:
+        if name not in lock:
             lock.append(name)
     return lock
 
 
 def _limits(robot: Robot) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    """Joint ranges; a joint without limits (continuous, lower = upper = 0 read as no limit by
+    ``Robot.position_limits``) gets ±FREE_RANGE. Any other empty range is refused (a URDF's is
+    refused at load already; this guards hand-built models)."""
     lower, upper = (np.array(x, dtype=float) for x in robot.position_limits)
-    free = ~(np.isfinite(lower) & np.isfinite(upper)) | (upper <= lower)
+    free = ~(np.isfinite(lower) & np.isfinite(upper))
     free |= (np.abs(lower) >= UNBOUNDED_LIMIT) | (np.abs(upper) >= UNBOUNDED_LIMIT)
+    empty = ~free & (upper <= lower)
+    if np.any(empty):
+        i = int(np.flatnonzero(empty)[0])
+        raise UrdfError(
+            f"{robot.name}: joint {robot.joint_names[i]!r} has the range lower = {lower[i]:g}, "
+            f"upper = {upper[i]:g}, in which it cannot move; give it a range or lock it"
+        )
     lower[free] = -FREE_RANGE
     upper[free] = FREE_RANGE
     return lower, upper, [n for n, f in zip(robot.joint_names, free, strict=True) if f]
@@ -215,6 +240,7 @@ def robot_defaults(
     package_dirs: list[str] | None = None,
     torque_limit: str = "urdf",
     amplitude: float = AMPLITUDE,
+    repair_inertia: bool = False,
 ) -> RobotDefaults:
     """Choose the default scenario of a robot (module docstring).
 
@@ -224,15 +250,16 @@ def robot_defaults(
         package_dirs: folders holding the URDF's ``package://`` packages.
         torque_limit: "urdf" (the URDF's effort limits) or "none".
         amplitude: requested reference amplitude [rad or m].
+        repair_inertia: make non-physical link inertias physical (``load_robot``).
 
     Raises:
         InfeasibleReference: the reference at rest already needs more than the effort limit.
     """
     if lock is None:
         full = load_robot(source, lock=[] if str(source).lower() != "panda" else None,
-                          package_dirs=package_dirs)  # fmt: skip
+                          package_dirs=package_dirs, repair_inertia=repair_inertia)  # fmt: skip
         lock = sorted(set(default_lock(full)) | set(_default_locked(source)))
-    robot = load_robot(source, lock=lock, package_dirs=package_dirs)
+    robot = load_robot(source, lock=lock, package_dirs=package_dirs, repair_inertia=repair_inertia)
     nv = robot.nv
     lower, upper, free = _limits(robot)
     middle = default_home(lower, upper, amplitude=amplitude, margin=MARGIN)
@@ -286,11 +313,27 @@ def robot_defaults(
             at_rest[label] = (candidate, _peak_torque(plant, candidate, lower, upper, amp, 0.0))
         label = min(at_rest, key=lambda k: float(np.max(at_rest[k][1] / effort)))
         home, needed = at_rest[label]
+        if np.any(needed > TORQUE_FRACTION * effort):  # search a home that needs less
+            i = int(np.argmax(needed / effort))
+            found = _search_home(plant, [c for c, _ in at_rest.values()],
+                                 (inner_lo, inner_hi, wide), middle, (lower, upper), amp,
+                                 effort)  # fmt: skip
+            found_needed = _peak_torque(plant, found, lower, upper, amp, 0.0)
+            if np.max(found_needed / effort) < np.max(needed / effort):
+                label = (
+                    f"home found by a search of the joint ranges (local minima of the gravity "
+                    f"torque over the effort limits from {HOME_STARTS} starts, the one whose "
+                    f"reference needs the least torque): it needs "
+                    f"{np.max(found_needed / effort):.0%} of a limit at rest, where the {label} "
+                    f"needed {needed[i] / effort[i]:.0%} at {robot.joint_names[i]!r}"
+                )
+                home, needed = found, found_needed
         if np.any(needed > TORQUE_FRACTION * effort):  # at rest at home: no amplitude helps
             i = int(np.argmax(needed / effort))
             raise InfeasibleReference(
                 f"{robot.name}: holding the reference at rest needs {needed[i]:.3g} N·m at "
-                f"joint {robot.joint_names[i]!r} (at the best home, the {label}), and its "
+                f"joint {robot.joint_names[i]!r} (at the best home found, the "
+                f"{label.split(':')[0]}), and its "
                 f"effort limit is {effort[i]:.3g} N·m, of which the default reference may use "
                 f"{TORQUE_FRACTION:.0%}; run with --torque-limit none "
                 "(robot_scenario(..., torque_limit='none')) or write a scenario with another "
@@ -332,6 +375,8 @@ def robot_defaults(
         limit_note=note,
         peak_torque=peak,
         min_inertia=float(np.linalg.eigvalsh(plant.mass_matrix(q_home))[0]),
+        readings=robot.readings,
+        repair_inertia=repair_inertia,
     )
 
 
@@ -339,6 +384,47 @@ def _default_locked(source: str) -> tuple[str, ...]:
     from .robot import DEFAULT_LOCKED_JOINTS
 
     return tuple(DEFAULT_LOCKED_JOINTS.get(str(source), ()))
+
+
+def _search_home(plant, starts, box, middle, ranges, amp, effort) -> np.ndarray:
+    """A home in ``box`` = (inner_lo, inner_hi, wide) (joints whose box is empty stay at
+    ``middle``) that needs little torque: local minima of the gravity torque relative to the
+    effort limits, ‖G(q)/τ_max‖_8 (a smooth stand-in for the max), by L-BFGS-B from the given
+    starts and HOME_STARTS − len(starts) seeded uniform ones; of the minima that hold at rest
+    within TORQUE_FRACTION of the limits, the one whose full-amplitude reference needs the
+    least peak torque (max over joints and time of |RNEA|/τ_max) wins, else the least at rest.
+    ``ranges`` = (lower, upper) of the reference."""
+    from scipy.optimize import minimize
+
+    inner_lo, inner_hi, wide = box
+    zero = np.zeros(plant.nv)
+    free = np.flatnonzero(wide)
+
+    def configuration(x: np.ndarray) -> np.ndarray:
+        q = np.array(middle, dtype=float)
+        q[free] = x
+        return q
+
+    def cost(x: np.ndarray) -> float:
+        ratio = plant.rnea(configuration(x), zero, zero) / effort
+        return float(np.sum(ratio**8) ** 0.125)
+
+    rng = np.random.default_rng(0)
+    lo, hi = inner_lo[free], inner_hi[free]
+    guesses = [np.clip(np.asarray(c, dtype=float)[free], lo, hi) for c in starts]
+    guesses += [rng.uniform(lo, hi) for _ in range(max(HOME_STARTS - len(guesses), 0))]
+    best, best_key = None, (True, math.inf)
+    for x0 in guesses:
+        found = minimize(cost, x0, method="L-BFGS-B", bounds=list(zip(lo, hi, strict=True)))
+        q = configuration(np.clip(found.x, lo, hi))
+        rest = float(np.max(np.abs(plant.rnea(q, zero, zero)) / effort))
+        if rest > TORQUE_FRACTION:
+            key = (True, rest)
+        else:
+            key = (False, float(np.max(_peak_torque(plant, q, *ranges, amp, 1.0) / effort)))
+        if best is None or key < best_key:
+            best, best_key = q, key
+    return best
 
 
 def _inertia_ratio(nominal: np.ndarray, true: np.ndarray) -> float:

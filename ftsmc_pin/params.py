@@ -410,11 +410,20 @@ def example2(printed_omega: bool = False) -> tuple[ObserverParams, SlidingParams
 
 
 #: Presets by name, for the CLI and scenario files.
-PRESETS = {"example1": example1, "example2": example2}
+def example2_printed() -> tuple[ObserverParams, SlidingParams]:
+    """Example 2 with Ω = 0.4 as printed, with its explicit opt-in ``allow_omega_below_one``
+    (:func:`example2` with ``printed_omega=True``; PAPER-NOTES item 1)."""
+    return example2(printed_omega=True)
+
+
+#: The named FTSMC presets: the one table read by scenario files (``preset = "..."``),
+#: :func:`preset` and ``FTSMC.from_preset``.
+PRESETS = {"example1": example1, "example2": example2, "example2_printed": example2_printed}
 
 
 def preset(name: str) -> tuple[ObserverParams, SlidingParams]:
-    """Gains of a named preset (``"example1"`` or ``"example2"``)."""
+    """Gains of a named preset (a key of :data:`PRESETS`: ``"example1"``, ``"example2"``,
+    ``"example2_printed"``)."""
     try:
         return PRESETS[name]()
     except KeyError:

@@ -409,7 +409,8 @@ class FTSMC(CompiledController):
 
     @classmethod
     def from_preset(cls, name: str, nv: int, dt: float, **overrides: Any) -> FTSMC:
-        """Controller with a named preset's gains (``"example1"``, ``"example2"``).
+        """Controller with a named preset's gains (``params.PRESETS``, the presets of scenario
+        files: ``"example1"``, ``"example2"``, ``"example2_printed"``).
 
         Each override goes to the parameter set that has it (observer or sliding gains), or
         to the constructor (``acceleration``, ``t_obs``, ``theta1_hat0``,

@@ -110,8 +110,89 @@ def _check_urdf_inertias(links: Mapping[str, pin.Inertia], name: str) -> None:
                 f"robot {name!r}: the URDF gives link {link!r} principal moments "
                 f"{', '.join(f'{m:.4g}' for m in moments)} kg·m², which violate the triangle "
                 "inequality I3 ≤ I1 + I2 of every rigid body (by "
-                f"{excess:.1%} of their sum): fix that link's <inertia> in the URDF"
+                f"{excess:.1%} of their sum): fix that link's <inertia> in the URDF, or repair "
+                "it explicitly with --repair-inertia (scenario [system] repair_inertia = true, "
+                "load_robot(..., repair_inertia=True))"
             )
+
+
+@dataclass(frozen=True)
+class InertiaRepair:
+    """One link's rotational inertia made physical by :func:`_repair_inertias`.
+
+    Attributes:
+        link: the URDF link.
+        before, after: its principal moments I1 ≤ I2 ≤ I3 [kg·m²] (same principal axes).
+        relative: ‖I_after − I_before‖_F / ‖I_before‖_F of the rotational inertia.
+    """
+
+    link: str
+    before: tuple[float, float, float]
+    after: tuple[float, float, float]
+    relative: float
+
+    def line(self) -> str:
+        """One line, as the run prints it."""
+        return (
+            f"inertia repaired (--repair-inertia): link {self.link!r} principal moments "
+            f"{', '.join(f'{m:.4g}' for m in self.before)} → "
+            f"{', '.join(f'{m:.4g}' for m in self.after)} kg·m² "
+            f"(change {self.relative:.1%} of its inertia)"
+        )
+
+
+def _physical_moments(moments: FloatArray) -> FloatArray:
+    """Principal moments I1 ≤ I2 ≤ I3 with I3 > I1 + I2 raised to satisfy I3 = I1 + I2: the two
+    smallest each by half the excess δ = I3 − I1 − I2. Of the moments that only add inertia
+    (I_k' ≥ I_k), this is the nearest in the Euclidean norm; the order is kept, as
+    I2 + δ/2 ≤ I3 ⇔ I2 − I1 ≤ I3."""
+    excess = float(moments[2] - moments[0] - moments[1])
+    if excess <= 0.0:
+        return moments
+    return moments + np.array([0.5 * excess, 0.5 * excess, 0.0])
+
+
+def _repair_inertias(model: pin.Model, links: Mapping[str, pin.Inertia]) -> list[InertiaRepair]:
+    """Make every link whose own inertia violates the triangle inequality (beyond
+    :data:`TRIANGLE_TOLERANCE`) physical, in ``model`` (in place): its rotational inertia
+    about its centre of mass gets the moments of :func:`_physical_moments` on the same
+    principal axes; mass and centre of mass are kept. The joint inertia that carries the link
+    changes by the difference (dynamic parameters are linear in the inertia), and so does the
+    copy on the link's FIXED_JOINT frame, so :func:`_link_inertias` reads the repaired link.
+    Must run on a model fresh from the URDF parser, before any reduction."""
+    repairs = []
+    for frame in model.frames:
+        if frame.type != pin.FrameType.BODY or frame.name not in links:
+            continue
+        old = links[frame.name]
+        if old.mass <= 0.0 or _triangle_excess(old.inertia) <= TRIANGLE_TOLERANCE:
+            continue
+        moments, axes = np.linalg.eigh(0.5 * (old.inertia + old.inertia.T))
+        fixed = _physical_moments(moments)
+        rotational = axes @ np.diag(fixed) @ axes.T
+        new = pin.Inertia(old.mass, old.lever, rotational)
+        delta = (
+            frame.placement.act(new).toDynamicParameters()
+            - frame.placement.act(old).toDynamicParameters()
+        )
+        joint = int(frame.parentJoint)
+        model.inertias[joint] = pin.Inertia.FromDynamicParameters(
+            model.inertias[joint].toDynamicParameters() + delta
+        )
+        previous = model.frames[frame.parentFrame]
+        if previous.type == pin.FrameType.FIXED_JOINT:
+            in_joint = frame.placement.act(new)
+            previous.inertia = previous.placement.actInv(in_joint)
+            model.frames[frame.parentFrame] = previous
+        repairs.append(
+            InertiaRepair(
+                frame.name,
+                tuple(float(m) for m in moments),  # type: ignore[arg-type]
+                tuple(float(m) for m in fixed),  # type: ignore[arg-type]
+                float(np.linalg.norm(rotational - old.inertia) / np.linalg.norm(old.inertia)),
+            )
+        )
+    return repairs
 
 
 def _check_physical(link: str, mass: float, rotational: FloatArray, slack: float = 0.0) -> None:

@@ -27,9 +27,10 @@ from ..errors import (
 )
 from ..interfaces import FloatArray
 from .config import _ModelConfig, _read_model_toml
-from .inertia import _check_urdf_inertias, _link_inertias
+from .inertia import InertiaRepair, _check_urdf_inertias, _link_inertias, _repair_inertias
 from .models import Robot
 from .rigid_body import _joint_kind
+from .urdf_data import check_inertial_xml, check_joints_xml
 
 ROBOTS_ENV_VAR = "FTSMC_PIN_ROBOTS"
 """Environment variable: extra folders (``os.pathsep``-separated) searched for robot folders."""
@@ -123,16 +124,23 @@ def _resolve_mesh(filename: str, urdf_dir: Path, package_dirs: Sequence[Path]) -
     return path if path.is_file() else None
 
 
-def _check_urdf(urdf: Path, package_dirs: Sequence[Path]) -> None:
-    """Parse the XML (clear error if malformed) and resolve every mesh before Pinocchio does."""
+def _urdf_root(urdf: Path) -> ET.Element:
     try:
         root = ET.parse(urdf).getroot()
     except ET.ParseError as error:
         raise UrdfError(f"{urdf}: malformed URDF (XML error: {error}); fix the file") from None
     if root.tag != "robot":
         raise UrdfError(f"{urdf}: not a URDF, the root element is <{root.tag}> instead of <robot>")
-    for link in root.iter("link"):
-        _check_inertial_xml(urdf, link)
+    return root
+
+
+def _check_urdf(urdf: Path, package_dirs: Sequence[Path]) -> list[str]:
+    """Parse the XML (clear error if malformed), check every link's and joint's data
+    (``robot/urdf_data``) and resolve every mesh before Pinocchio does; return the readings."""
+    root = _urdf_root(urdf)
+    for link in root.findall("link"):
+        check_inertial_xml(urdf, link)
+    readings = check_joints_xml(urdf, root)
     for mesh in root.iter("mesh"):
         filename = mesh.get("filename", "")
         if _resolve_mesh(filename, urdf.parent, package_dirs) is None:
@@ -141,48 +149,7 @@ def _check_urdf(urdf: Path, package_dirs: Sequence[Path]) -> None:
                 f"{urdf}: mesh {filename!r} not found (package folders searched: {searched}); pass "
                 "package_dirs=[folder that contains the package folder] or fix the path"
             )
-
-
-def _check_inertial_xml(urdf: Path, link: ET.Element) -> None:
-    """A link's <inertial>: mass finite and >= 0, rotational inertia positive semi-definite."""
-    name = link.get("name", "?")
-    inertial = link.find("inertial")
-    if inertial is None:
-        return
-    mass_el = inertial.find("mass")
-    try:
-        mass = float(mass_el.get("value", "0")) if mass_el is not None else 0.0
-    except ValueError:
-        raise UrdfError(
-            f"{urdf}: link {name!r}: <mass value={mass_el.get('value')!r}> is not a number; "
-            "fix the URDF"
-        ) from None
-    if not (math.isfinite(mass) and mass >= 0.0):
-        raise UrdfError(
-            f"{urdf}: link {name!r} has mass {mass:g} kg, which is not physical: a mass must be "
-            ">= 0 kg; fix <mass value=...> in the URDF"
-        )
-    inertia_el = inertial.find("inertia")
-    if inertia_el is None:
-        return
-    keys = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
-    try:
-        xx, xy, xz, yy, yz, zz = (float(inertia_el.get(k, "0")) for k in keys)
-    except ValueError:
-        raise UrdfError(
-            f"{urdf}: link {name!r}: an <inertia> entry is not a number; fix the URDF"
-        ) from None
-    matrix = np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
-    if not np.all(np.isfinite(matrix)):
-        raise UrdfError(f"{urdf}: link {name!r}: <inertia> is not finite; fix the URDF")
-    moments = np.linalg.eigvalsh(matrix)
-    tolerance = 1e-12 * max(1.0, float(np.sum(np.abs(moments))))
-    if moments[0] < -tolerance:
-        raise UrdfError(
-            f"{urdf}: link {name!r} has a rotational inertia with principal moments "
-            f"{', '.join(f'{m:.4g}' for m in moments)} kg·m², which is not physical: they must "
-            "be >= 0 (e.g. ixx, iyy, izz >= 0 with small products); fix <inertia> in the URDF"
-        )
+    return readings
 
 
 def _check_model_inertias(model: pin.Model, name: str) -> None:
@@ -241,7 +208,7 @@ def _pin_package_dirs(package_dirs: Sequence[Path]) -> list[str]:
 
 def _load_urdf(
     urdf: Path, package_dirs: Sequence[Path] | None
-) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel, tuple[Path, ...]]:
+) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel, tuple[Path, ...], list[str]]:
     urdf = urdf.resolve()
     if package_dirs is None:
         dirs = (urdf.parent, *urdf.parents[1:])
@@ -250,7 +217,7 @@ def _load_urdf(
         missing = [str(p) for p in dirs if not p.is_dir()]
         if missing:
             raise MeshNotFound(f"package folder(s) not found: {', '.join(missing)}")
-    _check_urdf(urdf, dirs)
+    readings = _check_urdf(urdf, dirs)
     try:
         with _stderr_captured() as parser_output:
             model = pin.buildModelFromUrdf(str(urdf))
@@ -272,7 +239,7 @@ def _load_urdf(
         )
     except ValueError as error:
         raise MeshNotFound(f"{urdf}: {error}; pass package_dirs=[...]") from None
-    return model, visual, collision, dirs
+    return model, visual, collision, dirs, readings
 
 
 def _set_joint_value(
@@ -336,6 +303,7 @@ def load_robot(
     lock: Sequence[str] | None = None,
     locked_configuration: Mapping[str, float] | None = None,
     package_dirs: Sequence[str | os.PathLike[str]] | None = None,
+    repair_inertia: bool = False,
 ) -> Robot:
     """Load a fixed-base robot as the nominal :class:`Robot`.
 
@@ -348,10 +316,16 @@ def load_robot(
         locked_configuration: joint name -> value [rad or m] of locked joints (default neutral).
         package_dirs: folders searched for ``package://`` meshes (default: the URDF's folder and
             its parents).
+        repair_inertia: make a link inertia that violates the triangle inequality physical
+            (its two smallest principal moments raised just enough, ``robot/inertia``) instead
+            of refusing it; each change is in ``Robot.readings``.
 
     Raises:
         RobotNotFound: no such file, folder or robot name (valid names listed).
-        UrdfError: malformed URDF; :class:`UnsupportedJoint` for a joint that is not 1-DoF.
+        UrdfError: malformed URDF or joint data (one line naming the joint and the field);
+            :class:`UnsupportedJoint` for a joint that is not 1-DoF.
+        NonPhysicalInertia: a link inertia violates the triangle inequality (without
+            ``repair_inertia``).
         MeshNotFound: a mesh or a package folder cannot be found.
         JointNotFound: a name in ``joints``, ``lock`` or ``locked_configuration`` is not a joint.
         ModelConfigError: a malformed model.toml.
@@ -410,11 +384,12 @@ def load_robot(
             ) from None
         model, visual, collision = wrapper.model, wrapper.visual_model, wrapper.collision_model
         urdf_path = Path(wrapper.urdf).resolve() if getattr(wrapper, "urdf", None) else None
+        readings = check_joints_xml(urdf_path, _urdf_root(urdf_path)) if urdf_path else []
         dirs = tuple(urdf_path.parents) if urdf_path is not None else ()
         if lock is None and joints is None:
             lock = DEFAULT_LOCKED_JOINTS.get(example)
     else:
-        model, visual, collision, dirs = _load_urdf(urdf, package_dirs)
+        model, visual, collision, dirs, readings = _load_urdf(urdf, package_dirs)
         urdf_path = urdf.resolve()
 
     full_names = list(model.names[1:])
@@ -441,6 +416,11 @@ def load_robot(
         raise UrdfError(
             f"robot {name!r}: a link inertia is not physical ({error}); fix the URDF"
         ) from None
+    repairs: list[InertiaRepair] = []
+    if repair_inertia:
+        repairs = _repair_inertias(model, link_inertias)
+        if repairs:
+            link_inertias = _link_inertias(model)
     _check_urdf_inertias(link_inertias, name)
     model, (visual, collision) = _reduce(
         model, [visual, collision], joints, lock, locked_configuration
@@ -456,4 +436,6 @@ def load_robot(
         perturbations=config.perturbations,
         default_perturbation=config.default_perturbation,
         link_inertias=link_inertias,
+        readings=(*readings, *(r.line() for r in repairs)),
+        inertia_repairs=tuple(repairs),
     )

@@ -49,9 +49,15 @@ class Robot(_RigidBody):
         visual_model, collision_model: reduced geometry models (for the meshcat viewer).
         urdf_path: the URDF file, or ``None``.
         package_dirs: folders searched for ``package://`` paths.
-        position_limits: (lower, upper) (nv,) [rad or m]; ±inf for continuous joints.
-        velocity_limit: (nv,) [rad/s or m/s]; inf where the URDF gives none.
-        effort_limit: (nv,) [N·m or N]; inf where the URDF gives none.
+        position_limits: (lower, upper) (nv,) [rad or m]; ±inf for continuous joints and for
+            lower = upper = 0 (the stated reading "no position limit", ``robot/urdf_data``).
+        velocity_limit: (nv,) [rad/s or m/s]; inf where the URDF gives none (or 0).
+        effort_limit: (nv,) [N·m or N]; inf where the URDF gives none; 0 where it gives 0
+            (read as no limit when every joint has 0, refused with torque_limit = "urdf"
+            when only some have).
+        readings: how the URDF's data was read where it is not literal (lines the run
+            prints: ``robot/urdf_data``), and each inertia repair.
+        inertia_repairs: the :class:`~ftsmc_pin.robot.inertia.InertiaRepair` records.
         end_effector_frame: frame traced by :meth:`frame_position` by default.
         perturbations: named perturbations of ``model.toml``.
         default_perturbation: the ``model.toml`` default, or ``None``.
@@ -74,6 +80,8 @@ class Robot(_RigidBody):
         perturbations: Mapping[str, Perturbation] | None = None,
         default_perturbation: str | None = None,
         link_inertias: Mapping[str, pin.Inertia] | None = None,
+        readings: Sequence[str] = (),
+        inertia_repairs: Sequence[object] = (),
     ) -> None:
         _check_supported(model, name)
         joint_names = tuple(model.names[1:])
@@ -96,6 +104,8 @@ class Robot(_RigidBody):
                 f"perturbations: {', '.join(self.perturbations) or '(none)'}"
             )
         self._default_perturbation = default_perturbation
+        self.readings = tuple(readings)
+        self.inertia_repairs = tuple(inertia_repairs)
         if link_inertias is None:
             link_inertias = _link_inertias(model)
         self._links = _link_table(model, link_inertias)
@@ -107,9 +117,14 @@ class Robot(_RigidBody):
                 upper[joint.idx_v] = model.upperPositionLimit[joint.idx_q]
         lower[lower <= -_NO_LIMIT] = -np.inf
         upper[upper >= _NO_LIMIT] = np.inf
+        # the stated reading of lower = upper = 0 (robot/urdf_data): no position limit
+        zero = (lower == 0.0) & (upper == 0.0)
+        lower[zero], upper[zero] = -np.inf, np.inf
         self.position_limits: tuple[FloatArray, FloatArray] = (lower, upper)
         self.velocity_limit = np.where(
-            np.abs(model.velocityLimit) >= _NO_LIMIT, np.inf, model.velocityLimit
+            (np.abs(model.velocityLimit) >= _NO_LIMIT) | (model.velocityLimit == 0.0),
+            np.inf,
+            model.velocityLimit,
         )
         self.effort_limit = np.where(
             np.abs(model.effortLimit) >= _NO_LIMIT, np.inf, model.effortLimit

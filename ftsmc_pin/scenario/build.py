@@ -90,12 +90,19 @@ def build_system(sc: Scenario) -> System:
                     str(base / p) if isinstance(p, str) and not Path(p).is_absolute() else p
                     for p in package_dirs
                 ]
+        repair = system.get("repair_inertia", False)
+        if not isinstance(repair, bool):
+            raise ScenarioError(
+                f"[system] repair_inertia must be true or false, got {repair!r} (true: make a "
+                "non-physical URDF link inertia physical instead of refusing the robot)"
+            )
         robot = load_robot(
             source,
             joints=system.get("joints"),
             lock=system.get("lock"),
             locked_configuration=system.get("locked_configuration"),
             package_dirs=package_dirs,
+            repair_inertia=repair,
         )
         pert = system.get("perturbation", "default")
         if pert == "default":
@@ -193,14 +200,9 @@ def _ftsmc(spec: ControllerSpec, nv: int, dt: float) -> Controller:
         f"controllers.{spec.name}",
     )
     preset = opts.get("preset", "example2")
-    presets: dict[str, Callable[[], tuple[Any, Any]]] = {
-        "example1": P.example1,
-        "example2": P.example2,
-        "example2_printed": lambda: P.example2(printed_omega=True),
-    }
-    if preset not in presets:
-        raise ScenarioError(f"unknown FTSMC preset {preset!r}; valid: {', '.join(presets)}")
-    obs, sld = presets[preset]()
+    if preset not in P.PRESETS:  # the one table FTSMC.from_preset also reads
+        raise ScenarioError(f"unknown FTSMC preset {preset!r}; valid: {', '.join(P.PRESETS)}")
+    obs, sld = P.preset(preset)
     for key in ("observer", "sliding"):
         if key in opts and not isinstance(opts[key], Mapping):
             raise ScenarioError(

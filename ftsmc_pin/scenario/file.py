@@ -50,6 +50,7 @@ _SYSTEM_KEYS = {
     "locked_configuration",
     "package_dirs",
     "perturbation",
+    "repair_inertia",
 }
 _INITIAL_KEYS = {"q", "v", "offset"}
 _SIM_KEYS = {

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import sys
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -11,11 +10,6 @@ from ..errors import ScenarioError
 from ..outputs import sanitized
 from .file import Scenario, parse_scenario
 
-if sys.version_info >= (3, 11):
-    pass
-else:  # pragma: no cover
-    pass
-
 
 def robot_scenario(
     source: str,
@@ -23,6 +17,7 @@ def robot_scenario(
     duration: float = 10.0,
     package_dirs: list[str] | None = None,
     torque_limit: str = "urdf",
+    repair_inertia: bool = False,
 ) -> Scenario:
     """The default tracking scenario for any fixed-base robot (``ftsmc-pin run --robot``),
     scaled to the robot by :func:`ftsmc_pin.defaults.robot_defaults` (locked grippers and
@@ -30,20 +25,30 @@ def robot_scenario(
     scenario and listed by ``Scenario.defaults.lines()``).
 
     ``package_dirs`` name folders holding the URDF's ``package://`` packages (default: the
-    URDF's folder and its parents); ``torque_limit`` is "urdf" or "none". Start 0.1 rad off the
-    reference; the plant is integrated with automatic RK4 substeps. Controllers: the FTSMC
-    with Example 2's gains (in acceleration units, so they carry over to any arm once
+    URDF's folder and its parents); ``torque_limit`` is "urdf" or "none"; ``repair_inertia``
+    makes non-physical link inertias physical (``[system] repair_inertia``, ``load_robot``)
+    instead of refusing the robot (:class:`~ftsmc_pin.errors.NonPhysicalInertia`). Start 0.1
+    rad off the reference; the plant is integrated with automatic RK4 substeps. Controllers: the
+    FTSMC with Example 2's gains (in acceleration units, so they carry over to any arm once
     multiplied by M0), sampled with ``discretization = "implicit"`` (backward Euler: no
     numerical chattering at 1 ms), and a computed-torque PD for reference.
 
     Raises:
-        InfeasibleReference: the reference needs more than a joint's effort limit at rest.
+        InfeasibleReference: the reference needs more than a joint's effort limit at rest, at
+            the best home found (:func:`ftsmc_pin.defaults.robot_defaults`).
+        NonPhysicalInertia: a link inertia violates the triangle inequality (without
+            ``repair_inertia``).
     """
     from ..defaults import ZERO_EFFORT, robot_defaults
 
     if torque_limit not in ("urdf", "none"):
         raise ScenarioError(f"torque_limit must be 'urdf' or 'none', got {torque_limit!r}")
-    chosen = robot_defaults(source, lock=lock, package_dirs=package_dirs, torque_limit=torque_limit)
+    if not isinstance(repair_inertia, bool):
+        raise ScenarioError(f"repair_inertia must be true or false, got {repair_inertia!r}")
+    chosen = robot_defaults(
+        source, lock=lock, package_dirs=package_dirs, torque_limit=torque_limit,
+        repair_inertia=repair_inertia,
+    )  # fmt: skip
     stem = Path(str(source)).stem if str(source).endswith(".urdf") else Path(str(source)).name
     stem = sanitized(stem)
     data: dict[str, Any] = {
@@ -58,6 +63,7 @@ def robot_scenario(
             "source": str(source),
             "lock": list(chosen.locked),
             **({"package_dirs": [str(p) for p in package_dirs]} if package_dirs else {}),
+            **({"repair_inertia": True} if repair_inertia else {}),
             "perturbation": {
                 "payload_mass": chosen.payload_mass,
                 "payload_frame": chosen.payload_frame,

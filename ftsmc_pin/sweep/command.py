@@ -80,13 +80,38 @@ class SweepSettings:
             ) from None
 
 
+def _finite_or_null(value: Any) -> Any:
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, (list, tuple)):
+        return [_finite_or_null(x) for x in value]
+    return value
+
+
+def _record_to_json(record: SweepRecord) -> str:
+    """One journal line, strict JSON (RFC 8259): a non-finite float (NaN: never settled, not
+    completed) is written as ``null``, so ``jq`` and ``json.loads(parse_constant=...)`` read
+    every line; :func:`_record_from_json` reads ``null`` back as NaN."""
+    data = {k: _finite_or_null(v) for k, v in asdict(record).items()}
+    return json.dumps(data, allow_nan=False)
+
+
+def _nan_if_null(value: Any) -> Any:
+    if value is None:
+        return math.nan
+    if isinstance(value, list):
+        return tuple(_nan_if_null(x) for x in value)
+    return value
+
+
 def _record_from_json(line: str) -> SweepRecord | None:
-    """A record of the journal, or None for a line cut by a crash."""
+    """A record of the journal (``null`` read as NaN; a journal written with bare ``NaN``
+    tokens by an older version still reads), or None for a line cut by a crash."""
     try:
-        data = json.loads(line)
+        data = {k: _nan_if_null(v) for k, v in json.loads(line).items()}
         data["q0"], data["v0"] = tuple(data["q0"]), tuple(data["v0"])
         return SweepRecord(**data)
-    except (ValueError, TypeError, KeyError):
+    except (ValueError, TypeError, KeyError, AttributeError):
         return None
 
 
@@ -110,7 +135,7 @@ class _Journal:
     def open(self, records: Sequence[SweepRecord]) -> None:
         """Rewrite the journal with ``records`` only (drops a line cut by a crash), then
         append to it."""
-        atomic_write_text(self.path, "".join(json.dumps(asdict(r)) + "\n" for r in records))
+        atomic_write_text(self.path, "".join(_record_to_json(r) + "\n" for r in records))
         try:
             self._file = open(self.path, "a", encoding="utf-8")
         except OSError as exc:
@@ -119,7 +144,7 @@ class _Journal:
     def append(self, record: SweepRecord) -> None:
         with critical():
             try:
-                self._file.write(json.dumps(asdict(record)) + "\n")
+                self._file.write(_record_to_json(record) + "\n")
                 self._file.flush()
                 os.fsync(self._file.fileno())
             except OSError as exc:
