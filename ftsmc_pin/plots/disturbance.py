@@ -6,17 +6,20 @@ from collections.abc import Mapping
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
 from ..errors import InvalidParameter, PlotError
 from ..result import Result
 from .style import (
     ARM_STYLE,
+    MAX_JOINT_COLUMNS,
     PlotStyle,
     _ensure_log_range,
     _finite,
     _joint_names,
     _legend,
     _mark_time_markers,
+    _row_height,
     _series_of,
 )
 
@@ -43,7 +46,9 @@ def disturbance_figure(
 ) -> Figure:
     """Lumped disturbance D_a against its estimate D̂a (Eq. 10), a zoom, and the estimation error.
 
-    Paper: Fig. 12 (arm), Fig. 6 (pendulum). Per joint (columns):
+    Paper: Fig. 12 (arm), Fig. 6 (pendulum). Per joint (a column each up to
+    :data:`~ftsmc_pin.plots.style.MAX_JOINT_COLUMNS` joints, else a row each, with the three
+    panels side by side):
 
     - top: D_a = q̈ − g(x) − h(x)τ (Eq. 2), thin black, drawn over D̂a, wide and translucent,
       so both stay visible where they chatter together;
@@ -70,20 +75,26 @@ def disturbance_figure(
         raise InvalidParameter("zoom_samples", zoom_samples, "must be an integer >= 2")
     unit = style.acceleration_unit
     names = _joint_names(result)
-    fig = Figure(figsize=(style.width, 0.9 + style.row_height * 3), layout="constrained")
-    axes = fig.subplots(3, len(names), squeeze=False)
+    by_row = len(names) > MAX_JOINT_COLUMNS  # many joints: one row per joint, 3 columns
+    if by_row:
+        height = 0.9 + _row_height(len(names), style) * len(names)
+        fig = Figure(figsize=(style.width, height), layout="constrained")
+        axes = fig.subplots(len(names), 3, squeeze=False, sharex="col").T
+    else:
+        fig = Figure(figsize=(style.width, 0.9 + style.row_height * 3), layout="constrained")
+        axes = fig.subplots(3, len(names), squeeze=False)
     fig.suptitle(f"Lumped disturbance and its estimate: {series.label}")
     zoom = _zoom_slice(result, zoom_samples)
     t = result.t
     for j, name in enumerate(names):
         top, mid, bottom = axes[0, j], axes[1, j], axes[2, j]
+        last = not by_row or j == len(names) - 1  # x labels: on the bottom row only
         d_true = _finite(result.d_true[:, j])
         d_hat = _finite(result.d_hat[:, j])
         top.plot(t, d_hat, color=series.color, lw=2.6, alpha=0.45, label=r"$\hat{D}_a$")
         top.plot(t, d_true, color="k", lw=0.6, label=r"$D_a$ (true)")
-        top.set_title(name, fontsize="medium", loc="left")
-        top.set_ylabel(f"disturbance [{unit}]")
-        top.set_xlabel("time t [s]")
+        top.set_title(name, fontsize="medium" if not by_row else "small", loc="left")
+        top.set_ylabel(f"disturbance [{unit}]" if not by_row else f"[{unit}]")
         if zoom.stop - zoom.start >= 2:
             top.axvspan(t[zoom.start], t[zoom.stop - 1], color="0.5", alpha=0.25, lw=0)
             mid.plot(t[zoom], d_true[zoom], "o-", color="k", ms=3.5, lw=0.7, label="_D_a zoom")
@@ -97,13 +108,19 @@ def disturbance_figure(
                 lw=0.7,
                 label="_D_hat zoom",
             )
+            title = f"zoom, last {zoom.stop - zoom.start} samples"
             mid.set_title(
-                f"zoom, last {zoom.stop - zoom.start} samples (shaded above): ● D_a, × D̂a",
+                f"{title}: ● D_a, × D̂a"
+                if by_row
+                else f"{title} (shaded above): ● D_a, × D̂a"
+                if j == 0
+                else f"{name}: zoom",
                 fontsize="small",
                 loc="left",
             )
-        mid.set_ylabel(f"disturbance [{unit}]")
-        mid.set_xlabel("time t [s]")
+            mid.xaxis.set_major_locator(MaxNLocator(nbins=3))
+        if not by_row:
+            mid.set_ylabel(f"disturbance [{unit}]")
         same = np.abs(d_hat - d_true)
         lagged = np.full_like(same, np.nan)
         lagged[1:] = np.abs(d_hat[1:] - d_true[:-1])
@@ -119,8 +136,13 @@ def disturbance_figure(
             t, lagged, color="k", lw=0.8, label=r"$|\hat{D}_a[k] - D_a[k-1]|$ (one period lag)"
         )
         _ensure_log_range(bottom, [same, lagged])
-        bottom.set_ylabel(f"estimation error [{unit}]")
-        bottom.set_xlabel("time t [s]")
+        if by_row:
+            bottom.set_title(f"{name}: estimation error", fontsize="small", loc="left")
+        else:
+            bottom.set_ylabel(f"estimation error [{unit}]")
+        if last:
+            for ax in (top, mid, bottom):
+                ax.set_xlabel("time t [s]")
         for ax in (top, bottom):
             _mark_time_markers(ax, markers)
         for ax in (top, mid, bottom):

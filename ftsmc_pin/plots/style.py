@@ -157,10 +157,24 @@ def _safe_name(text: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]+", "_", text).strip("_") or "run"
 
 
+#: The layout follows the number of joints nv. A figure that gives each joint a column (the
+#: disturbance figure, the torque panels) does so up to this many joints; beyond, each joint
+#: gets a row (the columns would be too narrow for their titles and tick labels).
+MAX_JOINT_COLUMNS = 3
+#: Beyond this many rows (joints), rows are :data:`COMPACT_ROW_FACTOR` × ``row_height`` tall,
+#: so a 17-joint robot's figure stays one screen-scrollable page.
+MANY_ROWS, COMPACT_ROW_FACTOR = 8, 0.7
+
+
+def _row_height(n_rows: int, style: PlotStyle) -> float:
+    """Height of one row of axes [in] for a figure of ``n_rows`` rows."""
+    return style.row_height * (COMPACT_ROW_FACTOR if n_rows > MANY_ROWS else 1.0)
+
+
 def _new_figure(n_rows: int, n_cols: int, style: PlotStyle, title: str) -> tuple[Figure, Any]:
     """A constrained-layout figure with a grid of axes (always a 2-D array) sharing x."""
     fig = Figure(
-        figsize=(style.width, 0.9 + style.row_height * n_rows),
+        figsize=(style.width, 0.9 + _row_height(n_rows, style) * n_rows),
         layout="constrained",
     )
     axes = fig.subplots(n_rows, n_cols, sharex=True, squeeze=False)

@@ -18,6 +18,7 @@ from ..result import Result
 from .disturbance import _zoom_slice
 from .style import (
     ARM_STYLE,
+    MAX_JOINT_COLUMNS,
     PlotStyle,
     _check_band,
     _clip_to_completed,
@@ -27,6 +28,7 @@ from .style import (
     _legend,
     _mark_time_markers,
     _new_figure,
+    _row_height,
     _Series,
     _series_of,
 )
@@ -160,7 +162,9 @@ def torque_panels_figure(
     markers: Mapping[str, float] | None = None,
     style: PlotStyle | None = None,
 ) -> Figure:
-    """The control input of every controller, one row per controller, one column per joint.
+    """The control input of every controller, one row per controller, one column per joint
+    (up to :data:`~ftsmc_pin.plots.style.MAX_JOINT_COLUMNS` joints; beyond, one column per
+    controller and one row per joint).
 
     Each panel has its own robust range (:func:`robust_range`): a controller's rare spikes
     are cut off, marked at the edge and written out with value and time, so its steady
@@ -171,10 +175,15 @@ def torque_panels_figure(
     series = _series_of(results, style)
     names = _joint_names(series[0].result)
     unit = _effort_unit(style)
-    fig = Figure(
-        figsize=(style.width, 0.9 + 0.75 * style.row_height * len(series)), layout="constrained"
-    )
-    axes = fig.subplots(len(series), len(names), sharex=True, squeeze=False)
+    by_row = len(names) > MAX_JOINT_COLUMNS  # many joints: a row per joint, a column each run
+    if by_row:
+        height = 0.9 + _row_height(len(names), style) * len(names)
+        fig = Figure(figsize=(style.width, height), layout="constrained")
+        axes = fig.subplots(len(names), len(series), sharex=True, squeeze=False).T
+    else:
+        height = 0.9 + 0.75 * style.row_height * len(series)
+        fig = Figure(figsize=(style.width, height), layout="constrained")
+        axes = fig.subplots(len(series), len(names), sharex=True, squeeze=False)
     fig.suptitle("Control input of each controller (own scale per panel)")
     for i, s in enumerate(series):
         limit = _torque_limit(s.result)
@@ -187,10 +196,16 @@ def torque_panels_figure(
             _clip_and_annotate(ax, [s], [tau], unit, lim)
             _mark_time_markers(ax, markers)
             ax.grid(True, alpha=0.3)
-            ax.set_title(f"{s.label}, {name}", fontsize="small", loc="left")
-            if j == 0:
-                ax.set_ylabel(style.effort_label)
-    for ax in axes[-1]:
+            if by_row:  # the controller heads its column; each panel names its joint
+                ax.set_title(f"{s.label}\n{name}" if j == 0 else name, fontsize="small", loc="left")
+                if i == 0:
+                    ax.set_ylabel(style.effort_label)
+            else:
+                ax.set_title(f"{s.label}, {name}", fontsize="small", loc="left")
+                if j == 0:
+                    ax.set_ylabel(style.effort_label)
+    bottom = axes[:, -1] if by_row else axes[-1]
+    for ax in bottom:
         ax.set_xlabel("time t [s]")
     _legend(fig, axes.ravel())
     return fig
