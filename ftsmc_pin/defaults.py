@@ -87,7 +87,8 @@ class RobotDefaults:
         peak_torque: max over the reference of |RNEA|/limit per joint (None: unlimited).
         min_inertia: λ_min(M) of the plant at home [kg·m²].
         readings: how the URDF was read where not literally, and each inertia repair
-            (``Robot.readings``); repair_inertia: whether the repair was asked for.
+            (``Robot.readings``); repair_inertia: whether the repair was asked for;
+            repaired_links: the links whose inertia it changed.
     """
 
     robot: str
@@ -113,6 +114,7 @@ class RobotDefaults:
     min_inertia: float
     readings: tuple[str, ...] = ()
     repair_inertia: bool = False
+    repaired_links: tuple[str, ...] = ()
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready (inf written as the string "inf")."""
@@ -377,6 +379,7 @@ def robot_defaults(
         min_inertia=float(np.linalg.eigvalsh(plant.mass_matrix(q_home))[0]),
         readings=robot.readings,
         repair_inertia=repair_inertia,
+        repaired_links=tuple(r.link for r in robot.inertia_repairs),
     )
 
 

@@ -20,6 +20,11 @@ from .metrics import compute_metrics
 #: Settling band [rad] and the steady window start [s] of the gallery's verdict.
 BAND, STEADY_FROM = 1e-3, 1.0
 
+#: Robots whose URDF gives a link an inertia that violates the triangle inequality: the
+#: gallery runs them with the explicit repair (``repair_inertia=True``, ``--repair-inertia``)
+#: and its table says so; without it they are refused (NonPhysicalInertia).
+NEEDS_INERTIA_REPAIR = ("alex_psyonic_hands", "allegro_left_hand", "allegro_right_hand")
+
 
 @dataclass
 class GalleryRow:
@@ -27,6 +32,7 @@ class GalleryRow:
 
     robot: str
     outcome: str  # "ran" or the error class name
+    repaired: tuple[str, ...] = ()  # links whose inertia the repair changed
     message: str = ""
     joints: int = 0
     min_inertia: float = float("nan")
@@ -44,13 +50,15 @@ def robot_row(name: str, duration: float = 2.0, controllers=("ftsmc", "computed_
     start = time.perf_counter()
     try:
         with contextlib.redirect_stderr(io.StringIO()):
-            sc = robot_scenario(name, duration=duration)
+            sc = robot_scenario(
+                name, duration=duration, repair_inertia=name in NEEDS_INERTIA_REPAIR
+            )
             prep = prepare(sc, controllers=list(controllers))
     except FtsmcError as error:
         return GalleryRow(name, type(error).__name__, str(error), wall=time.perf_counter() - start)
     chosen = sc.defaults
     row = GalleryRow(
-        name, "ran", joints=len(chosen.joints), min_inertia=chosen.min_inertia,
+        name, "ran", repaired=chosen.repaired_links, joints=len(chosen.joints), min_inertia=chosen.min_inertia,
         payload=f"{chosen.payload_mass:.3g} kg", metrics={},
         amplitude=f"{min(chosen.amplitude):.2g}–{max(chosen.amplitude):.2g}"
         if min(chosen.amplitude) != max(chosen.amplitude) else f"{chosen.amplitude[0]:.2g}",
@@ -105,8 +113,9 @@ def format_rows(rows: list[GalleryRow]) -> str:
             continue
         f, c = r.metrics["ftsmc"], r.metrics["computed_torque"]
         ratio = "—" if np.isnan(f["tau_ratio"]) else f"{f['tau_ratio']:.2f}"
+        mark = f" (inertia repaired: {len(r.repaired)} links)" if r.repaired else ""
         lines.append(
-            f"| {r.robot} | {r.joints} | {r.min_inertia:.2g} | {r.payload} | {r.amplitude} "
+            f"| {r.robot}{mark} | {r.joints} | {r.min_inertia:.2g} | {r.payload} | {r.amplitude} "
             f"| {r.integration} | {_fmt_settle(f['settling_s'])} | {_fmt_settle(c['settling_s'])} "
             f"| {f['rms_rad']:.1e} | {c['rms_rad']:.1e} | {ratio} | {f['saturated']:.0%} "
             f"| {r.wall:.1f} |"
@@ -121,4 +130,11 @@ def fixed_base_robots() -> tuple[str, ...]:
     return _fixed_base_example_names()
 
 
-__all__ = ["GalleryRow", "fixed_base_robots", "format_rows", "robot_row", "steady_metrics"]
+__all__ = [
+    "NEEDS_INERTIA_REPAIR",
+    "GalleryRow",
+    "fixed_base_robots",
+    "format_rows",
+    "robot_row",
+    "steady_metrics",
+]

@@ -1,5 +1,5 @@
 """Any URDF: the default robot scenario of ``ftsmc-pin run --robot`` on every fixed-base robot
-of example-robot-data, either settled or refused with the one-line reason."""
+of example-robot-data settles (three with the explicit inertia repair)."""
 
 from __future__ import annotations
 
@@ -12,13 +12,12 @@ import pytest
 
 from ftsmc_pin.defaults import TORQUE_FRACTION, robot_defaults
 from ftsmc_pin.errors import (
-    FtsmcError,
     InfeasibleReference,
     JointNotFound,
     NonPhysicalInertia,
     RobotNotFound,
 )
-from ftsmc_pin.gallery import fixed_base_robots
+from ftsmc_pin.gallery import NEEDS_INERTIA_REPAIR, fixed_base_robots
 from ftsmc_pin.metrics import compute_metrics
 from ftsmc_pin.robot import Perturbation, load_robot
 from ftsmc_pin.scenario import prepare, robot_scenario, run_prepared
@@ -27,15 +26,16 @@ MIXED = Path(__file__).parent / "data" / "mixed_arm" / "urdf" / "mixed_arm.urdf"
 
 #: What the default scenario does on each robot (measured; a change is a regression or an
 #: improvement to look at): "settles" = completes 2 s with the FTSMC settled to 1e-3 rad,
-#: steady RMS < 1e-4 rad under the URDF's effort limits; otherwise the error it exits with.
+#: steady RMS < 1e-4 rad under the URDF's effort limits; "settles, repaired" = the same with
+#: the explicit inertia repair (gallery.NEEDS_INERTIA_REPAIR), and refused without it.
 EXPECTED = {
     "alex_nub_hands": "settles",
-    "alex_psyonic_hands": "NonPhysicalInertia",  # LeftPsyonicAbilityBaseLink, by 4.6 %
+    "alex_psyonic_hands": "settles, repaired",  # LeftPsyonicAbilityBaseLink, by 4.6 %
     "alex_sake_hands": "settles",
-    "allegro_left_hand": "NonPhysicalInertia",  # link_3.0, by 11.3 %
-    "allegro_right_hand": "NonPhysicalInertia",
+    "allegro_left_hand": "settles, repaired",  # link_3.0, by 11.3 %
+    "allegro_right_hand": "settles, repaired",
     "asr_twodof": "settles",
-    "baxter": "InfeasibleReference",  # right_s1 needs 48.9 of 50 N·m at rest
+    "baxter": "settles",  # at a home it searched: the middle of the range needs 98 % at right_s1
     "bravo7_gripper": "settles",
     "bravo7_no_ee": "settles",
     "double_pendulum": "settles",
@@ -69,34 +69,37 @@ def _quiet(call, *args, **kwargs):
 
 
 def test_every_fixed_base_robot_has_an_expectation():
-    """A robot added to example-robot-data must be added here (and to the gallery)."""
+    """A robot added to example-robot-data must be added here (and to the gallery); the
+    gallery repairs exactly the robots expected to need it."""
     assert set(fixed_base_robots()) == set(EXPECTED)
+    repaired = {name for name, outcome in EXPECTED.items() if outcome.endswith("repaired")}
+    assert repaired == set(NEEDS_INERTIA_REPAIR)
 
 
 @pytest.mark.parametrize("name", sorted(EXPECTED))
 def test_default_scenario_on_every_fixed_base_robot(name):
     """2 s of the default scenario: the FTSMC settles to 1e-3 rad within 2 s, RMS error over
-    t ≥ 1 s below 1e-4 rad and |τ| within the URDF effort limits; or the scenario is refused
-    with a one-line message naming what is wrong and how to proceed."""
-    expected = EXPECTED[name]
-    if expected != "settles":
-        with pytest.raises(FtsmcError) as info:
-            _quiet(robot_scenario, name, duration=2.0)
-        assert type(info.value).__name__ == expected, str(info.value)
+    t ≥ 1 s below 1e-4 rad and |τ| within the URDF effort limits (a robot of
+    NEEDS_INERTIA_REPAIR with the repair, each change printed, and refused without it with a
+    one-line message naming the option)."""
+    repair = EXPECTED[name] == "settles, repaired"
+    if repair:
+        with pytest.raises(NonPhysicalInertia) as info:
+            _quiet(robot_defaults, name)
         message = str(info.value)
-        assert "\n" not in message
-        if expected == "InfeasibleReference":
-            assert "--torque-limit none" in message and "N·m at joint" in message
-        if expected == "NonPhysicalInertia":
-            assert "link '" in message and "triangle inequality" in message
-        return
-    sc = _quiet(robot_scenario, name, duration=2.0)
+        assert "\n" not in message and "link '" in message and "triangle inequality" in message
+        assert "--repair-inertia" in message
+    sc = _quiet(robot_scenario, name, duration=2.0, repair_inertia=repair)
+    printed = "\n".join(sc.defaults.lines())
+    assert ("inertia repaired (--repair-inertia): link" in printed) == repair
     prep = prepare(sc, controllers=["ftsmc"])
     res = run_prepared(prep, "ftsmc")
     m = compute_metrics(res)
     assert m.status == "completed", res.message
     assert m.settling_time_s is not None and m.settling_time_s <= 2.0, m.settling_time_s
-    assert m.rms_error_rad < 1e-4, m.rms_error_rad
+    steady = res.t >= 1.0  # the gallery's window (gallery.STEADY_FROM)
+    rms = float(np.sqrt(np.mean((res.q[steady] - res.q_des[steady]) ** 2)))
+    assert rms < 1e-4, rms
     if prep.options.torque_limit is not None:
         limit = np.asarray(prep.options.torque_limit)
         assert np.all(np.abs(res.tau) <= limit + 1e-12)
@@ -126,10 +129,40 @@ def test_joints_without_limits_get_a_range_around_home():
     assert min(chosen.amplitude) > 0.0
 
 
-def test_infeasible_reference_names_the_joint_and_torques():
-    with pytest.raises(InfeasibleReference, match=r"right_s1.*effort limit is 50 N·m"):
-        _quiet(robot_scenario, "baxter")
-    sc = _quiet(robot_scenario, "baxter", torque_limit="none")  # the way out it names
+def test_baxter_runs_at_a_home_it_found_and_printed():
+    """Baxter's middle of the range needs 98 % of right_s1's 50 N·m at rest: the default
+    scenario searches the joint ranges for a home that needs less and prints it; the torque
+    that home needs at rest (RNEA of the plant, q̇ = q̈ = 0) is recomputed here."""
+    sc = _quiet(robot_scenario, "baxter", duration=2.0)
+    chosen = sc.defaults
+    assert chosen.home_label.startswith("home found by a search of the joint ranges")
+    printed = "\n".join(chosen.lines())
+    assert "home: " + ", ".join(f"{x:.3g}" for x in chosen.home) in printed
+    assert "where the middle of the range needed 98% at 'right_s1'" in printed
+    prep = prepare(sc, controllers=["ftsmc"])
+    plant, nv = prep.system.plant, prep.system.plant.nv
+    rest = np.abs(plant.rnea(np.array(chosen.home), np.zeros(nv), np.zeros(nv)))
+    assert np.all(rest <= TORQUE_FRACTION * np.array(chosen.torque_limit))
+    lower, upper = np.array(chosen.lower), np.array(chosen.upper)
+    assert np.all(np.array(chosen.home) >= lower) and np.all(np.array(chosen.home) <= upper)
+
+
+def test_infeasible_reference_names_the_joint_and_torques(tmp_path):
+    """A one-joint arm whose effort limit cannot hold its link anywhere in its range: after the
+    search, InfeasibleReference names the joint and the torques, and the way out works."""
+    urdf = tmp_path / "weak.urdf"
+    urdf.write_text(
+        """<?xml version="1.0"?>
+<robot name="weak"><link name="base"/>
+  <link name="rod"><inertial><origin xyz="0.5 0 0"/><mass value="2"/>
+    <inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="j" type="revolute"><parent link="base"/><child link="rod"/><axis xyz="0 1 0"/>
+    <limit lower="-0.5" upper="0.5" effort="2" velocity="1"/></joint>
+</robot>"""
+    )
+    with pytest.raises(InfeasibleReference, match=r"N·m at joint 'j'.*effort limit is 2 N·m"):
+        _quiet(robot_scenario, str(urdf))
+    sc = _quiet(robot_scenario, str(urdf), torque_limit="none")  # the way out it names
     assert sc.options.torque_limit is None
 
 
