@@ -58,7 +58,8 @@ def robot_row(name: str, duration: float = 2.0, controllers=("ftsmc", "computed_
         return GalleryRow(name, type(error).__name__, str(error), wall=time.perf_counter() - start)
     chosen = sc.defaults
     row = GalleryRow(
-        name, "ran", repaired=chosen.repaired_links, joints=len(chosen.joints), min_inertia=chosen.min_inertia,
+        name, "ran", repaired=chosen.repaired_links, joints=len(chosen.joints),
+        min_inertia=chosen.min_inertia,
         payload=f"{chosen.payload_mass:.3g} kg", metrics={},
         amplitude=f"{min(chosen.amplitude):.2g}–{max(chosen.amplitude):.2g}"
         if min(chosen.amplitude) != max(chosen.amplitude) else f"{chosen.amplitude[0]:.2g}",

@@ -207,3 +207,28 @@ def test_params_are_frozen() -> None:
     """Gains cannot be changed in place (use with_overrides)."""
     with pytest.raises(dataclasses.FrozenInstanceError):
         ObserverParams().l1 = 1.0  # type: ignore[misc]
+
+
+def test_from_preset_accepts_every_scenario_preset():
+    """FTSMC.from_preset and scenario files read one table (params.PRESETS): the printed
+    Example 2 (Ω = 0.4) comes with its opt-in, and the opt-in check still applies to overrides."""
+    from ftsmc_pin.controllers.ftsmc import FTSMC
+    from ftsmc_pin.errors import InvalidParameter
+    from ftsmc_pin.params import PRESETS
+    from ftsmc_pin.scenario.build import CONTROLLERS
+    from ftsmc_pin.scenario.file import ControllerSpec
+
+    assert set(PRESETS) == {"example1", "example2", "example2_printed"}
+    for name in PRESETS:
+        ctrl = FTSMC.from_preset(name, 2, 1e-3)
+        spec = ControllerSpec("ftsmc", "ftsmc", {"preset": name})
+        built = CONTROLLERS["ftsmc"](spec, 2, 1e-3)
+        assert ctrl.sliding_params == built.sliding_params
+        assert ctrl.observer_params == built.observer_params
+    printed = FTSMC.from_preset("example2_printed", 2, 1e-3)
+    assert printed.sliding_params.omega == 0.4
+    assert printed.sliding_params.allow_omega_below_one
+    with pytest.raises(InvalidParameter, match="allow_omega_below_one"):
+        FTSMC.from_preset("example2", 2, 1e-3, omega=0.4)
+    with pytest.raises(InvalidParameter, match="example2_printed"):
+        FTSMC.from_preset("example3", 2, 1e-3)

@@ -198,3 +198,42 @@ def test_interrupt_keeps_the_finished_runs(short_pendulum, states):
                   on_record=stop_after_two)  # fmt: skip
     assert [r.index for r in info.value.records] == [0]
     assert len(reported) == 2  # the second was journaled: --resume will not redo it
+
+
+def test_journal_is_strict_json_with_unsettled_runs(tmp_path):
+    """runs.jsonl of a sweep whose runs do not settle (0.2 s): every line parses as strict JSON
+    (no bare NaN tokens: parse_constant is never called), the unsettled times are null, and
+    resuming reads them back as NaN."""
+    import json
+
+    from ftsmc_pin.cli import main
+    from ftsmc_pin.sweep.command import _Journal
+
+    out = tmp_path / "s"
+    argv = ["sweep", "paper_example1", "--n", "2", "--controller", "li_cai", "--duration", "0.2",
+            "--workers", "1", "--quiet", "--out", str(out)]  # fmt: skip
+    assert main(argv) == 0
+
+    def refuse(token):
+        raise AssertionError(f"non-standard JSON token {token}")
+
+    lines = (out / "runs.jsonl").read_text().splitlines()
+    data = [json.loads(line, parse_constant=refuse) for line in lines]
+    assert len(data) == 2 and all(d["settling_time_s"] is None for d in data)
+    records = _Journal(out / "runs.jsonl").read()
+    assert len(records) == 2 and all(math.isnan(r.settling_time_s) for r in records)
+    assert all(math.isfinite(r.max_torque_nm) for r in records)
+
+
+def test_journal_still_reads_lines_with_bare_nan(tmp_path):
+    """A journal written by an older version (bare NaN) resumes."""
+    from ftsmc_pin.sweep.command import _Journal
+
+    line = (
+        '{"controller": "ftsmc", "index": 0, "q0": [0.1], "v0": [0.0], "initial_error": 0.1, '
+        '"initial_position_error": 0.1, "settling_time_s": NaN, "rms_error_rad": 0.01, '
+        '"max_torque_nm": 3.0, "status": "completed", "assumption1_violations": -1}\n'
+    )
+    (tmp_path / "runs.jsonl").write_text(line)
+    (record,) = _Journal(tmp_path / "runs.jsonl").read()
+    assert math.isnan(record.settling_time_s) and record.q0 == (0.1,)

@@ -80,20 +80,12 @@ class SweepSettings:
             ) from None
 
 
-def _finite_or_null(value: Any) -> Any:
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, (list, tuple)):
-        return [_finite_or_null(x) for x in value]
-    return value
-
-
 def _record_to_json(record: SweepRecord) -> str:
-    """One journal line, strict JSON (RFC 8259): a non-finite float (NaN: never settled, not
+    """One journal line, strict JSON (:func:`~ftsmc_pin.metrics.strict_json`, as
+    ``metrics.json`` and ``sweep.json``): a non-finite float (NaN: never settled, not
     completed) is written as ``null``, so ``jq`` and ``json.loads(parse_constant=...)`` read
     every line; :func:`_record_from_json` reads ``null`` back as NaN."""
-    data = {k: _finite_or_null(v) for k, v in asdict(record).items()}
-    return json.dumps(data, allow_nan=False)
+    return strict_json(asdict(record))
 
 
 def _nan_if_null(value: Any) -> Any:
