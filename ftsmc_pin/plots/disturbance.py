@@ -110,11 +110,7 @@ def disturbance_figure(
             )
             title = f"zoom, last {zoom.stop - zoom.start} samples"
             mid.set_title(
-                f"{title}: ● D_a, × D̂a"
-                if by_row
-                else f"{title} (shaded above): ● D_a, × D̂a"
-                if j == 0
-                else f"{name}: zoom",
+                f"{title}: ● D_a, × D̂a" if by_row else f"{title} (shaded above): ● D_a, × D̂a",
                 fontsize="small",
                 loc="left",
             )
