@@ -177,9 +177,7 @@ def default_lock(robot: Robot) -> list[str]:
     names = list(robot.joint_names)
     by_name = [n for n in names if LOCK_PATTERN.search(n)]
     lock = by_name if len(by_name) < len(names) else []
-    model = robot.model
-    mass = pin.crba(model, robot.data, pin.neutral(model))
-    massless = [name for i, name in enumerate(names) if not mass[i, i] > 1e-12]
+    massless = robot.massless_joints()
     if len(massless) == len(names):
         raise UrdfError(
             f"robot {robot.name!r}: every joint moves no mass (M(q) = 0 at the neutral "

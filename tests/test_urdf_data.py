@@ -12,6 +12,7 @@ from ftsmc_pin.defaults import robot_defaults
 from ftsmc_pin.errors import NonPhysicalInertia, UrdfError
 from ftsmc_pin.robot import load_robot
 from ftsmc_pin.robot.inertia import _physical_moments
+from ftsmc_pin.scenario import load_scenario, prepare
 
 
 def arm(
@@ -143,6 +144,14 @@ def test_an_all_massless_robot_is_refused_as_massless(tmp_path):
     with pytest.raises(UrdfError, match=r"every joint moves no mass.*<inertial>") as info:
         robot_defaults(write(tmp_path, text))
     assert "\n" not in str(info.value)
+    scenario = tmp_path / "s.toml"  # a scenario file: the same cause, not a non-finite g(x)
+    scenario.write_text(
+        'name = "s"\nduration = 0.1\n[system]\nkind = "robot"\nsource = "arm.urdf"\n'
+        '[reference]\ntype = "within_limits"\nhome = [0.0, 0.0]\namplitude = [0.1, 0.1]\n'
+        '[[controllers]]\ntype = "ftsmc"\n'
+    )
+    with pytest.raises(UrdfError, match=r"every joint moves no mass"):
+        prepare(load_scenario(scenario))
 
 
 def test_physical_moments_raise_the_two_smallest_just_enough():

@@ -133,6 +133,12 @@ class Robot(_RigidBody):
     def __repr__(self) -> str:
         return f"Robot({self.name!r}, nv={self.nv}, joints={list(self.joint_names)})"
 
+    def massless_joints(self) -> tuple[str, ...]:
+        """Joints that move no mass: M_ii ≤ 1e-12 (kg·m² or kg) at the neutral configuration
+        (their subtree's links carry no <inertial>), which makes M(q) singular."""
+        mass = pin.crba(self.model, self.data, pin.neutral(self.model))
+        return tuple(n for i, n in enumerate(self.joint_names) if not mass[i, i] > 1e-12)
+
     @property
     def link_names(self) -> tuple[str, ...]:
         """Links that move with a joint: the valid keys of per-link perturbation fields."""

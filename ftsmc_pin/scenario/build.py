@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from ..controllers.base import Controller
-from ..errors import FtsmcError, InvalidParameter, ScenarioError
+from ..errors import FtsmcError, InvalidParameter, ScenarioError, UrdfError
 from ..interfaces import ControlModel, Plant, Reference
 from .file import ControllerSpec, Scenario, _check_keys
 
@@ -104,6 +104,16 @@ def build_system(sc: Scenario) -> System:
             package_dirs=package_dirs,
             repair_inertia=repair,
         )
+        massless = robot.massless_joints()
+        if massless:
+            every = len(massless) == robot.nv
+            raise UrdfError(
+                f"robot {robot.name!r}: "
+                + ("every joint moves" if every else f"joint(s) {', '.join(massless)} move")
+                + " no mass (M(q) is singular: the links after them have no <inertial> mass); "
+                + ("give the links their <inertial> mass and inertia" if every else
+                   "lock them ([system] lock = [...]) or give those links their <inertial>")
+            )  # fmt: skip
         pert = system.get("perturbation", "default")
         if pert == "default":
             perturbation = robot.default_perturbation
