@@ -7,7 +7,7 @@ model and says why, so the run is reproducible from what it prints:
 * **locked joints**: grippers, fingers, wheels, casters and suspensions (by joint name) when
   the robot has other joints, and joints that carry no mass (a singular M(q));
 * **joint ranges**: the URDF's limits; a joint without limits (continuous, or a URDF with
-  lower = upper) gets home ± :data:`FREE_RANGE`;
+  lower = upper = 0, the reading ``robot/urdf_data`` states) gets home ± :data:`FREE_RANGE`;
 * **payload**: :data:`PAYLOAD_FRACTION` of the mass of the last moving link of the controlled
   chain (the deepest joint's body, locked joints merged), at that link's centre of mass, so it
   adds mass and inertia in proportion; reduced until λ_max(M0⁻¹M) ≤ :data:`MAX_INERTIA_RATIO`;
@@ -15,13 +15,18 @@ model and says why, so the run is reproducible from what it prints:
   joint where its damping rate (viscous + Coulomb/ε)·(M⁻¹)_ii exceeds :data:`FRICTION_RATE`,
   then all together until λ_max(M⁻¹D) ≤ :data:`FRICTION_RATE` at home (on a 1e-4 kg·m² wrist
   the fixed values would stop the joint in 20 µs, which no real joint does);
+* **home**: the middle of the ranges or the neutral configuration moved inside them, the one
+  that needs less torque at rest; when both need more than :data:`TORQUE_FRACTION` of an
+  effort limit, a search of the ranges (:func:`_search_home`: local minima of the gravity
+  torque over the effort limits from :data:`HOME_STARTS` starts, the one whose reference needs
+  the least torque);
 * **reference**: sinusoids of amplitude 0.3 rad around home, scaled down until the plant's
   inverse dynamics (RNEA with payload and friction) along the whole reference stays within
   :data:`TORQUE_FRACTION` of the URDF effort limits.
 
-When the reference cannot be made feasible (the torque at rest at home already exceeds the
-limit), :class:`~ftsmc_pin.errors.InfeasibleReference` names the joint, the needed and the
-available torque and how to proceed.
+When the reference cannot be made feasible (the torque at rest at the best home found already
+exceeds the limit), :class:`~ftsmc_pin.errors.InfeasibleReference` names the joint, the needed
+and the available torque and how to proceed.
 """
 
 from __future__ import annotations
