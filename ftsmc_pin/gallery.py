@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import math
 import time
 from dataclasses import dataclass
 
@@ -62,7 +63,8 @@ def robot_row(name: str, duration: float = 2.0, controllers=("ftsmc", "computed_
         min_inertia=chosen.min_inertia,
         payload=f"{chosen.payload_mass:.3g} kg", metrics={},
         amplitude=f"{min(chosen.amplitude):.2g}–{max(chosen.amplitude):.2g}"
-        if min(chosen.amplitude) != max(chosen.amplitude) else f"{chosen.amplitude[0]:.2g}",
+        if not math.isclose(min(chosen.amplitude), max(chosen.amplitude))
+        else f"{chosen.amplitude[0]:.2g}",
     )  # fmt: skip
     for ctrl in controllers:
         res = run_prepared(prep, ctrl)
