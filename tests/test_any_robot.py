@@ -242,3 +242,22 @@ def test_cli_torque_limit_none_and_its_misuse(capsys):
 
     assert main(["run", "--torque-limit", "none", "--duration", "0.01"]) != 0
     assert "--torque-limit applies only with --robot" in capsys.readouterr().err
+
+
+def test_cli_repair_inertia_prints_each_change(tmp_path, capsys):
+    """`--robot allegro_left_hand` is refused naming the option; with --repair-inertia it runs,
+    prints every repaired link and writes the scenario key; without --robot the flag is an
+    error."""
+    from ftsmc_pin.cli import main
+
+    argv = ["run", "--robot", "allegro_left_hand", "--duration", "0.02", "--no-plots",
+            "--no-html", "--controller", "ftsmc", "--quiet"]  # fmt: skip
+    assert main([*argv, "--out", str(tmp_path / "a")]) != 0
+    assert "--repair-inertia" in capsys.readouterr().err
+    assert main([*argv, "--repair-inertia", "--out", str(tmp_path / "b")]) == 0
+    printed = capsys.readouterr().out
+    assert printed.count("inertia repaired (--repair-inertia): link") == 4
+    sc = _quiet(robot_scenario, "allegro_left_hand", repair_inertia=True)
+    assert sc.system["repair_inertia"] is True
+    assert main(["run", "--repair-inertia", "--duration", "0.01"]) != 0
+    assert "--repair-inertia applies only with --robot" in capsys.readouterr().err
