@@ -405,6 +405,8 @@ def _search_home(plant, starts, box, middle, ranges, amp, effort) -> np.ndarray:
     inner_lo, inner_hi, wide = box
     zero = np.zeros(plant.nv)
     free = np.flatnonzero(wide)
+    if free.size == 0:  # no joint's range holds the reference: nothing to search
+        return np.array(middle, dtype=float)
 
     def configuration(x: np.ndarray) -> np.ndarray:
         q = np.array(middle, dtype=float)

@@ -209,3 +209,22 @@ def test_repair_of_a_link_on_a_fixed_joint(tmp_path):
     q, v, a = np.array([-0.4, 0.9]), np.array([0.5, 0.2]), np.array([-1.0, 0.5])
     assert np.allclose(robot.rnea(q, v, a), good.rnea(q, v, a), rtol=1e-12, atol=1e-15)
     assert isinstance(robot.model, pin.Model)
+
+
+def test_a_scenario_file_run_prints_the_readings(tmp_path, capsys):
+    """`ftsmc-pin run SCENARIO.toml` on a URDF with lower = upper = 0 prints the reading."""
+    from ftsmc_pin.cli import main
+
+    write(tmp_path, arm('lower="0" upper="0" effort="10" velocity="2"'))
+    scenario = tmp_path / "s.toml"
+    scenario.write_text(
+        'name = "s"\nduration = 0.02\n[system]\nkind = "robot"\nsource = "arm.urdf"\n'
+        '[reference]\ntype = "within_limits"\nhome = [0.0, 0.0]\namplitude = [0.1, 0.1]\n'
+        "lower = [-1.0, -2.0]\nupper = [1.0, 2.0]\n"
+        '[[controllers]]\ntype = "ftsmc"\n'
+    )
+    argv = ["run", str(scenario), "--no-plots", "--no-html", "--quiet"]
+    assert main([*argv, "--out", str(tmp_path / "out")]) == 0
+    assert "URDF reading: lower = upper = 0 read as no position limit on j1" in (
+        capsys.readouterr().out
+    )
