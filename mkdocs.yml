@@ -55,6 +55,7 @@ nav:
       - Paper notes: paper-notes.md
   - Guides:
       - Your robot: robots.md
+      - How a URDF is read: your-robot.md
       - Change the controller: controller.md
       - End-effector paths: task-space.md
   - Reference:

@@ -23,7 +23,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         sc = robot_scenario(
             args.robot, lock=args.lock, package_dirs=args.package_dir,
             torque_limit=args.torque_limit or "urdf", circle=args.circle,
-            circle_period=args.circle_period,
+            circle_period=args.circle_period, repair_inertia=args.repair_inertia,
         )  # fmt: skip
         lines = sc.defaults.lines()
         if args.circle is not None:
@@ -35,12 +35,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
         for flag, value in (
             ("--lock", args.lock), ("--package-dir", args.package_dir),
             ("--torque-limit", args.torque_limit), ("--circle", args.circle),
+            ("--repair-inertia", args.repair_inertia or None),
         ):  # fmt: skip
             if value is not None:
                 raise UsageError(
                     f"{flag} applies only with --robot (it would be ignored for scenario "
                     f"{args.scenario!r}); give --robot NAME, or set [system] lock / "
-                    "package_dirs / [reference] type = 'circle' in the scenario file"
+                    "package_dirs / repair_inertia / [reference] type = 'circle' in the "
+                    "scenario file"
                 )
         sc = load_scenario(args.scenario)
     _check_out(args.out)
@@ -52,6 +54,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
     ik_seconds = getattr(prep.system.reference, "ik_seconds", None)
     if ik_seconds is not None:  # a task-space reference: what the IK did before the run
         print(f"  {prep.system.reference.describe()}; IK in {ik_seconds:.1f} s")
+    robot = getattr(prep.system, "robot", None)
+    if args.robot is None and robot is not None:  # --robot printed them with its choices
+        for line in robot.readings:
+            print(f"  {line}")
     stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
     out = Path(args.out) if args.out else Path("runs") / f"{sc.name}-{stamp}"
     print(
@@ -220,6 +226,13 @@ def build_parser() -> argparse.ArgumentParser:
         choices=["urdf", "none"],
         default=None,
         help="with --robot: limit torques to the URDF's effort limits (default) or not at all",
+    )
+    run.add_argument(
+        "--repair-inertia",
+        action="store_true",
+        help="with --robot: make a URDF link inertia that violates the triangle inequality "
+        "physical (its two smallest principal moments raised just enough; each change printed) "
+        "instead of refusing the robot",
     )
     run.add_argument(
         "--package-dir",

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from ..controllers.base import Controller
-from ..errors import FtsmcError, InvalidParameter, ScenarioError
+from ..errors import FtsmcError, InvalidParameter, ScenarioError, UrdfError
 from ..interfaces import ControlModel, Plant, Reference
 from .file import ControllerSpec, Scenario, _check_keys
 
@@ -90,13 +90,30 @@ def build_system(sc: Scenario) -> System:
                     str(base / p) if isinstance(p, str) and not Path(p).is_absolute() else p
                     for p in package_dirs
                 ]
+        repair = system.get("repair_inertia", False)
+        if not isinstance(repair, bool):
+            raise ScenarioError(
+                f"[system] repair_inertia must be true or false, got {repair!r} (true: make a "
+                "non-physical URDF link inertia physical instead of refusing the robot)"
+            )
         robot = load_robot(
             source,
             joints=system.get("joints"),
             lock=system.get("lock"),
             locked_configuration=system.get("locked_configuration"),
             package_dirs=package_dirs,
+            repair_inertia=repair,
         )
+        massless = robot.massless_joints()
+        if massless:
+            every = len(massless) == robot.nv
+            raise UrdfError(
+                f"robot {robot.name!r}: "
+                + ("every joint moves" if every else f"joint(s) {', '.join(massless)} move")
+                + " no mass (M(q) is singular: the links after them have no <inertial> mass); "
+                + ("give the links their <inertial> mass and inertia" if every else
+                   "lock them ([system] lock = [...]) or give those links their <inertial>")
+            )  # fmt: skip
         pert = system.get("perturbation", "default")
         if pert == "default":
             perturbation = robot.default_perturbation
@@ -201,14 +218,9 @@ def _ftsmc(spec: ControllerSpec, nv: int, dt: float) -> Controller:
     opts = dict(spec.options)
     _check_keys(opts, set(FTSMC_KEYS), f"controllers.{spec.name}")
     preset = opts.get("preset", "example2")
-    presets: dict[str, Callable[[], tuple[Any, Any]]] = {
-        "example1": P.example1,
-        "example2": P.example2,
-        "example2_printed": lambda: P.example2(printed_omega=True),
-    }
-    if preset not in presets:
-        raise ScenarioError(f"unknown FTSMC preset {preset!r}; valid: {', '.join(presets)}")
-    obs, sld = presets[preset]()
+    if preset not in P.PRESETS:  # the one table FTSMC.from_preset also reads
+        raise ScenarioError(f"unknown FTSMC preset {preset!r}; valid: {', '.join(P.PRESETS)}")
+    obs, sld = P.preset(preset)
     for key in ("observer", "sliding"):
         if key in opts and not isinstance(opts[key], Mapping):
             raise ScenarioError(

@@ -77,6 +77,13 @@ TABLES: dict[str, tuple[Key, ...]] = {
             '"default"',
             '"default", "none" or a table of Perturbation fields',
         ),
+        Key(
+            "repair_inertia",
+            "boolean",
+            "-",
+            "false",
+            "true: make non-physical link inertias physical (printed) instead of refusing",
+        ),
     ),
     "initial": (
         Key(
