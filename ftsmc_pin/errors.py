@@ -114,6 +114,11 @@ class ModelConfigError(FtsmcError, ValueError):
     """A robot folder's ``model.toml`` is malformed (unknown key, wrong type or length)."""
 
 
+class MjcfMismatch(FtsmcError, ValueError):
+    """An MJCF model's joints do not match the URDF's (a missing joint, an extra joint that
+    is neither controlled nor locked, or a different joint type); the message names them."""
+
+
 class TrajectoryError(FtsmcError, ValueError):
     """A trajectory's data are malformed (CSV content, non-monotonic time, NaN...)."""
 

@@ -58,6 +58,10 @@ class RunInfo:
         robot: the robot's name (robot runs from a scenario).
         scenario_path: the scenario file the run came from.
         initial_condition: the label of an extra initial condition, if the run is one.
+        plant_engine: what computed the plant's dynamics: ``"pinocchio"``, ``"mujoco"``,
+            ``"analytic"`` (the pendulum) or a user plant's class name.
+        plant_integrator: what integrated it: ``"rk4"`` (the simulator's, ``substeps`` steps
+            per period) or the plant's own (e.g. ``"mj_step implicitfast (...)"``).
     """
 
     controller_label: str = ""
@@ -78,6 +82,8 @@ class RunInfo:
     robot: str | None = None
     scenario_path: str | None = None
     initial_condition: str | None = None
+    plant_engine: str | None = None
+    plant_integrator: str | None = None
 
     @classmethod
     def from_meta(cls, meta: dict) -> RunInfo:

@@ -73,6 +73,20 @@ __all__ = [
 ]
 
 
+def _plant_info(plant: Plant) -> dict[str, str]:
+    """The engine and the integrator of a plant, as the run's info records them."""
+    from ..pendulum import Pendulum
+    from ..robot import PerturbedRobot
+
+    if isinstance(plant, PerturbedRobot):
+        engine = "pinocchio"
+    elif isinstance(plant, Pendulum):
+        engine = "analytic"
+    else:
+        engine = str(getattr(plant, "engine", type(plant).__name__))
+    return {"plant_engine": engine, "plant_integrator": str(getattr(plant, "integrator", "rk4"))}
+
+
 def simulate(
     plant: Plant,
     model: ControlModel,
@@ -137,10 +151,15 @@ def simulate(
         limit = None
     else:
         limit = np.broadcast_to(np.asarray(options.torque_limit, dtype=float), (nv,)).copy()
+    actuator = getattr(plant, "actuator_limit", None)  # a plant's own actuator limits (MJCF)
+    if actuator is not None and np.any(np.isfinite(actuator)):
+        actuator = np.broadcast_to(np.asarray(actuator, dtype=float), (nv,))
+        limit = actuator.copy() if limit is None else np.minimum(limit, actuator)
     if options.substeps == "auto":
         sub, rate = auto_substeps(plant, reference, q, options)
         extra = {**options.extra, "substeps_auto": True, "plant_friction_rate": rate}
         options = replace(options, substeps=sub, extra=extra)
+    options = replace(options, extra={**options.extra, **_plant_info(plant)})
     return _Loop(plant, model, controller, reference, tau_d_signal, q, v, options, limit).run(
         progress, scenario, tuple(joint_names)
     )

@@ -27,6 +27,10 @@ from ..streaming import lumped_disturbance, stream_period
 R_TERMS, R_FD, R_CONTROL, R_REFILL, R_PROGRESS, R_GAIN, R_DONE = range(7)
 # Where the terms / accelerations come from.
 K_PIN, K_PYTHON, K_PENDULUM = range(3)
+#: A Python plant that advances itself over a control period (MuJoCo's mj_step): the kernel
+#: requests its q̈ at t_k (:data:`R_FD`, logged) and then its state at t_k + dt (:data:`R_ADVANCE`).
+K_STEPPING = 3
+R_ADVANCE = 7
 # Final status.
 S_RUNNING, S_COMPLETED, S_BAD_COMMAND, S_NAN_STATE, S_BLOWUP, S_BAD_TERMS = range(6)
 # Phases of the state machine.
@@ -94,7 +98,7 @@ def _request(ws, iv, q, v, u, dynamics):
         return True
     for i in range(nv):
         ws[q_req + i] = ws[q + i]
-    if kind == K_PYTHON:
+    if kind == K_PYTHON or kind == K_STEPPING:
         return True
     c = ws[iv[O_PEND] : iv[O_PEND] + 5]
     x1, x2 = ws[q], ws[v]
@@ -280,6 +284,10 @@ def _advance(ws, iv):
                 if k == n:
                     iv[I_STATUS], iv[I_STATUS_K] = S_COMPLETED, k
                     return R_DONE
+                if iv[I_FD_KIND] == K_STEPPING:  # Python writes the state at t_k + dt
+                    iv[I_STAGE] = 4
+                    iv[I_SUBSTEP] = iv[I_SUB] - 1
+                    return R_ADVANCE
             if stage < 3:  # next stage: q + c·v_prev, v + c·a_prev, τ_d at its time
                 step = half if stage < 2 else hstep
                 later = 1 if stage < 2 else 2  # half-steps from the substep's start
@@ -295,7 +303,7 @@ def _advance(ws, iv):
             # The fourth stage is in: combine (v2 = v + h/2 a1, v3 = v + h/2 a2, v4 = v + h a3).
             bound = ws[iv[O_SCALARS] + W_BLOWUP]
             blown = False
-            for i in range(nv):
+            for i in range(nv if stage == 3 else 0):
                 a1, a2 = ws[acc + i], ws[acc + nv + i]
                 a3, a4 = ws[acc + 2 * nv + i], ws[acc + 3 * nv + i]
                 v0 = ws[v + i]
@@ -305,6 +313,9 @@ def _advance(ws, iv):
                 ws[q + i] = q_new
                 ws[v + i] = v_new
                 if abs(q_new) > bound or abs(v_new) > bound:
+                    blown = True
+            for i in range(nv if stage == 4 else 0):  # the state the plant advanced itself to
+                if abs(ws[q + i]) > bound or abs(ws[v + i]) > bound:
                     blown = True
             if not (_finite(ws, q, nv) and _finite(ws, v, nv)):
                 iv[I_STATUS], iv[I_STATUS_K] = S_NAN_STATE, k

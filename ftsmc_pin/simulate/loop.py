@@ -54,6 +54,7 @@ from .kernel import (
     K_PENDULUM,
     K_PIN,
     K_PYTHON,
+    K_STEPPING,
     O_A_PREV,
     O_ACC,
     O_COULOMB,
@@ -82,6 +83,7 @@ from .kernel import (
     O_VS,
     P_IDLE,
     P_START,
+    R_ADVANCE,
     R_CONTROL,
     R_FD,
     R_GAIN,
@@ -169,6 +171,8 @@ def _kind_of_dynamics(plant: Plant) -> int:
         return K_PIN
     if type(plant) is Pendulum:
         return K_PENDULUM
+    if getattr(plant, "steps_itself", False) is True:  # advance() over a period: mj_step
+        return K_STEPPING
     return K_PYTHON
 
 
@@ -361,6 +365,22 @@ class _Loop:
             return np.full(nv, np.nan)
         return np.ascontiguousarray(a, dtype=float).reshape(nv)
 
+    def _advance_plant(self) -> None:
+        """A plant that advances itself: its state at t_k + dt under the held torque and the
+        period's τ_d samples (NaN where it refuses: the run then ends 'diverged')."""
+        iv, nv = self.iv, int(self.iv[I_NV])
+        width = 2 * int(iv[I_SUB]) + 1
+        start = int(iv[O_TD]) + (int(iv[I_K]) - int(iv[I_CHUNK0])) * width * nv
+        q, v = self._view(O_Q, nv), self._view(O_V, nv)
+        tau_d = self.ws[start : start + width * nv].reshape(width, nv).copy()
+        try:
+            q_new, v_new = self.plant.advance(  # type: ignore[attr-defined]
+                q.copy(), v.copy(), self._view(O_TAU, nv).copy(), tau_d, self.options.dt
+            )
+        except StateError:
+            q_new = v_new = np.full(nv, np.nan)
+        q[:], v[:] = q_new, v_new
+
     def _check_gain(self) -> None:
         h = self.io.h
         if h.shape == (1, 1):
@@ -387,6 +407,9 @@ class _Loop:
         ureq = self._view(O_U, nv)
         io_array = self.io.array
         fd_pin = self.fd_kind == K_PIN
+        # A plant's own q̈ for the kernel's requests, without copies (the MuJoCo plant's)
+        stage_dynamics = getattr(self.plant, "_stage_dynamics", None) if not fd_pin else None
+        vreq_nv, qreq_nv = vreq, qreq[:nv]
         terms_pin = self.terms_kind == K_PIN
         model = self.model
         ctrl.reset()
@@ -407,6 +430,8 @@ class _Loop:
                     if code == fd:
                         if fd_pin:
                             code = after_fd(ws, iv, aba(pm, pd, qreq, vreq, ureq))
+                        elif stage_dynamics is not None:
+                            code = after_fd(ws, iv, stage_dynamics(qreq_nv, vreq_nv, ureq))
                         else:
                             code = after_fd(ws, iv, self._python_dynamics(qreq, vreq, ureq))
                     elif code == terms_req:
@@ -435,6 +460,9 @@ class _Loop:
                             status = "diverged"  # e.g. G(x) overflowed: keep the run so far
                             message = f"the controller stopped at t = {k * opts.dt:.4f} s: {error}"
                             break
+                        code = resume(ws, iv)
+                    elif code == R_ADVANCE:
+                        self._advance_plant()
                         code = resume(ws, iv)
                     elif code == R_PROGRESS:
                         if progress is not None:
