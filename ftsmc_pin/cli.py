@@ -37,6 +37,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
                     "package_dirs in the scenario file"
                 )
         sc = load_scenario(args.scenario)
+    sc = _with_plant(sc, args)
     _check_out(args.out)
     log_every = None if args.log_every is None else check_log_every(args.log_every, "--log-every")
     prep = prepare(
@@ -88,6 +89,29 @@ def _cmd_run(args: argparse.Namespace) -> int:
         finally:
             viewer.close()  # always stops the server child
     return 0
+
+
+def _with_plant(sc, args: argparse.Namespace):
+    """The scenario with the plant engine of ``--plant``, ``--integrator`` and ``--mjcf``."""
+    if args.plant is None and args.integrator is None and args.mjcf is None:
+        return sc
+    from dataclasses import replace
+
+    from .mujoco.options import plant_options
+
+    if args.plant == "pinocchio" and (args.integrator or args.mjcf):
+        raise UsageError("--integrator and --mjcf apply to --plant mujoco only")
+    if args.plant is None:
+        raise UsageError("--integrator and --mjcf need --plant mujoco")
+    if sc.system.get("kind", "robot") != "robot":
+        raise UsageError(f"--plant applies to robots; scenario {sc.name!r} is a pendulum")
+    table: dict = {"engine": args.plant}
+    if args.integrator:
+        table["integrator"] = args.integrator
+    if args.mjcf:
+        table["mjcf"] = str(Path(args.mjcf).resolve())
+    plant_options(table)
+    return replace(sc, system={**sc.system, "plant": table})
 
 
 def _check_out(out: str | None) -> None:
@@ -215,6 +239,25 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         metavar="DIR",
         help="folder holding a package:// package of the URDF (repeatable; with --robot)",
+    )
+    run.add_argument(
+        "--plant",
+        choices=["pinocchio", "mujoco"],
+        default=None,
+        help="the engine of the true plant (default: the scenario's, normally pinocchio); the "
+        "controller's nominal model stays Pinocchio's",
+    )
+    run.add_argument(
+        "--integrator",
+        choices=["rk4", "implicitfast", "implicit", "euler", "mj_rk4"],
+        default=None,
+        help="with --plant mujoco: rk4 (the simulator's RK4 on MuJoCo's q̈, default) or "
+        "MuJoCo's own mj_step integrator, one step per control period",
+    )
+    run.add_argument(
+        "--mjcf",
+        metavar="PATH",
+        help="with --plant mujoco: an MJCF file as the plant, joints matched to the URDF's by name",
     )
     run.add_argument(
         "--controller",

@@ -14,12 +14,18 @@ import numpy as np
 from ..controllers.base import Controller
 from ..errors import FtsmcError, InvalidParameter, ScenarioError
 from ..interfaces import ControlModel, Plant, Reference
+from ..mujoco.options import plant_options
 from .file import ControllerSpec, Scenario, _check_keys
 
 if sys.version_info >= (3, 11):
     pass
 else:  # pragma: no cover
     pass
+
+
+def _base_dir(sc: Scenario) -> Path | None:
+    """The folder a scenario's relative paths are read from (the scenario file's)."""
+    return Path(sc.path).resolve().parent if sc.path is not None else None
 
 
 @dataclass
@@ -108,7 +114,17 @@ def build_system(sc: Scenario) -> System:
             raise ScenarioError(
                 f"[system] perturbation must be 'default', 'none' or a table, got {pert!r}"
             )
-        plant = robot.perturbed(perturbation) if perturbation is not None else robot.perturbed()
+        engine = plant_options(system.get("plant"), base_dir=_base_dir(sc))
+        if engine is None:
+            plant = robot.perturbed(perturbation)
+        else:  # the same perturbation, on MuJoCo's fields (ftsmc_pin.mujoco)
+            from ..mujoco.plant import check_timestep, mujoco_plant
+
+            check_timestep(engine, sc.options.dt)
+            plant = mujoco_plant(
+                robot, perturbation, engine,
+                locked_configuration=system.get("locked_configuration"),
+            )  # fmt: skip
         model = robot
         joint_names = tuple(robot.joint_names)
         limits = robot.position_limits

@@ -50,6 +50,7 @@ _SYSTEM_KEYS = {
     "locked_configuration",
     "package_dirs",
     "perturbation",
+    "plant",
 }
 _INITIAL_KEYS = {"q", "v", "offset"}
 _SIM_KEYS = {
@@ -282,6 +283,10 @@ def parse_scenario(data: Mapping[str, Any], default_name: str = "scenario") -> S
         raise ScenarioError(f"[system] kind must be 'robot' or 'pendulum', got {kind!r}")
     if kind == "robot" and "source" not in system:
         raise ScenarioError("[system] needs a 'source' (robots/ folder, URDF path or name)")
+    if "plant" in system:
+        from ..mujoco.options import plant_options  # imports no MuJoCo
+
+        plant_options(system["plant"])  # checked now; built with the scenario's folder
     initial = _table(data, "initial")
     _check_keys(initial, _INITIAL_KEYS, "initial")
     sim = _table(data, "simulation")
