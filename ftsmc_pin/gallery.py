@@ -37,14 +37,23 @@ class GalleryRow:
     wall: float = 0.0
 
 
-def robot_row(name: str, duration: float = 2.0, controllers=("ftsmc", "computed_torque")):
-    """Run the default scenario of one robot; never raises an FtsmcError (it is the row)."""
+def robot_row(
+    name: str, duration: float = 2.0, controllers=("ftsmc", "computed_torque"), plant=None
+):
+    """Run the default scenario of one robot; never raises an FtsmcError (it is the row).
+
+    ``plant``: the scenario's ``[system] plant`` (None: Pinocchio; "mujoco", or a table such as
+    ``{"engine": "mujoco", "integrator": "implicitfast"}``)."""
+    from dataclasses import replace
+
     from .scenario import prepare, robot_scenario, run_prepared
 
     start = time.perf_counter()
     try:
         with contextlib.redirect_stderr(io.StringIO()):
             sc = robot_scenario(name, duration=duration)
+            if plant is not None:
+                sc = replace(sc, system={**sc.system, "plant": plant})
             prep = prepare(sc, controllers=list(controllers))
     except FtsmcError as error:
         return GalleryRow(name, type(error).__name__, str(error), wall=time.perf_counter() - start)
@@ -57,7 +66,10 @@ def robot_row(name: str, duration: float = 2.0, controllers=("ftsmc", "computed_
     )  # fmt: skip
     for ctrl in controllers:
         res = run_prepared(prep, ctrl)
-        row.integration = f"RK4 × {res.meta['substeps']}"
+        integrator = res.info.plant_integrator
+        row.integration = (
+            f"RK4 × {res.meta['substeps']}" if integrator in (None, "rk4") else integrator
+        )
         row.metrics[ctrl] = steady_metrics(res, prep.options.torque_limit)
     row.wall = time.perf_counter() - start
     return row
@@ -114,6 +126,26 @@ def format_rows(rows: list[GalleryRow]) -> str:
     return "\n".join(lines + ([""] + refused if refused else []))
 
 
+def format_engine_rows(pinocchio: list[GalleryRow], mujoco: list[GalleryRow]) -> str:
+    """The FTSMC's settling time on each engine, side by side (Markdown)."""
+    lines = [
+        "| robot | joints | Pinocchio plant: settling [s] | MuJoCo plant: settling [s] "
+        "| MuJoCo plant integration | MuJoCo: RMS error, t ≥ 1 s [rad] |",
+        "|---|---|---|---|---|---|",
+    ]
+    for a, b in zip(pinocchio, mujoco, strict=True):
+        if a.outcome != "ran" or b.outcome != "ran":
+            why = a.outcome if a.outcome != "ran" else b.outcome
+            lines.append(f"| {a.robot} | refused: `{why}` | | | | |")
+            continue
+        fa, fb = a.metrics["ftsmc"], b.metrics["ftsmc"]
+        lines.append(
+            f"| {a.robot} | {a.joints} | {_fmt_settle(fa['settling_s'])} "
+            f"| {_fmt_settle(fb['settling_s'])} | {b.integration} | {fb['rms_rad']:.1e} |"
+        )
+    return "\n".join(lines)
+
+
 def fixed_base_robots() -> tuple[str, ...]:
     """Every fixed-base robot of example-robot-data."""
     from .robot.loading import _fixed_base_example_names
@@ -121,4 +153,11 @@ def fixed_base_robots() -> tuple[str, ...]:
     return _fixed_base_example_names()
 
 
-__all__ = ["GalleryRow", "fixed_base_robots", "format_rows", "robot_row", "steady_metrics"]
+__all__ = [
+    "GalleryRow",
+    "fixed_base_robots",
+    "format_engine_rows",
+    "format_rows",
+    "robot_row",
+    "steady_metrics",
+]

@@ -118,6 +118,15 @@ def perturb(built: BuiltModel, robot, perturbation: Perturbation, coulomb_model:
             bid = _body(model, link, "mass_scale, inertia_scale, com_offset or random_percent")
             old_mass, old_lever = float(model.body_mass[bid]), model.body_ipos[bid].copy()
             old_rot = _rotational(model, bid)
+            extra = np.zeros((3, 3))
+            if built.generated:
+                # Start from the link's own inertia, as the Pinocchio plant does: the principal
+                # axes of two equal moments are not unique, and the random error scales them
+                # one by one. MuJoCo's body holds the same inertia plus INERTIA_FLOOR (kept).
+                link_rot = np.asarray(entry.inertia.inertia, dtype=float)
+                extra = old_rot - link_rot
+                old_mass, old_rot = float(entry.inertia.mass), link_rot
+                old_lever = np.asarray(entry.inertia.lever, dtype=float).copy()
             offset = np.asarray(perturbation.com_offset.get(link, (0.0, 0.0, 0.0)))
             mass = old_mass * mass_scale[link]
             lever = old_lever + offset
@@ -127,7 +136,7 @@ def perturb(built: BuiltModel, robot, perturbation: Perturbation, coulomb_model:
                     mass, lever, rot, perturbation.random_percent, rng
                 )
             _check_physical(link, mass, rot, _triangle_excess(old_rot))
-            _write(model, bid, mass, lever, rot)
+            _write(model, bid, mass, lever, rot + extra)
     if perturbation.payload_mass > 0.0:
         frame = perturbation.payload_frame or robot.end_effector_frame
         bid, point = _point_frame(built, robot, frame, perturbation.payload_offset)
