@@ -301,6 +301,38 @@ def run(duration: float, repeats: int) -> dict:
     return results
 
 
+def bench_plants(duration: float, repeats: int) -> dict:
+    """``--plant mujoco``: µs per control period of the FTSMC's closed loop on the Pinocchio
+    plant and on the MuJoCo plant with the simulator's RK4 (``ftsmc_pin.mujoco``), the two-link
+    arm of Example 2 and the Panda's default scenario; the runs alternate, and the ratio is
+    the median of the per-repeat ratios."""
+    from ftsmc_pin.mujoco import MujocoOptions, mujoco_plant
+
+    out: dict = {}
+    for label, source in (("two_link_arm", None), ("panda", "panda")):
+        prep = _prepared(source, duration)
+        robot = prep.system.robot
+        plants = {
+            "pinocchio": prep.system.plant,
+            "mujoco_rk4": mujoco_plant(robot, prep.system.plant.perturbation, MujocoOptions()),
+        }
+        times: dict = {name: [] for name in plants}
+        ratios = []
+        for plant in plants.values():  # compile (or load) before timing
+            prep.system.plant = plant
+            run_prepared(prep, "ftsmc")
+        for _ in range(repeats):
+            for name, plant in plants.items():
+                prep.system.plant = plant
+                times[name].append(bench_full(prep, "ftsmc")[0])
+            ratios.append(times["mujoco_rk4"][-1] / times["pinocchio"][-1])
+        out[label] = {
+            **{f"{name}_us": statistics.median(t) * 1e6 for name, t in times.items()},
+            "ratio_mujoco_pinocchio": statistics.median(ratios),
+        }
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=HERE / "results.json", help="JSON output")
@@ -310,7 +342,25 @@ def main(argv: list[str] | None = None) -> int:
         "--baseline", type=Path, help="checkout of the NumPy-loop implementation to compare with"
     )
     parser.add_argument("--no-command", action="store_true", help="skip the fresh-process runs")
+    parser.add_argument(
+        "--plant", choices=["mujoco"], help="only the MuJoCo plant's cost against Pinocchio's"
+    )
     args = parser.parse_args(argv)
+    if args.plant == "mujoco":
+        plants = bench_plants(args.duration, args.repeats)
+        for label, r in plants.items():
+            print(
+                f"{label}: FTSMC closed loop, Pinocchio plant {r['pinocchio_us']:.1f} µs, MuJoCo "
+                f"plant (RK4) {r['mujoco_rk4_us']:.1f} µs per period: "
+                f"{r['ratio_mujoco_pinocchio']:.2f}×"
+            )
+        out = args.out if args.out != HERE / "results.json" else HERE / "results_mujoco.json"
+        payload = {"duration_s": args.duration, "repeats": args.repeats,
+                   "mujoco": __import__("mujoco").__version__, "pinocchio": pin.__version__,
+                   "results": plants}  # fmt: skip
+        out.write_text(json.dumps(payload, indent=2) + "\n")
+        print(f"wrote {out}")
+        return 0
     results = run(args.duration, args.repeats)
     print(f"{'system':<14}{'nv':>3}{'floor µs':>10}  full/floor per controller (µs per period)")
     for label, r in results.items():
