@@ -134,9 +134,12 @@ def format_engine_rows(pinocchio: list[GalleryRow], mujoco: list[GalleryRow]) ->
         "|---|---|---|---|---|---|",
     ]
     for a, b in zip(pinocchio, mujoco, strict=True):
-        if a.outcome != "ran" or b.outcome != "ran":
-            why = a.outcome if a.outcome != "ran" else b.outcome
-            lines.append(f"| {a.robot} | refused: `{why}` | | | | |")
+        if a.outcome != "ran":
+            lines.append(f"| {a.robot} | refused: `{a.outcome}` | | | | |")
+            continue
+        if b.outcome != "ran":
+            settle = _fmt_settle(a.metrics["ftsmc"]["settling_s"])
+            lines.append(f"| {a.robot} | {a.joints} | {settle} | refused: `{b.outcome}` | | |")
             continue
         fa, fb = a.metrics["ftsmc"], b.metrics["ftsmc"]
         lines.append(

@@ -69,7 +69,15 @@ def _principal(rotational: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _set_inertial(body: mujoco.MjsBody, mass: float, lever, rotational: np.ndarray) -> None:
+    """The body's inertial. MuJoCo refuses principal moments with I3 > I1 + I2 by any amount;
+    the robot loader accepts an excess up to 1e-6 of their sum as rounding of the URDF's
+    printed values (finger_edu's finger_lower_link), so such an excess is removed here by
+    raising I1 and I2 by half of it (a change of the link's inertia below 1e-6 of its sum)."""
     moments, quat = _principal(rotational)
+    excess = float(moments[2] - moments[0] - moments[1])
+    if excess > 0.0:
+        raise_by = 0.5 * excess + 1e-12 * float(moments[2])
+        moments = moments + np.array([raise_by, raise_by, 0.0])
     body.mass = float(mass)
     body.ipos = np.asarray(lever, dtype=float)
     body.iquat = quat
