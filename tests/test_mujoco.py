@@ -233,3 +233,14 @@ def test_scenario_plant_keys():
     res = run_prepared(prep, "ftsmc")
     assert res.status == "completed" and res.info.plant_engine == "mujoco"
     assert prep.system.plant.model.dof_frictionloss.tolist() == [0.2, 0.2]
+
+
+def test_generated_model_has_the_urdfs_joint_limits_in_radians():
+    """The UR5's URDF limits (±2π, ±π) become MuJoCo joint ranges in rad (MJCF's default unit
+    is the degree: ±6.28° would stop every joint), enforced by mj_step only."""
+    robot = _quiet(fp.load_robot, "ur5")
+    plant = mujoco_plant(robot, None, MujocoOptions(integrator="implicitfast"))
+    lower, upper = robot.position_limits
+    assert np.allclose(plant.model.jnt_range[:, 0], lower)
+    assert np.allclose(plant.model.jnt_range[:, 1], upper)
+    assert plant.model.jnt_limited.all()

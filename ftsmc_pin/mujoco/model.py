@@ -96,6 +96,7 @@ def spec_from_robot(robot) -> mujoco.MjSpec:
     data = model.createData()
     pin.forwardKinematics(model, data, pin.neutral(model))
     spec = mujoco.MjSpec()
+    spec.compiler.degree = False  # joint ranges in rad (MJCF's default unit is the degree)
     spec.modelname = str(robot.name)
     spec.option.gravity = np.asarray(model.gravity.linear, dtype=float)
     links_of: dict[int, list[tuple[str, object]]] = {}
