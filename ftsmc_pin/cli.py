@@ -50,6 +50,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
         f"ftsmc-pin: scenario {sc.name!r}, {sc.options.duration:g} s at dt = "
         f"{sc.options.dt * 1e3:g} ms, controllers: {', '.join(prep.controllers)}"
     )
+    plant = prep.system.plant
+    if getattr(plant, "engine", None) == "mujoco":
+        print(f"  plant: MuJoCo ({plant.source}), {plant.integrator}")
     print(f"  output: {out}")
     run = run_and_write(
         prep, out, plots=not args.no_plots, html=not args.no_html, progress=not args.quiet
