@@ -4,7 +4,8 @@
   g(x) and input gain h(x) of Eq. (1)-(2). A Pinocchio :class:`~ftsmc_pin.robot.Robot` and the
   analytic :class:`~ftsmc_pin.pendulum.Pendulum` both provide it.
 * :class:`Plant` is the *true* system the simulator integrates (perturbed model, friction).
-  Only the simulator and validation plots use it; controllers never see it.
+  Only the simulator and validation plots use it; controllers never see it. A
+  :class:`SteppingPlant` advances itself over each control period (MuJoCo's ``mj_step``).
 * :class:`Reference` gives y_des, ẏ_des, ÿ_des (Assumption 3).
 * :class:`Measurement` is what the controller receives every control period.
 
@@ -62,6 +63,25 @@ class Plant(Protocol):
 
     def forward_dynamics(self, q: FloatArray, v: FloatArray, tau: FloatArray) -> FloatArray:
         """True acceleration q̈ for the total joint torque ``tau`` (control + external) [N·m]."""
+        ...
+
+
+@runtime_checkable
+class SteppingPlant(Plant, Protocol):
+    """A plant that advances itself over a control period (MuJoCo's ``mj_step``): when
+    ``steps_itself`` is true, the simulator asks ``forward_dynamics`` for q̈ at t_k (logged)
+    and then calls :meth:`advance` once per period instead of integrating RK4 stages."""
+
+    @property
+    def steps_itself(self) -> bool:
+        """True to be advanced by :meth:`advance`."""
+        ...
+
+    def advance(
+        self, q: FloatArray, v: FloatArray, tau: FloatArray, tau_d: FloatArray, dt: float
+    ) -> tuple[FloatArray, FloatArray]:
+        """(q, q̇) at t + dt from (q, q̇) at t under the held control torque ``tau`` [N·m], with
+        τ_d sampled at the m equally spaced instants of [t, t + dt] in ``tau_d`` (m, nv)."""
         ...
 
 
