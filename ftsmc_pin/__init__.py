@@ -32,6 +32,10 @@ _LOCATIONS: dict[str, str] = {
     "Robot": "robot",
     "PerturbedRobot": "robot",
     "Perturbation": "robot",
+    # The plant on MuJoCo (a second engine; the nominal model stays Pinocchio's)
+    "MujocoOptions": "mujoco.options",
+    "MujocoPlant": "mujoco.plant",
+    "mujoco_plant": "mujoco.plant",
     # Controllers and their parameters
     "Controller": "controllers.base",
     "CompiledController": "controllers.base",
@@ -100,6 +104,7 @@ _LOCATIONS: dict[str, str] = {
     "UnsupportedJoint": "errors",
     "UnsupportedRobot": "errors",
     "ModelConfigError": "errors",
+    "MjcfMismatch": "errors",
     "TrajectoryError": "errors",
     "TrajectoryFileNotFound": "errors",
     "PlotError": "errors",

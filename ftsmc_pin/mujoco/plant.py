@@ -274,7 +274,6 @@ def mujoco_plant(
     perturbation: Perturbation | str | None = None,
     options: MujocoOptions | None = None,
     locked_configuration: Mapping[str, float] | None = None,
-    **changes,
 ) -> MujocoPlant:
     """The true plant of ``robot`` on MuJoCo, with ``perturbation`` applied to MuJoCo's fields.
 
@@ -286,12 +285,11 @@ def mujoco_plant(
             (:class:`MujocoOptions`; default: RK4 on MuJoCo's q̈, the model built from the URDF).
         locked_configuration: values of the joints the robot locks [rad or m], for an MJCF
             that has them (default 0).
-        **changes: fields of :class:`Perturbation` overriding those of ``perturbation``.
 
     The perturbation is first checked exactly as the Pinocchio plant checks it.
     """
     options = options or MujocoOptions()
-    reference = robot.perturbed(perturbation, **changes)  # same checks, same named perturbation
+    reference = robot.perturbed(perturbation)  # the same checks, the same named perturbation
     applied = reference.perturbation
     built = build_model(robot, options.mjcf, locked_configuration)
     coulomb = perturb(built, robot, applied, options.coulomb)
