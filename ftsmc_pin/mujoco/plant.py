@@ -9,7 +9,7 @@ import mujoco
 import numpy as np
 
 from .._jit import jit
-from ..errors import PerturbationError, ScenarioError, StateError
+from ..errors import InvalidParameter, PerturbationError, ScenarioError, StateError
 from ..friction import add_friction
 from ..functions import smooth_sign
 from ..interfaces import FloatArray
@@ -226,6 +226,10 @@ class MujocoPlant:
         between its samples ``tau_d`` (m, nv) at m equally spaced instants of [t, t + dt]."""
         step = self.options.timestep or dt
         count = int(round(dt / step))
+        if count < 1 or abs(count * step - dt) > 1e-9 * dt:
+            raise InvalidParameter(
+                "timestep", step, f"MuJoCo's step must divide the control period dt = {dt:g} s"
+            )
         self.model.opt.timestep = dt / count
         qpos, qvel = self._qpos, self._qvel
         self._set(q, v, tau)
