@@ -5,7 +5,9 @@ them the default scenario's 2 s run settles at the same time (README "Check it o
 from __future__ import annotations
 
 import contextlib
+import functools
 import io
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -22,6 +24,7 @@ SETTLES = sorted(name for name, outcome in EXPECTED.items() if outcome == "settl
 SETTLING = {"ur5": 0.29, "panda": 0.29, "tiago_no_hand": 0.50}
 
 
+@functools.cache  # built once per robot for both tests; never modified
 def _prepared(name, duration=2.0):
     with contextlib.redirect_stderr(io.StringIO()):
         sc = robot_scenario(name, duration=duration)
@@ -55,7 +58,8 @@ def test_default_scenario_settles_on_mujoco_as_on_pinocchio(name):
     """2 s of the default scenario on the MuJoCo plant (RK4): the FTSMC settles to 1e-3 rad
     within 2 s, at the Pinocchio plant's time (within two periods)."""
     prep = _prepared(name)
-    prep.system.plant = mujoco_plant(prep.system.robot, prep.system.plant.perturbation)
+    plant = mujoco_plant(prep.system.robot, prep.system.plant.perturbation)
+    prep = replace(prep, system=replace(prep.system, plant=plant))
     res = run_prepared(prep, "ftsmc")
     m = compute_metrics(res)
     assert m.status == "completed", res.message
