@@ -58,6 +58,7 @@ nav:
       - How a URDF is read: your-robot.md
       - Change the controller: controller.md
       - End-effector paths: task-space.md
+      - Check it on MuJoCo: mujoco.md
   - Reference:
       - Scenario files: scenario-reference.md
       - Command line: cli.md

@@ -84,6 +84,14 @@ TABLES: dict[str, tuple[Key, ...]] = {
             "false",
             "true: make non-physical link inertias physical (printed) instead of refusing",
         ),
+        Key(
+            "plant",
+            "string or table",
+            "-",
+            '"pinocchio"',
+            '"pinocchio", "mujoco", or a table: engine, integrator, timestep, coulomb, mjcf '
+            "(see [MuJoCo plant](mujoco.md))",
+        ),
     ),
     "initial": (
         Key(
