@@ -40,9 +40,9 @@ S_RUNNING, S_COMPLETED, S_BAD_COMMAND, S_NAN_STATE, S_BLOWUP, S_BAD_TERMS = rang
  I_K, I_PHASE, I_STAGE, I_SUBSTEP, I_ROW, I_CHUNK0, I_STATUS, I_STATUS_K,
  # offsets into ws
  O_IO, O_Q, O_V, O_QS, O_VS, O_U, O_QREQ, O_VREQ, O_ACC, O_TAU, O_TAU_CMD, O_A_PREV, O_LIMIT,
- O_VISCOUS, O_COULOMB, O_TRUE_G, O_TRUE_H, O_REF, O_TD, O_NOISE, O_LOG_T, O_LOG, O_PEND,
- O_SCALARS, O_U_HELD, O_STATS, I_STREAM,
- I_TABLES) = range(52)  # fmt: skip
+ O_VISCOUS, O_COULOMB, O_TRUE_G, O_TRUE_H, O_REF, O_TD, O_NOISE, O_LOG_T, O_LOG, O_PEND_MODEL,
+ O_PEND_PLANT, O_SCALARS, O_U_HELD, O_STATS, I_STREAM,
+ I_TABLES) = range(53)  # fmt: skip
 # ws scalars (at O_SCALARS): dt, RK4 step h, blow-up bound, Coulomb smoothing.
 W_DT, W_H, W_BLOWUP, W_SMOOTHING = range(4)
 #: Logged fields after t, in the order of :data:`ftsmc_pin.result.ARRAY_FIELDS`.
@@ -96,12 +96,13 @@ def _request(ws, iv, q, v, u, dynamics):
         ws[q_req + i] = ws[q + i]
     if kind == K_PYTHON:
         return True
-    c = ws[iv[O_PEND] : iv[O_PEND] + 5]
     x1, x2 = ws[q], ws[v]
-    if dynamics:
+    if dynamics:  # the plant's constants
+        c = ws[iv[O_PEND_PLANT] : iv[O_PEND_PLANT] + 5]
         stage = iv[I_STAGE]
         ws[iv[O_ACC] + stage * nv] = pendulum_forward_dynamics(x1, x2, ws[u_req], c)
         return False
+    c = ws[iv[O_PEND_MODEL] : iv[O_PEND_MODEL] + 5]  # the model's constants
     h = pendulum_input_gain(x1, c)
     g = pendulum_drift(x1, x2, c)
     if iv[I_PHASE] == P_TRUE_TERMS:

@@ -62,7 +62,8 @@ from .kernel import (
     O_LOG,
     O_LOG_T,
     O_NOISE,
-    O_PEND,
+    O_PEND_MODEL,
+    O_PEND_PLANT,
     O_Q,
     O_QREQ,
     O_QS,
@@ -232,7 +233,12 @@ class _Loop:
         self.terms_kind = _kind_of_terms(model)
         self.fd_kind = _kind_of_dynamics(plant)
         if self.terms_kind == K_PIN and self.fd_kind == K_PIN:
-            if model.model.nq != plant.model.nq:  # type: ignore[attr-defined]
+            # One configuration table serves both: the model asks its own terms from Python
+            # unless its joints map to Pinocchio coordinates as the plant's do.
+            same = model.model.nq == plant.model.nq and all(  # type: ignore[attr-defined]
+                np.array_equal(a, b) for a, b in zip(_tables(model), _tables(plant))
+            )
+            if not same:
                 self.terms_kind = K_PYTHON
         pin_body = plant if self.fd_kind == K_PIN else model if self.terms_kind == K_PIN else None
         nq = pin_body.model.nq if pin_body is not None else nv  # type: ignore[attr-defined]
@@ -250,7 +256,7 @@ class _Loop:
             (O_U, nv), (O_U_HELD, nv), (O_QREQ, max(nq, nv)), (O_VREQ, nv), (O_ACC, 4 * nv),
             (O_TAU, nv), (O_TAU_CMD, nv), (O_A_PREV, nv), (O_LIMIT, nv), (O_VISCOUS, nv),
             (O_COULOMB, nv),
-            (O_TRUE_G, nv), (O_TRUE_H, nv * nv), (O_PEND, 5), (O_SCALARS, 4),
+            (O_TRUE_G, nv), (O_TRUE_H, nv * nv), (O_PEND_MODEL, 5), (O_PEND_PLANT, 5), (O_SCALARS, 4),
             (O_REF, chunk * 3 * nv), (O_TD, chunk * (2 * sub + 1) * nv),
             (O_NOISE, chunk * 2 * nv), (O_LOG_T, rows), (O_LOG, 13 * rows * nv),
             (O_STATS, streaming.block_size(nv, n + 1) if self.streams else 0),
@@ -290,9 +296,12 @@ class _Loop:
         if friction:
             self._view(O_VISCOUS, nv)[:] = plant.viscous_friction  # type: ignore[attr-defined]
             self._view(O_COULOMB, nv)[:] = plant.coulomb_friction  # type: ignore[attr-defined]
-        pendulum = plant if self.fd_kind == K_PENDULUM else model
-        if isinstance(pendulum, Pendulum):
-            self._view(O_PEND, 5)[:] = pendulum.constants
+        # The controller's terms come from the model, the dynamics from the plant: each has its
+        # own block of constants, whatever the other one is.
+        if self.terms_kind == K_PENDULUM:
+            self._view(O_PEND_MODEL, 5)[:] = model.constants  # type: ignore[attr-defined]
+        if self.fd_kind == K_PENDULUM:
+            self._view(O_PEND_PLANT, 5)[:] = plant.constants  # type: ignore[attr-defined]
         scalars = self._view(O_SCALARS, 4)
         scalars[W_DT] = options.dt
         scalars[W_H] = options.dt / sub
