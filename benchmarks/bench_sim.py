@@ -11,7 +11,8 @@ Li & Cai, Yang & Yang, the variable-exponent stand-in and computed torque):
   (``scenario.prepare`` / ``run_prepared``);
 
 floor and full measured in turn within each repeat; printed: µs per period and full/floor (the
-median of the per-repeat ratios). Also printed:
+median of the per-repeat ratios, 9 repeats by default, so that one reading decides; the
+smallest and largest ratio in brackets show how noisy the machine was). Also printed:
 
 * the pendulum of Example 1 (no Pinocchio: the whole period but the law is compiled), µs per
   period, and with ``--baseline PATH`` (a checkout of the NumPy-loop implementation, commit
@@ -28,7 +29,7 @@ median of the per-repeat ratios). Also printed:
   the same command with the cache filled (and, with ``--baseline``, the baseline's warm
   command).
 
-    python benchmarks/bench_sim.py [--out benchmarks/results.json] [--baseline ../old]
+    python benchmarks/bench_sim.py [--out benchmarks/results.json] [--baseline [../old]]
 """
 
 from __future__ import annotations
@@ -60,6 +61,8 @@ from ftsmc_pin.observer import error_rate_scalar, implicit_error_step
 from ftsmc_pin.scenario import load_scenario, prepare, robot_scenario, run_prepared
 
 HERE = Path(__file__).resolve().parent
+#: The previous implementation (a NumPy loop), the default of ``--baseline``.
+BASELINE_COMMIT = "86620ef"
 
 #: Every library controller, built for nv joints at dt.
 CONTROLLERS = {
@@ -290,6 +293,7 @@ def run(duration: float, repeats: int) -> dict:
                 "status": res.status,
                 "full_us": statistics.median(fulls) * 1e6,
                 "ratio_full_floor": statistics.median(ratios),
+                "ratio_min_max": [min(ratios), max(ratios)],
             }
         results[label] = {
             "nv": prep.system.model.nv,
@@ -305,17 +309,36 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=HERE / "results.json", help="JSON output")
     parser.add_argument("--duration", type=float, default=2.0, help="simulated s per repeat")
-    parser.add_argument("--repeats", type=int, default=5, help="repeats (median reported)")
+    parser.add_argument("--repeats", type=int, default=9, help="repeats (median reported)")
     parser.add_argument(
-        "--baseline", type=Path, help="checkout of the NumPy-loop implementation to compare with"
-    )
+        "--baseline", type=Path, nargs="?", const=BASELINE_COMMIT,
+        help="checkout of the NumPy-loop implementation to compare with (without a path: "
+        f"commit {BASELINE_COMMIT} of this repository, exported to a temporary folder)",
+    )  # fmt: skip
     parser.add_argument("--no-command", action="store_true", help="skip the fresh-process runs")
     args = parser.parse_args(argv)
+    with tempfile.TemporaryDirectory() as tmp:
+        if args.baseline == BASELINE_COMMIT:
+            args.baseline = _export(BASELINE_COMMIT, Path(tmp))
+        return _main(args)
+
+
+def _export(commit: str, folder: Path) -> Path:
+    """The files of ``commit`` of this repository in ``folder`` (``git archive``)."""
+    archive = subprocess.run(
+        ["git", "-C", str(HERE.parent), "archive", commit], capture_output=True, check=True
+    ).stdout
+    subprocess.run(["tar", "-x", "-C", str(folder)], input=archive, check=True)
+    return folder
+
+
+def _main(args: argparse.Namespace) -> int:
     results = run(args.duration, args.repeats)
     print(f"{'system':<14}{'nv':>3}{'floor µs':>10}  full/floor per controller (µs per period)")
     for label, r in results.items():
         cells = "  ".join(
-            f"{n} {c['ratio_full_floor']:.2f} ({c['full_us']:.1f})"
+            f"{n} {c['ratio_full_floor']:.2f} [{c['ratio_min_max'][0]:.2f}–"
+            f"{c['ratio_min_max'][1]:.2f}] ({c['full_us']:.1f})"
             for n, c in r["controllers"].items()
         )
         print(f"{label:<14}{r['nv']:>3}{r['floor_us']:>10.1f}  {cells}")

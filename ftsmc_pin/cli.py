@@ -49,6 +49,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
         f"ftsmc-pin: scenario {sc.name!r}, {sc.options.duration:g} s at dt = "
         f"{sc.options.dt * 1e3:g} ms, controllers: {', '.join(prep.controllers)}"
     )
+    from .simulate.loop import to_compile
+
+    pending = to_compile(prep.controllers)
+    if pending:  # the first line after the scenario's: what compiles, and that it is once
+        print(
+            f"  numba: compiling {', '.join(pending)} (once: the compiled code is cached for "
+            "the next runs until its source changes)"
+        )
     print(f"  output: {out}")
     run = run_and_write(
         prep, out, plots=not args.no_plots, html=not args.no_html, progress=not args.quiet

@@ -1,13 +1,16 @@
-"""The law a researcher edits is the law that runs: an edit to a law's file changes the next
-run, though numba caches compiled code on disk."""
+"""The law a researcher edits is the law that runs, and only what an edit reaches recompiles:
+each compiled function is cached under a key made of its own source and the keys of the
+compiled functions it calls (ftsmc_pin._jit)."""
 
 from __future__ import annotations
 
+import importlib
 import json
 import os
 import shutil
 import subprocess
 import sys
+import textwrap
 from pathlib import Path
 
 import ftsmc_pin
@@ -17,55 +20,153 @@ PACKAGE = Path(ftsmc_pin.__file__).resolve().parent
 
 RUN = """
 import json
+from ftsmc_pin import _jit
 from ftsmc_pin.scenario import load_scenario, prepare, run_prepared
-prep = prepare(load_scenario({scenario!r}), controllers=["li_cai"], duration=0.05)
-res = run_prepared(prep, "li_cai")
-print(json.dumps({{"tau": res.tau[:, 0].tolist(), "cache": res.meta.get("compile_seconds")}}))
+prep = prepare(load_scenario({scenario!r}), controllers=["li_cai", "yang_yang", "computed_torque"],
+               duration=0.05)
+tau = {{name: run_prepared(prep, name).tau[:, 0].tolist() for name in prep.controllers}}
+print(json.dumps({{"tau": tau, "compiled": _jit.compiled_here()}}))
 """
 
 
-def _run(root: Path, cache: Path) -> list[float]:
+def _run(root: Path, cache: Path) -> dict:
     env = {**os.environ, "PYTHONPATH": str(root), "FTSMC_PIN_CACHE_DIR": str(cache)}
     code = RUN.format(
         scenario=str(PACKAGE.parent / "examples" / "scenarios" / "paper_example1.toml")
     )
     done = subprocess.run(
         [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True,
-        cwd=str(root), timeout=600,
+        cwd=str(root), timeout=900,
     )  # fmt: skip
-    return json.loads(done.stdout.strip().splitlines()[-1])["tau"]
+    return json.loads(done.stdout.strip().splitlines()[-1])
 
 
-def test_an_edit_of_a_law_changes_the_next_run(tmp_path: Path) -> None:
-    """Run Li & Cai's law from a copy of the package, edit one term of the law in that copy
-    (k' → 3 k' in its smoothed switching term), run again with the same cache folder: the
-    torque changes (the cache is keyed by the compiled source), and the unedited copy still
-    gives the first torque."""
+def _edit(path: Path, old: str, new: str) -> str:
+    text = path.read_text(encoding="utf-8")
+    assert old in text, f"the term to edit is not in {path.name} any more"
+    path.write_text(text.replace(old, new), encoding="utf-8")
+    return text
+
+
+def _in(compiled: list[str], module: str) -> list[str]:
+    return [name for name in compiled if name.startswith(f"ftsmc_pin.{module}.")]
+
+
+def test_an_edit_recompiles_what_it_reaches_and_only_that(tmp_path: Path) -> None:
+    """From a copy of the package with one cache folder: (1) the first run compiles everything;
+    (2) an edit of Li & Cai's reaching law (k' → 3k') recompiles Li & Cai's law and Yang &
+    Yang's (which calls that reaching law from the other file), not the kernel, the streamed
+    metrics or computed torque, and changes those two torques only; (3) an edit of sig in
+    functions.py recompiles sig and the laws that call it, still not the kernel, and changes
+    their torques; (4) with both edits undone nothing compiles and the first torques come
+    back (the old versions are still in the cache)."""
     root = tmp_path / "src"
     shutil.copytree(PACKAGE, root / "ftsmc_pin", ignore=shutil.ignore_patterns("__pycache__"))
     cache = tmp_path / "cache"
-    before = _run(root, cache)
+    first = _run(root, cache)
+    assert _in(first["compiled"], "simulate.kernel") and _in(first["compiled"], "streaming")
+
     law = root / "ftsmc_pin" / "controllers" / "li_cai.py"
-    text = law.read_text(encoding="utf-8")
-    edited = text.replace("+ k * math.tanh(0.5 * rho * s)", "+ 3.0 * k * math.tanh(0.5 * rho * s)")
-    assert edited != text, "the term to edit is not in li_cai.py any more"
-    law.write_text(edited, encoding="utf-8")
-    after = _run(root, cache)
-    assert before[0] != after[0]
-    assert len(list(cache.iterdir())) == 2  # one folder per version of the compiled source
-    law.write_text(text, encoding="utf-8")
-    assert _run(root, cache) == before
+    law_text = _edit(law, "+ k * math.tanh(0.5 * rho * s)", "+ 3.0 * k * math.tanh(0.5 * rho * s)")
+    second = _run(root, cache)
+    steps = {
+        "ftsmc_pin.controllers.li_cai.li_cai_step",
+        "ftsmc_pin.controllers.yang_yang.yang_yang_step",
+    }
+    assert steps <= set(second["compiled"])
+    reached = ("ftsmc_pin.controllers.li_cai.", "ftsmc_pin.controllers.yang_yang.")
+    assert all(n.startswith(reached) for n in second["compiled"]), second["compiled"]
+    assert second["tau"]["li_cai"][1:] != first["tau"]["li_cai"][1:]
+    assert second["tau"]["yang_yang"][1:] != first["tau"]["yang_yang"][1:]
+    assert second["tau"]["computed_torque"] == first["tau"]["computed_torque"]
 
-
-def test_fingerprint_covers_every_file_with_compiled_code() -> None:
-    """Every package file that defines compiled code enters the cache key."""
-    marked = sorted(
-        str(p.relative_to(PACKAGE))
-        for p in PACKAGE.rglob("*.py")
-        if "@jit" in p.read_text(encoding="utf-8") or "@ufunc" in p.read_text(encoding="utf-8")
+    blocks = root / "ftsmc_pin" / "functions.py"
+    blocks_text = _edit(
+        blocks, "return abs(x) ** a * sign(x)", "return 2.0 * abs(x) ** a * sign(x)"
     )
-    for name in ("functions.py", "observer.py", "simulate/kernel.py", "streaming.py",
-                 "controllers/ftsmc.py",
-                 "controllers/boukattaya.py", "friction.py", "pendulum.py"):  # fmt: skip
-        assert name in marked
-    assert _jit.CACHE_DIR.name == _jit.FINGERPRINT
+    third = _run(root, cache)
+    compiled = set(third["compiled"])
+    assert "ftsmc_pin.functions.sig" in compiled
+    assert "ftsmc_pin.controllers.li_cai.li_cai_step" in compiled
+    assert "ftsmc_pin.controllers.yang_yang.yang_yang_step" in compiled
+    assert not _in(third["compiled"], "simulate.kernel") and not _in(third["compiled"], "streaming")
+    assert "ftsmc_pin.functions.sign" not in compiled  # sig's callee did not change
+    assert third["tau"]["li_cai"] != second["tau"]["li_cai"]
+    assert third["tau"]["yang_yang"] != second["tau"]["yang_yang"]
+
+    law.write_text(law_text, encoding="utf-8")
+    blocks.write_text(blocks_text, encoding="utf-8")
+    fourth = _run(root, cache)
+    assert fourth["compiled"] == []
+    assert fourth["tau"] == first["tau"]
+
+
+def _module(folder: Path, name: str, source: str):
+    (folder / f"{name}.py").write_text(textwrap.dedent(source), encoding="utf-8")
+    sys.modules.pop(name, None)
+    importlib.invalidate_caches()
+    return importlib.import_module(name)
+
+
+def test_the_key_follows_callees_and_constants_not_neighbours(tmp_path: Path, monkeypatch) -> None:
+    """The key of f changes with the source of a compiled callee in another file and with a
+    module constant f reads; it does not change when another function of f's file changes.
+    (Keys only: nothing is compiled.)"""
+    monkeypatch.syspath_prepend(str(tmp_path))
+    callee = """
+        from ftsmc_pin._jit import jit
+        @jit
+        def g(x):
+            return {body}
+    """
+    caller = """
+        import math
+        import keydep_b
+        from ftsmc_pin._jit import jit
+        from keydep_b import g
+        SCALE = {scale}
+        @jit
+        def f(x):
+            return g(x) * SCALE + math.pi + keydep_b.g(x)
+        @jit
+        def neighbour(x):
+            return {other}
+    """
+
+    def key(body: str, scale: str, other: str) -> str:
+        _jit._KEYS.clear()
+        _module(tmp_path, "keydep_b", callee.format(body=body))
+        a = _module(tmp_path, "keydep_a", caller.format(scale=scale, other=other))
+        return _jit.function_key(a.f)
+
+    base = key("x + 1.0", "2.0", "x")
+    assert key("x + 1.0", "2.0", "x") == base  # deterministic
+    assert key("x + 2.0", "2.0", "x") != base  # a callee in another file changed
+    assert key("x + 1.0", "3.0", "x") != base  # a constant it reads changed
+    assert key("x + 1.0", "2.0", "-x") == base  # only a neighbour changed
+
+
+def test_every_compiled_function_of_the_package_has_a_key() -> None:
+    """Each function the package compiles is registered with a key (importing the package's
+    compiled modules registers them), and the simulator's kernel does not depend on any law."""
+    import ftsmc_pin.controllers.ftsmc
+    from ftsmc_pin.simulate import kernel
+
+    names = {
+        f"{d._ftsmc_py_func.__module__}.{d._ftsmc_py_func.__qualname__}" for d in _jit.REGISTRY
+    }
+    for name in (
+        "functions.psi",
+        "observer.fvecdo_step",
+        "controllers.ftsmc.ftsmc_step",
+        "simulate.kernel.advance",
+        "streaming.stream_period",
+        "friction.add_friction",
+    ):
+        assert f"ftsmc_pin.{name}" in names  # fmt: skip
+    for disp in _jit.REGISTRY:
+        assert len(_jit.function_key(disp)) == 20
+    kernel_deps = _jit.callees(kernel.advance)
+    assert "ftsmc_pin.streaming.stream_period" in kernel_deps
+    assert not [n for n in kernel_deps if ".controllers." in n and "base" not in n], kernel_deps
+    assert "ftsmc_pin.functions.sig" in _jit.callees(ftsmc_pin.controllers.ftsmc.ftsmc_step)

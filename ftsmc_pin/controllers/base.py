@@ -134,6 +134,12 @@ def io_offsets(nv):
             h, h + nv * nv, tau, tau + nv, tau + 2 * nv, tau + 3 * nv)  # fmt: skip
 
 
+#: Names of the fields of :func:`io_offsets`, in its order: ``io_offsets(nv)[IO_G]`` is where g
+#: starts.
+(IO_Q, IO_V, IO_Q_DES, IO_V_DES, IO_A_DES, IO_G, IO_TAU_APPLIED, IO_A_MEAS, IO_H, IO_H_INV,
+ IO_TAU, IO_S, IO_D_HAT, IO_OBS_ERROR) = range(14)  # fmt: skip
+
+
 @jit
 def io_inputs(io, nv):
     """Views (q, q̇, y_des, ẏ_des, ÿ_des, g, h, h⁻¹, τ_applied, q̈_meas) of an io array."""

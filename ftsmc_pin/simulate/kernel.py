@@ -1,7 +1,13 @@
 """The compiled period: a state machine over one float array ``ws`` (every buffer, the sampled
 chunk and the log) and one integer array ``iv`` (sizes, switches, offsets into ``ws``, the
-loop's counters). :func:`resume`, :func:`after_terms` and :func:`after_fd` run it until it
-needs Python, and return the request."""
+loop's counters). :func:`advance` runs it until it needs Python and returns the request;
+:func:`store_terms` stores the nominal terms Python computed.
+
+One entry point runs the machine: numba compiles a copy of every function a compiled function
+calls into it, so each entry point that called the machine (there were three) compiled it
+again. No helper takes a constant argument either (numba compiles one version per literal
+value). The kernel calls no control law: the loop calls the law from Python, so that an edit
+of a law never recompiles the kernel (:mod:`ftsmc_pin._jit`)."""
 
 from __future__ import annotations
 
@@ -10,7 +16,23 @@ import math
 import numpy as np
 
 from .._jit import jit
-from ..controllers.base import io_offsets
+from ..controllers.base import (
+    IO_A_DES,
+    IO_A_MEAS,
+    IO_D_HAT,
+    IO_G,
+    IO_H,
+    IO_H_INV,
+    IO_OBS_ERROR,
+    IO_Q,
+    IO_Q_DES,
+    IO_S,
+    IO_TAU,
+    IO_TAU_APPLIED,
+    IO_V,
+    IO_V_DES,
+    io_offsets,
+)
 from ..friction import add_friction
 from ..pendulum import drift as pendulum_drift
 from ..pendulum import forward_dynamics as pendulum_forward_dynamics
@@ -69,26 +91,25 @@ def _configuration(ws, src, dst, iv):
 
 
 @jit
-def _request(ws, iv, q, v, u, dynamics):
+def _request_dynamics(ws, iv, q, v, u):
     """Prepare the request of the true acceleration at the state ``ws[q:]``, ``ws[v:]`` under
-    the torque ``ws[u:]`` (``dynamics``; friction is added here), or of the nominal terms at
-    that state. The pendulum's are computed in place (returns False); otherwise Python must
-    compute them from the request slots (returns True)."""
+    the torque ``ws[u:]`` (the plant's friction is added here). The pendulum's is computed in
+    place from the plant's constants (returns False); otherwise Python must compute it from the
+    request slots (returns True)."""
     nv = iv[I_NV]
-    kind = iv[I_FD_KIND] if dynamics else iv[I_TERMS_KIND]
+    kind = iv[I_FD_KIND]
     q_req, v_req, u_req = iv[O_QREQ], iv[O_VREQ], iv[O_U]
     for i in range(nv):
         ws[v_req + i] = ws[v + i]
-    if dynamics:
-        if iv[I_FRICTION]:
-            add_friction(
-                ws[u : u + nv], ws[v : v + nv], ws[iv[O_VISCOUS] : iv[O_VISCOUS] + nv],
-                ws[iv[O_COULOMB] : iv[O_COULOMB] + nv], ws[iv[O_SCALARS] + W_SMOOTHING],
-                ws[u_req : u_req + nv],
-            )  # fmt: skip
-        else:
-            for i in range(nv):
-                ws[u_req + i] = ws[u + i]
+    if iv[I_FRICTION]:
+        add_friction(
+            ws[u : u + nv], ws[v : v + nv], ws[iv[O_VISCOUS] : iv[O_VISCOUS] + nv],
+            ws[iv[O_COULOMB] : iv[O_COULOMB] + nv], ws[iv[O_SCALARS] + W_SMOOTHING],
+            ws[u_req : u_req + nv],
+        )  # fmt: skip
+    else:
+        for i in range(nv):
+            ws[u_req + i] = ws[u + i]
     if kind == K_PIN:
         _configuration(ws, q, q_req, iv)
         return True
@@ -96,13 +117,30 @@ def _request(ws, iv, q, v, u, dynamics):
         ws[q_req + i] = ws[q + i]
     if kind == K_PYTHON:
         return True
-    x1, x2 = ws[q], ws[v]
-    if dynamics:  # the plant's constants
-        c = ws[iv[O_PEND_PLANT] : iv[O_PEND_PLANT] + 5]
-        stage = iv[I_STAGE]
-        ws[iv[O_ACC] + stage * nv] = pendulum_forward_dynamics(x1, x2, ws[u_req], c)
-        return False
+    c = ws[iv[O_PEND_PLANT] : iv[O_PEND_PLANT] + 5]  # the plant's constants
+    ws[iv[O_ACC] + iv[I_STAGE] * nv] = pendulum_forward_dynamics(ws[q], ws[v], ws[u_req], c)
+    return False
+
+
+@jit
+def _request_terms(ws, iv, q, v):
+    """Prepare the request of the nominal terms at the state ``ws[q:]``, ``ws[v:]``: the
+    pendulum's are computed in place from the model's constants (returns False); otherwise
+    Python must compute them from the request slots (returns True)."""
+    nv = iv[I_NV]
+    kind = iv[I_TERMS_KIND]
+    q_req, v_req = iv[O_QREQ], iv[O_VREQ]
+    for i in range(nv):
+        ws[v_req + i] = ws[v + i]
+    if kind == K_PIN:
+        _configuration(ws, q, q_req, iv)
+        return True
+    for i in range(nv):
+        ws[q_req + i] = ws[q + i]
+    if kind == K_PYTHON:
+        return True
     c = ws[iv[O_PEND_MODEL] : iv[O_PEND_MODEL] + 5]  # the model's constants
+    x1, x2 = ws[q], ws[v]
     h = pendulum_input_gain(x1, c)
     g = pendulum_drift(x1, x2, c)
     if iv[I_PHASE] == P_TRUE_TERMS:
@@ -111,9 +149,9 @@ def _request(ws, iv, q, v, u, dynamics):
     else:
         o = io_offsets(nv)
         io = iv[O_IO]
-        ws[io + o[5]] = g
-        ws[io + o[8]] = h
-        ws[io + o[9]] = 1.0 / h
+        ws[io + o[IO_G]] = g
+        ws[io + o[IO_H]] = h
+        ws[io + o[IO_H_INV]] = 1.0 / h
     return False
 
 
@@ -125,7 +163,7 @@ def _disturbance_terms(iv):
         return iv[O_TRUE_G], iv[O_TRUE_H]
     io = iv[O_IO]
     o = io_offsets(iv[I_NV])
-    return io + o[5], io + o[8]
+    return io + o[IO_G], io + o[IO_H]
 
 
 @jit
@@ -141,8 +179,9 @@ def _log_row(ws, iv):
     width = 2 * iv[I_SUB] + 1
     tau_d = iv[O_TD] + (iv[I_K] - iv[I_CHUNK0]) * width * nv
     ws[iv[O_LOG_T] + row] = iv[I_K] * ws[iv[O_SCALARS] + W_DT]
-    sources = (iv[O_Q], iv[O_V], io + o[2], io + o[3], io + o[4], tau, iv[O_TAU_CMD], tau_d, acc,
-               io + o[11], io + o[12], -1, io + o[13])  # fmt: skip
+    sources = (iv[O_Q], iv[O_V], io + o[IO_Q_DES], io + o[IO_V_DES], io + o[IO_A_DES], tau,
+               iv[O_TAU_CMD], tau_d, acc, io + o[IO_S], io + o[IO_D_HAT], -1,
+               io + o[IO_OBS_ERROR])  # fmt: skip
     for column in range(13):
         out = iv[O_LOG] + (column * rows + row) * nv
         src = sources[column]
@@ -155,20 +194,18 @@ def _log_row(ws, iv):
 
 
 @jit
-def _record_period(ws, iv, log):
-    """The period's sample: into the full-rate metrics (when a run keeps them), and into the
-    log if ``log``."""
+def _stream(ws, iv):
+    """The period's sample into the full-rate metrics (when the run keeps them)."""
     if iv[I_STREAM]:
         nv = iv[I_NV]
         io = iv[O_IO]
         o = io_offsets(nv)
         g, h = _disturbance_terms(iv)
         stream_period(
-            ws, iv[O_STATS], nv, iv[I_K], iv[I_K] * ws[iv[O_SCALARS] + W_DT], iv[O_Q], io + o[2],
-            iv[O_TAU], iv[O_TAU_CMD], io + o[12], iv[O_ACC], g, h, iv[O_LIMIT], iv[I_LIMITED] != 0,
+            ws, iv[O_STATS], nv, iv[I_K], iv[I_K] * ws[iv[O_SCALARS] + W_DT], iv[O_Q],
+            io + o[IO_Q_DES], iv[O_TAU], iv[O_TAU_CMD], io + o[IO_D_HAT], iv[O_ACC], g, h,
+            iv[O_LIMIT], iv[I_LIMITED] != 0,
         )  # fmt: skip
-    if log:
-        _log_row(ws, iv)
 
 
 @jit
@@ -180,9 +217,14 @@ def _finite(ws, start, size):
 
 
 @jit
-def _advance(ws, iv):
-    """Run the loop until it needs Python (returns the request) or ends (:data:`R_DONE`)."""
+def advance(ws, iv, a):
+    """Run the loop until it needs Python (returns the request) or ends (:data:`R_DONE`).
+    ``a``: the true acceleration of the stage Python was asked for (:data:`R_FD`), else empty."""
     nv = iv[I_NV]
+    if a.size:
+        start = iv[O_ACC] + iv[I_STAGE] * nv
+        for i in range(nv):
+            ws[start + i] = a[i]
     n = iv[I_N]
     io = iv[O_IO]
     o = io_offsets(nv)
@@ -204,7 +246,7 @@ def _advance(ws, iv):
             if iv[I_ACCELEROMETER]:  # what the accelerometer reads before the first command
                 iv[I_PHASE] = P_ACCEL0
                 iv[I_STAGE] = 0
-                if _request(ws, iv, q, v, tau_d, True):
+                if _request_dynamics(ws, iv, q, v, tau_d):
                     return R_FD
         elif phase == P_ACCEL0 or phase == P_ACCEL:
             for i in range(nv):
@@ -223,24 +265,24 @@ def _advance(ws, iv):
             ref = iv[O_REF] + row * 3 * nv
             noise = iv[O_NOISE] + row * 2 * nv
             for i in range(nv):
-                ws[io + o[2] + i] = ws[ref + i]
-                ws[io + o[3] + i] = ws[ref + nv + i]
-                ws[io + o[4] + i] = ws[ref + 2 * nv + i]
-                ws[io + o[0] + i] = ws[q + i] + (ws[noise + i] if iv[I_NOISY] else 0.0)
-                ws[io + o[1] + i] = ws[v + i] + (ws[noise + nv + i] if iv[I_NOISY] else 0.0)
-                ws[io + o[6] + i] = ws[tau + i] if k > 0 else 0.0
-                ws[io + o[7] + i] = ws[iv[O_A_PREV] + i] if iv[I_ACCELEROMETER] else np.nan
+                ws[io + o[IO_Q_DES] + i] = ws[ref + i]
+                ws[io + o[IO_V_DES] + i] = ws[ref + nv + i]
+                ws[io + o[IO_A_DES] + i] = ws[ref + 2 * nv + i]
+                ws[io + o[IO_Q] + i] = ws[q + i] + (ws[noise + i] if iv[I_NOISY] else 0.0)
+                ws[io + o[IO_V] + i] = ws[v + i] + (ws[noise + nv + i] if iv[I_NOISY] else 0.0)
+                ws[io + o[IO_TAU_APPLIED] + i] = ws[tau + i] if k > 0 else 0.0
+                ws[io + o[IO_A_MEAS] + i] = ws[iv[O_A_PREV] + i] if iv[I_ACCELEROMETER] else np.nan
             iv[I_PHASE] = P_TERMS
-            if _request(ws, iv, io + o[0], io + o[1], u, False):
+            if _request_terms(ws, iv, io + o[IO_Q], io + o[IO_V]):
                 return R_TERMS
         elif phase == P_TERMS:
-            if not (_finite(ws, io + o[5], nv) and _finite(ws, io + o[8], 2 * nv * nv)):
+            if not (_finite(ws, io + o[IO_G], nv) and _finite(ws, io + o[IO_H], 2 * nv * nv)):
                 iv[I_STATUS], iv[I_STATUS_K] = S_BAD_TERMS, k
                 return R_DONE
             iv[I_PHASE] = P_GAIN
             if iv[I_NOISY]:
                 iv[I_PHASE] = P_TRUE_TERMS
-                if _request(ws, iv, q, v, u, False):
+                if _request_terms(ws, iv, q, v):
                     return R_TERMS
         elif phase == P_TRUE_TERMS:
             iv[I_PHASE] = P_GAIN
@@ -250,7 +292,7 @@ def _advance(ws, iv):
         elif phase == P_CONTROL:
             # The controller wrote τ into io: saturate, hold, first RK4 stage.
             for i in range(nv):
-                command = ws[io + o[10] + i]
+                command = ws[io + o[IO_TAU] + i]
                 ws[tau_cmd + i] = command
                 if iv[I_LIMITED]:
                     limit = ws[iv[O_LIMIT] + i]
@@ -263,10 +305,11 @@ def _advance(ws, iv):
             if not _finite(ws, u, nv):
                 for i in range(nv):
                     ws[acc + i] = np.nan
-                _record_period(ws, iv, True)
+                _stream(ws, iv)
+                _log_row(ws, iv)
                 iv[I_STATUS], iv[I_STATUS_K] = S_BAD_COMMAND, k
                 return R_DONE
-            if _request(ws, iv, q, v, u, True):
+            if _request_dynamics(ws, iv, q, v, u):
                 return R_FD
         elif phase == P_STAGE:
             stage = iv[I_STAGE]
@@ -274,7 +317,9 @@ def _advance(ws, iv):
             a_stage = acc + stage * nv
             if stage == 0 and sub == 0:  # the acceleration at t_k: log the period
                 good = _finite(ws, tau, nv) and _finite(ws, acc, nv)
-                _record_period(ws, iv, k % iv[I_LOG_EVERY] == 0 or not good)
+                _stream(ws, iv)
+                if k % iv[I_LOG_EVERY] == 0 or not good:
+                    _log_row(ws, iv)
                 if not good:
                     iv[I_STATUS], iv[I_STATUS_K] = S_BAD_COMMAND, k
                     return R_DONE
@@ -290,7 +335,7 @@ def _advance(ws, iv):
                     ws[vs + i] = ws[v + i] + step * ws[a_stage + i]
                     ws[u + i] = ws[tau + i] + ws[tau_d + (2 * sub + later) * nv + i]
                 iv[I_STAGE] = stage + 1
-                if _request(ws, iv, qs, vs, u, True):
+                if _request_dynamics(ws, iv, qs, vs, u):
                     return R_FD
                 continue
             # The fourth stage is in: combine (v2 = v + h/2 a1, v3 = v + h/2 a2, v4 = v + h a3).
@@ -319,14 +364,14 @@ def _advance(ws, iv):
                 iv[I_SUBSTEP] = sub
                 for i in range(nv):
                     ws[u + i] = ws[tau + i] + ws[tau_d + 2 * sub * nv + i]
-                if _request(ws, iv, q, v, u, True):
+                if _request_dynamics(ws, iv, q, v, u):
                     return R_FD
                 continue
             if iv[I_ACCELEROMETER]:
                 iv[I_PHASE] = P_ACCEL
                 for i in range(nv):
                     ws[u + i] = ws[tau + i] + ws[tau_d + (width - 1) * nv + i]
-                if _request(ws, iv, q, v, u, True):
+                if _request_dynamics(ws, iv, q, v, u):
                     return R_FD
                 continue
             iv[I_K] = k + 1
@@ -336,19 +381,20 @@ def _advance(ws, iv):
 
 
 @jit
-def after_terms(ws, iv, first, second, third):
-    """Resume after Python computed the nominal terms: (M, nle, M⁻¹) from Pinocchio, or
-    (h⁻¹, g, h) from a model; at the true state only g and h are kept."""
+def store_terms(ws, iv, first, second, third):
+    """Store the nominal terms Python computed: (M, nle, M⁻¹) from Pinocchio, or (h⁻¹, g, h)
+    from a model; at the true state only g and h are kept. The loop then resumes
+    :func:`advance`."""
     nv = iv[I_NV]
     io = iv[O_IO]
     o = io_offsets(nv)
     if iv[I_PHASE] == P_TRUE_TERMS:
         g, h = iv[O_TRUE_G], iv[O_TRUE_H]
     else:
-        g, h = io + o[5], io + o[8]
+        g, h = io + o[IO_G], io + o[IO_H]
         for i in range(nv):
             for j in range(nv):
-                ws[io + o[9] + i * nv + j] = first[i, j]
+                ws[io + o[IO_H_INV] + i * nv + j] = first[i, j]
     pin_terms = iv[I_TERMS_KIND] == K_PIN
     for i in range(nv):
         acc = 0.0
@@ -356,20 +402,3 @@ def after_terms(ws, iv, first, second, third):
             ws[h + i * nv + j] = third[i, j]
             acc += third[i, j] * second[j]
         ws[g + i] = -acc if pin_terms else second[i]  # g = −M⁻¹ nle
-    return _advance(ws, iv)
-
-
-@jit
-def after_fd(ws, iv, a):
-    """Resume after Python computed the true acceleration of the requested stage."""
-    nv = iv[I_NV]
-    start = iv[O_ACC] + iv[I_STAGE] * nv
-    for i in range(nv):
-        ws[start + i] = a[i]
-    return _advance(ws, iv)
-
-
-@jit
-def resume(ws, iv):
-    """Resume after Python handled a request that leaves its results in ``ws``."""
-    return _advance(ws, iv)

@@ -10,7 +10,7 @@ import numpy as np
 import pinocchio as pin
 
 from .. import streaming
-from .._jit import CompileTimer
+from .._jit import CompileTimer, is_cached
 from ..controllers.base import CompiledController, Controller, IOBuffer
 from ..errors import StateError
 from ..interfaces import (
@@ -98,9 +98,8 @@ from .kernel import (
     W_DT,
     W_H,
     W_SMOOTHING,
-    after_fd,
-    after_terms,
-    resume,
+    advance,
+    store_terms,
 )
 from .options import CHUNK, ProgressCallback, SimulationOptions
 
@@ -114,6 +113,16 @@ def _check_vector(name: str, x: object, nv: int) -> FloatArray:
     if not np.all(np.isfinite(arr)):
         raise StateError(f"{name} must be finite, got {arr.tolist()}")
     return arr
+
+
+def to_compile(controllers: dict[str, Controller]) -> list[str]:
+    """What a run of these controllers will compile because the cache does not have it yet:
+    "the simulator's loop" and the names of the controllers whose compiled law is missing."""
+    out = [] if is_cached(advance) else ["the simulator's loop"]
+    for name, ctrl in controllers.items():
+        if isinstance(ctrl, CompiledController) and not is_cached(type(ctrl).law):
+            out.append(f"the law of {name}")
+    return out
 
 
 class _Layout:
@@ -236,7 +245,7 @@ class _Loop:
             # One configuration table serves both: the model asks its own terms from Python
             # unless its joints map to Pinocchio coordinates as the plant's do.
             same = model.model.nq == plant.model.nq and all(  # type: ignore[attr-defined]
-                np.array_equal(a, b) for a, b in zip(_tables(model), _tables(plant))
+                np.array_equal(a, b) for a, b in zip(_tables(model), _tables(plant), strict=True)
             )
             if not same:
                 self.terms_kind = K_PYTHON
@@ -256,7 +265,8 @@ class _Loop:
             (O_U, nv), (O_U_HELD, nv), (O_QREQ, max(nq, nv)), (O_VREQ, nv), (O_ACC, 4 * nv),
             (O_TAU, nv), (O_TAU_CMD, nv), (O_A_PREV, nv), (O_LIMIT, nv), (O_VISCOUS, nv),
             (O_COULOMB, nv),
-            (O_TRUE_G, nv), (O_TRUE_H, nv * nv), (O_PEND_MODEL, 5), (O_PEND_PLANT, 5), (O_SCALARS, 4),
+            (O_TRUE_G, nv), (O_TRUE_H, nv * nv), (O_PEND_MODEL, 5), (O_PEND_PLANT, 5),
+            (O_SCALARS, 4),
             (O_REF, chunk * 3 * nv), (O_TD, chunk * (2 * sub + 1) * nv),
             (O_NOISE, chunk * 2 * nv), (O_LOG_T, rows), (O_LOG, 13 * rows * nv),
             (O_STATS, streaming.block_size(nv, n + 1) if self.streams else 0),
@@ -398,6 +408,7 @@ class _Loop:
         fd_pin = self.fd_kind == K_PIN
         terms_pin = self.terms_kind == K_PIN
         model = self.model
+        none = np.zeros(0)  # no acceleration to hand over
         ctrl.reset()
         timer = self._warm_up(law)
         status, message = "completed", ""
@@ -405,7 +416,7 @@ class _Loop:
         with np.errstate(all="ignore"):
             try:
                 self._refill()
-                code = resume(ws, iv)
+                code = advance(ws, iv, none)
                 # The requests by frequency: four dynamics, one terms, one control per period.
                 fd, terms_req, control, gain = R_FD, R_TERMS, R_CONTROL, R_GAIN
                 law_params, law_state = (
@@ -415,18 +426,19 @@ class _Loop:
                 while True:
                     if code == fd:
                         if fd_pin:
-                            code = after_fd(ws, iv, aba(pm, pd, qreq, vreq, ureq))
+                            code = advance(ws, iv, aba(pm, pd, qreq, vreq, ureq))
                         else:
-                            code = after_fd(ws, iv, self._python_dynamics(qreq, vreq, ureq))
+                            code = advance(ws, iv, self._python_dynamics(qreq, vreq, ureq))
                     elif code == terms_req:
                         if terms_pin:
                             mass = crba(nm, nd, qreq)
                             bias = nle(nm, nd, qreq, vreq)
                             decompose(nm, nd)
-                            code = after_terms(ws, iv, mass, bias, minv(nm, nd))
+                            store_terms(ws, iv, mass, bias, minv(nm, nd))
                         else:
                             terms = model.terms(qreq[:nv].copy(), vreq.copy())
-                            code = after_terms(ws, iv, *_python_terms(terms, nv))
+                            store_terms(ws, iv, *_python_terms(terms, nv))
+                        code = advance(ws, iv, none)
                     elif code == control or code == gain:
                         if code == gain:
                             self._check_gain()
@@ -444,14 +456,14 @@ class _Loop:
                             status = "diverged"  # e.g. G(x) overflowed: keep the run so far
                             message = f"the controller stopped at t = {k * opts.dt:.4f} s: {error}"
                             break
-                        code = resume(ws, iv)
+                        code = advance(ws, iv, none)
                     elif code == R_PROGRESS:
                         if progress is not None:
                             progress(int(iv[I_K]), n)
-                        code = resume(ws, iv)
+                        code = advance(ws, iv, none)
                     elif code == R_REFILL:
                         self._refill()
-                        code = resume(ws, iv)
+                        code = advance(ws, iv, none)
                     else:  # R_DONE
                         break
             except KeyboardInterrupt:
@@ -478,18 +490,17 @@ class _Loop:
         idle = self.iv.copy()
         idle[I_PHASE] = P_IDLE
         scratch = self.ws.copy() if self.ws.size < 1 << 16 else self.ws[: int(idle[O_LOG_T])].copy()
-        timer.first_call(resume, scratch, idle)
-        timer.first_call(after_fd, scratch, idle, np.zeros(nv))
+        timer.first_call(advance, scratch, idle, np.zeros(nv))
         if self.terms_kind == K_PIN:
             m, d = self.model.model, self.model.data  # type: ignore[attr-defined]
             q = pin.neutral(m)
             mass = pin.crba(m, d, q)
             bias = pin.nonLinearEffects(m, d, q, np.zeros(nv))
             pin.cholesky.decompose(m, d)
-            timer.first_call(after_terms, scratch, idle, mass, bias, pin.cholesky.computeMinv(m, d))
-        else:
+            timer.first_call(store_terms, scratch, idle, mass, bias, pin.cholesky.computeMinv(m, d))
+        elif self.terms_kind == K_PYTHON:
             eye = np.eye(nv)
-            timer.first_call(after_terms, scratch, idle, eye, np.zeros(nv), eye)
+            timer.first_call(store_terms, scratch, idle, eye, np.zeros(nv), eye)
         if law is not None:
             ctrl = self.controller
             io = np.zeros(IOBuffer.size(nv))
