@@ -1,8 +1,9 @@
 """Metrics accumulated at every control period, inside the simulator's compiled loop.
 
 A run that records every k-th period (``SimulationOptions.log_every = k``) still reports the
-metrics of every period: the loop feeds each period to :func:`stream_period`, which keeps sums,
-extrema and times in a small block of floats, and :func:`finish` turns that block into the
+metrics of every period: the loop feeds each period to :func:`stream_period` (in chunks of
+periods, :func:`stream_rows`: the simulator's kernel does not compile this code), which keeps
+sums, extrema and times in a small block of floats, and :func:`finish` turns that block into the
 quantities :func:`ftsmc_pin.metrics.compute_metrics` reports, computed as it computes them from
 a full-rate log (same windows, same NaN rules).
 
@@ -75,19 +76,23 @@ def _max_nan(m, x):
 
 
 @jit
-def lumped_disturbance(ws, acc, g, h, tau, nv, i):
-    """D_a of joint i: q̈ − g(x) − h(x) τ, from the buffers at those offsets of ``ws``."""
-    hu = 0.0
-    for j in range(nv):
-        hu += ws[h + i * nv + j] * ws[tau + j]
-    return ws[acc + i] - ws[g + i] - hu
+def stream_rows(ws, base, nv, k0, count, t, q, q_des, tau, tau_cmd, d_hat, d_true, limit,
+                limited):  # fmt: skip
+    """Add ``count`` consecutive periods from k0 on to the block at ``ws[base:]``, read from a
+    table of rows (the simulator's recent rows): ``t`` is the offset of their times [s], the
+    other arguments the offsets of their columns (row r of a column at ``offset + r·nv``);
+    ``limited``: ``limit`` holds the torque limit per joint."""
+    for r in range(count):
+        at = r * nv
+        stream_period(ws, base, nv, k0 + r, ws[t + r], q + at, q_des + at, tau + at,
+                      tau_cmd + at, d_hat + at, d_true + at, limit, limited)  # fmt: skip
 
 
 @jit
-def stream_period(ws, base, nv, k, t, q, q_des, tau, tau_cmd, d_hat, acc, g, h, limit, limited):
+def stream_period(ws, base, nv, k, t, q, q_des, tau, tau_cmd, d_hat, d_true, limit, limited):
     """Add the sample of period ``k`` at time ``t`` [s] to the block at ``ws[base:]``; the other
-    arguments are offsets into ``ws`` of the period's buffers (``limited``: ``limit`` holds the
-    torque limit per joint)."""
+    arguments are offsets into ``ws`` of the period's values (``d_true``: D_a; ``limited``:
+    ``limit`` holds the torque limit per joint)."""
     arrays = base + N_HEADER
     stacks = arrays + N_ARRAYS * nv
     cap = stack_capacity(int(ws[base + H_N_MAX]))
@@ -129,26 +134,26 @@ def stream_period(ws, base, nv, k, t, q, q_des, tau, tau_cmd, d_hat, acc, g, h, 
         ws[base + H_SATURATED] += 1.0
     if not (worst < ws[base + H_BAND]):  # NaN counts as outside, as in metrics.settling_time
         ws[base + H_K_OUTSIDE] = k
-    _stream_observer(ws, base, arrays, stacks, cap, nv, k, t, d_hat, acc, g, h, tau, first)
+    _stream_observer(ws, base, arrays, stacks, cap, nv, k, t, d_hat, d_true, first)
 
 
 @jit
-def _stream_observer(ws, base, arrays, stacks, cap, nv, k, t, d_hat, acc, g, h, tau, first):
+def _stream_observer(ws, base, arrays, stacks, cap, nv, k, t, d_hat, d_true, first):
     after = t >= ws[base + H_T_OBS]
     if after:
         ws[base + H_OBS] += 1.0
         if not first:
             ws[base + H_OBS_LAG] += 1.0
     for i in range(nv):
-        d_true = lumped_disturbance(ws, acc, g, h, tau, nv, i)
+        d_a = ws[d_true + i]
         estimate = ws[d_hat + i]
         if math.isfinite(estimate):
             ws[base + H_HAS_OBSERVER] = 1.0
-        ws[arrays + A_D2 * nv + i] += d_true * d_true
+        ws[arrays + A_D2 * nv + i] += d_a * d_a
         if after:
-            diff = estimate - d_true
+            diff = estimate - d_a
             ws[arrays + A_OBS_ERR2 * nv + i] += diff * diff
-            ws[arrays + A_OBS_D2 * nv + i] += d_true * d_true
+            ws[arrays + A_OBS_D2 * nv + i] += d_a * d_a
         prev = arrays + A_PREV_D * nv + i
         if not first:
             lagged = estimate - ws[prev]
@@ -156,7 +161,7 @@ def _stream_observer(ws, base, arrays, stacks, cap, nv, k, t, d_hat, acc, g, h, 
                 ws[arrays + A_OBS_LAG2 * nv + i] += lagged * lagged
             value = abs(lagged) if lagged == lagged else np.inf
             _push(ws, base, arrays, stacks, cap, nv, i, k, value)
-        ws[prev] = d_true
+        ws[prev] = d_a
 
 
 @jit

@@ -23,7 +23,7 @@ import json
 from ftsmc_pin import _jit
 from ftsmc_pin.scenario import load_scenario, prepare, run_prepared
 prep = prepare(load_scenario({scenario!r}), controllers=["li_cai", "yang_yang", "computed_torque"],
-               duration=0.05)
+               duration=0.05, log_every=2)
 tau = {{name: run_prepared(prep, name).tau[:, 0].tolist() for name in prep.controllers}}
 print(json.dumps({{"tau": tau, "compiled": _jit.compiled_here()}}))
 """
@@ -53,7 +53,8 @@ def _in(compiled: list[str], module: str) -> list[str]:
 
 
 def test_an_edit_recompiles_what_it_reaches_and_only_that(tmp_path: Path) -> None:
-    """From a copy of the package with one cache folder: (1) the first run compiles everything;
+    """From a copy of the package with one cache folder (runs that log every second period, so
+    that the streamed metrics are compiled too): (1) the first run compiles everything;
     (2) an edit of Li & Cai's reaching law (k' → 3k') recompiles Li & Cai's law and Yang &
     Yang's (which calls that reaching law from the other file), not the kernel, the streamed
     metrics or computed torque, and changes those two torques only; (3) an edit of sig in
@@ -148,7 +149,8 @@ def test_the_key_follows_callees_and_constants_not_neighbours(tmp_path: Path, mo
 
 def test_every_compiled_function_of_the_package_has_a_key() -> None:
     """Each function the package compiles is registered with a key (importing the package's
-    compiled modules registers them), and the simulator's kernel does not depend on any law."""
+    compiled modules registers them), and the simulator's kernel depends on no law and not on
+    the streamed metrics."""
     import ftsmc_pin.controllers.ftsmc
     from ftsmc_pin.simulate import kernel
 
@@ -167,6 +169,6 @@ def test_every_compiled_function_of_the_package_has_a_key() -> None:
     for disp in _jit.REGISTRY:
         assert len(_jit.function_key(disp)) == 20
     kernel_deps = _jit.callees(kernel.advance)
-    assert "ftsmc_pin.streaming.stream_period" in kernel_deps
+    assert "ftsmc_pin.streaming.stream_period" not in kernel_deps
     assert not [n for n in kernel_deps if ".controllers." in n and "base" not in n], kernel_deps
     assert "ftsmc_pin.functions.sig" in _jit.callees(ftsmc_pin.controllers.ftsmc.ftsmc_step)

@@ -7,7 +7,10 @@ One entry point runs the machine: numba compiles a copy of every function a comp
 calls into it, so each entry point that called the machine (there were three) compiled it
 again. No helper takes a constant argument either (numba compiles one version per literal
 value). The kernel calls no control law: the loop calls the law from Python, so that an edit
-of a law never recompiles the kernel (:mod:`ftsmc_pin._jit`)."""
+of a law never recompiles the kernel (:mod:`ftsmc_pin._jit`). Nor does it call the streamed
+metrics: it writes each period's row into a table of recent rows, which Python hands to
+:func:`ftsmc_pin.streaming.stream_rows` once per chunk of periods (so a run that logs every
+period never compiles the streaming code)."""
 
 from __future__ import annotations
 
@@ -38,7 +41,6 @@ from ..pendulum import drift as pendulum_drift
 from ..pendulum import forward_dynamics as pendulum_forward_dynamics
 from ..pendulum import input_gain as pendulum_input_gain
 from ..result import ARRAY_FIELDS
-from ..streaming import lumped_disturbance, stream_period
 
 # --------------------------------------------------------------------------------------------
 # The compiled period. The integer array ``iv`` holds the sizes, switches, offsets into the
@@ -63,8 +65,8 @@ S_RUNNING, S_COMPLETED, S_BAD_COMMAND, S_NAN_STATE, S_BLOWUP, S_BAD_TERMS = rang
  # offsets into ws
  O_IO, O_Q, O_V, O_QS, O_VS, O_U, O_QREQ, O_VREQ, O_ACC, O_TAU, O_TAU_CMD, O_A_PREV, O_LIMIT,
  O_VISCOUS, O_COULOMB, O_TRUE_G, O_TRUE_H, O_REF, O_TD, O_NOISE, O_LOG_T, O_LOG, O_PEND_MODEL,
- O_PEND_PLANT, O_SCALARS, O_U_HELD, O_STATS, I_STREAM,
- I_TABLES) = range(53)  # fmt: skip
+ O_PEND_PLANT, O_SCALARS, O_U_HELD, O_STATS, I_STREAM, O_RECENT_T, O_RECENT, I_RECENT, I_RECENT_K0,
+ I_TABLES) = range(57)  # fmt: skip
 # ws scalars (at O_SCALARS): dt, RK4 step h, blow-up bound, Coulomb smoothing.
 W_DT, W_H, W_BLOWUP, W_SMOOTHING = range(4)
 #: Logged fields after t, in the order of :data:`ftsmc_pin.result.ARRAY_FIELDS`.
@@ -167,45 +169,53 @@ def _disturbance_terms(iv):
 
 
 @jit
-def _log_row(ws, iv):
-    """Write the period's row: state, reference, torques, acceleration, signals, D_a."""
+def lumped_disturbance(ws, acc, g, h, tau, nv, i):
+    """D_a of joint i: q̈ − g(x) − h(x) τ, from the buffers at those offsets of ``ws``."""
+    hu = 0.0
+    for j in range(nv):
+        hu += ws[h + i * nv + j] * ws[tau + j]
+    return ws[acc + i] - ws[g + i] - hu
+
+
+@jit
+def _write_row(ws, iv, t_base, base, rows, row):
+    """Write the period's row (state, reference, torques, acceleration, signals, D_a) as row
+    ``row`` of a table of ``rows`` rows: times at ``ws[t_base:]``, the 13 columns of
+    :data:`_LOGGED` one after the other from ``ws[base:]``, each ``rows`` × nv."""
     nv = iv[I_NV]
-    rows = iv[I_N] // iv[I_LOG_EVERY] + 1
-    row = iv[I_ROW]
     io = iv[O_IO]
     o = io_offsets(nv)
     g, h = _disturbance_terms(iv)
     tau, acc = iv[O_TAU], iv[O_ACC]
     width = 2 * iv[I_SUB] + 1
     tau_d = iv[O_TD] + (iv[I_K] - iv[I_CHUNK0]) * width * nv
-    ws[iv[O_LOG_T] + row] = iv[I_K] * ws[iv[O_SCALARS] + W_DT]
+    ws[t_base + row] = iv[I_K] * ws[iv[O_SCALARS] + W_DT]
     sources = (iv[O_Q], iv[O_V], io + o[IO_Q_DES], io + o[IO_V_DES], io + o[IO_A_DES], tau,
                iv[O_TAU_CMD], tau_d, acc, io + o[IO_S], io + o[IO_D_HAT], -1,
                io + o[IO_OBS_ERROR])  # fmt: skip
     for column in range(13):
-        out = iv[O_LOG] + (column * rows + row) * nv
+        out = base + (column * rows + row) * nv
         src = sources[column]
         for i in range(nv):
             if column == L_D_TRUE:  # D_a = q̈ − g(x) − h(x) τ
                 ws[out + i] = lumped_disturbance(ws, acc, g, h, tau, nv, i)
             else:
                 ws[out + i] = ws[src + i]
-    iv[I_ROW] = row + 1
 
 
 @jit
-def _stream(ws, iv):
-    """The period's sample into the full-rate metrics (when the run keeps them)."""
+def _record(ws, iv, log):
+    """The period's row: into the recent rows the streamed metrics read (when the run keeps
+    them: Python feeds them to :func:`ftsmc_pin.streaming.stream_rows` before they are
+    overwritten), and into the log if ``log``."""
     if iv[I_STREAM]:
-        nv = iv[I_NV]
-        io = iv[O_IO]
-        o = io_offsets(nv)
-        g, h = _disturbance_terms(iv)
-        stream_period(
-            ws, iv[O_STATS], nv, iv[I_K], iv[I_K] * ws[iv[O_SCALARS] + W_DT], iv[O_Q],
-            io + o[IO_Q_DES], iv[O_TAU], iv[O_TAU_CMD], io + o[IO_D_HAT], iv[O_ACC], g, h,
-            iv[O_LIMIT], iv[I_LIMITED] != 0,
-        )  # fmt: skip
+        if iv[I_RECENT] == 0:
+            iv[I_RECENT_K0] = iv[I_K]
+        _write_row(ws, iv, iv[O_RECENT_T], iv[O_RECENT], iv[I_CHUNK], iv[I_RECENT])
+        iv[I_RECENT] += 1
+    if log:
+        _write_row(ws, iv, iv[O_LOG_T], iv[O_LOG], iv[I_N] // iv[I_LOG_EVERY] + 1, iv[I_ROW])
+        iv[I_ROW] += 1
 
 
 @jit
@@ -305,8 +315,7 @@ def advance(ws, iv, a):
             if not _finite(ws, u, nv):
                 for i in range(nv):
                     ws[acc + i] = np.nan
-                _stream(ws, iv)
-                _log_row(ws, iv)
+                _record(ws, iv, k >= 0)  # always logged (computed: numba compiles one version)
                 iv[I_STATUS], iv[I_STATUS_K] = S_BAD_COMMAND, k
                 return R_DONE
             if _request_dynamics(ws, iv, q, v, u):
@@ -317,9 +326,7 @@ def advance(ws, iv, a):
             a_stage = acc + stage * nv
             if stage == 0 and sub == 0:  # the acceleration at t_k: log the period
                 good = _finite(ws, tau, nv) and _finite(ws, acc, nv)
-                _stream(ws, iv)
-                if k % iv[I_LOG_EVERY] == 0 or not good:
-                    _log_row(ws, iv)
+                _record(ws, iv, k % iv[I_LOG_EVERY] == 0 or not good)
                 if not good:
                     iv[I_STATUS], iv[I_STATUS_K] = S_BAD_COMMAND, k
                     return R_DONE

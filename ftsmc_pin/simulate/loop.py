@@ -44,6 +44,8 @@ from .kernel import (
     I_NV,
     I_PHASE,
     I_PROGRESS_EVERY,
+    I_RECENT,
+    I_RECENT_K0,
     I_ROW,
     I_STATUS,
     I_STATUS_K,
@@ -54,6 +56,12 @@ from .kernel import (
     K_PENDULUM,
     K_PIN,
     K_PYTHON,
+    L_D_HAT,
+    L_D_TRUE,
+    L_Q,
+    L_Q_DES,
+    L_TAU,
+    L_TAU_CMD,
     O_A_PREV,
     O_ACC,
     O_COULOMB,
@@ -67,6 +75,8 @@ from .kernel import (
     O_Q,
     O_QREQ,
     O_QS,
+    O_RECENT,
+    O_RECENT_T,
     O_REF,
     O_SCALARS,
     O_STATS,
@@ -270,6 +280,8 @@ class _Loop:
             (O_REF, chunk * 3 * nv), (O_TD, chunk * (2 * sub + 1) * nv),
             (O_NOISE, chunk * 2 * nv), (O_LOG_T, rows), (O_LOG, 13 * rows * nv),
             (O_STATS, streaming.block_size(nv, n + 1) if self.streams else 0),
+            (O_RECENT_T, chunk if self.streams else 0),
+            (O_RECENT, 13 * chunk * nv if self.streams else 0),
         ):  # fmt: skip
             layout.add(slot, size)
         self.ws = ws = np.empty(layout.size)
@@ -327,8 +339,26 @@ class _Loop:
         start = int(self.iv[slot])
         return self.ws[start : start + size]
 
+    def _stream(self) -> None:
+        """Feed the recent rows to the streamed metrics (before they are overwritten)."""
+        iv = self.iv
+        count = int(iv[I_RECENT])
+        if not self.streams or count == 0:
+            return
+        nv, chunk, at = int(iv[I_NV]), int(iv[I_CHUNK]), int(iv[O_RECENT])
+        q, q_des, tau, tau_cmd, d_hat, d_true = (
+            at + column * chunk * nv
+            for column in (L_Q, L_Q_DES, L_TAU, L_TAU_CMD, L_D_HAT, L_D_TRUE)
+        )
+        streaming.stream_rows(
+            self.ws, int(iv[O_STATS]), nv, int(iv[I_RECENT_K0]), count, int(iv[O_RECENT_T]), q,
+            q_des, tau, tau_cmd, d_hat, d_true, int(iv[O_LIMIT]), self.limit is not None,
+        )  # fmt: skip
+        iv[I_RECENT] = 0
+
     def _refill(self) -> None:
         """Sample the reference, τ_d and the noise for the next chunk of periods."""
+        self._stream()
         iv, nv, opts = self.iv, int(self.iv[I_NV]), self.options
         k0 = int(iv[I_CHUNK0] + iv[I_CHUNK]) if iv[I_CHUNK0] >= 0 else 0
         k0 = max(k0, int(iv[I_K]))
@@ -469,6 +499,7 @@ class _Loop:
             except KeyboardInterrupt:
                 status = "interrupted"
                 message = f"interrupted by the user at t = {int(iv[I_K]) * opts.dt:.4f} s"
+        self._stream()
         wall = time.perf_counter() - start
         if status == "completed":
             status, message = self._final_status()
@@ -501,6 +532,10 @@ class _Loop:
         elif self.terms_kind == K_PYTHON:
             eye = np.eye(nv)
             timer.first_call(store_terms, scratch, idle, eye, np.zeros(nv), eye)
+        if self.streams:
+            block = np.zeros(streaming.block_size(nv, 1))
+            timer.first_call(streaming.stream_rows, block, 0, nv, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0,
+                             self.limit is not None)  # fmt: skip
         if law is not None:
             ctrl = self.controller
             io = np.zeros(IOBuffer.size(nv))
