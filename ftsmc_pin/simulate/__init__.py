@@ -13,8 +13,8 @@ A run that produces NaN, blows up or is interrupted (Ctrl-C) stops early and ret
 computed so far, with ``Result.status`` saying why.
 
 **One loop for every plant and controller.** The period is a compiled state machine
-(:func:`_advance`) that stops only when it needs something it cannot compute itself, and the
-Python loop of :func:`simulate` provides it:
+(:func:`~ftsmc_pin.simulate.kernel.advance`) that stops only when it needs something it cannot
+compute itself, and the Python loop of :func:`simulate` provides it:
 
 * the nominal terms g(x), h(x), h(x)⁻¹ of the controller's model: four Pinocchio calls for a
   :class:`~ftsmc_pin.robot.Robot` (``crba``, ``nonLinearEffects``, Cholesky ``decompose`` and
@@ -26,13 +26,17 @@ Python loop of :func:`simulate` provides it:
   directly on the loop's io array; any other controller (a user's plain Python class, or a
   subclass that overrides ``update``) through ``update(measurement, reference, model)``;
 * the reference and τ_d, sampled in chunks of periods ahead (``sample_many`` where the
-  object has it), and the measurement noise.
+  object has it), and the measurement noise;
+* the full-rate metrics of a run that records every k-th period: the kernel keeps the rows of
+  the current chunk, and Python passes them to :func:`ftsmc_pin.streaming.stream_rows`.
 
 Modules: ``options`` (:class:`SimulationOptions`, automatic substeps), ``kernel`` (the
 compiled period), ``loop`` (its Python side and the :class:`~ftsmc_pin.result.Result`).
 
-The analytic pendulum of Example 1 needs none of these: its terms and dynamics are compiled,
-so its period runs in the kernel but for the controller's law.
+The analytic pendulum of Example 1 needs no Pinocchio call: its terms and dynamics are
+compiled, so its period runs in the kernel but for the controller's law. The model's and the
+plant's constants are two separate blocks: a controller always gets the terms of its own
+model, never the plant's.
 """
 
 from __future__ import annotations
