@@ -311,7 +311,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--duration", type=float, default=2.0, help="simulated s per repeat")
     parser.add_argument("--repeats", type=int, default=9, help="repeats (median reported)")
     parser.add_argument(
-        "--baseline", type=Path, nargs="?", const=BASELINE_COMMIT,
+        "--baseline", nargs="?", const=BASELINE_COMMIT,
         help="checkout of the NumPy-loop implementation to compare with (without a path: "
         f"commit {BASELINE_COMMIT} of this repository, exported to a temporary folder)",
     )  # fmt: skip
@@ -320,6 +320,8 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         if args.baseline == BASELINE_COMMIT:
             args.baseline = _export(BASELINE_COMMIT, Path(tmp))
+        elif args.baseline is not None:
+            args.baseline = Path(args.baseline)
         return _main(args)
 
 

@@ -25,92 +25,7 @@ from ..interfaces import (
 from ..pendulum import Pendulum
 from ..result import Result
 from ..robot import PerturbedRobot, Robot
-from .kernel import (
-    _LOGGED,
-    I_ACCELEROMETER,
-    I_CHUNK,
-    I_CHUNK0,
-    I_FD_KIND,
-    I_FRICTION,
-    I_GAIN_CHECK,
-    I_K,
-    I_LIMITED,
-    I_LOG_EVERY,
-    I_N,
-    I_N_CONT,
-    I_N_SIMPLE,
-    I_NOISY,
-    I_NQ,
-    I_NV,
-    I_PHASE,
-    I_PROGRESS_EVERY,
-    I_RECENT,
-    I_RECENT_K0,
-    I_ROW,
-    I_STATUS,
-    I_STATUS_K,
-    I_STREAM,
-    I_SUB,
-    I_TABLES,
-    I_TERMS_KIND,
-    K_PENDULUM,
-    K_PIN,
-    K_PYTHON,
-    L_D_HAT,
-    L_D_TRUE,
-    L_Q,
-    L_Q_DES,
-    L_TAU,
-    L_TAU_CMD,
-    O_A_PREV,
-    O_ACC,
-    O_COULOMB,
-    O_IO,
-    O_LIMIT,
-    O_LOG,
-    O_LOG_T,
-    O_NOISE,
-    O_PEND_MODEL,
-    O_PEND_PLANT,
-    O_Q,
-    O_QREQ,
-    O_QS,
-    O_RECENT,
-    O_RECENT_T,
-    O_REF,
-    O_SCALARS,
-    O_STATS,
-    O_TAU,
-    O_TAU_CMD,
-    O_TD,
-    O_TRUE_G,
-    O_TRUE_H,
-    O_U,
-    O_U_HELD,
-    O_V,
-    O_VISCOUS,
-    O_VREQ,
-    O_VS,
-    P_IDLE,
-    P_START,
-    R_CONTROL,
-    R_FD,
-    R_GAIN,
-    R_PROGRESS,
-    R_REFILL,
-    R_TERMS,
-    S_BAD_COMMAND,
-    S_BAD_TERMS,
-    S_BLOWUP,
-    S_COMPLETED,
-    S_NAN_STATE,
-    W_BLOWUP,
-    W_DT,
-    W_H,
-    W_SMOOTHING,
-    advance,
-    store_terms,
-)
+from . import kernel as K
 from .options import CHUNK, ProgressCallback, SimulationOptions
 
 
@@ -128,7 +43,7 @@ def _check_vector(name: str, x: object, nv: int) -> FloatArray:
 def to_compile(controllers: dict[str, Controller]) -> list[str]:
     """What a run of these controllers will compile because the cache does not have it yet:
     "the simulator's loop" and the names of the controllers whose compiled law is missing."""
-    out = [] if is_cached(advance) else ["the simulator's loop"]
+    out = [] if is_cached(K.advance) else ["the simulator's loop"]
     for name, ctrl in controllers.items():
         if isinstance(ctrl, CompiledController) and not is_cached(type(ctrl).law):
             out.append(f"the law of {name}")
@@ -178,18 +93,18 @@ class _LoopModel:
 
 def _kind_of_terms(model: ControlModel) -> int:
     if type(model) is Robot and type(model).terms is Robot.terms:
-        return K_PIN
+        return K.K_PIN
     if type(model) is Pendulum:
-        return K_PENDULUM
-    return K_PYTHON
+        return K.K_PENDULUM
+    return K.K_PYTHON
 
 
 def _kind_of_dynamics(plant: Plant) -> int:
     if type(plant) is PerturbedRobot:
-        return K_PIN
+        return K.K_PIN
     if type(plant) is Pendulum:
-        return K_PENDULUM
-    return K_PYTHON
+        return K.K_PENDULUM
+    return K.K_PYTHON
 
 
 def _tables(body: object) -> tuple[np.ndarray, ...]:
@@ -251,15 +166,17 @@ class _Loop:
         self.limit = limit
         self.terms_kind = _kind_of_terms(model)
         self.fd_kind = _kind_of_dynamics(plant)
-        if self.terms_kind == K_PIN and self.fd_kind == K_PIN:
+        if self.terms_kind == K.K_PIN and self.fd_kind == K.K_PIN:
             # One configuration table serves both: the model asks its own terms from Python
             # unless its joints map to Pinocchio coordinates as the plant's do.
             same = model.model.nq == plant.model.nq and all(  # type: ignore[attr-defined]
                 np.array_equal(a, b) for a, b in zip(_tables(model), _tables(plant), strict=True)
             )
             if not same:
-                self.terms_kind = K_PYTHON
-        pin_body = plant if self.fd_kind == K_PIN else model if self.terms_kind == K_PIN else None
+                self.terms_kind = K.K_PYTHON
+        pin_body = (
+            plant if self.fd_kind == K.K_PIN else model if self.terms_kind == K.K_PIN else None
+        )
         nq = pin_body.model.nq if pin_body is not None else nv  # type: ignore[attr-defined]
         tables = _tables(pin_body) if pin_body is not None else (np.arange(nv),) * 2 + (
             np.zeros(0, dtype=np.int64),
@@ -271,65 +188,69 @@ class _Loop:
         chunk = min(CHUNK, n + 1)
         layout = _Layout()
         for slot, size in (
-            (O_IO, IOBuffer.size(nv)), (O_Q, nv), (O_V, nv), (O_QS, nv), (O_VS, nv),
-            (O_U, nv), (O_U_HELD, nv), (O_QREQ, max(nq, nv)), (O_VREQ, nv), (O_ACC, 4 * nv),
-            (O_TAU, nv), (O_TAU_CMD, nv), (O_A_PREV, nv), (O_LIMIT, nv), (O_VISCOUS, nv),
-            (O_COULOMB, nv),
-            (O_TRUE_G, nv), (O_TRUE_H, nv * nv), (O_PEND_MODEL, 5), (O_PEND_PLANT, 5),
-            (O_SCALARS, 4),
-            (O_REF, chunk * 3 * nv), (O_TD, chunk * (2 * sub + 1) * nv),
-            (O_NOISE, chunk * 2 * nv), (O_LOG_T, rows), (O_LOG, 13 * rows * nv),
-            (O_STATS, streaming.block_size(nv, n + 1) if self.streams else 0),
-            (O_RECENT_T, chunk if self.streams else 0),
-            (O_RECENT, 13 * chunk * nv if self.streams else 0),
+            (K.O_IO, IOBuffer.size(nv)), (K.O_Q, nv), (K.O_V, nv), (K.O_QS, nv), (K.O_VS, nv),
+            (K.O_U, nv), (K.O_U_HELD, nv), (K.O_QREQ, max(nq, nv)), (K.O_VREQ, nv),
+            (K.O_ACC, 4 * nv),
+            (K.O_TAU, nv), (K.O_TAU_CMD, nv), (K.O_A_PREV, nv), (K.O_LIMIT, nv), (K.O_VISCOUS, nv),
+            (K.O_COULOMB, nv),
+            (K.O_TRUE_G, nv), (K.O_TRUE_H, nv * nv), (K.O_PEND_MODEL, 5), (K.O_PEND_PLANT, 5),
+            (K.O_SCALARS, 4),
+            (K.O_REF, chunk * 3 * nv), (K.O_TD, chunk * (2 * sub + 1) * nv),
+            (K.O_NOISE, chunk * 2 * nv), (K.O_LOG_T, rows), (K.O_LOG, 13 * rows * nv),
+            (K.O_STATS, streaming.block_size(nv, n + 1) if self.streams else 0),
+            (K.O_RECENT_T, chunk if self.streams else 0),
+            (K.O_RECENT, 13 * chunk * nv if self.streams else 0),
         ):  # fmt: skip
             layout.add(slot, size)
         self.ws = ws = np.empty(layout.size)
-        ws[: layout.offsets[O_LOG_T]] = 0.0
-        iv = np.zeros(I_TABLES + sum(t.size for t in tables), dtype=np.int64)
+        ws[: layout.offsets[K.O_LOG_T]] = 0.0
+        iv = np.zeros(K.I_TABLES + sum(t.size for t in tables), dtype=np.int64)
         self.iv = iv
         for slot, offset in layout.offsets.items():
             iv[slot] = offset
         friction = isinstance(plant, PerturbedRobot) and bool(plant._has_friction)
-        iv[I_NV], iv[I_NQ], iv[I_N], iv[I_SUB] = nv, nq, n, sub
-        iv[I_TERMS_KIND], iv[I_FD_KIND] = self.terms_kind, self.fd_kind
-        iv[I_NOISY] = options.noise_q > 0 or options.noise_v > 0
-        iv[I_ACCELEROMETER] = options.accelerometer
-        iv[I_LIMITED] = limit is not None
-        iv[I_GAIN_CHECK] = options.input_gain_floor is not None
-        iv[I_LOG_EVERY], iv[I_PROGRESS_EVERY] = options.log_every, options.progress_every
-        iv[I_FRICTION] = friction
-        iv[I_STREAM] = self.streams
+        iv[K.I_NV], iv[K.I_NQ], iv[K.I_N], iv[K.I_SUB] = nv, nq, n, sub
+        iv[K.I_TERMS_KIND], iv[K.I_FD_KIND] = self.terms_kind, self.fd_kind
+        iv[K.I_NOISY] = options.noise_q > 0 or options.noise_v > 0
+        iv[K.I_ACCELEROMETER] = options.accelerometer
+        iv[K.I_LIMITED] = limit is not None
+        iv[K.I_GAIN_CHECK] = options.input_gain_floor is not None
+        iv[K.I_LOG_EVERY], iv[K.I_PROGRESS_EVERY] = (
+            options.log_every,
+            options.progress_every,
+        )
+        iv[K.I_FRICTION] = friction
+        iv[K.I_STREAM] = self.streams
         if self.streams:
             streaming.initialize(
-                self._view(O_STATS, streaming.block_size(nv, n + 1)), nv, n + 1,
+                self._view(K.O_STATS, streaming.block_size(nv, n + 1)), nv, n + 1,
                 0.5 * options.duration, float(getattr(controller, "t_obs", None) or 0.0),
                 options.band, options.observer_band,
             )  # fmt: skip
-        iv[I_N_SIMPLE], iv[I_N_CONT] = tables[0].size, tables[2].size
-        iv[I_CHUNK] = chunk
-        iv[I_CHUNK0] = -chunk  # nothing sampled yet
-        iv[I_PHASE] = P_START
-        iv[I_TABLES:] = np.concatenate(tables)
-        self._view(O_Q, nv)[:] = q
-        self._view(O_V, nv)[:] = v
+        iv[K.I_N_SIMPLE], iv[K.I_N_CONT] = tables[0].size, tables[2].size
+        iv[K.I_CHUNK] = chunk
+        iv[K.I_CHUNK0] = -chunk  # nothing sampled yet
+        iv[K.I_PHASE] = K.P_START
+        iv[K.I_TABLES :] = np.concatenate(tables)
+        self._view(K.O_Q, nv)[:] = q
+        self._view(K.O_V, nv)[:] = v
         if limit is not None:
-            self._view(O_LIMIT, nv)[:] = limit
+            self._view(K.O_LIMIT, nv)[:] = limit
         if friction:
-            self._view(O_VISCOUS, nv)[:] = plant.viscous_friction  # type: ignore[attr-defined]
-            self._view(O_COULOMB, nv)[:] = plant.coulomb_friction  # type: ignore[attr-defined]
+            self._view(K.O_VISCOUS, nv)[:] = plant.viscous_friction  # type: ignore[attr-defined]
+            self._view(K.O_COULOMB, nv)[:] = plant.coulomb_friction  # type: ignore[attr-defined]
         # The controller's terms come from the model, the dynamics from the plant: each has its
         # own block of constants, whatever the other one is.
-        if self.terms_kind == K_PENDULUM:
-            self._view(O_PEND_MODEL, 5)[:] = model.constants  # type: ignore[attr-defined]
-        if self.fd_kind == K_PENDULUM:
-            self._view(O_PEND_PLANT, 5)[:] = plant.constants  # type: ignore[attr-defined]
-        scalars = self._view(O_SCALARS, 4)
-        scalars[W_DT] = options.dt
-        scalars[W_H] = options.dt / sub
-        scalars[W_BLOWUP] = options.blowup
-        scalars[W_SMOOTHING] = getattr(plant, "coulomb_smoothing", 0.0)
-        self.io = IOBuffer(nv, self._view(O_IO, IOBuffer.size(nv)))
+        if self.terms_kind == K.K_PENDULUM:
+            self._view(K.O_PEND_MODEL, 5)[:] = model.constants  # type: ignore[attr-defined]
+        if self.fd_kind == K.K_PENDULUM:
+            self._view(K.O_PEND_PLANT, 5)[:] = plant.constants  # type: ignore[attr-defined]
+        scalars = self._view(K.O_SCALARS, 4)
+        scalars[K.W_DT] = options.dt
+        scalars[K.W_H] = options.dt / sub
+        scalars[K.W_BLOWUP] = options.blowup
+        scalars[K.W_SMOOTHING] = getattr(plant, "coulomb_smoothing", 0.0)
+        self.io = IOBuffer(nv, self._view(K.O_IO, IOBuffer.size(nv)))
         self.sample_reference = _reference_sampler(reference)
         self.sample_tau_d = _sampler(tau_d_signal)
         self.rng = np.random.default_rng(options.seed)
@@ -342,42 +263,50 @@ class _Loop:
     def _stream(self) -> None:
         """Feed the recent rows to the streamed metrics (before they are overwritten)."""
         iv = self.iv
-        count = int(iv[I_RECENT])
+        count = int(iv[K.I_RECENT])
         if not self.streams or count == 0:
             return
-        nv, chunk, at = int(iv[I_NV]), int(iv[I_CHUNK]), int(iv[O_RECENT])
+        nv, chunk, at = int(iv[K.I_NV]), int(iv[K.I_CHUNK]), int(iv[K.O_RECENT])
         q, q_des, tau, tau_cmd, d_hat, d_true = (
             at + column * chunk * nv
-            for column in (L_Q, L_Q_DES, L_TAU, L_TAU_CMD, L_D_HAT, L_D_TRUE)
+            for column in (
+                K.L_Q,
+                K.L_Q_DES,
+                K.L_TAU,
+                K.L_TAU_CMD,
+                K.L_D_HAT,
+                K.L_D_TRUE,
+            )
         )
         streaming.stream_rows(
-            self.ws, int(iv[O_STATS]), nv, int(iv[I_RECENT_K0]), count, int(iv[O_RECENT_T]), q,
-            q_des, tau, tau_cmd, d_hat, d_true, int(iv[O_LIMIT]), self.limit is not None,
+            self.ws, int(iv[K.O_STATS]), nv, int(iv[K.I_RECENT_K0]), count,
+            int(iv[K.O_RECENT_T]), q, q_des, tau, tau_cmd, d_hat, d_true, int(iv[K.O_LIMIT]),
+            self.limit is not None,
         )  # fmt: skip
-        iv[I_RECENT] = 0
+        iv[K.I_RECENT] = 0
 
     def _refill(self) -> None:
         """Sample the reference, τ_d and the noise for the next chunk of periods."""
         self._stream()
-        iv, nv, opts = self.iv, int(self.iv[I_NV]), self.options
-        k0 = int(iv[I_CHUNK0] + iv[I_CHUNK]) if iv[I_CHUNK0] >= 0 else 0
-        k0 = max(k0, int(iv[I_K]))
-        m = min(int(iv[I_CHUNK]), int(iv[I_N]) + 1 - k0)
-        sub = int(iv[I_SUB])
+        iv, nv, opts = self.iv, int(self.iv[K.I_NV]), self.options
+        k0 = int(iv[K.I_CHUNK0] + iv[K.I_CHUNK]) if iv[K.I_CHUNK0] >= 0 else 0
+        k0 = max(k0, int(iv[K.I_K]))
+        m = min(int(iv[K.I_CHUNK]), int(iv[K.I_N]) + 1 - k0)
+        sub = int(iv[K.I_SUB])
         times = (k0 + np.arange(m)) * opts.dt
         q_des, v_des, a_des = self.sample_reference(times)
-        ref = self._view(O_REF, int(iv[I_CHUNK]) * 3 * nv).reshape(-1, 3, nv)
+        ref = self._view(K.O_REF, int(iv[K.I_CHUNK]) * 3 * nv).reshape(-1, 3, nv)
         ref[:m, 0], ref[:m, 1], ref[:m, 2] = q_des, v_des, a_des
         width = 2 * sub + 1
         half = 0.5 * opts.dt / sub
         stage_times = (times[:, None] + np.arange(width)[None, :] * half).reshape(-1)
-        td = self._view(O_TD, int(iv[I_CHUNK]) * width * nv).reshape(-1, nv)
+        td = self._view(K.O_TD, int(iv[K.I_CHUNK]) * width * nv).reshape(-1, nv)
         td[: m * width] = self.sample_tau_d(stage_times).reshape(m * width, nv)
-        if iv[I_NOISY]:
-            noise = self._view(O_NOISE, int(iv[I_CHUNK]) * 2 * nv).reshape(-1, 2, nv)
+        if iv[K.I_NOISY]:
+            noise = self._view(K.O_NOISE, int(iv[K.I_CHUNK]) * 2 * nv).reshape(-1, 2, nv)
             noise[:m, 0] = self.rng.normal(0.0, opts.noise_q, (m, nv))
             noise[:m, 1] = self.rng.normal(0.0, opts.noise_v, (m, nv))
-        iv[I_CHUNK0] = k0
+        iv[K.I_CHUNK0] = k0
 
     def _python_control(self) -> None:
         """A controller that is not a compiled law: ``update()`` on copies of the io."""
@@ -421,7 +350,7 @@ class _Loop:
 
     def run(self, progress: ProgressCallback | None, scenario: str, joint_names: tuple) -> Result:
         ws, iv, ctrl, opts = self.ws, self.iv, self.controller, self.options
-        nv, n = int(iv[I_NV]), int(iv[I_N])
+        nv, n = int(iv[K.I_NV]), int(iv[K.I_N])
         compiled = isinstance(ctrl, CompiledController) and ctrl.runs_compiled()
         law = type(ctrl).law if compiled else None
         self._loop_model = _LoopModel(self.model, self.io)
@@ -431,14 +360,15 @@ class _Loop:
         nd = getattr(self.model, "data", None)
         aba, crba, nle = pin.aba, pin.crba, pin.nonLinearEffects
         decompose, minv = pin.cholesky.decompose, pin.cholesky.computeMinv
-        qreq = self._view(O_QREQ, int(iv[I_NQ]))
-        vreq = self._view(O_VREQ, nv)
-        ureq = self._view(O_U, nv)
+        qreq = self._view(K.O_QREQ, int(iv[K.I_NQ]))
+        vreq = self._view(K.O_VREQ, nv)
+        ureq = self._view(K.O_U, nv)
         io_array = self.io.array
-        fd_pin = self.fd_kind == K_PIN
-        terms_pin = self.terms_kind == K_PIN
+        fd_pin = self.fd_kind == K.K_PIN
+        terms_pin = self.terms_kind == K.K_PIN
         model = self.model
         none = np.zeros(0)  # no acceleration to hand over
+        advance, store_terms = K.advance, K.store_terms  # local names in the hot loop
         ctrl.reset()
         timer = self._warm_up(law)
         status, message = "completed", ""
@@ -448,7 +378,12 @@ class _Loop:
                 self._refill()
                 code = advance(ws, iv, none)
                 # The requests by frequency: four dynamics, one terms, one control per period.
-                fd, terms_req, control, gain = R_FD, R_TERMS, R_CONTROL, R_GAIN
+                fd, terms_req, control, gain = (
+                    K.R_FD,
+                    K.R_TERMS,
+                    K.R_CONTROL,
+                    K.R_GAIN,
+                )
                 law_params, law_state = (
                     getattr(ctrl, "law_params", None),
                     getattr(ctrl, "law_state", None),
@@ -480,25 +415,25 @@ class _Loop:
                             else:
                                 self._python_control()
                         except StateError as error:
-                            k = int(iv[I_K])
+                            k = int(iv[K.I_K])
                             if k == 0:  # the first update: a bad input, not a divergence
                                 raise
                             status = "diverged"  # e.g. G(x) overflowed: keep the run so far
                             message = f"the controller stopped at t = {k * opts.dt:.4f} s: {error}"
                             break
                         code = advance(ws, iv, none)
-                    elif code == R_PROGRESS:
+                    elif code == K.R_PROGRESS:
                         if progress is not None:
-                            progress(int(iv[I_K]), n)
+                            progress(int(iv[K.I_K]), n)
                         code = advance(ws, iv, none)
-                    elif code == R_REFILL:
+                    elif code == K.R_REFILL:
                         self._refill()
                         code = advance(ws, iv, none)
                     else:  # R_DONE
                         break
             except KeyboardInterrupt:
                 status = "interrupted"
-                message = f"interrupted by the user at t = {int(iv[I_K]) * opts.dt:.4f} s"
+                message = f"interrupted by the user at t = {int(iv[K.I_K]) * opts.dt:.4f} s"
         self._stream()
         wall = time.perf_counter() - start
         if status == "completed":
@@ -507,9 +442,9 @@ class _Loop:
             io = self.io
             ctrl.signals.s, ctrl.signals.d_hat = io.s.copy(), io.d_hat.copy()
             ctrl.signals.obs_error = io.obs_error.copy()
-        keep = int(iv[I_ROW])
+        keep = int(iv[K.I_ROW])
         if progress is not None:
-            last = int(iv[I_K])
+            last = int(iv[K.I_K])
             progress(n if status == "completed" else min(last, n), n)
         return self._result(keep, status, message, wall, timer, scenario, joint_names)
 
@@ -517,21 +452,25 @@ class _Loop:
         """Compile (or load from the cache) every kernel the run calls, with the types of the
         run, timing it; nothing of the run is changed."""
         timer = CompileTimer()
-        nv = int(self.iv[I_NV])
+        nv = int(self.iv[K.I_NV])
         idle = self.iv.copy()
-        idle[I_PHASE] = P_IDLE
-        scratch = self.ws.copy() if self.ws.size < 1 << 16 else self.ws[: int(idle[O_LOG_T])].copy()
-        timer.first_call(advance, scratch, idle, np.zeros(nv))
-        if self.terms_kind == K_PIN:
+        idle[K.I_PHASE] = K.P_IDLE
+        scratch = (
+            self.ws.copy() if self.ws.size < 1 << 16 else self.ws[: int(idle[K.O_LOG_T])].copy()
+        )
+        timer.first_call(K.advance, scratch, idle, np.zeros(nv))
+        if self.terms_kind == K.K_PIN:
             m, d = self.model.model, self.model.data  # type: ignore[attr-defined]
             q = pin.neutral(m)
             mass = pin.crba(m, d, q)
             bias = pin.nonLinearEffects(m, d, q, np.zeros(nv))
             pin.cholesky.decompose(m, d)
-            timer.first_call(store_terms, scratch, idle, mass, bias, pin.cholesky.computeMinv(m, d))
-        elif self.terms_kind == K_PYTHON:
+            timer.first_call(
+                K.store_terms, scratch, idle, mass, bias, pin.cholesky.computeMinv(m, d)
+            )
+        elif self.terms_kind == K.K_PYTHON:
             eye = np.eye(nv)
-            timer.first_call(store_terms, scratch, idle, eye, np.zeros(nv), eye)
+            timer.first_call(K.store_terms, scratch, idle, eye, np.zeros(nv), eye)
         if self.streams:
             block = np.zeros(streaming.block_size(nv, 1))
             timer.first_call(streaming.stream_rows, block, 0, nv, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0,
@@ -544,26 +483,26 @@ class _Loop:
 
     def _final_status(self) -> tuple[str, str]:
         iv, opts = self.iv, self.options
-        code = int(iv[I_STATUS])
-        t = int(iv[I_STATUS_K]) * opts.dt
-        if code == S_COMPLETED:
+        code = int(iv[K.I_STATUS])
+        t = int(iv[K.I_STATUS_K]) * opts.dt
+        if code == K.S_COMPLETED:
             return "completed", ""
-        if code == S_BAD_TERMS:
-            where = "the initial state" if iv[I_STATUS_K] == 0 else f"t = {t:.4f} s"
+        if code == K.S_BAD_TERMS:
+            where = "the initial state" if iv[K.I_STATUS_K] == 0 else f"t = {t:.4f} s"
             text = (
                 f"the nominal model's g(x), h(x) or h(x)⁻¹ is not finite at {where} (NaN or "
                 "inf in the measured state or the model)"
             )
-            if iv[I_STATUS_K] == 0:
+            if iv[K.I_STATUS_K] == 0:
                 raise StateError(text + "; check the initial state and the model")
             return "diverged", f"the controller stopped at t = {t:.4f} s: {text}"
-        if code == S_BAD_COMMAND:
+        if code == K.S_BAD_COMMAND:
             return "diverged", f"non-finite torque or acceleration at t = {t:.4f} s"
-        if code == S_NAN_STATE:
+        if code == K.S_NAN_STATE:
             return "diverged", f"state became NaN/inf during the period after t = {t:.4f} s"
-        if code == S_BLOWUP:
-            q = self._view(O_Q, int(iv[I_NV]))
-            v = self._view(O_V, int(iv[I_NV]))
+        if code == K.S_BLOWUP:
+            q = self._view(K.O_Q, int(iv[K.I_NV]))
+            v = self._view(K.O_V, int(iv[K.I_NV]))
             return "diverged", (
                 f"blow-up after t = {t:.4f} s: |state| exceeded {opts.blowup:g} "
                 f"(max |q| = {np.max(np.abs(q)):.3g} rad, max |v| = {np.max(np.abs(v)):.3g} rad/s)"
@@ -575,10 +514,10 @@ class _Loop:
         scenario: str, joint_names: tuple,
     ) -> Result:  # fmt: skip
         iv, opts, ctrl = self.iv, self.options, self.controller
-        nv = int(iv[I_NV])
+        nv = int(iv[K.I_NV])
         rows = opts.n_logged
-        t_log = self._view(O_LOG_T, rows)
-        log = self._view(O_LOG, 13 * rows * nv).reshape(13, rows, nv)
+        t_log = self._view(K.O_LOG_T, rows)
+        log = self._view(K.O_LOG, 13 * rows * nv).reshape(13, rows, nv)
         meta = {
             "t_obs": getattr(ctrl, "t_obs", None),
             "controller_label": getattr(ctrl, "label", ctrl.name),
@@ -593,7 +532,7 @@ class _Loop:
             "compile_seconds": round(timer.seconds, 3),
         }
         if self.streams:
-            block = self._view(O_STATS, streaming.block_size(nv, opts.n_steps + 1))
+            block = self._view(K.O_STATS, streaming.block_size(nv, opts.n_steps + 1))
             meta["full_rate"] = streaming.finish(block, nv, opts.dt)
         if opts.input_gain_floor is not None:
             meta["input_gain_floor"] = opts.input_gain_floor
@@ -601,7 +540,7 @@ class _Loop:
         meta.update(opts.extra)
         return Result(
             t=t_log[:keep].copy(),
-            **{name: log[i, :keep].copy() for i, name in enumerate(_LOGGED)},
+            **{name: log[i, :keep].copy() for i, name in enumerate(K._LOGGED)},
             controller=ctrl.name,
             scenario=scenario,
             joint_names=joint_names,
