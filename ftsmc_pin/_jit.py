@@ -10,7 +10,7 @@ element-wise building blocks). The Python classes call them, and so does the sim
 * the numba, NumPy and Python versions and the compile options;
 * the keys of the compiled functions it calls: every name its code reads (globals, closure
   cells, attributes of a module it reads) that is a function compiled by :func:`jit` or
-  :func:`ufunc`, recursively;
+  :func:`ufunc` (or by numba's own decorators), recursively;
 * the value of every other module-level constant its code reads (numba freezes a global
   number, string, tuple or array into the compiled code).
 
@@ -58,6 +58,8 @@ from numba.core.caching import (
     _Cache,
     _CacheLocator,
 )
+from numba.core.dispatcher import Dispatcher
+from numba.np.ufunc.dufunc import DUFunc
 
 _PACKAGE = Path(__file__).resolve().parent
 
@@ -88,8 +90,12 @@ REGISTRY: list[Any] = []
 
 
 def _py_func(obj: object) -> types.FunctionType | None:
-    """The Python function of a dispatcher made by :func:`jit` or :func:`ufunc`, else None."""
-    return getattr(obj, "_ftsmc_py_func", None)
+    """The Python function of a compiled function (made by :func:`jit`, :func:`ufunc`, or
+    numba's own decorators: their source enters a caller's key too), else None."""
+    found = getattr(obj, "_ftsmc_py_func", None)
+    if found is None and isinstance(obj, (Dispatcher, DUFunc)):
+        found = getattr(getattr(obj, "_dispatcher", obj), "py_func", None)
+    return found if isinstance(found, types.FunctionType) else None
 
 
 def _code_names(code: types.CodeType) -> Iterator[str]:

@@ -110,15 +110,19 @@ def _module(folder: Path, name: str, source: str):
 
 
 def test_the_key_follows_callees_and_constants_not_neighbours(tmp_path: Path, monkeypatch) -> None:
-    """The key of f changes with the source of a compiled callee in another file and with a
-    module constant f reads; it does not change when another function of f's file changes.
-    (Keys only: nothing is compiled.)"""
+    """The key of f changes with the source of a compiled callee in another file (compiled by
+    ftsmc_pin._jit or by numba.njit) and with a module constant f reads; it does not change
+    when another function of f's file changes. (Keys only: nothing is compiled.)"""
     monkeypatch.syspath_prepend(str(tmp_path))
     callee = """
+        import numba
         from ftsmc_pin._jit import jit
         @jit
         def g(x):
             return {body}
+        @numba.njit
+        def plain(x):
+            return {plain}
     """
     caller = """
         import math
@@ -128,15 +132,15 @@ def test_the_key_follows_callees_and_constants_not_neighbours(tmp_path: Path, mo
         SCALE = {scale}
         @jit
         def f(x):
-            return g(x) * SCALE + math.pi + keydep_b.g(x)
+            return g(x) * SCALE + math.pi + keydep_b.g(x) + keydep_b.plain(x)
         @jit
         def neighbour(x):
             return {other}
     """
 
-    def key(body: str, scale: str, other: str) -> str:
+    def key(body: str, scale: str, other: str, plain: str = "x") -> str:
         _jit._KEYS.clear()
-        _module(tmp_path, "keydep_b", callee.format(body=body))
+        _module(tmp_path, "keydep_b", callee.format(body=body, plain=plain))
         a = _module(tmp_path, "keydep_a", caller.format(scale=scale, other=other))
         return _jit.function_key(a.f)
 
@@ -145,6 +149,7 @@ def test_the_key_follows_callees_and_constants_not_neighbours(tmp_path: Path, mo
     assert key("x + 2.0", "2.0", "x") != base  # a callee in another file changed
     assert key("x + 1.0", "3.0", "x") != base  # a constant it reads changed
     assert key("x + 1.0", "2.0", "-x") == base  # only a neighbour changed
+    assert key("x + 1.0", "2.0", "x", plain="2 * x") != base  # a plain numba callee changed
 
 
 def test_every_compiled_function_of_the_package_has_a_key() -> None:
