@@ -10,8 +10,10 @@ Li & Cai, Yang & Yang, the variable-exponent stand-in and computed torque):
 * full: the closed loop with logging through the normal ``simulate()`` path
   (``scenario.prepare`` / ``run_prepared``);
 
-floor and full measured in turn within each repeat; printed: µs per period and full/floor (the
-median of the per-repeat ratios, 9 repeats by default, so that one reading decides; the
+floor and full measured in turn within each repeat, in CPU time of the process (so that the
+other jobs of a shared machine do not count; the fresh-process commands below are timed on
+the wall clock); printed: µs per period and full/floor (the median of the per-repeat
+ratios, 9 repeats by default, so that one reading decides; the
 smallest and largest ratio in brackets show how noisy the machine was). Also printed:
 
 * the pendulum of Example 1 (no Pinocchio: the whole period but the law is compiled), µs per
@@ -98,7 +100,7 @@ def bench_floor(prep, n_steps: int, repeats: int) -> list[float]:
     decompose, minv = pin.cholesky.decompose, pin.cholesky.computeMinv
     out = []
     for _ in range(repeats):
-        start = time.perf_counter()
+        start = time.process_time()
         for _ in range(n_steps):
             aba(pm, pd, qp, v, tau)
             aba(pm, pd, qp, v, tau)
@@ -108,7 +110,7 @@ def bench_floor(prep, n_steps: int, repeats: int) -> list[float]:
             nle(nm, nd, qn, v)
             decompose(nm, nd)
             minv(nm, nd)
-        out.append((time.perf_counter() - start) / n_steps)
+        out.append((time.process_time() - start) / n_steps)
     return out
 
 
@@ -128,9 +130,9 @@ def _prepared(source: str | None, duration: float):
 
 def bench_full(prep, name: str) -> tuple[float, object]:
     """Seconds per period of the closed loop through ``run_prepared``; also the Result."""
-    start = time.perf_counter()
+    start = time.process_time()
     res = run_prepared(prep, name)
-    return (time.perf_counter() - start) / len(res.t), res
+    return (time.process_time() - start) / len(res.t), res
 
 
 def bench_update(prep, repeats: int, n: int = 2000) -> float:
@@ -150,10 +152,10 @@ def bench_update(prep, repeats: int, n: int = 2000) -> float:
     runs = []
     for _ in range(repeats):
         ctrl.reset()
-        start = time.perf_counter()
+        start = time.process_time()
         for meas, ref in inputs:
             ctrl.update(meas, ref, model)
-        runs.append((time.perf_counter() - start) / k)
+        runs.append((time.process_time() - start) / k)
     return statistics.median(runs)
 
 
@@ -186,9 +188,9 @@ def bench_implicit(repeats: int) -> dict:
             _steps(values[:10], 2.6, rec, implicit)  # compile
             runs = []
             for _ in range(repeats):
-                start = time.perf_counter()
+                start = time.process_time()
                 _steps(values, 2.6, rec, implicit)
-                runs.append((time.perf_counter() - start) / values.size)
+                runs.append((time.process_time() - start) / values.size)
             cost[implicit] = min(runs)  # the least disturbed repeat (shared machine)
         out[label] = {"explicit_us": cost[False] * 1e6, "implicit_us": cost[True] * 1e6,
                       "added_us": (cost[True] - cost[False]) * 1e6}  # fmt: skip
@@ -196,9 +198,9 @@ def bench_implicit(repeats: int) -> dict:
     for name in ("ftsmc", "ftsmc_implicit"):
         runs = []
         for _ in range(repeats):
-            start = time.perf_counter()
+            start = time.process_time()
             r = run_prepared(prep, name)
-            runs.append((time.perf_counter() - start) / len(r.t))
+            runs.append((time.process_time() - start) / len(r.t))
         loops[name] = min(runs) * 1e6
     out["example2_loop_us"] = loops
     out["example2_loop_added_per_joint_us"] = (loops["ftsmc_implicit"] - loops["ftsmc"]) / res.nv
@@ -218,8 +220,8 @@ for name in prep.controllers:
     run_prepared(prep, name)
     runs = []
     for _ in range({repeats}):
-        t = time.perf_counter(); r = run_prepared(prep, name)
-        runs.append((time.perf_counter() - t) / len(r.t))
+        t = time.process_time(); r = run_prepared(prep, name)
+        runs.append((time.process_time() - t) / len(r.t))
     out[name] = statistics.median(runs)
 print(out)
 """

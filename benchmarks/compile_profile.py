@@ -48,6 +48,9 @@ def main(argv: list[str]) -> int:
         args = argv or ["--no-plots", "--no-html", "--duration", "1"]
         status = cli(["run", *args, "--out", str(Path(tmp) / "out")])
         wall, cpu = time.perf_counter() - start_wall, time.process_time() - start_cpu
+        from ftsmc_pin import _jit
+
+        count = len(_jit.compiled_here())
     per: dict[str, list[float]] = {}
     for own, total, name in records:
         entry = per.setdefault(name, [0.0, 0.0])
@@ -57,7 +60,9 @@ def main(argv: list[str]) -> int:
     for name, (own, total) in sorted(per.items(), key=lambda kv: -kv[1][0]):
         if own >= 0.05:
             print(f"{own:>10.2f}{total:>9.2f}  {name}")
-    print(f"{sum(v[0] for v in per.values()):>10.2f}           all compilations")
+    print(
+        f"{sum(v[0] for v in per.values()):>10.2f}           all compilations ({count} functions)"
+    )
     print(f"process: wall {wall:.1f} s, CPU {cpu:.1f} s (imports included)")
     return status
 

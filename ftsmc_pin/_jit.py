@@ -25,9 +25,11 @@ that calls the edited block, which then recompiles. The rule's limit: a value re
 another way than a name of the function's code (an object's attribute read at run time, a
 file) is not part of the key; compiled code in this package reads only its arguments.
 
-Measured on the 2-core machine of the README (fresh cache, ``ftsmc-pin run --no-plots
---no-html --duration 1``, FTSMC and Boukattaya et al. on the two-link arm): see the README's
-"Simulation speed" for the numbers and what costs what.
+What it saves, measured (docs/compile-cache.md, ``benchmarks/compile_profile.py``): the first
+run of ``ftsmc-pin run --no-plots --no-html --duration 1`` compiles 45 functions in about 15 s
+of CPU time on the README's machine; after an edit of the α5 term of the FTSMC's reaching law,
+the next run of Example 2 in both discretizations compiles 2 of them and takes about 3.3 s of
+CPU time, where the former single hash of every compiled file recompiled all of them.
 
 The cache is one folder, ``$FTSMC_PIN_CACHE_DIR`` if set, else
 ``$XDG_CACHE_HOME/ftsmc_pin/numba`` (by default ``~/.cache/ftsmc_pin/numba``); each version of a
