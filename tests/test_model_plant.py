@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from ftsmc_pin.pendulum import Pendulum, PendulumParams
+from ftsmc_pin.robot import load_robot
 from ftsmc_pin.scenario import load_scenario, prepare
 from ftsmc_pin.simulate import simulate
 
@@ -104,3 +105,31 @@ def test_a_pendulum_model_on_a_python_plant_keeps_its_own_constants(pendulum_pre
     ref = _run(pendulum_prep, Opaque(true), Opaque(nominal), 0.5)
     _close(a, ref, 1e-9, 1e-12)
     _close(b, ref, 1e-9, 1e-12)
+
+
+@pytest.fixture(scope="module")
+def one_joint_arm():
+    """The two-link arm with its elbow locked: a one-joint Pinocchio robot and its perturbed
+    copy (the default perturbation of the arm), to pair with the pendulum."""
+    robot = load_robot("two_link_arm", lock=["joint2"])
+    return robot, robot.perturbed(robot.default_perturbation)
+
+
+# Tolerances as for the pendulum above: the same compiled or Pinocchio functions, called from
+# the kernel or from Python.
+@pytest.mark.parametrize("pairing", ["pendulum model, robot plant", "robot model, pendulum plant"])
+def test_a_pendulum_and_a_robot_in_one_loop(pendulum_prep, one_joint_arm, pairing):
+    """Kinds mixed across the loop: a pendulum model on a Pinocchio plant and a Pinocchio
+    model on a pendulum plant give the runs of the same objects behind Python wrappers."""
+    robot, plant_robot = one_joint_arm
+    if pairing.startswith("pendulum"):
+        model, plant = Pendulum(), plant_robot
+    else:
+        model, plant = robot, Pendulum(PendulumParams(pole_mass=0.3))
+    run = _run(pendulum_prep, plant, model, 0.3)
+    reference = _run(pendulum_prep, Opaque(plant), Opaque(model), 0.3)
+    assert run.status == reference.status
+    assert run.t.size == reference.t.size > 10
+    for field in ("tau", "q", "d_true", "d_hat"):
+        a, b = getattr(run, field), getattr(reference, field)
+        assert np.allclose(a, b, rtol=0.0, atol=1e-9 if field != "q" else 1e-12, equal_nan=True)
