@@ -6,7 +6,8 @@ element-wise building blocks). The Python classes call them, and so does the sim
 
 **The cache key of a compiled function** (:func:`function_key`) is a hash of
 
-* its own source text, its file (relative to the package) and qualified name;
+* its own code (bytecode, constants and names, nested code included: not its comments or
+  its position in the file), its file (relative to the package) and qualified name;
 * the numba, NumPy and Python versions and the compile options;
 * the keys of the compiled functions it calls: every name its code reads (globals, closure
   cells, attributes of a module it reads) that is a function compiled by :func:`jit` or
@@ -40,9 +41,9 @@ this :func:`jit` is cached the same way (its key has its absolute file path).
 
 from __future__ import annotations
 
-import dis
 import hashlib
 import inspect
+import marshal
 import os
 import sys
 import time
@@ -125,11 +126,22 @@ def _constant_text(value: object) -> str | None:
     return None
 
 
-def _source_of(fn: types.FunctionType) -> str:
-    try:
-        return inspect.getsource(fn)
-    except (OSError, TypeError):  # no source file (e.g. built in a string): the bytecode
-        return dis.Bytecode(fn).dis()
+def _code_of(code: types.CodeType) -> bytes:
+    """The code a function runs: bytecode, constants, names (nested code included), without
+    its file or line positions, so a comment or an edit above the function does not count."""
+    return marshal.dumps(_normalized(code))
+
+
+def _normalized(code: types.CodeType) -> types.CodeType:
+    consts = tuple(
+        _normalized(c)
+        if isinstance(c, types.CodeType)
+        else tuple(sorted(c, key=repr))  # a set's order may change between processes
+        if isinstance(c, frozenset)
+        else c
+        for c in code.co_consts
+    )
+    return code.replace(co_consts=consts, co_firstlineno=1, co_linetable=b"", co_filename="")
 
 
 def _file_of(fn: types.FunctionType) -> str:
@@ -190,7 +202,7 @@ def function_key(fn: object, _active: tuple[int, ...] = ()) -> str:
         f"{getattr(fn, '_ftsmc_kind', '?')} {sorted(JIT_OPTIONS.items())}\n".encode()
     )
     digest.update(f"{_file_of(py)}:{py.__qualname__}\n".encode())
-    digest.update(_source_of(py).encode())
+    digest.update(_code_of(py.__code__))
     digest.update(repr(py.__defaults__).encode())
     for name, value in _references(py):
         callee = _py_func(value)

@@ -1,5 +1,5 @@
 """The law a researcher edits is the law that runs, and only what an edit reaches recompiles:
-each compiled function is cached under a key made of its own source and the keys of the
+each compiled function is cached under a key made of its own code and the keys of the
 compiled functions it calls (ftsmc_pin._jit)."""
 
 from __future__ import annotations
@@ -112,7 +112,7 @@ def _module(folder: Path, name: str, source: str):
 def test_the_key_follows_callees_and_constants_not_neighbours(tmp_path: Path, monkeypatch) -> None:
     """The key of f changes with the source of a compiled callee in another file (compiled by
     ftsmc_pin._jit or by numba.njit) and with a module constant f reads; it does not change
-    when another function of f's file changes. (Keys only: nothing is compiled.)"""
+    when another function of f's file or a comment changes. (Keys only: nothing compiles.)"""
     monkeypatch.syspath_prepend(str(tmp_path))
     callee = """
         import numba
@@ -132,16 +132,17 @@ def test_the_key_follows_callees_and_constants_not_neighbours(tmp_path: Path, mo
         SCALE = {scale}
         @jit
         def f(x):
+            # {comment}
             return g(x) * SCALE + math.pi + keydep_b.g(x) + keydep_b.plain(x)
         @jit
         def neighbour(x):
             return {other}
     """
 
-    def key(body: str, scale: str, other: str, plain: str = "x") -> str:
+    def key(body: str, scale: str, other: str, plain: str = "x", comment: str = "") -> str:
         _jit._KEYS.clear()
         _module(tmp_path, "keydep_b", callee.format(body=body, plain=plain))
-        a = _module(tmp_path, "keydep_a", caller.format(scale=scale, other=other))
+        a = _module(tmp_path, "keydep_a", caller.format(scale=scale, other=other, comment=comment))
         return _jit.function_key(a.f)
 
     base = key("x + 1.0", "2.0", "x")
@@ -149,6 +150,7 @@ def test_the_key_follows_callees_and_constants_not_neighbours(tmp_path: Path, mo
     assert key("x + 2.0", "2.0", "x") != base  # a callee in another file changed
     assert key("x + 1.0", "3.0", "x") != base  # a constant it reads changed
     assert key("x + 1.0", "2.0", "-x") == base  # only a neighbour changed
+    assert key("x + 1.0", "2.0", "x", comment="a remark") == base  # only a comment changed
     assert key("x + 1.0", "2.0", "x", plain="2 * x") != base  # a plain numba callee changed
 
 
