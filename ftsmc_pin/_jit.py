@@ -94,7 +94,7 @@ REGISTRY: list[Any] = []
 
 def _py_func(obj: object) -> types.FunctionType | None:
     """The Python function of a compiled function (made by :func:`jit`, :func:`ufunc`, or
-    numba's own decorators: their source enters a caller's key too), else None."""
+    numba's own decorators: their code enters a caller's key too), else None."""
     found = getattr(obj, "_ftsmc_py_func", None)
     if found is None and isinstance(obj, (Dispatcher, DUFunc)):
         found = getattr(getattr(obj, "_dispatcher", obj), "py_func", None)
