@@ -54,7 +54,7 @@ def pendulum_prep():
 
 # The pendulum runs differ only in the order of a few floating-point operations (the compiled
 # g, h against the same compiled functions called from Python, and 1/h): rounding amplified by
-# 1 s of a sliding-mode loop with gains of order 10² stays below 1e-9 N (measured 0 to 1e-13).
+# 1 s of a sliding-mode loop with gains of order 10² stays below 1e-9 N (measured here: 0).
 @pytest.mark.parametrize("wrap_model", [False, True])
 @pytest.mark.parametrize("wrap_plant", [False, True])
 def test_pendulum_controller_sees_its_nominal_model(pendulum_prep, wrap_model, wrap_plant):
@@ -80,7 +80,8 @@ def arm_prep():
 
 
 # The robot's compiled path computes g = −M⁻¹·nle in a plain loop, Robot.terms with NumPy: the
-# last bits differ; over 0.3 s of Example 2 they stay below 1e-9 N·m and 1e-12 rad.
+# last bits differ; over 0.3 s of Example 2 they stay below 1e-9 N·m and 1e-12 rad (measured
+# here: 5.9e-12 N·m, 0 rad).
 @pytest.mark.parametrize("wrap_model", [False, True])
 @pytest.mark.parametrize("wrap_plant", [False, True])
 def test_robot_controller_sees_its_nominal_model(arm_prep, wrap_model, wrap_plant):
