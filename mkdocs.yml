@@ -68,5 +68,6 @@ nav:
       - Examples 1 and 2, fixed-time study: results.md
       - Sampling and discretization: sampling.md
       - Speed: speed.md
+      - Compile cache: compile-cache.md
   - Architecture: architecture.md
   - Tour notebook: notebook.md

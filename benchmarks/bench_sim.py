@@ -10,8 +10,11 @@ Li & Cai, Yang & Yang, the variable-exponent stand-in and computed torque):
 * full: the closed loop with logging through the normal ``simulate()`` path
   (``scenario.prepare`` / ``run_prepared``);
 
-floor and full measured in turn within each repeat; printed: µs per period and full/floor (the
-median of the per-repeat ratios). Also printed:
+floor and full measured in turn within each repeat, in CPU time of the process (so that the
+other jobs of a shared machine do not count; the fresh-process commands below are timed on
+the wall clock); printed: µs per period and full/floor (the median of the per-repeat
+ratios, 9 repeats by default, so that one reading decides; the
+smallest and largest ratio in brackets show how noisy the machine was). Also printed:
 
 * the pendulum of Example 1 (no Pinocchio: the whole period but the law is compiled), µs per
   period, and with ``--baseline PATH`` (a checkout of the NumPy-loop implementation, commit
@@ -28,7 +31,7 @@ median of the per-repeat ratios). Also printed:
   the same command with the cache filled (and, with ``--baseline``, the baseline's warm
   command).
 
-    python benchmarks/bench_sim.py [--out benchmarks/results.json] [--baseline ../old]
+    python benchmarks/bench_sim.py [--out benchmarks/results.json] [--baseline [../old]]
 """
 
 from __future__ import annotations
@@ -60,6 +63,8 @@ from ftsmc_pin.observer import error_rate_scalar, implicit_error_step
 from ftsmc_pin.scenario import load_scenario, prepare, robot_scenario, run_prepared
 
 HERE = Path(__file__).resolve().parent
+#: The previous implementation (a NumPy loop), the default of ``--baseline``.
+BASELINE_COMMIT = "86620ef"
 
 #: Every library controller, built for nv joints at dt.
 CONTROLLERS = {
@@ -95,7 +100,7 @@ def bench_floor(prep, n_steps: int, repeats: int) -> list[float]:
     decompose, minv = pin.cholesky.decompose, pin.cholesky.computeMinv
     out = []
     for _ in range(repeats):
-        start = time.perf_counter()
+        start = time.process_time()
         for _ in range(n_steps):
             aba(pm, pd, qp, v, tau)
             aba(pm, pd, qp, v, tau)
@@ -105,7 +110,7 @@ def bench_floor(prep, n_steps: int, repeats: int) -> list[float]:
             nle(nm, nd, qn, v)
             decompose(nm, nd)
             minv(nm, nd)
-        out.append((time.perf_counter() - start) / n_steps)
+        out.append((time.process_time() - start) / n_steps)
     return out
 
 
@@ -125,9 +130,9 @@ def _prepared(source: str | None, duration: float):
 
 def bench_full(prep, name: str) -> tuple[float, object]:
     """Seconds per period of the closed loop through ``run_prepared``; also the Result."""
-    start = time.perf_counter()
+    start = time.process_time()
     res = run_prepared(prep, name)
-    return (time.perf_counter() - start) / len(res.t), res
+    return (time.process_time() - start) / len(res.t), res
 
 
 def bench_update(prep, repeats: int, n: int = 2000) -> float:
@@ -147,10 +152,10 @@ def bench_update(prep, repeats: int, n: int = 2000) -> float:
     runs = []
     for _ in range(repeats):
         ctrl.reset()
-        start = time.perf_counter()
+        start = time.process_time()
         for meas, ref in inputs:
             ctrl.update(meas, ref, model)
-        runs.append((time.perf_counter() - start) / k)
+        runs.append((time.process_time() - start) / k)
     return statistics.median(runs)
 
 
@@ -183,9 +188,9 @@ def bench_implicit(repeats: int) -> dict:
             _steps(values[:10], 2.6, rec, implicit)  # compile
             runs = []
             for _ in range(repeats):
-                start = time.perf_counter()
+                start = time.process_time()
                 _steps(values, 2.6, rec, implicit)
-                runs.append((time.perf_counter() - start) / values.size)
+                runs.append((time.process_time() - start) / values.size)
             cost[implicit] = min(runs)  # the least disturbed repeat (shared machine)
         out[label] = {"explicit_us": cost[False] * 1e6, "implicit_us": cost[True] * 1e6,
                       "added_us": (cost[True] - cost[False]) * 1e6}  # fmt: skip
@@ -193,9 +198,9 @@ def bench_implicit(repeats: int) -> dict:
     for name in ("ftsmc", "ftsmc_implicit"):
         runs = []
         for _ in range(repeats):
-            start = time.perf_counter()
+            start = time.process_time()
             r = run_prepared(prep, name)
-            runs.append((time.perf_counter() - start) / len(r.t))
+            runs.append((time.process_time() - start) / len(r.t))
         loops[name] = min(runs) * 1e6
     out["example2_loop_us"] = loops
     out["example2_loop_added_per_joint_us"] = (loops["ftsmc_implicit"] - loops["ftsmc"]) / res.nv
@@ -215,8 +220,8 @@ for name in prep.controllers:
     run_prepared(prep, name)
     runs = []
     for _ in range({repeats}):
-        t = time.perf_counter(); r = run_prepared(prep, name)
-        runs.append((time.perf_counter() - t) / len(r.t))
+        t = time.process_time(); r = run_prepared(prep, name)
+        runs.append((time.process_time() - t) / len(r.t))
     out[name] = statistics.median(runs)
 print(out)
 """
@@ -290,6 +295,7 @@ def run(duration: float, repeats: int) -> dict:
                 "status": res.status,
                 "full_us": statistics.median(fulls) * 1e6,
                 "ratio_full_floor": statistics.median(ratios),
+                "ratio_min_max": [min(ratios), max(ratios)],
             }
         results[label] = {
             "nv": prep.system.model.nv,
@@ -337,10 +343,12 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=HERE / "results.json", help="JSON output")
     parser.add_argument("--duration", type=float, default=2.0, help="simulated s per repeat")
-    parser.add_argument("--repeats", type=int, default=5, help="repeats (median reported)")
+    parser.add_argument("--repeats", type=int, default=9, help="repeats (median reported)")
     parser.add_argument(
-        "--baseline", type=Path, help="checkout of the NumPy-loop implementation to compare with"
-    )
+        "--baseline", nargs="?", const=BASELINE_COMMIT,
+        help="checkout of the NumPy-loop implementation to compare with (without a path: "
+        f"commit {BASELINE_COMMIT} of this repository, exported to a temporary folder)",
+    )  # fmt: skip
     parser.add_argument("--no-command", action="store_true", help="skip the fresh-process runs")
     parser.add_argument(
         "--plant", choices=["mujoco"], help="only the MuJoCo plant's cost against Pinocchio's"
@@ -361,11 +369,30 @@ def main(argv: list[str] | None = None) -> int:
         out.write_text(json.dumps(payload, indent=2) + "\n")
         print(f"wrote {out}")
         return 0
+    with tempfile.TemporaryDirectory() as tmp:
+        if args.baseline == BASELINE_COMMIT:
+            args.baseline = _export(BASELINE_COMMIT, Path(tmp))
+        elif args.baseline is not None:
+            args.baseline = Path(args.baseline)
+        return _main(args)
+
+
+def _export(commit: str, folder: Path) -> Path:
+    """The files of ``commit`` of this repository in ``folder`` (``git archive``)."""
+    archive = subprocess.run(
+        ["git", "-C", str(HERE.parent), "archive", commit], capture_output=True, check=True
+    ).stdout
+    subprocess.run(["tar", "-x", "-C", str(folder)], input=archive, check=True)
+    return folder
+
+
+def _main(args: argparse.Namespace) -> int:
     results = run(args.duration, args.repeats)
     print(f"{'system':<14}{'nv':>3}{'floor µs':>10}  full/floor per controller (µs per period)")
     for label, r in results.items():
         cells = "  ".join(
-            f"{n} {c['ratio_full_floor']:.2f} ({c['full_us']:.1f})"
+            f"{n} {c['ratio_full_floor']:.2f} [{c['ratio_min_max'][0]:.2f}–"
+            f"{c['ratio_min_max'][1]:.2f}] ({c['full_us']:.1f})"
             for n, c in r["controllers"].items()
         )
         print(f"{label:<14}{r['nv']:>3}{r['floor_us']:>10.1f}  {cells}")

@@ -65,6 +65,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
         f"ftsmc-pin: scenario {sc.name!r}, {sc.options.duration:g} s at dt = "
         f"{sc.options.dt * 1e3:g} ms, controllers: {', '.join(prep.controllers)}"
     )
+    from .simulate.loop import to_compile
+
+    pending = to_compile(prep.controllers)
+    if pending:  # the first line after the scenario's: what compiles, and that it is once
+        print(
+            f"  numba: compiling {', '.join(pending)} (once: the compiled code is cached for "
+            "the next runs until its source changes)"
+        )
     plant = prep.system.plant
     if getattr(plant, "engine", None) == "mujoco":
         print(f"  plant: MuJoCo ({plant.source}), {plant.integrator}")
