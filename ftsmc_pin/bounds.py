@@ -33,7 +33,6 @@ from numpy.typing import ArrayLike
 from scipy import integrate
 
 from .errors import InvalidParameter
-from .functions import chi, phi, sig
 from .params import ObserverParams, SlidingParams
 
 #: ϖ of Lemma 2: 0 ≤ |l| − l·tanh(l/ς) ≤ ϖς. The paper's condition ϖ = e^(−1/ϖ) has no
@@ -148,45 +147,78 @@ def t_obs_quadrature(observer: ObserverParams) -> float:
     )
 
 
+def _settling_integral(rate, x0: float, band: float) -> float:
+    """∫_band^x0 dx / rate(x) by adaptive quadrature, split at decades [s]."""
+    edges = [band] + [b for b in (1e-8, 1e-4, 1e-2, 1.0, 1e2, 1e4) if band < b < x0] + [x0]
+    total = 0.0
+    for a, b in zip(edges[:-1], edges[1:], strict=True):
+        value, _ = integrate.quad(
+            lambda x: 1.0 / float(rate(x)), a, b, limit=200, epsabs=0.0, epsrel=1e-11
+        )
+        total += value
+    return total
+
+
 def observer_settling_time(
     observer: ObserverParams, theta0: float = math.inf, band: float = 0.0
 ) -> float:
     r"""Exact time for |Θ̃1| to go from ``theta0`` to ``band`` in continuous time [s].
 
     The error dynamics are the autonomous ODE dΘ̃1/dt = −F(Θ̃1) (see
-    :mod:`ftsmc_pin.observer`), so this is ∫_band^theta0 dx/F(x) — it keeps the ℓ2ℓ3 term
-    and the full χ^φ term that Eq. (12) drops, hence is far below T_Obs.
+    :mod:`ftsmc_pin.observer`), so this is ∫_band^theta0 dx/F(x), with F the observer's own
+    compiled :func:`~ftsmc_pin.observer.error_rate_scalar` (an edit of F reaches this bound).
+    It keeps the ℓ2ℓ3 term and the full χ^φ term that Eq. (12) drops, hence is far below T_Obs.
 
     Args:
         observer: observer gains.
         theta0: initial |Θ̃1| [rad/s] (∞ for the supremum over initial errors).
         band: final |Θ̃1| [rad/s].
     """
+    from .observer import error_rate_scalar, observer_record
+
     if not 0 <= band <= theta0:
         raise InvalidParameter("band, theta0", (band, theta0), "needs 0 ≤ band ≤ theta0")
-    n = observer.n_joints or 1
-    g = observer.broadcast(n)
-    worst = 0.0
-    for j in range(n):
-        lin = g.l2[j] * g.l3[j] + g.alpha2[j]
+    records = observer_record(observer.broadcast(observer.n_joints or 1))
+    return max(
+        _settling_integral(lambda x, r=rec: error_rate_scalar(x, r), theta0, band)
+        for rec in records
+    )
 
-        def rate(x: float, j: int = j, lin: float = lin) -> float:
-            return float(
-                lin * x
-                + g.alpha1[j] * chi(x) ** phi(x, g.p1[j], g.lambda1[j], g.mu1[j])
-                + g.alpha3[j] * sig(x, g.upsilon[j])
-            )
 
-        edges = [band] + [b for b in (1e-8, 1e-4, 1e-2, 1.0, 1e2) if band < b < theta0]
-        edges.append(theta0)
-        total = 0.0
-        for a, b in zip(edges[:-1], edges[1:], strict=True):
-            value, _ = integrate.quad(
-                lambda x, rate=rate: 1.0 / rate(x), a, b, limit=200, epsabs=0.0, epsrel=1e-11
-            )
-            total += value
-        worst = max(worst, total)
-    return worst
+def reaching_settling_time(
+    sliding: SlidingParams,
+    s0: float = math.inf,
+    band: float = 0.0,
+    alpha6: float | None = None,
+) -> float:
+    r"""Exact time for |s| to go from ``s0`` to ``band`` under ṡ = −R(s) in continuous time [s].
+
+    The reaching phase of the nominal loop (ṡ = −u_b once u_a cancels the rest, Eq. 20–21),
+    with R the law's own compiled :func:`~ftsmc_pin.controllers.ftsmc.reaching_term` and α6
+    held fixed: ∫_band^s0 ds/R(s), the worst joint. It is what T'_r of Eq. (23)/(41) bounds for
+    the printed law, and it follows an edit of R (a new gain, another ψ) where those closed
+    forms, written for the printed law, cannot.
+
+    Args:
+        sliding: sliding gains.
+        s0: initial |s| [rad/s] (∞ for the supremum over initial states).
+        band: final |s| [rad/s].
+        alpha6: α6 [rad/s²]; default α6* (its value after T_Obs, Eq. 19).
+    """
+    from .controllers.ftsmc import FTSMC, reaching_term
+
+    if not 0 <= band <= s0:
+        raise InvalidParameter("band, s0", (band, s0), "needs 0 ≤ band ≤ s0")
+    nv = sliding.n_joints or 1
+    records = FTSMC(nv, 1e-3, sliding=sliding).law_params
+    return max(
+        _settling_integral(
+            lambda x, r=rec: reaching_term(x, r["alpha6_star"] if alpha6 is None else alpha6, r),
+            s0,
+            band,
+        )
+        for rec in records
+    )
 
 
 # --- controller, Eq. (22) law (Eq. 23, 24, 27, 29) ------------------------------------------
@@ -364,6 +396,9 @@ class SettlingTimeReport:
         t_obs_true_dynamics_worst_case: the worst case over Θ̃1(0) of the observer's true
             continuous error dynamics, which Eq. (12) simplifies (drops ℓ2ℓ3's linear term).
         t_reach: T'_r, Eq. (23) (Eq. 22 law, α4).
+        t_reach_true_dynamics_worst_case: the worst case over s(0) of ṡ = −R(s) with the law's
+            own reaching term and α6 = α6* (:func:`reaching_settling_time`), for the reaching
+            law the parameters select.
         t_slide: T'_s derived from Eq. (29) (2/κ2 + 2/(κ1(Ω − 1))).
         t_slide_printed: T'_s as printed (2/(κ1(Ω + 1)) + 2/κ2).
         t_total: T' = T'_r + T'_s, Eq. (24) with the derived T'_s.
@@ -391,6 +426,7 @@ class SettlingTimeReport:
     t_obs_eq12_worst_case: float
     t_obs_true_dynamics_worst_case: float
     t_reach: float
+    t_reach_true_dynamics_worst_case: float
     t_slide: float
     t_slide_printed: float
     t_total: float
@@ -423,6 +459,8 @@ class SettlingTimeReport:
             ("  worst case of the true error dynamics", self.t_obs_true_dynamics_worst_case, "s"),
             ("Controller, Eq. 22 law (α4)", None, None),
             ("T'_r, Eq. 23", self.t_reach, "s"),
+            ("  worst case of ṡ = −R(s), the law's R, α6 = α6*",
+             self.t_reach_true_dynamics_worst_case, "s"),
             ("T'_s, derived from Eq. 29 (2/κ2 + 2/(κ1(Ω−1)))", self.t_slide, "s"),
             ("T'_s, as printed (2/(κ1(Ω+1)) + 2/κ2)", self.t_slide_printed, "s"),
             ("T' = T'_r + T'_s, Eq. 24 (derived T'_s)", self.t_total, "s"),
@@ -506,6 +544,7 @@ def settling_time_report(
         t_obs_eq12_worst_case=t_obs_quadrature(observer),
         t_obs_true_dynamics_worst_case=observer_settling_time(observer),
         t_reach=t_reach(sliding),
+        t_reach_true_dynamics_worst_case=reaching_settling_time(sliding),
         t_slide=t_slide(sliding),
         t_slide_printed=t_slide_printed(sliding),
         t_total=t_total(sliding),

@@ -4,13 +4,23 @@ Each block is written once, as a scalar function compiled into a NumPy ufunc
 (:func:`ftsmc_pin._jit.ufunc`): from Python it broadcasts over arrays like any ufunc, and
 inside the compiled control laws it is an ordinary scalar function. These are the only places
 where sig, χ, φ, χ^φ and ψ are written.
+
+:func:`backward_euler_start` and :func:`backward_euler_step` are the one solver of the implicit
+discretization: they sample ṡ = −R(s) by backward Euler for whatever R the caller evaluates,
+and both implicit solves (the FTSMC's reaching law, the FVECDO's error correction) evaluate the
+very function their explicit form calls. The solver needs R's values only, no slope, so an
+edit of R is all there is to edit.
 """
 
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
-from ._jit import ufunc
+from ._jit import jit, ufunc
+
+#: The smallest positive normal float: R(TINY) is R(0⁺) to rounding.
+TINY = 2.2250738585072014e-308
 
 
 @ufunc
@@ -77,3 +87,88 @@ def smooth_sign(x, width):
     if width > 0.0:
         return math.tanh(x / width)
     return sign(x)
+
+
+#: The state of one :func:`backward_euler_step` solve: ``x`` is where R is wanted next (or, once
+#: ``done``, the signed solution z); the rest is the bracket (lo, hi) and the secant's memory.
+BackwardEuler = namedtuple(
+    "BackwardEuler", ("done", "x", "s", "dt", "phase", "lo", "hi", "x_prev", "g_prev", "last")
+)
+
+
+@jit
+def backward_euler_start(s, dt):
+    r"""Start the backward-Euler step of ṡ = −R(s) from ``s``: the z with z + dt·R(z) ∋ s.
+
+    The caller evaluates R where the state asks (``state.x``) and hands the value to
+    :func:`backward_euler_step` until ``state.done``; then ``state.x`` is z::
+
+        st = backward_euler_start(s, dt)
+        while not st.done:
+            st = backward_euler_step(st, R(st.x))
+        z = st.x
+
+    so the solve evaluates the very R of the explicit law, and no slope of it. R must be odd
+    and increasing, with a possible jump at 0 read as the set-valued Sgn
+    (R(0) = [−R(0⁺), R(0⁺)]); z is then unique, has the sign of s and |z| < |s|.
+
+    Args:
+        s: the state of the last instant (s_k, or Θ̃1[k−1]).
+        dt: the step [s].
+    """
+    return BackwardEuler(False, TINY, s, dt, 0, 0.0, abs(s), 0.0, 0.0, math.inf)
+
+
+@jit
+def backward_euler_step(st, r):
+    r"""One step of the solve started by :func:`backward_euler_start`; ``r`` = R(``st.x``).
+
+    R(0⁺) is R(:data:`TINY`): when |s| ≤ dt·R(0⁺), z = 0. Otherwise |z| + dt·R(|z|) = |s|
+    is solved inside the bracket (0, |s|): the first trial point is the chord through
+    (0⁺, dt·R(0⁺)) and (|s|, |s| + dt·R(|s|)); then secant steps on the last two iterates, in
+    (log x, log(x + dt·R)) while the map is more than a factor 2 from |s| (far away R is a
+    power law, on which that step is exact) and in x near the root; a bisection whenever a
+    step leaves the bracket or the residual fails to halve. It stops when the residual is
+    zero to 4 ulp of |s|, the bracket is 1e-13 relative, or a step moves by less than 1e-11
+    relative (the secant's superlinear convergence then leaves the iterate much closer:
+    measured within 2e-15·|s| of the root), after 200 evaluations at most.
+    """
+    s, dt, x = st.s, st.dt, st.x
+    a = abs(s)
+    if st.phase == 0:  # r = R(0⁺)
+        if not a > dt * r:  # the Sgn case (NaN in, NaN out)
+            return BackwardEuler(True, s * 0.0, s, dt, 0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        return BackwardEuler(False, a, s, dt, 1, dt * r, a, 0.0, 0.0, math.inf)
+    if st.phase == 1:  # r = R(|s|); lo holds dt·R(0⁺) until the chord is drawn
+        g = a + dt * r
+        chord = a * (a - st.lo) / (g - st.lo)
+        return BackwardEuler(False, chord, s, dt, 2, 0.0, a, a, g, math.inf)
+    lo, hi, last = st.lo, st.hi, st.last
+    g = x + dt * r
+    res = g - a
+    done = abs(res) <= 8.9e-16 * a or st.phase >= 200  # zero to rounding: x is the root
+    if res > 0.0:
+        hi = x
+    else:
+        lo = x
+    done = done or hi - lo <= 1e-13 * hi
+    x_prev, g_prev = st.x_prev, st.g_prev
+    if g == g_prev:
+        nxt = 0.5 * (lo + hi)
+    elif 0.5 * a < g < 2.0 * a and 0.5 * a < g_prev < 2.0 * a:
+        nxt = x - res * (x - x_prev) / (g - g_prev)
+    else:
+        nxt = x * math.exp(math.log(a / g) * math.log(x / x_prev) / math.log(g / g_prev))
+    if abs(res) > 0.5 * last:
+        nxt = 0.5 * (lo + hi)
+        last = math.inf
+    else:
+        last = abs(res)
+    inside = lo < nxt < hi
+    if not done and inside and abs(nxt - x) <= 1e-11 * x:
+        x, done = nxt, True
+    elif not done:
+        x = nxt if inside else 0.5 * (lo + hi)
+    if done:
+        return BackwardEuler(True, x if s > 0.0 else -x, s, dt, 0, lo, hi, 0.0, 0.0, 0.0)
+    return BackwardEuler(False, x, s, dt, st.phase + 1, lo, hi, st.x, g, last)

@@ -71,7 +71,7 @@ from numpy.typing import ArrayLike
 from ._jit import jit
 from .controllers.base import float_dtype, record
 from .errors import InvalidParameter, StateError
-from .functions import chi_pow_phi_sign, sig
+from .functions import backward_euler_start, backward_euler_step, chi_pow_phi_sign, sig
 from .interfaces import FloatArray
 from .params import ObserverArrays, ObserverParams
 
@@ -124,73 +124,18 @@ def error_rate_scalar(x, p):
 
 
 @jit
-def _error_rate_and_slope(x, p):
-    """F(x) and F'(x) for x > 0 (χ(x) = 1 + x), one joint's gains ``p``."""
-    k = p.l2 * p.l3 + p.alpha2
-    chi_x = 1.0 + x
-    x2 = x * x
-    den = 1.0 + p.mu1 * x2
-    phi_x = (p.p1 + p.lambda1 * x2) / den
-    log_chi = math.log1p(x)
-    power = math.exp(phi_x * log_chi)
-    dphi = 2.0 * x * (p.lambda1 - p.p1 * p.mu1) / (den * den)
-    dpower = power * (dphi * log_chi + phi_x / chi_x)
-    xu = x**p.upsilon
-    f = k * x + p.alpha1 * power + p.alpha3 * xu
-    df = k + p.alpha1 * dpower + p.alpha3 * p.upsilon * xu / x
-    return f, df
-
-
-@jit
-def next_iterate(x, g, dg, a, lo, hi):
-    """The next iterate of the implicit solves: x > 0 with g = G(x) = x + dt·R(x), dg = G'(x),
-    target G(x*) = a, bracket lo < x* < hi (already updated with the sign of g − a).
-
-    Right of the root, the smaller of Newton's step in x and in (log x, log G) (exact for a
-    power law, which χ^φ is far away: steps in x alone shrink x by only ~1/φ each); left of
-    it, Newton's step in x; bisection when the step leaves the bracket. The bracket makes
-    it converge whatever G's shape; the steps make it fast.
-    """
-    xn = x - (g - a) / dg
-    if g > a:
-        xl = x * math.exp(-math.log(g / a) * g / (x * dg))
-        if lo < xl < hi and not (lo < xn < hi and xn < xl):
-            xn = xl
-    if not (lo < xn < hi):
-        xn = 0.5 * (lo + hi)
-    return xn
-
-
-@jit
 def implicit_error_step(prev, p, dt):
     r"""Backward-Euler step of dΘ̃1/dt = −F(Θ̃1): the z with z + dt·F(z) ∋ ``prev`` [rad/s].
 
-    F's sign term is read as the set-valued Sgn, so z = 0 when |prev| ≤ dt·F(0⁺) = dt·α1;
-    otherwise z has the sign of ``prev`` and 0 < |z| < |prev| solves |z| + dt·F(|z|) = |prev|
-    (F is increasing on z > 0), by Newton steps kept inside a shrinking bracket
-    (:func:`next_iterate`) to 1e-13 relative.
+    F is :func:`error_rate_scalar`, the function of the explicit step, with its sign term read
+    as the set-valued Sgn: z = 0 when |prev| ≤ dt·F(0⁺) = dt·α1; otherwise z has the sign of
+    ``prev`` and 0 < |z| < |prev| (F is increasing). Solved by
+    :func:`~ftsmc_pin.functions.backward_euler_step`, the solver of the FTSMC's implicit step.
     """
-    a = abs(prev)
-    if not a > dt * p.alpha1:  # the Sgn case (also NaN in, NaN out below)
-        return prev * 0.0
-    lo = 0.0
-    hi = a
-    x = a
-    for _ in range(200):
-        f, df = _error_rate_and_slope(x, p)
-        r = x + dt * f - a
-        if abs(r) <= 8.9e-16 * a:  # zero to rounding (4 ulp of |s|): x is the root
-            break
-        if r > 0.0:
-            hi = x
-        else:
-            lo = x
-        xn = next_iterate(x, x + dt * f, 1.0 + dt * df, a, lo, hi)
-        if abs(xn - x) <= 1e-13 * xn or hi - lo <= 1e-13 * hi:
-            x = xn
-            break
-        x = xn
-    return x if prev > 0.0 else -x
+    st = backward_euler_start(prev, dt)
+    while not st.done:
+        st = backward_euler_step(st, error_rate_scalar(st.x, p))
+    return st.x
 
 
 @jit

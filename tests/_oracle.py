@@ -252,8 +252,8 @@ class OracleComputedTorque:
 # --- implicit (backward-Euler) discretization ------------------------------------------------
 # Written from the inclusion z + dt·R(z) ∋ s with R the printed reaching term (Eq. 30 or 22)
 # and F of the observer error (Eq. 9–10), Sgn(0) = [−1, 1], solved by scipy's brentq: an
-# independent check of the compiled bracketed Newton of ftsmc.implicit_sliding and
-# observer.implicit_error_step.
+# independent check of the compiled secant solve (functions.backward_euler_step) that
+# ftsmc.implicit_sliding and observer.implicit_error_step share.
 
 
 def oracle_reaching(s, alpha6, sg, sp):

@@ -38,6 +38,9 @@ VARIANTS = {
 # |z + dt·R(z) − s| ≤ (1 + dt·R'(z))·δz ≲ 3|s|·1e-15; 1e-12 is the issue's target.
 RES_TOL = 1e-12
 
+#: A few units in the last place, relative.
+ULPS = 8 * np.finfo(float).eps
+
 
 def _scalar(record) -> SimpleNamespace:
     return SimpleNamespace(**{n: float(record[n]) for n in record.dtype.names})
@@ -66,10 +69,12 @@ def test_reaching_inclusion_solved_to_1e12(variant: str) -> None:
         states += [0.0, -0.0]
         for s in states:
             z = float(implicit_sliding(s, alpha6, rec[0]))
+            # The law finds R(0⁺) as R at the smallest normal float, where ψ rounds
+            # (1 + c1 − 1)·c4 rather than c1·c4: the threshold is exact to a few ulp.
             if z == 0.0:
-                assert abs(s) <= thr, (s, thr)
+                assert abs(s) <= thr * (1 + ULPS), (s, thr)
             else:
-                assert abs(s) > thr and math.copysign(1, z) == math.copysign(1, s)
+                assert abs(s) > thr * (1 - ULPS) and math.copysign(1, z) == math.copysign(1, s)
                 assert abs(z) < abs(s)
                 res = z + DT * oracle_reaching(z, alpha6, g, sp) - s
                 assert abs(res) <= RES_TOL * abs(s), (s, z, res)

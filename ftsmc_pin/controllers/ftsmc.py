@@ -46,7 +46,7 @@ from numpy.typing import ArrayLike
 from .. import bounds
 from .._jit import jit
 from ..errors import InvalidParameter
-from ..functions import chi_pow_phi, psi, sig, sign
+from ..functions import backward_euler_start, backward_euler_step, chi_pow_phi, psi, sig, sign
 from ..observer import (
     FVECDO,
     OBSERVER_FIELDS,
@@ -56,7 +56,6 @@ from ..observer import (
     fvecdo_estimate,
     fvecdo_reset,
     fvecdo_step,
-    next_iterate,
     state_size,
 )
 from ..params import ObserverParams, SlidingParams, preset
@@ -134,77 +133,20 @@ def reaching_term(s, alpha6, p):
 
 
 @jit
-def _reaching_and_slope(x, alpha6, p):
-    """R(x) and R'(x) for x ≥ 0 with χ(x) = 1 + x, sign = +1 (so R(0) is R(0⁺)): the reaching
-    term of :func:`reaching_term` on the positive side, and its slope (x > 0 only)."""
-    chi_x = 1.0 + x
-    x2 = x * x
-    den = 1.0 + p.mu2 * x2
-    phi_x = (p.p2 + p.lambda2 * x2) / den
-    log_chi = math.log1p(x)
-    power = math.exp(phi_x * log_chi)
-    dpower = power * (2.0 * x * (p.lambda2 - p.p2 * p.mu2) / (den * den) * log_chi
-                      + phi_x / chi_x)  # fmt: skip
-    if power > p.limit:
-        power = p.limit
-        dpower = 0.0
-    th = math.tanh(x / p.nu1)
-    dth = (1.0 - th * th) / p.nu1
-    if p.eq22 != 0.0:
-        return (p.alpha4 * power + p.alpha5 * x + alpha6,
-                p.alpha4 * dpower + p.alpha5)  # fmt: skip
-    xc = x**p.c3
-    q = 1.0 + p.c2 * xc
-    gain = (1.0 + p.c1 - 1.0 / q) * p.c4  # ψ(x)
-    dgain = p.c4 * p.c2 * p.c3 * xc / (x * q * q) if x > 0.0 else 0.0
-    first, dfirst = 1.0, 0.0
-    if p.smooth != 0.0:
-        first, dfirst = th, dth
-    r = gain * power * first + p.alpha5 * x + alpha6 * th
-    dr = (dgain * power + gain * dpower) * first + gain * power * dfirst + p.alpha5 + alpha6 * dth
-    return r, dr
-
-
-@jit
 def implicit_sliding(s, alpha6, p):
     r"""Backward-Euler step of ṡ = −R(s): the z with z + dt·R(z) ∋ ``s`` [rad/s], one joint.
 
-    R is the reaching term (Eq. 30, or Eq. 22 when ``p.eq22``) with sign read as the
-    set-valued Sgn (Sgn(0) = [−1, 1]); R is odd and increasing, so z is unique and lies
-    between 0 and s. When |s| ≤ dt·R(0⁺) (c1c4 for Eq. 30, α4 + α6 for Eq. 22, 0 with
-    ``smooth``), z = 0. Otherwise |z| + dt·R(|z|) = |s| is solved by Newton steps kept
-    inside a shrinking bracket (0, |s|) (:func:`~ftsmc_pin.observer.next_iterate`) to 1e-13
-    relative.
-    The applied reaching term is u_b = (s − z)/dt, an element of R(z).
+    R(x) = :func:`reaching_term` (x, α6, p), the very function the explicit law applies, with
+    its sign read as the set-valued Sgn (Sgn(0) = [−1, 1]); R is odd and increasing, so z is
+    unique and lies between 0 and s, and z = 0 when |s| ≤ dt·R(0⁺) (c1c4 for Eq. 30, α4 + α6
+    for Eq. 22, 0 with ``smooth``). Solved by :func:`~ftsmc_pin.functions.backward_euler_step`,
+    the solver the observer's implicit step uses too. The applied reaching term is
+    u_b = (s − z)/dt, an element of R(z).
     """
-    dt = p.dt
-    a = abs(s)
-    if p.eq22 != 0.0:  # R(0⁺) exactly: χ(0⁺)^φ(0) = 1 ≤ L, ψ(0) = c1c4, tanh(0) = 0
-        r0 = p.alpha4 + alpha6
-    elif p.smooth != 0.0:
-        r0 = 0.0
-    else:
-        r0 = p.c1 * p.c4
-    if not a > dt * r0:  # the Sgn case (NaN in, NaN out)
-        return s * 0.0
-    lo = 0.0
-    hi = a
-    x = a
-    for _ in range(200):
-        r, dr = _reaching_and_slope(x, alpha6, p)
-        res = x + dt * r - a
-        if abs(res) <= 8.9e-16 * a:  # zero to rounding (4 ulp of |s|): x is the root
-            break
-        if res > 0.0:
-            hi = x
-        else:
-            lo = x
-        xn = next_iterate(x, x + dt * r, 1.0 + dt * dr, a, lo, hi)
-        if abs(xn - x) <= 1e-13 * xn or hi - lo <= 1e-13 * hi:
-            x = xn
-            break
-        x = xn
-    return x if s > 0.0 else -x
+    st = backward_euler_start(s, p.dt)
+    while not st.done:
+        st = backward_euler_step(st, reaching_term(st.x, alpha6, p))
+    return st.x
 
 
 @jit
