@@ -272,20 +272,46 @@ def _run_sampled(s0: float, duration: float, sliding: SlidingParams = SLIDING) -
     return bool(abs(s_log[-1]) < 1e-2), np.array(s_log)
 
 
-def test_sampled_loop_convergence_limit() -> None:
-    """Measured: at 1 ms the sampled loop converges only from |s(0)| < 89.11 rad/s.
+def _overshoot_limit(rate) -> float:
+    """The |x| > 0 where one explicit period lands on −x: dt·R(x) = 2x (brentq, 1e-12)."""
+    from scipy.optimize import brentq
 
-    Bisection on s(0) (Ξ1(0) = 0) with the printed Example 1 gains: beyond ≈ 89.1 rad/s one
-    period's correction dt·ψχ(s)^φ(s) (≈ 2.1·|s|^2.5·dt) exceeds 2|s| and s diverges within
-    a few samples (PAPER-NOTES item 9): "independent of the initial conditions" holds in
-    continuous time only. Saturating χ^φ at L = 100 (high_degree_limit) restores convergence
-    from 10× beyond the limit.
+    return brentq(lambda x: DT * rate(x) - 2.0 * x, 1.0, 1e4, xtol=1e-12)
+
+
+def test_sampled_loop_convergence_limit() -> None:
+    """At 1 ms the sampled law converges only below the overshoot limit dt·R(s) = 2|s|.
+
+    The explicit reaching map s ↦ s − dt·R(s) (R = reaching_term, α6 = α6* + η as before
+    T_Obs) lands beyond −s once dt·R(s) > 2|s| (R ≈ 2.1·|s|^2.5 far away) and diverges: the
+    bisection of that map on s(0) finds the root of dt·R(s) = 2s, to its width. The closed
+    loop (double integrator, observer, Ξ1 terms) diverges at or below that limit (measured
+    89.11 against the map's 96.43 rad/s with the printed Example 1 gains): "independent of the
+    initial conditions" holds in continuous time only (PAPER-NOTES item 9). Saturating χ^φ at
+    L = 100 (high_degree_limit) restores convergence from 10× beyond the limit.
     """
+    rec = FTSMC(1, DT, sliding=SLIDING).law_params[0]
+    alpha6 = float(rec["alpha6_star"] + rec["eta"])
+    limit = _overshoot_limit(lambda x: reaching_term(x, alpha6, rec))
+
+    def map_converges(s0: float) -> bool:
+        s = s0
+        for _ in range(2000):
+            s = s - DT * reaching_term(s, alpha6, rec)
+            if not abs(s) < 1e6:
+                return False
+        return abs(s) < 1e-2
+
+    lo, hi = 10.0, 200.0
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if map_converges(mid) else (lo, mid)
+    assert lo <= limit <= hi + 1e-9 and hi - lo < 1e-9  # the map's limit is the root
     lo, hi = 10.0, 200.0
     while hi - lo > 0.02:
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if _run_sampled(mid, 1.0)[0] else (lo, mid)
-    assert 89.08 < lo < 89.13  # measured 89.11; bisection width 0.02
+    assert lo <= limit  # the closed loop cannot converge where the reaching map overshoots
     for s0 in (-lo + 0.1, 0.5 * lo, 1.0):
         assert _run_sampled(s0, 1.0)[0]
     assert not _run_sampled(-(hi + 0.1), 1.0)[0]

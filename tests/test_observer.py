@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
+from scipy.optimize import brentq
 
 from ftsmc_pin import bounds
 from ftsmc_pin.errors import InvalidParameter, StateError
@@ -214,10 +215,11 @@ def test_sampled_error_enters_band_and_stays() -> None:
 
 
 def test_sampling_limit_at_one_millisecond() -> None:
-    """Measured: at dt = 1 ms the sampled error map converges only for |Θ̃1(0)| < 12.51 rad/s.
+    """At dt = 1 ms the sampled error map converges only below the root of dt·F(x) = 2|x|.
 
     Beyond it one period's correction dt·F(x) exceeds 2|x| (F grows like |x|^4) and the
-    iteration diverges (PAPER-NOTES item 9). The default initialization Θ̃1(0) = 0 is immune.
+    iteration diverges; with the printed gains the root is 12.51 rad/s (PAPER-NOTES item 9).
+    The default initialization Θ̃1(0) = 0 is immune.
     """
     dt = 1e-3
 
@@ -233,7 +235,11 @@ def test_sampling_limit_at_one_millisecond() -> None:
     for _ in range(30):
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if converges(mid) else (lo, mid)
-    assert lo == pytest.approx(12.5116, abs=1e-3)  # bisection width 1e-7 after 30 halvings
+    # The limit is where one period lands on −x: dt·F(x) = 2x, with the observer's own F.
+    limit = brentq(
+        lambda x: dt * float(error_rate(np.array([x]), GAINS)[0]) - 2.0 * x, 1.0, 100.0, xtol=1e-12
+    )
+    assert lo <= limit <= hi + 1e-9  # the bisection brackets the root (width 1e-7)
     assert all(converges(x) for x in np.linspace(-12.4, 12.4, 63))
 
 
