@@ -13,7 +13,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from _oracle import OracleFTSMC
-from test_laws_oracle import DT, NV, OBSERVER, SLIDING2, _compare
+from test_laws_oracle import (
+    DT,
+    NV,
+    OBSERVER,
+    OBSERVER_PER_JOINT,
+    SLIDING2,
+    SLIDING_PER_JOINT,
+    _compare,
+)
 
 from ftsmc_pin.controllers.ftsmc import FTSMC
 from ftsmc_pin.params import SlidingParams
@@ -30,11 +38,11 @@ CASES = {
 }
 
 
-def _pair(sliding: SlidingParams, theta1_hat0=None):
-    ctrl = FTSMC(NV, DT, observer=OBSERVER, sliding=sliding, t_obs=0.15,
+def _pair(sliding: SlidingParams, theta1_hat0=None, observer=OBSERVER):
+    ctrl = FTSMC(NV, DT, observer=observer, sliding=sliding, t_obs=0.15,
                  theta1_hat0=theta1_hat0, discretization="implicit")  # fmt: skip
     hat0 = None if theta1_hat0 is None else np.full(NV, float(theta1_hat0))
-    oracle = OracleFTSMC(OBSERVER.broadcast(NV), sliding.broadcast(NV), sliding, DT, 0.15,
+    oracle = OracleFTSMC(observer.broadcast(NV), sliding.broadcast(NV), sliding, DT, 0.15,
                          theta1_hat0=hat0, implicit=True)  # fmt: skip
     return ctrl, oracle
 
@@ -45,6 +53,15 @@ def test_implicit_ftsmc_matches_the_transcription(case: str) -> None:
     sliding, extra = CASES[case]
     ctrl, oracle = _pair(sliding, extra.get("theta1_hat0"))
     _compare(ctrl, oracle, seed=11, scale=extra.get("scale", 1.0))
+
+
+@pytest.mark.parametrize("law", ["eq30", "eq22"])
+def test_implicit_ftsmc_with_per_joint_gains_everywhere(law: str) -> None:
+    """Every gain non-default and different per joint, far states (|s| up to ~1e2 rad/s) and
+    an observer started 40 rad/s off: both implicit solves use each joint's own gains."""
+    sliding = SLIDING_PER_JOINT.with_overrides(reaching_law=law, alpha4=(1.3, 0.9, 2.0))
+    ctrl, oracle = _pair(sliding, theta1_hat0=40.0, observer=OBSERVER_PER_JOINT)
+    _compare(ctrl, oracle, seed=11, scale=30.0)
 
 
 @pytest.mark.parametrize("gain", ["alpha5", "alpha1"])

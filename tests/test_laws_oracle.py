@@ -14,8 +14,6 @@ comparison can fail.
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 import pytest
 from _oracle import (
@@ -132,6 +130,30 @@ FTSMC_CASES = {
 }
 
 
+#: Non-default gains, different in every joint (each within the paper's constraints).
+SLIDING_PER_JOINT = SLIDING2.with_overrides(
+    theta1=(1.2, 1.5, 2.0), theta2=(0.2, 0.3, 0.45), omega=(1.1, 1.2, 1.4),
+    nu1=(0.002, 0.001, 0.01),
+    alpha5=(0.7, 1.0, 1.9), alpha6_star=(0.4, 0.6, 1.1), p2=(1.1, 1.25, 1.5),
+    lambda2=(0.2, 0.25, 0.4), mu2=(0.08, 0.1, 0.2), c1=(0.3, 0.4, 0.5), c2=(3.0, 5.0, 8.0),
+    c3=(0.4, 0.5, 0.8), c4=(1.2, 1.5, 1.9), eta=(1.0, 2.0, 3.0),
+)  # fmt: skip
+OBSERVER_PER_JOINT = OBSERVER.with_overrides(
+    l1=(0.02, 0.03, 0.05), l2=(10.0, 12.0, 15.0), l3=(18.0, 21.0, 25.0), alpha1=(0.8, 1.0, 1.6),
+    alpha2=(0.5, 1.0, 2.0), alpha3=(0.7, 1.0, 1.4), p1=(1.2, 1.3, 1.5), lambda1=(0.3, 0.4, 0.6),
+    mu1=(0.08, 0.1, 0.12), upsilon=(0.5, 0.6, 0.75),
+)  # fmt: skip
+
+
+@pytest.mark.parametrize("law", ["eq30", "eq22"])
+def test_ftsmc_matches_with_per_joint_gains_everywhere(law: str) -> None:
+    """Every sliding and observer gain non-default and different per joint (observer started
+    off, Θ̂1(0) = 0.6): each joint's gains reach that joint's law."""
+    sliding = SLIDING_PER_JOINT.with_overrides(reaching_law=law, alpha4=(1.3, 0.9, 2.0))
+    ctrl, oracle = _ftsmc_pair(sliding, OBSERVER_PER_JOINT, theta1_hat0=0.6)
+    _compare(ctrl, oracle, seed=7, scale=2.0)
+
+
 @pytest.mark.parametrize("case", sorted(FTSMC_CASES))
 def test_ftsmc_matches_the_paper_equations(case: str) -> None:
     """FTSMC + FVECDO (Eq. 8–10, 16–22, 30), every option, against the NumPy transcription."""
@@ -211,6 +233,12 @@ def test_a_one_term_change_of_the_law_is_caught(name: str) -> None:
 
 
 def test_t_obs_default_is_eq13() -> None:
-    """The oracle comparison above uses T_Obs = 0.15 s; by default the law uses Eq. 13."""
-    assert FTSMC(1, DT).t_obs == pytest.approx(bounds.t_obs(ObserverParams()))
-    assert dataclasses.is_dataclass(SLIDING2)
+    """The oracle comparison above uses T_Obs = 0.15 s; by default the law switches α6 at
+    T_Obs of Eq. 13 (4.92 s for the printed gains), for other observer gains too."""
+    for observer in (ObserverParams(), ObserverParams(alpha1=3.0, p1=1.6, upsilon=0.4)):
+        t_obs = bounds.t_obs(observer)
+        ctrl = FTSMC(1, DT, observer=observer)
+        assert ctrl.t_obs == pytest.approx(t_obs, rel=1e-15)
+        assert ctrl.law_params["t_obs"][0] == pytest.approx(t_obs, rel=1e-15)  # what the law reads
+    assert bounds.t_obs(ObserverParams()) == pytest.approx(4.92, abs=0.005)  # PAPER-NOTES
+    assert bounds.t_obs(ObserverParams(alpha1=3.0)) < bounds.t_obs(ObserverParams())

@@ -80,6 +80,25 @@ def test_layout_names_every_module_and_no_module_is_long_without_a_reason():
     packages = {p.relative_to(root).as_posix() for p in root.rglob("*") if p.is_dir()}
     assert stale - packages == set(), sorted(stale - packages)
     for path in root.rglob("*.py"):
-        lines = path.read_text(encoding="utf-8").count("\n")
-        doc = path.read_text(encoding="utf-8").split('"""')[1] if '"""' in path.read_text() else ""
-        assert lines < 600 or "lines" in doc, f"{path.relative_to(root)}: {lines} lines"
+        text = path.read_text(encoding="utf-8")
+        assert not too_long(text), f"{path.relative_to(root)}: {text.count(chr(10))} lines"
+
+
+#: A module may pass MAX_LINES only if its docstring has a line "Long module: <reason>".
+MAX_LINES = 600
+_REASON = re.compile(r"^\s*Long module: \S.{10,}$", re.MULTILINE)
+
+
+def too_long(text: str) -> bool:
+    """Whether a module's source is MAX_LINES or longer without a stated reason."""
+    doc = text.split('"""')[1] if text.count('"""') >= 2 else ""
+    return text.count("\n") >= MAX_LINES and not _REASON.search(doc)
+
+
+def test_size_check_needs_an_explicit_reason():
+    """A long module passes only with the marker, not with any docstring saying "lines"."""
+    body = "x = 1\n" * MAX_LINES
+    assert too_long('"""Split into lines later."""\n' + body)
+    assert too_long('"""Long module:"""\n' + body)  # a marker without a reason
+    assert not too_long('"""Long module: one state machine, split it and it slows."""\n' + body)
+    assert not too_long('"""Short."""\n' + "x = 1\n" * (MAX_LINES - 2))
