@@ -14,7 +14,7 @@ Presets :func:`example1` and :func:`example2` return the gains printed in §4 of
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, make_dataclass, replace
 from typing import Any, ClassVar, Literal, TypeVar
 
 import numpy as np
@@ -36,7 +36,8 @@ class _GainSet(ParamSet):
     :meth:`as_dict` and broadcasting to arrays of shape (nv,).
     """
 
-    #: Names of the numeric gain fields (scalar or per joint).
+    #: Names of the numeric gain fields (scalar or per joint): every field declared ``Gain``,
+    #: found by :func:`_arrays_of` (so a new gain is one declared field, nothing more).
     _gain_fields: ClassVar[tuple[str, ...]] = ()
 
     def _normalize(self) -> None:
@@ -91,22 +92,6 @@ class _GainSet(ParamSet):
 
 
 @dataclass(frozen=True)
-class ObserverArrays:
-    """:class:`ObserverParams` broadcast to arrays of shape (nv,)."""
-
-    l1: FloatArray
-    l2: FloatArray
-    l3: FloatArray
-    alpha1: FloatArray
-    alpha2: FloatArray
-    alpha3: FloatArray
-    p1: FloatArray
-    lambda1: FloatArray
-    mu1: FloatArray
-    upsilon: FloatArray
-
-
-@dataclass(frozen=True)
 class ObserverParams(_GainSet):
     r"""Gains of the FVECDO, Eq. (8)–(10). Defaults: the values printed in §4 (both examples).
 
@@ -135,18 +120,6 @@ class ObserverParams(_GainSet):
     upsilon: Gain = 0.6
 
     _what: ClassVar[str] = "observer"
-    _gain_fields: ClassVar[tuple[str, ...]] = (
-        "l1",
-        "l2",
-        "l3",
-        "alpha1",
-        "alpha2",
-        "alpha3",
-        "p1",
-        "lambda1",
-        "mu1",
-        "upsilon",
-    )
 
     def __post_init__(self) -> None:
         self._normalize()
@@ -179,27 +152,6 @@ class ObserverParams(_GainSet):
     def broadcast(self, nv: int) -> ObserverArrays:
         """All gains as arrays of shape (nv,)."""
         return ObserverArrays(**{n: self.vector(n, nv) for n in self._gain_fields})
-
-
-@dataclass(frozen=True)
-class SlidingArrays:
-    """Numeric gains of :class:`SlidingParams` broadcast to arrays of shape (nv,)."""
-
-    theta1: FloatArray
-    theta2: FloatArray
-    omega: FloatArray
-    nu1: FloatArray
-    alpha4: FloatArray
-    alpha5: FloatArray
-    alpha6_star: FloatArray
-    p2: FloatArray
-    lambda2: FloatArray
-    mu2: FloatArray
-    c1: FloatArray
-    c2: FloatArray
-    c3: FloatArray
-    c4: FloatArray
-    eta: FloatArray
 
 
 @dataclass(frozen=True)
@@ -262,23 +214,6 @@ class SlidingParams(_GainSet):
     allow_omega_below_one: bool = False
 
     _what: ClassVar[str] = "sliding"
-    _gain_fields: ClassVar[tuple[str, ...]] = (
-        "theta1",
-        "theta2",
-        "omega",
-        "nu1",
-        "alpha4",
-        "alpha5",
-        "alpha6_star",
-        "p2",
-        "lambda2",
-        "mu2",
-        "c1",
-        "c2",
-        "c3",
-        "c4",
-        "eta",
-    )
 
     def __post_init__(self) -> None:
         self._normalize()
@@ -374,6 +309,20 @@ class SlidingParams(_GainSet):
     def broadcast(self, nv: int) -> SlidingArrays:
         """All numeric gains as arrays of shape (nv,)."""
         return SlidingArrays(**{n: self.vector(n, nv) for n in self._gain_fields})
+
+
+def _arrays_of(cls: type[_GainSet], name: str) -> type:
+    """Set ``cls._gain_fields`` (its fields declared ``Gain``) and return the frozen dataclass
+    ``name`` of those gains broadcast to arrays of shape (nv,) (what ``broadcast`` returns)."""
+    cls._gain_fields = tuple(f.name for f in fields(cls) if f.type == "Gain")
+    arrays = make_dataclass(name, [(n, "FloatArray") for n in cls._gain_fields], frozen=True)
+    arrays.__doc__ = f":class:`{cls.__name__}`'s gains broadcast to arrays of shape (nv,)."
+    arrays.__module__ = __name__
+    return arrays
+
+
+ObserverArrays = _arrays_of(ObserverParams, "ObserverArrays")
+SlidingArrays = _arrays_of(SlidingParams, "SlidingArrays")
 
 
 def example1() -> tuple[ObserverParams, SlidingParams]:

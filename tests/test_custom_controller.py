@@ -189,3 +189,14 @@ def test_controllers_take_their_name_and_state_their_bound_in_the_constructor(tm
     )
     with pytest.raises(ScenarioError, match=r"'my_pd'.*pass name=spec.name"):
         prepare(load_scenario(path), duration=0.1)
+
+
+def test_the_readme_shows_the_compiled_example_as_it_is() -> None:
+    """README "Change the controller" shows tests/_my_law.py's gains, law and class verbatim."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    src = (root / "tests" / "_my_law.py").read_text(encoding="utf-8")
+    body = src[src.index("@dataclass(frozen=True)") : src.index("def register()")].rstrip()
+    readme = (root / "README.md").read_text(encoding="utf-8")
+    assert "```text\n" + body + "\n```" in readme

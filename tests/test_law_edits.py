@@ -1,0 +1,176 @@
+"""An edit of the law's source, made as a user makes it, reaches both discretizations.
+
+Each test copies the package to a temporary folder, edits its source text (the README's
+"Change the controller" section), and runs a short Example 2 (0.3 s of the two-link arm) in a
+fresh interpreter on that copy, with the explicit and the implicit FTSMC. The torques are
+compared with the unedited law (this process) or, for a new gain, with the same copy at the
+gain's neutral value. Threshold: an unchanged law reproduces the torques to rounding (1e-9
+N·m over 300 periods here); each edit below moves them by N·m, so 1e-3 N·m separates the two
+by six orders of magnitude either way.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import ftsmc_pin
+from ftsmc_pin.scenario import load_scenario, prepare, run_prepared
+
+DURATION = 0.3  # [s]
+CHANGED = 1e-3  # [N·m], see the module docstring
+
+SCENARIO = """
+name = "edit_check"
+duration = {duration}
+dt = 0.001
+[system]
+kind = "robot"
+source = "two_link_arm"
+perturbation = "default"
+[disturbance]
+type = "paper_eq50"
+[reference]
+type = "paper_eq51"
+[initial]
+q = [1.0, 0.2]
+v = [0.0, 0.0]
+[[controllers]]
+type = "ftsmc"
+name = "explicit"
+preset = "example2"
+theta1_hat0 = {hat0}
+{sliding}
+[[controllers]]
+type = "ftsmc"
+name = "implicit"
+preset = "example2"
+discretization = "implicit"
+theta1_hat0 = {hat0}
+{sliding}
+"""
+
+RUN = """
+import json, sys
+from ftsmc_pin.scenario import load_scenario, prepare, run_prepared
+prep = prepare(load_scenario(sys.argv[1]))
+print(json.dumps({n: run_prepared(prep, n).tau.tolist() for n in ("explicit", "implicit")}))
+"""
+
+
+def _scenario(tmp: Path, name: str, hat0: float = 0.0, sliding: str = "") -> Path:
+    path = tmp / f"{name}.toml"
+    table = f"[controllers.sliding]\n{sliding}" if sliding else ""
+    path.write_text(SCENARIO.format(duration=DURATION, hat0=hat0, sliding=table))
+    return path
+
+
+def _edited_copy(tmp: Path, edits: dict[str, tuple[str, str]]) -> Path:
+    """The package copied under ``tmp`` with each file's text ``old`` replaced by ``new``."""
+    root = tmp / "src"
+    shutil.copytree(Path(ftsmc_pin.__file__).parent, root / "ftsmc_pin",
+                    ignore=shutil.ignore_patterns("__pycache__"))  # fmt: skip
+    for rel, (old, new) in edits.items():
+        path = root / "ftsmc_pin" / rel
+        text = path.read_text(encoding="utf-8")
+        assert text.count(old) == 1, f"{rel}: the text to edit is not there once: {old!r}"
+        path.write_text(text.replace(old, new), encoding="utf-8")
+    return root
+
+
+def _run_copy(root: Path, tmp: Path, *scenarios: Path) -> list[dict[str, np.ndarray]]:
+    env = {**os.environ, "PYTHONPATH": str(root), "FTSMC_PIN_CACHE_DIR": str(tmp / "cache")}
+    out = []
+    for scenario in scenarios:
+        proc = subprocess.run([sys.executable, "-c", RUN, str(scenario)], env=env, cwd=tmp,
+                              capture_output=True, text=True, timeout=600)  # fmt: skip
+        assert proc.returncode == 0, proc.stderr
+        out.append({k: np.array(v) for k, v in json.loads(proc.stdout.splitlines()[-1]).items()})
+    return out
+
+
+def _here(scenario: Path) -> dict[str, np.ndarray]:
+    prep = prepare(load_scenario(scenario))
+    return {n: run_prepared(prep, n).tau for n in ("explicit", "implicit")}
+
+
+#: The edits of the issue: (file, old text, new text, Θ̂1(0) [rad/s]).
+EDITS = {
+    "alpha5_term_tripled": (
+        "controllers/ftsmc.py",
+        "power * first + p.alpha5 * s + alpha6 * smooth",
+        "power * first + 3.0 * p.alpha5 * s + alpha6 * smooth",
+        0.0,
+    ),
+    "psi_doubled": (
+        "functions.py",
+        "return (1.0 + c1 - 1.0 / (1.0 + c2 * abs(s) ** c3)) * c4",
+        "return 2.0 * (1.0 + c1 - 1.0 / (1.0 + c2 * abs(s) ** c3)) * c4",
+        0.0,
+    ),
+    "observer_F_doubled": (
+        "observer.py",
+        "    return (\n        (p.l2 * p.l3 + p.alpha2) * x",
+        "    return 2.0 * (\n        (p.l2 * p.l3 + p.alpha2) * x",
+        5.0,  # Θ̃1(0) = −5 rad/s: F acts from the first period
+    ),
+}
+
+
+@pytest.mark.parametrize("edit", sorted(EDITS))
+def test_an_edit_of_the_law_changes_both_discretizations(edit: str, tmp_path: Path) -> None:
+    """Tripling the α5 term of reaching_term, doubling ψ, doubling the observer's F: each
+    changes the explicit and the implicit torques."""
+    rel, old, new, hat0 = EDITS[edit]
+    scenario = _scenario(tmp_path, edit, hat0=hat0)
+    (edited,) = _run_copy(_edited_copy(tmp_path, {rel: (old, new)}), tmp_path, scenario)
+    unedited = _here(scenario)
+    for name in ("explicit", "implicit"):
+        change = float(np.max(np.abs(edited[name] - unedited[name])))
+        assert change > CHANGED, f"{edit}: {name} torque moved by only {change:.3g} N·m"
+
+
+def test_add_a_gain_as_the_readme_says(tmp_path: Path) -> None:
+    """The README's recipe, literally: one field in SlidingParams, one use in reaching_term, set
+    from a scenario file. Both discretizations change, and so do the bounds the gain enters
+    (the reaching time of the law's own R, the implicit scheme's periods); the closed forms of
+    the printed law (Eq. 23, 41) do not contain it."""
+    root = _edited_copy(tmp_path, {
+        "params.py": ("    eta: Gain = 2.0\n", "    eta: Gain = 2.0\n    beta: Gain = 1.0\n"),
+        "controllers/ftsmc.py": ("first + p.alpha5 * s +", "first + p.beta * p.alpha5 * s +"),
+    })  # fmt: skip
+    neutral = _scenario(tmp_path, "beta1", sliding="beta = 1.0")
+    doubled = _scenario(tmp_path, "beta2", sliding="beta = 2.0")
+    one, two = _run_copy(root, tmp_path, neutral, doubled)
+    unedited = _here(_scenario(tmp_path, "plain"))
+    for name in ("explicit", "implicit"):
+        assert np.max(np.abs(one[name] - unedited[name])) < 1e-9  # β = 1 is the printed law
+        assert np.max(np.abs(two[name] - one[name])) > CHANGED, name
+    code = """
+import json
+from ftsmc_pin import bounds
+from ftsmc_pin.params import example2
+observer, sliding = example2()
+out = {}
+for beta in (1.0, 2.0):
+    sp = sliding.with_overrides(beta=beta)
+    out[beta] = [bounds.reaching_settling_time(sp), bounds.t_reach_practical(sp),
+                 bounds.implicit_periods(observer, sp, n=13)[0]]
+print(json.dumps(out))
+"""
+    env = {**os.environ, "PYTHONPATH": str(root), "FTSMC_PIN_CACHE_DIR": str(tmp_path / "cache")}
+    proc = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                          timeout=600)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    b = json.loads(proc.stdout.splitlines()[-1])
+    # ∫ds/R with R's linear term doubled: shorter (R grows in β at every s > 0)
+    assert b["2.0"][0] < b["1.0"][0] * (1 - 1e-3)
+    assert b["2.0"][2] < b["1.0"][2]  # fewer periods of the implicit map
+    assert b["2.0"][1] == b["1.0"][1]  # the printed law's closed form has no β
