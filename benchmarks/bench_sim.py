@@ -155,15 +155,15 @@ def bench_update(prep, repeats: int, n: int = 2000) -> float:
 
 
 @jit
-def _steps(values, alpha6, p, implicit):
+def _steps(values, alpha6, p, law, implicit):
     """Sum of the reaching and observer steps over ``values`` (so nothing is optimized out)."""
     acc = 0.0
-    dt = p.dt
+    dt = law.dt
     for x in values:
         if implicit:
-            acc += implicit_sliding(x, alpha6, p) + implicit_error_step(x, p, dt)
+            acc += implicit_sliding(x, alpha6, p, law) + implicit_error_step(x, p, dt)
         else:
-            acc += reaching_term(x, alpha6, p) + dt * error_rate_scalar(x, p)
+            acc += reaching_term(x, alpha6, p, law) + dt * error_rate_scalar(x, p)
     return acc
 
 
@@ -171,7 +171,8 @@ def bench_implicit(repeats: int) -> dict:
     """µs per joint and period that the implicit step adds (see the module docstring)."""
     prep = prepare(load_scenario("paper_example2_variants"),
                    controllers=["ftsmc", "ftsmc_implicit"])  # fmt: skip
-    rec = prep.controllers["ftsmc_implicit"].law_params[0]
+    ctrl = prep.controllers["ftsmc_implicit"]
+    rec, law = ctrl.law_gains[0], ctrl.law_options[0]
     res = run_prepared(prep, "ftsmc_implicit")
     recorded = np.ascontiguousarray(np.concatenate([res.s.ravel(), res.obs_error.ravel()]))
     rng = np.random.default_rng(0)
@@ -180,11 +181,11 @@ def bench_implicit(repeats: int) -> dict:
     for label, values in (("recorded", recorded), ("log_uniform_1e-6_1e6", far)):
         cost = {}
         for implicit in (False, True):
-            _steps(values[:10], 2.6, rec, implicit)  # compile
+            _steps(values[:10], 2.6, rec, law, implicit)  # compile
             runs = []
             for _ in range(repeats):
                 start = time.perf_counter()
-                _steps(values, 2.6, rec, implicit)
+                _steps(values, 2.6, rec, law, implicit)
                 runs.append((time.perf_counter() - start) / values.size)
             cost[implicit] = min(runs)  # the least disturbed repeat (shared machine)
         out[label] = {"explicit_us": cost[False] * 1e6, "implicit_us": cost[True] * 1e6,

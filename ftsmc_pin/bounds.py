@@ -209,15 +209,17 @@ def reaching_settling_time(
 
     if not 0 <= band <= s0:
         raise InvalidParameter("band, s0", (band, s0), "needs 0 ≤ band ≤ s0")
-    nv = sliding.n_joints or 1
-    records = FTSMC(nv, 1e-3, sliding=sliding).law_params
+    ctrl = FTSMC(sliding.n_joints or 1, 1e-3, sliding=sliding)
+    law = ctrl.law_options[0]
     return max(
         _settling_integral(
-            lambda x, r=rec: reaching_term(x, r["alpha6_star"] if alpha6 is None else alpha6, r),
+            lambda x, r=rec: reaching_term(
+                x, r["alpha6_star"] if alpha6 is None else alpha6, r, law
+            ),
             s0,
             band,
         )
-        for rec in records
+        for rec in ctrl.law_gains
     )
 
 
@@ -519,9 +521,10 @@ def implicit_periods(
     grid = np.logspace(-6, math.log10(s_max), n)
     most = 10_000_000
     reach, reach_at, obs, obs_at = -1, math.nan, -1, math.nan
-    for rec in ctrl.law_params:
+    law = ctrl.law_options[0]
+    for rec in ctrl.law_gains:
         for x0 in grid:
-            k = int(implicit_reaching_periods(x0, rec["alpha6_star"], rec, 0.0, most))
+            k = int(implicit_reaching_periods(x0, rec["alpha6_star"], rec, law, 0.0, most))
             if k > reach:
                 reach, reach_at = k, float(x0)
             k = int(implicit_error_periods(x0, rec, float(dt), 0.0, most))

@@ -43,12 +43,13 @@ def _run(key: str, prepared: dict, edit: tuple[str, float] | None = None):
     kwargs = {} if initial is None else {"q0": np.array(initial[0]), "v0": np.array(initial[1])}
     if edit is not None:
         ctrl = prep.controllers[name]
-        saved = ctrl.law_params[edit[0]].copy()
-        ctrl.law_params[edit[0]] *= edit[1]
+        record = getattr(ctrl, "law_gains", ctrl.law_params)  # the FTSMC's: law_gains
+        saved = record[edit[0]].copy()
+        record[edit[0]] *= edit[1]
         try:
             return run_prepared(prep, name, **kwargs)
         finally:
-            ctrl.law_params[edit[0]] = saved
+            record[edit[0]] = saved
     return run_prepared(prep, name, **kwargs)
 
 

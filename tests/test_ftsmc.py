@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 import pytest
@@ -26,17 +27,30 @@ SLIDING = SlidingParams()  # Example 1 as printed, η = 2
 T_OBS = bounds.t_obs(ObserverParams())
 
 
-def gains(params: SlidingParams, nv: int = 1) -> np.ndarray:
-    """The record the compiled law reads for these sliding gains (T_Obs of Eq. 13)."""
-    return FTSMC(nv, DT, sliding=params).law_params
+class Law(NamedTuple):
+    """What the compiled law reads: its options (one record) and the gains of every joint."""
+
+    options: np.void
+    rec: np.ndarray
+
+
+def gains(params: SlidingParams, nv: int = 1) -> Law:
+    """The records the compiled law reads for these sliding gains (T_Obs of Eq. 13)."""
+    ctrl = FTSMC(nv, DT, sliding=params)
+    return Law(ctrl.law_options[0], ctrl.law_gains)
 
 
 GAINS = gains(SLIDING)
 
 
-def reach(s, alpha6, g) -> np.ndarray:
+def reach(s, alpha6, g: Law) -> np.ndarray:
     """u_b (Eq. 30 or 22) joint by joint."""
-    return per_joint(reaching_term, g, s, alpha6)
+    return per_joint(lambda x, a6, p: reaching_term(x, a6, p, g.options), g.rec, s, alpha6)
+
+
+def switching(t, d_hat, g: Law) -> np.ndarray:
+    """α6 of Eq. 19 joint by joint."""
+    return per_joint(lambda e, d, p: switching_gain(e, d, p, g.options["t_obs"]), g.rec, t, d_hat)
 
 
 class DoubleIntegrator:
@@ -94,9 +108,9 @@ def test_torque_uses_inverse_gain_matrix() -> None:
     ref = ReferenceSample(np.zeros(2), np.zeros(2), np.zeros(2))
     tau = ctrl.update(Measurement(0.0, q, v, np.zeros(2)), ref, Coupled())
     g2 = gains(SLIDING, 2)
-    s = per_joint(sliding_variable, g2, q, v)
-    u_a = np.array([0.1, -0.2]) + per_joint(sliding_rate_terms, g2, q, v)
-    u_b = reach(s, per_joint(switching_gain, g2, 0.0, np.zeros(2)), g2)
+    s = per_joint(sliding_variable, g2.rec, q, v)
+    u_a = np.array([0.1, -0.2]) + per_joint(sliding_rate_terms, g2.rec, q, v)
+    u_b = reach(s, switching(0.0, np.zeros(2), g2), g2)
     np.testing.assert_allclose(tau, -m0 @ (u_a + u_b), rtol=1e-14)
 
 
@@ -197,14 +211,14 @@ def test_double_integrator_fixed_time_continuous() -> None:
     g = GAINS
 
     def s_of(y: np.ndarray) -> float:
-        return float(sliding_variable(y[0], y[1], g[0]))
+        return float(sliding_variable(y[0], y[1], g.rec[0]))
 
     def reaching(t: float, y: np.ndarray) -> list[float]:
         xi1, xi2 = np.array([y[0]]), np.array([y[1]])
         d = _disturbance(t)
-        s = per_joint(sliding_variable, g, xi1, xi2)
-        alpha6 = per_joint(switching_gain, g, t, np.array([d]))
-        u = -(d + per_joint(sliding_rate_terms, g, xi1, xi2) + reach(s, alpha6, g))
+        s = per_joint(sliding_variable, g.rec, xi1, xi2)
+        alpha6 = switching(t, np.array([d]), g)
+        u = -(d + per_joint(sliding_rate_terms, g.rec, xi1, xi2) + reach(s, alpha6, g))
         return [y[1], float(u[0]) + d]
 
     def sliding(t: float, y: np.ndarray) -> list[float]:
@@ -290,14 +304,15 @@ def test_sampled_loop_convergence_limit() -> None:
     initial conditions" holds in continuous time only (PAPER-NOTES item 9). Saturating χ^φ at
     L = 100 (high_degree_limit) restores convergence from 10× beyond the limit.
     """
-    rec = FTSMC(1, DT, sliding=SLIDING).law_params[0]
+    ctrl = FTSMC(1, DT, sliding=SLIDING)
+    rec, law = ctrl.law_gains[0], ctrl.law_options[0]
     alpha6 = float(rec["alpha6_star"] + rec["eta"])
-    limit = _overshoot_limit(lambda x: reaching_term(x, alpha6, rec))
+    limit = _overshoot_limit(lambda x: reaching_term(x, alpha6, rec, law))
 
     def map_converges(s0: float) -> bool:
         s = s0
         for _ in range(2000):
-            s = s - DT * reaching_term(s, alpha6, rec)
+            s = s - DT * reaching_term(s, alpha6, rec, law)
             if not abs(s) < 1e6:
                 return False
         return abs(s) < 1e-2

@@ -56,7 +56,8 @@ def test_reaching_inclusion_solved_to_1e12(variant: str) -> None:
     """z + dt·R(z) = s to 1e-12 relative (z ≠ 0), |s| ≤ dt·R(0⁺) when z = 0, z of the same sign
     as s and |z| < |s|; z agrees with brentq on the oracle's transcription."""
     sp = VARIANTS[variant]
-    rec = FTSMC(1, DT, sliding=sp, discretization="implicit").law_params
+    ctrl = FTSMC(1, DT, sliding=sp, discretization="implicit")
+    rec, law = ctrl.law_gains, ctrl.law_options[0]
     g = _scalar(rec[0])
     rng = np.random.default_rng(17)
     for alpha6 in (0.6, 2.6, 9.4):
@@ -68,7 +69,7 @@ def test_reaching_inclusion_solved_to_1e12(variant: str) -> None:
                 states += [x, -x]
         states += [0.0, -0.0]
         for s in states:
-            z = float(implicit_sliding(s, alpha6, rec[0]))
+            z = float(implicit_sliding(s, alpha6, rec[0], law))
             # The law finds R(0⁺) as R at the smallest normal float, where ψ rounds
             # (1 + c1 − 1)·c4 rather than c1·c4: the threshold is exact to a few ulp.
             if z == 0.0:
@@ -104,12 +105,12 @@ def test_observer_inclusion_solved_to_1e12() -> None:
         assert abs(z - ref) <= RES_TOL * abs(x)
 
 
-def _reaching_map_periods(s0: float, alpha6: float, rec, band: float) -> tuple[int, bool]:
+def _reaching_map_periods(s0: float, alpha6: float, rec, law, band: float) -> tuple[int, bool]:
     """Periods for s_{k+1} = s_k − dt·u_b(s_k) (the reaching dynamics ṡ = −u_b of the nominal
     double integrator, exact under ZOH) to enter |s| ≤ band; also whether |s| ever grew."""
     s, k, grew = s0, 0, False
     while abs(s) > band:
-        nxt = float(implicit_sliding(s, alpha6, rec))
+        nxt = float(implicit_sliding(s, alpha6, rec, law))
         grew |= abs(nxt) > abs(s)
         s, k = nxt, k + 1
         assert k < 10_000
@@ -138,12 +139,13 @@ def test_reaching_map_monotone_and_fixed_number_of_periods() -> None:
     bounded in s0 (fixed time). Measured: at most 9 periods more (the last periods, where
     the exact flow's finite-time arrival is faster than the geometric approach of the steps).
     """
-    rec = FTSMC(1, DT, sliding=SLIDING, discretization="implicit").law_params[0]
+    ctrl = FTSMC(1, DT, sliding=SLIDING, discretization="implicit")
+    rec, law = ctrl.law_gains[0], ctrl.law_options[0]
     g = _scalar(rec)
     for alpha6 in (0.6, 2.6):
         counts = []
         for s0 in np.concatenate([-np.logspace(-6, 6, 25), np.logspace(-6, 6, 25)]):
-            k, grew = _reaching_map_periods(float(s0), alpha6, rec, 0.0)
+            k, grew = _reaching_map_periods(float(s0), alpha6, rec, law, 0.0)
             assert not grew
             counts.append(k)
             if abs(s0) >= 1.0:
@@ -165,7 +167,7 @@ def test_report_discrete_view_against_continuous_times() -> None:
 
     observer, sliding = example1()
     report = bounds.settling_time_report(observer, sliding)
-    rec = FTSMC(1, DT, sliding=sliding, discretization="implicit").law_params[0]
+    rec = FTSMC(1, DT, sliding=sliding, discretization="implicit").law_gains[0]
     t_r = _continuous_reaching_periods(1e12, float(rec["alpha6_star"]), _scalar(rec), sliding)
     assert t_r <= report.implicit_reach_periods <= t_r + 10
     t_obs = bounds.observer_settling_time(observer) / DT

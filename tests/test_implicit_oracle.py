@@ -68,7 +68,7 @@ def test_implicit_ftsmc_with_per_joint_gains_everywhere(law: str) -> None:
 def test_a_one_term_change_of_the_implicit_law_is_caught(gain: str) -> None:
     """Tripling a gain of the compiled record (reaching law, observer) breaks the agreement."""
     ctrl, oracle = _pair(SLIDING2, theta1_hat0=5.0)
-    ctrl.law_params[gain] *= 3.0
+    ctrl.law_gains[gain] *= 3.0
     with pytest.raises(AssertionError):
         _compare(ctrl, oracle, seed=11)
 

@@ -72,9 +72,18 @@ def _scenario(tmp: Path, name: str, hat0: float = 0.0, sliding: str = "") -> Pat
     return path
 
 
-def _edited_copy(tmp: Path, edits: dict[str, tuple[str, str]]) -> Path:
-    """The package copied under ``tmp`` with each file's text ``old`` replaced by ``new``."""
-    root = tmp / "src"
+@pytest.fixture(scope="module")
+def shared(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """One folder for every copy and its compiled cache: each test puts its copy at the same
+    path, so that a cache keyed per function reuses what an edit leaves unchanged."""
+    return tmp_path_factory.mktemp("law_edits")
+
+
+def _edited_copy(shared: Path, edits: dict[str, tuple[str, str]]) -> Path:
+    """The package copied under ``shared`` with each file's text ``old`` replaced by ``new``
+    (files keep their times, but the edited ones)."""
+    root = shared / "src"
+    shutil.rmtree(root, ignore_errors=True)
     shutil.copytree(Path(ftsmc_pin.__file__).parent, root / "ftsmc_pin",
                     ignore=shutil.ignore_patterns("__pycache__"))  # fmt: skip
     for rel, (old, new) in edits.items():
@@ -85,14 +94,22 @@ def _edited_copy(tmp: Path, edits: dict[str, tuple[str, str]]) -> Path:
     return root
 
 
-def _run_copy(root: Path, tmp: Path, *scenarios: Path) -> list[dict[str, np.ndarray]]:
-    env = {**os.environ, "PYTHONPATH": str(root), "FTSMC_PIN_CACHE_DIR": str(tmp / "cache")}
+def _python(root: Path, code: str, *args: str) -> str:
+    """The last line ``code`` prints, run on the copy at ``root`` (its cache beside it; the
+    working folder is ``root``'s parent, so that nothing else named ftsmc_pin is imported)."""
+    cache = root.parent / "cache"
+    env = {**os.environ, "PYTHONPATH": str(root), "FTSMC_PIN_CACHE_DIR": str(cache)}
+    proc = subprocess.run([sys.executable, "-c", code, *args], env=env, cwd=root.parent,
+                          capture_output=True, text=True, timeout=900)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    return proc.stdout.splitlines()[-1]
+
+
+def _run_copy(root: Path, *scenarios: Path) -> list[dict[str, np.ndarray]]:
     out = []
     for scenario in scenarios:
-        proc = subprocess.run([sys.executable, "-c", RUN, str(scenario)], env=env, cwd=tmp,
-                              capture_output=True, text=True, timeout=600)  # fmt: skip
-        assert proc.returncode == 0, proc.stderr
-        out.append({k: np.array(v) for k, v in json.loads(proc.stdout.splitlines()[-1]).items()})
+        torques = json.loads(_python(root, RUN, str(scenario)))
+        out.append({k: np.array(v) for k, v in torques.items()})
     return out
 
 
@@ -125,30 +142,32 @@ EDITS = {
 
 
 @pytest.mark.parametrize("edit", sorted(EDITS))
-def test_an_edit_of_the_law_changes_both_discretizations(edit: str, tmp_path: Path) -> None:
+def test_an_edit_of_the_law_changes_both_discretizations(
+    edit: str, tmp_path: Path, shared: Path
+) -> None:
     """Tripling the α5 term of reaching_term, doubling ψ, doubling the observer's F: each
     changes the explicit and the implicit torques."""
     rel, old, new, hat0 = EDITS[edit]
     scenario = _scenario(tmp_path, edit, hat0=hat0)
-    (edited,) = _run_copy(_edited_copy(tmp_path, {rel: (old, new)}), tmp_path, scenario)
+    (edited,) = _run_copy(_edited_copy(shared, {rel: (old, new)}), scenario)
     unedited = _here(scenario)
     for name in ("explicit", "implicit"):
         change = float(np.max(np.abs(edited[name] - unedited[name])))
         assert change > CHANGED, f"{edit}: {name} torque moved by only {change:.3g} N·m"
 
 
-def test_add_a_gain_as_the_readme_says(tmp_path: Path) -> None:
+def test_add_a_gain_as_the_readme_says(tmp_path: Path, shared: Path) -> None:
     """The README's recipe, literally: one field in SlidingParams, one use in reaching_term, set
     from a scenario file. Both discretizations change, and so do the bounds the gain enters
     (the reaching time of the law's own R, the implicit scheme's periods); the closed forms of
     the printed law (Eq. 23, 41) do not contain it."""
-    root = _edited_copy(tmp_path, {
+    root = _edited_copy(shared, {
         "params.py": ("    eta: Gain = 2.0\n", "    eta: Gain = 2.0\n    beta: Gain = 1.0\n"),
         "controllers/ftsmc.py": ("first + p.alpha5 * s +", "first + p.beta * p.alpha5 * s +"),
     })  # fmt: skip
     neutral = _scenario(tmp_path, "beta1", sliding="beta = 1.0")
     doubled = _scenario(tmp_path, "beta2", sliding="beta = 2.0")
-    one, two = _run_copy(root, tmp_path, neutral, doubled)
+    one, two = _run_copy(root, neutral, doubled)
     unedited = _here(_scenario(tmp_path, "plain"))
     for name in ("explicit", "implicit"):
         assert np.max(np.abs(one[name] - unedited[name])) < 1e-9  # β = 1 is the printed law
@@ -165,11 +184,7 @@ for beta in (1.0, 2.0):
                  bounds.implicit_periods(observer, sp, n=13)[0]]
 print(json.dumps(out))
 """
-    env = {**os.environ, "PYTHONPATH": str(root), "FTSMC_PIN_CACHE_DIR": str(tmp_path / "cache")}
-    proc = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
-                          timeout=600)  # fmt: skip
-    assert proc.returncode == 0, proc.stderr
-    b = json.loads(proc.stdout.splitlines()[-1])
+    b = json.loads(_python(root, code))
     # ∫ds/R with R's linear term doubled: shorter (R grows in β at every s > 0)
     assert b["2.0"][0] < b["1.0"][0] * (1 - 1e-3)
     assert b["2.0"][2] < b["1.0"][2]  # fewer periods of the implicit map

@@ -227,7 +227,7 @@ def test_a_one_term_change_of_the_law_is_caught(name: str) -> None:
     """Tripling one gain inside the compiled law (a one-term edit) breaks the comparison."""
     factory, gain = EDITS[name]
     ctrl, oracle = factory()
-    ctrl.law_params[gain] *= 3.0
+    getattr(ctrl, "law_gains", ctrl.law_params)[gain] *= 3.0  # the FTSMC's gains: law_gains
     with pytest.raises(AssertionError):
         _compare(ctrl, oracle, seed=11)
 
@@ -239,6 +239,6 @@ def test_t_obs_default_is_eq13() -> None:
         t_obs = bounds.t_obs(observer)
         ctrl = FTSMC(1, DT, observer=observer)
         assert ctrl.t_obs == pytest.approx(t_obs, rel=1e-15)
-        assert ctrl.law_params["t_obs"][0] == pytest.approx(t_obs, rel=1e-15)  # what the law reads
+        assert ctrl.law_options["t_obs"][0] == pytest.approx(t_obs, rel=1e-15)  # what the law reads
     assert bounds.t_obs(ObserverParams()) == pytest.approx(4.92, abs=0.005)  # PAPER-NOTES
     assert bounds.t_obs(ObserverParams(alpha1=3.0)) < bounds.t_obs(ObserverParams())

@@ -182,7 +182,7 @@ def test_example2_chattering_and_accuracy_targets() -> None:
 def test_discretization_defaults_and_errors() -> None:
     """Explicit by default (Examples 1 and 2 keep the paper's scheme); the --robot scenario
     uses the implicit scheme; a wrong name is an InvalidParameter / ScenarioError."""
-    assert FTSMC(1, DT).law_params["implicit"][0] == 0.0
+    assert not FTSMC(1, DT).law_options["implicit"][0]
     assert FVECDO(1, DT, ObserverParams()).discretization == "explicit"
     for name in ("paper_example1", "paper_example2"):
         prep = prepare(load_scenario(name))
@@ -213,7 +213,7 @@ def test_discretization_defaults_and_errors() -> None:
 
 def test_sliding_variable_unchanged_by_the_field() -> None:
     """The explicit law reads the same gains: the record's new field does not move s."""
-    rec = FTSMC(1, DT).law_params[0]
+    rec = FTSMC(1, DT).law_gains[0]
     assert float(sliding_variable(0.3, -0.2, rec)) == pytest.approx(
         -0.2 + 1.5 * 0.3**1.2 + 0.3 * math.tanh(0.3 / 0.001), rel=1e-15
     )

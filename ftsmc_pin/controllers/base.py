@@ -12,7 +12,10 @@ Two ways to write one:
 * a :class:`CompiledController`: the law is one compiled function
   ``law(params, state, io) -> int`` (see :func:`ftsmc_pin._jit.jit`) over
 
-  - ``params``: a structured array of shape (nv,), one record of gains per joint;
+  - ``params``: a structured array of shape (nv,), one record of gains per joint (read by
+    name: ``params[i].alpha5``), or a tuple (options, gains) for a law with options that hold
+    for every joint (the FTSMC: which reaching law, implicit or explicit, T_Obs...), options
+    being a structured array of one typed record (bool and integer fields);
   - ``state``: a float64 array, the law's internal state (observer, adaptive gains, clock);
   - ``io``: a float64 array laid out by :class:`IOBuffer`: inputs t, q, q̇, y_des, ẏ_des,
     ÿ_des, g(x), h(x), h(x)⁻¹, the torque applied over the last period and (when available)
@@ -238,11 +241,12 @@ def _joint_vector(name: str, x: object, nv: int) -> FloatArray:
 class CompiledController(Controller):
     """A controller whose law is one compiled function (see the module docstring).
 
-    Subclasses set :attr:`law`, build :attr:`law_params` (a structured array of shape (nv,))
-    and :attr:`law_state` in ``__init__``, and write :meth:`reset`.
+    Subclasses set :attr:`law`, build :attr:`law_params` (a structured array of shape (nv,),
+    or a tuple (options, gains): see the module docstring) and :attr:`law_state` in
+    ``__init__``, and write :meth:`reset`.
 
     Attributes:
-        law_params: the gains as the law reads them, one record per joint.
+        law_params: the parameters as the law reads them.
         law_state: the law's internal state.
     """
 

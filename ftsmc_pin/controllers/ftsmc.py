@@ -32,7 +32,7 @@ Brogliato 2010; Polyakov, Efimov & Brogliato 2019): with s_k measured, z solves
 z + dt·R(z) ∋ s_k (:func:`implicit_sliding`) and u_b = (s_k − z)/dt, so the nominal
 discrete loop lands on s_{k+1} = z: |s| never increases, reaches 0 exactly (z = 0 once
 |s_k| ≤ dt·R(0⁺)) and stays there, from any s(0). The FVECDO's correction is sampled the same
-way. One compiled law: the choice is a field of the record (``implicit``).
+way. One compiled law: the choice is an option of the law's record (``implicit``).
 """
 
 from __future__ import annotations
@@ -63,15 +63,21 @@ from .base import CompiledController, float_dtype, io_inputs, io_outputs, record
 
 #: Sliding gains of one joint, as the compiled law reads them (fields of SlidingParams).
 SLIDING_FIELDS: tuple[str, ...] = SlidingParams._gain_fields
-#: Options of the law, the same in every joint's record: reaching law (0: Eq. 30, 1: Eq. 22),
-#: smooth_sign (0/1), high_degree_limit (inf: none), T_Obs [s], dt [s], measured Θ̇1 (0/1),
-#: discretization (0: explicit, 1: implicit).
-OPTION_FIELDS: tuple[str, ...] = (
-    "eq22", "smooth", "limit", "t_obs", "dt", "measured", "implicit",
-)  # fmt: skip
 # (Observer fields last: a record that began with them would pass for the observer's own
 # record type, and numba would reuse the observer's compiled step for it.)
-FTSMC_DTYPE = float_dtype(*OPTION_FIELDS, *SLIDING_FIELDS, *OBSERVER_FIELDS)
+#: The gains of one joint: sliding (Eq. 16–30), then observer (Eq. 8–10).
+FTSMC_DTYPE = float_dtype(*SLIDING_FIELDS, *OBSERVER_FIELDS)
+
+#: ``reaching_law`` of :data:`LAW_DTYPE`: Eq. (30), the simulated law, or Eq. (22).
+EQ30, EQ22 = 0, 1
+#: The options of the law, one record for all joints: which reaching law, ``smooth_sign``,
+#: whether χ^φ is saturated (``saturated``) and at which ``high_degree_limit``, T_Obs [s],
+#: the control period dt [s], whether Θ̇1 is measured, whether the law is sampled implicitly.
+LAW_DTYPE = np.dtype([
+    ("reaching_law", np.int8), ("smooth_sign", np.bool_), ("saturated", np.bool_),
+    ("high_degree_limit", np.float64), ("t_obs", np.float64), ("dt", np.float64),
+    ("measured", np.bool_), ("implicit", np.bool_),
+])  # fmt: skip
 
 #: Return code of :func:`ftsmc_step` when the measured acceleration is missing.
 NEEDS_ACCELERATION = 1
@@ -103,61 +109,65 @@ def sliding_rate_terms(xi1, xi2, p):
 
 
 @jit
-def switching_gain(elapsed, d_hat, p):
+def switching_gain(elapsed, d_hat, p, t_obs):
     r"""α6 of Eq. (19): α6* + |D̂a| + η for 0 ≤ t ≤ T_Obs, α6* afterwards [rad/s²], one joint.
 
     Args:
         elapsed: time since the controller started [s].
         d_hat: disturbance estimate D̂a [rad/s²].
-        p: the joint's gains (``t_obs`` is T_Obs [s]).
+        p: the joint's gains.
+        t_obs: T_Obs [s].
     """
-    if elapsed <= p.t_obs:
+    if elapsed <= t_obs:
         return p.alpha6_star + abs(d_hat) + p.eta
     return p.alpha6_star
 
 
 @jit
-def reaching_term(s, alpha6, p):
-    r"""u_b of Eq. (30), or of Eq. (22) when ``p.eq22`` [rad/s²], one joint.
+def reaching_term(s, alpha6, p, law):
+    r"""u_b of Eq. (30), or of Eq. (22) [rad/s²], one joint (gains ``p``, options ``law``).
 
-    Eq. (30): ψ(s) χ(s)^φ(s) sign(s) + α5 s + α6 tanh(s/ν1) (``smooth``: the first sign(s)
-    becomes tanh(s/ν1) too). Eq. (22): α4 χ(s)^φ(s) sign(s) + α5 s + α6 sign(s). With a finite
-    ``limit`` L (``high_degree_limit``), χ(s)^φ(s) is replaced by min(χ(s)^φ(s), L).
+    Eq. (30): ψ(s) χ(s)^φ(s) sign(s) + α5 s + α6 tanh(s/ν1) (``smooth_sign``: the first
+    sign(s) becomes tanh(s/ν1) too). Eq. (22): α4 χ(s)^φ(s) sign(s) + α5 s + α6 sign(s).
+    When ``saturated``, χ(s)^φ(s) is replaced by min(χ(s)^φ(s), L), L = ``high_degree_limit``.
     """
-    power = min(chi_pow_phi(s, p.p2, p.lambda2, p.mu2), p.limit)
-    if p.eq22 != 0.0:
+    power = chi_pow_phi(s, p.p2, p.lambda2, p.mu2)
+    if law.saturated:
+        power = min(power, law.high_degree_limit)
+    if law.reaching_law == EQ22:
         return p.alpha4 * power * sign(s) + p.alpha5 * s + alpha6 * sign(s)
     smooth = math.tanh(s / p.nu1)
-    first = smooth if p.smooth != 0.0 else sign(s)
+    first = smooth if law.smooth_sign else sign(s)
     return psi(s, p.c1, p.c2, p.c3, p.c4) * power * first + p.alpha5 * s + alpha6 * smooth
 
 
 @jit
-def implicit_sliding(s, alpha6, p):
+def implicit_sliding(s, alpha6, p, law):
     r"""Backward-Euler step of ṡ = −R(s): the z with z + dt·R(z) ∋ ``s`` [rad/s], one joint.
 
-    R(x) = :func:`reaching_term` (x, α6, p), the very function the explicit law applies, with
+    R(x) = :func:`reaching_term` (x, α6, p, law), the very function the explicit law applies, with
     its sign read as the set-valued Sgn (Sgn(0) = [−1, 1]); R is odd and increasing, so z is
     unique and lies between 0 and s, and z = 0 when |s| ≤ dt·R(0⁺) (c1c4 for Eq. 30, α4 + α6
-    for Eq. 22, 0 with ``smooth``). Solved by :func:`~ftsmc_pin.functions.backward_euler_step`,
-    the solver the observer's implicit step uses too. The applied reaching term is
+    for Eq. 22, 0 with ``smooth_sign``); dt is ``law.dt``. Solved by
+    :func:`~ftsmc_pin.functions.backward_euler_step`, the solver of the observer's implicit
+    step too. The applied reaching term is
     u_b = (s − z)/dt, an element of R(z).
     """
-    st = backward_euler_start(s, p.dt)
+    st = backward_euler_start(s, law.dt)
     while not st.done:
-        st = backward_euler_step(st, reaching_term(st.x, alpha6, p))
+        st = backward_euler_step(st, reaching_term(st.x, alpha6, p, law))
     return st.x
 
 
 @jit
-def implicit_reaching_periods(s0, alpha6, p, band, max_periods):
+def implicit_reaching_periods(s0, alpha6, p, law, band, max_periods):
     """Periods the implicit reaching map s ↦ z(s) (:func:`implicit_sliding`, α6 fixed) takes
     from s0 into |s| ≤ ``band`` (``max_periods`` + 1 if it does not within that many)."""
     s = s0
     for k in range(max_periods + 1):
         if abs(s) <= band:
             return k
-        s = implicit_sliding(s, alpha6, p)
+        s = implicit_sliding(s, alpha6, p, law)
     return max_periods + 1
 
 
@@ -169,18 +179,20 @@ def ftsmc_step(params, state, io):
     reaching term, α6 from Eq. (19) with t counted from the first update since the reset.
 
     Args:
-        params: gains, one record of :data:`FTSMC_DTYPE` per joint.
+        params: (options, gains): one record of :data:`LAW_DTYPE` (in an array of one) and
+            one record of :data:`FTSMC_DTYPE` per joint.
         state: [clock started, t0, α6 (nv), u_a (nv), u_b (nv), observer state].
         io: inputs and outputs (:class:`~ftsmc_pin.controllers.base.IOBuffer`).
 
     Returns:
         0, or :data:`NEEDS_ACCELERATION`.
     """
-    nv = params.size
+    options, gains = params
+    law = options[0]
+    nv = gains.size
     q, v, q_des, v_des, a_des, g, h, h_inv, tau_applied, a_meas = io_inputs(io, nv)
     tau, s_out, d_hat_out, obs_error_out = io_outputs(io, nv)
-    measured = params[0].measured != 0.0
-    if measured and io[1] == 0.0:
+    if law.measured and io[1] == 0.0:
         return NEEDS_ACCELERATION
     alpha6 = state[2 : 2 + nv]
     u_a = state[2 + nv : 2 + 2 * nv]
@@ -189,9 +201,8 @@ def ftsmc_step(params, state, io):
     xi2 = v - v_des
     drift = g - a_des  # G(x) = g(x) − ÿ_des
     xi2_dot = a_meas - a_des
-    implicit = params[0].implicit != 0.0
     fvecdo_step(
-        params, observer, xi2, drift, h, tau_applied, xi2_dot, measured, params[0].dt, implicit
+        gains, observer, xi2, drift, h, tau_applied, xi2_dot, law.measured, law.dt, law.implicit
     )
     d_hat, theta1_tilde = fvecdo_estimate(observer, nv)
     t = io[0]
@@ -200,15 +211,15 @@ def ftsmc_step(params, state, io):
         state[1] = t
     elapsed = t - state[1]
     for i in range(nv):
-        p = params[i]
+        p = gains[i]
         xi1 = q[i] - q_des[i]
-        alpha6[i] = switching_gain(elapsed, d_hat[i], p)
+        alpha6[i] = switching_gain(elapsed, d_hat[i], p, law.t_obs)
         s = sliding_variable(xi1, xi2[i], p)
         u_a[i] = drift[i] + d_hat[i] + sliding_rate_terms(xi1, xi2[i], p)
-        if implicit:  # u_b = (s_k − z)/dt ∈ R(z), z + dt·R(z) ∋ s_k
-            u_b[i] = (s - implicit_sliding(s, alpha6[i], p)) / p.dt
+        if law.implicit:  # u_b = (s_k − z)/dt ∈ R(z), z + dt·R(z) ∋ s_k
+            u_b[i] = (s - implicit_sliding(s, alpha6[i], p, law)) / law.dt
         else:
-            u_b[i] = reaching_term(s, alpha6[i], p)
+            u_b[i] = reaching_term(s, alpha6[i], p, law)
         s_out[i] = s
         d_hat_out[i] = d_hat[i]
         obs_error_out[i] = theta1_tilde[i]
@@ -321,21 +332,28 @@ class FTSMC(CompiledController):
 
     def _build_params(self) -> None:
         sp = self.sliding_params
-        limit = math.inf if sp.high_degree_limit is None else float(sp.high_degree_limit)
         obs = self.observer.gains
-        self.law_params = record(
+        #: The gains, one record per joint, as the law reads them.
+        self.law_gains = record(
             FTSMC_DTYPE,
             self.nv,
             **{n: getattr(obs, n) for n in OBSERVER_FIELDS},
             **{n: getattr(self.gains, n) for n in SLIDING_FIELDS},
-            eq22=1.0 if sp.reaching_law == "eq22" else 0.0,
-            smooth=1.0 if sp.smooth_sign else 0.0,
-            limit=limit,
-            t_obs=self._t_obs,
-            dt=self.dt,
-            measured=1.0 if self.observer.acceleration == "measured" else 0.0,
-            implicit=1.0 if self.discretization == "implicit" else 0.0,
         )
+        #: The options of the law (one record, in an array of one).
+        self.law_options = np.zeros(1, dtype=LAW_DTYPE)
+        law = self.law_options[0]
+        law["reaching_law"] = EQ22 if sp.reaching_law == "eq22" else EQ30
+        law["smooth_sign"] = sp.smooth_sign
+        law["saturated"] = sp.high_degree_limit is not None
+        law["high_degree_limit"] = (
+            math.nan if sp.high_degree_limit is None else sp.high_degree_limit
+        )
+        law["t_obs"] = self._t_obs
+        law["dt"] = self.dt
+        law["measured"] = self.observer.acceleration == "measured"
+        law["implicit"] = self.discretization == "implicit"
+        self.law_params = (self.law_options, self.law_gains)
 
     @property
     def t_obs(self) -> float:
@@ -347,7 +365,7 @@ class FTSMC(CompiledController):
         if not (isinstance(value, (int, float, np.floating)) and np.isfinite(value) and value >= 0):
             raise InvalidParameter("t_obs", value, "must be a finite time ≥ 0 s")
         self._t_obs = float(value)
-        self.law_params["t_obs"] = self._t_obs
+        self.law_options["t_obs"] = self._t_obs
 
     @classmethod
     def from_preset(cls, name: str, nv: int, dt: float, **overrides: Any) -> FTSMC:

@@ -113,9 +113,13 @@ class YangYangParams(ParamSet):
         )
 
 
-#: Gains of one joint as :func:`yang_yang_step` reads them (YangYangParams; ``variant`` is
-#: the index of the variant in :data:`VARIANTS`).
-YANG_YANG_DTYPE = float_dtype("a1", "a2", "b1", "b2", "c1", "c2", "o1", "o2", "k", "rho", "variant")
+#: ``variant`` of the record: the index of the variant in :data:`VARIANTS`.
+DERIVED, AS_PRINTED, SIGN_FIXED = 0, 1, 2
+#: Gains of one joint as :func:`yang_yang_step` reads them (YangYangParams), and the variant.
+YANG_YANG_DTYPE = np.dtype(
+    float_dtype("a1", "a2", "b1", "b2", "c1", "c2", "o1", "o2", "k", "rho").descr
+    + [("variant", np.int8)]
+)
 
 
 @jit
@@ -128,9 +132,9 @@ def sliding_variable(xi1, xi2, p):
 def equivalent_term(xi1, xi2, p):
     """The equivalent-control term of Eq. 47 [rad/s²] for the record's variant, one joint."""
     slope = 1.0 + p.a1 * p.b1 * abs(xi1) ** (p.b1 - 1.0)  # ∂s/∂Ξ1
-    if p.variant == 1.0:  # as printed
+    if p.variant == AS_PRINTED:
         return -sig(xi2 * slope, 2.0 - p.b2) / (p.a2 * p.b2)
-    if p.variant == 2.0:  # sign fixed
+    if p.variant == SIGN_FIXED:
         return sig(xi2 * slope, 2.0 - p.b2) / (p.a2 * p.b2)
     return sig(xi2, 2.0 - p.b2) * slope / (p.a2 * p.b2)  # derived
 
@@ -186,7 +190,7 @@ class YangYang(StatelessLaw):
     def record_fields(self) -> dict[str, float]:
         """The gains, with the variant as its index in :data:`VARIANTS`."""
         fields = {n: getattr(self.params, n) for n in YANG_YANG_DTYPE.names if n != "variant"}
-        return {**fields, "variant": float(VARIANTS.index(self.params.variant))}
+        return {**fields, "variant": VARIANTS.index(self.params.variant)}
 
     def sliding_variable(self, xi1: FloatArray, xi2: FloatArray) -> FloatArray:
         """s of Eq. 46 for errors Ξ1 [rad] and Ξ2 [rad/s]."""
