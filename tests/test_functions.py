@@ -2,10 +2,22 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
-from ftsmc_pin.functions import chi, chi_pow_phi_sign, phi, psi, sig
+from ftsmc_pin._jit import jit
+from ftsmc_pin.functions import (
+    backward_euler_start,
+    backward_euler_step,
+    chi,
+    chi_pow_phi_sign,
+    phi,
+    psi,
+    sig,
+    sign,
+)
 
 # Printed gains of §4 (reaching law): p2, λ2, μ2 and c1..c4.
 P2, LAM2, MU2 = 1.25, 0.25, 0.1
@@ -86,3 +98,42 @@ def test_psi_hand_values_and_range(rng: np.random.Generator) -> None:
     np.testing.assert_array_equal(psi(-s, C1, C2, C3, C4), values)
     # far away ψ → (1 + c1)c4: at |s| = 1e12 the gap is c4/(1 + c2·1e6) ≈ 3e-7
     assert psi(1e12, C1, C2, C3, C4) == pytest.approx((1 + C1) * C4, rel=1e-6)
+
+
+@jit
+def _cubic_sgn(x, k):
+    """R(x) = k·sign(x) + x³: odd, increasing, a jump of 2k at 0."""
+    return k * sign(x) + x**3
+
+
+@jit
+def _solve_cubic(s, dt, k):
+    st = backward_euler_start(s, dt)
+    n = 0
+    while not st.done:
+        st = backward_euler_step(st, _cubic_sgn(st.x, k))
+        n += 1
+    return st.x, n
+
+
+def test_backward_euler_solves_the_inclusion_for_any_rate() -> None:
+    """The shared solver, on an R of its own (k·Sgn(x) + x³): z = 0 iff |s| ≤ dt·k, else
+    z + dt·R(z) = s to 4 ulp of |s| (brentq on the same R agrees), |z| < |s|, the sign of s;
+    from 1e-6 to 1e6 within 30 evaluations of R."""
+    from scipy.optimize import brentq
+
+    dt, k = 1e-3, 0.7
+    rng = np.random.default_rng(3)
+    for s in np.concatenate([10.0 ** rng.uniform(-6, 6, 200), [dt * k, np.nextafter(dt * k, 1)]]):
+        for sgn in (1.0, -1.0):
+            z, n = _solve_cubic(sgn * s, dt, k)
+            assert n <= 30
+            if s <= dt * k:
+                assert z == 0.0
+                continue
+            assert np.sign(z) == sgn and abs(z) < s
+            res = abs(z) + dt * (k + abs(z) ** 3) - s
+            assert abs(res) <= 4 * np.finfo(float).eps * s, (s, z, res)
+            ref = brentq(lambda x, s=s: x + dt * (k + x**3) - s, 0.0, s, xtol=1e-300, rtol=1e-15)
+            assert abs(abs(z) - ref) <= 4 * np.finfo(float).eps * s
+    assert math.isnan(_solve_cubic(math.nan, dt, k)[0])

@@ -33,9 +33,10 @@ VARIANTS = {
     "eq22": SLIDING.with_overrides(reaching_law="eq22"),
     "limited": SLIDING.with_overrides(high_degree_limit=100.0),
 }
-# Residual of the solved inclusion, relative to |s|: the solver stops at a relative step of
-# 1e-13 after Newton's quadratic phase, so |z| is exact to ~1e-15 relative and the residual
-# |z + dt·R(z) − s| ≤ (1 + dt·R'(z))·δz ≲ 3|s|·1e-15; 1e-12 is the issue's target.
+# Residual of the solved inclusion, relative to |s|: the secant solver stops at a relative
+# step of 1e-11 in its superlinear phase, leaving |z| within ~2e-15·|s| of the root (measured
+# against brentq), and the residual |z + dt·R(z) − s| ≤ (1 + dt·R'(z))·δz plus the rounding of
+# dt·R(z) ≈ s: measured ≤ 2e-15·|s|; 1e-12 is the issue's target.
 RES_TOL = 1e-12
 
 #: A few units in the last place, relative.
@@ -178,3 +179,24 @@ def test_report_discrete_view_against_continuous_times() -> None:
     assert "implicit scheme" in text and f"{report.implicit_reach_periods} periods" in text
     with pytest.raises(InvalidParameter, match="dt"):
         bounds.implicit_periods(observer, sliding, dt=0.0)
+
+
+@pytest.mark.parametrize("variant", list(VARIANTS))
+def test_implicit_z_solves_the_inclusion_with_the_explicit_laws_R(variant: str) -> None:
+    """z + dt·R(z) = s with R the compiled reaching_term itself (the function the explicit law
+    applies), to RES_TOL of |s|; so the applied u_b = (s − z)/dt is R(z), the explicit term
+    evaluated at the next state. The same for the observer's z with error_rate_scalar."""
+    from ftsmc_pin.controllers.ftsmc import reaching_term
+    from ftsmc_pin.observer import error_rate_scalar
+
+    ctrl = FTSMC(1, DT, sliding=VARIANTS[variant], discretization="implicit")
+    rec, law = ctrl.law_gains[0], ctrl.law_options[0]
+    obs = observer_record(ObserverParams().broadcast(1))[0]
+    tol = RES_TOL
+    for s in _random_states(np.random.default_rng(5), 200):
+        z = float(implicit_sliding(s, 2.6, rec, law))
+        if z != 0.0:
+            assert abs(z + DT * float(reaching_term(z, 2.6, rec, law)) - s) <= tol * abs(s)
+        z = float(implicit_error_step(s, obs, DT))
+        if z != 0.0:
+            assert abs(z + DT * float(error_rate_scalar(z, obs)) - s) <= tol * abs(s)

@@ -259,6 +259,10 @@ class FTSMC(CompiledController):
         name: the instance's name (files, metrics); ``"ftsmc"`` by default.
 
     Attributes:
+        law_gains: the gains as the law reads them, one record of :data:`FTSMC_DTYPE` per
+            joint (sliding and observer gains, by name).
+        law_options: the law's options, one record of :data:`LAW_DTYPE` (in an array of one).
+        law_params: (``law_options``, ``law_gains``), what :func:`ftsmc_step` is called with.
         t_bound: the proven bound of the law in use [s]: Eq. 24 (with the derived T'_s) for
             the Eq. 22 law, T'_r of Eq. 41 plus T'_s for the Eq. 30 law (practical fixed
             time, δ0 = 0.5).
@@ -333,14 +337,12 @@ class FTSMC(CompiledController):
     def _build_params(self) -> None:
         sp = self.sliding_params
         obs = self.observer.gains
-        #: The gains, one record per joint, as the law reads them.
         self.law_gains = record(
             FTSMC_DTYPE,
             self.nv,
             **{n: getattr(obs, n) for n in OBSERVER_FIELDS},
             **{n: getattr(self.gains, n) for n in SLIDING_FIELDS},
         )
-        #: The options of the law (one record, in an array of one).
         self.law_options = np.zeros(1, dtype=LAW_DTYPE)
         law = self.law_options[0]
         law["reaching_law"] = EQ22 if sp.reaching_law == "eq22" else EQ30
