@@ -124,8 +124,9 @@ def backward_euler_step(st, r):
     r"""One step of the solve started by :func:`backward_euler_start`; ``r`` = R(``st.x``).
 
     R(0⁺) is R(:data:`TINY`): when |s| ≤ dt·R(0⁺), z = 0. Otherwise |z| + dt·R(|z|) = |s|
-    is solved inside the bracket (0, |s|): the first trial point is the chord through
-    (0⁺, dt·R(0⁺)) and (|s|, |s| + dt·R(|s|)); then secant steps on the last two iterates, in
+    is solved inside the bracket (0, |s|): the first trial point is |s| − dt·R(0⁺) (the root
+    for a constant R, and above the root since R increases), the second the chord through
+    (0⁺, dt·R(0⁺)) and that point; then secant steps on the last two iterates, in
     (log x, log(x + dt·R)) while the map is more than a factor 2 from |s| (far away R is a
     power law, on which that step is exact) and in x near the root; a bisection whenever a
     step leaves the bracket or the residual fails to halve. It stops when the residual is
@@ -138,11 +139,14 @@ def backward_euler_step(st, r):
     if st.phase == 0:  # r = R(0⁺)
         if not a > dt * r:  # the Sgn case (NaN in, NaN out)
             return BackwardEuler(True, s * 0.0, s, dt, 0, 0.0, 0.0, 0.0, 0.0, 0.0)
-        return BackwardEuler(False, a, s, dt, 1, dt * r, a, 0.0, 0.0, math.inf)
-    if st.phase == 1:  # r = R(|s|); lo holds dt·R(0⁺) until the chord is drawn
-        g = a + dt * r
-        chord = a * (a - st.lo) / (g - st.lo)
-        return BackwardEuler(False, chord, s, dt, 2, 0.0, a, a, g, math.inf)
+        top = a - dt * r  # the root if R were R(0⁺) everywhere; R increasing: z ≤ top
+        return BackwardEuler(False, top, s, dt, 1, dt * r, top, 0.0, 0.0, math.inf)
+    if st.phase == 1:  # r = R(top); lo holds dt·R(0⁺) until the chord is drawn
+        g = x + dt * r
+        if abs(g - a) <= 8.9e-16 * a:
+            return BackwardEuler(True, x if s > 0.0 else -x, s, dt, 0, 0.0, x, 0.0, 0.0, 0.0)
+        chord = x * (a - st.lo) / (g - st.lo)
+        return BackwardEuler(False, chord, s, dt, 2, 0.0, x, x, g, math.inf)
     lo, hi, last = st.lo, st.hi, st.last
     g = x + dt * r
     res = g - a
