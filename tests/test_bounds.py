@@ -223,3 +223,34 @@ def test_bounds_cli_says_which_gains_are_not_as_printed(capsys) -> None:
 
     data = json.loads(capsys.readouterr().out, parse_constant=reject)
     assert set(data) == set(bounds.settling_time_report(*example2()).as_dict())
+
+
+def test_reaching_settling_time_integrates_the_laws_R() -> None:
+    """∫ds/R(s) of ṡ = −R(s) with the compiled reaching term equals the quadrature of the NumPy
+    transcription's R (tests/_oracle.py) to 1e-9 (both quad at 1e-11), per joint the worst, and
+    for the Eq. 22 law stays below T'_r of Eq. 23, the bound proven for it."""
+    from types import SimpleNamespace
+
+    from _oracle import oracle_reaching
+    from scipy.integrate import quad
+
+    def oracle_time(sp: SlidingParams, joint: int = 0) -> float:
+        g = sp.broadcast(sp.n_joints or 1)
+        gj = SimpleNamespace(**{n: float(getattr(g, n)[joint]) for n in sp._gain_fields})
+        knots = [0.0, 1e-8, 1e-4, 1e-2, 1.0, 1e2, 1e4, math.inf]
+        return sum(
+            quad(lambda s: 1.0 / oracle_reaching(s, gj.alpha6_star, gj, sp), a, b, limit=200,
+                 epsabs=0.0, epsrel=1e-11)[0]
+            for a, b in zip(knots[:-1], knots[1:], strict=True)
+        )  # fmt: skip
+
+    for sp in (SlidingParams(), SlidingParams(reaching_law="eq22", alpha4=1.3)):
+        assert bounds.reaching_settling_time(sp) == pytest.approx(oracle_time(sp), rel=1e-9)
+    eq22 = SlidingParams(reaching_law="eq22")
+    assert bounds.reaching_settling_time(eq22) < bounds.t_reach(eq22)
+    per_joint = SlidingParams(alpha5=(1.0, 0.5))  # the slower joint decides
+    assert bounds.reaching_settling_time(per_joint) == pytest.approx(
+        oracle_time(per_joint, 1), rel=1e-9
+    )
+    with pytest.raises(InvalidParameter, match="band"):
+        bounds.reaching_settling_time(SlidingParams(), 1.0, 2.0)
