@@ -7,6 +7,10 @@ compared with the unedited law (this process) or, for a new gain, with the same 
 gain's neutral value. Threshold: an unchanged law reproduces the torques to rounding (1e-9
 N·m over 300 periods here); each edit below moves them by N·m, so 1e-3 N·m separates the two
 by six orders of magnitude either way.
+
+Each copy compiles once (about 20–25 s here, the whole file about 100 s, while the cache is
+keyed by the whole package's compiled source); the copies share one path and one cache folder,
+so a cache keyed per function reuses what an edit leaves unchanged.
 """
 
 from __future__ import annotations
