@@ -33,10 +33,14 @@ VARIANTS = {
     "eq22": SLIDING.with_overrides(reaching_law="eq22"),
     "limited": SLIDING.with_overrides(high_degree_limit=100.0),
 }
-# Residual of the solved inclusion, relative to |s|: the solver stops at a relative step of
-# 1e-13 after Newton's quadratic phase, so |z| is exact to ~1e-15 relative and the residual
-# |z + dt·R(z) − s| ≤ (1 + dt·R'(z))·δz ≲ 3|s|·1e-15; 1e-12 is the issue's target.
+# Residual of the solved inclusion, relative to |s|: the secant solver stops at a relative
+# step of 1e-11 in its superlinear phase, leaving |z| within ~2e-15·|s| of the root (measured
+# against brentq), and the residual |z + dt·R(z) − s| ≤ (1 + dt·R'(z))·δz plus the rounding of
+# dt·R(z) ≈ s: measured ≤ 2e-15·|s|; 1e-12 is the issue's target.
 RES_TOL = 1e-12
+
+#: A few units in the last place, relative.
+ULPS = 8 * np.finfo(float).eps
 
 
 def _scalar(record) -> SimpleNamespace:
@@ -53,7 +57,8 @@ def test_reaching_inclusion_solved_to_1e12(variant: str) -> None:
     """z + dt·R(z) = s to 1e-12 relative (z ≠ 0), |s| ≤ dt·R(0⁺) when z = 0, z of the same sign
     as s and |z| < |s|; z agrees with brentq on the oracle's transcription."""
     sp = VARIANTS[variant]
-    rec = FTSMC(1, DT, sliding=sp, discretization="implicit").law_params
+    ctrl = FTSMC(1, DT, sliding=sp, discretization="implicit")
+    rec, law = ctrl.law_gains, ctrl.law_options[0]
     g = _scalar(rec[0])
     rng = np.random.default_rng(17)
     for alpha6 in (0.6, 2.6, 9.4):
@@ -65,11 +70,13 @@ def test_reaching_inclusion_solved_to_1e12(variant: str) -> None:
                 states += [x, -x]
         states += [0.0, -0.0]
         for s in states:
-            z = float(implicit_sliding(s, alpha6, rec[0]))
+            z = float(implicit_sliding(s, alpha6, rec[0], law))
+            # The law finds R(0⁺) as R at the smallest normal float, where ψ rounds
+            # (1 + c1 − 1)·c4 rather than c1·c4: the threshold is exact to a few ulp.
             if z == 0.0:
-                assert abs(s) <= thr, (s, thr)
+                assert abs(s) <= thr * (1 + ULPS), (s, thr)
             else:
-                assert abs(s) > thr and math.copysign(1, z) == math.copysign(1, s)
+                assert abs(s) > thr * (1 - ULPS) and math.copysign(1, z) == math.copysign(1, s)
                 assert abs(z) < abs(s)
                 res = z + DT * oracle_reaching(z, alpha6, g, sp) - s
                 assert abs(res) <= RES_TOL * abs(s), (s, z, res)
@@ -99,12 +106,12 @@ def test_observer_inclusion_solved_to_1e12() -> None:
         assert abs(z - ref) <= RES_TOL * abs(x)
 
 
-def _reaching_map_periods(s0: float, alpha6: float, rec, band: float) -> tuple[int, bool]:
+def _reaching_map_periods(s0: float, alpha6: float, rec, law, band: float) -> tuple[int, bool]:
     """Periods for s_{k+1} = s_k − dt·u_b(s_k) (the reaching dynamics ṡ = −u_b of the nominal
     double integrator, exact under ZOH) to enter |s| ≤ band; also whether |s| ever grew."""
     s, k, grew = s0, 0, False
     while abs(s) > band:
-        nxt = float(implicit_sliding(s, alpha6, rec))
+        nxt = float(implicit_sliding(s, alpha6, rec, law))
         grew |= abs(nxt) > abs(s)
         s, k = nxt, k + 1
         assert k < 10_000
@@ -133,12 +140,13 @@ def test_reaching_map_monotone_and_fixed_number_of_periods() -> None:
     bounded in s0 (fixed time). Measured: at most 9 periods more (the last periods, where
     the exact flow's finite-time arrival is faster than the geometric approach of the steps).
     """
-    rec = FTSMC(1, DT, sliding=SLIDING, discretization="implicit").law_params[0]
+    ctrl = FTSMC(1, DT, sliding=SLIDING, discretization="implicit")
+    rec, law = ctrl.law_gains[0], ctrl.law_options[0]
     g = _scalar(rec)
     for alpha6 in (0.6, 2.6):
         counts = []
         for s0 in np.concatenate([-np.logspace(-6, 6, 25), np.logspace(-6, 6, 25)]):
-            k, grew = _reaching_map_periods(float(s0), alpha6, rec, 0.0)
+            k, grew = _reaching_map_periods(float(s0), alpha6, rec, law, 0.0)
             assert not grew
             counts.append(k)
             if abs(s0) >= 1.0:
@@ -160,7 +168,7 @@ def test_report_discrete_view_against_continuous_times() -> None:
 
     observer, sliding = example1()
     report = bounds.settling_time_report(observer, sliding)
-    rec = FTSMC(1, DT, sliding=sliding, discretization="implicit").law_params[0]
+    rec = FTSMC(1, DT, sliding=sliding, discretization="implicit").law_gains[0]
     t_r = _continuous_reaching_periods(1e12, float(rec["alpha6_star"]), _scalar(rec), sliding)
     assert t_r <= report.implicit_reach_periods <= t_r + 10
     t_obs = bounds.observer_settling_time(observer) / DT
@@ -171,3 +179,24 @@ def test_report_discrete_view_against_continuous_times() -> None:
     assert "implicit scheme" in text and f"{report.implicit_reach_periods} periods" in text
     with pytest.raises(InvalidParameter, match="dt"):
         bounds.implicit_periods(observer, sliding, dt=0.0)
+
+
+@pytest.mark.parametrize("variant", list(VARIANTS))
+def test_implicit_z_solves_the_inclusion_with_the_explicit_laws_R(variant: str) -> None:
+    """z + dt·R(z) = s with R the compiled reaching_term itself (the function the explicit law
+    applies), to RES_TOL of |s|; so the applied u_b = (s − z)/dt is R(z), the explicit term
+    evaluated at the next state. The same for the observer's z with error_rate_scalar."""
+    from ftsmc_pin.controllers.ftsmc import reaching_term
+    from ftsmc_pin.observer import error_rate_scalar
+
+    ctrl = FTSMC(1, DT, sliding=VARIANTS[variant], discretization="implicit")
+    rec, law = ctrl.law_gains[0], ctrl.law_options[0]
+    obs = observer_record(ObserverParams().broadcast(1))[0]
+    tol = RES_TOL
+    for s in _random_states(np.random.default_rng(5), 200):
+        z = float(implicit_sliding(s, 2.6, rec, law))
+        if z != 0.0:
+            assert abs(z + DT * float(reaching_term(z, 2.6, rec, law)) - s) <= tol * abs(s)
+        z = float(implicit_error_step(s, obs, DT))
+        if z != 0.0:
+            assert abs(z + DT * float(error_rate_scalar(z, obs)) - s) <= tol * abs(s)
