@@ -154,8 +154,9 @@ def format_engine_rows(pinocchio: list[GalleryRow], mujoco: list[GalleryRow]) ->
             lines.append(f"| {a.robot} | {a.joints} | {settle} | refused: `{b.outcome}` | | |")
             continue
         fa, fb = a.metrics["ftsmc"], b.metrics["ftsmc"]
+        mark = f" (inertia repaired: {len(a.repaired)} links)" if a.repaired else ""
         lines.append(
-            f"| {a.robot} | {a.joints} | {_fmt_settle(fa['settling_s'])} "
+            f"| {a.robot}{mark} | {a.joints} | {_fmt_settle(fa['settling_s'])} "
             f"| {_fmt_settle(fb['settling_s'])} | {b.integration} | {fb['rms_rad']:.1e} |"
         )
     return "\n".join(lines)
