@@ -230,6 +230,7 @@ class _KeyedLocator(_CacheLocator):
     def __init__(self, py_func: types.FunctionType, key: str) -> None:
         self._key = key
         self._path = str(CACHE_DIR)
+        self._py_file = inspect.getfile(py_func)  # where numba's "cannot cache" warning points
 
     def get_cache_path(self) -> str:
         return self._path

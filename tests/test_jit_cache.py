@@ -179,3 +179,29 @@ def test_every_compiled_function_of_the_package_has_a_key() -> None:
     assert "ftsmc_pin.streaming.stream_period" not in kernel_deps
     assert not [n for n in kernel_deps if ".controllers." in n and "base" not in n], kernel_deps
     assert "ftsmc_pin.functions.sig" in _jit.callees(ftsmc_pin.controllers.ftsmc.ftsmc_step)
+
+
+def test_a_function_numba_cannot_cache_warns_instead_of_failing() -> None:
+    """numba reports a function it cannot cache (lifted code, dynamic globals: at NUMBA_OPT=0
+    for example) with a warning that names the function's file, read from the cache locator:
+    the keyed locator must provide that file, or the run stops with an AttributeError."""
+    import warnings
+    from types import SimpleNamespace
+
+    from numba.core.errors import NumbaWarning
+
+    from ftsmc_pin import _jit
+    from ftsmc_pin.functions import backward_euler_start
+
+    impl = _jit._KeyedImpl(backward_euler_start.py_func, "0" * 20)
+    cres = SimpleNamespace(
+        lifted=(),
+        library=SimpleNamespace(has_dynamic_globals=True),
+        fndesc=SimpleNamespace(qualname="backward_euler_start"),
+    )
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        assert impl.check_cachable(cres) is False
+    assert any(
+        issubclass(w.category, NumbaWarning) and w.filename.endswith("functions.py") for w in caught
+    )
