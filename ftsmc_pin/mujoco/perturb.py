@@ -11,13 +11,7 @@ import mujoco
 import numpy as np
 
 from ..errors import PerturbationError
-from ..robot.inertia import (
-    _check_physical,
-    _per_joint,
-    _per_link,
-    _random_inertia,
-    _triangle_excess,
-)
+from ..robot.inertia import _per_joint, perturbed_link_inertias
 from ..robot.perturbation import Perturbation
 from .model import BuiltModel, _principal
 
@@ -96,47 +90,32 @@ def perturb(built: BuiltModel, robot, perturbation: Perturbation, coulomb_model:
     model = built.model
     links = robot._links
     names = robot.joint_names
-    mass_scale = _per_link("mass_scale", perturbation.mass_scale, links)
-    inertia_scale = _per_link("inertia_scale", perturbation.inertia_scale, links)
-    unknown = sorted(set(perturbation.com_offset) - set(links))
-    if unknown:
-        raise PerturbationError(
-            f"com_offset: unknown link(s) {', '.join(unknown)}; the moving links are: "
-            f"{', '.join(links)}"
-        )
     inertial = (
-        any(s != 1.0 for s in mass_scale.values())
-        or any(s != 1.0 for s in inertia_scale.values())
+        perturbation.mass_scale != 1.0
+        or perturbation.inertia_scale != 1.0
         or bool(perturbation.com_offset)
         or perturbation.random_percent > 0.0
     )
     if inertial:
-        rng = np.random.default_rng(perturbation.seed)
-        for link, entry in links.items():
-            if entry.inertia.mass <= 0.0:
-                continue
-            bid = _body(model, link, "mass_scale, inertia_scale, com_offset or random_percent")
-            old_mass, old_lever = float(model.body_mass[bid]), model.body_ipos[bid].copy()
-            old_rot = _rotational(model, bid)
+        what = "mass_scale, inertia_scale, com_offset or random_percent"
+        bodies = {
+            link: _body(model, link, what)
+            for link, entry in links.items()
+            if entry.inertia.mass > 0.0
+        }
+        current = {
+            link: (float(model.body_mass[b]), model.body_ipos[b].copy(), _rotational(model, b))
+            for link, b in bodies.items()
+        }
+        # A model built from the URDF starts from the link's own inertia, as the Pinocchio
+        # plant does (the principal axes of two equal moments are not unique, and the random
+        # error scales them one by one); its body holds that inertia plus INERTIA_FLOOR, kept.
+        start = None if built.generated else current
+        for link, (mass, lever, rot) in perturbed_link_inertias(perturbation, links, start).items():
             extra = np.zeros((3, 3))
             if built.generated:
-                # Start from the link's own inertia, as the Pinocchio plant does: the principal
-                # axes of two equal moments are not unique, and the random error scales them
-                # one by one. MuJoCo's body holds the same inertia plus INERTIA_FLOOR (kept).
-                link_rot = np.asarray(entry.inertia.inertia, dtype=float)
-                extra = old_rot - link_rot
-                old_mass, old_rot = float(entry.inertia.mass), link_rot
-                old_lever = np.asarray(entry.inertia.lever, dtype=float).copy()
-            offset = np.asarray(perturbation.com_offset.get(link, (0.0, 0.0, 0.0)))
-            mass = old_mass * mass_scale[link]
-            lever = old_lever + offset
-            rot = old_rot * inertia_scale[link]
-            if perturbation.random_percent > 0.0:
-                mass, lever, rot = _random_inertia(
-                    mass, lever, rot, perturbation.random_percent, rng
-                )
-            _check_physical(link, mass, rot, _triangle_excess(old_rot))
-            _write(model, bid, mass, lever, rot + extra)
+                extra = current[link][2] - np.asarray(links[link].inertia.inertia, dtype=float)
+            _write(model, bodies[link], mass, lever, rot + extra)
     if perturbation.payload_mass > 0.0:
         frame = perturbation.payload_frame or robot.end_effector_frame
         bid, point = _point_frame(built, robot, frame, perturbation.payload_offset)

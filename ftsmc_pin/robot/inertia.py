@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
@@ -15,6 +16,9 @@ from ..errors import (
     PerturbationError,
 )
 from ..interfaces import FloatArray
+
+if TYPE_CHECKING:
+    from .perturbation import Perturbation
 
 
 @dataclass(frozen=True)
@@ -240,6 +244,78 @@ def _per_joint(
             )
         return np.array(value, dtype=float)
     return np.full(len(joint_names), float(value))
+
+
+def perturbed_link_inertias(
+    perturbation: Perturbation,
+    links: Mapping[str, _Link],
+    start: Mapping[str, tuple[float, FloatArray, FloatArray]] | None = None,
+) -> dict[str, tuple[float, FloatArray, FloatArray]]:
+    """The inertia of every link with mass under ``perturbation``, the one rule for every
+    plant engine (Pinocchio's :class:`~ftsmc_pin.robot.PerturbedRobot` and the MuJoCo plant).
+
+    Each link's mass is multiplied by its ``mass_scale``, its centre of mass moved by its
+    ``com_offset`` and its rotational inertia multiplied by its ``inertia_scale``; then, with
+    ``random_percent`` > 0, the random inertial error of :func:`_random_inertia`, drawn link by
+    link in the table's order from ``default_rng(seed)``, so that every engine draws the same.
+
+    Args:
+        perturbation: the :class:`~ftsmc_pin.robot.Perturbation` applied.
+        links: the robot's link table (link name -> its own inertia and attachment).
+        start: per link, the (mass [kg], lever (3,) [m], rotational (3, 3) [kg·m²]) to perturb
+            instead of the link's own URDF inertia (an MJCF body's); default: the URDF's.
+
+    Returns:
+        Link name -> the perturbed (mass, lever, rotational inertia about the centre of mass),
+        in the link's body frame, for every link with mass.
+
+    Raises:
+        PerturbationError: an unknown link, a change of a massless link, or a result that is not
+            a physical inertia (named).
+    """
+    mass_scale = _per_link("mass_scale", perturbation.mass_scale, links)
+    inertia_scale = _per_link("inertia_scale", perturbation.inertia_scale, links)
+    unknown = sorted(set(perturbation.com_offset) - set(links))
+    if unknown:
+        raise PerturbationError(
+            f"com_offset: unknown link(s) {', '.join(unknown)}; "
+            f"the moving links are: {', '.join(links)}"
+        )
+    explicit = set(perturbation.com_offset)
+    for field_name in ("mass_scale", "inertia_scale"):
+        value = getattr(perturbation, field_name)
+        if isinstance(value, Mapping):
+            explicit |= {link for link, scale in value.items() if scale != 1.0}
+    for link in sorted(explicit):
+        if links[link].inertia.mass <= 0.0:
+            raise PerturbationError(
+                f"link {link!r} has no mass, so a change of its mass, inertia or centre of "
+                f"mass has no effect; links with mass: "
+                f"{', '.join(k for k, v in links.items() if v.inertia.mass > 0.0)}"
+            )
+    rng = np.random.default_rng(perturbation.seed)
+    out = {}
+    for link, entry in links.items():
+        if entry.inertia.mass <= 0.0:
+            continue
+        if start is not None and link in start:
+            old_mass, old_lever, old_rot = start[link]
+        else:
+            own = entry.inertia
+            old_mass, old_lever, old_rot = float(own.mass), own.lever, own.inertia
+        old_lever = np.array(old_lever, dtype=float)
+        old_rot = np.array(old_rot, dtype=float)
+        offset = np.asarray(perturbation.com_offset.get(link, (0.0, 0.0, 0.0)), dtype=float)
+        mass = old_mass * mass_scale[link]
+        lever = old_lever + offset
+        rotational = old_rot * inertia_scale[link]
+        if perturbation.random_percent > 0.0:
+            mass, lever, rotational = _random_inertia(
+                mass, lever, rotational, perturbation.random_percent, rng
+            )
+        _check_physical(link, mass, rotational, _triangle_excess(old_rot))
+        out[link] = (mass, lever, rotational)
+    return out
 
 
 def _per_link(

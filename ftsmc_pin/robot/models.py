@@ -22,15 +22,7 @@ from ..errors import (
 )
 from ..friction import add_friction
 from ..interfaces import FloatArray
-from .inertia import (
-    _check_physical,
-    _link_inertias,
-    _link_table,
-    _per_joint,
-    _per_link,
-    _random_inertia,
-    _triangle_excess,
-)
+from .inertia import _link_inertias, _link_table, _per_joint, perturbed_link_inertias
 from .perturbation import Perturbation
 from .rigid_body import _NO_LIMIT, _as_vector, _joint_kind, _RigidBody
 
@@ -201,40 +193,10 @@ class PerturbedRobot(_RigidBody):
         model = nominal.model.copy()
         links = nominal._links
         names = nominal.joint_names
-        mass_scale = _per_link("mass_scale", perturbation.mass_scale, links)
-        inertia_scale = _per_link("inertia_scale", perturbation.inertia_scale, links)
-        unknown = sorted(set(perturbation.com_offset) - set(links))
-        if unknown:
-            raise PerturbationError(
-                f"com_offset: unknown link(s) {', '.join(unknown)}; "
-                f"the moving links are: {', '.join(links)}"
-            )
-        explicit = set(perturbation.com_offset)
-        for field_name in ("mass_scale", "inertia_scale"):
-            value = getattr(perturbation, field_name)
-            if isinstance(value, Mapping):
-                explicit |= {link for link, scale in value.items() if scale != 1.0}
-        for link in sorted(explicit):
-            if links[link].inertia.mass <= 0.0:
-                raise PerturbationError(
-                    f"link {link!r} has no mass, so a change of its mass, inertia or centre of "
-                    f"mass has no effect; links with mass: "
-                    f"{', '.join(k for k, v in links.items() if v.inertia.mass > 0.0)}"
-                )
-        rng = np.random.default_rng(perturbation.seed)
-        for link, entry in links.items():
+        perturbed = perturbed_link_inertias(perturbation, links)  # the rule of every engine
+        for link, (mass, lever, rotational) in perturbed.items():
+            entry = links[link]
             old = entry.inertia
-            if old.mass <= 0.0:
-                continue
-            offset = np.asarray(perturbation.com_offset.get(link, (0.0, 0.0, 0.0)))
-            mass = old.mass * mass_scale[link]
-            lever = old.lever + offset
-            rotational = old.inertia * inertia_scale[link]
-            if perturbation.random_percent > 0.0:
-                mass, lever, rotational = _random_inertia(
-                    mass, lever, rotational, perturbation.random_percent, rng
-                )
-            _check_physical(link, mass, rotational, _triangle_excess(old.inertia))
             new = pin.Inertia(mass, lever, rotational)
             delta = (
                 entry.placement.act(new).toDynamicParameters()
