@@ -13,6 +13,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import MjcfMismatch, ModelConfigError
+from ..robot.inertia import _physical_moments
 from ..robot.rigid_body import _joint_kind
 
 #: Mass [kg] and principal moment [kg·m²] given to a moving MuJoCo body that has none: MuJoCo
@@ -72,12 +73,12 @@ def _set_inertial(body: mujoco.MjsBody, mass: float, lever, rotational: np.ndarr
     """The body's inertial. MuJoCo refuses principal moments with I3 > I1 + I2 by any amount;
     the robot loader accepts an excess up to 1e-6 of their sum as rounding of the URDF's
     printed values (finger_edu's finger_lower_link), so such an excess is removed here by
-    raising I1 and I2 by half of it (a change of the link's inertia below 1e-6 of its sum)."""
+    raising I1 and I2 by half of it (the repair's own rule, :func:`_physical_moments`; a change of
+    the link's inertia below 1e-6 of its sum), plus 1e-12·I3 each so that the rounding of
+    I1 + I2 cannot leave an excess."""
     moments, quat = _principal(rotational)
-    excess = float(moments[2] - moments[0] - moments[1])
-    if excess > 0.0:
-        raise_by = 0.5 * excess + 1e-12 * float(moments[2])
-        moments = moments + np.array([raise_by, raise_by, 0.0])
+    if moments[2] > moments[0] + moments[1]:
+        moments = _physical_moments(moments) + np.array([1.0, 1.0, 0.0]) * 1e-12 * moments[2]
     body.mass = float(mass)
     body.ipos = np.asarray(lever, dtype=float)
     body.iquat = quat

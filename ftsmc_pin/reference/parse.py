@@ -18,13 +18,7 @@ from ..validation import closest_keys_hint
 from .base import Trajectory, _check_keys
 from .csv_file import CsvTrajectory
 from .sinusoids import Sinusoids, default_home, sinusoids_within_limits
-from .task_space import (
-    CIRCLE_KEYS,
-    LINE_KEYS,
-    TASK_SPACE_TYPES,
-    WAYPOINT_KEYS,
-    task_space_from_dict,
-)
+from .task_space import TASK_SPACE_KEYS, TASK_SPACE_TYPES, task_space_from_dict
 from .waypoints import ConstantReference, QuinticWaypoints
 
 # --------------------------------------------------------------------------------------------
@@ -55,9 +49,7 @@ REFERENCE_KEYS: dict[str, tuple[str, ...]] = {
     "quintic": QuinticWaypoints.DICT_KEYS,
     "csv": CSV_KEYS,
     "constant": ("q",),
-    "circle": CIRCLE_KEYS,
-    "line": LINE_KEYS,
-    "waypoints": WAYPOINT_KEYS,
+    **TASK_SPACE_KEYS,
 }
 #: Disturbance (τ_d) type -> the keys its table accepts besides ``type``.
 SIGNAL_KEYS: dict[str, tuple[str, ...]] = {
@@ -164,12 +156,6 @@ def reference_from_dict(
         elif kind == "quintic":
             ref = QuinticWaypoints.from_dict(rest)
         elif kind in TASK_SPACE_TYPES:
-            _check_keys(where, rest, REFERENCE_KEYS[kind])
-            if robot is None or duration is None or dt is None:
-                raise ScenarioError(
-                    f"{where}: a task-space path needs a robot ([system] kind = 'robot'), "
-                    "the run's duration and dt"
-                )
             ref = task_space_from_dict(kind, rest, robot, duration=duration, dt=dt, home=home)
         elif kind == "csv":
             _check_keys(where, rest, REFERENCE_KEYS[kind])

@@ -411,20 +411,23 @@ class TaskSpaceReference(Trajectory):
 # --------------------------------------------------------------------------------------------
 # scenario tables
 
-TASK_SPACE_TYPES = ("circle", "line", "waypoints")
 _COMMON_KEYS = ("frame", "start", "posture_cost", "orientation_cost", "tolerance")
-CIRCLE_KEYS = ("radius", "period", "plane", "centre", "path_frame", *_COMMON_KEYS)
-LINE_KEYS = ("length", "period", "direction", "centre", "path_frame", *_COMMON_KEYS)
-WAYPOINT_KEYS = ("times", "positions", "orientations", "path_frame", *_COMMON_KEYS)
+#: Task-space reference type -> the keys its table accepts besides ``type``.
+TASK_SPACE_KEYS: dict[str, tuple[str, ...]] = {
+    "circle": ("radius", "period", "plane", "centre", "path_frame", *_COMMON_KEYS),
+    "line": ("length", "period", "direction", "centre", "path_frame", *_COMMON_KEYS),
+    "waypoints": ("times", "positions", "orientations", "path_frame", *_COMMON_KEYS),
+}
+TASK_SPACE_TYPES = tuple(TASK_SPACE_KEYS)
 
 
 def task_space_from_dict(
     kind: str,
     d: Mapping[str, object],
-    robot: Robot,
+    robot: Robot | None,
     *,
-    duration: float,
-    dt: float,
+    duration: float | None,
+    dt: float | None,
     home: Sequence[float] | None = None,
 ) -> TaskSpaceReference:
     """A :class:`TaskSpaceReference` from a scenario's ``[reference]`` table.
@@ -435,9 +438,14 @@ def task_space_from_dict(
     default: ``home`` if given, else :func:`ready_configuration`), posture_cost,
     orientation_cost, tolerance.
     """
-    valid = {"circle": CIRCLE_KEYS, "line": LINE_KEYS, "waypoints": WAYPOINT_KEYS}[kind]
+    valid = TASK_SPACE_KEYS[kind]
     where = f"reference (type {kind!r})"
     _check_keys(where, d, valid)
+    if robot is None or duration is None or dt is None:
+        raise ScenarioError(
+            f"{where}: a task-space path needs a robot ([system] kind = 'robot'), "
+            "the run's duration and dt"
+        )
     required = {"circle": ("radius",), "line": ("length",), "waypoints": ("times", "positions")}
     for key in required[kind]:
         if key not in d:
