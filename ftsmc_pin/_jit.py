@@ -49,6 +49,7 @@ import sys
 import time
 import types
 from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -352,27 +353,175 @@ def is_cached(fn: object) -> bool:
 
 
 def compiled_here() -> list[str]:
-    """Qualified names (``module.function``) of the registered functions that this process
-    compiled because the cache did not have them (rather than loaded)."""
-    return [
-        f"{d._ftsmc_py_func.__module__}.{d._ftsmc_py_func.__qualname__}"
-        for d in REGISTRY
-        if d._ftsmc_cache.misses
-    ]
+    """Qualified names (``module.function``) of the registered functions that this process, or
+    a compile worker it started (:func:`warm_up`), compiled because the cache did not have them
+    (rather than loaded)."""
+    here = [_name(d) for d in REGISTRY if d._ftsmc_cache.misses]
+    return here + [name for name in _WORKER_COMPILED if name not in here]
+
+
+def _name(fn: Any) -> str:
+    return f"{fn._ftsmc_py_func.__module__}.{fn._ftsmc_py_func.__qualname__}"
+
+
+# --------------------------------------------------------------------------------------------
+# Two groups at once: a compile worker
+
+
+#: Set to ``0`` to compile everything in the calling process (no compile worker).
+WORKER_ENV = "FTSMC_PIN_COMPILE_WORKER"
+
+#: What compile workers started by this process compiled (see :func:`compiled_here`).
+_WORKER_COMPILED: list[str] = []
+
+#: A call to make once, for its compiled version: (compiled function, arguments).
+Job = tuple[Callable[..., Any], tuple[Any, ...]]
+
+
+def _missing(jobs: list[Job]) -> bool:
+    return any(not is_cached(fn) for fn, _ in jobs)
+
+
+def _worker_allowed() -> bool:
+    if os.environ.get(WORKER_ENV, "1").strip() == "0":
+        return False
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:  # not Linux
+        cores = os.cpu_count() or 1
+    return cores >= 2
+
+
+def _start_worker(jobs: list[Job]) -> Any:
+    """A process that compiles ``jobs`` into the cache folder (None if it cannot be started).
+    It imports this very package (its folder is put first on its path) and checks it did."""
+    import pickle
+    import subprocess
+
+    try:
+        wanted = [
+            (fn._ftsmc_py_func.__module__, fn._ftsmc_py_func.__qualname__, _signature(args))
+            for fn, args in jobs
+        ]
+        payload = pickle.dumps((str(_PACKAGE), wanted))
+    except Exception:  # an argument numba cannot type here: compile in this process instead
+        return None
+    env = {**os.environ, "FTSMC_PIN_CACHE_DIR": str(CACHE_DIR), WORKER_ENV: "0"}
+    code = "from ftsmc_pin._jit import _worker_main; _worker_main()"
+    try:
+        proc = subprocess.Popen(
+            [sys.executable, "-c", code], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+            stderr=subprocess.DEVNULL, env=env, cwd=str(_PACKAGE.parent),
+        )  # fmt: skip
+        proc.stdin.write(payload)  # type: ignore[union-attr]
+        proc.stdin.close()  # type: ignore[union-attr]
+    except OSError:
+        return None
+    return proc
+
+
+def _worker_main() -> None:  # pragma: no cover  (runs in the worker process)
+    """The compile worker: read (package folder, jobs) from stdin, compile each job into the
+    cache folder, print what it compiled (a pickled list of names) on stdout."""
+    import importlib
+    import pickle
+
+    package, wanted = pickle.loads(sys.stdin.buffer.read())
+    if str(_PACKAGE) != package:  # another copy of the package: its keys would differ
+        sys.exit(3)
+    for module, qualname, signature in wanted:
+        fn: Any = importlib.import_module(module)
+        for part in qualname.split("."):
+            fn = getattr(fn, part)
+        fn.compile(signature)
+    sys.stdout.buffer.write(pickle.dumps(compiled_here()))
+
+
+def _finish_worker(proc: Any) -> None:
+    """Wait for the worker and note what it compiled; a worker that failed is ignored (this
+    process then compiles what is missing, and meets any error itself)."""
+    import pickle
+
+    try:
+        out = proc.stdout.read()
+        proc.wait()
+    except BaseException:  # interrupted while waiting
+        proc.kill()
+        proc.wait()
+        raise
+    if proc.returncode == 0:
+        try:
+            _WORKER_COMPILED.extend(pickle.loads(out))
+        except Exception:
+            pass
+
+
+def _signature(args: tuple[Any, ...]) -> tuple[Any, ...]:
+    return tuple(numba.typeof(a) for a in args)
+
+
+def _importable(fn: Any) -> bool:
+    py = getattr(fn, "_ftsmc_py_func", None)
+    return py is not None and py.__module__ != "__main__" and "<locals>" not in py.__qualname__
+
+
+#: Jobs of runs to come, compiled by the next :func:`warm_up` along with its own (see
+#: :func:`ahead`).
+_AHEAD: list[Job] = []
+
+
+@contextmanager
+def ahead(jobs: list[Job]) -> Iterator[None]:
+    """Within this block, the first :func:`warm_up` also compiles ``jobs`` (the laws of the
+    runs that follow, say), so that they too are compiled while a worker compiles the kernel."""
+    _AHEAD[:] = jobs
+    try:
+        yield
+    finally:
+        _AHEAD.clear()
+
+
+def warm_up(groups: list[list[Job]], timer: CompileTimer) -> None:
+    """Compile, or load from the cache, the version of each job's function for the types of
+    its arguments (nothing is called), adding the time to ``timer`` if anything was missing.
+
+    ``groups`` are independent (a function of one never calls a function of another that the
+    cache lacks): the kernel's, then the law's; the jobs given to :func:`ahead` form more
+    groups. When two groups have a function the cache lacks and the machine has a second core,
+    a worker process compiles the first of them into the cache while this process compiles the
+    others, then this process loads it from the cache: a cold start takes about the time of
+    the larger part instead of the sum (the worker's own start, about 1 s, runs meanwhile).
+    ``FTSMC_PIN_COMPILE_WORKER=0`` turns the worker off.
+    """
+    groups = [group for group in groups if group] + [[job] for job in _AHEAD]
+    _AHEAD.clear()
+    jobs = [job for group in groups for job in group]
+    before = sum(len(fn.signatures) for fn, _ in jobs)
+    start = time.perf_counter()
+    missing = [g for g in groups if _missing(g) and all(_importable(fn) for fn, _ in g)]
+    proc = None
+    if missing and any(_missing(g) for g in groups if g is not missing[0]) and _worker_allowed():
+        proc = _start_worker(missing[0])
+    here = [job for group in groups if proc is None or group is not missing[0] for job in group]
+    try:
+        for fn, args in here:
+            fn.compile(_signature(args))
+    except BaseException:  # an error or an interrupt here: the worker's work is not wanted
+        if proc is not None:
+            proc.kill()
+            proc.wait()
+        raise
+    if proc is not None:
+        _finish_worker(proc)
+        for fn, args in missing[0]:
+            fn.compile(_signature(args))  # loaded from the cache (compiled if the worker failed)
+    if sum(len(fn.signatures) for fn, _ in jobs) > before:
+        timer.seconds += time.perf_counter() - start
 
 
 class CompileTimer:
-    """Wall time spent in the first calls of compiled functions (compiling or loading)."""
+    """Wall time a run spent compiling, or loading from the cache, what it calls
+    (:func:`warm_up`)."""
 
     def __init__(self) -> None:
         self.seconds = 0.0
-
-    def first_call(self, fn: Callable[..., Any], *args: Any) -> Any:
-        """Call ``fn(*args)``; if it had no compiled version for these types yet, add the
-        time to :attr:`seconds`."""
-        before = len(getattr(fn, "signatures", ()))
-        start = time.perf_counter()
-        out = fn(*args)
-        if len(getattr(fn, "signatures", ())) > before:
-            self.seconds += time.perf_counter() - start
-        return out

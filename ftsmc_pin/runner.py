@@ -15,6 +15,7 @@ from typing import TextIO
 
 import numpy as np
 
+from ._jit import ahead
 from .errors import FtsmcError, OutputError
 from .metrics import (
     Metrics,
@@ -36,6 +37,7 @@ from .outputs import (
 from .progress import Reporter
 from .result import Result
 from .scenario import Prepared, run_prepared
+from .simulate.loop import law_job
 
 
 @dataclass
@@ -164,10 +166,13 @@ def _run_and_write_locked(
         run.interrupted = res.status == "interrupted"
         return res
 
-    for name in prep.controllers:
-        run.results[name] = simulate_one(name, name)
-        if run.interrupted:
-            break
+    # The first run compiles the laws of the others too, while a worker compiles the kernel.
+    later = [law_job(c) for c in list(prep.controllers.values())[1:]]
+    with ahead([job for job in later if job is not None]):
+        for name in prep.controllers:
+            run.results[name] = simulate_one(name, name)
+            if run.interrupted:
+                break
     if sc.initial_conditions and not run.interrupted:
         first = next(iter(prep.controllers))  # Figures 7-8 show the proposed controller
         for label, q0, v0 in sc.initial_conditions:

@@ -10,7 +10,7 @@ import numpy as np
 import pinocchio as pin
 
 from .. import streaming
-from .._jit import CompileTimer, is_cached
+from .._jit import CompileTimer, Job, is_cached, warm_up
 from ..controllers.base import CompiledController, Controller, IOBuffer
 from ..errors import StateError
 from ..interfaces import (
@@ -48,6 +48,15 @@ def to_compile(controllers: dict[str, Controller]) -> list[str]:
         if isinstance(ctrl, CompiledController) and not is_cached(type(ctrl).law):
             out.append(f"the law of {name}")
     return out
+
+
+def law_job(controller: Controller) -> Job | None:
+    """What compiles the compiled law of ``controller`` for the simulator's types, or None if
+    the simulator runs it in Python (:func:`ftsmc_pin._jit.warm_up`)."""
+    if not (isinstance(controller, CompiledController) and controller.runs_compiled()):
+        return None
+    io = np.zeros(IOBuffer.size(controller.nv))
+    return type(controller).law, (controller.law_params, controller.law_state, io)
 
 
 class _Layout:
@@ -476,7 +485,9 @@ class _Loop:
 
     def _warm_up(self, law: Callable[..., int] | None) -> CompileTimer:
         """Compile (or load from the cache) every kernel the run calls, with the types of the
-        run, timing it; nothing of the run is changed."""
+        run, timing it; nothing of the run is changed. The kernel and the law are independent
+        groups: on a cold cache a worker process compiles the kernel meanwhile
+        (:func:`ftsmc_pin._jit.warm_up`)."""
         timer = CompileTimer()
         nv = int(self.iv[K.I_NV])
         idle = self.iv.copy()
@@ -484,27 +495,25 @@ class _Loop:
         scratch = (
             self.ws.copy() if self.ws.size < 1 << 16 else self.ws[: int(idle[K.O_LOG_T])].copy()
         )
-        timer.first_call(K.advance, scratch, idle, np.zeros(nv))
+        kernel: list[Job] = [(K.advance, (scratch, idle, np.zeros(nv)))]
         if self.terms_kind == K.K_PIN:
             m, d = self.model.model, self.model.data  # type: ignore[attr-defined]
             q = pin.neutral(m)
             mass = pin.crba(m, d, q)
             bias = pin.nonLinearEffects(m, d, q, np.zeros(nv))
             pin.cholesky.decompose(m, d)
-            timer.first_call(
-                K.store_terms, scratch, idle, mass, bias, pin.cholesky.computeMinv(m, d)
+            kernel.append(
+                (K.store_terms, (scratch, idle, mass, bias, pin.cholesky.computeMinv(m, d)))
             )
         elif self.terms_kind == K.K_PYTHON:
             eye = np.eye(nv)
-            timer.first_call(K.store_terms, scratch, idle, eye, np.zeros(nv), eye)
+            kernel.append((K.store_terms, (scratch, idle, eye, np.zeros(nv), eye)))
         if self.streams:
             block = np.zeros(streaming.block_size(nv, 1))
-            timer.first_call(streaming.stream_rows, block, 0, nv, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0,
-                             self.limit is not None)  # fmt: skip
-        if law is not None:
-            ctrl = self.controller
-            io = np.zeros(IOBuffer.size(nv))
-            timer.first_call(law, ctrl.law_params, ctrl.law_state.copy(), io)
+            kernel.append((streaming.stream_rows, (block, 0, nv, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0,
+                                                   self.limit is not None)))  # fmt: skip
+        job = law_job(self.controller) if law is not None else None
+        warm_up([kernel, [job] if job is not None else []], timer)
         return timer
 
     def _final_status(self) -> tuple[str, str]:
