@@ -1,0 +1,151 @@
+"""A cold start compiles the simulator's kernel in a worker process while this process compiles
+the law (ftsmc_pin._jit.warm_up). The run is the same as with everything compiled here, the
+kernel really comes from the worker, a failing worker costs time only, and an error or an
+interrupt in this process's share stops the worker."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import types
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import ftsmc_pin
+from ftsmc_pin import _jit
+
+PACKAGE = Path(ftsmc_pin.__file__).resolve().parent
+SCENARIO = PACKAGE.parent / "examples" / "scenarios" / "paper_example2.toml"
+KERNEL = "ftsmc_pin.simulate.kernel.advance"
+
+RUN = """
+import json
+from ftsmc_pin import _jit
+{patch}
+from ftsmc_pin.scenario import load_scenario, prepare, run_prepared
+prep = prepare(load_scenario({scenario!r}), controllers=["computed_torque"], duration=0.05)
+res = run_prepared(prep, "computed_torque")
+own = [_jit._name(d) for d in _jit.REGISTRY if d._ftsmc_cache.misses]
+print(json.dumps({{"tau": res.tau.tolist(), "compiled": _jit.compiled_here(), "own": own}}))
+"""
+
+# The worker is handed arguments of a type the kernel cannot take: it fails to compile.
+BROKEN_WORKER = """
+_start = _jit._start_worker
+_jit._start_worker = lambda jobs: _start([(fn, tuple("x" for _ in args)) for fn, args in jobs])
+"""
+
+
+def _run(cache: Path, patch: str = "") -> dict:
+    env = {**os.environ, "FTSMC_PIN_CACHE_DIR": str(cache)}
+    env.pop(_jit.WORKER_ENV, None)
+    code = RUN.format(patch=patch, scenario=str(SCENARIO))
+    done = subprocess.run(
+        [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True,
+        timeout=900,
+    )  # fmt: skip
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def test_the_worker_compiles_the_kernel_and_the_run_is_the_same(tmp_path: Path) -> None:
+    """Fresh caches: (1) with the worker, the kernel is compiled (compiled_here) but not by
+    this process, which compiled the law; (2) the same cache again compiles nothing; (3) with
+    a worker that fails, this process compiles the kernel itself and the torques are those of
+    (1) to the last bit (one compiled code, whichever process compiled it)."""
+    if not _jit._worker_allowed():
+        pytest.skip("a compile worker needs a second core")
+    first = _run(tmp_path / "cache")
+    assert KERNEL in first["compiled"], first["compiled"]
+    assert KERNEL not in first["own"], first["own"]
+    assert "ftsmc_pin.controllers.computed_torque.computed_torque_step" in first["own"]
+
+    again = _run(tmp_path / "cache")
+    assert again["compiled"] == []
+    assert again["tau"] == first["tau"]
+
+    alone = _run(tmp_path / "other", BROKEN_WORKER)
+    assert KERNEL in alone["own"], alone["own"]
+    assert np.isfinite(alone["tau"]).all()
+    assert alone["tau"] == first["tau"]
+
+
+def _named() -> None:
+    """A module-level function that fake compiled functions stand for."""
+
+
+class _Fake:
+    """What warm_up reads of a compiled function: not cached, compiles by signature."""
+
+    def __init__(self, tmp_path: Path, error: BaseException | None = None) -> None:
+        self._ftsmc_py_func = _named
+        self._ftsmc_cache = types.SimpleNamespace(index_path=lambda: tmp_path / "absent.nbi")
+        self.signatures: list[tuple] = []
+        self.error = error
+
+    def compile(self, signature: tuple) -> None:
+        if self.error is not None:
+            raise self.error
+        self.signatures.append(signature)
+
+
+@pytest.mark.parametrize("error", [RuntimeError("typing failed"), KeyboardInterrupt()])
+def test_an_error_in_this_process_stops_the_worker(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, error: BaseException
+) -> None:
+    """The worker's group is not wanted any more when this process's share fails: the error
+    reaches the caller and the worker is killed, not left compiling."""
+    started: list[subprocess.Popen] = []
+
+    def start(jobs: list) -> subprocess.Popen:
+        proc = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+        started.append(proc)
+        return proc
+
+    monkeypatch.setattr(_jit, "_start_worker", start)
+    monkeypatch.setattr(_jit, "_worker_allowed", lambda: True)
+    groups = [[(_Fake(tmp_path), (1.0,))], [(_Fake(tmp_path, error), (1.0,))]]
+    with pytest.raises(type(error)):
+        _jit.warm_up(groups, _jit.CompileTimer())
+    assert len(started) == 1
+    assert started[0].poll() is not None, "the worker still runs"
+
+
+def test_a_finished_worker_is_noted_and_its_group_loaded(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """After this process's share, warm_up waits for the worker, notes what it reports as
+    compiled, and compiles (in a real run: loads from the cache) the worker's group here."""
+    report = "import pickle, sys; sys.stdout.buffer.write(pickle.dumps(['pkg.kernel']))"
+
+    def start(jobs: list) -> subprocess.Popen:
+        return subprocess.Popen([sys.executable, "-c", report], stdout=subprocess.PIPE)
+
+    monkeypatch.setattr(_jit, "_start_worker", start)
+    monkeypatch.setattr(_jit, "_worker_allowed", lambda: True)
+    monkeypatch.setattr(_jit, "_WORKER_COMPILED", [])
+    kernel, law = _Fake(tmp_path), _Fake(tmp_path)
+    timer = _jit.CompileTimer()
+    _jit.warm_up([[(kernel, (1.0,))], [(law, (2,))]], timer)
+    assert kernel.signatures and law.signatures
+    assert "pkg.kernel" in _jit.compiled_here()
+    assert timer.seconds > 0.0
+
+
+def test_one_group_or_no_second_core_means_no_worker(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A worker only pays when two groups are missing and a second core is there to run it."""
+    monkeypatch.setattr(_jit, "_start_worker", lambda jobs: pytest.fail("a worker started"))
+    monkeypatch.setattr(_jit, "_worker_allowed", lambda: True)
+    only = _Fake(tmp_path)
+    _jit.warm_up([[(only, (1.0,))], []], _jit.CompileTimer())
+    assert only.signatures
+    monkeypatch.setattr(_jit, "_worker_allowed", lambda: False)
+    _jit.warm_up([[(_Fake(tmp_path), (1.0,))], [(_Fake(tmp_path), (1.0,))]], _jit.CompileTimer())
+    monkeypatch.undo()
+    monkeypatch.setenv(_jit.WORKER_ENV, "0")
+    assert not _jit._worker_allowed(), f"{_jit.WORKER_ENV}=0 does not turn the worker off"
