@@ -6,6 +6,8 @@ temporary folder), timing every numba compilation, and prints for each compiled 
 the package its own CPU time (its compilation without the functions it calls, which numba
 compiles first and then compiles again into it) and its total, then the process's wall and
 CPU time. CPU time is the reading to trust on a shared machine: wall time grows with the load.
+Everything compiles in this process (``FTSMC_PIN_COMPILE_WORKER=0``), so that every compile is
+timed; a real cold start shares the work with a compile worker (docs/compile-cache.md).
 
     python benchmarks/compile_profile.py [-- ARGS OF ftsmc-pin run]
 """
@@ -22,6 +24,7 @@ from pathlib import Path
 def main(argv: list[str]) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         os.environ["FTSMC_PIN_CACHE_DIR"] = str(Path(tmp) / "cache")
+        os.environ["FTSMC_PIN_COMPILE_WORKER"] = "0"  # every compile in this process, timed
         start_wall, start_cpu = time.perf_counter(), time.process_time()
         from numba.core import dispatcher
 

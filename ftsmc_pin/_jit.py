@@ -382,9 +382,15 @@ def _missing(jobs: list[Job]) -> bool:
     return any(not is_cached(fn) for fn, _ in jobs)
 
 
+#: How long :func:`warm_up` waits for a worker before it kills it and compiles its share itself.
+WORKER_TIMEOUT = 600.0
+
+
 def _worker_allowed() -> bool:
     if os.environ.get(WORKER_ENV, "1").strip() == "0":
         return False
+    if not Path(sys.executable or "-").name.lower().startswith("python"):
+        return False  # embedded in another program: no interpreter to start
     try:
         cores = len(os.sched_getaffinity(0))
     except AttributeError:  # not Linux
@@ -417,6 +423,7 @@ def _start_worker(jobs: list[Job]) -> Any:
         proc.stdin.close()  # type: ignore[union-attr]
     except OSError:
         return None
+    proc.stdin = None  # written and closed: communicate() reads stdout only
     return proc
 
 
@@ -438,13 +445,18 @@ def _worker_main() -> None:  # pragma: no cover  (runs in the worker process)
 
 
 def _finish_worker(proc: Any) -> None:
-    """Wait for the worker and note what it compiled; a worker that failed is ignored (this
-    process then compiles what is missing, and meets any error itself)."""
+    """Wait for the worker and note what it compiled; a worker that failed, or did not finish
+    within :data:`WORKER_TIMEOUT`, is ignored (this process then compiles what is missing, and
+    meets any error itself)."""
     import pickle
+    import subprocess
 
     try:
-        out = proc.stdout.read()
+        out, _ = proc.communicate(timeout=WORKER_TIMEOUT)
+    except subprocess.TimeoutExpired:
+        proc.kill()
         proc.wait()
+        return
     except BaseException:  # interrupted while waiting
         proc.kill()
         proc.wait()

@@ -149,3 +149,30 @@ def test_one_group_or_no_second_core_means_no_worker(
     monkeypatch.undo()
     monkeypatch.setenv(_jit.WORKER_ENV, "0")
     assert not _jit._worker_allowed(), f"{_jit.WORKER_ENV}=0 does not turn the worker off"
+
+
+def test_a_worker_that_hangs_is_killed_and_its_share_compiled_here(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A worker that does not finish in time is killed; this process compiles its group."""
+    started: list[subprocess.Popen] = []
+
+    def start(jobs: list) -> subprocess.Popen:
+        code = "import time; time.sleep(60)"
+        started.append(subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE))
+        return started[-1]
+
+    monkeypatch.setattr(_jit, "_start_worker", start)
+    monkeypatch.setattr(_jit, "_worker_allowed", lambda: True)
+    monkeypatch.setattr(_jit, "WORKER_TIMEOUT", 0.5)
+    kernel, law = _Fake(tmp_path), _Fake(tmp_path)
+    _jit.warm_up([[(kernel, (1.0,))], [(law, (2,))]], _jit.CompileTimer())
+    assert kernel.signatures and law.signatures
+    assert started[0].poll() is not None, "the hung worker still runs"
+
+
+def test_no_worker_without_a_python_interpreter(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Embedded in another program (sys.executable is not Python), no worker is started."""
+    monkeypatch.delenv(_jit.WORKER_ENV, raising=False)
+    monkeypatch.setattr(sys, "executable", "/usr/bin/some-host-program")
+    assert not _jit._worker_allowed()
