@@ -27,10 +27,12 @@ another way than a name of the function's code (an object's attribute read at ru
 file) is not part of the key; compiled code in this package reads only its arguments.
 
 What it saves, measured (docs/compile-cache.md, ``benchmarks/compile_profile.py``): the first
-run of ``ftsmc-pin run --no-plots --no-html --duration 1`` compiles 45 functions in about 15 s
+run of ``ftsmc-pin run --no-plots --no-html --duration 1`` compiles 44 functions in about 10 s
 of CPU time on the README's machine; after an edit of the α5 term of the FTSMC's reaching law,
-the next run of Example 2 in both discretizations compiles 2 of them and takes about 3.3 s of
-CPU time, where the former single hash of every compiled file recompiled all of them.
+the next run of Example 2 in both discretizations compiles 3 of them and takes about 4 s,
+where the former single hash of every compiled file recompiled all of them. On a cold cache,
+:func:`warm_up` compiles the kernel in a worker process while this one compiles the laws,
+which brings the first run's compilation from about 10-13 s to about 6-7.5 s on 2 cores.
 
 The cache is one folder, ``$FTSMC_PIN_CACHE_DIR`` if set, else
 ``$XDG_CACHE_HOME/ftsmc_pin/numba`` (by default ``~/.cache/ftsmc_pin/numba``); each version of a
