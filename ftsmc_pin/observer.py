@@ -99,9 +99,10 @@ def check_discretization(value: object) -> Discretization:
 OBSERVER_FIELDS: tuple[str, ...] = ObserverParams._gain_fields
 OBSERVER_DTYPE = float_dtype(*OBSERVER_FIELDS)
 
-# Layout of the observer state (a float64 array): two flags, then blocks of nv values, then
-# h(x_{k−1}) (nv × nv). Rows of the blocks:
+# Layout of the observer state (a float64 array): _FLAGS flags, then blocks of nv values, then
+# h(x_{k−1}) (nv × nv). The flags, then the rows of the blocks:
 _STARTED, _HAS_XI2_HAT0 = 0, 1
+_FLAGS = 2
 _XI2_HAT, _THETA1, _THETA1_HAT, _THETA1_TILDE, _D_HAT, _XI2_PREV, _DRIFT_PREV = range(7)
 _XI2_HAT0, _THETA1_HAT0 = 7, 8
 _BLOCKS = 9
@@ -109,7 +110,7 @@ _BLOCKS = 9
 
 def state_size(nv: int) -> int:
     """Number of float64 elements of the observer state for ``nv`` joints."""
-    return 2 + _BLOCKS * nv + nv * nv
+    return _FLAGS + _BLOCKS * nv + nv * nv
 
 
 @jit
@@ -158,7 +159,7 @@ def fvecdo_reset(state: FloatArray, nv: int, xi2_hat0: FloatArray, has_xi2_hat0:
     state[_HAS_XI2_HAT0] = 1.0 if has_xi2_hat0 else 0.0
     for row, value in ((_XI2_HAT0, xi2_hat0), (_THETA1_HAT0, theta1_hat0),
                        (_THETA1_HAT, theta1_hat0)):  # fmt: skip
-        state[2 + row * nv : 2 + (row + 1) * nv] = value
+        state[_FLAGS + row * nv : _FLAGS + (row + 1) * nv] = value
 
 
 @jit
@@ -180,17 +181,17 @@ def fvecdo_step(p, state, xi2, drift, h, tau_applied, xi2_dot, measured, dt, imp
             explicit Euler (the paper's scheme).
     """
     nv = xi2.size
-    # The state's rows (module constants _XI2_HAT … _THETA1_HAT0, in this order).
-    xi2_hat = state[2 : 2 + nv]
-    theta1 = state[2 + nv : 2 + 2 * nv]
-    theta1_hat = state[2 + 2 * nv : 2 + 3 * nv]
-    theta1_tilde = state[2 + 3 * nv : 2 + 4 * nv]
-    d_hat = state[2 + 4 * nv : 2 + 5 * nv]
-    xi2_prev = state[2 + 5 * nv : 2 + 6 * nv]
-    drift_prev = state[2 + 6 * nv : 2 + 7 * nv]
-    xi2_hat0 = state[2 + 7 * nv : 2 + 8 * nv]
-    theta1_hat0 = state[2 + 8 * nv : 2 + 9 * nv]
-    start = 2 + _BLOCKS * nv
+    # The state's rows, by name (numba folds the module constants).
+    xi2_hat = state[_FLAGS + _XI2_HAT * nv : _FLAGS + (_XI2_HAT + 1) * nv]
+    theta1 = state[_FLAGS + _THETA1 * nv : _FLAGS + (_THETA1 + 1) * nv]
+    theta1_hat = state[_FLAGS + _THETA1_HAT * nv : _FLAGS + (_THETA1_HAT + 1) * nv]
+    theta1_tilde = state[_FLAGS + _THETA1_TILDE * nv : _FLAGS + (_THETA1_TILDE + 1) * nv]
+    d_hat = state[_FLAGS + _D_HAT * nv : _FLAGS + (_D_HAT + 1) * nv]
+    xi2_prev = state[_FLAGS + _XI2_PREV * nv : _FLAGS + (_XI2_PREV + 1) * nv]
+    drift_prev = state[_FLAGS + _DRIFT_PREV * nv : _FLAGS + (_DRIFT_PREV + 1) * nv]
+    xi2_hat0 = state[_FLAGS + _XI2_HAT0 * nv : _FLAGS + (_XI2_HAT0 + 1) * nv]
+    theta1_hat0 = state[_FLAGS + _THETA1_HAT0 * nv : _FLAGS + (_THETA1_HAT0 + 1) * nv]
+    start = _FLAGS + _BLOCKS * nv
     h_prev = state[start : start + nv * nv].reshape((nv, nv))
     if state[_STARTED] == 0.0:
         state[_STARTED] = 1.0
@@ -250,9 +251,9 @@ def fvecdo_step(p, state, xi2, drift, h, tau_applied, xi2_dot, measured, dt, imp
 @jit
 def fvecdo_estimate(state, nv):
     """Views (D̂a, Θ̃1) of an observer state after :func:`fvecdo_step`."""
-    return state[2 + _D_HAT * nv : 2 + (_D_HAT + 1) * nv], state[
-        2 + _THETA1_TILDE * nv : 2 + (_THETA1_TILDE + 1) * nv
-    ]
+    d_hat = state[_FLAGS + _D_HAT * nv : _FLAGS + (_D_HAT + 1) * nv]
+    theta1_tilde = state[_FLAGS + _THETA1_TILDE * nv : _FLAGS + (_THETA1_TILDE + 1) * nv]
+    return d_hat, theta1_tilde
 
 
 @jit
@@ -364,7 +365,7 @@ class FVECDO:
         fvecdo_reset(self.state, self.nv, x0, xi2_hat0 is not None, t0)
 
     def _row(self, row: int) -> FloatArray:
-        return self.state[2 + row * self.nv : 2 + (row + 1) * self.nv]
+        return self.state[_FLAGS + row * self.nv : _FLAGS + (row + 1) * self.nv]
 
     @property
     def xi2_hat(self) -> FloatArray:

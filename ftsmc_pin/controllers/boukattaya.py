@@ -168,21 +168,22 @@ def boukattaya_step(params, state, io):
         q_norm_sq += q[i] * q[i]
         v_norm_sq += v[i] * v[i]
     q_norm = math.sqrt(q_norm_sq)  # |q| of Eq. 56–57 (module docstring)
+    b_hat = state.reshape((3, nv))  # b̂_0, b̂_1, b̂_2 of Eq. 57: b_hat[0, i] is joint i's b̂_0
     accel = np.empty(nv)
     for i in range(nv):
         p = params[i]
         e = q[i] - q_des[i]  # q'_1
         e_dot = v[i] - v_des[i]  # q'_2
         s = sliding_variable(e, e_dot, p)  # Eq. 55
-        gain = state[i] + state[nv + i] * q_norm + state[2 * nv + i] * v_norm_sq + p.xi
+        gain = b_hat[0, i] + b_hat[1, i] * q_norm + b_hat[2, i] * v_norm_sq + p.xi
         switch = smooth_sign(s, p.boundary_layer)
         # Eq. 56 divided by M_0: ÿ_d − g − equivalent term − reaching law.
         accel[i] = a_des[i] - g[i] - equivalent_term(e, e_dot, p) - (p.k * s + gain * switch)
         # Eq. 57, forward Euler over one control period.
         rate = abs(s) * abs(e_dot) ** (p.beta - 1.0)
-        state[i] += p.dt * p.lambda0 * rate
-        state[nv + i] += p.dt * p.lambda1 * rate * q_norm
-        state[2 * nv + i] += p.dt * p.lambda2 * rate * v_norm_sq
+        b_hat[0, i] += p.dt * p.lambda0 * rate
+        b_hat[1, i] += p.dt * p.lambda1 * rate * q_norm
+        b_hat[2, i] += p.dt * p.lambda2 * rate * v_norm_sq
         s_out[i] = s
     no_observer(d_hat_out, obs_error_out)
     torque(h_inv, accel, 1.0, tau)

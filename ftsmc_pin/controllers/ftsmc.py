@@ -82,6 +82,14 @@ LAW_DTYPE = np.dtype([
 #: Return code of :func:`ftsmc_step` when the measured acceleration is missing.
 NEEDS_ACCELERATION = 1
 
+# Layout of the law's state (a float64 array): _HEAD scalars (whether the Eq. 19 clock has
+# started, and its t0), then blocks of nv values (rows _ALPHA6, _U_A, _U_B), then the
+# observer's state from _HEAD + _BLOCKS * nv on.
+_CLOCK_STARTED, _T0 = 0, 1
+_HEAD = 2
+_ALPHA6, _U_A, _U_B = 0, 1, 2
+_BLOCKS = 3
+
 
 @jit
 def sliding_variable(xi1, xi2, p):
@@ -194,10 +202,10 @@ def ftsmc_step(params, state, io):
     tau, s_out, d_hat_out, obs_error_out = io_outputs(io, nv)
     if law.measured and io[1] == 0.0:
         return NEEDS_ACCELERATION
-    alpha6 = state[2 : 2 + nv]
-    u_a = state[2 + nv : 2 + 2 * nv]
-    u_b = state[2 + 2 * nv : 2 + 3 * nv]
-    observer = state[2 + 3 * nv :]
+    alpha6 = state[_HEAD + _ALPHA6 * nv : _HEAD + (_ALPHA6 + 1) * nv]
+    u_a = state[_HEAD + _U_A * nv : _HEAD + (_U_A + 1) * nv]
+    u_b = state[_HEAD + _U_B * nv : _HEAD + (_U_B + 1) * nv]
+    observer = state[_HEAD + _BLOCKS * nv :]
     xi2 = v - v_des
     drift = g - a_des  # G(x) = g(x) − ÿ_des
     xi2_dot = a_meas - a_des
@@ -206,10 +214,10 @@ def ftsmc_step(params, state, io):
     )
     d_hat, theta1_tilde = fvecdo_estimate(observer, nv)
     t = io[0]
-    if state[0] == 0.0:
-        state[0] = 1.0
-        state[1] = t
-    elapsed = t - state[1]
+    if state[_CLOCK_STARTED] == 0.0:
+        state[_CLOCK_STARTED] = 1.0
+        state[_T0] = t
+    elapsed = t - state[_T0]
     for i in range(nv):
         p = gains[i]
         xi1 = q[i] - q_des[i]
@@ -229,8 +237,9 @@ def ftsmc_step(params, state, io):
 
 def _ftsmc_reset(state: np.ndarray, nv: int, theta1_hat0: np.ndarray) -> None:
     state[:] = 0.0
-    state[2 : 2 + nv] = np.nan  # α6 before the first update
-    fvecdo_reset(state[2 + 3 * nv :], nv, np.zeros(nv), False, theta1_hat0)  # Ξ̂2(0) = Ξ2(0)
+    state[_HEAD + _ALPHA6 * nv : _HEAD + (_ALPHA6 + 1) * nv] = np.nan  # before the first update
+    observer = state[_HEAD + _BLOCKS * nv :]
+    fvecdo_reset(observer, nv, np.zeros(nv), False, theta1_hat0)  # Ξ̂2(0) = Ξ2(0)
 
 
 class FTSMC(CompiledController):
@@ -332,10 +341,10 @@ class FTSMC(CompiledController):
             self.t_bound = bounds.t_total(self.sliding_params)
         else:
             self.t_bound = bounds.t_total_practical(self.sliding_params)
-        self.law_state = np.zeros(2 + 3 * self.nv + state_size(self.nv))
+        self.law_state = np.zeros(_HEAD + _BLOCKS * self.nv + state_size(self.nv))
         # The observer's state is the law's observer block: ``self.observer`` shows the live
         # FVECDO (Θ̃1, D̂a, ...) of this controller, not a second copy.
-        self.observer.state = self.law_state[2 + 3 * self.nv :]
+        self.observer.state = self.law_state[_HEAD + _BLOCKS * self.nv :]
         self._build_params()
         self.reset()
 
@@ -408,19 +417,19 @@ class FTSMC(CompiledController):
         self.signals.obs_error[:] = np.nan
 
     def _block(self, i: int) -> np.ndarray:
-        return self.law_state[2 + i * self.nv : 2 + (i + 1) * self.nv].copy()
+        return self.law_state[_HEAD + i * self.nv : _HEAD + (i + 1) * self.nv].copy()
 
     @property
     def alpha6(self) -> np.ndarray:
         """Switching gain α6 of the last update (Eq. 19) [rad/s²] (NaN before the first)."""
-        return self._block(0)
+        return self._block(_ALPHA6)
 
     @property
     def u_a(self) -> np.ndarray:
         """Equivalent part u_a of the last update (Eq. 21) [rad/s²]."""
-        return self._block(1)
+        return self._block(_U_A)
 
     @property
     def u_b(self) -> np.ndarray:
         """Reaching part u_b of the last update (Eq. 30 or 22) [rad/s²]."""
-        return self._block(2)
+        return self._block(_U_B)

@@ -113,13 +113,13 @@ class YangYangParams(ParamSet):
         )
 
 
-#: ``variant`` of the record: the index of the variant in :data:`VARIANTS`.
+#: The options of the whole law (one record): ``variant``, the index in :data:`VARIANTS` of
+#: the equivalent term of Eq. 47.
+YANG_YANG_LAW_DTYPE = np.dtype([("variant", np.int8)])
+#: The indices of :data:`VARIANTS`, as :func:`equivalent_term` reads them.
 DERIVED, AS_PRINTED, SIGN_FIXED = 0, 1, 2
-#: Gains of one joint as :func:`yang_yang_step` reads them (YangYangParams), and the variant.
-YANG_YANG_DTYPE = np.dtype(
-    float_dtype("a1", "a2", "b1", "b2", "c1", "c2", "o1", "o2", "k", "rho").descr
-    + [("variant", np.int8)]
-)
+#: Gains of one joint as :func:`yang_yang_step` reads them (YangYangParams).
+YANG_YANG_DTYPE = float_dtype("a1", "a2", "b1", "b2", "c1", "c2", "o1", "o2", "k", "rho")
 
 
 @jit
@@ -129,32 +129,39 @@ def sliding_variable(xi1, xi2, p):
 
 
 @jit
-def equivalent_term(xi1, xi2, p):
-    """The equivalent-control term of Eq. 47 [rad/s²] for the record's variant, one joint."""
+def equivalent_term(xi1, xi2, p, variant):
+    """The equivalent-control term of Eq. 47 [rad/s²] for one joint, as ``variant`` says
+    (:data:`DERIVED`, :data:`AS_PRINTED` or :data:`SIGN_FIXED`)."""
     slope = 1.0 + p.a1 * p.b1 * abs(xi1) ** (p.b1 - 1.0)  # ∂s/∂Ξ1
-    if p.variant == AS_PRINTED:
+    if variant == AS_PRINTED:
         return -sig(xi2 * slope, 2.0 - p.b2) / (p.a2 * p.b2)
-    if p.variant == SIGN_FIXED:
+    if variant == SIGN_FIXED:
         return sig(xi2 * slope, 2.0 - p.b2) / (p.a2 * p.b2)
     return sig(xi2, 2.0 - p.b2) * slope / (p.a2 * p.b2)  # derived
 
 
 @jit
 def yang_yang_step(params, state, io):
-    """u of Eq. 47 for every joint [N·m] (the pendulum: cart force [N])."""
-    nv = params.size
+    """u of Eq. 47 for every joint [N·m] (the pendulum: cart force [N]).
+
+    ``params`` is (options, gains): one record of :data:`YANG_YANG_LAW_DTYPE` (in an array of
+    one) and one record of :data:`YANG_YANG_DTYPE` per joint.
+    """
+    options, gains = params
+    variant = options[0].variant
+    nv = gains.size
     q, v, q_des, v_des, a_des, g, h, h_inv, tau_applied, a_meas = io_inputs(io, nv)
     tau, s_out, d_hat_out, obs_error_out = io_outputs(io, nv)
     bracket = np.empty(nv)
     for i in range(nv):
-        p = params[i]
+        p = gains[i]
         xi1 = q[i] - q_des[i]
         xi2 = v[i] - v_des[i]
         s = sliding_variable(xi1, xi2, p)
         bracket[i] = (
             g[i]
             - a_des[i]
-            + equivalent_term(xi1, xi2, p)
+            + equivalent_term(xi1, xi2, p, variant)
             + smooth_reaching(s, p.c1, p.c2, p.o1, p.o2, p.k, p.rho)
         )
         s_out[i] = s
@@ -183,19 +190,21 @@ class YangYang(StatelessLaw):
         self, nv: int, dt: float, params: YangYangParams | None = None, *, name: str | None = None
     ) -> None:
         super().__init__(nv, dt, params, name=name)
+        self.law_gains = self.law_params
+        self.law_options = np.zeros(1, dtype=YANG_YANG_LAW_DTYPE)
+        self.law_options["variant"] = VARIANTS.index(self.params.variant)
+        self.law_params = (self.law_options, self.law_gains)
         if self.params.variant != "derived":
             variant = self.params.variant.replace("_", " ")
             self.label = f"Yang & Yang (finite-time, Eq. 47 {variant})"
 
-    def record_fields(self) -> dict[str, float]:
-        """The gains, with the variant as its index in :data:`VARIANTS`."""
-        fields = {n: getattr(self.params, n) for n in YANG_YANG_DTYPE.names if n != "variant"}
-        return {**fields, "variant": VARIANTS.index(self.params.variant)}
-
     def sliding_variable(self, xi1: FloatArray, xi2: FloatArray) -> FloatArray:
         """s of Eq. 46 for errors Ξ1 [rad] and Ξ2 [rad/s]."""
-        return per_joint(sliding_variable, self.law_params, xi1, xi2)
+        return per_joint(sliding_variable, self.law_gains, xi1, xi2)
 
     def equivalent_term(self, xi1: FloatArray, xi2: FloatArray) -> FloatArray:
         """The equivalent-control term of Eq. 47 [rad/s²] for the chosen variant."""
-        return per_joint(equivalent_term, self.law_params, xi1, xi2)
+        variant = int(self.law_options[0]["variant"])
+        return per_joint(
+            lambda a, b, p: equivalent_term(a, b, p, variant), self.law_gains, xi1, xi2
+        )
