@@ -125,12 +125,17 @@ class Controller(ABC):
 # The io array of a compiled law
 
 
+#: The io array's two scalars, before its fields: the time t [s], and 1.0 when q̈_meas holds
+#: a measured acceleration (else 0.0).
+IO_TIME, IO_HAS_ACCELERATION = 0, 1
+
+
 @jit
 def io_offsets(nv):
     """Where each field of an io array starts: (q, q̇, y_des, ẏ_des, ÿ_des, g, τ_applied,
-    q̈_meas, h, h⁻¹, τ, s, D̂a, Θ̃1). Element 0 is the time t [s], element 1 is 1.0 when
-    q̈_meas holds a measured acceleration; h and h⁻¹ are nv × nv, row by row."""
-    q = 2
+    q̈_meas, h, h⁻¹, τ, s, D̂a, Θ̃1), after the scalars :data:`IO_TIME` and
+    :data:`IO_HAS_ACCELERATION`; h and h⁻¹ are nv × nv, row by row."""
+    q = IO_HAS_ACCELERATION + 1
     h = q + 8 * nv
     tau = h + 2 * nv * nv
     return (q, q + nv, q + 2 * nv, q + 3 * nv, q + 4 * nv, q + 5 * nv, q + 6 * nv, q + 7 * nv,
@@ -148,18 +153,22 @@ def io_inputs(io, nv):
     """Views (q, q̇, y_des, ẏ_des, ÿ_des, g, h, h⁻¹, τ_applied, q̈_meas) of an io array."""
     o = io_offsets(nv)
     m = nv * nv
-    return (io[o[0] : o[0] + nv], io[o[1] : o[1] + nv], io[o[2] : o[2] + nv],
-            io[o[3] : o[3] + nv], io[o[4] : o[4] + nv], io[o[5] : o[5] + nv],
-            io[o[8] : o[8] + m].reshape((nv, nv)), io[o[9] : o[9] + m].reshape((nv, nv)),
-            io[o[6] : o[6] + nv], io[o[7] : o[7] + nv])  # fmt: skip
+    return (io[o[IO_Q] : o[IO_Q] + nv], io[o[IO_V] : o[IO_V] + nv],
+            io[o[IO_Q_DES] : o[IO_Q_DES] + nv], io[o[IO_V_DES] : o[IO_V_DES] + nv],
+            io[o[IO_A_DES] : o[IO_A_DES] + nv], io[o[IO_G] : o[IO_G] + nv],
+            io[o[IO_H] : o[IO_H] + m].reshape((nv, nv)),
+            io[o[IO_H_INV] : o[IO_H_INV] + m].reshape((nv, nv)),
+            io[o[IO_TAU_APPLIED] : o[IO_TAU_APPLIED] + nv],
+            io[o[IO_A_MEAS] : o[IO_A_MEAS] + nv])  # fmt: skip
 
 
 @jit
 def io_outputs(io, nv):
     """Views (τ, s, D̂a, Θ̃1) of an io array: what a law writes."""
     o = io_offsets(nv)
-    return (io[o[10] : o[10] + nv], io[o[11] : o[11] + nv], io[o[12] : o[12] + nv],
-            io[o[13] : o[13] + nv])  # fmt: skip
+    return (io[o[IO_TAU] : o[IO_TAU] + nv], io[o[IO_S] : o[IO_S] + nv],
+            io[o[IO_D_HAT] : o[IO_D_HAT] + nv],
+            io[o[IO_OBS_ERROR] : o[IO_OBS_ERROR] + nv])  # fmt: skip
 
 
 @jit
@@ -201,15 +210,20 @@ class IOBuffer:
         self.h_inv = a[o[9] : o[9] + n * n].reshape(n, n)
         self.tau, self.s, self.d_hat, self.obs_error = (a[o[i] : o[i] + n] for i in range(10, 14))
 
+    @property
+    def t(self) -> float:
+        """The time of the inputs [s]."""
+        return float(self.array[IO_TIME])
+
     @staticmethod
     def size(nv: int) -> int:
         """Number of float64 elements of the io array for ``nv`` joints."""
-        return io_offsets.py_func(nv)[13] + nv
+        return io_offsets.py_func(nv)[IO_OBS_ERROR] + nv
 
     def load(self, measurement: Measurement, reference: ReferenceSample, model: ControlModel):
         """Fill the inputs from one control instant; the nominal terms come from ``model``."""
         terms = model.terms(self.q_view(measurement.q), self.v_view(measurement.v))
-        self.array[0] = float(measurement.t)
+        self.array[IO_TIME] = float(measurement.t)
         self.q_des[:] = reference.q
         self.v_des[:] = reference.v
         self.a_des[:] = reference.a
@@ -218,10 +232,10 @@ class IOBuffer:
         self.h_inv[:] = np.asarray(terms.h_inv, dtype=float).reshape(self.nv, self.nv)
         self.tau_applied[:] = measurement.tau_applied
         if measurement.a is None:
-            self.array[1] = 0.0
+            self.array[IO_HAS_ACCELERATION] = 0.0
             self.a_meas[:] = np.nan
         else:
-            self.array[1] = 1.0
+            self.array[IO_HAS_ACCELERATION] = 1.0
             self.a_meas[:] = measurement.a
 
     def q_view(self, q: object) -> FloatArray:

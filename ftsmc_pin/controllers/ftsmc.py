@@ -59,7 +59,16 @@ from ..observer import (
     state_size,
 )
 from ..params import ObserverParams, SlidingParams, preset
-from .base import CompiledController, float_dtype, io_inputs, io_outputs, record, torque
+from .base import (
+    IO_HAS_ACCELERATION,
+    IO_TIME,
+    CompiledController,
+    float_dtype,
+    io_inputs,
+    io_outputs,
+    record,
+    torque,
+)
 
 #: Sliding gains of one joint, as the compiled law reads them (fields of SlidingParams).
 SLIDING_FIELDS: tuple[str, ...] = SlidingParams._gain_fields
@@ -200,7 +209,7 @@ def ftsmc_step(params, state, io):
     nv = gains.size
     q, v, q_des, v_des, a_des, g, h, h_inv, tau_applied, a_meas = io_inputs(io, nv)
     tau, s_out, d_hat_out, obs_error_out = io_outputs(io, nv)
-    if law.measured and io[1] == 0.0:
+    if law.measured and io[IO_HAS_ACCELERATION] == 0.0:
         return NEEDS_ACCELERATION
     alpha6 = state[_HEAD + _ALPHA6 * nv : _HEAD + (_ALPHA6 + 1) * nv]
     u_a = state[_HEAD + _U_A * nv : _HEAD + (_U_A + 1) * nv]
@@ -213,7 +222,7 @@ def ftsmc_step(params, state, io):
         gains, observer, xi2, drift, h, tau_applied, xi2_dot, law.measured, law.dt, law.implicit
     )
     d_hat, theta1_tilde = fvecdo_estimate(observer, nv)
-    t = io[0]
+    t = io[IO_TIME]
     if state[_CLOCK_STARTED] == 0.0:
         state[_CLOCK_STARTED] = 1.0
         state[_T0] = t

@@ -26,12 +26,14 @@ from ..controllers.base import (
     IO_G,
     IO_H,
     IO_H_INV,
+    IO_HAS_ACCELERATION,
     IO_OBS_ERROR,
     IO_Q,
     IO_Q_DES,
     IO_S,
     IO_TAU,
     IO_TAU_APPLIED,
+    IO_TIME,
     IO_V,
     IO_V_DES,
     io_offsets,
@@ -273,8 +275,8 @@ def advance(ws, iv, a):
         elif phase == P_MEASURE:
             if k >= iv[I_CHUNK0] + iv[I_CHUNK]:
                 return R_REFILL
-            ws[io] = k * dt
-            ws[io + 1] = 1.0 if iv[I_ACCELEROMETER] else 0.0
+            ws[io + IO_TIME] = k * dt
+            ws[io + IO_HAS_ACCELERATION] = 1.0 if iv[I_ACCELEROMETER] else 0.0
             row = k - iv[I_CHUNK0]
             ref = iv[O_REF] + row * 3 * nv
             noise = iv[O_NOISE] + row * 2 * nv

@@ -323,7 +323,7 @@ class _Loop:
         """A controller that is not a compiled law: ``update()`` on copies of the io."""
         io, ctrl = self.io, self.controller
         meas = Measurement(
-            t=float(io.array[0]),
+            t=io.t,
             q=io.q.copy(),
             v=io.v.copy(),
             tau_applied=io.tau_applied.copy(),
@@ -373,7 +373,7 @@ class _Loop:
         else:
             gain = float(np.min(np.abs(np.linalg.eigvals(h))))
         if gain < self.options.input_gain_floor:  # type: ignore[operator]
-            self.low_gain_times.append(float(self.io.array[0]))
+            self.low_gain_times.append(self.io.t)
 
     def run(self, progress: ProgressCallback | None, scenario: str, joint_names: tuple) -> Result:
         ws, iv, ctrl, opts = self.ws, self.iv, self.controller, self.options
