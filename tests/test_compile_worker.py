@@ -176,3 +176,13 @@ def test_no_worker_without_a_python_interpreter(monkeypatch: pytest.MonkeyPatch)
     monkeypatch.delenv(_jit.WORKER_ENV, raising=False)
     monkeypatch.setattr(sys, "executable", "/usr/bin/some-host-program")
     assert not _jit._worker_allowed()
+
+
+def test_the_processes_of_a_sweep_pool_start_no_worker(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A sweep's pool already runs one process per core: its processes compile alone."""
+    from ftsmc_pin.sweep import runs
+
+    monkeypatch.setattr(runs.signal, "signal", lambda *args: None)
+    monkeypatch.delenv(_jit.WORKER_ENV, raising=False)
+    runs._ignore_sigint()  # the pool's initializer
+    assert not _jit._worker_allowed()

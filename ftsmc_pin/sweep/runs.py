@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from .._jit import WORKER_ENV
 from ..errors import MemoryBudgetError, SweepError, SweepInterrupted
 from ..metrics import strict_json
 from ..outputs import (
@@ -116,7 +117,10 @@ def _run_one(task: tuple[Scenario, str, int, InitialState, float, float]) -> Swe
 def _ignore_sigint() -> None:
     """Initializer of the pool's workers: Ctrl-C (sent to the whole process group) is handled
     by the parent, which stops the workers itself (SIGTERM ends a worker at once, whatever
-    handler it inherited from the parent); a worker prints no traceback."""
+    handler it inherited from the parent); a worker prints no traceback. The pool already
+    runs one process per core, so a worker compiles on its own, without a compile worker
+    (:func:`ftsmc_pin._jit.warm_up`)."""
+    os.environ[WORKER_ENV] = "0"
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
