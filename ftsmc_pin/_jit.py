@@ -507,8 +507,9 @@ def warm_up(groups: list[list[Job]], timer: CompileTimer) -> None:
     the larger part instead of the sum (the worker's own start, about 1 s, runs meanwhile).
     ``FTSMC_PIN_COMPILE_WORKER=0`` turns the worker off.
     """
-    groups = [group for group in groups if group] + [[job] for job in _AHEAD]
+    later = [[job] for job in _AHEAD]  # a later run meets its law's errors itself
     _AHEAD.clear()
+    groups = [group for group in groups if group] + later
     jobs = [job for group in groups for job in group]
     before = sum(len(fn.signatures) for fn, _ in jobs)
     start = time.perf_counter()
@@ -516,10 +517,10 @@ def warm_up(groups: list[list[Job]], timer: CompileTimer) -> None:
     proc = None
     if missing and any(_missing(g) for g in groups if g is not missing[0]) and _worker_allowed():
         proc = _start_worker(missing[0])
-    here = [job for group in groups if proc is None or group is not missing[0] for job in group]
     try:
-        for fn, args in here:
-            fn.compile(_signature(args))
+        for group in groups:
+            if proc is None or group is not missing[0]:
+                _compile(group, optional=any(group is g for g in later))
     except BaseException:  # an error or an interrupt here: the worker's work is not wanted
         if proc is not None:
             proc.kill()
@@ -527,10 +528,20 @@ def warm_up(groups: list[list[Job]], timer: CompileTimer) -> None:
         raise
     if proc is not None:
         _finish_worker(proc)
-        for fn, args in missing[0]:
-            fn.compile(_signature(args))  # loaded from the cache (compiled if the worker failed)
+        # Loaded from the cache (compiled here if the worker failed).
+        _compile(missing[0], optional=any(missing[0] is g for g in later))
     if sum(len(fn.signatures) for fn, _ in jobs) > before:
         timer.seconds += time.perf_counter() - start
+
+
+def _compile(group: list[Job], optional: bool) -> None:
+    """Compile (or load) each job of ``group``; an ``optional`` group's errors are ignored."""
+    try:
+        for fn, args in group:
+            fn.compile(_signature(args))
+    except Exception:
+        if not optional:
+            raise
 
 
 class CompileTimer:

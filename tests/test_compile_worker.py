@@ -186,3 +186,19 @@ def test_the_processes_of_a_sweep_pool_start_no_worker(monkeypatch: pytest.Monke
     monkeypatch.delenv(_jit.WORKER_ENV, raising=False)
     runs._ignore_sigint()  # the pool's initializer
     assert not _jit._worker_allowed()
+
+
+def test_a_later_runs_law_that_fails_to_compile_does_not_stop_this_run(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The laws handed to ahead() are compiled early for speed only: an error in one of them
+    is left for its own run to meet, with its own controller's name."""
+    monkeypatch.setattr(_jit, "_worker_allowed", lambda: False)
+    kernel, law = _Fake(tmp_path), _Fake(tmp_path)
+    later = _Fake(tmp_path, RuntimeError("a typing error in the second controller's law"))
+    with _jit.ahead([(later, (1.0,))]):
+        _jit.warm_up([[(kernel, (1.0,))], [(law, (2,))]], _jit.CompileTimer())
+    assert kernel.signatures and law.signatures
+    broken = _Fake(tmp_path, RuntimeError("a typing error in this run's law"))
+    with pytest.raises(RuntimeError, match="this run"):
+        _jit.warm_up([[(kernel, (1.0,))], [(broken, (2,))]], _jit.CompileTimer())
