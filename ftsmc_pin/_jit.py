@@ -373,6 +373,9 @@ def _name(fn: Any) -> str:
 #: Set to ``0`` to compile everything in the calling process (no compile worker).
 WORKER_ENV = "FTSMC_PIN_COMPILE_WORKER"
 
+#: How long :func:`warm_up` waits for a worker before it kills it and compiles its share itself.
+WORKER_TIMEOUT = 600.0
+
 #: What compile workers started by this process compiled (see :func:`compiled_here`).
 _WORKER_COMPILED: list[str] = []
 
@@ -382,10 +385,6 @@ Job = tuple[Callable[..., Any], tuple[Any, ...]]
 
 def _missing(jobs: list[Job]) -> bool:
     return any(not is_cached(fn) for fn, _ in jobs)
-
-
-#: How long :func:`warm_up` waits for a worker before it kills it and compiles its share itself.
-WORKER_TIMEOUT = 600.0
 
 
 def _worker_allowed() -> bool:
