@@ -8,9 +8,9 @@ gain's neutral value. Threshold: an unchanged law reproduces the torques to roun
 N·m over 300 periods here); each edit below moves them by N·m, so 1e-3 N·m separates the two
 by six orders of magnitude either way.
 
-Each copy compiles once (about 20–25 s here, the whole file about 100 s, while the cache is
-keyed by the whole package's compiled source); the copies share one path and one cache folder,
-so a cache keyed per function reuses what an edit leaves unchanged.
+The copies share one path and one cache folder: the first copy compiles everything, and since
+the cache is keyed per function, each later copy recompiles only the functions its edit
+reaches (the law, its implicit solve and the controller's step), not the kernel.
 """
 
 from __future__ import annotations
