@@ -212,11 +212,42 @@ def test_viewer_draws_the_commanded_path(tmp_path, monkeypatch):
 
 def test_a_joint_at_its_limit_is_named():
     """From the pose ready_configuration picks on the Panda, a 10 cm circle drives joint 3
-    (range ±2.8973 rad) into its limit: refused with the cause 'joint limit' naming it."""
+    (range ±2.8973 rad) into its limit: refused with the cause 'joint limit' naming it.
+
+    Where the joint stops depends on the last bits of the IK's linear algebra: 0.0067 rad
+    from its limit with OpenBLAS's SkylakeX kernel, 0.014 rad with its Haswell kernel (an
+    AVX2 machine), on either side of the 0.01 rad margin. Both are held by the limit in the
+    failing sample, which is what names the joint.
+    """
     robot = fp.load_robot("panda", lock=["panda_finger_joint1", "panda_finger_joint2"])
     with pytest.raises(PathNotFollowed) as info:
         TaskSpaceReference(robot, CirclePath(RADIUS, PERIOD), duration=PERIOD)
     assert info.value.cause.startswith("joint limit") and "panda_joint3" in info.value.cause
+
+
+def test_held_by_limit_is_the_active_row_of_pinks_limit():
+    """A joint counts as held when the IK step reaches the largest one pink's limit allows,
+    gain × distance to the limit (gain 0.5): at the bound held, 1 % short of it not held, on
+    either side of the range, and a joint without limits never."""
+    from pink import Configuration
+    from pink.limits import ConfigurationLimit
+
+    from ftsmc_pin.reference.task_space import _held_by_limit
+
+    robot = fp.load_robot("ur5")
+    model = robot.model
+    lower, upper = robot.position_limits
+    q = 0.5 * (lower + upper)
+    q[1] = upper[1] - 0.2  # 0.2 rad below joint 2's upper limit
+    q[4] = lower[4] + 0.4  # 0.4 rad above joint 5's lower limit
+    config = Configuration(model, model.createData(), robot.configuration(q))
+    limit = ConfigurationLimit(model)
+    dt = 1e-3
+    v = np.zeros(robot.nv)
+    v[1], v[4] = 0.5 * 0.2 / dt, -0.5 * 0.4 / dt
+    np.testing.assert_array_equal(np.flatnonzero(_held_by_limit(limit, config, v, dt)), [1, 4])
+    np.testing.assert_array_equal(np.flatnonzero(_held_by_limit(limit, config, 0.99 * v, dt)), [])
+    np.testing.assert_array_equal(np.flatnonzero(_held_by_limit(limit, config, -v, dt)), [])
 
 
 def test_panda_waypoint_scenario_reaches_its_poses():

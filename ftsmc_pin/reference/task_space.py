@@ -50,6 +50,9 @@ ORIENTATION_CONVERGED = 1e-10
 #: A joint closer than this to a position limit counts as "at the limit" [rad or m].
 LIMIT_MARGIN = 1e-2
 
+#: A limit row of pink's QP whose slack is below this fraction of its bound is active.
+ACTIVE_SLACK = 1e-6
+
 #: Time constant of the posture task's pull toward the start configuration [s].
 POSTURE_TIME = 1.0
 
@@ -66,6 +69,23 @@ STRETCHED_ALIGNMENT = 0.9
 
 # --------------------------------------------------------------------------------------------
 # start configuration
+
+
+def _held_by_limit(limit, configuration, v: FloatArray, dt: float) -> FloatArray:
+    """Which joints' position limits held the IK step ``v`` [rad/s or m/s] taken at
+    ``configuration``: their row of pink's ``ConfigurationLimit`` is active (Δq = v dt reaches
+    the largest step the limit allows, a fraction of the distance to the limit).
+
+    Returns a boolean array, shape (nv,).
+    """
+    held = np.zeros(v.size, dtype=bool)
+    rows = limit.compute_qp_inequalities(configuration, dt)
+    if rows is None:  # no joint has a position limit
+        return held
+    G, h = rows
+    active = h - G @ (v * dt) <= ACTIVE_SLACK * np.abs(h)
+    held[np.argmax(np.abs(G[active]), axis=1)] = True
+    return held
 
 
 def _jacobian_ratio(model: pin.Model, data: pin.Data, q_pin: FloatArray, frame_id: int,
@@ -268,19 +288,25 @@ class TaskSpaceReference(Trajectory):
         # (gain 1 would correct the null space dead-beat, in one sample, and jump with it)
         posture = PostureTask(cost=float(posture_cost), gain=min(1.0, self.dt / POSTURE_TIME))
         posture.set_target(robot.configuration(self.start))
-        limits = [ConfigurationLimit(model)]
+        limit = ConfigurationLimit(model)
         nodes = np.empty((self.times.size, robot.nv))
         cont = robot._cont_v  # continuous joints: unwrap their angles below
         previous = self.start.copy()
+        held = np.zeros(robot.nv, dtype=bool)  # joints whose limit held a step of this sample
+
+        def step(tasks: list) -> None:
+            v = pink.solve_ik(config, tasks, self.dt, solver="daqp", limits=[limit])
+            np.logical_or(held, _held_by_limit(limit, config, v, self.dt), out=held)
+            config.integrate_inplace(v, self.dt)
+
         for k, t in enumerate(self.times):
             target = self.path.pose(float(t), self.start_pose)
             frame_task.set_target(target)
+            held[:] = False
             # sample 0 may start away from the path: iterate longer there
             budget = corrections if k > 0 else 50 * corrections
             try:
-                v = pink.solve_ik(config, [frame_task, posture], self.dt, solver="daqp",
-                                  limits=limits)  # fmt: skip
-                config.integrate_inplace(v, self.dt)
+                step([frame_task, posture])
                 for _ in range(budget):
                     err = frame_task.compute_error(config)
                     if (
@@ -288,30 +314,32 @@ class TaskSpaceReference(Trajectory):
                         and (self.position_only or np.linalg.norm(err[3:]) < ORIENTATION_CONVERGED)
                     ):  # fmt: skip
                         break
-                    v = pink.solve_ik(config, [frame_task], self.dt, solver="daqp",
-                                      limits=limits)  # fmt: skip
-                    config.integrate_inplace(v, self.dt)
+                    step([frame_task])
             except PinkError as exc:
                 q = robot.joint_coordinates(config.q)
                 raise PathNotFollowed(
                     float(t),
                     float(np.linalg.norm(self._pose(q).translation - target.translation)),
-                    self._cause(q, target),
+                    self._cause(q, target, held),
                     detail=f"pink found no solution ({type(exc).__name__})",
                 ) from exc
             q = robot.joint_coordinates(config.q)
             # the spline passes through the nodes: a node off the path is refused at once
             miss = float(np.linalg.norm(self._pose(q).translation - target.translation))
             if not miss <= self.tolerance:
-                raise PathNotFollowed(float(t), miss, self._cause(q, target))
+                raise PathNotFollowed(float(t), miss, self._cause(q, target, held))
             if cont.size:  # keep continuous joints' angles continuous in time
                 q[cont] = previous[cont] + np.angle(np.exp(1j * (q[cont] - previous[cont])))
             nodes[k] = q
             previous = q
         return nodes
 
-    def _cause(self, q: FloatArray, target: pin.SE3) -> str:
-        """Why the frame misses ``target`` at ``q``: unreachable, joint limit or singularity."""
+    def _cause(self, q: FloatArray, target: pin.SE3, held: FloatArray | None = None) -> str:
+        """Why the frame misses ``target`` at ``q``: unreachable, joint limit or singularity.
+
+        ``held``: the joints whose position limit held an IK step toward ``target`` (a boolean
+        array, shape (nv,)); they count as at their limit wherever they stopped.
+        """
         robot = self.robot
         model = robot.model
         data = self._data
@@ -335,13 +363,14 @@ class TaskSpaceReference(Trajectory):
                 f"the chain's reach of {reach:.3g} m"
             )
         lower, upper = robot.position_limits
+        gap = np.minimum(q - lower, upper - q)
         at_limit = [
-            robot.joint_names[j]
+            f"{robot.joint_names[j]} ({gap[j]:.2g} from it)"
             for j in range(robot.nv)
-            if q[j] - lower[j] < LIMIT_MARGIN or upper[j] - q[j] < LIMIT_MARGIN
+            if gap[j] < LIMIT_MARGIN or (held is not None and held[j])
         ]
         if at_limit:
-            return f"joint limit: {', '.join(at_limit)} at its position limit"
+            return f"joint limit: the IK is held by the position limit of {', '.join(at_limit)}"
         ratio = _jacobian_ratio(model, data, robot.configuration(q), self.frame_id,
                                 self.position_only)  # fmt: skip
         if ratio < SINGULAR_RATIO:
