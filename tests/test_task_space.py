@@ -227,8 +227,8 @@ def test_a_joint_at_its_limit_is_named():
 
 def test_held_by_limit_is_the_active_row_of_pinks_limit():
     """A joint counts as held when the IK step reaches the largest one pink's limit allows,
-    gain × distance to the limit (gain 0.5): at the bound held, 1 % short of it not held, on
-    either side of the range, and a joint without limits never."""
+    gain × distance to the limit (gain 0.5): at the bound held, 1 % short of it not held, and
+    the same step away from the limit not held, at an upper and at a lower limit."""
     from pink import Configuration
     from pink.limits import ConfigurationLimit
 
