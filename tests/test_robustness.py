@@ -152,7 +152,9 @@ def test_sigint_during_a_sweep_keeps_each_finished_run_and_resume_is_identical(t
     """Ctrl-C (SIGINT to the whole process group, as a terminal sends it) during a sweep:
     exit 130, the partial sweep.csv and summary.json are written from the finished runs, and
     --resume gives the same sweep.csv as an uninterrupted sweep."""
-    common = ("--n", "6", "--duration", "0.5", "--controller", "ftsmc", "--controller",
+    # 100 s of the pendulum: each run takes about 0.1–0.2 s of a worker (at 0.5 s a fast
+    # machine finished all 12 runs between the second journal line and the signal)
+    common = ("--n", "6", "--duration", "100", "--controller", "ftsmc", "--controller",
               "li_cai", "--workers", "2")  # fmt: skip
     full = tmp_path / "full"
     ref = cli("sweep", "paper_example1", *common, "--out", str(full))
