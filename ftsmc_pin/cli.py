@@ -161,7 +161,7 @@ def _interrupted_status(kept: str = "the results finished so far are kept") -> i
 def _cmd_bounds(args: argparse.Namespace) -> int:
     from . import params
     from .bounds import gains_label, settling_time_report
-    from .metrics import strict_json
+    from .outputs import strict_json
 
     presets = {"example1": params.example1, "example2": params.example2}
     obs, sld = presets[args.example]()

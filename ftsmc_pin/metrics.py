@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass
@@ -343,31 +342,6 @@ INCONCLUSIVE = "inconclusive"
 #: What a table shows for a value that does not apply (no observer, a run that did not
 #: complete) or was not measured. JSON holds ``null`` for it too.
 NOT_APPLICABLE = "—"
-
-
-def strict(obj: object) -> object:
-    """A copy of ``obj`` (dicts, lists, tuples, NumPy scalars and arrays) that strict JSON
-    accepts: every non-finite float (NaN, ±inf) becomes ``None``."""
-    if isinstance(obj, dict):
-        return {str(k): strict(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [strict(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return strict(obj.tolist())
-    if isinstance(obj, np.bool_):
-        return bool(obj)
-    if isinstance(obj, np.integer):
-        return int(obj)
-    if isinstance(obj, float | np.floating):
-        x = float(obj)
-        return x if math.isfinite(x) else None
-    return obj
-
-
-def strict_json(obj: object, **kwargs) -> str:
-    """``json.dumps`` of :func:`strict` (``obj``) that refuses NaN (``allow_nan=False``): the
-    text is standard JSON, readable by any parser. ``kwargs`` go to ``json.dumps``."""
-    return json.dumps(strict(obj), allow_nan=False, **kwargs)
 
 
 def _cell(m: dict, key: str, spec: str = ".3g") -> str:

@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import errno
 import fcntl
+import json
+import math
 import os
 import re
 import shutil
@@ -29,6 +31,8 @@ from contextlib import contextmanager, suppress
 from pathlib import Path
 from types import FrameType
 from typing import BinaryIO
+
+import numpy as np
 
 from .errors import FtsmcError, OutputError, OutputInUse, Terminated, UnsafeName
 
@@ -451,3 +455,28 @@ def format_bytes(n: float) -> str:
             return f"{n:.3g} {unit}" if unit != "B" else f"{int(n)} B"
         n /= 1024
     return f"{n:.3g} PiB"  # pragma: no cover
+
+
+def strict(obj: object) -> object:
+    """A copy of ``obj`` (dicts, lists, tuples, NumPy scalars and arrays) that strict JSON
+    accepts: every non-finite float (NaN, ±inf) becomes ``None``."""
+    if isinstance(obj, dict):
+        return {str(k): strict(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [strict(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return strict(obj.tolist())
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, float | np.floating):
+        x = float(obj)
+        return x if math.isfinite(x) else None
+    return obj
+
+
+def strict_json(obj: object, **kwargs) -> str:
+    """``json.dumps`` of :func:`strict` (``obj``) that refuses NaN (``allow_nan=False``): the
+    text is standard JSON, readable by any parser. ``kwargs`` go to ``json.dumps``."""
+    return json.dumps(strict(obj), allow_nan=False, **kwargs)

@@ -206,7 +206,7 @@ class Result:
         header = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ARRAY_FIELDS}
         header["joint_names"] = list(self.joint_names)
         arrays = {name: getattr(self, name) for name in ARRAY_FIELDS}
-        from .metrics import strict_json  # strict JSON (NaN -> null); metrics imports Result
+        from .outputs import strict_json  # strict JSON (NaN -> null)
 
         text = np.array(strict_json(header))
         return atomic_write(path, lambda f: np.savez_compressed(f, header=text, **arrays))

@@ -22,7 +22,6 @@ from .metrics import (
     NotMeasured,
     format_metrics_table,  # noqa: F401  (re-exported: examples import it here)
     metrics_or_not,
-    strict_json,
 )
 from .outputs import (
     NAME_PATTERN,
@@ -33,6 +32,7 @@ from .outputs import (
     make_output_dir,
     staging,
     stoppable,
+    strict_json,
 )
 from .progress import Reporter
 from .result import Result

@@ -122,7 +122,7 @@ def _reject(name: str) -> None:
 def test_strict_json_turns_non_finite_into_null():
     """NaN and ±inf, as Python or NumPy floats, nested anywhere, become null; the text parses
     with a parser that rejects NaN."""
-    from ftsmc_pin.metrics import strict_json
+    from ftsmc_pin.outputs import strict_json
 
     obj = {"a": math.nan, "b": [1.0, np.float64(np.inf), (np.float32(-np.inf),)], "c": np.arange(2)}
     text = strict_json(obj)

@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import SweepError, SweepInterrupted
-from ..metrics import MIN_DWELL_FRACTION, strict_json
+from ..metrics import MIN_DWELL_FRACTION
 from ..outputs import (
     OutputLock,
     atomic_move,
@@ -22,6 +22,7 @@ from ..outputs import (
     make_output_dir,
     output_error,
     staging,
+    strict_json,
 )
 from ..progress import Reporter
 from ..scenario import Scenario, load_scenario, prepare
@@ -81,7 +82,7 @@ class SweepSettings:
 
 
 def _record_to_json(record: SweepRecord) -> str:
-    """One journal line, strict JSON (:func:`~ftsmc_pin.metrics.strict_json`, as
+    """One journal line, strict JSON (:func:`~ftsmc_pin.outputs.strict_json`, as
     ``metrics.json`` and ``sweep.json``): a non-finite float (NaN: never settled, not
     completed) is written as ``null``, so ``jq`` and ``json.loads(parse_constant=...)`` read
     every line; :func:`_record_from_json` reads ``null`` back as NaN."""

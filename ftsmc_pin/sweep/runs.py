@@ -18,12 +18,12 @@ import numpy as np
 
 from .._jit import WORKER_ENV
 from ..errors import MemoryBudgetError, SweepError, SweepInterrupted
-from ..metrics import strict_json
 from ..outputs import (
     atomic_write_text,
     format_bytes,
     make_output_dir,
     memory_budget,
+    strict_json,
 )
 from ..scenario import Scenario, check_memory, prepare, run_prepared
 from .states import InitialState, _validate_state
