@@ -148,6 +148,22 @@ def simulate(
             f"{format_bytes(budget)} of memory is available: record every k-th period with "
             f"log_every = {math.ceil(need * options.log_every / budget) + 1} or shorten the run"
         )
+    for name in ("encoder_resolution", "actuator_time_constant"):
+        options.per_joint(name, nv)  # a tuple of the wrong length: a clear error now
+    not_yet = [
+        name
+        for name, ideal in (
+            ("delay_periods", 0),
+            ("encoder_resolution", None),
+            ("actuator_time_constant", None),
+        )
+        if getattr(options, name) != ideal
+    ]
+    if not_yet:
+        raise InvalidParameter(
+            not_yet[0], getattr(options, not_yet[0]),
+            "this version of the simulator does not model it yet: leave it at its ideal default",
+        )  # fmt: skip
     q = _check_vector("initial q", q0, nv).copy()
     v = _check_vector("initial v", v0, nv).copy()
     tau_d_signal = disturbance if disturbance is not None else _ZeroSignal(nv)

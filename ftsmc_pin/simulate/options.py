@@ -63,6 +63,16 @@ class SimulationOptions:
             :func:`~ftsmc_pin.metrics.compute_metrics` stays exact.
         band: settling band of the tracking error for those full-rate metrics [rad].
         observer_band: relative settling band of the disturbance estimate, likewise.
+        delay_periods: whole control periods d between a measurement and the command computed
+            from it reaching the plant: the command of t_k is applied over [t_{k+d}, t_{k+d+1})
+            and the torque applied before t_d is zero. 0 = ideal (no latency).
+        encoder_resolution: one encoder count [rad, or m for a prismatic joint], a scalar or
+            one per joint: the controller sees each position rounded to the nearest count, and
+            a velocity differenced from those counts over the period (see
+            [`simulate`][ftsmc_pin.simulate.simulate]). None = ideal (exact positions).
+        actuator_time_constant: T of a first-order actuator lag [s], a scalar or one per joint:
+            the applied torque follows the (saturated) command through dτ/dt = (u − τ)/T,
+            integrated with the plant. None = ideal (the command is applied at once).
         extra: facts copied into ``Result.meta``.
     """
 
@@ -80,6 +90,9 @@ class SimulationOptions:
     log_every: int = 1
     band: float = 1e-3
     observer_band: float = 5e-2
+    delay_periods: int = 0
+    encoder_resolution: float | tuple[float, ...] | None = None
+    actuator_time_constant: float | tuple[float, ...] | None = None
     extra: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -120,6 +133,39 @@ class SimulationOptions:
             if isinstance(value, bool) or int(value) != value or value < 1:
                 raise InvalidParameter(name, value, "must be an integer >= 1 (periods)")
             object.__setattr__(self, name, int(value))
+        d = self.delay_periods
+        whole = isinstance(d, (int, np.integer, float)) and not isinstance(d, bool)
+        if not (whole and math.isfinite(d) and int(d) == d and d >= 0):
+            raise InvalidParameter(
+                "delay_periods", d, "must be an integer >= 0 (control periods of latency; 0 = none)"
+            )
+        object.__setattr__(self, "delay_periods", int(d))
+        for name, unit in (
+            ("encoder_resolution", "rad (or m) per count"),
+            ("actuator_time_constant", "s"),
+        ):
+            value = getattr(self, name)
+            if value is not None:
+                object.__setattr__(self, name, _positive_per_joint(name, value, unit))
+
+    def per_joint(self, name: str, nv: int) -> FloatArray | None:
+        """The option ``name`` (``encoder_resolution`` or ``actuator_time_constant``) as one
+        value per joint, shape (nv,), or None when it is ideal.
+
+        Raises:
+            InvalidParameter: it gives a tuple whose length is not ``nv``.
+        """
+        value = getattr(self, name)
+        if value is None:
+            return None
+        array = np.atleast_1d(np.asarray(value, dtype=float))
+        if array.size == 1:
+            return np.full(nv, float(array[0]))
+        if array.size != nv:
+            raise InvalidParameter(
+                name, value, f"give one value, or one per joint ({nv} joints), not {array.size}"
+            )
+        return array.copy()
 
     @property
     def n_steps(self) -> int:
@@ -130,6 +176,27 @@ class SimulationOptions:
     def n_logged(self) -> int:
         """Number of logged samples (every ``log_every``-th instant, the first included)."""
         return self.n_steps // self.log_every + 1
+
+
+def _positive_per_joint(name: str, value: object, unit: str) -> float | tuple[float, ...]:
+    """A scalar or a tuple of finite numbers > 0 (a float, or a tuple of floats)."""
+    try:
+        if isinstance(value, bool):
+            raise TypeError
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        array = None
+    if array is None or array.ndim > 1 or array.size == 0 or np.asarray(value).dtype == bool:
+        raise InvalidParameter(
+            name, value, f"must be a number > 0 [{unit}] or a list of one per joint; None = ideal"
+        )
+    if not np.all(np.isfinite(array) & (array > 0)):
+        raise InvalidParameter(
+            name, value, f"every value must be a finite number > 0 [{unit}]; None = ideal"
+        )
+    if array.ndim == 0:
+        return float(array)
+    return tuple(float(x) for x in array)
 
 
 #: h·rate that ``substeps = "auto"`` keeps for the plant's fastest friction mode (RK4's
