@@ -20,7 +20,7 @@ from __future__ import annotations
 import difflib
 import math
 import numbers
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import fields
 from typing import Any, ClassVar, TypeVar
 
@@ -150,22 +150,162 @@ def closest_keys_hint(unknown: Iterable[str], valid: Iterable[str]) -> str:
     return f" (did you mean {', '.join(guesses)}?)" if guesses else ""
 
 
-def reject_unknown_keys(what: str, keys: Iterable[str], valid: Iterable[str]) -> None:
-    """Raise :class:`ScenarioError` if some of ``keys`` are not in ``valid``.
+def unknown_keys_message(
+    what: str, keys: Iterable[object], valid: Iterable[object], where: str = ""
+) -> str | None:
+    """The one form of the unknown-key message, or None when every key is valid.
+
+    ``"unknown [what ]key(s) 'a', 'b'[ in where] (did you mean 'x'?); valid keys are: x, y"``:
+    the unknown keys sorted and quoted, the closest valid key of each (a typo), and every
+    valid key, in the order given (sorted when ``valid`` is a set).
+
+    Args:
+        what: what the keys configure, as a scenario file names it (``"li_cai"``,
+            ``"perturbation"``), or ``""``.
+        keys: the keys given.
+        valid: the accepted keys.
+        where: the table or file the keys are in (``"[simulation]"``, a model.toml path), or
+            ``""``.
+
+    Returns:
+        The message, or None when no key is unknown.
+    """
+    accepted = sorted(map(str, valid)) if isinstance(valid, (set, frozenset)) else list(valid)
+    accepted = [str(v) for v in accepted]
+    unknown = sorted({str(k) for k in keys} - set(accepted))
+    if not unknown:
+        return None
+    kind = f"{what} " if what else ""
+    place = f" in {where}" if where else ""
+    return (
+        f"unknown {kind}key(s) {', '.join(map(repr, unknown))}{place}"
+        f"{closest_keys_hint(unknown, accepted)}; valid keys are: {', '.join(accepted) or '(none)'}"
+    )
+
+
+def reject_unknown_keys(
+    what: str,
+    keys: Iterable[object],
+    valid: Iterable[object],
+    *,
+    where: str = "",
+    error: Callable[[str], Exception] = ScenarioError,
+) -> None:
+    """Raise ``error`` (a [`ScenarioError`][ftsmc_pin.errors.ScenarioError] by default) with
+    [`unknown_keys_message`][ftsmc_pin.validation.unknown_keys_message] if some of ``keys``
+    are not in ``valid``. Every reader of a table with fixed keys calls this one function.
 
     Args:
         what: what the keys configure, as a scenario file names it (e.g. ``"li_cai"``).
         keys: the keys given.
         valid: the accepted keys, listed in this order in the message.
+        where: the table or file holding them, named after the keys (optional).
+        error: the exception class to raise (e.g. ``ModelConfigError`` for a model.toml).
     """
-    valid = tuple(valid)
-    unknown = sorted(set(keys) - set(valid))
-    if unknown:
-        raise ScenarioError(
-            f"unknown {what} key(s) {', '.join(map(repr, unknown))}"
-            f"{closest_keys_hint(unknown, valid)}; valid keys are: "
-            f"{', '.join(valid)}"
+    valid = valid if isinstance(valid, (set, frozenset)) else tuple(valid)
+    message = unknown_keys_message(what, keys, valid, where)
+    if message is not None:
+        raise error(message)
+
+
+# --------------------------------------------------------------------------------------------
+# numbers read from files: a boolean or a string is never a number
+
+
+def _kind(value: object) -> str:
+    """How a message names the type of a value that is not a number."""
+    if isinstance(value, (bool, np.bool_)):
+        return "a boolean"
+    if isinstance(value, str):
+        return f"a string ({value!r}; write the number without quotes)"
+    return type(value).__name__
+
+
+def _check_leaves(name: str, value: object, original: object) -> None:
+    """Every leaf of a (nested) list is a real number, else InvalidParameter naming it."""
+    if isinstance(value, np.ndarray):
+        if value.dtype.kind not in "iuf":
+            raise InvalidParameter(
+                name, original, f"must hold numbers, not an array of {value.dtype}"
+            )
+        return
+    if isinstance(value, (list, tuple)):
+        for item in value:
+            _check_leaves(name, item, original)
+        return
+    if not is_real(value):
+        raise InvalidParameter(
+            name, original, f"must be a number or a list of numbers, not {_kind(value)}"
         )
+
+
+def real_array(
+    name: str, value: object, *, ndim: int = 1, size: int | None = None, columns: int | None = None
+) -> FloatArray:
+    """``value`` (a number, a list of numbers or a list of rows) as a new finite float array.
+
+    The one reader of numbers given in a scenario, a model.toml or a constructor: a TOML
+    boolean or a string is never a number (``np.array(True, dtype=float)`` would be 1.0, and
+    ``"1.5"`` would be 1.5).
+
+    Args:
+        name: the key, for the message.
+        value: the value given.
+        ndim: 1 (a scalar becomes one entry) or 2 (a table of rows).
+        size: the number of entries (rows for ``ndim = 2``) required, or None.
+        columns: with ``ndim = 2``, the number of columns required, or None.
+
+    Raises:
+        InvalidParameter: a boolean, a string or another non-number anywhere in ``value``, a
+            ragged or wrongly shaped list, or a non-finite entry.
+    """
+    _check_leaves(name, value, value)
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InvalidParameter(
+            name, value, "must be a list of numbers (rows of one length)"
+        ) from exc
+    if ndim == 1 and arr.ndim == 0:
+        arr = arr.reshape(1)
+    if arr.ndim != ndim:
+        what = "a flat list of numbers" if ndim == 1 else "a list of rows of numbers"
+        raise InvalidParameter(name, value, f"must be {what}, got shape {arr.shape}")
+    if size is not None and arr.shape[0] != size:
+        each = "one entry per joint" if ndim == 1 else "one row each"
+        raise InvalidParameter(
+            name, value, f"must have {size} entries ({each}), got {arr.shape[0]}"
+        )
+    if columns is not None and arr.shape[1] != columns:
+        raise InvalidParameter(
+            name, value, f"each row must have {columns} numbers, got {arr.shape[1]}"
+        )
+    if not np.all(np.isfinite(arr)):
+        bad = int(np.flatnonzero(~np.isfinite(arr.ravel()))[0])
+        raise InvalidParameter(
+            name, value, f"must be finite (entry {bad} is {arr.ravel()[bad]}): give finite numbers"
+        )
+    return arr
+
+
+def integer(name: str, value: object, minimum: int | None = None) -> int:
+    """``value`` as an int (an integer number; a boolean, a string or 2.0 is not one).
+
+    Raises:
+        InvalidParameter: not an integer, or below ``minimum``.
+    """
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        raise InvalidParameter(name, value, f"must be an integer, not {_kind(value)}")
+    if minimum is not None and value < minimum:
+        raise InvalidParameter(name, value, f"must be an integer >= {minimum}")
+    return int(value)
+
+
+def nonnegative(name: str, value: object, reason: str = "must be >= 0") -> float:
+    """``value`` as a finite float >= 0 (`real`, then the sign); ``reason`` says why."""
+    number = real(name, value)
+    require(name, value, number >= 0.0, reason)
+    return number
 
 
 class ParamSet:

@@ -654,7 +654,7 @@ def test_perturbation_names_are_checked_against_the_robot(arm):
         arm.perturbed(mass=2.0)
     with pytest.raises(PerturbationError, match="no perturbation named 'heavy'"):
         arm.perturbed("heavy")
-    with pytest.raises(PerturbationError, match=r"unknown perturbation key\(s\) masses"):
+    with pytest.raises(PerturbationError, match=r"unknown perturbation key\(s\) 'masses'"):
         Perturbation.from_dict({"masses": 2.0})
 
 
@@ -679,7 +679,7 @@ def test_bad_model_toml_raises(tmp_path):
     toml = folder / "model.toml"
     text = toml.read_text()
     toml.write_text("colour = 'red'\n" + text)
-    with pytest.raises(ModelConfigError, match=r"unknown key\(s\) colour"):
+    with pytest.raises(ModelConfigError, match=r"unknown key\(s\) 'colour' in .*model.toml"):
         load_robot(folder)
     toml.write_text(text.replace("armature = [5.0, 5.0]", "armature = [5.0]"))
     with pytest.raises(ModelConfigError, match="armature has 1 values"):
@@ -690,7 +690,7 @@ def test_bad_model_toml_raises(tmp_path):
     with pytest.raises(ModelConfigError, match="default_perturbation 'lighter"):
         load_robot(folder)
     toml.write_text(text.replace("viscous_friction = 0.5     #", "viscous = 0.5     #", 1))
-    with pytest.raises(ModelConfigError, match=r"unknown perturbation key\(s\) viscous"):
+    with pytest.raises(ModelConfigError, match=r"unknown perturbation key\(s\) 'viscous' \(did you mean 'viscous_friction'\?\)"):
         load_robot(folder)
 
 

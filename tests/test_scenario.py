@@ -60,7 +60,7 @@ def test_unknown_key_is_an_error(tmp_path):
     with pytest.raises(ScenarioError, match=r"unknown key\(s\) 'durashun'.*valid keys"):
         load_scenario(path)
     path = write(tmp_path, example2_text(**{'kind = "robot"': 'kind = "robot"\ncolour = 1'}))
-    with pytest.raises(ScenarioError, match=r"'colour' in \[system\]"):
+    with pytest.raises(ScenarioError, match=r"unknown key\(s\) 'colour' in \[system\]"):
         load_scenario(path)
 
 
@@ -70,7 +70,7 @@ def test_a_misspelt_key_names_the_closest_valid_one(tmp_path):
     from ftsmc_pin.scenario import prepare
 
     path = write(tmp_path, example2_text(**{"substeps = 1": "substeps = 1\nduraton = 3"}))
-    with pytest.raises(ScenarioError, match=r"'duraton' \(did you mean 'duration'\?\)"):
+    with pytest.raises(ScenarioError, match=r"'duraton' in the top level \(did you mean 'duration'\?\)"):
         load_scenario(path)
     path = write(tmp_path, example2_text(**{'type = "ftsmc"': 'typ = "ftsmc"'}))
     with pytest.raises(ScenarioError, match=r"needs a 'type'.*'typ'.*did you mean 'typ' → 'type'"):

@@ -129,3 +129,73 @@ def test_param_set_from_dict_normalizes_and_validates() -> None:
         _Demo.from_dict({"wdith": 1.0})
     with pytest.raises(InvalidParameter, match=r"invalid width = \(1.0, -1.0\): must be > 0"):
         _Demo.from_dict({"width": (1.0, -1.0)})
+
+
+#: The one form of the unknown-key message (``validation.unknown_keys_message``).
+_UNKNOWN_FORM = (
+    r"^unknown (?:[\w.]+ )?key\(s\) 'zz_typo'(?: in .+?)?(?: \(did you mean .+\?\))?; "
+    r"valid keys are: [\w.]+(?:, [\w.]+)*$"
+)
+
+
+def test_every_unknown_key_message_has_the_one_form(tmp_path) -> None:
+    """Each reader of a table with fixed keys (a parameter set, a reference, a model.toml, a
+    perturbation, the MuJoCo plant table, a scenario table, an FTSMC entry) words an unknown
+    key the same way, because all of them call ``reject_unknown_keys``."""
+    import re
+    import shutil
+    from pathlib import Path
+
+    from ftsmc_pin.errors import ModelConfigError, PerturbationError
+    from ftsmc_pin.mujoco.options import plant_options
+    from ftsmc_pin.reference import reference_from_dict
+    from ftsmc_pin.robot import Perturbation, load_robot
+    from ftsmc_pin.scenario import ControllerSpec, build_controller, parse_scenario
+
+    folder = tmp_path / "arm"
+    shutil.copytree(Path(__file__).parents[1] / "robots" / "two_link_arm", folder)
+    toml = folder / "model.toml"
+    toml.write_text("zz_typo = 1\n" + toml.read_text())
+    scenario = {
+        "duration": 1.0,
+        "system": {"kind": "pendulum"},
+        "reference": {"type": "paper_example1"},
+        "controllers": [{"type": "li_cai"}],
+    }
+    places = {
+        "parameter set": lambda: _Demo.from_dict({"zz_typo": 1}),
+        "reference": lambda: reference_from_dict({"type": "constant", "zz_typo": 1}),
+        "model.toml": lambda: load_robot(folder),
+        "perturbation": lambda: Perturbation.from_dict({"zz_typo": 1}),
+        "MuJoCo plant": lambda: plant_options({"engine": "mujoco", "zz_typo": 1}),
+        "scenario top level": lambda: parse_scenario({**scenario, "zz_typo": 1}),
+        "scenario table": lambda: parse_scenario({**scenario, "simulation": {"zz_typo": 1}}),
+        "ftsmc entry": lambda: build_controller(
+            ControllerSpec("ftsmc", "ftsmc", {"zz_typo": 1}), 2, 1e-3
+        ),
+    }
+    kinds = {}
+    for place, build in places.items():
+        with pytest.raises(Exception) as info:  # noqa: PT011 (each place has its own class)
+            build()
+        message = str(info.value).removeprefix("controller 'ftsmc': ")
+        assert re.match(_UNKNOWN_FORM, message), (place, message)
+        kinds[place] = type(info.value)
+    assert kinds["model.toml"] is ModelConfigError
+    assert kinds["perturbation"] is PerturbationError
+    assert issubclass(kinds["scenario table"], ScenarioError)
+
+
+def test_unknown_keys_message_names_place_and_guess() -> None:
+    """The message: what the keys configure, the keys, where they are, the closest valid key,
+    and every valid key (sorted when the valid keys are a set)."""
+    from ftsmc_pin.validation import unknown_keys_message
+
+    assert unknown_keys_message("demo", ["a"], ["a", "b"]) is None
+    assert unknown_keys_message("demo", ["wdith"], ["width", "offset"], where="[x]") == (
+        "unknown demo key(s) 'wdith' in [x] (did you mean 'width'?); valid keys are: width, offset"
+    )
+    assert unknown_keys_message("", ["q"], {"b", "a"}) == (
+        "unknown key(s) 'q'; valid keys are: a, b"
+    )
+    assert unknown_keys_message("", ["q"], ()) == "unknown key(s) 'q'; valid keys are: (none)"

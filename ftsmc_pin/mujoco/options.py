@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ScenarioError
+from ..validation import reject_unknown_keys
 
 #: ``integrator`` values: the toolkit's RK4 on MuJoCo's q̈, or mj_step with MuJoCo's integrator.
 INTEGRATORS = ("rk4", "implicitfast", "implicit", "euler", "mj_rk4")
@@ -117,12 +118,7 @@ def plant_options(value: Any, base_dir: Path | None = None) -> MujocoOptions | N
         )
     if not isinstance(value, Mapping):
         raise ScenarioError(f"[system] plant must be a string or a table, got {value!r}")
-    unknown = sorted(set(value) - set(_KEYS))
-    if unknown:
-        raise ScenarioError(
-            f"unknown key(s) {', '.join(map(repr, unknown))} in [system.plant]; valid keys are: "
-            f"{', '.join(_KEYS)}"
-        )
+    reject_unknown_keys("", value, _KEYS, where="[system.plant]")
     engine = value.get("engine", "mujoco")
     if engine not in ENGINES:
         raise ScenarioError(

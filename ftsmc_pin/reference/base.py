@@ -10,9 +10,9 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..errors import InvalidParameter, ScenarioError
+from ..errors import InvalidParameter
 from ..interfaces import FloatArray, ReferenceSample
-from ..validation import closest_keys_hint
+from ..validation import reject_unknown_keys
 
 #: A joint limit whose magnitude is at least this is treated as absent [rad or m]. Pinocchio
 #: stores "no limit" (continuous joints, free models) as ±numeric_limits<double>::max().
@@ -54,13 +54,7 @@ def _broadcast_per_joint(name: str, value: ArrayLike, nv: int) -> FloatArray:
 
 def _check_keys(where: str, d: Mapping[str, object], valid: Sequence[str]) -> None:
     """Raise ScenarioError if ``d`` has a key outside ``valid``, listing the valid ones."""
-    unknown = sorted(set(d) - set(valid))
-    if unknown:
-        raise ScenarioError(
-            f"{where}: unknown key(s) {', '.join(map(repr, unknown))}"
-            f"{closest_keys_hint(unknown, valid)}; "
-            f"valid keys are: {', '.join(valid)}"
-        )
+    reject_unknown_keys("", d, valid, where=where)
 
 
 def _fmt(x: float) -> str:

@@ -15,7 +15,7 @@ from ..errors import (
     ModelConfigError,
     PerturbationError,
 )
-from ..validation import closest_keys_hint
+from ..validation import reject_unknown_keys
 from .perturbation import Perturbation
 
 if sys.version_info >= (3, 11):
@@ -43,12 +43,7 @@ def _read_model_toml(path: Path) -> _ModelConfig:
     except tomllib.TOMLDecodeError as error:
         raise ModelConfigError(f"{path}: not valid TOML: {error}") from None
     known = {f.name for f in fields(_ModelConfig)}
-    unknown = sorted(set(data) - known)
-    if unknown:
-        raise ModelConfigError(
-            f"{path}: unknown key(s) {', '.join(unknown)}{closest_keys_hint(unknown, known)}; "
-            f"valid keys: {', '.join(sorted(known))}"
-        )
+    reject_unknown_keys("", data, known, where=str(path), error=ModelConfigError)
     gravity = data.get("gravity")
     if gravity is not None:
         if isinstance(gravity, (int, float)) and not isinstance(gravity, bool):

@@ -14,7 +14,7 @@ import numpy as np
 from ..errors import (
     PerturbationError,
 )
-from ..validation import closest_keys_hint
+from ..validation import reject_unknown_keys
 
 
 def _finite_float(name: str, value: object) -> float:
@@ -195,12 +195,7 @@ class Perturbation:
         if not isinstance(data, Mapping):
             raise PerturbationError(f"a perturbation must be a table of fields, got {data!r}")
         known = {f.name for f in fields(cls)}
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise PerturbationError(
-                f"unknown perturbation key(s) {', '.join(unknown)}"
-                f"{closest_keys_hint(unknown, known)}; valid keys: {', '.join(sorted(known))}"
-            )
+        reject_unknown_keys("perturbation", data, known, error=PerturbationError)
         values = dict(data)
         if name is not None:
             values.setdefault("name", name)

@@ -5,23 +5,18 @@ external torque τ_d(t), the reference, the initial state, the controllers with 
 and the timing. Unknown keys are errors, never silently ignored. See
 ``examples/scenarios/paper_example2.toml`` for a commented example.
 
-Modules: ``file`` (the keys, :class:`Scenario`, the checks), ``build`` (the system and the
-controllers, with their registry), ``prepare`` (validated and sized before the first step;
-running a controller), ``robot_default`` (the default scenario of ``--robot``).
+Modules: ``keys`` (the table of the fixed tables' keys), ``registry`` (the controller types a
+scenario may name, and building one), ``file`` (reading a file: `Scenario`, the checks),
+``build`` (the system: robot or pendulum, plant, reference, disturbance), ``prepare``
+(validated and sized before the first step; running a controller), ``robot_default`` (the
+default scenario of ``--robot``). Each imports only those before it in this list.
 """
 
 from __future__ import annotations
 
-from .build import (
-    CONTROLLERS,
-    System,
-    build_controller,
-    build_system,
-    register_controller,
-)
+from .build import System, build_system
 from .file import (
     SCENARIO_DIR,
-    ControllerSpec,
     Scenario,
     check_log_every,
     check_timing,
@@ -30,6 +25,7 @@ from .file import (
     resolve_scenario_path,
 )
 from .prepare import LogEstimate, Prepared, check_memory, estimate_log, prepare, run_prepared
+from .registry import CONTROLLERS, ControllerSpec, build_controller, register_controller
 from .robot_default import robot_scenario
 
 __all__ = [

@@ -1,26 +1,37 @@
-"""Building the objects of a scenario: the robot or pendulum and its plant, the reference, the
-disturbance, and the controllers (with the registry of controller types)."""
+"""Building the objects of a scenario: the robot or pendulum and its plant, the reference and
+the disturbance. The controllers are built by the registry of controller types
+(``scenario/registry``), whose names this module also exports."""
 
 from __future__ import annotations
 
-import sys
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..controllers.base import Controller
-from ..errors import FtsmcError, InvalidParameter, ScenarioError, UrdfError
+from ..errors import ScenarioError, UrdfError
 from ..interfaces import ControlModel, Plant, Reference
 from ..mujoco.options import plant_options
-from .file import ControllerSpec, Scenario, _check_keys
+from .file import Scenario
+from .registry import (  # the registry of controller types, named here too
+    CONTROLLERS,
+    FTSMC_KEYS,
+    ControllerSpec,
+    build_controller,
+    register_controller,
+)
 
-if sys.version_info >= (3, 11):
-    pass
-else:  # pragma: no cover
-    pass
+__all__ = [
+    "CONTROLLERS",
+    "FTSMC_KEYS",
+    "ControllerSpec",
+    "System",
+    "build_controller",
+    "build_system",
+    "register_controller",
+]
 
 
 def _base_dir(sc: Scenario) -> Path | None:
@@ -211,111 +222,3 @@ def build_system(sc: Scenario) -> System:
         kind=kind,
         torque_limit=torque_limit,
     )
-
-
-#: The keys of a ``[[controllers]]`` table of type ``ftsmc`` (besides ``type`` and ``name``),
-#: with what each one takes; ``observer`` and ``sliding`` take the fields of
-#: :class:`~ftsmc_pin.params.ObserverParams` and :class:`~ftsmc_pin.params.SlidingParams`.
-FTSMC_KEYS: dict[str, str] = {
-    "preset": 'the gains to start from: "example1", "example2" (default), "example2_printed"',
-    "observer": "a table of ObserverParams fields overriding the preset",
-    "sliding": "a table of SlidingParams fields overriding the preset",
-    "acceleration": '"finite_difference" (default) or "measured" (needs accelerometer = true)',
-    "t_obs": "when α6 switches (Eq. 19) [s]; default T_Obs of Eq. 13",
-    "theta1_hat0": "the observer's initial Θ̂1 [rad/s] (per joint or one); default 0",
-    "discretization": '"explicit" (the paper\'s, default) or "implicit" (backward Euler)',
-}
-
-
-def _ftsmc(spec: ControllerSpec, nv: int, dt: float) -> Controller:
-    from .. import params as P
-    from ..controllers.ftsmc import FTSMC
-
-    opts = dict(spec.options)
-    _check_keys(opts, set(FTSMC_KEYS), f"controllers.{spec.name}")
-    preset = opts.get("preset", "example2")
-    if preset not in P.PRESETS:  # the one table FTSMC.from_preset also reads
-        raise ScenarioError(f"unknown FTSMC preset {preset!r}; valid: {', '.join(P.PRESETS)}")
-    obs, sld = P.preset(preset)
-    for key in ("observer", "sliding"):
-        if key in opts and not isinstance(opts[key], Mapping):
-            raise ScenarioError(
-                f"controllers.{spec.name}.{key} must be a table of gains "
-                f"([controllers.{key}] under the [[controllers]] entry), got {opts[key]!r}"
-            )
-    if "observer" in opts:
-        obs = obs.with_overrides(**dict(opts["observer"]))
-    if "sliding" in opts:
-        sld = sld.with_overrides(**dict(opts["sliding"]))
-    return FTSMC(
-        nv,
-        dt,
-        observer=obs,
-        sliding=sld,
-        acceleration=opts.get("acceleration", "finite_difference"),
-        t_obs=opts.get("t_obs"),
-        theta1_hat0=opts.get("theta1_hat0"),
-        discretization=opts.get("discretization", "explicit"),
-        name=spec.name,
-    )
-
-
-def _simple(
-    module: str, cls: str, params_cls: str
-) -> Callable[[ControllerSpec, int, float], Controller]:
-    def build(spec: ControllerSpec, nv: int, dt: float) -> Controller:
-        import importlib
-
-        mod = importlib.import_module(f"..controllers.{module}", __package__)
-        params = getattr(mod, params_cls).from_dict(dict(spec.options))
-        return getattr(mod, cls)(nv, dt, params, name=spec.name)
-
-    #: where the keys of this type's table are (the parameter dataclass's fields)
-    build.params_class = f"ftsmc_pin.controllers.{module}.{params_cls}"  # type: ignore[attr-defined]
-    return build
-
-
-#: Controller types a scenario may name, with their builders.
-CONTROLLERS: dict[str, Callable[[ControllerSpec, int, float], Controller]] = {
-    "ftsmc": _ftsmc,
-    "boukattaya": _simple("boukattaya", "Boukattaya", "BoukattayaParams"),
-    "computed_torque": _simple("computed_torque", "ComputedTorquePD", "ComputedTorqueParams"),
-    "li_cai": _simple("li_cai", "LiCai", "LiCaiParams"),
-    "yang_yang": _simple("yang_yang", "YangYang", "YangYangParams"),
-    "ve_standin": _simple("variable_exponent", "VariableExponentStandIn", "VariableExponentParams"),
-}
-
-
-def register_controller(
-    type_name: str, builder: Callable[[ControllerSpec, int, float], Controller]
-) -> None:
-    """Let scenario files name a controller type of your own (``type = "type_name"``).
-
-    Args:
-        type_name: the name used in ``[[controllers]] type = ...``.
-        builder: ``builder(spec, nv, dt)`` returns the controller; ``spec.options`` holds the
-            entry's other keys.
-    """
-    if not isinstance(type_name, str) or not type_name.isidentifier():
-        raise InvalidParameter("type_name", type_name, "must be an identifier such as 'my_smc'")
-    if type_name in CONTROLLERS and CONTROLLERS[type_name] is not builder:
-        raise InvalidParameter(
-            "type_name", type_name, "is already a controller type; choose another name"
-        )
-    CONTROLLERS[type_name] = builder
-
-
-def build_controller(spec: ControllerSpec, nv: int, dt: float) -> Controller:
-    """Instantiate one controller of a scenario (parameters validated here); the builder
-    passes the entry's name to the controller's constructor."""
-    try:
-        ctrl = CONTROLLERS[spec.type](spec, nv, dt)
-    except FtsmcError as exc:
-        raise ScenarioError(f"controller {spec.name!r}: {exc}") from exc
-    if getattr(ctrl, "name", None) != spec.name:
-        raise ScenarioError(
-            f"controller {spec.name!r}: the builder of type {spec.type!r} returned a "
-            f"controller named {getattr(ctrl, 'name', None)!r}; pass name=spec.name to its "
-            f"constructor"
-        )
-    return ctrl

@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 import sys
 from collections.abc import Mapping
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -16,8 +16,9 @@ from .._data import shipped_scenarios_dir
 from ..errors import FtsmcError, InvalidParameter, ScenarioError
 from ..outputs import safe_name
 from ..simulate import SimulationOptions
-from ..validation import closest_keys_hint
+from ..validation import closest_keys_hint, reject_unknown_keys
 from .keys import key_names
+from .registry import CONTROLLERS, ControllerSpec
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -39,22 +40,14 @@ _METRIC_KEYS = key_names("metrics")
 def _check_keys(table: Mapping[str, Any], allowed: set[str], where: str) -> None:
     if not isinstance(table, Mapping):
         raise ScenarioError(f"[{where}] must be a table, got {type(table).__name__}")
-    unknown = sorted(set(table) - allowed)
-    if unknown:
-        raise ScenarioError(
-            f"unknown key(s) {', '.join(map(repr, unknown))}{closest_keys_hint(unknown, allowed)} "
-            f"in [{where}]; valid keys are: "
-            f"{', '.join(sorted(allowed))}"
-        )
-
-
-@dataclass(frozen=True)
-class ControllerSpec:
-    """One controller of a scenario: its type, an optional display name and its options."""
-
-    type: str
-    name: str
-    options: Mapping[str, Any] = field(default_factory=dict)
+    place = (
+        "the top level"
+        if where == "top level"
+        else where
+        if where.startswith("[")
+        else f"[{where}]"
+    )
+    reject_unknown_keys("", table, allowed, where=place)
 
 
 @dataclass(frozen=True)
@@ -277,8 +270,6 @@ def parse_scenario(data: Mapping[str, Any], default_name: str = "scenario") -> S
     ctrl_tables = data["controllers"]
     if not isinstance(ctrl_tables, list) or not ctrl_tables:
         raise ScenarioError("'controllers' must be a non-empty array of tables [[controllers]]")
-    from .build import CONTROLLERS  # the registry of controller types (build imports this module)
-
     specs = []
     for i, table in enumerate(ctrl_tables):
         if not isinstance(table, Mapping) or "type" not in table:
@@ -378,7 +369,7 @@ def parse_scenario(data: Mapping[str, Any], default_name: str = "scenario") -> S
             "'initial_conditions' must be an array of tables [[initial_conditions]]"
         )
     for i, table in enumerate(tables):
-        _check_keys(table, key_names("initial_conditions"), f"initial_conditions #{i + 1}")
+        _check_keys(table, key_names("initial_conditions"), f"[[initial_conditions]] #{i + 1}")
         if "q" not in table or "v" not in table:
             raise ScenarioError(f"[[initial_conditions]] #{i + 1} needs both 'q' and 'v'")
         label = safe_name(

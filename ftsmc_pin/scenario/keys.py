@@ -5,7 +5,7 @@ Each :class:`Key` states the TOML type, the unit, the default and the check the 
 (:func:`ftsmc_pin.scenario.file.parse_scenario`) applies. The tables whose keys depend on a
 ``type`` (``[reference]``, ``[disturbance]``, ``[[controllers]]``) keep their keys beside the
 code that builds them: :data:`ftsmc_pin.reference.parse.REFERENCE_KEYS`,
-:data:`~ftsmc_pin.reference.parse.SIGNAL_KEYS`, :data:`ftsmc_pin.scenario.build.FTSMC_KEYS` and
+:data:`~ftsmc_pin.reference.parse.SIGNAL_KEYS`, `ftsmc_pin.scenario.registry.FTSMC_KEYS` and
 each controller's parameter dataclass.
 """
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import sys
 from dataclasses import dataclass
 from typing import Any
 
@@ -13,13 +12,9 @@ from ..controllers.base import Controller
 from ..errors import InvalidParameter, MemoryBudgetError, ScenarioError
 from ..outputs import format_bytes, memory_budget
 from ..simulate import ProgressCallback, SimulationOptions, log_bytes, simulate
-from .build import CONTROLLERS, System, build_controller, build_system
-from .file import ControllerSpec, Scenario, _options_dict, _replace, check_log_every, check_timing
-
-if sys.version_info >= (3, 11):
-    pass
-else:  # pragma: no cover
-    pass
+from .build import System, build_system
+from .file import Scenario, _options_dict, _replace, check_log_every, check_timing
+from .registry import CONTROLLERS, ControllerSpec, build_controller
 
 
 @dataclass
