@@ -20,6 +20,8 @@ theme:
   features:
     - navigation.sections
     - content.code.copy
+extra_css:
+  - stylesheets/extra.css
 hooks:
   - docs/_gen/hooks.py
 plugins:

@@ -73,9 +73,16 @@ def screenshot(
     return out
 
 
-def dump_dom(url: str, budget_ms: int = 3000, timeout: float = 60.0) -> str:
-    """Load ``url`` in headless Chromium and return the DOM (HTML text) after ``budget_ms``."""
-    flags = ["--window-size=400,300", f"--virtual-time-budget={budget_ms}", "--dump-dom"]
+def dump_dom(
+    url: str, budget_ms: int = 3000, timeout: float = 60.0, size: tuple[int, int] = (400, 300)
+) -> str:
+    """Load ``url`` in headless Chromium, in a window of ``size`` pixels (width, height), and
+    return the DOM (HTML text) after ``budget_ms``."""
+    flags = [
+        f"--window-size={size[0]},{size[1]}",
+        f"--virtual-time-budget={budget_ms}",
+        "--dump-dom",
+    ]
     proc = _run_chromium(url, flags, timeout)
     if proc.returncode != 0:
         raise RuntimeError(

@@ -201,15 +201,49 @@ def site(tmp_path_factory) -> Path:
     return out
 
 
-def _render(site: Path, page: str, tmp: Path) -> str:
-    """The DOM of ``page`` after load, from a copy of the site with the image check added."""
+#: appended to a copy of a page: after load, the page's <body> lists the code blocks whose
+#: lines are wider than the block (their ends hidden until one scrolls: the site wraps them),
+#: the tables wider than their column that sit in no box that scrolls, and how many of each
+#: it measured.
+_LAYOUT_CHECK = (
+    "<script>window.addEventListener('load', () => {"
+    "const column = document.querySelector('.md-content').getBoundingClientRect();"
+    "const codes = [...document.querySelectorAll('.md-content pre > code')];"
+    "const tables = [...document.querySelectorAll('.md-content table')];"
+    "const scrolls = el => {"
+    "  for (let e = el.parentElement; e && e !== document.body; e = e.parentElement) {"
+    "    const o = getComputedStyle(e).overflowX;"
+    "    if (o === 'auto' || o === 'scroll') return true;"
+    "  }"
+    "  return false;"
+    "};"
+    "const bad = ["
+    "  ...codes.filter(c => c.scrollWidth > c.clientWidth + 1),"
+    "  ...tables.filter(t => t.getBoundingClientRect().right > column.right + 1 && !scrolls(t)),"
+    "];"
+    "document.body.setAttribute('data-boxes', codes.length + tables.length);"
+    "document.body.setAttribute('data-clipped',"
+    "  bad.map(e => e.tagName + ':' + e.textContent.trim().slice(0, 40)).join(' | '));"
+    "});</script>"
+)
+
+#: A reST role as Sphinx writes it (``:func:`name` ``; in a page's HTML the backticks have
+#: become a <code> element): mkdocstrings does not read these, so one in a page means a
+#: docstring that the site shows raw.
+_RAW_ROLE = re.compile(r":(?:func|class|meth|attr|data|mod|exc|obj|const):(?=[\s`<])")
+
+
+def _render(
+    site: Path, page: str, tmp: Path, check: str = _IMAGE_CHECK, size: tuple[int, int] = (400, 300)
+) -> str:
+    """The DOM of ``page`` after load, from a copy of the site with ``check`` added."""
     copy = tmp / "site"
     if not copy.exists():
         shutil.copytree(site, copy)
     html = (copy / page).read_text(encoding="utf-8")
     checked = copy / f"_checked_{page}"
-    checked.write_text(html.replace("</body>", _IMAGE_CHECK + "</body>"), encoding="utf-8")
-    return dump_dom(checked.as_uri(), budget_ms=5000)
+    checked.write_text(html.replace("</body>", check + "</body>"), encoding="utf-8")
+    return dump_dom(checked.as_uri(), budget_ms=5000, size=size)
 
 
 def _text(dom: str) -> str:
@@ -242,3 +276,40 @@ def test_site_pages_render_with_symbols_and_images(site, tmp_path, page, must_re
         assert "Ξ1 = y − y_des" in section and "χ^φ(s)" in section, section[:400]
     if page == "index.html":
         assert int(images.group(1)) >= 1  # the figure of the home page
+
+
+@needs_chromium
+@pytest.mark.parametrize("page", ["api.html", "scenario-reference.html", "cli.html"])
+def test_reference_pages_show_no_raw_sphinx_role(site, tmp_path, page):
+    """The generated reference pages, as Chromium renders them, contain no reST role: every
+    cross-reference of a docstring became a link or plain code."""
+    text = _text(_render(site, page, tmp_path))
+    assert len(text) > 2000, text[:200]  # the page rendered its generated content
+    found = sorted({m.group(0) for m in _RAW_ROLE.finditer(text)})
+    assert not found, (page, found, text[text.find(found[0]) - 80 :][:200] if found else "")
+
+
+def test_no_page_of_the_built_site_has_a_raw_role(site):
+    """Every page of the built site (its HTML, the search index included) is free of reST
+    roles, the pages Chromium is not started for too."""
+    offenders = {}
+    for path in sorted(site.rglob("*.html")) + sorted(site.rglob("search_index.json")):
+        hits = _RAW_ROLE.findall(path.read_text(encoding="utf-8", errors="replace"))
+        if hits:
+            offenders[str(path.relative_to(site))] = len(hits)
+    assert not offenders, offenders
+
+
+@needs_chromium
+@pytest.mark.parametrize(
+    "page", ["index.html", "getting-started.html", "api.html", "scenario-reference.html"]
+)
+def test_code_blocks_and_tables_fit_or_scroll_at_1280_px(site, tmp_path, page):
+    """At a 1280 px wide window no code block or table is cut off: every line of a code block
+    fits its block, and a table fits its column or sits in a box that scrolls sideways."""
+    dom = _render(site, page, tmp_path, check=_LAYOUT_CHECK, size=(1280, 900))
+    boxes = re.search(r'data-boxes="(\d+)"', dom)
+    clipped = re.search(r'data-clipped="([^"]*)"', dom)
+    assert boxes is not None and clipped is not None, "the layout check did not run"
+    assert int(boxes.group(1)) >= 1, page
+    assert clipped.group(1) == "", (page, clipped.group(1))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import os
 from pathlib import Path
 
@@ -15,6 +16,15 @@ REPO = Path(__file__).resolve().parents[1]
 NOTEBOOK = REPO / "examples" / "ftsmc_tour.ipynb"
 
 
+def _notebook_kernel():
+    """docs/_gen/notebook_kernel.py, the runner the site uses (a kernel on local IPC sockets)."""
+    path = REPO / "docs" / "_gen" / "notebook_kernel.py"
+    spec = importlib.util.spec_from_file_location("notebook_kernel", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 def test_tour_notebook_executes_and_shows_table_figures_and_viewer(monkeypatch) -> None:
     """Every cell runs without error (a CellExecutionError fails the test); the outputs hold
     the metrics table of both controllers, three PNG figures and the meshcat page inline."""
@@ -22,13 +32,7 @@ def test_tour_notebook_executes_and_shows_table_figures_and_viewer(monkeypatch) 
     monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]))
     nb = nbformat.read(NOTEBOOK, as_version=4)
     assert all(not c.get("outputs") for c in nb.cells if c.cell_type == "code")  # stored clean
-    client = nbclient.NotebookClient(
-        nb,
-        timeout=300,
-        kernel_name="python3",
-        resources={"metadata": {"path": str(NOTEBOOK.parent)}},
-    )
-    client.execute()
+    _notebook_kernel().execute(nb, NOTEBOOK.parent, timeout=300)
     outputs = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs]
     text = "".join(o.get("text", "") for o in outputs if o.output_type == "stream")
     assert "ftsmc       completed" in text and "boukattaya  completed" in text

@@ -20,6 +20,7 @@ ROOT = HERE.parents[1]
 sys.path[:0] = [str(ROOT), str(HERE)]
 
 import reference  # noqa: E402  (this folder, put on the path above)
+from notebook_kernel import execute  # noqa: E402  (this folder too)
 
 _MARKER = re.compile(r"^<!-- generated: (\w+) -->$", re.MULTILINE)
 NOTEBOOK = ROOT / "examples" / "ftsmc_tour.ipynb"
@@ -83,19 +84,13 @@ def render_notebook() -> str:
         return "*(This build skipped executing the notebook: FTSMC_PIN_DOCS_NOTEBOOK=skip.)*\n"
     if "md" not in _executed:
         import nbformat
-        from nbclient import NotebookClient
 
         # the kernel is a subprocess: it imports this checkout's package
         path = os.environ.get("PYTHONPATH", "")
         os.environ["PYTHONPATH"] = os.pathsep.join(filter(None, [str(ROOT), path]))
 
         nb = nbformat.read(NOTEBOOK, as_version=4)
-        NotebookClient(
-            nb,
-            timeout=600,
-            kernel_name="python3",
-            resources={"metadata": {"path": str(NOTEBOOK.parent)}},
-        ).execute()
+        execute(nb, NOTEBOOK.parent)
         _executed["md"] = notebook_markdown(nb)
     return _executed["md"]
 
