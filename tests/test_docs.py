@@ -163,9 +163,9 @@ def test_import_table_matches_what_python_loads(module):
 # --------------------------------------------------------------------------------------------
 # the built site in Chromium
 
-needs_chromium = pytest.mark.skipif(
-    chromium_path() is None, reason="no /usr/bin/chromium (apt-get install -y chromium)"
-)
+#: Why a browser test is skipped. The site's tests in Chromium build the site (about 15 s)
+#: and start a browser per page: they are marked slow.
+NO_CHROMIUM = "no /usr/bin/chromium (apt-get install -y chromium)"
 
 #: appended to a copy of a page: after load, the page's <body> lists the images that did not
 #: load (complete with a natural width of 0), so --dump-dom shows them.
@@ -251,7 +251,8 @@ def _text(dom: str) -> str:
     return re.sub(r"\s+", " ", re.sub(r"<[^>]+>", " ", body))
 
 
-@needs_chromium
+@pytest.mark.slow
+@pytest.mark.skipif(chromium_path() is None, reason=NO_CHROMIUM)
 @pytest.mark.parametrize(
     "page, must_read",
     [
@@ -278,7 +279,8 @@ def test_site_pages_render_with_symbols_and_images(site, tmp_path, page, must_re
         assert int(images.group(1)) >= 1  # the figure of the home page
 
 
-@needs_chromium
+@pytest.mark.slow
+@pytest.mark.skipif(chromium_path() is None, reason=NO_CHROMIUM)
 @pytest.mark.parametrize("page", ["api.html", "scenario-reference.html", "cli.html"])
 def test_reference_pages_show_no_raw_sphinx_role(site, tmp_path, page):
     """The generated reference pages, as Chromium renders them, contain no reST role: every
@@ -289,6 +291,7 @@ def test_reference_pages_show_no_raw_sphinx_role(site, tmp_path, page):
     assert not found, (page, found, text[text.find(found[0]) - 80 :][:200] if found else "")
 
 
+@pytest.mark.slow
 def test_no_page_of_the_built_site_has_a_raw_role(site):
     """Every page of the built site (its HTML, the search index included) is free of reST
     roles, the pages Chromium is not started for too."""
@@ -300,7 +303,8 @@ def test_no_page_of_the_built_site_has_a_raw_role(site):
     assert not offenders, offenders
 
 
-@needs_chromium
+@pytest.mark.slow
+@pytest.mark.skipif(chromium_path() is None, reason=NO_CHROMIUM)
 @pytest.mark.parametrize(
     "page", ["index.html", "getting-started.html", "api.html", "scenario-reference.html"]
 )

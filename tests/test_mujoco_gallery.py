@@ -20,6 +20,9 @@ from ftsmc_pin.metrics import compute_metrics
 from ftsmc_pin.mujoco import MujocoOptions, mujoco_plant
 from ftsmc_pin.scenario import prepare, robot_scenario, run_prepared
 
+#: The whole gallery on MuJoCo, robot by robot (over a minute here): `.ci/run` runs it.
+pytestmark = pytest.mark.slow
+
 #: Every robot whose default scenario settles on the Pinocchio plant (with the repair if needed).
 SETTLES = sorted(name for name, outcome in EXPECTED.items() if outcome.startswith("settles"))
 
