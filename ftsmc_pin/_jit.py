@@ -13,7 +13,8 @@ element-wise building blocks). The Python classes call them, and so does the sim
   cells, attributes of a module it reads) that is a function compiled by :func:`jit` or
   :func:`ufunc` (or by numba's own decorators), recursively;
 * the value of every other module-level constant its code reads (numba freezes a global
-  number, string, tuple or array into the compiled code).
+  number, string, tuple, array or ``IntEnum`` into the compiled code; an ``IntEnum`` counts by
+  its members' names and values).
 
 numba compiles a callee into each caller, so a caller must recompile when a callee changes,
 and only then: numba's own cache looks at the timestamp of the caller's file alone (numba issue
@@ -43,6 +44,7 @@ this :func:`jit` is cached the same way (its key has its absolute file path).
 
 from __future__ import annotations
 
+import enum
 import hashlib
 import inspect
 import marshal
@@ -118,6 +120,8 @@ def _constant_text(value: object) -> str | None:
         return repr(value)
     if isinstance(value, np.dtype):
         return repr(value.descr)
+    if isinstance(value, type) and issubclass(value, enum.Enum):  # a named option's values
+        return repr([(m.name, m.value) for m in value])
     if isinstance(value, np.ndarray):
         return (
             f"array {value.dtype.str} {value.shape} "

@@ -63,7 +63,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -99,29 +99,60 @@ def check_discretization(value: object) -> Discretization:
 OBSERVER_FIELDS: tuple[str, ...] = ObserverParams._gain_fields
 OBSERVER_DTYPE = float_dtype(*OBSERVER_FIELDS)
 
-# Layout of the observer state (a float64 array): _FLAGS flags, then blocks of nv values, then
-# h(x_{k−1}) (nv × nv). The flags, then the rows of the blocks:
-_STARTED, _HAS_XI2_HAT0 = 0, 1
-_FLAGS = 2
-_XI2_HAT, _THETA1, _THETA1_HAT, _THETA1_TILDE, _D_HAT, _XI2_PREV, _DRIFT_PREV = range(7)
-_XI2_HAT0, _THETA1_HAT0 = 7, 8
-_BLOCKS = 9
+#: The observer's status, one record for all joints: ``started`` once the first update has set
+#: the initial states, and ``given_xi2_hat0`` when Ξ̂2(0) was given (else Ξ̂2(0) = Ξ2(0)).
+OBSERVER_STATUS_DTYPE = np.dtype([("started", np.bool_), ("given_xi2_hat0", np.bool_)])
+
+#: The observer's state of one joint, by name: its own states Ξ̂2 (Eq. 8) and Θ̂1 (Eq. 10);
+#: Θ1 = Ξ2 − Ξ̂2 (Eq. 9), Θ̃1 = Θ1 − Θ̂1 and D̂a (Eq. 10) of the last update; Ξ2 and G(x) of the
+#: previous instant (where the finite-difference estimate refers to); the initial states
+#: Ξ̂2(0) and Θ̂1(0) of the next reset. All in rad/s, D̂a and G in rad/s².
+OBSERVER_JOINT_DTYPE = float_dtype(
+    "xi2_hat", "theta1_hat", "theta1", "theta1_tilde", "d_hat", "xi2_prev", "drift_prev",
+    "xi2_hat0", "theta1_hat0",
+)  # fmt: skip
 
 
-def state_size(nv: int) -> int:
-    """Number of float64 elements of the observer state for ``nv`` joints."""
-    return _FLAGS + _BLOCKS * nv + nv * nv
+class ObserverState(NamedTuple):
+    """The FVECDO's state for ``nv`` joints, each part by name (what :func:`fvecdo_step` reads
+    and updates in place).
+
+    Attributes:
+        status: one record of :data:`OBSERVER_STATUS_DTYPE` (an array of one).
+        joints: one record of :data:`OBSERVER_JOINT_DTYPE` per joint.
+        h_prev: h(x_{k−1}) of the previous update (nv × nv), for Eq. 8 over the last period.
+    """
+
+    status: np.ndarray
+    joints: np.ndarray
+    h_prev: np.ndarray
+
+
+def observer_state(nv: int) -> ObserverState:
+    """A new, zeroed observer state for ``nv`` joints (not started)."""
+    return ObserverState(
+        status=np.zeros(1, dtype=OBSERVER_STATUS_DTYPE),
+        joints=np.zeros(nv, dtype=OBSERVER_JOINT_DTYPE),
+        h_prev=np.zeros((nv, nv)),
+    )
 
 
 @jit
 def error_rate_scalar(x, p):
-    r"""F(x) = (ℓ2ℓ3 + α2) x + α1 χ(x)^φ(x) sign(x) + α3 sig(x)^Υ for one joint's gains ``p``
-    (Eq. 9 and 10 combined: dΘ̃1/dt = −F(Θ̃1); Eq. 12 bounds V̇1 = −Θ̃1 F)."""
-    return (
-        (p.l2 * p.l3 + p.alpha2) * x
-        + p.alpha1 * chi_pow_phi_sign(x, p.p1, p.lambda1, p.mu1)
-        + p.alpha3 * sig(x, p.upsilon)
-    )
+    r"""F(x): the terms of Eq. 10's dΘ̂1/dt other than ℓ2⁻¹Θ̇2, at Θ̃1 = x, one joint's gains ``p``.
+
+    Eq. 10: dΘ̂1/dt = −ℓ2ℓ3 Θ̂1 + ℓ2⁻¹ Θ̇2 + α1 χ(Θ̃1)^φ(Θ̃1) sign(Θ̃1) + ℓ3 Θ2 + α2 Θ̃1
+    + α3 sig(Θ̃1)^Υ. With Θ2 = ℓ2 Θ1 (Eq. 9), −ℓ2ℓ3 Θ̂1 + ℓ3 Θ2 = ℓ2ℓ3 (Θ1 − Θ̂1) = ℓ2ℓ3 Θ̃1,
+    so dΘ̂1/dt = ℓ2⁻¹Θ̇2 + F(Θ̃1) and the error obeys dΘ̃1/dt = −F(Θ̃1) (Eq. 12 bounds
+    V̇1 = −Θ̃1 F). The two linear terms are evaluated in this grouped form: printed apart, the
+    rounding of −ℓ2ℓ3Θ̂1 + ℓ3Θ2 leaves F ≈ ±1e-17 where Θ̃1 = 0 exactly, and sign(Θ̃1) in the
+    next period turns that into a kick of α1·dt.
+    """
+    linear = p.l2 * p.l3 * x  # −ℓ2ℓ3 Θ̂1 + ℓ3 Θ2 of Eq. 10, = ℓ2ℓ3 Θ̃1 by Eq. 9
+    variable_exponent = p.alpha1 * chi_pow_phi_sign(x, p.p1, p.lambda1, p.mu1)  # α1 χ^φ sign
+    proportional = p.alpha2 * x  # α2 Θ̃1
+    finite_time = p.alpha3 * sig(x, p.upsilon)  # α3 sig(Θ̃1)^Υ
+    return linear + variable_exponent + proportional + finite_time
 
 
 @jit
@@ -151,109 +182,94 @@ def implicit_error_periods(x0, p, dt, band, max_periods):
     return max_periods + 1
 
 
-def fvecdo_reset(state: FloatArray, nv: int, xi2_hat0: FloatArray, has_xi2_hat0: bool,
+def fvecdo_reset(state: ObserverState, xi2_hat0: FloatArray, given_xi2_hat0: bool,
                  theta1_hat0: FloatArray) -> None:  # fmt: skip
     """Forget the past: Ξ̂2(0) = ``xi2_hat0`` (or Ξ2(0) at the first update when
-    ``has_xi2_hat0`` is False) and Θ̂1(0) = ``theta1_hat0``."""
-    state[:] = 0.0
-    state[_HAS_XI2_HAT0] = 1.0 if has_xi2_hat0 else 0.0
-    for row, value in ((_XI2_HAT0, xi2_hat0), (_THETA1_HAT0, theta1_hat0),
-                       (_THETA1_HAT, theta1_hat0)):  # fmt: skip
-        state[_FLAGS + row * nv : _FLAGS + (row + 1) * nv] = value
+    ``given_xi2_hat0`` is False) and Θ̂1(0) = ``theta1_hat0``."""
+    state.status[0] = (False, bool(given_xi2_hat0))
+    state.joints[:] = 0.0
+    state.joints["xi2_hat0"] = xi2_hat0
+    state.joints["theta1_hat0"] = theta1_hat0
+    state.joints["theta1_hat"] = theta1_hat0
+    state.h_prev[:] = 0.0
 
 
 @jit
 def fvecdo_step(p, state, xi2, drift, h, tau_applied, xi2_dot, measured, dt, implicit):
-    r"""One control period of the FVECDO (Eq. 8–10) for every joint; D̂a is left in the state.
+    r"""One control period of the FVECDO (Eq. 8–10) for every joint, from t_{k−1} to t_k.
+
+    Updates ``state`` in place: Ξ̂2 (Eq. 8), Θ1 (Eq. 9), Θ̂1 (Eq. 10), Θ̃1 = Θ1 − Θ̂1 and the
+    estimate D̂a (Eq. 10), read from ``state.joints[i]`` by name afterwards. The sampling of
+    each equation is the module docstring's.
 
     Args:
         p: gains, one record per joint (fields of :data:`OBSERVER_FIELDS`).
-        state: observer state (layout: :func:`state_size`), updated in place.
+        state: the observer's state (:class:`ObserverState`).
         xi2: Ξ2 = q̇ − ẏ_des at t_k [rad/s].
         drift: G(x_k) = g(x_k) − ÿ_des(t_k) [rad/s²].
         h: h(x_k) = M0⁻¹ (nv × nv).
-        tau_applied: τ_{k−1}, held over [t_{k−1}, t_k] [N·m] (unused at the first update in
-            the finite-difference form).
+        tau_applied: u = τ_{k−1}, held over [t_{k−1}, t_k] [N·m] (unused at the first update
+            in the finite-difference form).
         xi2_dot: Ξ̇2(t_k) [rad/s²] when ``measured``, else unused.
-        measured: use the measured acceleration (else the difference of Ξ2).
+        measured: Θ̇1 from the measured acceleration (else from the difference of Θ1).
         dt: control period [s].
-        implicit: correction by backward Euler (:func:`implicit_error_step`), else by
+        implicit: the terms F(Θ̃1) by backward Euler (:func:`implicit_error_step`), else by
             explicit Euler (the paper's scheme).
     """
     nv = xi2.size
-    # The state's rows, by name (numba folds the module constants).
-    xi2_hat = state[_FLAGS + _XI2_HAT * nv : _FLAGS + (_XI2_HAT + 1) * nv]
-    theta1 = state[_FLAGS + _THETA1 * nv : _FLAGS + (_THETA1 + 1) * nv]
-    theta1_hat = state[_FLAGS + _THETA1_HAT * nv : _FLAGS + (_THETA1_HAT + 1) * nv]
-    theta1_tilde = state[_FLAGS + _THETA1_TILDE * nv : _FLAGS + (_THETA1_TILDE + 1) * nv]
-    d_hat = state[_FLAGS + _D_HAT * nv : _FLAGS + (_D_HAT + 1) * nv]
-    xi2_prev = state[_FLAGS + _XI2_PREV * nv : _FLAGS + (_XI2_PREV + 1) * nv]
-    drift_prev = state[_FLAGS + _DRIFT_PREV * nv : _FLAGS + (_DRIFT_PREV + 1) * nv]
-    xi2_hat0 = state[_FLAGS + _XI2_HAT0 * nv : _FLAGS + (_XI2_HAT0 + 1) * nv]
-    theta1_hat0 = state[_FLAGS + _THETA1_HAT0 * nv : _FLAGS + (_THETA1_HAT0 + 1) * nv]
-    start = _FLAGS + _BLOCKS * nv
-    h_prev = state[start : start + nv * nv].reshape((nv, nv))
-    if state[_STARTED] == 0.0:
-        state[_STARTED] = 1.0
-        for i in range(nv):
-            if state[_HAS_XI2_HAT0] != 0.0:
-                xi2_hat[i] = xi2_hat0[i]
-            else:
-                xi2_hat[i] = xi2[i]
-            theta1[i] = xi2[i] - xi2_hat[i]
-            theta1_hat[i] = theta1_hat0[i]
-            theta1_tilde[i] = theta1[i] - theta1_hat[i]
-        for i in range(nv):
-            if measured:
-                hu = 0.0  # h(x_k) τ_{k−1}
-                for j in range(nv):
-                    hu += h[i, j] * tau_applied[j]
-                theta1_dot = xi2_dot[i] - (-p[i].l1 * xi2_hat[i] + hu)
-                d_hat[i] = p[i].l1 * theta1_hat[i] + theta1_dot - p[i].l1 * xi2[i] - drift[i]
-            else:
-                d_hat[i] = 0.0  # no velocity difference yet
-    else:
-        for i in range(nv):
-            hu_prev = 0.0  # h(x_{k−1}) τ_{k−1}
-            for j in range(nv):
-                hu_prev += h_prev[i, j] * tau_applied[j]
-            l1 = p[i].l1
-            tilde_prev = theta1_tilde[i]
-            theta1_prev = theta1[i]
-            hat_prev = theta1_hat[i]
-            # Eq. (8), explicit Euler over the last period.
-            xi2_hat[i] = xi2_hat[i] + dt * (-l1 * xi2_hat[i] + hu_prev)
-            theta1[i] = xi2[i] - xi2_hat[i]
-            delta_theta1 = theta1[i] - theta1_prev
-            # Eq. (10): ∫Θ̇1 = ΔΘ1 exactly; the correction terms −ℓ2ℓ3Θ̂1 + ℓ3Θ2 + … add up to
-            # F(Θ̃1) (module docstring), integrated by explicit Euler.
-            if implicit:  # Θ̃1[k] = z with z + dt·F(z) ∋ Θ̃1[k−1]
-                correction = tilde_prev - implicit_error_step(tilde_prev, p[i], dt)
-            else:
-                correction = dt * error_rate_scalar(tilde_prev, p[i])
-            theta1_hat[i] = hat_prev + delta_theta1 + correction
-            theta1_tilde[i] = theta1[i] - theta1_hat[i]
-            if measured:
-                hu = 0.0
-                for j in range(nv):
-                    hu += h[i, j] * tau_applied[j]
-                theta1_dot = xi2_dot[i] - (-l1 * xi2_hat[i] + hu)
-                d_hat[i] = l1 * theta1_hat[i] + theta1_dot - l1 * xi2[i] - drift[i]
-            else:  # Eq. (10) at t_{k−1}, with Θ̇1 ≈ ΔΘ1/dt
-                d_hat[i] = l1 * hat_prev + delta_theta1 / dt - l1 * xi2_prev[i] - drift_prev[i]
+    first = not state.status[0].started
+    state.status[0].started = True
     for i in range(nv):
-        xi2_prev[i] = xi2[i]
-        drift_prev[i] = drift[i]
+        g = p[i]
+        o = state.joints[i]
+        theta1_prev = o.theta1
+        theta1_hat_prev = o.theta1_hat
+        theta1_tilde_prev = o.theta1_tilde
+        if first:  # the initial states (FVECDO.reset)
+            o.xi2_hat = o.xi2_hat0 if state.status[0].given_xi2_hat0 else xi2[i]
+            o.theta1 = xi2[i] - o.xi2_hat  # Eq. 9
+            o.theta1_hat = o.theta1_hat0
+        else:
+            hu_prev = 0.0  # h(x_{k−1}) u over the last period
+            for j in range(nv):
+                hu_prev += state.h_prev[i, j] * tau_applied[j]
+            # Eq. 8, dΞ̂2/dt = −ℓ1 Ξ̂2 + h(x) u: explicit Euler over [t_{k−1}, t_k].
+            o.xi2_hat = o.xi2_hat + dt * (-g.l1 * o.xi2_hat + hu_prev)
+            # Eq. 9: Θ1 = Ξ2 − Ξ̂2 (and Θ2 = ℓ2 Θ1).
+            o.theta1 = xi2[i] - o.xi2_hat
+            # Eq. 10, dΘ̂1/dt = ℓ2⁻¹Θ̇2 + F(Θ̃1) (error_rate_scalar), integrated over the period:
+            # ℓ2⁻¹Θ̇2 = Θ̇1, whose integral is the change of Θ1, exactly;
+            output_term = o.theta1 - theta1_prev
+            # the other terms F(Θ̃1), by explicit Euler from Θ̃1[k−1], or by backward Euler:
+            # Θ̃1[k] = z with z + dt·F(z) ∋ Θ̃1[k−1], the same F.
+            if implicit:
+                f_terms = theta1_tilde_prev - implicit_error_step(theta1_tilde_prev, g, dt)
+            else:
+                f_terms = dt * error_rate_scalar(theta1_tilde_prev, g)
+            o.theta1_hat = theta1_hat_prev + output_term + f_terms
+        o.theta1_tilde = o.theta1 - o.theta1_hat
+        # The acceleration the observer needs, Θ̇1 = ℓ2⁻¹Θ̇2 in d̂* of Eq. 10, and the instant
+        # the estimate refers to (Θ̂1, Ξ2 and G(x) of that instant):
+        if measured:  # Θ̇1(t_k) = Ξ̇2(t_k) − dΞ̂2/dt(t_k), with Eq. 8 at t_k: D̂a at t_k
+            hu = 0.0  # h(x_k) u
+            for j in range(nv):
+                hu += h[i, j] * tau_applied[j]
+            theta1_dot = xi2_dot[i] - (-g.l1 * o.xi2_hat + hu)
+            theta1_hat_at, xi2_at, drift_at = o.theta1_hat, xi2[i], drift[i]
+        else:  # ΔΘ1/dt, the mean of Θ̇1 over the last period: D̂a at t_{k−1}
+            theta1_dot = (o.theta1 - theta1_prev) / dt
+            theta1_hat_at, xi2_at, drift_at = theta1_hat_prev, o.xi2_prev, o.drift_prev
+        if first and not measured:
+            o.d_hat = 0.0  # no previous sample, no difference yet
+        else:
+            # Eq. 10: d̂* = ℓ2⁻¹(ℓ1ℓ2 Θ̂1 + Θ̇2) = ℓ1 Θ̂1 + Θ̇1, and D̂a = d̂* − ℓ1 Ξ2 − G(x).
+            d_star = g.l1 * theta1_hat_at + theta1_dot
+            o.d_hat = d_star - g.l1 * xi2_at - drift_at
+        o.xi2_prev = xi2[i]
+        o.drift_prev = drift[i]
+    for i in range(nv):
         for j in range(nv):
-            h_prev[i, j] = h[i, j]
-
-
-@jit
-def fvecdo_estimate(state, nv):
-    """Views (D̂a, Θ̃1) of an observer state after :func:`fvecdo_step`."""
-    d_hat = state[_FLAGS + _D_HAT * nv : _FLAGS + (_D_HAT + 1) * nv]
-    theta1_tilde = state[_FLAGS + _THETA1_TILDE * nv : _FLAGS + (_THETA1_TILDE + 1) * nv]
-    return d_hat, theta1_tilde
+            state.h_prev[i, j] = h[i, j]
 
 
 @jit
@@ -345,7 +361,7 @@ class FVECDO:
         self.discretization = check_discretization(discretization)
         self.gains = params.broadcast(self.nv)
         self.law_params = observer_record(self.gains)
-        self.state = np.zeros(state_size(self.nv))
+        self.state = observer_state(self.nv)
         self._no_xi2_dot = np.zeros(self.nv)
         self.reset()
 
@@ -362,35 +378,35 @@ class FVECDO:
         zeros = np.zeros(self.nv)
         x0 = zeros if xi2_hat0 is None else self._vec("xi2_hat0", xi2_hat0)
         t0 = zeros if theta1_hat0 is None else self._vec("theta1_hat0", theta1_hat0)
-        fvecdo_reset(self.state, self.nv, x0, xi2_hat0 is not None, t0)
+        fvecdo_reset(self.state, x0, xi2_hat0 is not None, t0)
 
-    def _row(self, row: int) -> FloatArray:
-        return self.state[_FLAGS + row * self.nv : _FLAGS + (row + 1) * self.nv]
+    def _field(self, name: str) -> FloatArray:
+        return self.state.joints[name].copy()
 
     @property
     def xi2_hat(self) -> FloatArray:
         """Ξ̂2, state of the auxiliary system Eq. (8) [rad/s]."""
-        return self._row(_XI2_HAT).copy()
+        return self._field("xi2_hat")
 
     @property
     def theta1(self) -> FloatArray:
         """Θ1 = Ξ2 − Ξ̂2 (Eq. 9) [rad/s]."""
-        return self._row(_THETA1).copy()
+        return self._field("theta1")
 
     @property
     def theta1_hat(self) -> FloatArray:
         """Θ̂1, the observer's estimate of Θ1 (Eq. 10) [rad/s]."""
-        return self._row(_THETA1_HAT).copy()
+        return self._field("theta1_hat")
 
     @property
     def theta1_tilde(self) -> FloatArray:
         """Θ̃1 = Θ1 − Θ̂1 [rad/s]."""
-        return self._row(_THETA1_TILDE).copy()
+        return self._field("theta1_tilde")
 
     @property
     def d_hat(self) -> FloatArray:
         """D̂a, the last disturbance estimate [rad/s²]."""
-        return self._row(_D_HAT).copy()
+        return self._field("d_hat")
 
     def _vec(self, name: str, value: ArrayLike) -> FloatArray:
         arr = np.asarray(value, dtype=float)

@@ -14,12 +14,13 @@ Presets :func:`example1` and :func:`example2` return the gains printed in §4 of
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields, make_dataclass, replace
-from typing import Any, ClassVar, Literal, TypeVar
+from dataclasses import dataclass, make_dataclass, replace
+from typing import Annotated, Any, ClassVar, Literal, TypeVar
 
 import numpy as np
 
 from .errors import InvalidParameter
+from .gains import GainRange, gain_fields
 from .interfaces import FloatArray
 from .validation import Gain, ParamSet, broadcast, flag, is_real, reject_unknown_keys, values
 
@@ -36,8 +37,8 @@ class _GainSet(ParamSet):
     :meth:`as_dict` and broadcasting to arrays of shape (nv,).
     """
 
-    #: Names of the numeric gain fields (scalar or per joint): every field declared ``Gain``,
-    #: found by :func:`_arrays_of` (so a new gain is one declared field, nothing more).
+    #: Names of the gains that may be per joint (declared ``Gain`` with a range, found by type:
+    #: [`gain_fields`][ftsmc_pin.gains.gain_fields]), so a new gain is one declared field.
     _gain_fields: ClassVar[tuple[str, ...]] = ()
 
     def _normalize(self) -> None:
@@ -108,16 +109,16 @@ class ObserverParams(_GainSet):
         upsilon: Υ ∈ (0, 1), the finite-time exponent.
     """
 
-    l1: Gain = 0.03
-    l2: Gain = 12.0
-    l3: Gain = 21.0
-    alpha1: Gain = 1.0
-    alpha2: Gain = 1.0
-    alpha3: Gain = 1.0
-    p1: Gain = 1.3
-    lambda1: Gain = 0.4
-    mu1: Gain = 0.1
-    upsilon: Gain = 0.6
+    l1: Annotated[Gain, GainRange.positive()] = 0.03
+    l2: Annotated[Gain, GainRange.positive()] = 12.0
+    l3: Annotated[Gain, GainRange.positive()] = 21.0
+    alpha1: Annotated[Gain, GainRange.positive()] = 1.0
+    alpha2: Annotated[Gain, GainRange.positive()] = 1.0
+    alpha3: Annotated[Gain, GainRange.positive()] = 1.0
+    p1: Annotated[Gain, GainRange.above(1.0)] = 1.3
+    lambda1: Annotated[Gain, GainRange.positive()] = 0.4
+    mu1: Annotated[Gain, GainRange.positive()] = 0.1
+    upsilon: Annotated[Gain, GainRange.between(0.0, 1.0)] = 0.6
 
     _what: ClassVar[str] = "observer"
 
@@ -193,24 +194,24 @@ class SlidingParams(_GainSet):
         allow_omega_below_one: explicit opt-in to Ω ≤ 1 (the printed Ω = 0.4 of Example 2).
     """
 
-    theta1: Gain = 1.5
-    theta2: Gain = 0.3
-    omega: Gain = 1.2
-    nu1: Gain = 0.001
-    alpha4: Gain = 1.0
-    alpha5: Gain = 1.0
-    alpha6_star: Gain = 0.6
-    p2: Gain = 1.25
-    lambda2: Gain = 0.25
-    mu2: Gain = 0.1
-    c1: Gain = 0.4
-    c2: Gain = 5.0
-    c3: Gain = 0.5
-    c4: Gain = 1.5
-    eta: Gain = 2.0
+    theta1: Annotated[Gain, GainRange.positive()] = 1.5
+    theta2: Annotated[Gain, GainRange.positive()] = 0.3
+    omega: Annotated[Gain, GainRange.above(1.0)] = 1.2
+    nu1: Annotated[Gain, GainRange.between(0.0, 1.0, log=True)] = 0.001
+    alpha4: Annotated[Gain, GainRange.positive()] = 1.0
+    alpha5: Annotated[Gain, GainRange.positive()] = 1.0
+    alpha6_star: Annotated[Gain, GainRange.positive()] = 0.6
+    p2: Annotated[Gain, GainRange.above(1.0)] = 1.25
+    lambda2: Annotated[Gain, GainRange.positive()] = 0.25
+    mu2: Annotated[Gain, GainRange.positive()] = 0.1
+    c1: Annotated[Gain, GainRange.between(0.0, 1.0)] = 0.4
+    c2: Annotated[Gain, GainRange.positive()] = 5.0
+    c3: Annotated[Gain, GainRange.positive(log=False)] = 0.5
+    c4: Annotated[Gain, GainRange.above(1.0)] = 1.5
+    eta: Annotated[Gain, GainRange.non_negative()] = 2.0
     reaching_law: ReachingLaw = "eq30"
     smooth_sign: bool = False
-    high_degree_limit: float | None = None
+    high_degree_limit: Annotated[float, GainRange.above(1.0, log=True)] | None = None
     allow_omega_below_one: bool = False
 
     _what: ClassVar[str] = "sliding"
@@ -312,9 +313,10 @@ class SlidingParams(_GainSet):
 
 
 def _arrays_of(cls: type[_GainSet], name: str) -> type:
-    """Set ``cls._gain_fields`` (its fields declared ``Gain``) and return the frozen dataclass
-    ``name`` of those gains broadcast to arrays of shape (nv,) (what ``broadcast`` returns)."""
-    cls._gain_fields = tuple(f.name for f in fields(cls) if f.type == "Gain")
+    """Set ``cls._gain_fields`` (its gains that may be per joint, found by type) and return the
+    frozen dataclass ``name`` of those gains broadcast to arrays of shape (nv,) (what
+    ``broadcast`` returns)."""
+    cls._gain_fields = tuple(f.name for f in gain_fields(cls) if f.per_joint)
     arrays = make_dataclass(name, [(n, "FloatArray") for n in cls._gain_fields], frozen=True)
     arrays.__doc__ = f":class:`{cls.__name__}`'s gains broadcast to arrays of shape (nv,)."
     arrays.__module__ = __name__

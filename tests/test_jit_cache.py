@@ -154,6 +154,32 @@ def test_the_key_follows_callees_and_constants_not_neighbours(tmp_path: Path, mo
     assert key("x + 1.0", "2.0", "x", plain="2 * x") != base  # a plain numba callee changed
 
 
+def test_the_key_follows_the_values_of_a_named_option(tmp_path: Path, monkeypatch) -> None:
+    """A law that compares with an IntEnum member (a named option) is recompiled when the
+    members' values change: numba freezes them into the code like any constant."""
+    monkeypatch.syspath_prepend(str(tmp_path))
+    source = """
+        from enum import IntEnum
+        from ftsmc_pin._jit import jit
+        class Law(IntEnum):
+            EQ30 = {eq30}
+            EQ22 = {eq22}
+        @jit
+        def f(code):
+            return 1.0 if code == Law.EQ22 else 0.0
+    """
+
+    def key(eq30: int, eq22: int) -> str:
+        _jit._KEYS.clear()
+        return _jit.function_key(
+            _module(tmp_path, "keydep_enum", source.format(eq30=eq30, eq22=eq22)).f
+        )
+
+    base = key(0, 1)
+    assert key(0, 1) == base
+    assert key(1, 0) != base
+
+
 def test_every_compiled_function_of_the_package_has_a_key() -> None:
     """Each function the package compiles is registered with a key (importing the package's
     compiled modules registers them), and the simulator's kernel depends on no law and not on

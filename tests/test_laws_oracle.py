@@ -217,7 +217,7 @@ EDITS = {
     "ve_standin": (lambda: (BASELINES["ve_standin"][0](), BASELINES["ve_standin"][1]()), "k2"),
     "computed_torque": (
         lambda: (BASELINES["computed_torque"][0](), BASELINES["computed_torque"][1]()),
-        "kd",
+        "zeta",  # K_d = 2ζω_n triples
     ),
 }
 

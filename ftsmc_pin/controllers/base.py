@@ -41,6 +41,7 @@ from .._jit import jit
 from ..errors import InvalidParameter, StateError
 from ..interfaces import ControlModel, FloatArray, Measurement, ReferenceSample
 from ..outputs import safe_name
+from ..validation import broadcast
 
 
 @dataclass
@@ -146,6 +147,13 @@ def io_offsets(nv):
 #: starts.
 (IO_Q, IO_V, IO_Q_DES, IO_V_DES, IO_A_DES, IO_G, IO_TAU_APPLIED, IO_A_MEAS, IO_H, IO_H_INV,
  IO_TAU, IO_S, IO_D_HAT, IO_OBS_ERROR) = range(14)  # fmt: skip
+
+
+@jit
+def has_acceleration(io):
+    """Whether q̈_meas of an io array holds a measured acceleration (its slot
+    ``IO_HAS_ACCELERATION`` is 1.0; 0.0 when there is none)."""
+    return io[IO_HAS_ACCELERATION] != 0.0
 
 
 @jit
@@ -347,7 +355,7 @@ def record(dtype: np.dtype, nv: int, **fields: Any) -> np.ndarray:
         raise InvalidParameter("record", sorted(missing), "fields missing from the gains")
     out = np.zeros(nv, dtype=dtype)
     for name, value in fields.items():
-        out[name] = np.broadcast_to(np.asarray(value, dtype=float), (nv,))
+        out[name] = broadcast(name, value, nv)
     return out
 
 

@@ -54,12 +54,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import Annotated, ClassVar
 
 import numpy as np
 
 from .._jit import jit
 from ..functions import sig, smooth_sign
+from ..gains import GainRange, gain_names
 from ..interfaces import FloatArray
 from ..validation import ParamSet
 from .base import (
@@ -92,19 +93,19 @@ class BoukattayaParams(ParamSet):
             The paper gives none; 0.001 matches ν_1 of the proposed controller (Eq. 54).
     """
 
-    alpha: float = 2.0
-    beta: float = 5.0 / 3.0
-    b1: float = 1.0
-    b2: float = 1.0
-    k: float = 2.0
-    xi: float = 2.0
-    lambda0: float = 1.0
-    lambda1: float = 1.0
-    lambda2: float = 1.0
-    b0_init: float = 0.0
-    b1_init: float = 0.0
-    b2_init: float = 0.0
-    boundary_layer: float = 1e-3
+    alpha: Annotated[float, GainRange.above(1.0)] = 2.0
+    beta: Annotated[float, GainRange.between(1.0, 2.0)] = 5.0 / 3.0
+    b1: Annotated[float, GainRange.positive()] = 1.0
+    b2: Annotated[float, GainRange.positive()] = 1.0
+    k: Annotated[float, GainRange.positive()] = 2.0
+    xi: Annotated[float, GainRange.positive()] = 2.0
+    lambda0: Annotated[float, GainRange.non_negative()] = 1.0
+    lambda1: Annotated[float, GainRange.non_negative()] = 1.0
+    lambda2: Annotated[float, GainRange.non_negative()] = 1.0
+    b0_init: Annotated[float, GainRange.non_negative()] = 0.0
+    b1_init: Annotated[float, GainRange.non_negative()] = 0.0
+    b2_init: Annotated[float, GainRange.non_negative()] = 0.0
+    boundary_layer: Annotated[float, GainRange.non_negative()] = 1e-3
 
     _what: ClassVar[str] = "boukattaya"
 
@@ -132,11 +133,13 @@ class BoukattayaParams(ParamSet):
         )
 
 
-#: Gains of one joint as :func:`boukattaya_step` reads them (BoukattayaParams and dt [s]).
-BOUKATTAYA_DTYPE = float_dtype(
-    "alpha", "beta", "b1", "b2", "k", "xi", "lambda0", "lambda1", "lambda2", "boundary_layer",
-    "dt",
-)  # fmt: skip
+#: Gains of one joint as `boukattaya_step` reads them: the gains of `BoukattayaParams` (the
+#: initial b̂(0) among them, which only `Boukattaya.reset` reads) and the period dt [s].
+BOUKATTAYA_DTYPE = float_dtype(*gain_names(BoukattayaParams), "dt")
+
+#: The adaptive gains of one joint (Eq. 57), the law's state: b̂_0 [rad/s²], b̂_1
+#: [1/s²], b̂_2 [1/rad].
+B_HAT_DTYPE = float_dtype("b0_hat", "b1_hat", "b2_hat")
 
 
 @jit
@@ -158,7 +161,7 @@ def equivalent_term(e, e_dot, p):
 @jit
 def boukattaya_step(params, state, io):
     """One control period of Eq. 55–57 for every joint: the torque of Eq. 56 at b̂(t_k), then
-    one Euler step of Eq. 57 (state: b̂_0, b̂_1, b̂_2, nv values each)."""
+    one Euler step of Eq. 57 (``state``: one record of :data:`B_HAT_DTYPE` per joint)."""
     nv = params.size
     q, v, q_des, v_des, a_des, g, h, h_inv, tau_applied, a_meas = io_inputs(io, nv)
     tau, s_out, d_hat_out, obs_error_out = io_outputs(io, nv)
@@ -168,22 +171,22 @@ def boukattaya_step(params, state, io):
         q_norm_sq += q[i] * q[i]
         v_norm_sq += v[i] * v[i]
     q_norm = math.sqrt(q_norm_sq)  # |q| of Eq. 56–57 (module docstring)
-    b_hat = state.reshape((3, nv))  # b̂_0, b̂_1, b̂_2 of Eq. 57: b_hat[0, i] is joint i's b̂_0
     accel = np.empty(nv)
     for i in range(nv):
         p = params[i]
+        b_hat = state[i]  # b̂_0, b̂_1, b̂_2 of joint i (Eq. 57)
         e = q[i] - q_des[i]  # q'_1
         e_dot = v[i] - v_des[i]  # q'_2
         s = sliding_variable(e, e_dot, p)  # Eq. 55
-        gain = b_hat[0, i] + b_hat[1, i] * q_norm + b_hat[2, i] * v_norm_sq + p.xi
+        gain = b_hat.b0_hat + b_hat.b1_hat * q_norm + b_hat.b2_hat * v_norm_sq + p.xi
         switch = smooth_sign(s, p.boundary_layer)
         # Eq. 56 divided by M_0: ÿ_d − g − equivalent term − reaching law.
         accel[i] = a_des[i] - g[i] - equivalent_term(e, e_dot, p) - (p.k * s + gain * switch)
         # Eq. 57, forward Euler over one control period.
         rate = abs(s) * abs(e_dot) ** (p.beta - 1.0)
-        b_hat[0, i] += p.dt * p.lambda0 * rate
-        b_hat[1, i] += p.dt * p.lambda1 * rate * q_norm
-        b_hat[2, i] += p.dt * p.lambda2 * rate * v_norm_sq
+        b_hat.b0_hat += p.dt * p.lambda0 * rate
+        b_hat.b1_hat += p.dt * p.lambda1 * rate * q_norm
+        b_hat.b2_hat += p.dt * p.lambda2 * rate * v_norm_sq
         s_out[i] = s
     no_observer(d_hat_out, obs_error_out)
     torque(h_inv, accel, 1.0, tau)
@@ -217,24 +220,23 @@ class Boukattaya(CompiledController):
         self.law_params = record(
             BOUKATTAYA_DTYPE,
             self.nv,
-            **{n: getattr(p, n) for n in BOUKATTAYA_DTYPE.names if n != "dt"},
+            **{n: getattr(p, n) for n in gain_names(BoukattayaParams)},
             dt=self.dt,
         )
-        self.law_state = np.zeros(3 * self.nv)
+        self.law_state = np.zeros(self.nv, dtype=B_HAT_DTYPE)
         self.reset()
 
     @property
     def adaptive_gains(self) -> FloatArray:
         """Copy of the adaptive gains, rows b̂_0, b̂_1, b̂_2 (Eq. 57), shape (3, nv)."""
-        return self.law_state.reshape(3, self.nv).copy()
+        return np.stack([self.law_state[name] for name in B_HAT_DTYPE.names])
 
     def reset(self) -> None:
         """Restore b̂_0, b̂_1, b̂_2 to their initial values and clear the signals."""
         p = self.params
-        gains = self.law_state.reshape(3, self.nv)
-        gains[0] = p.b0_init
-        gains[1] = p.b1_init
-        gains[2] = p.b2_init
+        self.law_state["b0_hat"] = p.b0_init
+        self.law_state["b1_hat"] = p.b1_init
+        self.law_state["b2_hat"] = p.b2_init
         self.signals.s[:] = np.nan
 
     def sliding_variable(self, e: FloatArray, e_dot: FloatArray) -> FloatArray:

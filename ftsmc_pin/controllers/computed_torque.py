@@ -16,11 +16,12 @@ Not in the paper; it shows what model knowledge alone achieves.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import Annotated, ClassVar
 
 import numpy as np
 
 from .._jit import jit
+from ..gains import GainRange, gain_names
 from ..interfaces import FloatArray
 from ..validation import Gain, ParamSet, broadcast
 from .base import (
@@ -45,8 +46,8 @@ class ComputedTorqueParams(ParamSet):
         zeta: damping ratio ζ > 0 (1: critically damped, the default).
     """
 
-    omega_n: Gain = 10.0
-    zeta: Gain = 1.0
+    omega_n: Annotated[Gain, GainRange.positive()] = 10.0
+    zeta: Annotated[Gain, GainRange.positive()] = 1.0
 
     _what: ClassVar[str] = "computed_torque"
 
@@ -65,20 +66,24 @@ class ComputedTorqueParams(ParamSet):
         return omega_n**2, 2.0 * zeta * omega_n
 
 
-#: Gains of one joint as :func:`computed_torque_step` reads them: K_p [1/s²], K_d [1/s].
-COMPUTED_TORQUE_DTYPE = float_dtype("kp", "kd")
+#: Gains of one joint as `computed_torque_step` reads them: the gains of
+#: `ComputedTorqueParams`, ω_n [rad/s] and ζ.
+COMPUTED_TORQUE_DTYPE = float_dtype(*gain_names(ComputedTorqueParams))
 
 
 @jit
 def computed_torque_step(params, state, io):
-    """τ = M_0 (ÿ_des − K_p Ξ_1 − K_d Ξ_2 − g(x)) for every joint [N·m]."""
+    """τ = M_0 (ÿ_des − K_p Ξ_1 − K_d Ξ_2 − g(x)) for every joint [N·m], K_p = ω_n²,
+    K_d = 2ζω_n."""
     nv = params.size
     q, v, q_des, v_des, a_des, g, h, h_inv, tau_applied, a_meas = io_inputs(io, nv)
     tau, s_out, d_hat_out, obs_error_out = io_outputs(io, nv)
     accel = np.empty(nv)
     for i in range(nv):
         p = params[i]
-        accel[i] = a_des[i] - p.kp * (q[i] - q_des[i]) - p.kd * (v[i] - v_des[i]) - g[i]
+        kp = p.omega_n**2
+        kd = 2.0 * p.zeta * p.omega_n
+        accel[i] = a_des[i] - kp * (q[i] - q_des[i]) - kd * (v[i] - v_des[i]) - g[i]
         s_out[i] = np.nan
     no_observer(d_hat_out, obs_error_out)
     torque(h_inv, accel, 1.0, tau)
@@ -116,11 +121,6 @@ class ComputedTorquePD(StatelessLaw):
     ) -> None:
         super().__init__(nv, dt, params, name=name)
         self.kp, self.kd = self.params.gains(self.nv)
-
-    def record_fields(self) -> dict[str, FloatArray]:
-        """K_p and K_d per joint."""
-        kp, kd = self.params.gains(self.nv)
-        return {"kp": kp, "kd": kd}
 
     def reset(self) -> None:
         """Stateless: nothing to restore."""

@@ -38,7 +38,8 @@ way. One compiled law: the choice is an option of the law's record (``implicit``
 from __future__ import annotations
 
 import math
-from typing import Any
+from enum import IntEnum
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -52,18 +53,18 @@ from ..observer import (
     OBSERVER_FIELDS,
     AccelerationSource,
     Discretization,
+    ObserverState,
     check_discretization,
-    fvecdo_estimate,
     fvecdo_reset,
     fvecdo_step,
-    state_size,
+    observer_state,
 )
 from ..params import ObserverParams, SlidingParams, preset
 from .base import (
-    IO_HAS_ACCELERATION,
     IO_TIME,
     CompiledController,
     float_dtype,
+    has_acceleration,
     io_inputs,
     io_outputs,
     record,
@@ -77,8 +78,17 @@ SLIDING_FIELDS: tuple[str, ...] = SlidingParams._gain_fields
 #: The gains of one joint: sliding (Eq. 16–30), then observer (Eq. 8–10).
 FTSMC_DTYPE = float_dtype(*SLIDING_FIELDS, *OBSERVER_FIELDS)
 
-#: ``reaching_law`` of :data:`LAW_DTYPE`: Eq. (30), the simulated law, or Eq. (22).
-EQ30, EQ22 = 0, 1
+
+class ReachingLawCode(IntEnum):
+    """``reaching_law`` of [`LAW_DTYPE`][ftsmc_pin.controllers.ftsmc.LAW_DTYPE]: Eq. (30),
+    the simulated law, or Eq. (22), the law of the proofs."""
+
+    EQ30 = 0
+    EQ22 = 1
+
+
+EQ30, EQ22 = ReachingLawCode.EQ30, ReachingLawCode.EQ22
+
 #: The options of the law, one record for all joints: which reaching law, ``smooth_sign``,
 #: whether χ^φ is saturated (``saturated``) and at which ``high_degree_limit``, T_Obs [s],
 #: the control period dt [s], whether Θ̇1 is measured, whether the law is sampled implicitly.
@@ -88,16 +98,37 @@ LAW_DTYPE = np.dtype([
     ("measured", np.bool_), ("implicit", np.bool_),
 ])  # fmt: skip
 
-#: Return code of :func:`ftsmc_step` when the measured acceleration is missing.
-NEEDS_ACCELERATION = 1
 
-# Layout of the law's state (a float64 array): _HEAD scalars (whether the Eq. 19 clock has
-# started, and its t0), then blocks of nv values (rows _ALPHA6, _U_A, _U_B), then the
-# observer's state from _HEAD + _BLOCKS * nv on.
-_CLOCK_STARTED, _T0 = 0, 1
-_HEAD = 2
-_ALPHA6, _U_A, _U_B = 0, 1, 2
-_BLOCKS = 3
+class ReturnCode(IntEnum):
+    """What [`ftsmc_step`][ftsmc_pin.controllers.ftsmc.ftsmc_step] returns."""
+
+    OK = 0
+    NEEDS_ACCELERATION = 1  # acceleration="measured" and the io holds no acceleration
+
+
+#: Return code of :func:`ftsmc_step` when the measured acceleration is missing.
+NEEDS_ACCELERATION = ReturnCode.NEEDS_ACCELERATION
+
+#: The Eq. 19 clock, one record for all joints: ``started`` at the first update since the
+#: reset, at the time ``t0`` [s].
+CLOCK_DTYPE = np.dtype([("started", np.bool_), ("t0", np.float64)])
+#: What the law keeps of its last update, one record per joint: α6 (Eq. 19) [rad/s²] and the
+#: two parts of the command, u_a (Eq. 21) and u_b (Eq. 30 or 22) [rad/s²].
+FTSMC_JOINT_DTYPE = float_dtype("alpha6", "u_a", "u_b")
+
+
+class FTSMCState(NamedTuple):
+    """The FTSMC's state, each part by name (what `ftsmc_step` reads and updates in place).
+
+    Attributes:
+        clock: one record of :data:`CLOCK_DTYPE` (an array of one).
+        joints: one record of :data:`FTSMC_JOINT_DTYPE` per joint.
+        observer: the FVECDO's state (`ObserverState`).
+    """
+
+    clock: np.ndarray
+    joints: np.ndarray
+    observer: ObserverState
 
 
 @jit
@@ -198,57 +229,59 @@ def ftsmc_step(params, state, io):
     Args:
         params: (options, gains): one record of :data:`LAW_DTYPE` (in an array of one) and
             one record of :data:`FTSMC_DTYPE` per joint.
-        state: [clock started, t0, α6 (nv), u_a (nv), u_b (nv), observer state].
-        io: inputs and outputs (:class:`~ftsmc_pin.controllers.base.IOBuffer`).
+        state: the law's state (`FTSMCState`), updated in place.
+        io: inputs and outputs (`IOBuffer`).
 
     Returns:
-        0, or :data:`NEEDS_ACCELERATION`.
+        ``ReturnCode.OK``, or ``ReturnCode.NEEDS_ACCELERATION``.
     """
     options, gains = params
     law = options[0]
     nv = gains.size
     q, v, q_des, v_des, a_des, g, h, h_inv, tau_applied, a_meas = io_inputs(io, nv)
     tau, s_out, d_hat_out, obs_error_out = io_outputs(io, nv)
-    if law.measured and io[IO_HAS_ACCELERATION] == 0.0:
-        return NEEDS_ACCELERATION
-    alpha6 = state[_HEAD + _ALPHA6 * nv : _HEAD + (_ALPHA6 + 1) * nv]
-    u_a = state[_HEAD + _U_A * nv : _HEAD + (_U_A + 1) * nv]
-    u_b = state[_HEAD + _U_B * nv : _HEAD + (_U_B + 1) * nv]
-    observer = state[_HEAD + _BLOCKS * nv :]
+    if law.measured and not has_acceleration(io):
+        return ReturnCode.NEEDS_ACCELERATION
     xi2 = v - v_des
     drift = g - a_des  # G(x) = g(x) − ÿ_des
     xi2_dot = a_meas - a_des
     fvecdo_step(
-        gains, observer, xi2, drift, h, tau_applied, xi2_dot, law.measured, law.dt, law.implicit
-    )
-    d_hat, theta1_tilde = fvecdo_estimate(observer, nv)
+        gains, state.observer, xi2, drift, h, tau_applied, xi2_dot, law.measured, law.dt,
+        law.implicit,
+    )  # fmt: skip
+    clock = state.clock[0]
     t = io[IO_TIME]
-    if state[_CLOCK_STARTED] == 0.0:
-        state[_CLOCK_STARTED] = 1.0
-        state[_T0] = t
-    elapsed = t - state[_T0]
+    if not clock.started:
+        clock.started = True
+        clock.t0 = t
+    elapsed = t - clock.t0
+    accel = np.empty(nv)
     for i in range(nv):
         p = gains[i]
+        mine = state.joints[i]
+        observer = state.observer.joints[i]
+        d_hat = observer.d_hat
         xi1 = q[i] - q_des[i]
-        alpha6[i] = switching_gain(elapsed, d_hat[i], p, law.t_obs)
+        mine.alpha6 = switching_gain(elapsed, d_hat, p, law.t_obs)
         s = sliding_variable(xi1, xi2[i], p)
-        u_a[i] = drift[i] + d_hat[i] + sliding_rate_terms(xi1, xi2[i], p)
+        mine.u_a = drift[i] + d_hat + sliding_rate_terms(xi1, xi2[i], p)
         if law.implicit:  # u_b = (s_k − z)/dt ∈ R(z), z + dt·R(z) ∋ s_k
-            u_b[i] = (s - implicit_sliding(s, alpha6[i], p, law)) / law.dt
+            mine.u_b = (s - implicit_sliding(s, mine.alpha6, p, law)) / law.dt
         else:
-            u_b[i] = reaching_term(s, alpha6[i], p, law)
+            mine.u_b = reaching_term(s, mine.alpha6, p, law)
+        accel[i] = mine.u_a + mine.u_b
         s_out[i] = s
-        d_hat_out[i] = d_hat[i]
-        obs_error_out[i] = theta1_tilde[i]
-    torque(h_inv, u_a + u_b, -1.0, tau)  # Eq. 20
-    return 0
+        d_hat_out[i] = d_hat
+        obs_error_out[i] = observer.theta1_tilde
+    torque(h_inv, accel, -1.0, tau)  # Eq. 20
+    return ReturnCode.OK
 
 
-def _ftsmc_reset(state: np.ndarray, nv: int, theta1_hat0: np.ndarray) -> None:
-    state[:] = 0.0
-    state[_HEAD + _ALPHA6 * nv : _HEAD + (_ALPHA6 + 1) * nv] = np.nan  # before the first update
-    observer = state[_HEAD + _BLOCKS * nv :]
-    fvecdo_reset(observer, nv, np.zeros(nv), False, theta1_hat0)  # Ξ̂2(0) = Ξ2(0)
+def _ftsmc_reset(state: FTSMCState, theta1_hat0: np.ndarray) -> None:
+    state.clock[0] = (False, 0.0)
+    state.joints[:] = 0.0
+    state.joints["alpha6"] = np.nan  # before the first update
+    fvecdo_reset(state.observer, np.zeros(theta1_hat0.size), False, theta1_hat0)  # Ξ̂2(0) = Ξ2(0)
 
 
 class FTSMC(CompiledController):
@@ -350,10 +383,14 @@ class FTSMC(CompiledController):
             self.t_bound = bounds.t_total(self.sliding_params)
         else:
             self.t_bound = bounds.t_total_practical(self.sliding_params)
-        self.law_state = np.zeros(_HEAD + _BLOCKS * self.nv + state_size(self.nv))
-        # The observer's state is the law's observer block: ``self.observer`` shows the live
-        # FVECDO (Θ̃1, D̂a, ...) of this controller, not a second copy.
-        self.observer.state = self.law_state[_HEAD + _BLOCKS * self.nv :]
+        self.law_state = FTSMCState(
+            clock=np.zeros(1, dtype=CLOCK_DTYPE),
+            joints=np.zeros(self.nv, dtype=FTSMC_JOINT_DTYPE),
+            observer=observer_state(self.nv),
+        )
+        # The observer's state is the law's: ``self.observer`` shows the live FVECDO (Θ̃1, D̂a,
+        # ...) of this controller, not a second copy.
+        self.observer.state = self.law_state.observer
         self._build_params()
         self.reset()
 
@@ -420,25 +457,25 @@ class FTSMC(CompiledController):
         """Reset the observer (Ξ̂2(0) = Ξ2(0), Θ̂1(0) = ``theta1_hat0`` or 0) and the Eq. 19
         clock."""
         hat0 = np.zeros(self.nv) if self.theta1_hat0 is None else self.theta1_hat0
-        _ftsmc_reset(self.law_state, self.nv, hat0)
+        _ftsmc_reset(self.law_state, hat0)
         self.signals.s[:] = np.nan
         self.signals.d_hat[:] = np.nan
         self.signals.obs_error[:] = np.nan
 
-    def _block(self, i: int) -> np.ndarray:
-        return self.law_state[_HEAD + i * self.nv : _HEAD + (i + 1) * self.nv].copy()
+    def _field(self, name: str) -> np.ndarray:
+        return self.law_state.joints[name].copy()
 
     @property
     def alpha6(self) -> np.ndarray:
         """Switching gain α6 of the last update (Eq. 19) [rad/s²] (NaN before the first)."""
-        return self._block(_ALPHA6)
+        return self._field("alpha6")
 
     @property
     def u_a(self) -> np.ndarray:
         """Equivalent part u_a of the last update (Eq. 21) [rad/s²]."""
-        return self._block(_U_A)
+        return self._field("u_a")
 
     @property
     def u_b(self) -> np.ndarray:
         """Reaching part u_b of the last update (Eq. 30 or 22) [rad/s²]."""
-        return self._block(_U_B)
+        return self._field("u_b")

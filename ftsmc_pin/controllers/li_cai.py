@@ -28,12 +28,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import Annotated, ClassVar
 
 import numpy as np
 
 from .._jit import jit, ufunc
 from ..functions import sig
+from ..gains import GainRange, gain_names
 from ..interfaces import FloatArray
 from ..validation import ParamSet, positive, real, require
 from .base import (
@@ -85,16 +86,16 @@ class LiCaiParams(ParamSet):
         rho: ρ̄ > 0, steepness of the smoothed sign.
     """
 
-    a1: float = 3.0
-    a2: float = 0.1
-    b1: float = 1.1
-    b2: float = 1.1
-    c1: float = 1.0
-    c2: float = 1.0
-    o1: float = 5.0 / 3.0
-    o2: float = 5.0 / 9.0
-    k: float = 2.0
-    rho: float = 100.0
+    a1: Annotated[float, GainRange.positive()] = 3.0
+    a2: Annotated[float, GainRange.positive()] = 0.1
+    b1: Annotated[float, GainRange.above(1.0, closed=True)] = 1.1
+    b2: Annotated[float, GainRange.above(1.0, closed=True)] = 1.1
+    c1: Annotated[float, GainRange.positive()] = 1.0
+    c2: Annotated[float, GainRange.positive()] = 1.0
+    o1: Annotated[float, GainRange.above(1.0)] = 5.0 / 3.0
+    o2: Annotated[float, GainRange.between(0.0, 1.0)] = 5.0 / 9.0
+    k: Annotated[float, GainRange.non_negative()] = 2.0
+    rho: Annotated[float, GainRange.positive()] = 100.0
 
     _what: ClassVar[str] = "li_cai"
 
@@ -108,8 +109,8 @@ class LiCaiParams(ParamSet):
         check_reaching_gains(self.c1, self.c2, self.o1, self.o2, self.k, self.rho)
 
 
-#: Gains of one joint as :func:`li_cai_step` reads them (the fields of LiCaiParams).
-LI_CAI_DTYPE = float_dtype("a1", "a2", "b1", "b2", "c1", "c2", "o1", "o2", "k", "rho")
+#: Gains of one joint as `li_cai_step` reads them: the gains of `LiCaiParams`.
+LI_CAI_DTYPE = float_dtype(*gain_names(LiCaiParams))
 
 
 @jit

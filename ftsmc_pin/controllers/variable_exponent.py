@@ -31,13 +31,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import Annotated, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from .._jit import jit
 from ..functions import phi, sig
+from ..gains import GainRange, gain_names
 from ..interfaces import FloatArray
 from ..validation import ParamSet
 from .base import (
@@ -66,15 +67,15 @@ class VariableExponentParams(ParamSet):
         rho: ρ̄ > 0, steepness of the smoothed sign.
     """
 
-    c: float = 5.0
-    k1: float = 1.0
-    p: float = 5.0 / 3.0
-    lam: float = 0.25
-    mu: float = 0.1
-    k2: float = 1.0
-    b: float = 5.0 / 9.0
-    k: float = 2.0
-    rho: float = 100.0
+    c: Annotated[float, GainRange.positive()] = 5.0
+    k1: Annotated[float, GainRange.positive()] = 1.0
+    p: Annotated[float, GainRange.above(1.0)] = 5.0 / 3.0
+    lam: Annotated[float, GainRange.positive()] = 0.25
+    mu: Annotated[float, GainRange.positive()] = 0.1
+    k2: Annotated[float, GainRange.positive()] = 1.0
+    b: Annotated[float, GainRange.between(0.0, 1.0)] = 5.0 / 9.0
+    k: Annotated[float, GainRange.non_negative()] = 2.0
+    rho: Annotated[float, GainRange.positive()] = 100.0
 
     _what: ClassVar[str] = "ve_standin"
 
@@ -91,8 +92,9 @@ class VariableExponentParams(ParamSet):
         self._check("k", self.k >= 0, "k' must be >= 0 (choose k' >= bound of |D_a|)")
 
 
-#: Gains of one joint as :func:`variable_exponent_step` reads them.
-VARIABLE_EXPONENT_DTYPE = float_dtype("c", "k1", "p", "lam", "mu", "k2", "b", "k", "rho")
+#: Gains of one joint as `variable_exponent_step` reads them: the gains of
+#: `VariableExponentParams`.
+VARIABLE_EXPONENT_DTYPE = float_dtype(*gain_names(VariableExponentParams))
 
 
 @jit

@@ -41,12 +41,14 @@ rad, |Ξ1| < 2e-2 from 10.2 s on): the reaching rate ā2 b2 |Ξ2|^(b2−1) R(s) 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import ClassVar
+from enum import IntEnum
+from typing import Annotated, ClassVar
 
 import numpy as np
 
 from .._jit import jit
 from ..functions import sig
+from ..gains import GainRange, gain_names
 from ..interfaces import FloatArray
 from ..validation import ParamSet
 from .base import (
@@ -60,8 +62,18 @@ from .base import (
 )
 from .li_cai import check_reaching_gains, smooth_reaching
 
-#: The equivalent terms offered for Eq. 47 (module docstring).
-VARIANTS = ("derived", "as_printed", "sign_fixed")
+
+class Variant(IntEnum):
+    """The equivalent terms offered for Eq. 47 (module docstring), as ``equivalent_term``
+    reads them (``variant`` of :data:`YANG_YANG_LAW_DTYPE`)."""
+
+    DERIVED = 0
+    AS_PRINTED = 1
+    SIGN_FIXED = 2
+
+
+#: The names of the equivalent terms (``YangYangParams.variant``), in the order of `Variant`.
+VARIANTS = tuple(v.name.lower() for v in Variant)
 
 
 @dataclass(frozen=True)
@@ -82,16 +94,16 @@ class YangYangParams(ParamSet):
             ``"as_printed"`` or ``"sign_fixed"`` (see the module docstring).
     """
 
-    a1: float = 5.0
-    a2: float = 0.1
-    b1: float = 1.1
-    b2: float = 1.1
-    c1: float = 1.0
-    c2: float = 1.0
-    o1: float = 5.0 / 3.0
-    o2: float = 5.0 / 9.0
-    k: float = 2.0
-    rho: float = 100.0
+    a1: Annotated[float, GainRange.positive()] = 5.0
+    a2: Annotated[float, GainRange.positive()] = 0.1
+    b1: Annotated[float, GainRange.above(1.0, closed=True)] = 1.1
+    b2: Annotated[float, GainRange.between(1.0, 2.0, low_closed=True)] = 1.1
+    c1: Annotated[float, GainRange.positive()] = 1.0
+    c2: Annotated[float, GainRange.positive()] = 1.0
+    o1: Annotated[float, GainRange.above(1.0)] = 5.0 / 3.0
+    o2: Annotated[float, GainRange.between(0.0, 1.0)] = 5.0 / 9.0
+    k: Annotated[float, GainRange.non_negative()] = 2.0
+    rho: Annotated[float, GainRange.positive()] = 100.0
     variant: str = "derived"
 
     _what: ClassVar[str] = "yang_yang"
@@ -116,10 +128,9 @@ class YangYangParams(ParamSet):
 #: The options of the whole law (one record): ``variant``, the index in :data:`VARIANTS` of
 #: the equivalent term of Eq. 47.
 YANG_YANG_LAW_DTYPE = np.dtype([("variant", np.int8)])
-#: The indices of :data:`VARIANTS`, as :func:`equivalent_term` reads them.
-DERIVED, AS_PRINTED, SIGN_FIXED = 0, 1, 2
-#: Gains of one joint as :func:`yang_yang_step` reads them (YangYangParams).
-YANG_YANG_DTYPE = float_dtype("a1", "a2", "b1", "b2", "c1", "c2", "o1", "o2", "k", "rho")
+DERIVED, AS_PRINTED, SIGN_FIXED = Variant.DERIVED, Variant.AS_PRINTED, Variant.SIGN_FIXED
+#: Gains of one joint as `yang_yang_step` reads them: the gains of `YangYangParams`.
+YANG_YANG_DTYPE = float_dtype(*gain_names(YangYangParams))
 
 
 @jit
@@ -133,9 +144,9 @@ def equivalent_term(xi1, xi2, p, variant):
     """The equivalent-control term of Eq. 47 [rad/s²] for one joint, as ``variant`` says
     (:data:`DERIVED`, :data:`AS_PRINTED` or :data:`SIGN_FIXED`)."""
     slope = 1.0 + p.a1 * p.b1 * abs(xi1) ** (p.b1 - 1.0)  # ∂s/∂Ξ1
-    if variant == AS_PRINTED:
+    if variant == Variant.AS_PRINTED:
         return -sig(xi2 * slope, 2.0 - p.b2) / (p.a2 * p.b2)
-    if variant == SIGN_FIXED:
+    if variant == Variant.SIGN_FIXED:
         return sig(xi2 * slope, 2.0 - p.b2) / (p.a2 * p.b2)
     return sig(xi2, 2.0 - p.b2) * slope / (p.a2 * p.b2)  # derived
 
