@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -147,8 +146,9 @@ def t_obs_quadrature(observer: ObserverParams) -> float:
     )
 
 
-def _settling_integral(rate, x0: float, band: float) -> float:
-    """∫_band^x0 dx / rate(x) by adaptive quadrature, split at decades [s]."""
+def settling_integral(rate, x0: float, band: float) -> float:
+    """∫_band^x0 dx / rate(x) by adaptive quadrature, split at decades [s]: the time ẋ = −rate(x)
+    takes from x0 down to band (rate > 0 there)."""
     edges = [band] + [b for b in (1e-8, 1e-4, 1e-2, 1.0, 1e2, 1e4) if band < b < x0] + [x0]
     total = 0.0
     for a, b in zip(edges[:-1], edges[1:], strict=True):
@@ -157,70 +157,6 @@ def _settling_integral(rate, x0: float, band: float) -> float:
         )
         total += value
     return total
-
-
-def observer_settling_time(
-    observer: ObserverParams, theta0: float = math.inf, band: float = 0.0
-) -> float:
-    r"""Exact time for |Θ̃1| to go from ``theta0`` to ``band`` in continuous time [s].
-
-    The error dynamics are the autonomous ODE dΘ̃1/dt = −F(Θ̃1) (see
-    :mod:`ftsmc_pin.observer`), so this is ∫_band^theta0 dx/F(x), with F the observer's own
-    compiled :func:`~ftsmc_pin.observer.error_rate_scalar` (an edit of F reaches this bound).
-    It keeps the ℓ2ℓ3 term and the full χ^φ term that Eq. (12) drops, hence is far below T_Obs.
-
-    Args:
-        observer: observer gains.
-        theta0: initial |Θ̃1| [rad/s] (∞ for the supremum over initial errors).
-        band: final |Θ̃1| [rad/s].
-    """
-    from .observer import error_rate_scalar, observer_record
-
-    if not 0 <= band <= theta0:
-        raise InvalidParameter("band, theta0", (band, theta0), "needs 0 ≤ band ≤ theta0")
-    records = observer_record(observer.broadcast(observer.n_joints or 1))
-    return max(
-        _settling_integral(lambda x, r=rec: error_rate_scalar(x, r), theta0, band)
-        for rec in records
-    )
-
-
-def reaching_settling_time(
-    sliding: SlidingParams,
-    s0: float = math.inf,
-    band: float = 0.0,
-    alpha6: float | None = None,
-) -> float:
-    r"""Exact time for |s| to go from ``s0`` to ``band`` under ṡ = −R(s) in continuous time [s].
-
-    The reaching phase of the nominal loop (ṡ = −u_b once u_a cancels the rest, Eq. 20–21),
-    with R the law's own compiled :func:`~ftsmc_pin.controllers.ftsmc.reaching_term` and α6
-    held fixed: ∫_band^s0 ds/R(s), the worst joint. It is what T'_r of Eq. (23)/(41) bounds for
-    the printed law, and it follows an edit of R (a new gain, another ψ) where those closed
-    forms, written for the printed law, cannot.
-
-    Args:
-        sliding: sliding gains.
-        s0: initial |s| [rad/s] (∞ for the supremum over initial states).
-        band: final |s| [rad/s].
-        alpha6: α6 [rad/s²]; default α6* (its value after T_Obs, Eq. 19).
-    """
-    from .controllers.ftsmc import FTSMC, reaching_term
-
-    if not 0 <= band <= s0:
-        raise InvalidParameter("band, s0", (band, s0), "needs 0 ≤ band ≤ s0")
-    ctrl = FTSMC(sliding.n_joints or 1, 1e-3, sliding=sliding)
-    law = ctrl.law_options[0]
-    return max(
-        _settling_integral(
-            lambda x, r=rec: reaching_term(
-                x, r["alpha6_star"] if alpha6 is None else alpha6, r, law
-            ),
-            s0,
-            band,
-        )
-        for rec in ctrl.law_gains
-    )
 
 
 # --- controller, Eq. (22) law (Eq. 23, 24, 27, 29) ------------------------------------------
@@ -384,189 +320,14 @@ def t_total_practical(sliding: SlidingParams, delta0: float = 0.5) -> float:
     return t_reach_practical(sliding, delta0) + t_slide(sliding)
 
 
-# --- report ---------------------------------------------------------------------------------
+def settling_time_report(*args, **kwargs):  # noqa: ANN002, ANN003, ANN201
+    """Moved to [`ftsmc_pin.settling.settling_time_report`][ftsmc_pin.settling.settling_time_report]
+    (it evaluates the compiled laws, which import this module). Kept here only until
+    ``ftsmc_pin/cli.py`` and the tour notebook import it from there; this deferred import is
+    the one import circle left."""
+    from .settling import settling_time_report as report
 
-
-@dataclass(frozen=True)
-class SettlingTimeReport:
-    """All bounds for one parameter set (times in s, radii in rad/s or rad).
-
-    Attributes:
-        t_obs: T_Obs, Eq. (13).
-        t_obs_eq12_worst_case: the worst case over Θ̃1(0) of Eq. (12)'s comparison system
-            V̇1 = −β1V1^((p1+1)/2) − β2V1 − β3V1^((Υ+1)/2), by quadrature: what T_Obs bounds.
-        t_obs_true_dynamics_worst_case: the worst case over Θ̃1(0) of the observer's true
-            continuous error dynamics, which Eq. (12) simplifies (drops ℓ2ℓ3's linear term).
-        t_reach: T'_r, Eq. (23) (Eq. 22 law, α4).
-        t_reach_true_dynamics_worst_case: the worst case over s(0) of ṡ = −R(s) with the law's
-            own reaching term and α6 = α6* (:func:`reaching_settling_time`), for the reaching
-            law the parameters select.
-        t_slide: T'_s derived from Eq. (29) (2/κ2 + 2/(κ1(Ω − 1))).
-        t_slide_printed: T'_s as printed (2/(κ1(Ω + 1)) + 2/κ2).
-        t_total: T' = T'_r + T'_s, Eq. (24) with the derived T'_s.
-        t_total_printed: Eq. (24) as printed.
-        delta0: δ0 used in Eq. (34)–(41).
-        t_reach1_practical: T'_r1, Eq. (39) (Eq. 30 law).
-        t_reach_practical: T'_r, Eq. (41) (Eq. 30 law).
-        t_total_practical: Eq. (41) + derived T'_s.
-        residual_s_eq38: |s| radius of Eq. (38) [rad/s].
-        residual_s: |s| radius of Φ, Eq. (40) [rad/s].
-        residual_xi1: |Ξ1| radius from Eq. (29) and Lemma 1 [rad].
-        reaching_law: the law the parameters select.
-        dt: control period of the discrete-time view [s].
-        discrete_s_max: largest |s(0)| and |Θ̃1(0)| of its grid [rad/s].
-        implicit_reach_periods: periods the implicit (backward-Euler) reaching law takes to
-            bring s to 0 exactly on the nominal loop (s_{k+1} = z_k), worst over the grid, with
-            α6 = α6* (its smallest value, Eq. 19).
-        implicit_reach_worst_s0: the |s(0)| of that worst case [rad/s].
-        implicit_obs_periods: periods the implicit observer correction takes to bring Θ̃1 to 0
-            exactly, worst over the grid.
-        implicit_obs_worst_error0: the |Θ̃1(0)| of that worst case [rad/s].
-    """
-
-    t_obs: float
-    t_obs_eq12_worst_case: float
-    t_obs_true_dynamics_worst_case: float
-    t_reach: float
-    t_reach_true_dynamics_worst_case: float
-    t_slide: float
-    t_slide_printed: float
-    t_total: float
-    t_total_printed: float
-    delta0: float
-    t_reach1_practical: float
-    t_reach_practical: float
-    t_total_practical: float
-    residual_s_eq38: float
-    residual_s: float
-    residual_xi1: float
-    reaching_law: str
-    dt: float
-    discrete_s_max: float
-    implicit_reach_periods: int
-    implicit_reach_worst_s0: float
-    implicit_obs_periods: int
-    implicit_obs_worst_error0: float
-
-    def as_dict(self) -> dict[str, float | str]:
-        """Plain dict (for JSON)."""
-        return asdict(self)
-
-    def format(self) -> str:
-        """Readable multi-line text with equation numbers and units."""
-        rows = [
-            ("Observer", None, None),
-            ("T_Obs, Eq. 13", self.t_obs, "s"),
-            ("  worst case of Eq. 12's comparison system", self.t_obs_eq12_worst_case, "s"),
-            ("  worst case of the true error dynamics", self.t_obs_true_dynamics_worst_case, "s"),
-            ("Controller, Eq. 22 law (α4)", None, None),
-            ("T'_r, Eq. 23", self.t_reach, "s"),
-            ("  worst case of ṡ = −R(s), the law's R, α6 = α6*",
-             self.t_reach_true_dynamics_worst_case, "s"),
-            ("T'_s, derived from Eq. 29 (2/κ2 + 2/(κ1(Ω−1)))", self.t_slide, "s"),
-            ("T'_s, as printed (2/(κ1(Ω+1)) + 2/κ2)", self.t_slide_printed, "s"),
-            ("T' = T'_r + T'_s, Eq. 24 (derived T'_s)", self.t_total, "s"),
-            ("T', Eq. 24 as printed", self.t_total_printed, "s"),
-            (f"Controller, Eq. 30 law (ψ, tanh), δ0 = {self.delta0:g}", None, None),
-            ("T'_r1, Eq. 39", self.t_reach1_practical, "s"),
-            ("T'_r, Eq. 41", self.t_reach_practical, "s"),
-            ("T' = T'_r (Eq. 41) + T'_s", self.t_total_practical, "s"),
-            ("|s| residual, Eq. 38", self.residual_s_eq38, "rad/s"),
-            ("|s| residual Φ, Eq. 40", self.residual_s, "rad/s"),
-            ("|Ξ1| residual, Eq. 29 + Lemma 1", self.residual_xi1, "rad"),
-            (f"Discrete time, implicit scheme at dt = {self.dt:g} s, worst over a grid of "
-             f"|x(0)| up to {self.discrete_s_max:g} rad/s", None, None),
-            ("reaching law to s = 0 (α6 = α6*)", self.implicit_reach_periods, "periods"),
-            ("  in seconds, beside T'_r above", self.implicit_reach_periods * self.dt, "s"),
-            ("  from the worst |s(0)| of the grid", self.implicit_reach_worst_s0, "rad/s"),
-            ("observer to Θ̃1 = 0", self.implicit_obs_periods, "periods"),
-            ("  in seconds, beside T_Obs above", self.implicit_obs_periods * self.dt, "s"),
-            ("  from the worst |Θ̃1(0)| of the grid", self.implicit_obs_worst_error0, "rad/s"),
-        ]  # fmt: skip
-        lines = [f"Settling-time bounds (reaching law of the parameters: {self.reaching_law})"]
-        for label, value, unit in rows:
-            if value is None:
-                lines.append(label + ":")
-            else:
-                lines.append(f"  {label:<52s} {value:12.6g} {unit}")
-        return "\n".join(lines)
-
-
-def implicit_periods(
-    observer: ObserverParams,
-    sliding: SlidingParams,
-    dt: float = 1e-3,
-    s_max: float = 1e6,
-    n: int = 241,
-) -> tuple[int, float, int, float]:
-    """The discrete-time view of the implicit scheme: periods to s = 0 and to Θ̃1 = 0.
-
-    Iterates the implicit maps (the nominal loop: s_{k+1} = z_k with z_k + dt·R(z_k) ∋ s_k,
-    α6 = α6*; Θ̃1[k] = z with z + dt·F(z) ∋ Θ̃1[k−1]) from every point of a log grid of
-    ``n`` values in [1e-6, ``s_max``] (R and F are odd: one sign suffices), worst joint.
-
-    Returns:
-        (reaching periods, worst |s(0)|, observer periods, worst |Θ̃1(0)|).
-    """
-    from .controllers.ftsmc import FTSMC, implicit_reaching_periods
-    from .observer import implicit_error_periods
-
-    if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
-        raise InvalidParameter("dt", dt, "the control period must be a finite time > 0 s")
-    if not (isinstance(s_max, (int, float)) and 1e-6 < s_max < math.inf):
-        raise InvalidParameter("s_max", s_max, "must be a finite number above 1e-6 rad/s")
-    nv = max(np.size(getattr(sliding, f)) for f in sliding._gain_fields)
-    nv = max(nv, max(np.size(getattr(observer, f)) for f in observer._gain_fields))
-    ctrl = FTSMC(nv, float(dt), observer=observer, sliding=sliding, discretization="implicit")
-    grid = np.logspace(-6, math.log10(s_max), n)
-    most = 10_000_000
-    reach, reach_at, obs, obs_at = -1, math.nan, -1, math.nan
-    law = ctrl.law_options[0]
-    for rec in ctrl.law_gains:
-        for x0 in grid:
-            k = int(implicit_reaching_periods(x0, rec["alpha6_star"], rec, law, 0.0, most))
-            if k > reach:
-                reach, reach_at = k, float(x0)
-            k = int(implicit_error_periods(x0, rec, float(dt), 0.0, most))
-            if k > obs:
-                obs, obs_at = k, float(x0)
-    return reach, reach_at, obs, obs_at
-
-
-def settling_time_report(
-    observer: ObserverParams, sliding: SlidingParams, delta0: float = 0.5, dt: float = 1e-3
-) -> SettlingTimeReport:
-    """Every bound for one parameter set (worst joint for per-joint gains), and the
-    discrete-time view of the implicit scheme at the control period ``dt``
-    (:func:`implicit_periods`)."""
-    _check_delta0(delta0)
-    s_max = 1e6
-    reach, reach_at, obs, obs_at = implicit_periods(observer, sliding, dt, s_max)
-    return SettlingTimeReport(
-        t_obs=t_obs(observer),
-        t_obs_eq12_worst_case=t_obs_quadrature(observer),
-        t_obs_true_dynamics_worst_case=observer_settling_time(observer),
-        t_reach=t_reach(sliding),
-        t_reach_true_dynamics_worst_case=reaching_settling_time(sliding),
-        t_slide=t_slide(sliding),
-        t_slide_printed=t_slide_printed(sliding),
-        t_total=t_total(sliding),
-        t_total_printed=t_total_printed(sliding),
-        delta0=delta0,
-        t_reach1_practical=t_reach1_practical(sliding, delta0),
-        t_reach_practical=t_reach_practical(sliding, delta0),
-        t_total_practical=t_total_practical(sliding, delta0),
-        residual_s_eq38=residual_s_eq38(sliding, delta0),
-        residual_s=residual_s(sliding, delta0),
-        residual_xi1=residual_xi1(sliding, delta0),
-        reaching_law=sliding.reaching_law,
-        dt=float(dt),
-        discrete_s_max=s_max,
-        implicit_reach_periods=reach,
-        implicit_reach_worst_s0=reach_at,
-        implicit_obs_periods=obs,
-        implicit_obs_worst_error0=obs_at,
-    )
+    return report(*args, **kwargs)
 
 
 #: How each preset's gains relate to the paper's §4 (the first line of ``ftsmc-pin bounds``).

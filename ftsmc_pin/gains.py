@@ -1,7 +1,8 @@
 """Which fields of a parameter dataclass are gains, and the values each gain may take.
 
 A field is a gain when its declared type carries a [`GainRange`][ftsmc_pin.gains.GainRange]
-through ``typing.Annotated``, e.g. ``l1: Annotated[Gain, GainRange.positive()] = 0.03``.
+through ``typing.Annotated``, e.g. ``l1: Annotated[Gain, GainRange.positive()] = 0.03``, or
+is ``Gain`` itself (``beta: Gain = 1.0``: a gain of unbounded range, `UNBOUNDED`).
 [`gain_fields`][ftsmc_pin.gains.gain_fields] finds them from the resolved type hints
 (``typing.get_type_hints``, so ``from __future__ import annotations`` is handled), also inside
 an ``Optional`` (``Annotated[float, ...] | None``: a gain that may be switched off). There is no
@@ -36,7 +37,9 @@ from typing import Annotated, Any
 
 import numpy as np
 
-__all__ = ["Annotated", "GainField", "GainRange", "gain_fields", "gain_names"]
+from .validation import Gain
+
+__all__ = ["UNBOUNDED", "Annotated", "GainField", "GainRange", "gain_fields", "gain_names"]
 
 
 @dataclass(frozen=True)
@@ -100,6 +103,11 @@ class GainRange:
         return text + (", log scale" if self.log else "")
 
 
+#: The range of a gain declared ``Gain`` without one: any real number (a search space needs
+#: a declared range; every gain of the library has one).
+UNBOUNDED = GainRange()
+
+
 @dataclass(frozen=True)
 class GainField:
     """One gain of a parameter dataclass (see the module docstring).
@@ -120,7 +128,10 @@ class GainField:
 
 
 def _split(hint: Any) -> tuple[GainRange | None, Any, bool]:
-    """(the range a type hint carries, its base type, whether it admits None)."""
+    """(the range a type hint carries, its base type, whether it admits None); a bare
+    ``Gain`` carries the unbounded range."""
+    if hint == Gain:
+        return UNBOUNDED, hint, False
     origin = typing.get_origin(hint)
     if origin is Annotated:
         base, *meta = typing.get_args(hint)
@@ -129,6 +140,9 @@ def _split(hint: Any) -> tuple[GainRange | None, Any, bool]:
         return (found[0] if found else inner), (base if found else inner_base), optional
     if origin in (typing.Union, types.UnionType):
         args = typing.get_args(hint)
+        rest = tuple(a for a in args if a is not type(None))
+        if len(rest) > 1 and typing.Union[rest] == Gain:  # noqa: UP007
+            return UNBOUNDED, Gain, type(None) in args  # Gain | None
         optional = type(None) in args
         ranges = [_split(a) for a in args if a is not type(None)]
         with_range = [(r, b) for r, b, _ in ranges if r is not None]

@@ -69,6 +69,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ._jit import jit
+from .bounds import settling_integral
 from .controllers.base import float_dtype, record
 from .errors import InvalidParameter, StateError
 from .functions import backward_euler_start, backward_euler_step, chi_pow_phi_sign, sig
@@ -299,6 +300,29 @@ def error_rate(theta_tilde: ArrayLike, gains: ObserverArrays) -> FloatArray:
     out = np.empty_like(flat)
     _error_rate_array(flat, rec, out)
     return out.reshape(x.shape)
+
+
+def observer_settling_time(
+    observer: ObserverParams, theta0: float = math.inf, band: float = 0.0
+) -> float:
+    r"""Exact time for |Θ̃1| to go from ``theta0`` to ``band`` in continuous time [s].
+
+    The error dynamics are the autonomous ODE dΘ̃1/dt = −F(Θ̃1) (module docstring), so this
+    is ∫_band^theta0 dx/F(x), with F the observer's own compiled `error_rate_scalar` (an edit
+    of F reaches this time).
+    It keeps the ℓ2ℓ3 term and the full χ^φ term that Eq. (12) drops, hence is far below T_Obs.
+
+    Args:
+        observer: observer gains.
+        theta0: initial |Θ̃1| [rad/s] (∞ for the supremum over initial errors).
+        band: final |Θ̃1| [rad/s].
+    """
+    if not 0 <= band <= theta0:
+        raise InvalidParameter("band, theta0", (band, theta0), "needs 0 ≤ band ≤ theta0")
+    records = observer_record(observer.broadcast(observer.n_joints or 1))
+    return max(
+        settling_integral(lambda x, r=rec: error_rate_scalar(x, r), theta0, band) for rec in records
+    )
 
 
 @dataclass(frozen=True)

@@ -9,8 +9,11 @@ import numpy as np
 import pytest
 
 from ftsmc_pin import bounds
+from ftsmc_pin.controllers.ftsmc import reaching_settling_time
 from ftsmc_pin.errors import InvalidParameter
+from ftsmc_pin.observer import observer_settling_time
 from ftsmc_pin.params import ObserverParams, SlidingParams, example1, example2
+from ftsmc_pin.settling import settling_time_report
 
 
 @pytest.fixture
@@ -63,7 +66,7 @@ def test_observer_bounds_are_ordered() -> None:
     b1, b2, b3 = (float(b[0]) for b in bounds.observer_betas(observer))
     quad = bounds.quadrature_bound([(b1, 1.15), (b2, 1.0), (b3, 0.8)])
     assert bounds.t_obs_quadrature(observer) == pytest.approx(quad, rel=1e-12)
-    exact = bounds.observer_settling_time(observer)
+    exact = observer_settling_time(observer)
     assert exact < bounds.t_obs_quadrature(observer) < bounds.t_obs(observer)
     # the ℓ2ℓ3 = 252 /s term dropped by Eq. 12 makes the true worst case ~30 ms
     assert exact == pytest.approx(0.02934, abs=1e-5)
@@ -154,15 +157,15 @@ def test_per_joint_bounds_take_the_worst_joint() -> None:
     )
     obs_both = ObserverParams(alpha1=(1.0, 0.5))
     assert bounds.t_obs(obs_both) == pytest.approx(bounds.t_obs(ObserverParams(alpha1=0.5)))
-    assert bounds.observer_settling_time(obs_both) == pytest.approx(
-        bounds.observer_settling_time(ObserverParams(alpha1=0.5)), rel=1e-12
+    assert observer_settling_time(obs_both) == pytest.approx(
+        observer_settling_time(ObserverParams(alpha1=0.5)), rel=1e-12
     )
 
 
 def test_report_contents_and_format() -> None:
     """The report holds every bound, serializes to JSON and prints equation numbers/units."""
     observer, sliding = example1()
-    report = bounds.settling_time_report(observer, sliding, delta0=0.5)
+    report = settling_time_report(observer, sliding, delta0=0.5)
     assert report.t_obs == pytest.approx(bounds.t_obs(observer))
     assert report.t_total_practical == pytest.approx(bounds.t_total_practical(sliding, 0.5))
     data = json.loads(json.dumps(report.as_dict()))
@@ -180,7 +183,7 @@ def test_report_contents_and_format() -> None:
         (lambda: bounds.exact_bound(1.0, 0.5, 1.0, 1.0), "0 ≤ p < 1 < q"),
         (lambda: bounds.quadrature_bound([(-1.0, 0.5)]), "c > 0"),
         (lambda: bounds.residual_s(SlidingParams(), delta0=1.0), "0 < δ0 < 1"),
-        (lambda: bounds.observer_settling_time(ObserverParams(), 1.0, 2.0), "band"),
+        (lambda: observer_settling_time(ObserverParams(), 1.0, 2.0), "band"),
     ],
 )
 def test_invalid_bound_arguments_raise(call, match: str) -> None:
@@ -193,13 +196,11 @@ def test_report_names_say_what_each_observer_time_is() -> None:
     """The JSON keys and the text name the same two worst cases, in the same order: Eq. 12's
     comparison system (what T_Obs bounds, 3.5 s) and the true error dynamics (0.03 s)."""
     observer, sliding = example1()
-    report = bounds.settling_time_report(observer, sliding)
+    report = settling_time_report(observer, sliding)
     data = report.as_dict()
     assert "t_obs_exact" not in data and "t_obs_quadrature" not in data
     assert data["t_obs_eq12_worst_case"] == pytest.approx(bounds.t_obs_quadrature(observer))
-    assert data["t_obs_true_dynamics_worst_case"] == pytest.approx(
-        bounds.observer_settling_time(observer)
-    )
+    assert data["t_obs_true_dynamics_worst_case"] == pytest.approx(observer_settling_time(observer))
     assert data["t_obs_true_dynamics_worst_case"] < data["t_obs_eq12_worst_case"] < data["t_obs"]
     text = report.format()
     assert "exact worst case" not in text
@@ -222,7 +223,7 @@ def test_bounds_cli_says_which_gains_are_not_as_printed(capsys) -> None:
         raise ValueError(f"non-standard JSON constant {name}")
 
     data = json.loads(capsys.readouterr().out, parse_constant=reject)
-    assert set(data) == set(bounds.settling_time_report(*example2()).as_dict())
+    assert set(data) == set(settling_time_report(*example2()).as_dict())
 
 
 def test_reaching_settling_time_integrates_the_laws_R() -> None:
@@ -245,12 +246,10 @@ def test_reaching_settling_time_integrates_the_laws_R() -> None:
         )  # fmt: skip
 
     for sp in (SlidingParams(), SlidingParams(reaching_law="eq22", alpha4=1.3)):
-        assert bounds.reaching_settling_time(sp) == pytest.approx(oracle_time(sp), rel=1e-9)
+        assert reaching_settling_time(sp) == pytest.approx(oracle_time(sp), rel=1e-9)
     eq22 = SlidingParams(reaching_law="eq22")
-    assert bounds.reaching_settling_time(eq22) < bounds.t_reach(eq22)
+    assert reaching_settling_time(eq22) < bounds.t_reach(eq22)
     per_joint = SlidingParams(alpha5=(1.0, 0.5))  # the slower joint decides
-    assert bounds.reaching_settling_time(per_joint) == pytest.approx(
-        oracle_time(per_joint, 1), rel=1e-9
-    )
+    assert reaching_settling_time(per_joint) == pytest.approx(oracle_time(per_joint, 1), rel=1e-9)
     with pytest.raises(InvalidParameter, match="band"):
-        bounds.reaching_settling_time(SlidingParams(), 1.0, 2.0)
+        reaching_settling_time(SlidingParams(), 1.0, 2.0)

@@ -18,7 +18,7 @@ from ftsmc_pin.controllers.variable_exponent import (
 )
 from ftsmc_pin.controllers.yang_yang import YANG_YANG_DTYPE, YangYangParams
 from ftsmc_pin.errors import InvalidParameter
-from ftsmc_pin.gains import GainRange, gain_fields, gain_names
+from ftsmc_pin.gains import UNBOUNDED, GainRange, gain_fields, gain_names
 from ftsmc_pin.observer import OBSERVER_DTYPE
 from ftsmc_pin.params import ObserverParams, SlidingParams
 from ftsmc_pin.validation import Gain
@@ -41,18 +41,21 @@ class _Example:
     c: float = 2.0  # a number without a range: not a gain
     d: Optional[Annotated[Gain, GainRange.between(0.0, 1.0)]] = 0.5  # noqa: UP045
     e: bool = False
+    f: Gain = 1.0  # a gain of no declared range
+    g: Gain | None = None
 
 
 def test_gains_are_found_by_type_under_postponed_annotations_and_optional() -> None:
     """This module has ``from __future__ import annotations`` (every hint is a string): the
     ranges are found in the resolved hints, inside ``X | None`` and ``Optional[X]`` too."""
     found = {f.name: f for f in gain_fields(_Example)}
-    assert list(found) == ["a", "b", "d"]
+    assert list(found) == ["a", "b", "d", "f", "g"]
+    assert found["f"].range == UNBOUNDED and found["g"].optional
     assert (found["a"].per_joint, found["a"].optional) == (True, False)
     assert (found["b"].per_joint, found["b"].optional) == (False, True)
     assert (found["d"].per_joint, found["d"].optional) == (True, True)
     assert found["d"].range == GainRange(0.0, 1.0)
-    assert gain_names(_Example, optional=False) == ("a",)
+    assert gain_names(_Example, optional=False) == ("a", "f")
 
 
 def test_ranges_read_as_intervals() -> None:
@@ -86,6 +89,7 @@ def test_every_gain_declares_a_range_its_class_enforces(cls: type) -> None:
     assert fields, f"{cls.__name__} has no gains"
     default = cls()
     for f in fields:
+        assert f.range != UNBOUNDED, f"{cls.__name__}.{f.name} declares no range"
         value = getattr(default, f.name)
         assert (value is None and f.optional) or f.range.contains(value), f.name
         for bad in _outside(f.range):

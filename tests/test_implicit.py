@@ -20,10 +20,11 @@ from _oracle import (
     oracle_reaching_at_zero,
 )
 
-from ftsmc_pin.controllers.ftsmc import FTSMC, implicit_sliding
+from ftsmc_pin.controllers.ftsmc import FTSMC, implicit_periods, implicit_sliding
 from ftsmc_pin.errors import InvalidParameter
-from ftsmc_pin.observer import implicit_error_step, observer_record
+from ftsmc_pin.observer import implicit_error_step, observer_record, observer_settling_time
 from ftsmc_pin.params import ObserverParams, SlidingParams
+from ftsmc_pin.settling import settling_time_report
 
 DT = 1e-3  # [s]
 SLIDING = SlidingParams()  # Example 1 as printed, η = 2
@@ -162,23 +163,22 @@ def test_report_discrete_view_against_continuous_times() -> None:
     """The settling-time report's periods of the implicit scheme lie at or above the
     continuous-time worst cases (backward Euler lags the flow: see above) and within 10
     periods of them: reaching with α6 = α6*, ∫_0^∞ ds/R = 503.4 periods against 512; the
-    observer, ∫_0^∞ dx/F (bounds.observer_settling_time) = 29.3 periods against 37."""
-    from ftsmc_pin import bounds
+    observer, ∫_0^∞ dx/F (observer_settling_time) = 29.3 periods against 37."""
     from ftsmc_pin.params import example1
 
     observer, sliding = example1()
-    report = bounds.settling_time_report(observer, sliding)
+    report = settling_time_report(observer, sliding)
     rec = FTSMC(1, DT, sliding=sliding, discretization="implicit").law_gains[0]
     t_r = _continuous_reaching_periods(1e12, float(rec["alpha6_star"]), _scalar(rec), sliding)
     assert t_r <= report.implicit_reach_periods <= t_r + 10
-    t_obs = bounds.observer_settling_time(observer) / DT
+    t_obs = observer_settling_time(observer) / DT
     assert t_obs <= report.implicit_obs_periods <= t_obs + 10
     assert report.dt == DT and report.discrete_s_max == 1e6
     assert 1e-6 <= report.implicit_reach_worst_s0 <= 1e6
     text = report.format()
     assert "implicit scheme" in text and f"{report.implicit_reach_periods} periods" in text
     with pytest.raises(InvalidParameter, match="dt"):
-        bounds.implicit_periods(observer, sliding, dt=0.0)
+        implicit_periods(observer, sliding, dt=0.0)
 
 
 @pytest.mark.parametrize("variant", list(VARIANTS))

@@ -30,6 +30,7 @@ from ftsmc_pin.scenario import load_scenario, prepare, run_prepared
 
 DURATION = 0.3  # [s]
 CHANGED = 1e-3  # [N·m], see the module docstring
+ETA = "    eta: Annotated[Gain, GainRange.non_negative()] = 2.0\n"  # the line a new gain follows
 
 SCENARIO = """
 name = "edit_check"
@@ -167,7 +168,7 @@ def test_add_a_gain_as_the_readme_says(tmp_path: Path, shared: Path) -> None:
     (the reaching time of the law's own R, the implicit scheme's periods); the closed forms of
     the printed law (Eq. 23, 41) do not contain it."""
     root = _edited_copy(shared, {
-        "params.py": ("    eta: Gain = 2.0\n", "    eta: Gain = 2.0\n    beta: Gain = 1.0\n"),
+        "params.py": (ETA, ETA + "    beta: Gain = 1.0\n"),
         "controllers/ftsmc.py": ("first + p.alpha5 * s +", "first + p.beta * p.alpha5 * s +"),
     })  # fmt: skip
     neutral = _scenario(tmp_path, "beta1", sliding="beta = 1.0")
@@ -181,12 +182,14 @@ def test_add_a_gain_as_the_readme_says(tmp_path: Path, shared: Path) -> None:
 import json
 from ftsmc_pin import bounds
 from ftsmc_pin.params import example2
+from ftsmc_pin.controllers.ftsmc import reaching_settling_time
+from ftsmc_pin.controllers.ftsmc import implicit_periods
 observer, sliding = example2()
 out = {}
 for beta in (1.0, 2.0):
     sp = sliding.with_overrides(beta=beta)
-    out[beta] = [bounds.reaching_settling_time(sp), bounds.t_reach_practical(sp),
-                 bounds.implicit_periods(observer, sp, n=13)[0]]
+    out[beta] = [reaching_settling_time(sp), bounds.t_reach_practical(sp),
+                 implicit_periods(observer, sp, n=13)[0]]
 print(json.dumps(out))
 """
     b = json.loads(_python(root, code))

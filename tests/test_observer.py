@@ -11,7 +11,7 @@ from scipy.optimize import brentq
 
 from ftsmc_pin import bounds
 from ftsmc_pin.errors import InvalidParameter, StateError
-from ftsmc_pin.observer import FVECDO, error_rate
+from ftsmc_pin.observer import FVECDO, error_rate, observer_settling_time
 from ftsmc_pin.params import ObserverParams
 
 PARAMS = ObserverParams()  # printed gains
@@ -71,12 +71,10 @@ def test_error_enters_band_in_fixed_time_continuous() -> None:
         assert entry < T_OBS
         # the error dynamics are autonomous: the entry time is ∫_band^|e0| dx/F(x); the solver
         # runs at rtol 1e-10, so 1e-6 relative is comfortable
-        assert entry == pytest.approx(
-            bounds.observer_settling_time(PARAMS, abs(e0), BAND), rel=1e-6
-        )
+        assert entry == pytest.approx(observer_settling_time(PARAMS, abs(e0), BAND), rel=1e-6)
         entries.append(entry)
     # fixed time: the entry time stays below the supremum over all initial errors ...
-    sup = bounds.observer_settling_time(PARAMS, math.inf, BAND)
+    sup = observer_settling_time(PARAMS, math.inf, BAND)
     assert max(entries) <= sup
     # ... and stops growing: a linear observer (rate ℓ2ℓ3 + α2) would add ln(10)/253 ≈ 9 ms
     # per decade; here the decade 1e2 → 1e3 adds less than 1 µs
@@ -210,7 +208,7 @@ def test_sampled_error_enters_band_and_stays() -> None:
         entry = run["t"][first]
         assert entry < T_OBS
         # explicit Euler at dt = 20 µs on time constants ≥ 4 ms: within 5 steps of ∫dx/F
-        cont = bounds.observer_settling_time(PARAMS, abs(e0), BAND)
+        cont = observer_settling_time(PARAMS, abs(e0), BAND)
         assert abs(entry - cont) <= 5 * dt
 
 

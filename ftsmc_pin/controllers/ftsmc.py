@@ -57,6 +57,7 @@ from ..observer import (
     check_discretization,
     fvecdo_reset,
     fvecdo_step,
+    implicit_error_periods,
     observer_state,
 )
 from ..params import ObserverParams, SlidingParams, preset
@@ -479,3 +480,80 @@ class FTSMC(CompiledController):
     def u_b(self) -> np.ndarray:
         """Reaching part u_b of the last update (Eq. 30 or 22) [rad/s²]."""
         return self._field("u_b")
+
+
+# --- the laws' own settling, beside the closed-form bounds of ftsmc_pin.bounds ----------------
+
+
+def reaching_settling_time(
+    sliding: SlidingParams,
+    s0: float = math.inf,
+    band: float = 0.0,
+    alpha6: float | None = None,
+) -> float:
+    r"""Exact time for |s| to go from ``s0`` to ``band`` under ṡ = −R(s) in continuous time [s].
+
+    The reaching phase of the nominal loop (ṡ = −u_b once u_a cancels the rest, Eq. 20–21),
+    with R the law's own compiled `reaching_term` and α6
+    held fixed: ∫_band^s0 ds/R(s), the worst joint. It is what T'_r of Eq. (23)/(41) bounds for
+    the printed law, and it follows an edit of R (a new gain, another ψ) where those closed
+    forms, written for the printed law, cannot.
+
+    Args:
+        sliding: sliding gains.
+        s0: initial |s| [rad/s] (∞ for the supremum over initial states).
+        band: final |s| [rad/s].
+        alpha6: α6 [rad/s²]; default α6* (its value after T_Obs, Eq. 19).
+    """
+    if not 0 <= band <= s0:
+        raise InvalidParameter("band, s0", (band, s0), "needs 0 ≤ band ≤ s0")
+    ctrl = FTSMC(sliding.n_joints or 1, 1e-3, sliding=sliding)
+    law = ctrl.law_options[0]
+    return max(
+        bounds.settling_integral(
+            lambda x, r=rec: reaching_term(
+                x, r["alpha6_star"] if alpha6 is None else alpha6, r, law
+            ),
+            s0,
+            band,
+        )
+        for rec in ctrl.law_gains
+    )
+
+
+def implicit_periods(
+    observer: ObserverParams,
+    sliding: SlidingParams,
+    dt: float = 1e-3,
+    s_max: float = 1e6,
+    n: int = 241,
+) -> tuple[int, float, int, float]:
+    """The discrete-time view of the implicit scheme: periods to s = 0 and to Θ̃1 = 0.
+
+    Iterates the implicit maps (the nominal loop: s_{k+1} = z_k with z_k + dt·R(z_k) ∋ s_k,
+    α6 = α6*; Θ̃1[k] = z with z + dt·F(z) ∋ Θ̃1[k−1]) from every point of a log grid of
+    ``n`` values in [1e-6, ``s_max``] (R and F are odd: one sign suffices), worst joint.
+
+    Returns:
+        (reaching periods, worst |s(0)|, observer periods, worst |Θ̃1(0)|).
+    """
+    if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
+        raise InvalidParameter("dt", dt, "the control period must be a finite time > 0 s")
+    if not (isinstance(s_max, (int, float)) and 1e-6 < s_max < math.inf):
+        raise InvalidParameter("s_max", s_max, "must be a finite number above 1e-6 rad/s")
+    nv = max(np.size(getattr(sliding, f)) for f in sliding._gain_fields)
+    nv = max(nv, max(np.size(getattr(observer, f)) for f in observer._gain_fields))
+    ctrl = FTSMC(nv, float(dt), observer=observer, sliding=sliding, discretization="implicit")
+    grid = np.logspace(-6, math.log10(s_max), n)
+    most = 10_000_000
+    reach, reach_at, obs, obs_at = -1, math.nan, -1, math.nan
+    law = ctrl.law_options[0]
+    for rec in ctrl.law_gains:
+        for x0 in grid:
+            k = int(implicit_reaching_periods(x0, rec["alpha6_star"], rec, law, 0.0, most))
+            if k > reach:
+                reach, reach_at = k, float(x0)
+            k = int(implicit_error_periods(x0, rec, float(dt), 0.0, most))
+            if k > obs:
+                obs, obs_at = k, float(x0)
+    return reach, reach_at, obs, obs_at
