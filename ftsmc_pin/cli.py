@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 from collections.abc import Sequence
@@ -17,13 +18,15 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from .runner import format_metrics_table, run_and_write
     from .scenario import check_log_every, load_scenario, prepare
 
+    _check_dependent_options(args, RUN_NEEDS)
     if args.robot is not None:
         from .scenario import robot_scenario
 
         sc = robot_scenario(
             args.robot, lock=args.lock, package_dirs=args.package_dir,
             torque_limit=args.torque_limit or "urdf", circle=args.circle,
-            circle_period=args.circle_period, repair_inertia=args.repair_inertia,
+            circle_period=4.0 if args.circle_period is None else args.circle_period,
+            repair_inertia=args.repair_inertia,
         )  # fmt: skip
         lines = sc.defaults.lines()
         if args.circle is not None:
@@ -46,6 +49,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
                 )
         sc = load_scenario(args.scenario)
     sc = _with_plant(sc, args)
+    sc = _with_sensors(sc, args)
     _check_out(args.out)
     log_every = None if args.log_every is None else check_log_every(args.log_every, "--log-every")
     prep = prepare(
@@ -59,6 +63,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if args.robot is None and robot is not None:  # --robot printed them with its choices
         for line in robot.readings:
             print(f"  {line}")
+    if prep.system.plant_note is not None:  # the model error the run has, or why it has none
+        print(f"  {prep.system.plant_note}")
     stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
     out = Path(args.out) if args.out else Path("runs") / f"{sc.name}-{stamp}"
     print(
@@ -109,7 +115,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
             watch_live(
                 list(run.results.values()),
                 prep.system.robot,
-                speed=args.speed,
+                speed=1.0 if args.speed is None else args.speed,
                 kind=prep.system.kind,
                 viewer=viewer,
                 target=task_space_target(prep, list(run.results.values())),
@@ -117,6 +123,52 @@ def _cmd_run(args: argparse.Namespace) -> int:
         finally:
             viewer.close()  # always stops the server child
     return 0
+
+
+#: Options of ``run`` that apply only with another one: option -> (the option it needs, a
+#: test of ``args`` saying whether that one is given). A dependent option's parser default
+#: is None, so that giving it alone is seen and refused (never silently ignored).
+RUN_NEEDS: dict[str, tuple[str, object]] = {
+    "--circle-period": ("--circle", lambda a: a.circle is not None),
+    "--speed": ("--meshcat", lambda a: a.meshcat),
+    "--zmq-url": ("--meshcat", lambda a: a.meshcat),
+}
+
+
+def _check_dependent_options(args: argparse.Namespace, needs: dict) -> None:
+    """Refuse an option given without the option it applies with (``needs``: see
+    `RUN_NEEDS`)."""
+    for flag, (other, given) in needs.items():
+        if getattr(args, flag.lstrip("-").replace("-", "_")) is not None and not given(args):
+            raise UsageError(
+                f"{flag} applies only with {other} (it would be ignored): give {other}"
+            )
+
+
+def _with_sensors(sc, args: argparse.Namespace):
+    """The scenario with the sensor and actuator options of ``--delay-periods``,
+    ``--encoder-resolution`` and ``--actuator-time-constant`` (each replaces the scenario's
+    ``[simulation]`` key of the same name)."""
+    changes: dict = {}
+    if args.delay_periods is not None:
+        if args.delay_periods < 0:
+            raise UsageError(
+                f"--delay-periods {args.delay_periods}: give an integer >= 0 (control periods "
+                "between a measurement and its command reaching the plant; 0 = none)"
+            )
+        changes["delay_periods"] = args.delay_periods
+    for key in ("encoder_resolution", "actuator_time_constant"):
+        values = getattr(args, key)
+        if values is not None:
+            changes[key] = values[0] if len(values) == 1 else tuple(values)
+    if not changes:
+        return sc
+    from .errors import InvalidParameter
+
+    try:
+        return sc.with_options(**changes)
+    except InvalidParameter as exc:
+        raise UsageError(f"--{exc.name.replace('_', '-')}: {exc}") from None
 
 
 def _with_plant(sc, args: argparse.Namespace):
@@ -178,6 +230,12 @@ def _cmd_view(args: argparse.Namespace) -> int:
     from .robot import load_robot
     from .viewer import MeshcatViewer, show
 
+    if args.source is None:
+        raise UsageError(
+            "view needs a robot: give a robots/ folder name, a .urdf path or an "
+            "example-robot-data name, e.g. `ftsmc-pin view ur5` or `ftsmc-pin view "
+            "two_link_arm`"
+        )
     robot = load_robot(args.source, lock=args.lock)
     with critical():  # a signal during the server's start-up waits for it to be owned
         viewer = MeshcatViewer(zmq_url=args.zmq_url)
@@ -196,17 +254,24 @@ def _cmd_view(args: argparse.Namespace) -> int:
     return 0
 
 
-#: Defaults of the sweep options that fix its runs (``--resume`` refuses other values).
-_SWEEP_DEFAULTS: dict[str, object] = {
+#: Defaults of the sweep options that fix its runs. Their parser defaults are None, so that
+#: ``--resume`` refuses any of them given (it continues with the saved settings); these are
+#: applied when they are not given. ``min_error`` and ``max_error`` (None here) apply to the
+#: log mode only: the sweep refuses them in uniform mode and gives them their defaults
+#: (``ftsmc_pin.sweep.states.DEFAULT_MIN_ERROR``, ``DEFAULT_MAX_ERROR``) in log mode.
+SWEEP_DEFAULTS: dict[str, object] = {
     "n": 200,
     "seed": 0,
     "mode": "auto",
-    "min_error": 1e-2,
-    "max_error": 10.0,
+    "min_error": None,
+    "max_error": None,
     "controller": None,
     "duration": None,
     "band": None,
     "out": None,
+    "delay_periods": None,
+    "encoder_resolution": None,
+    "actuator_time_constant": None,
 }
 
 
@@ -215,17 +280,71 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
     if args.resume is not None:
         given = [
-            "--" + key.replace("_", "-")
-            for key, default in _SWEEP_DEFAULTS.items()
-            if getattr(args, key) != default
+            "--" + key.replace("_", "-") for key in SWEEP_DEFAULTS if getattr(args, key) is not None
         ]
         if given:
             raise UsageError(
                 f"--resume continues a sweep with its own settings (DIR/sweep-config.json): "
                 f"leave out {', '.join(given)} (only --workers may be given)"
             )
+    for key, default in SWEEP_DEFAULTS.items():
+        if getattr(args, key) is None:
+            setattr(args, key, default)
 
     return run_sweep_cli(args)
+
+
+def _path_type(what: str):
+    """An argparse ``type`` refusing an empty path (``--mjcf ""`` would be dropped or read as
+    the current folder); ``what`` says what to give instead."""
+
+    def parse(text: str) -> str:
+        if not text.strip():
+            raise argparse.ArgumentTypeError(f"empty: give {what}")
+        return text
+
+    return parse
+
+
+def _positive_float(text: str) -> float:
+    """An argparse ``type``: a finite number > 0 (``nan``, ``inf``, 0 and negatives refused)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (math.isfinite(value) and value > 0.0):
+        raise argparse.ArgumentTypeError(f"{text} must be a finite number > 0")
+    return value
+
+
+def _add_sensor_options(parser: argparse.ArgumentParser) -> None:
+    """``--delay-periods``, ``--encoder-resolution``, ``--actuator-time-constant``: the
+    ``[simulation]`` keys of the same names (default: the scenario's, normally ideal)."""
+    parser.add_argument(
+        "--delay-periods",
+        type=int,
+        metavar="D",
+        help="control periods between a measurement and its command reaching the plant "
+        "(the command of t_k applied from t_(k+D), zero torque before); default: the "
+        "scenario's [simulation] delay_periods, normally 0",
+    )
+    parser.add_argument(
+        "--encoder-resolution",
+        type=_positive_float,
+        nargs="+",
+        metavar="RHO",
+        help="one encoder count [rad, or m for a prismatic joint]: one value for every joint "
+        "or one per joint; the controller sees positions rounded to the count (default: the "
+        "scenario's, normally exact)",
+    )
+    parser.add_argument(
+        "--actuator-time-constant",
+        type=_positive_float,
+        nargs="+",
+        metavar="T",
+        help="first-order actuator lag [s]: one value for every joint or one per joint; the "
+        "applied torque follows the command (default: the scenario's, normally none)",
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -242,10 +361,12 @@ def build_parser() -> argparse.ArgumentParser:
         "scenario",
         nargs="?",
         default="paper_example2",
+        type=_path_type("a shipped scenario name or a .toml path"),
         help="a shipped scenario name (paper_example2, paper_example1, ...) or a .toml path",
     )
     run.add_argument(
         "--robot",
+        type=_path_type("a robot: ur5, panda, a robots/ folder name or a .urdf path"),
         help="run the default scenario on a robot: ur5, panda, a robots/ "
         "folder name or a .urdf path (ignores SCENARIO)",
     )
@@ -254,6 +375,7 @@ def build_parser() -> argparse.ArgumentParser:
         action="append",
         default=None,
         metavar="JOINT",
+        type=_path_type("a joint name"),
         help="joint to lock at its neutral position (repeatable; with --robot)",
     )
     run.add_argument(
@@ -274,19 +396,20 @@ def build_parser() -> argparse.ArgumentParser:
         action="append",
         default=None,
         metavar="DIR",
+        type=_path_type("a folder holding a package:// package"),
         help="folder holding a package:// package of the URDF (repeatable; with --robot)",
     )
     run.add_argument(
         "--circle",
-        type=float,
+        type=_positive_float,
         metavar="RADIUS",
         help="with --robot: track an end-effector circle of this radius [m] in the world xy "
         "plane (inverse kinematics by pink) instead of the joint sinusoids",
     )
     run.add_argument(
         "--circle-period",
-        type=float,
-        default=4.0,
+        type=_positive_float,
+        default=None,
         metavar="S",
         help="with --circle: one turn in S seconds (default 4)",
     )
@@ -307,12 +430,14 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument(
         "--mjcf",
         metavar="PATH",
+        type=_path_type("the path of an MJCF file (.xml)"),
         help="with --plant mujoco: an MJCF file as the plant, joints matched to the URDF's by name",
     )
     run.add_argument(
         "--controller",
         action="append",
         metavar="NAME",
+        type=_path_type("a controller name or type"),
         help="run only this controller (repeatable)",
     )
     run.add_argument("--duration", type=float, metavar="S", help="simulated time [s]")
@@ -324,58 +449,126 @@ def build_parser() -> argparse.ArgumentParser:
         help="record every K-th control period (long runs; metrics stay exact); default: the "
         "scenario's [simulation] log_every, normally 1",
     )
+    _add_sensor_options(run)
     run.add_argument("--no-plots", action="store_true", help="do not write the PNG figures")
     run.add_argument("--no-html", action="store_true", help="do not write animation.html")
     run.add_argument("--meshcat", action="store_true", help="play the run live in meshcat")
-    run.add_argument("--zmq-url", help="connect to this meshcat server instead of starting one")
-    run.add_argument("--speed", type=float, default=1.0, help="playback speed (1 = real time)")
+    run.add_argument(
+        "--zmq-url",
+        type=_path_type("the ZMQ address of a meshcat server, e.g. tcp://127.0.0.1:6000"),
+        help="with --meshcat: connect to this meshcat server instead of starting one",
+    )
+    run.add_argument(
+        "--speed",
+        type=_positive_float,
+        default=None,
+        help="with --meshcat: playback speed (1 = real time, the default)",
+    )
     run.add_argument("--quiet", action="store_true", help="no progress bars (off unless a tty)")
     run.set_defaults(func=_cmd_run)
 
     bounds = sub.add_parser("bounds", help="print the paper's settling-time bounds")
-    bounds.add_argument("example", nargs="?", default="example2", choices=["example1", "example2"])
+    bounds.add_argument(
+        "example",
+        nargs="?",
+        default="example2",
+        choices=["example1", "example2"],
+        help="whose gains: the paper's Example 1 (pendulum) or Example 2 (two-link arm, default)",
+    )
     bounds.add_argument("--json", action="store_true", help="machine-readable output")
     bounds.set_defaults(func=_cmd_bounds)
 
     view = sub.add_parser("view", help="show a robot at its neutral configuration in meshcat")
-    view.add_argument("source", help="robots/ folder name, .urdf path or example-robot-data name")
-    view.add_argument("--lock", action="append", default=None, metavar="JOINT")
-    view.add_argument("--zmq-url", help="connect to this meshcat server instead of starting one")
+    view.add_argument(
+        "source",
+        nargs="?",
+        type=_path_type("a robots/ folder name, a .urdf path or an example-robot-data name"),
+        help="robots/ folder name, .urdf path or example-robot-data name (e.g. ur5)",
+    )
+    view.add_argument(
+        "--lock",
+        action="append",
+        default=None,
+        metavar="JOINT",
+        type=_path_type("a joint name"),
+        help="joint to lock at its neutral position (repeatable)",
+    )
+    view.add_argument(
+        "--zmq-url",
+        type=_path_type("the ZMQ address of a meshcat server, e.g. tcp://127.0.0.1:6000"),
+        help="connect to this meshcat server instead of starting one",
+    )
     view.add_argument("--no-block", action="store_true", help="return at once (for scripts)")
     view.set_defaults(func=_cmd_view)
 
     sweep = sub.add_parser("sweep", help="settling time over many initial states")
     sweep.add_argument(
-        "scenario", nargs="?", help="scenario name or .toml path (left out with --resume)"
+        "scenario",
+        nargs="?",
+        type=_path_type("a shipped scenario name or a .toml path"),
+        help="scenario name or .toml path (left out with --resume)",
     )
     sweep.add_argument(
-        "--n", type=int, default=_SWEEP_DEFAULTS["n"], help="number of random initial states"
+        "--n",
+        type=int,
+        default=None,
+        help=f"number of random initial states (default {SWEEP_DEFAULTS['n']})",
     )
-    sweep.add_argument("--seed", type=int, default=_SWEEP_DEFAULTS["seed"])
+    sweep.add_argument(
+        "--seed",
+        type=int,
+        default=None,
+        help="seed of the random initial states: the same seed gives the same states "
+        f"(an integer >= 0, default {SWEEP_DEFAULTS['seed']})",
+    )
     sweep.add_argument("--workers", type=int, default=None, help="processes (default: CPUs)")
-    sweep.add_argument("--controller", action="append", metavar="NAME")
-    sweep.add_argument("--duration", type=float, metavar="S")
+    sweep.add_argument(
+        "--controller",
+        action="append",
+        metavar="NAME",
+        type=_path_type("a controller name or type"),
+        help="sweep only this controller of the scenario, or a controller type "
+        "(repeatable; default: every controller of the scenario)",
+    )
+    sweep.add_argument(
+        "--duration",
+        type=float,
+        metavar="S",
+        help="simulated time of each run [s] (default: the scenario's)",
+    )
     sweep.add_argument(
         "--mode",
         choices=["auto", "log", "uniform"],
-        default=_SWEEP_DEFAULTS["mode"],
+        default=None,
         help="log: error size log-uniform (pendulum default); uniform: q(0) "
-        "uniform over the joint range (robot default)",
+        "uniform over the joint range (robot default); auto (default): by the system",
     )
     sweep.add_argument("--band", type=float, help="settling band [rad] (default: scenario's)")
     sweep.add_argument(
-        "--min-error", type=float, default=_SWEEP_DEFAULTS["min_error"], help="[rad] (log mode)"
+        "--min-error",
+        type=float,
+        default=None,
+        help="smallest initial error [rad] (log mode only; default 0.01)",
     )
     sweep.add_argument(
-        "--max-error", type=float, default=_SWEEP_DEFAULTS["max_error"], help="[rad] (log mode)"
+        "--max-error",
+        type=float,
+        default=None,
+        help="largest initial error [rad] (log mode only; default 10)",
     )
-    sweep.add_argument("--out", metavar="DIR")
+    sweep.add_argument(
+        "--out",
+        metavar="DIR",
+        help="output folder (default runs/sweep-<scenario>-<time>)",
+    )
     sweep.add_argument(
         "--resume",
         metavar="DIR",
+        type=_path_type("the folder of an interrupted sweep"),
         help="continue the interrupted sweep in DIR (its settings are read from "
         "DIR/sweep-config.json; only --workers may be given again)",
     )
+    _add_sensor_options(sweep)
     sweep.add_argument("--quiet", action="store_true", help="no progress bar (off unless a tty)")
     sweep.set_defaults(func=_cmd_sweep)
     return parser
@@ -384,7 +577,10 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``ftsmc-pin`` console script."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # argparse's own error (usage and one line) or --help
+        return exc.code if isinstance(exc.code, int) else 2
     start = time.perf_counter()
     with SignalGuard(restore=argv is not None) as guard:  # the console script exits next
         try:

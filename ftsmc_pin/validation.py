@@ -240,7 +240,13 @@ def _check_leaves(name: str, value: object, original: object) -> None:
 
 
 def real_array(
-    name: str, value: object, *, ndim: int = 1, size: int | None = None, columns: int | None = None
+    name: str,
+    value: object,
+    *,
+    ndim: int | None = 1,
+    size: int | None = None,
+    columns: int | None = None,
+    finite: bool | None = True,
 ) -> FloatArray:
     """``value`` (a number, a list of numbers or a list of rows) as a new finite float array.
 
@@ -251,9 +257,12 @@ def real_array(
     Args:
         name: the key, for the message.
         value: the value given.
-        ndim: 1 (a scalar becomes one entry) or 2 (a table of rows).
+        ndim: 1 (a scalar becomes one entry), 2 (a table of rows), or None (any shape: the
+            caller checks it).
         size: the number of entries (rows for ``ndim = 2``) required, or None.
         columns: with ``ndim = 2``, the number of columns required, or None.
+        finite: True: refuse NaN and infinite entries; False: refuse NaN only (an infinite
+            joint limit); None: check neither (the caller reports them, e.g. by row).
 
     Raises:
         InvalidParameter: a boolean, a string or another non-number anywhere in ``value``, a
@@ -268,10 +277,10 @@ def real_array(
         ) from exc
     if ndim == 1 and arr.ndim == 0:
         arr = arr.reshape(1)
-    if arr.ndim != ndim:
+    if ndim is not None and arr.ndim != ndim:
         what = "a flat list of numbers" if ndim == 1 else "a list of rows of numbers"
         raise InvalidParameter(name, value, f"must be {what}, got shape {arr.shape}")
-    if size is not None and arr.shape[0] != size:
+    if size is not None and (arr.ndim == 0 or arr.shape[0] != size):
         each = "one entry per joint" if ndim == 1 else "one row each"
         raise InvalidParameter(
             name, value, f"must have {size} entries ({each}), got {arr.shape[0]}"
@@ -280,8 +289,11 @@ def real_array(
         raise InvalidParameter(
             name, value, f"each row must have {columns} numbers, got {arr.shape[1]}"
         )
-    if not np.all(np.isfinite(arr)):
-        bad = int(np.flatnonzero(~np.isfinite(arr.ravel()))[0])
+    if finite is None:
+        return arr
+    bad_entries = ~np.isfinite(arr) if finite else np.isnan(arr)
+    if np.any(bad_entries):
+        bad = int(np.flatnonzero(bad_entries.ravel())[0])
         raise InvalidParameter(
             name, value, f"must be finite (entry {bad} is {arr.ravel()[bad]}): give finite numbers"
         )

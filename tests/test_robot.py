@@ -690,7 +690,10 @@ def test_bad_model_toml_raises(tmp_path):
     with pytest.raises(ModelConfigError, match="default_perturbation 'lighter"):
         load_robot(folder)
     toml.write_text(text.replace("viscous_friction = 0.5     #", "viscous = 0.5     #", 1))
-    with pytest.raises(ModelConfigError, match=r"unknown perturbation key\(s\) 'viscous' \(did you mean 'viscous_friction'\?\)"):
+    with pytest.raises(
+        ModelConfigError,
+        match=r"unknown perturbation key\(s\) 'viscous' \(did you mean 'viscous_friction'\?\)",
+    ):
         load_robot(folder)
 
 

@@ -70,7 +70,9 @@ def test_a_misspelt_key_names_the_closest_valid_one(tmp_path):
     from ftsmc_pin.scenario import prepare
 
     path = write(tmp_path, example2_text(**{"substeps = 1": "substeps = 1\nduraton = 3"}))
-    with pytest.raises(ScenarioError, match=r"'duraton' in the top level \(did you mean 'duration'\?\)"):
+    with pytest.raises(
+        ScenarioError, match=r"'duraton' in the top level \(did you mean 'duration'\?\)"
+    ):
         load_scenario(path)
     path = write(tmp_path, example2_text(**{'type = "ftsmc"': 'typ = "ftsmc"'}))
     with pytest.raises(ScenarioError, match=r"needs a 'type'.*'typ'.*did you mean 'typ' → 'type'"):
@@ -313,11 +315,13 @@ def test_csv_reference_resolves_from_the_scenario_folder(tmp_path, monkeypatch):
 def test_memory_estimate_refuses_before_allocating():
     """1e9 s at 1 ms on 2 joints: a MemoryBudgetError naming log_every, in no time."""
     from ftsmc_pin.errors import MemoryBudgetError
+    from ftsmc_pin.result import ARRAY_FIELDS
     from ftsmc_pin.scenario import check_memory, estimate_log
 
     sc = load_scenario("paper_example2").with_duration(1e9)
     est = estimate_log(sc.options, 2)
-    assert est.samples == 10**12 + 1 and est.nbytes == est.samples * (2 * 13 * 8 + 8)
+    vectors = len(ARRAY_FIELDS) - 1  # a sample: the time t and one nv-vector per logged field
+    assert est.samples == 10**12 + 1 and est.nbytes == est.samples * (2 * vectors * 8 + 8)
     with pytest.raises(MemoryBudgetError, match=r"log_every = \d+ \(or --log-every \d+\)"):
         prepare(sc)
     assert estimate_log(sc.options, 2, log_every=1000).samples == 10**9 + 1

@@ -12,7 +12,7 @@ from numpy.typing import ArrayLike
 
 from ..errors import InvalidParameter
 from ..interfaces import FloatArray, ReferenceSample
-from ..validation import reject_unknown_keys
+from ..validation import real_array, reject_unknown_keys
 
 #: A joint limit whose magnitude is at least this is treated as absent [rad or m]. Pinocchio
 #: stores "no limit" (continuous joints, free models) as ±numeric_limits<double>::max().
@@ -28,27 +28,16 @@ MIN_CSV_ROWS = 4
 
 
 def _float_vector(name: str, value: ArrayLike, nv: int | None = None) -> FloatArray:
-    """``value`` as a finite 1-D float array (of length ``nv`` if given), else InvalidParameter."""
-    try:
-        arr = np.array(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InvalidParameter(name, value, "must be a list of numbers") from exc
-    if arr.ndim == 0:
-        arr = arr.reshape(1)
-    if arr.ndim != 1:
-        raise InvalidParameter(name, value, f"must be 1-D, got shape {arr.shape}")
-    if nv is not None and arr.shape[0] != nv:
-        raise InvalidParameter(name, value, f"must have one entry per joint ({nv}), got {arr.size}")
-    if not np.all(np.isfinite(arr)):
-        raise InvalidParameter(name, value, "must be finite (no NaN or inf)")
-    return arr
+    """``value`` as a finite 1-D float array (of length ``nv`` if given), else InvalidParameter
+    (a boolean or a string is not a number: [`real_array`][ftsmc_pin.validation.real_array])."""
+    return real_array(name, value, size=nv)
 
 
 def _broadcast_per_joint(name: str, value: ArrayLike, nv: int) -> FloatArray:
     """A scalar or a per-joint list as an array of shape (nv,)."""
-    arr = np.array(value, dtype=float)
-    if arr.ndim == 0:
-        arr = np.full(nv, float(arr))
+    arr = real_array(name, value)
+    if np.ndim(value) == 0:
+        arr = np.full(nv, arr[0])
     return _float_vector(name, arr, nv)
 
 

@@ -11,8 +11,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.interpolate import CubicSpline
 
-from ..errors import TrajectoryError, TrajectoryFileNotFound
+from ..errors import InvalidParameter, TrajectoryError, TrajectoryFileNotFound
 from ..interfaces import FloatArray, ReferenceSample
+from ..validation import is_real, real_array
 from .base import MIN_CSV_ROWS, Trajectory, _column_names, _fmt
 
 # --------------------------------------------------------------------------------------------
@@ -57,8 +58,13 @@ class CsvTrajectory(Trajectory):
         outside: str = "hold",
         source: str = "arrays",
     ) -> None:
-        t = np.array(times, dtype=float).reshape(-1)
-        y = np.array(positions, dtype=float)
+        try:  # NaN and inf are reported below with their rows
+            t = real_array("times", times, finite=None)
+            flat = isinstance(positions, np.ndarray) and positions.ndim == 1
+            flat = flat or (isinstance(positions, (list, tuple)) and all(map(is_real, positions)))
+            y = real_array("positions", positions, ndim=1 if flat else 2, finite=None)
+        except InvalidParameter as exc:
+            raise TrajectoryError(f"{source}: {exc}") from None
         if y.ndim == 1:
             y = y[:, None]
         if y.ndim != 2 or y.shape[0] != t.size or y.shape[1] < 1:

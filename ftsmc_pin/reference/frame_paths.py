@@ -17,6 +17,7 @@ from numpy.typing import ArrayLike
 
 from ..errors import InvalidParameter
 from ..interfaces import FloatArray
+from ..validation import real, real_array
 from .base import _float_vector, _fmt
 
 #: Planes a circle may lie in: the two world axes (u, v) spanning it.
@@ -30,11 +31,14 @@ PATH_FRAMES = ("start", "world")
 
 
 def _unit(name: str, value: ArrayLike) -> FloatArray:
+    """A 3-vector scaled to unit length: divided by its largest entry first, so that a tiny
+    one (1e-300) is normalized instead of underflowing to "zero"; only (0, 0, 0) is refused."""
     vec = _float_vector(name, value, 3)
-    norm = float(np.linalg.norm(vec))
-    if not norm > 0.0:
-        raise InvalidParameter(name, value, "must be a nonzero 3-vector")
-    return vec / norm
+    largest = float(np.max(np.abs(vec)))
+    if largest == 0.0:
+        raise InvalidParameter(name, value, "is the zero vector, which is no direction")
+    scaled = vec / largest
+    return scaled / float(np.linalg.norm(scaled))
 
 
 def _check_frame(frame: str) -> None:
@@ -43,11 +47,9 @@ def _check_frame(frame: str) -> None:
 
 
 def _positive(name: str, value: float) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError) as exc:
-        raise InvalidParameter(name, value, "must be a number") from exc
-    if not (math.isfinite(x) and x > 0.0):
+    """``value`` as a finite float > 0 (a boolean or a string is not a number)."""
+    x = real(name, value)
+    if not x > 0.0:
         raise InvalidParameter(name, value, "must be a finite number > 0")
     return x
 
@@ -230,16 +232,7 @@ class WaypointPath(FramePath):
 
     @staticmethod
     def _table(name: str, value: object, rows: int) -> FloatArray:
-        try:
-            arr = np.array(value, dtype=float)
-        except (TypeError, ValueError) as exc:
-            raise InvalidParameter(name, value, "must be a list of [x, y, z] rows") from exc
-        if arr.shape != (rows, 3):
-            raise InvalidParameter(
-                name, value, f"must have shape (len(times), 3) = ({rows}, 3), got {arr.shape}"
-            )
-        if not np.all(np.isfinite(arr)):
-            raise InvalidParameter(name, value, "must be finite (no NaN or inf)")
+        arr = real_array(name, value, ndim=2, size=rows, columns=3)
         return arr
 
     def _pose_k(self, k: int, start: pin.SE3) -> tuple[FloatArray, FloatArray]:

@@ -14,7 +14,7 @@ from ..errors import (
     TrajectoryError,
     TrajectoryFileNotFound,
 )
-from ..validation import closest_keys_hint
+from ..validation import closest_keys_hint, integer, nonnegative
 from .base import Trajectory, _check_keys
 from .csv_file import CsvTrajectory
 from .sinusoids import Sinusoids, default_home, sinusoids_within_limits
@@ -150,7 +150,7 @@ def reference_from_dict(
                     lower,  # type: ignore[arg-type]
                     upper,  # type: ignore[arg-type]
                     amplitude=options.get("amplitude", 0.3),  # type: ignore[arg-type]
-                    margin=float(options.get("margin", 0.05)),  # type: ignore[arg-type]
+                    margin=nonnegative("margin", options.get("margin", 0.05)),
                 )
             ref = sinusoids_within_limits(h, lower, upper, **options)  # type: ignore[arg-type]
         elif kind == "quintic":
@@ -211,7 +211,7 @@ def signal_from_dict(d: Mapping[str, object], nv: int | None = None) -> Sinusoid
             n = rest.get("nv", nv)
             if n is None:
                 raise ScenarioError(f"{where}: number of channels unknown; give 'nv'")
-            sig = Sinusoids.zero(int(n))  # type: ignore[call-overload]
+            sig = Sinusoids.zero(integer(f"{where}: nv", n, minimum=1))
     except ScenarioError:
         raise
     except (InvalidParameter, TypeError, ValueError) as exc:

@@ -12,6 +12,7 @@ from numpy.typing import ArrayLike
 
 from ..errors import InvalidParameter, ScenarioError
 from ..interfaces import FloatArray, ReferenceSample
+from ..validation import integer, is_real, nonnegative, real, real_array
 from .base import (
     UNBOUNDED_LIMIT,
     Trajectory,
@@ -42,9 +43,7 @@ class SineTerm:
     def __post_init__(self) -> None:
         for name in ("amplitude", "omega", "phase"):
             value = getattr(self, name)
-            if not isinstance(value, (int, float, np.floating, np.integer)) or not math.isfinite(
-                value
-            ):
+            if not (is_real(value) and math.isfinite(value)):  # type: ignore[arg-type]
                 raise InvalidParameter(name, value, "a sine term needs a finite number")
 
 
@@ -222,7 +221,10 @@ class Sinusoids(Trajectory):
         else:
             offset = None
         if "nv" in d:
-            candidates.append(("nv key", int(d["nv"])))  # type: ignore[call-overload]
+            try:
+                candidates.append(("nv key", integer("sinusoids.nv", d["nv"], minimum=1)))
+            except InvalidParameter as exc:
+                raise ScenarioError(str(exc)) from exc
         if nv is not None:
             candidates.append(("robot nv", int(nv)))
         parsed: list[tuple[int, SineTerm]] = []
@@ -239,11 +241,14 @@ class Sinusoids(Trajectory):
             joint = term["joint"]
             if isinstance(joint, bool) or not isinstance(joint, (int, np.integer)) or joint < 0:
                 raise ScenarioError(f"sinusoids.terms[{k}].joint = {joint!r}: needs an int >= 0")
+            where = f"sinusoids.terms[{k}]"
             try:
-                phase = float(term.get("phase", 0.0)) + (math.pi / 2.0 if kind == "cos" else 0.0)
-                st = SineTerm(float(term["amplitude"]), float(term["omega"]), phase)
-            except (TypeError, ValueError) as exc:
-                raise ScenarioError(f"sinusoids.terms[{k}]: {exc}") from exc
+                phase = real(f"{where}.phase", term.get("phase", 0.0))
+                phase += math.pi / 2.0 if kind == "cos" else 0.0
+                amplitude = real(f"{where}.amplitude", term["amplitude"])
+                st = SineTerm(amplitude, real(f"{where}.omega", term["omega"]), phase)
+            except InvalidParameter as exc:
+                raise ScenarioError(str(exc)) from exc
             parsed.append((int(joint), st))
         if not candidates:
             if not parsed:
@@ -276,8 +281,8 @@ def _limits(
     lower: ArrayLike, upper: ArrayLike, nv: int | None = None
 ) -> tuple[FloatArray, FloatArray]:
     """Lower/upper limits as arrays with ±inf for absent limits (|limit| ≥ UNBOUNDED_LIMIT)."""
-    lo = np.array(lower, dtype=float).reshape(-1)
-    up = np.array(upper, dtype=float).reshape(-1)
+    lo = real_array("lower", lower, finite=False)
+    up = real_array("upper", upper, finite=False)
     if nv is not None and (lo.size != nv or up.size != nv):
         raise InvalidParameter("lower/upper", (lower, upper), f"need one limit per joint ({nv})")
     if lo.size != up.size:
@@ -352,10 +357,8 @@ def sinusoids_within_limits(
     amp = _broadcast_per_joint("amplitude", amplitude, nv)
     if np.any(amp < 0.0):
         raise InvalidParameter("amplitude", amplitude, "must be >= 0")
-    if not (math.isfinite(margin) and margin >= 0.0):
-        raise InvalidParameter("margin", margin, "must be a finite number >= 0 [rad or m]")
-    if not (math.isfinite(detune) and detune >= 0.0):
-        raise InvalidParameter("detune", detune, "must be a finite number >= 0")
+    margin = nonnegative("margin", margin, "must be a finite number >= 0 [rad or m]")
+    detune = nonnegative("detune", detune, "must be a finite number >= 0")
     per = _float_vector("periods", periods)
     if per.size == 0 or np.any(per <= 0.0):
         raise InvalidParameter("periods", periods, "need at least one period, all > 0 s")

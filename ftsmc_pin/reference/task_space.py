@@ -37,6 +37,7 @@ from numpy.typing import ArrayLike
 
 from ..errors import InvalidParameter, PathNotFollowed, ScenarioError
 from ..interfaces import FloatArray, ReferenceSample
+from ..validation import integer, nonnegative
 from .base import Trajectory, _check_keys, _float_vector, _fmt
 from .frame_paths import CirclePath, FramePath, LinePath, WaypointPath, _positive
 
@@ -61,6 +62,10 @@ READY_MARGIN = 0.15
 
 #: Jacobian whose smallest singular value is below this fraction of its largest is singular.
 SINGULAR_RATIO = 1e-2
+
+#: Configurations (besides the start) at which the frame's directions of motion are sampled
+#: to tell a planar arm (whose frame never leaves a plane) from a singular configuration.
+MOTION_SAMPLES = 8
 
 #: |cos| between the Jacobian's weakest direction and the radial one above which a singular
 #: arm counts as stretched out (at its workspace's boundary).
@@ -186,8 +191,13 @@ class TaskSpaceReference(Trajectory):
         duration = _positive("duration", duration)
         dt = _positive("dt", dt)
         tolerance = _positive("tolerance", tolerance)
-        if not (isinstance(orientation_cost, (int, float)) and orientation_cost >= 0.0):
-            raise InvalidParameter("orientation_cost", orientation_cost, "must be >= 0")
+        posture_cost = nonnegative(
+            "posture_cost", posture_cost, "must be a cost >= 0 (0: no pull toward the start)"
+        )
+        orientation_cost = nonnegative(
+            "orientation_cost", orientation_cost, "must be a cost >= 0 (0: position only)"
+        )
+        max_corrections = integer("max_corrections", max_corrections, minimum=0)
         if (
             orientation_cost == 0.0
             and isinstance(path, WaypointPath)
@@ -362,6 +372,9 @@ class TaskSpaceReference(Trajectory):
                 f"unreachable: the target is {target_dist:.3g} m from the first joint, beyond "
                 f"the chain's reach of {reach:.3g} m"
             )
+        off_plane = self._out_of_motion_plane(frame_pos, target.translation)
+        if off_plane is not None:
+            return off_plane
         lower, upper = robot.position_limits
         gap = np.minimum(q - lower, upper - q)
         at_limit = [
@@ -393,6 +406,45 @@ class TaskSpaceReference(Trajectory):
             "unreachable: the IK did not converge to the target from the previous sample (the "
             f"target is {target_dist:.3g} m from the first joint, the chain's reach at most "
             f"{reach:.3g} m; the path may move faster than the arm can follow from there)"
+        )
+
+    def _out_of_motion_plane(self, frame_pos: FloatArray, target: FloatArray) -> str | None:
+        """ "unreachable: ..." when the joints move the frame only in a plane or along a line
+        (a planar arm: its position Jacobians at every configuration span fewer than 3
+        directions) and ``target`` [m] lies off it; else None.
+
+        The span is that of the Jacobians at :data:`MOTION_SAMPLES` configurations drawn
+        (seeded) within the joint limits and at the start: a direction none of them moves
+        along is one no configuration does, unless it is tried by none of the samples.
+        """
+        robot = self.robot
+        model = robot.model
+        data = model.createData()
+        low, high = robot.position_limits
+        low = np.where(np.isfinite(low), low, -np.pi)
+        high = np.where(np.isfinite(high), high, np.pi)
+        rng = np.random.default_rng(0)
+        samples = [self.start, *(rng.uniform(low, high) for _ in range(MOTION_SAMPLES))]
+        columns = np.hstack([
+            pin.computeFrameJacobian(
+                model, data, robot.configuration(q), self.frame_id, pin.LOCAL_WORLD_ALIGNED
+            )[:3]
+            for q in samples
+        ])  # fmt: skip
+        u, sv, _ = np.linalg.svd(columns)
+        rank = int(np.sum(sv > SINGULAR_RATIO * sv[0])) if sv.size and sv[0] > 0 else 0
+        if rank >= 3:
+            return None
+        fixed = u[:, rank:]  # the directions the frame never moves along
+        away = float(np.linalg.norm(fixed.T @ (target - frame_pos)))
+        if not away > self.tolerance:
+            return None
+        shape = "a plane" if rank == 2 else "a line" if rank == 1 else "a point"
+        return (
+            f"unreachable: the joints move the frame {self.frame!r} in {shape} only (its "
+            f"position Jacobian spans {rank} of 3 directions at every configuration), and the "
+            f"target lies {away:.3g} m off it; put the path in the arm's plane of motion "
+            "(e.g. plane = 'xz' or a centre in that plane)"
         )
 
     def _check(self) -> float:

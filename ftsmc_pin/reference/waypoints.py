@@ -10,6 +10,7 @@ from numpy.typing import ArrayLike
 
 from ..errors import InvalidParameter, ScenarioError
 from ..interfaces import FloatArray, ReferenceSample
+from ..validation import real_array
 from .base import Trajectory, _check_keys, _float_vector, _fmt
 
 # --------------------------------------------------------------------------------------------
@@ -48,18 +49,13 @@ class QuinticWaypoints(Trajectory):
             raise InvalidParameter(
                 "times", times, f"must be strictly increasing (times[{k}] >= times[{k + 1}])"
             )
-        try:
-            p = np.array(waypoints, dtype=float)
-        except (TypeError, ValueError) as exc:
-            raise InvalidParameter("waypoints", waypoints, "must be a (M, nv) array") from exc
+        p = real_array("waypoints", waypoints, ndim=None)
         if p.ndim != 2 or p.shape[0] != t.size or p.shape[1] < 1:
             raise InvalidParameter(
                 "waypoints",
                 waypoints,
                 f"must have shape (len(times), nv) = ({t.size}, nv), got {p.shape}",
             )
-        if not np.all(np.isfinite(p)):
-            raise InvalidParameter("waypoints", waypoints, "must be finite (no NaN or inf)")
         self.times = t
         self.waypoints = p
         self._start = t[:-1]

@@ -226,6 +226,37 @@ class Perturbation:
             items.append((key, value))
         return hash(tuple(items))
 
+    def describe(self) -> str:
+        """One line naming the perturbation and each of its non-identity fields, e.g.
+        ``"'heavier': mass ×1.2, payload 0.5 kg on tool0, viscous friction 0.3"``."""
+
+        def amount(value: object, unit: str = "") -> str:
+            if isinstance(value, Mapping):
+                return "{" + ", ".join(f"{k} {amount(v, unit)}" for k, v in value.items()) + "}"
+            if isinstance(value, tuple):
+                return "[" + ", ".join(f"{x:g}" for x in value) + "]" + unit
+            return f"{value:g}{unit}"
+
+        parts = []
+        for key, label in (("mass_scale", "mass ×"), ("inertia_scale", "inertia ×"),
+                           ("armature_scale", "armature ×")):  # fmt: skip
+            value = getattr(self, key)
+            if value != 1.0:
+                parts.append(f"{label}{amount(value)}")
+        if self.com_offset:
+            parts.append(f"centre of mass moved on {', '.join(self.com_offset)}")
+        if self.payload_mass > 0.0:
+            where = self.payload_frame or "the end effector"
+            parts.append(f"payload {self.payload_mass:g} kg on {where}")
+        for key, label in (("viscous_friction", "viscous friction "),
+                           ("coulomb_friction", "Coulomb friction ")):  # fmt: skip
+            value = getattr(self, key)
+            if value != 0.0:
+                parts.append(f"{label}{amount(value)}")
+        if self.random_percent > 0.0:
+            parts.append(f"±{self.random_percent:g} % random inertial error (seed {self.seed})")
+        return f"{self.name!r}: " + (", ".join(parts) if parts else "no change")
+
     @property
     def is_identity(self) -> bool:
         """True when the plant equals the nominal model (no inertial change, no friction)."""

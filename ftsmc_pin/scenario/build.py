@@ -34,6 +34,10 @@ __all__ = [
 ]
 
 
+#: The ``[simulation]`` options given as one number for every joint or one per joint.
+PER_JOINT_OPTIONS = ("torque_limit", "encoder_resolution", "actuator_time_constant")
+
+
 def _base_dir(sc: Scenario) -> Path | None:
     """The folder a scenario's relative paths are read from (the scenario file's)."""
     return Path(sc.path).resolve().parent if sc.path is not None else None
@@ -52,6 +56,12 @@ class System:
         joint_names: controlled joints.
         robot: the nominal Robot (None for the pendulum), for the viewer.
         kind: "robot" or "pendulum".
+        torque_limit: the torque limit the run applies [N·m] (None: none).
+        perturbation: the `Perturbation` from the model to the plant (None: the plant is
+            the model, or the pendulum).
+        plant_note: one line saying what the plant is (model + which perturbation, or the
+            model and why), printed in the run header and recorded in the run info as
+            ``meta["plant_note"]``; None for the pendulum.
     """
 
     model: ControlModel
@@ -64,6 +74,36 @@ class System:
     robot: Any = None
     kind: str = "robot"
     torque_limit: Any = None
+    perturbation: Any = None
+    plant_note: str | None = None
+
+
+#: What the run header and the run info say when ``perturbation = "default"`` finds none.
+NO_DEFAULT_PERTURBATION = "plant = model: this robot declares no default perturbation"
+
+
+def _perturbation(robot: Any, value: object) -> tuple[Any, str]:
+    """The ``[system] perturbation`` of a robot scenario, and one line saying what the plant
+    is: the model plus which perturbation, or the model itself, and why (a
+    ``perturbation = "default"`` that finds no default is said so, never silent)."""
+    from ..robot import Perturbation
+
+    if value == "default":
+        found = robot.default_perturbation
+        if found is None:
+            return None, (
+                f"{NO_DEFAULT_PERTURBATION} (perturbation = 'default'; give [system] "
+                "perturbation = { ... } for model error, or 'none' to say it)"
+            )
+        return found, f"plant = model + its default perturbation {found.describe()}"
+    if value in ("none", None):
+        return None, "plant = model (perturbation = 'none': no model error)"
+    if isinstance(value, Mapping):
+        found = Perturbation.from_dict(dict(value))
+        return found, f"plant = model + perturbation {found.describe()}"
+    raise ScenarioError(
+        f"[system] perturbation must be 'default', 'none' or a table, got {value!r}"
+    )
 
 
 def build_system(sc: Scenario) -> System:
@@ -83,12 +123,13 @@ def build_system(sc: Scenario) -> System:
             )
         pend = Pendulum()
         model = plant = pend
+        perturbation, plant_note = None, None
         robot = None
         joint_names = ("x1",)
         limits = None
         effort = None
     else:
-        from ..robot import Perturbation, load_robot
+        from ..robot import load_robot
 
         source = system["source"]
         if not isinstance(source, str):
@@ -131,17 +172,7 @@ def build_system(sc: Scenario) -> System:
                 + ("give the links their <inertial> mass and inertia" if every else
                    "lock them ([system] lock = [...]) or give those links their <inertial>")
             )  # fmt: skip
-        pert = system.get("perturbation", "default")
-        if pert == "default":
-            perturbation = robot.default_perturbation
-        elif pert in ("none", None):
-            perturbation = None
-        elif isinstance(pert, Mapping):
-            perturbation = Perturbation.from_dict(dict(pert))
-        else:
-            raise ScenarioError(
-                f"[system] perturbation must be 'default', 'none' or a table, got {pert!r}"
-            )
+        perturbation, plant_note = _perturbation(robot, system.get("perturbation", "default"))
         engine = plant_options(system.get("plant"), base_dir=_base_dir(sc))
         if engine is None:
             plant = robot.perturbed(perturbation)
@@ -184,11 +215,12 @@ def build_system(sc: Scenario) -> System:
                 f"({', '.join(joint_names)})"
             )
     torque_limit = sc.options.torque_limit
-    if torque_limit is not None:
-        entries = np.atleast_1d(np.asarray(torque_limit, dtype=float))
+    for key in PER_JOINT_OPTIONS:
+        value = getattr(sc.options, key)
+        entries = np.atleast_1d(np.asarray(value if value is not None else 0.0, dtype=float))
         if entries.size not in (1, nv):
             raise ScenarioError(
-                f"[simulation] torque_limit has {entries.size} entries but the system has {nv} "
+                f"[simulation] {key} has {entries.size} entries but the system has {nv} "
                 f"controlled joints ({', '.join(joint_names)}): give one number for every joint "
                 f"or exactly {nv}"
             )
@@ -221,4 +253,6 @@ def build_system(sc: Scenario) -> System:
         robot=robot,
         kind=kind,
         torque_limit=torque_limit,
+        perturbation=perturbation,
+        plant_note=plant_note,
     )

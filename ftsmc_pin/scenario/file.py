@@ -16,7 +16,7 @@ from .._data import shipped_scenarios_dir
 from ..errors import FtsmcError, InvalidParameter, ScenarioError
 from ..outputs import safe_name
 from ..simulate import SimulationOptions
-from ..validation import closest_keys_hint, reject_unknown_keys
+from ..validation import closest_keys_hint, is_real, real_array, reject_unknown_keys
 from .keys import key_names
 from .registry import CONTROLLERS, ControllerSpec
 
@@ -111,7 +111,16 @@ class Scenario:
         duration=...)``): ``dataclasses.replace(scenario, duration=...)`` does not apply, the
         duration being a field of :attr:`options`, not of the scenario.
         """
-        opts = SimulationOptions(**{**_options_dict(self.options), "duration": duration})
+        return self.with_options(duration=duration)
+
+    def with_options(self, **changes: Any) -> Scenario:
+        """The same scenario with some fields of its `SimulationOptions` changed (e.g.
+        ``delay_periods=1``), checked as the options check them.
+
+        Raises:
+            InvalidParameter: a changed value violates its option's constraint.
+        """
+        opts = SimulationOptions(**{**_options_dict(self.options), **changes})
         return _replace(self, options=opts)
 
 
@@ -166,21 +175,27 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
 
 
 def _floats(x: Any, where: str) -> tuple[float, ...]:
+    """A number or a flat list of finite numbers (a boolean or a string is not a number)."""
     try:
-        arr = np.atleast_1d(np.asarray(x, dtype=float))
-    except (TypeError, ValueError) as exc:
-        raise ScenarioError(f"{where} must be a number or a list of numbers, got {x!r}") from exc
-    if arr.ndim != 1 or not np.all(np.isfinite(arr)):
-        raise ScenarioError(f"{where} must be a flat list of finite numbers, got {x!r}")
+        arr = real_array(where, x)
+    except InvalidParameter as exc:
+        raise ScenarioError(str(exc)) from None
     return tuple(float(v) for v in arr)
 
 
-def _real(table: Mapping[str, Any], key: str, default: float | None, where: str) -> float:
-    """A number of a scenario table (TOML int or float, not a bool or a string)."""
+def _real(
+    table: Mapping[str, Any], key: str, default: float | None, where: str, finite: bool = True
+) -> float:
+    """A number of a scenario table (TOML int or float, not a bool or a string), not NaN, and
+    finite unless ``finite`` is False (an infinite bound that never trips)."""
     value = table.get(key, default)
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ScenarioError(f"[{where}] {key} must be a number, got {value!r}")
-    return float(value)
+    place = where if where == "top level" else f"[{where}]"
+    if not is_real(value):
+        raise ScenarioError(f"{place} {key} must be a number, got {value!r}")
+    number = float(value)  # type: ignore[arg-type]
+    if math.isnan(number) or (finite and math.isinf(number)):
+        raise ScenarioError(f"{place} {key} = {number}: give a finite number")
+    return number
 
 
 def _int(table: Mapping[str, Any], key: str, default: int, where: str) -> int:
@@ -189,6 +204,19 @@ def _int(table: Mapping[str, Any], key: str, default: int, where: str) -> int:
     if isinstance(value, bool) or not isinstance(value, int):
         raise ScenarioError(f"[{where}] {key} must be an integer, got {value!r}")
     return value
+
+
+def _per_joint(table: Mapping[str, Any], key: str, where: str) -> float | tuple[float, ...] | None:
+    """An optional number or list of numbers (one per joint) of a scenario table, > 0 each."""
+    if table.get(key) is None:
+        return None
+    values = _floats(table[key], f"[{where}] {key}")
+    if not all(v > 0.0 for v in values):
+        raise ScenarioError(
+            f"[{where}] {key} = {table[key]!r}: every entry must be > 0 (leave the key out for "
+            "the ideal sensor or actuator)"
+        )
+    return values[0] if len(values) == 1 else values
 
 
 def _bool(table: Mapping[str, Any], key: str, default: bool, where: str) -> bool:
@@ -250,6 +278,7 @@ def parse_scenario(data: Mapping[str, Any], default_name: str = "scenario") -> S
             raise ScenarioError(f"missing required key {key!r} at the top level")
     for key in ("system", "reference", "disturbance", "initial", "simulation", "metrics"):
         _table(data, key)
+    _table(data, "campaign")  # read by ftsmc-pin campaign (ftsmc_pin.campaign); run ignores it
     system = _table(data, "system")
     _check_keys(system, _SYSTEM_KEYS, "system")
     kind = system.get("kind", "robot")
@@ -319,6 +348,12 @@ def parse_scenario(data: Mapping[str, Any], default_name: str = "scenario") -> S
             "Assumption 1, a lower bound on |h(x)|); leave it out not to monitor Assumption 1"
         )
     log_every = check_log_every(sim.get("log_every", 1))
+    delay = _int(sim, "delay_periods", 0, "simulation")
+    if delay < 0:
+        raise ScenarioError(
+            f"[simulation] delay_periods = {delay} must be an integer >= 0 (control periods "
+            "between a measurement and its command reaching the plant; 0 = no latency)"
+        )
     try:
         options = SimulationOptions(
             duration=_real(data, "duration", None, "top level"),
@@ -333,8 +368,11 @@ def parse_scenario(data: Mapping[str, Any], default_name: str = "scenario") -> S
             noise_v=_real(sim, "noise_v", 0.0, "simulation"),
             seed=seed,
             accelerometer=_bool(sim, "accelerometer", False, "simulation"),
-            blowup=_real(sim, "blowup", 1e6, "simulation"),
+            blowup=_real(sim, "blowup", 1e6, "simulation", finite=False),
             input_gain_floor=gain_floor,
+            delay_periods=delay,
+            encoder_resolution=_per_joint(sim, "encoder_resolution", "simulation"),
+            actuator_time_constant=_per_joint(sim, "actuator_time_constant", "simulation"),
         )
     except InvalidParameter as exc:
         raise ScenarioError(str(exc)) from exc

@@ -49,6 +49,13 @@ TABLES: dict[str, tuple[Key, ...]] = {
         Key("simulation", "table", "-", "{}", "see [simulation]"),
         Key("metrics", "table", "-", "{}", "see [metrics]"),
         Key("initial_conditions", "array of tables", "-", "[]", "see [[initial_conditions]]"),
+        Key(
+            "campaign",
+            "table",
+            "-",
+            "none",
+            "read by `ftsmc-pin campaign` (dotted key -> distribution); `run` ignores it",
+        ),
     ),
     "system": (
         Key("kind", "string", "-", '"robot"', '"robot" or "pendulum"'),
@@ -115,6 +122,29 @@ TABLES: dict[str, tuple[Key, ...]] = {
         Key("blowup", "float", "rad, rad/s", "1e6", "> 0"),
         Key("input_gain_floor", "float", "as h(x)", "not monitored", "finite, > 0"),
         Key("log_every", "integer", "periods", "1", "≥ 1"),
+        Key(
+            "delay_periods",
+            "integer",
+            "periods",
+            "0 (ideal)",
+            "≥ 0: the command computed from the measurement at t_k is applied from t_(k+d); "
+            "zero torque before",
+        ),
+        Key(
+            "encoder_resolution",
+            "float or list of float",
+            "rad (m) per count",
+            "none (ideal)",
+            "each > 0, 1 or nv entries: the controller sees positions rounded to the count",
+        ),
+        Key(
+            "actuator_time_constant",
+            "float or list of float",
+            "s",
+            "none (ideal)",
+            "each > 0, 1 or nv entries: the applied torque follows the command through a "
+            "first-order lag",
+        ),
     ),
     "metrics": (
         Key("band", "float", "rad", "0.001", "finite, > 0"),

@@ -155,6 +155,11 @@ def run_prepared(
     if system.robot is not None:
         extra["robot"] = system.robot.name
     extra["kind"] = system.kind
+    if system.plant_note is not None:  # what the plant is: never a silent "no model error"
+        extra["plant_note"] = system.plant_note
+        extra["perturbation"] = (
+            None if system.perturbation is None else system.perturbation.to_dict()
+        )
     extra["t_bound"] = ctrl.t_bound
     changes: dict[str, Any] = {
         "extra": extra,

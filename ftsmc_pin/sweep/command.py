@@ -35,7 +35,13 @@ from .runs import (
     summarize,
     write_records,
 )
-from .states import InitialState, iter_random_initial_states, iter_uniform_initial_states
+from .states import (
+    DEFAULT_MAX_ERROR,
+    DEFAULT_MIN_ERROR,
+    InitialState,
+    iter_random_initial_states,
+    iter_uniform_initial_states,
+)
 
 
 @dataclass(frozen=True)
@@ -52,6 +58,8 @@ class SweepSettings:
         min_error, max_error: error range of the log mode [rad].
         duration: duration override [s] (None: the scenario's).
         band: settling band override [rad] (None: the scenario's).
+        delay_periods, encoder_resolution, actuator_time_constant: overrides of the
+            scenario's ``[simulation]`` keys of the same names (None: the scenario's).
     """
 
     scenario: str
@@ -63,6 +71,9 @@ class SweepSettings:
     max_error: float
     duration: float | None
     band: float | None
+    delay_periods: int | None = None
+    encoder_resolution: float | tuple[float, ...] | None = None
+    actuator_time_constant: float | tuple[float, ...] | None = None
 
     def to_json(self) -> str:
         """The settings as JSON."""
@@ -74,6 +85,9 @@ class SweepSettings:
         try:
             data = json.loads(text)
             data["controllers"] = tuple(data["controllers"])
+            for key in ("encoder_resolution", "actuator_time_constant"):
+                if isinstance(data.get(key), list):
+                    data[key] = tuple(data[key])
             return cls(**data)
         except (ValueError, TypeError, KeyError) as exc:
             raise SweepError(
@@ -159,31 +173,68 @@ def _settings_from_args(args: Any) -> tuple[SweepSettings, Any]:
         raise SweepError(f"--band must be a finite settling band > 0 rad, got {args.band:g}")
     path = resolve_scenario_path(args.scenario)
     scenario = str(path.resolve())
-    sc = _scenario_of(scenario, args.duration, args.band)
+    sensors = {key: _given(getattr(args, key, None)) for key in SENSOR_OPTIONS}
+    sc = _scenario_of(scenario, args.duration, args.band, **sensors)
     prep = prepare(sc, controllers=args.controller)
     mode = args.mode
     if mode == "auto":
         mode = "log" if prep.system.kind == "pendulum" else "uniform"
+    log_only = [
+        flag
+        for flag, value in (("--min-error", args.min_error), ("--max-error", args.max_error))
+        if value is not None
+    ]
+    if log_only and mode != "log":
+        verb = "applies" if len(log_only) == 1 else "apply"
+        raise SweepError(
+            f"{' and '.join(log_only)} {verb} to --mode log only (the size of a log-mode "
+            f"initial error); this sweep draws q(0) uniformly over the joint ranges ({mode}): "
+            "leave them out, or give --mode log"
+        )
     settings = SweepSettings(
         scenario=scenario,
         controllers=tuple(prep.controllers),
         n=args.n,
         seed=args.seed,
         mode=mode,
-        min_error=args.min_error,
-        max_error=args.max_error,
+        min_error=DEFAULT_MIN_ERROR if args.min_error is None else args.min_error,
+        max_error=DEFAULT_MAX_ERROR if args.max_error is None else args.max_error,
         duration=args.duration,
         band=args.band,
+        **sensors,
     )
     return settings, prep
 
 
-def _scenario_of(scenario: str, duration: float | None, band: float | None) -> Scenario:
+#: The sensor and actuator options a sweep passes to its scenario (``[simulation]`` keys).
+SENSOR_OPTIONS = ("delay_periods", "encoder_resolution", "actuator_time_constant")
+
+
+def _given(value: Any) -> Any:
+    """A command-line value as a setting: a one-entry list is its number, a list a tuple."""
+    if isinstance(value, list):
+        return value[0] if len(value) == 1 else tuple(value)
+    return value
+
+
+def _scenario_of(
+    scenario: str, duration: float | None, band: float | None, **sensors: Any
+) -> Scenario:
+    """The sweep's scenario with its overrides (duration, band, sensor and actuator options;
+    None leaves the scenario's)."""
+    from ..errors import InvalidParameter
+
     sc = load_scenario(scenario)
     if duration is not None:
         sc = sc.with_duration(duration)
     if band is not None:
         sc = replace(sc, band=float(band))
+    changes = {k: v for k, v in sensors.items() if v is not None}
+    if changes:
+        try:
+            sc = sc.with_options(**changes)
+        except InvalidParameter as exc:
+            raise SweepError(f"--{exc.name.replace('_', '-')}: {exc}") from None
     return sc
 
 
@@ -238,7 +289,8 @@ def run_sweep_cli(args) -> int:
                 f"--resume {resume} continues the sweep of {settings.scenario}, not "
                 f"{args.scenario!r}: leave the scenario out"
             )
-        sc = _scenario_of(settings.scenario, settings.duration, settings.band)
+        sensors = {key: getattr(settings, key) for key in SENSOR_OPTIONS}
+        sc = _scenario_of(settings.scenario, settings.duration, settings.band, **sensors)
         prep = prepare(sc, controllers=list(settings.controllers))
     else:
         if args.scenario is None:

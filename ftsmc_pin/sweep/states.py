@@ -10,6 +10,10 @@ import numpy as np
 
 from ..errors import SweepError
 
+#: Smallest and largest initial error of the log mode's random states [rad].
+DEFAULT_MIN_ERROR = 1e-2
+DEFAULT_MAX_ERROR = 10.0
+
 
 @dataclass(frozen=True)
 class InitialState:
@@ -47,8 +51,8 @@ def iter_random_initial_states(
     v_des0: np.ndarray,
     n: int,
     seed: int = 0,
-    min_error: float = 1e-2,
-    max_error: float = 10.0,
+    min_error: float = DEFAULT_MIN_ERROR,
+    max_error: float = DEFAULT_MAX_ERROR,
     velocity_ratio: float = 0.5,
 ) -> Iterator[InitialState]:
     """The states of :func:`random_initial_states`, one at a time (memory stays flat for
@@ -82,8 +86,8 @@ def random_initial_states(
     v_des0: np.ndarray,
     n: int,
     seed: int = 0,
-    min_error: float = 1e-2,
-    max_error: float = 10.0,
+    min_error: float = DEFAULT_MIN_ERROR,
+    max_error: float = DEFAULT_MAX_ERROR,
     velocity_ratio: float = 0.5,
 ) -> list[InitialState]:
     """Seeded random initial states whose error size is log-uniform in [min_error, max_error].
