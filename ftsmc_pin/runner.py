@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import json
 import sys
-from dataclasses import dataclass, field
+from contextlib import ExitStack
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TextIO
 
@@ -189,39 +190,77 @@ def _run_and_write_locked(
     cases = {k: r for k, r in run.cases.items() if r.n_samples > 0}
     kind = prep.system.kind
     target = task_space_target(prep, results)
-    if plots and results:
-        from .plots import plot_all
+    with ExitStack() as stack:
+        # The figures are written by worker processes (where there are cores to spare) while
+        # this process writes the animation; each finished file is moved into the folder.
+        batch, figure_tmp = None, None
+        if plots and results:
+            from .plots.parallel import FigureBatch
+            from .plots.writers import figure_jobs, task_space_job
 
-        with reporter.writing("figures"), staging(folder) as tmp:
-            written = plot_all(
+            figure_tmp = stack.enter_context(staging(folder))
+            jobs = figure_jobs(
                 results,
-                tmp,
+                figure_tmp,
                 kind="pendulum" if kind == "pendulum" else "arm",
                 markers=_markers(run.results),
                 band=sc.band,
                 initial_conditions=cases or None,
+                style=plot_style(prep),
             )
-            run.files += [atomic_move(p, folder / p.relative_to(tmp)) for p in written]
-        if target is not None:  # a task-space reference: commanded vs followed path
-            from .plots.task_space import plot_task_space
+            if target is not None:  # a task-space reference: commanded vs followed path
+                jobs.append(task_space_job(results, prep.system.reference, figure_tmp))
+            batch = stack.enter_context(FigureBatch(jobs))
+        if html and results:
+            from .viewer import export_animation
 
-            with reporter.writing("task_space.png"), staging(folder) as tmp:
-                written = plot_task_space(results, prep.system.reference, tmp)
-                run.files += [atomic_move(p, folder / p.relative_to(tmp)) for p in written]
-    if html and results:
-        from .viewer import export_animation
-
-        try:
-            with reporter.writing("animation.html"), staging(folder) as tmp:
-                page = export_animation(
-                    results, prep.system.robot, tmp / "animation.html", kind=kind, target=target
-                )
-                run.files.append(atomic_move(page, folder / "animation.html"))
-        except OutputError:
-            raise
-        except FtsmcError as exc:
-            print(f"animation not written: {exc}", file=log)
+            try:
+                with reporter.writing("animation.html"), staging(folder) as tmp:
+                    page = export_animation(
+                        results, prep.system.robot, tmp / "animation.html", kind=kind, target=target
+                    )
+                    run.files.append(atomic_move(page, folder / "animation.html"))
+            except OutputError:
+                raise
+            except FtsmcError as exc:
+                print(f"animation not written: {exc}", file=log)
+        if batch is not None and figure_tmp is not None:
+            with reporter.writing(f"{len(batch.jobs)} figures"):
+                written = batch.wait()
+            run.files += [atomic_move(p, folder / p.relative_to(figure_tmp)) for p in written]
     return run
+
+
+#: Pinocchio's names of the prismatic joint models (``JointModel.shortname()``).
+_PRISMATIC_JOINTS = frozenset(
+    {"JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned"}
+)
+
+
+def joint_is_prismatic(prep: Prepared) -> tuple[bool, ...]:
+    """Per controlled joint, in the results' order, whether it is prismatic (read from the
+    prepared robot's Pinocchio model; empty for the pendulum, which has no robot)."""
+    robot = getattr(prep.system, "robot", None)
+    model = getattr(robot, "model", None)
+    if model is None:
+        return ()
+    kinds = {
+        name: joint.shortname() in _PRISMATIC_JOINTS
+        for name, joint in zip(model.names[1:], model.joints[1:], strict=True)
+    }
+    names = getattr(robot, "joint_names", None) or tuple(model.names[1:])
+    return tuple(kinds.get(name, False) for name in names)
+
+
+def plot_style(prep: Prepared):
+    """The figures' style of a prepared scenario: Example 1's (an input force u [N]) for the
+    pendulum, else the arm's with each joint's type, so that prismatic joints are drawn in m
+    and N."""
+    from .plots.style import ARM_STYLE, PENDULUM_STYLE
+
+    if prep.system.kind == "pendulum":
+        return PENDULUM_STYLE
+    return replace(ARM_STYLE, prismatic=joint_is_prismatic(prep))
 
 
 def task_space_target(prep: Prepared, results: list[Result]) -> np.ndarray | None:

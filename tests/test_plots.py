@@ -11,6 +11,8 @@ import pytest
 from matplotlib.figure import Figure
 
 from ftsmc_pin import plots
+from ftsmc_pin.plots.style import BOUND_IN_VIEW
+from ftsmc_pin.plots.torque import LIMIT_LABEL
 from ftsmc_pin.errors import InvalidParameter
 from ftsmc_pin.result import Result
 
@@ -492,9 +494,9 @@ def test_torque_figure_zooms_on_the_last_samples_and_shows_the_period_two_chatte
 
 
 def test_torque_limits_are_drawn_on_the_torque_figures():
-    """meta['torque_limit'] gives ±limit lines on the torque, overlay and panel figures."""
+    """meta['torque_limit'] gives ±limit lines on the torque, overlay and panel figures, all
+    with one legend label; each panel's title gives its joint's value."""
     r = make_result(meta={"torque_limit": [1.5, 3.0]})
-    label = "torque limit (±1.5 N·m)"
     for fig, ax_index in (
         (plots.torque_figure(r), 0),
         (plots.overlay_figure([r]), 1),
@@ -503,10 +505,26 @@ def test_torque_limits_are_drawn_on_the_torque_figures():
         ax = fig.axes[ax_index]
         ys = sorted(ln.get_ydata()[0] for ln in ax.get_lines() if "limit" in ln.get_label())
         assert ys == [-1.5, 1.5], fig
-        assert label in [ln.get_label() for ln in ax.get_lines()]
+        assert LIMIT_LABEL in [ln.get_label() for ln in ax.get_lines()]
+        assert "limit ±1.5 N·m" in ax.get_title(loc="left")
     assert not any(
         "limit" in ln.get_label() for ln in plots.torque_figure(make_result()).axes[0].get_lines()
     )
+
+
+def test_a_far_off_torque_limit_is_written_not_drawn():
+    """A limit far beyond the torques (more than BOUND_IN_VIEW times the largest) would
+    squeeze them into a thin band: no line, the title says it is off scale, and the axis
+    stays within the data's range."""
+    r = make_result(meta={"torque_limit": [1e4, 1e4]})
+    peak = float(np.max(np.abs(r.tau[:, 0])))
+    assert 1e4 > BOUND_IN_VIEW * peak
+    for fig, ax_index in ((plots.torque_figure(r), 0), (plots.torque_panels_figure([r]), 0)):
+        ax = fig.axes[ax_index]
+        assert not any("limit" in ln.get_label() for ln in ax.get_lines())
+        assert "limit ±10000 N·m, off scale" in ax.get_title(loc="left")
+        lo, hi = ax.get_ylim()
+        assert hi < 2 * peak and lo > -2 * peak
 
 
 def test_one_controller_s_spikes_do_not_flatten_the_others():

@@ -14,12 +14,14 @@ from ..errors import InvalidParameter, PlotError
 from ..result import Result
 from .style import (
     ARM_STYLE,
+    BOUND_IN_VIEW,
     SWEEP_X_LABEL,
     PlotStyle,
     _check_band,
     _color,
     _decorated_label,
     _legend,
+    _plain_ticks,
     _Quantity,
     _Series,
     _series_of,
@@ -56,7 +58,9 @@ def initial_conditions_figure(
     for (case, _), s in zip(results_by_iv.items(), base, strict=True):
         q0 = s.result.q[0] if s.result.n_samples else np.array([])
         init = ", ".join(f"{x:.3g}" for x in q0)
-        label = _decorated_label(f"{case}: q(0) = [{init}] {style.position_unit}", s.result)
+        label = _decorated_label(
+            f"{case}: q(0) = [{init}] {style.units_note('position')}", s.result
+        )
         series.append(_Series(label, s.color, s.result))
     what = "Position" if quantity == "position" else "Velocity"
     title = f"{what} tracking errors under different initial conditions: {base[0].label}"
@@ -133,6 +137,7 @@ def sweep_figure(
     ax = fig.add_subplot()
     top = blended_transform_factory(ax.transData, ax.transAxes)
     finite_y = []
+    crosses_at_duration = False  # the "did not settle" crosses are drawn at the duration
     for i, (ctrl, points) in enumerate(by_controller.items()):
         points.sort()
         xs = np.array([p[0] for p in points])
@@ -153,6 +158,7 @@ def sweep_figure(
             )  # fmt: skip
         if missed.any():
             on_duration = duration is not None
+            crosses_at_duration |= on_duration
             ax.plot(
                 xs[missed],
                 np.full(missed.sum(), duration if on_duration else 0.97 - 0.025 * (i % 4)),
@@ -165,20 +171,41 @@ def sweep_figure(
                 label=f"{label}: did not settle"
                 + (f" within {duration:g} s" if on_duration else ""),
             )
-    if bound is not None:
-        ax.axhline(bound, color="k", ls="--", lw=1.0, label=f"bound T' = {bound:.3g} s")
-        finite_y.append(bound)
-    if duration is not None:
-        ax.axhline(duration, color="0.5", ls=":", lw=1.0, label=f"end of the runs, {duration:g} s")
-        finite_y.append(duration)
+    # A bound line is drawn where it does not squeeze the points into a thin band (within
+    # BOUND_IN_VIEW times the highest point); farther, it is written above the axes instead.
+    data_max = max(finite_y) if finite_y else 0.0
+    off_scale = []
+    for value, line_label, line_style in (
+        (bound, f"bound T' = {bound:.3g} s" if bound is not None else "", ("k", "--")),
+        (
+            duration,
+            f"end of the runs, {duration:g} s" if duration is not None else "",
+            ("0.5", ":"),
+        ),
+    ):
+        if value is None:
+            continue
+        needed = value is duration and crosses_at_duration
+        if needed or data_max <= 0 or value <= BOUND_IN_VIEW * data_max:
+            ax.axhline(value, color=line_style[0], ls=line_style[1], lw=1.0, label=line_label)
+            finite_y.append(value)
+        else:
+            off_scale.append(line_label)
+    if off_scale:
+        ax.text(
+            0.99, 0.99, "off scale (above): " + "; ".join(off_scale), transform=ax.transAxes,
+            ha="right", va="top", fontsize="x-small",
+            bbox={"facecolor": "white", "alpha": 0.85, "edgecolor": "0.7"},
+        )  # fmt: skip
     ax.set_xscale("log")
     # Leave the top 15 % of the axes free for the "did not settle" crosses (staggered by
-    # controller so that coincident ones stay visible).
+    # controller so that coincident ones stay visible) and the off-scale note.
     ymax = max(finite_y) if finite_y else 1.0
     ax.set_ylim(0.0, ymax / 0.85 if ymax > 0 else 1.0)
     ax.set_xlabel(x_label)
     ax.set_ylabel("settling time [s]")
-    ax.set_title("Settling time against the initial error", fontsize="medium")
+    ax.set_title("Settling time against the initial error", fontsize="medium", y=1.0)
     ax.grid(True, alpha=0.3, which="both")
     _legend(fig, [ax])
+    _plain_ticks(fig)
     return fig

@@ -19,6 +19,7 @@ from .style import (
     _joint_names,
     _legend,
     _mark_time_markers,
+    _plain_ticks,
     _row_height,
     _series_of,
 )
@@ -73,7 +74,6 @@ def disturbance_figure(
         )
     if not (isinstance(zoom_samples, int) and zoom_samples >= 2):
         raise InvalidParameter("zoom_samples", zoom_samples, "must be an integer >= 2")
-    unit = style.acceleration_unit
     names = _joint_names(result)
     by_row = len(names) > MAX_JOINT_COLUMNS  # many joints: one row per joint, 3 columns
     if by_row:
@@ -88,12 +88,13 @@ def disturbance_figure(
     t = result.t
     for j, name in enumerate(names):
         top, mid, bottom = axes[0, j], axes[1, j], axes[2, j]
+        unit = style.acceleration_unit_of(j)
         last = not by_row or j == len(names) - 1  # x labels: on the bottom row only
         d_true = _finite(result.d_true[:, j])
         d_hat = _finite(result.d_hat[:, j])
         top.plot(t, d_hat, color=series.color, lw=2.6, alpha=0.45, label=r"$\hat{D}_a$")
         top.plot(t, d_true, color="k", lw=0.6, label=r"$D_a$ (true)")
-        top.set_title(name, fontsize="medium" if not by_row else "small", loc="left")
+        top.set_title(name, fontsize="medium" if not by_row else "small", loc="left", y=1.0)
         top.set_ylabel(f"disturbance [{unit}]" if not by_row else f"[{unit}]")
         if zoom.stop - zoom.start >= 2:
             top.axvspan(t[zoom.start], t[zoom.stop - 1], color="0.5", alpha=0.25, lw=0)
@@ -113,6 +114,7 @@ def disturbance_figure(
                 f"{title}: ● D_a, × D̂a" if by_row else f"{title} (shaded above): ● D_a, × D̂a",
                 fontsize="small",
                 loc="left",
+                y=1.0,
             )
             mid.xaxis.set_major_locator(MaxNLocator(nbins=3))
         if not by_row:
@@ -133,7 +135,7 @@ def disturbance_figure(
         )
         _ensure_log_range(bottom, [same, lagged])
         if by_row:
-            bottom.set_title(f"{name}: estimation error", fontsize="small", loc="left")
+            bottom.set_title(f"{name}: estimation error", fontsize="small", loc="left", y=1.0)
         else:
             bottom.set_ylabel(f"estimation error [{unit}]")
         if last:
@@ -144,4 +146,5 @@ def disturbance_figure(
         for ax in (top, mid, bottom):
             ax.grid(True, alpha=0.3)
     _legend(fig, axes.ravel())
+    _plain_ticks(fig)
     return fig

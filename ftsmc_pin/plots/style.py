@@ -3,9 +3,11 @@ clipping of blown-up runs, event shading and saving."""
 
 from __future__ import annotations
 
+import math
 import re
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import lru_cache
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Literal, NamedTuple
@@ -13,6 +15,7 @@ from typing import Any, Literal, NamedTuple
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
+from matplotlib.ticker import Formatter
 
 from ..errors import InvalidParameter, PlotError
 from ..interfaces import FloatArray
@@ -41,6 +44,11 @@ SWEEP_X_LABEL = "initial error ‖(Ξ1(0), Ξ2(0))‖₂ (Ξ1 in rad, Ξ2 in rad
 ASSUMPTION1_KEY = "assumption1_violation_times"
 
 _Quantity = Literal["position", "velocity"]
+
+#: A bound line (a torque limit, a settling-time bound) is drawn when it lies within this
+#: many times the largest value of what it bounds; farther, it would squeeze the data into a
+#: thin band, so it is written out as off scale instead.
+BOUND_IN_VIEW = 1.5
 _MARKER_STYLES = (":", "-.", (0, (5, 2, 1, 2, 1, 2)), "--")
 
 
@@ -57,6 +65,8 @@ class PlotStyle:
         effort_label: axis label of the control input, with its unit.
         row_height: height of one joint's row of axes [in].
         width: figure width [in].
+        prismatic: per joint, whether it is prismatic (its coordinate in m, its effort in N);
+            joints not listed use the units above (revolute: rad, N·m).
     """
 
     dpi: int = 120
@@ -66,6 +76,7 @@ class PlotStyle:
     effort_label: str = r"$\tau$ [N·m]"
     row_height: float = 2.3
     width: float = 9.0
+    prismatic: tuple[bool, ...] = ()
 
     def __post_init__(self) -> None:
         if not (isinstance(self.dpi, int) and 20 <= self.dpi <= 1200):
@@ -75,6 +86,49 @@ class PlotStyle:
                 "row_height/width", (self.row_height, self.width), "figure sizes must be > 0 in"
             )
         object.__setattr__(self, "labels", MappingProxyType(dict(self.labels)))
+        object.__setattr__(self, "prismatic", tuple(bool(p) for p in self.prismatic))
+
+    def is_prismatic(self, joint: int) -> bool:
+        """Whether joint ``joint`` (0-based) is prismatic."""
+        return 0 <= joint < len(self.prismatic) and self.prismatic[joint]
+
+    def position_unit_of(self, joint: int) -> str:
+        """Unit of joint ``joint``'s coordinate: m for a prismatic joint."""
+        return "m" if self.is_prismatic(joint) else self.position_unit
+
+    def velocity_unit_of(self, joint: int) -> str:
+        """Unit of joint ``joint``'s velocity: m/s for a prismatic joint."""
+        return "m/s" if self.is_prismatic(joint) else self.velocity_unit
+
+    def acceleration_unit_of(self, joint: int) -> str:
+        """Unit of joint ``joint``'s acceleration (D_a, D̂a)."""
+        return f"{self.velocity_unit_of(joint).split('/')[0]}/s²"
+
+    def effort_unit_of(self, joint: int) -> str:
+        """Unit of joint ``joint``'s control input: N for a prismatic joint."""
+        if self.is_prismatic(joint):
+            return "N"
+        found = re.search(r"\[([^\]]+)\]", self.effort_label)
+        return found.group(1) if found else ""
+
+    def effort_label_of(self, joint: int) -> str:
+        """Axis label of joint ``joint``'s control input, with its unit."""
+        if not self.is_prismatic(joint):
+            return self.effort_label
+        return (
+            re.sub(r"\[[^\]]+\]", "[N]", self.effort_label)
+            if "[" in self.effort_label
+            else (f"{self.effort_label} [N]")
+        )
+
+    def units_note(self, quantity: str) -> str:
+        """The unit of a figure-wide quantity (``"position"``, ``"velocity"``): one unit, or
+        both when some joints are prismatic (``"rad (m for prismatic joints)"``)."""
+        unit = self.position_unit if quantity == "position" else self.velocity_unit
+        if any(self.prismatic):
+            other = "m" if quantity == "position" else "m/s"
+            return f"{unit} ({other} for prismatic joints)"
+        return unit
 
     @property
     def acceleration_unit(self) -> str:
@@ -208,11 +262,72 @@ def _legend(fig: Figure, axes: Iterable[Axes]) -> None:
         )
 
 
+class PlainFormatter(Formatter):
+    """Tick labels that each carry their whole value, in as few digits as tell the ticks
+    apart: ``−15.492``, ``0.25``, ``2.0e-08``; no offset (``+1.549e1``) and no common factor
+    (``1e-8``) written apart at the axis's end."""
+
+    #: Beyond these magnitudes a label is written in scientific notation.
+    SCIENTIFIC_ABOVE, SCIENTIFIC_BELOW = 1e5, 1e-3
+    #: Most decimals (fixed) or significant digits (scientific) a label gets.
+    MAX_DIGITS = 8
+
+    def __call__(self, x: float, pos: int | None = None) -> str:
+        return self.format_ticks([x])[0]
+
+    def format_ticks(self, values: Any) -> list[str]:
+        return list(_plain_labels(tuple(float(v) for v in values)))
+
+    @staticmethod
+    def _minus(text: str) -> str:
+        if text.startswith("-") and float(text) == 0.0:
+            text = text[1:]
+        return text.replace("-", "\N{MINUS SIGN}", 1) if text.startswith("-") else text
+
+    def get_offset(self) -> str:
+        return ""
+
+
+@lru_cache(maxsize=4096)
+def _plain_labels(values: tuple[float, ...]) -> tuple[str, ...]:
+    """The labels of [`PlainFormatter`][ftsmc_pin.plots.style.PlainFormatter] for these tick
+    values (an axis asks for them at every layout step: cached)."""
+    finite = sorted({v for v in values if math.isfinite(v)})
+    if not finite:
+        return tuple(f"{v:g}" for v in values)
+    big = max(abs(finite[0]), abs(finite[-1]))
+    steps = [b - a for a, b in zip(finite[:-1], finite[1:], strict=True)]
+    step = min(steps) if steps else (big or 1.0)
+    minus = PlainFormatter._minus
+    if big >= PlainFormatter.SCIENTIFIC_ABOVE or 0.0 < big < PlainFormatter.SCIENTIFIC_BELOW:
+        digits = min(max(math.ceil(math.log10(big / step)) + 1, 1), PlainFormatter.MAX_DIGITS)
+        return tuple(minus("0" if v == 0 else f"{v:.{digits - 1}e}") for v in values)
+    decimals = next(
+        (
+            d
+            for d in range(PlainFormatter.MAX_DIGITS + 1)
+            if all(abs(round(v, d) - v) <= 1e-6 * step for v in finite)
+        ),
+        PlainFormatter.MAX_DIGITS,
+    )
+    return tuple(minus(f"{v:.{decimals}f}") for v in values)
+
+
+def _plain_ticks(fig: Figure) -> None:
+    """Give every linear axis of ``fig`` a [`PlainFormatter`][ftsmc_pin.plots.style.PlainFormatter]:
+    no offset or common-factor text anywhere (log axes write powers of ten, without offset)."""
+    for ax in fig.axes:
+        for axis in (ax.xaxis, ax.yaxis):
+            if axis.get_scale() == "linear":
+                axis.set_major_formatter(PlainFormatter())
+
+
 def _save(fig: Figure, path: Path, style: PlotStyle) -> Path:
-    """Write ``fig`` as PNG (Agg) and return the path."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=style.dpi, format="png")
-    return path
+    """Write ``fig`` as PNG (Agg, laid out once, long lines reduced to their pixel extremes:
+    see [`render_png`][ftsmc_pin.plots.render.render_png]) and return the path."""
+    from .render import render_png
+
+    return render_png(fig, path, style.dpi)
 
 
 def _clip_to_completed(ax: Axes, series: Sequence[_Series], ys: Sequence[FloatArray]) -> None:

@@ -10,7 +10,7 @@ from matplotlib.figure import Figure
 
 from ..errors import PlotError
 from ..result import Result
-from .style import ARM_STYLE, PlotStyle, _finite, _legend, _save, _series_of
+from .style import ARM_STYLE, PlotStyle, _finite, _legend, _plain_ticks, _save, _series_of
 
 #: World axes' names, for the projection's labels.
 _AXES = "xyz"
@@ -80,6 +80,7 @@ def task_space_figure(
     err_ax.set_ylabel("|p − p_des| [mm]")
     err_ax.grid(True, which="both", alpha=0.3)
     _legend(fig, [proj, err_ax])
+    _plain_ticks(fig)
     return fig
 
 

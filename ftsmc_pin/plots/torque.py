@@ -3,7 +3,6 @@ the overlay of every controller's errors and torques; spikes are cut off and wri
 
 from __future__ import annotations
 
-import re
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -18,6 +17,7 @@ from ..result import Result
 from .disturbance import _zoom_slice
 from .style import (
     ARM_STYLE,
+    BOUND_IN_VIEW,
     MAX_JOINT_COLUMNS,
     PlotStyle,
     _check_band,
@@ -28,16 +28,11 @@ from .style import (
     _legend,
     _mark_time_markers,
     _new_figure,
+    _plain_ticks,
     _row_height,
     _Series,
     _series_of,
 )
-
-
-def _effort_unit(style: PlotStyle) -> str:
-    """The unit inside the brackets of the effort label (``N·m``, ``N``)."""
-    found = re.search(r"\[([^\]]+)\]", style.effort_label)
-    return found.group(1) if found else ""
 
 
 def _torque_limit(result: Result) -> FloatArray | None:
@@ -49,12 +44,40 @@ def _torque_limit(result: Result) -> FloatArray | None:
     return lim if np.all(np.isfinite(lim)) else None
 
 
-def _draw_limit(ax: Axes, limit: float | None, unit: str) -> None:
-    """Dashed red lines at ±limit, labelled once."""
+#: Legend label of the torque limit lines (their value per joint is in each panel's title).
+LIMIT_LABEL = "torque limit (value in each panel's title)"
+
+
+def _limit_in_view(limit: float | None, ys: Sequence[FloatArray]) -> bool:
+    """Whether the ±limit lines can be drawn without stretching the axis far beyond the data
+    (:data:`BOUND_IN_VIEW`)."""
     if limit is None:
-        return
-    ax.axhline(limit, color="tab:red", ls="--", lw=1.0, label=f"torque limit (±{limit:.3g} {unit})")
+        return False
+    peaks = [float(np.max(np.abs(y[np.isfinite(y)]))) for y in ys if np.isfinite(y).any()]
+    return bool(peaks) and limit <= BOUND_IN_VIEW * max(peaks)
+
+
+def _draw_limit(
+    ax: Axes, limit: float | None, unit: str, ys: Sequence[FloatArray]
+) -> tuple[float | None, str]:
+    """Dashed red lines at ±limit (one legend entry for every panel), when they do not
+    stretch the axis far beyond the curves ``ys`` (:data:`BOUND_IN_VIEW`).
+
+    Returns the limit drawn (None if not drawn) and the note for the panel's title:
+    ``"limit ±87 N·m"``, or ``"limit ±2000 N, off scale"`` when the lines are not drawn.
+    """
+    if limit is None:
+        return None, ""
+    value = f"{limit:.0f}" if abs(limit) >= 100 else f"{limit:.3g}"
+    if not _limit_in_view(limit, ys):
+        return None, f"limit ±{value} {unit}, off scale"
+    ax.axhline(limit, color="tab:red", ls="--", lw=1.0, label=LIMIT_LABEL)
     ax.axhline(-limit, color="tab:red", ls="--", lw=1.0, label="_limit")
+    return limit, f"limit ±{value} {unit}"
+
+
+def _with_note(title: str, note: str) -> str:
+    return f"{title} ({note})" if note else title
 
 
 def robust_range(ys: Sequence[FloatArray], outlier_factor: float = 4.0) -> tuple[float, float]:
@@ -174,7 +197,6 @@ def torque_panels_figure(
     style = style or ARM_STYLE
     series = _series_of(results, style)
     names = _joint_names(series[0].result)
-    unit = _effort_unit(style)
     by_row = len(names) > MAX_JOINT_COLUMNS  # many joints: a row per joint, a column each run
     if by_row:
         height = 0.9 + _row_height(len(names), style) * len(names)
@@ -189,25 +211,29 @@ def torque_panels_figure(
         limit = _torque_limit(s.result)
         for j, name in enumerate(names):
             ax = axes[i, j]
+            unit = style.effort_unit_of(j)
             tau = _finite(s.result.tau[:, j])
             ax.plot(s.result.t, tau, color=s.color, lw=0.7, label=s.label)
-            lim = None if limit is None else float(limit[j])
-            _draw_limit(ax, lim, unit)
+            lim, note = _draw_limit(ax, None if limit is None else float(limit[j]), unit, [tau])
             _clip_and_annotate(ax, [s], [tau], unit, lim)
             _mark_time_markers(ax, markers)
             ax.grid(True, alpha=0.3)
             if by_row:  # the controller heads its column; each panel names its joint
-                ax.set_title(f"{s.label}\n{name}" if j == 0 else name, fontsize="small", loc="left")
+                title = _with_note(name, note)
+                ax.set_title(f"{s.label}\n{title}" if j == 0 else title, fontsize="small",
+                             loc="left", y=1.0)  # fmt: skip
                 if i == 0:
-                    ax.set_ylabel(style.effort_label)
+                    ax.set_ylabel(style.effort_label_of(j))
             else:
-                ax.set_title(f"{s.label}, {name}", fontsize="small", loc="left")
-                if j == 0:
-                    ax.set_ylabel(style.effort_label)
+                ax.set_title(_with_note(f"{s.label}, {name}", note), fontsize="small", loc="left",
+                             y=1.0)  # fmt: skip
+                if j == 0 or style.is_prismatic(j) != style.is_prismatic(0):
+                    ax.set_ylabel(style.effort_label_of(j))
     bottom = axes[:, -1] if by_row else axes[-1]
     for ax in bottom:
         ax.set_xlabel("time t [s]")
     _legend(fig, axes.ravel())
+    _plain_ticks(fig)
     return fig
 
 
@@ -232,7 +258,6 @@ def torque_figure(
     if not (isinstance(zoom_samples, int) and zoom_samples >= 2):
         raise InvalidParameter("zoom_samples", zoom_samples, "must be an integer >= 2")
     names = _joint_names(result)
-    unit = _effort_unit(style)
     limit = _torque_limit(result)
     fig = Figure(figsize=(style.width, 0.9 + style.row_height * len(names)), layout="constrained")
     grid = fig.add_gridspec(len(names), 2, width_ratios=(3.0, 1.0))
@@ -255,9 +280,12 @@ def torque_figure(
             near = differs | np.roll(differs, 1) | np.roll(differs, -1)
             commanded = np.where(near, commanded, np.nan)
             ax.plot(t, commanded, color="0.3", lw=0.8, ls="--", label="commanded")
-        _draw_limit(ax, None if limit is None else float(limit[j]), unit)
-        ax.set_title(name, fontsize="medium", loc="left")
-        ax.set_ylabel(style.effort_label)
+        _, note = _draw_limit(
+            ax, None if limit is None else float(limit[j]), style.effort_unit_of(j),
+            [applied, commanded],
+        )  # fmt: skip
+        ax.set_title(_with_note(name, note), fontsize="medium", loc="left", y=1.0)
+        ax.set_ylabel(style.effort_label_of(j))
         ax.grid(True, alpha=0.3)
         if zoom.stop - zoom.start >= 2:
             ax.axvspan(t[zoom.start], t[zoom.stop - 1], color="0.5", alpha=0.3, lw=0)
@@ -268,12 +296,14 @@ def torque_figure(
                 f"zoom: last {1e3 * (t[zoom.stop - 1] - t[zoom.start]):.3g} ms",
                 fontsize="small",
                 loc="left",
+                y=1.0,
             )
             zax.tick_params(axis="x", labelsize="x-small")
         zax.grid(True, alpha=0.3)
     main[-1].set_xlabel("time t [s]")
     zooms[-1].set_xlabel("time t [s]")
     _legend(fig, main)
+    _plain_ticks(fig)
     return fig
 
 
@@ -296,8 +326,8 @@ def overlay_figure(
     series = _series_of(results, style)
     names = _joint_names(series[0].result)
     fig, axes = _new_figure(len(names), 2, style, "Comparison of controllers")
-    unit = style.position_unit
     for j, name in enumerate(names):
+        unit, effort_unit = style.position_unit_of(j), style.effort_unit_of(j)
         err_ax, tau_ax = axes[j, 0], axes[j, 1]
         errs, taus = [], []
         for s in series:
@@ -310,20 +340,24 @@ def overlay_figure(
         _clip_to_completed(err_ax, series, errs)
         _ensure_log_range(err_ax, errs)
         limit = _torque_limit(series[0].result)
-        _draw_limit(tau_ax, None if limit is None else float(limit[j]), _effort_unit(style))
-        _clip_and_annotate(
-            tau_ax, series, taus, _effort_unit(style), None if limit is None else float(limit[j])
+        lim, note = _draw_limit(
+            tau_ax, None if limit is None else float(limit[j]), effort_unit, taus
         )
+        _clip_and_annotate(tau_ax, series, taus, effort_unit, lim)
         if band is not None:
-            err_ax.axhline(band, color="0.4", ls="--", lw=1.0, label=f"band {band:g} {unit}")
+            band_label = f"band {band:g} {style.units_note('position')}"
+            err_ax.axhline(band, color="0.4", ls="--", lw=1.0, label=band_label)
         for ax in (err_ax, tau_ax):
             _mark_time_markers(ax, markers)
             ax.grid(True, alpha=0.3)
-        err_ax.set_title(f"{name}: tracking error", fontsize="medium", loc="left")
-        tau_ax.set_title(f"{name}: control input", fontsize="medium", loc="left")
+        err_ax.set_title(f"{name}: tracking error", fontsize="medium", loc="left", y=1.0)
+        tau_ax.set_title(
+            _with_note(f"{name}: control input", note), fontsize="medium", loc="left", y=1.0
+        )
         err_ax.set_ylabel(rf"$|\Xi_1|$ [{unit}]")
-        tau_ax.set_ylabel(style.effort_label)
+        tau_ax.set_ylabel(style.effort_label_of(j))
     for ax in axes[-1]:
         ax.set_xlabel("time t [s]")
     _legend(fig, axes.ravel())
+    _plain_ticks(fig)
     return fig

@@ -21,6 +21,7 @@ from .style import (
     _mark_assumption1,
     _mark_time_markers,
     _new_figure,
+    _plain_ticks,
     _Quantity,
     _Series,
     _series_of,
@@ -31,7 +32,7 @@ def _tracking_from_series(
     series: Sequence[_Series], quantity: _Quantity, style: PlotStyle, title: str
 ) -> Figure:
     """Per joint: y (or ẏ) of every series against the reference of the first one."""
-    unit = style.position_unit if quantity == "position" else style.velocity_unit
+    unit_of = style.position_unit_of if quantity == "position" else style.velocity_unit_of
     sym, ref = ("q", "q_des") if quantity == "position" else ("v", "v_des")
     names = _joint_names(series[0].result)
     fig, axes = _new_figure(len(names), 1, style, title)
@@ -53,12 +54,13 @@ def _tracking_from_series(
             ax.plot(s.result.t, y, color=s.color, lw=1.1, label=s.label)
         _clip_to_completed(ax, series, ys)
         _mark_assumption1(ax, series)
-        ax.set_title(name, fontsize="medium", loc="left")
+        ax.set_title(name, fontsize="medium", loc="left", y=1.0)
         label = "position" if quantity == "position" else "velocity"
-        ax.set_ylabel(f"{label} [{unit}]")
+        ax.set_ylabel(f"{label} [{unit_of(j)}]")
         ax.grid(True, alpha=0.3)
     axes[-1, 0].set_xlabel("time t [s]")
     _legend(fig, axes.ravel())
+    _plain_ticks(fig)
     return fig
 
 
@@ -95,15 +97,16 @@ def _error_from_series(
 ) -> Figure:
     """Per joint: the error in linear scale (left) and |error| in log scale (right)."""
     if quantity == "position":
-        unit, sym = style.position_unit, r"$\Xi_1 = q - q_{des}$"
+        unit_of, sym = style.position_unit_of, r"$\Xi_1 = q - q_{des}$"
         abs_sym = r"$|\Xi_1|$"
     else:
-        unit, sym = style.velocity_unit, r"$\Xi_2 = \dot q - \dot q_{des}$"
+        unit_of, sym = style.velocity_unit_of, r"$\Xi_2 = \dot q - \dot q_{des}$"
         abs_sym = r"$|\Xi_2|$"
     names = _joint_names(series[0].result)
     fig, axes = _new_figure(len(names), 2, style, title)
     for j, name in enumerate(names):
         lin, log = axes[j, 0], axes[j, 1]
+        unit = unit_of(j)
         ys = []
         for s in series:
             err = s.result.error if quantity == "position" else s.result.error_rate
@@ -116,18 +119,25 @@ def _error_from_series(
         _ensure_log_range(log, [np.abs(y) for y in ys])
         lin.axhline(0.0, color="0.6", lw=0.8, label="_nolegend_")
         if band is not None:
-            log.axhline(band, color="0.4", ls="--", lw=1.0, label=f"band {band:g} {unit}")
+            log.axhline(
+                band,
+                color="0.4",
+                ls="--",
+                lw=1.0,
+                label=f"band {band:g} {style.units_note(quantity)}",
+            )
         for ax in (lin, log):
             _mark_time_markers(ax, markers)
             _mark_assumption1(ax, series)
             ax.grid(True, alpha=0.3, which="both" if ax is log else "major")
-        lin.set_title(f"{name}", fontsize="medium", loc="left")
-        log.set_title(f"{name}, log scale", fontsize="medium", loc="left")
+        lin.set_title(f"{name}", fontsize="medium", loc="left", y=1.0)
+        log.set_title(f"{name}, log scale", fontsize="medium", loc="left", y=1.0)
         lin.set_ylabel(f"{sym} [{unit}]")
         log.set_ylabel(f"{abs_sym} [{unit}]")
     for ax in axes[-1]:
         ax.set_xlabel("time t [s]")
     _legend(fig, axes.ravel())
+    _plain_ticks(fig)
     return fig
 
 

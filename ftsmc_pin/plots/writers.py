@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import replace
+from functools import partial
 from pathlib import Path
 from typing import Any, Literal
 
@@ -12,6 +13,7 @@ from ..errors import InvalidParameter
 from ..result import Result
 from .cases import initial_conditions_figure, sweep_figure
 from .disturbance import disturbance_figure, has_observer
+from .parallel import FigureBatch, FigureJob
 from .style import (
     ARM_STYLE,
     PENDULUM_STYLE,
@@ -25,15 +27,38 @@ from .torque import overlay_figure, torque_figure, torque_panels_figure
 from .tracking import error_figure, tracking_figure
 
 
+def _job(build, path: Path, style: PlotStyle) -> FigureJob:
+    """A figure to write as ``path`` at the style's dpi (a
+    [`FigureJob`][ftsmc_pin.plots.parallel.FigureJob])."""
+    return FigureJob(build, path, partial(_save, style=style))
+
+
+def _run(jobs: Sequence[FigureJob]) -> list[Path]:
+    return [job.run() for job in jobs]
+
+
+def _tracking_jobs(results, out: Path, style: PlotStyle) -> list[FigureJob]:
+    return [
+        _job(partial(tracking_figure, results, q, style=style), out / f"tracking_{q}.png", style)
+        for q in ("position", "velocity")
+    ]
+
+
 def plot_tracking(
     results: Sequence[Result], out: str | Path, *, style: PlotStyle | None = None
 ) -> list[Path]:
     """Write ``tracking_position.png`` and ``tracking_velocity.png`` (Fig. 2, 4, 10)."""
-    style = style or ARM_STYLE
-    out = Path(out)
+    return _run(_tracking_jobs(results, Path(out), style or ARM_STYLE))
+
+
+def _error_jobs(results, out: Path, band, velocity_band, markers, style) -> list[FigureJob]:
     return [
-        _save(tracking_figure(results, q, style=style), out / f"tracking_{q}.png", style)
-        for q in ("position", "velocity")
+        _job(
+            partial(error_figure, results, q, band=b, markers=markers, style=style),
+            out / f"error_{q}.png",
+            style,
+        )
+        for q, b in (("position", band), ("velocity", velocity_band))
     ]
 
 
@@ -54,12 +79,19 @@ def plot_errors(
         markers: named times [s] drawn as vertical lines (T_Obs, T'...).
     """
     style = style or ARM_STYLE
-    out = Path(out)
-    pos = error_figure(results, "position", band=band, markers=markers, style=style)
-    vel = error_figure(results, "velocity", band=velocity_band, markers=markers, style=style)
+    return _run(_error_jobs(results, Path(out), band, velocity_band, markers, style))
+
+
+def _disturbance_jobs(results, out: Path, markers, style) -> list[FigureJob]:
+    _series_of(results, style)
     return [
-        _save(pos, out / "error_position.png", style),
-        _save(vel, out / "error_velocity.png", style),
+        _job(
+            partial(disturbance_figure, r, markers=markers, style=style),
+            out / f"disturbance_{_safe_name(r.controller)}.png",
+            style,
+        )
+        for r in results
+        if has_observer(r)
     ]
 
 
@@ -75,35 +107,31 @@ def plot_disturbance(
     Results whose d_hat is all NaN (controllers without an observer) are skipped; the list
     is empty when none has one.
     """
-    style = style or ARM_STYLE
-    out = Path(out)
+    return _run(_disturbance_jobs(results, Path(out), markers, style or ARM_STYLE))
+
+
+def _torque_jobs(results, out: Path, style: PlotStyle) -> list[FigureJob]:
     _series_of(results, style)
-    return [
-        _save(
-            disturbance_figure(r, markers=markers, style=style),
-            out / f"disturbance_{_safe_name(r.controller)}.png",
-            style,
-        )
-        for r in results
-        if has_observer(r)
-    ]
+    jobs, used = [], set()
+    for i, r in enumerate(results):
+        stem = _safe_name(r.controller)
+        if stem in used:  # two runs of one controller: keep both files
+            stem = f"{stem}_{i}"
+        used.add(stem)
+        jobs.append(_job(partial(torque_figure, r, style=style), out / f"torque_{stem}.png", style))
+    return jobs
 
 
 def plot_torques(
     results: Sequence[Result], out: str | Path, *, style: PlotStyle | None = None
 ) -> list[Path]:
     """Write ``torque_<controller>.png``, one per controller (Fig. 13, 14)."""
-    style = style or ARM_STYLE
-    out = Path(out)
-    _series_of(results, style)
-    paths, used = [], set()
-    for i, r in enumerate(results):
-        stem = _safe_name(r.controller)
-        if stem in used:  # two runs of one controller: keep both files
-            stem = f"{stem}_{i}"
-        used.add(stem)
-        paths.append(_save(torque_figure(r, style=style), out / f"torque_{stem}.png", style))
-    return paths
+    return _run(_torque_jobs(results, Path(out), style or ARM_STYLE))
+
+
+def _overlay_jobs(results, out: Path, band, markers, style) -> list[FigureJob]:
+    build = partial(overlay_figure, results, band=band, markers=markers, style=style)
+    return [_job(build, out / "comparison.png", style)]
 
 
 def plot_overlay(
@@ -115,9 +143,12 @@ def plot_overlay(
     style: PlotStyle | None = None,
 ) -> list[Path]:
     """Write ``comparison.png``: every controller's |Ξ1| and τ overlaid."""
-    style = style or ARM_STYLE
-    fig = overlay_figure(results, band=band, markers=markers, style=style)
-    return [_save(fig, Path(out) / "comparison.png", style)]
+    return _run(_overlay_jobs(results, Path(out), band, markers, style or ARM_STYLE))
+
+
+def _panels_jobs(results, out: Path, markers, style) -> list[FigureJob]:
+    build = partial(torque_panels_figure, results, markers=markers, style=style)
+    return [_job(build, out / "comparison_torque.png", style)]
 
 
 def plot_torque_panels(
@@ -128,9 +159,25 @@ def plot_torque_panels(
     style: PlotStyle | None = None,
 ) -> list[Path]:
     """Write ``comparison_torque.png``: every controller's τ in its own row of panels."""
-    style = style or ARM_STYLE
-    fig = torque_panels_figure(results, markers=markers, style=style)
-    return [_save(fig, Path(out) / "comparison_torque.png", style)]
+    return _run(_panels_jobs(results, Path(out), markers, style or ARM_STYLE))
+
+
+def _initial_conditions_jobs(results_by_iv, out: Path, band, markers, style) -> list[FigureJob]:
+    return [
+        _job(
+            partial(
+                initial_conditions_figure,
+                results_by_iv,
+                q,
+                band=band if q == "position" else None,
+                markers=markers,
+                style=style,
+            ),
+            out / f"ic_error_{q}.png",
+            style,
+        )
+        for q in ("position", "velocity")
+    ]
 
 
 def plot_initial_conditions(
@@ -143,21 +190,7 @@ def plot_initial_conditions(
 ) -> list[Path]:
     """Write ``ic_error_position.png`` and ``ic_error_velocity.png`` (Fig. 7, 8)."""
     style = style or ARM_STYLE
-    out = Path(out)
-    return [
-        _save(
-            initial_conditions_figure(
-                results_by_iv,
-                q,
-                band=band if q == "position" else None,
-                markers=markers,
-                style=style,
-            ),
-            out / f"ic_error_{q}.png",
-            style,
-        )
-        for q in ("position", "velocity")
-    ]
+    return _run(_initial_conditions_jobs(results_by_iv, Path(out), band, markers, style))
 
 
 def plot_sweep(
@@ -187,8 +220,13 @@ def plot_all(
     initial_conditions: Mapping[str, Result] | None = None,
     sweep: Sequence[Any] | None = None,
     sweep_bound: float | None = None,
+    workers: int | None = None,
 ) -> list[Path]:
     """Every figure of one scenario, as the CLI writes them; returns the PNG paths.
+
+    The figures are written by worker processes where there are cores to spare (see
+    [`FigureBatch`][ftsmc_pin.plots.parallel.FigureBatch]; ``workers``: how many, 0 for none;
+    default: ``FTSMC_PIN_PLOT_WORKERS`` or one per core).
 
     Args:
         results: one result per controller (the FTSMC first, by convention).
@@ -201,20 +239,60 @@ def plot_all(
         sweep: optional settling-time sweep records (see :func:`sweep_figure`).
         sweep_bound: the bound T' [s] drawn on the sweep figure.
     """
+    jobs = figure_jobs(
+        results,
+        out,
+        kind,
+        markers,
+        band=band,
+        labels=labels,
+        initial_conditions=initial_conditions,
+        sweep=sweep,
+        sweep_bound=sweep_bound,
+    )
+    with FigureBatch(jobs, workers=workers) as batch:
+        return batch.wait()
+
+
+def figure_jobs(
+    results: Sequence[Result],
+    out: str | Path,
+    kind: Literal["arm", "pendulum"] = "arm",
+    markers: Mapping[str, float] | None = None,
+    *,
+    band: float | None = 1e-3,
+    labels: Mapping[str, str] | None = None,
+    initial_conditions: Mapping[str, Result] | None = None,
+    sweep: Sequence[Any] | None = None,
+    sweep_bound: float | None = None,
+    style: PlotStyle | None = None,
+) -> list[FigureJob]:
+    """The figures [`plot_all`][ftsmc_pin.plots.plot_all] writes, as jobs not yet run (for a
+    [`FigureBatch`][ftsmc_pin.plots.parallel.FigureBatch]); the arguments are plot_all's, and
+    ``style`` replaces the kind's style (the runner's carries the joints' types)."""
     if kind not in ("arm", "pendulum"):
         raise InvalidParameter("kind", kind, "use 'arm' (Example 2) or 'pendulum' (Example 1)")
-    base = ARM_STYLE if kind == "arm" else PENDULUM_STYLE
+    out = Path(out)
+    base = style or (ARM_STYLE if kind == "arm" else PENDULUM_STYLE)
     style = replace(base, labels={**base.labels, **labels}) if labels else base
-    paths = plot_tracking(results, out, style=style)
-    paths += plot_errors(results, out, band=band, markers=markers, style=style)
-    paths += plot_disturbance(results, out, markers=markers, style=style)
-    paths += plot_torques(results, out, style=style)
-    paths += plot_overlay(results, out, band=band, markers=markers, style=style)
-    paths += plot_torque_panels(results, out, markers=markers, style=style)
+    jobs = _tracking_jobs(results, out, style)
+    jobs += _error_jobs(results, out, band, None, markers, style)
+    jobs += _disturbance_jobs(results, out, markers, style)
+    jobs += _torque_jobs(results, out, style)
+    jobs += _overlay_jobs(results, out, band, markers, style)
+    jobs += _panels_jobs(results, out, markers, style)
     if initial_conditions:
-        paths += plot_initial_conditions(
-            initial_conditions, out, band=band, markers=markers, style=style
-        )
+        jobs += _initial_conditions_jobs(initial_conditions, out, band, markers, style)
     if sweep:
-        paths += plot_sweep(sweep, out, sweep_bound, style=style)
-    return paths
+        build = partial(sweep_figure, sweep, bound=sweep_bound, style=style)
+        jobs.append(_job(build, out / "sweep_settling_time.png", style))
+    return jobs
+
+
+def task_space_job(results: Sequence[Result], reference: Any, out: str | Path) -> FigureJob:
+    """``task_space.png`` (see [`plot_task_space`][ftsmc_pin.plots.task_space.plot_task_space])
+    as a job for a [`FigureBatch`][ftsmc_pin.plots.parallel.FigureBatch]."""
+    from .task_space import task_space_figure
+
+    build = partial(task_space_figure, results, reference, style=ARM_STYLE)
+    return _job(build, Path(out) / "task_space.png", ARM_STYLE)

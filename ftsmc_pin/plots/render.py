@@ -1,0 +1,127 @@
+"""Writing a figure as PNG in one pass, with each long line reduced to what its pixels show.
+
+``Figure.savefig`` with a layout engine draws the figure twice (once to lay it out, once to
+render it) and draws every sample of every line. :func:`render_png` lays the figure out once,
+reduces each long time-series line to at most four samples per pixel column of its axes
+(:func:`pixel_extremes`: the first, the lowest, the highest and the last sample of the column,
+in their order), draws once with the Agg canvas and encodes the pixels with a light zlib
+level. Within every pixel column the reduced line reaches the same lowest and highest pixel
+as the full line, and it enters and leaves the column at the same samples, so the picture is
+the same as the full-resolution render up to anti-aliasing inside a column.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from PIL import Image
+
+#: zlib level of the PNG files: 1 encodes several times faster than the default 6, for
+#: files about a quarter larger (the pixels are the same).
+PNG_COMPRESS_LEVEL = 1
+
+#: A line is reduced only when it has more than this many samples per pixel column of its
+#: axes: below, drawing it costs little and the reduction would keep nearly every sample.
+REDUCE_ABOVE_PER_COLUMN = 2.0
+
+#: Samples kept per pixel column at most: first, lowest, highest, last.
+KEPT_PER_COLUMN = 4
+
+
+def pixel_extremes(x_px: np.ndarray, y_px: np.ndarray) -> np.ndarray:
+    """Indices of the samples to keep so that a line draws the same per pixel column.
+
+    The samples are cut into groups of consecutive samples that fall in one pixel column
+    (``floor(x_px)``) and are all finite or all non-finite (a gap). Of each group of finite
+    samples the first, the one with the lowest ``y_px``, the one with the highest and the last
+    are kept; of a gap its first and last sample (so the line still breaks there). The indices
+    come back sorted, so the kept samples are drawn in their original order.
+
+    Args:
+        x_px: the samples' x in display pixels, non-decreasing (a time axis).
+        y_px: the samples' y in display pixels (NaN or inf where the line has a gap).
+
+    Returns:
+        Sorted indices into the samples (all of them when there are fewer than two).
+    """
+    n = len(x_px)
+    if n < 2:
+        return np.arange(n)
+    column = np.floor(x_px)
+    finite = np.isfinite(y_px)
+    change = (column[1:] != column[:-1]) | (finite[1:] != finite[:-1])
+    starts = np.concatenate(([0], np.flatnonzero(change) + 1))
+    ends = np.concatenate((starts[1:], [n])) - 1  # inclusive
+    group = np.repeat(np.arange(len(starts)), ends - starts + 1)
+    # Within each group, samples ordered by y (non-finite ones last): the first finite one is
+    # the lowest, the last finite one the highest.
+    y_key = np.where(finite, y_px, np.inf)
+    order = np.lexsort((y_key, group))
+    lowest = order[starts]
+    n_finite = np.add.reduceat(finite.astype(np.int64), starts)
+    highest = order[starts + np.maximum(n_finite, 1) - 1]
+    return np.unique(np.concatenate((starts, ends, lowest, highest)))
+
+
+def _reducible(line: Line2D, ax: Axes) -> bool:
+    """Whether a line is a plain time series of ``ax``: drawn in its data coordinates, no
+    markers, straight segments (steps and markers would be drawn differently if reduced)."""
+    return (
+        line.get_visible()
+        and line.get_transform() == ax.transData
+        and line.get_marker() in (None, "None", "none", "", " ")
+        and line.get_drawstyle() == "default"
+    )
+
+
+def reduce_lines(fig: Figure) -> int:
+    """Reduce every long time-series line of ``fig`` to its pixel extremes (at the figure's
+    current layout and dpi; :func:`pixel_extremes`). Returns the number of lines reduced."""
+    reduced = 0
+    for ax in fig.axes:
+        width = max(1.0, ax.get_window_extent().width)
+        for line in ax.get_lines():
+            x = np.asarray(line.get_xdata(), dtype=float)
+            if x.ndim != 1 or len(x) <= REDUCE_ABOVE_PER_COLUMN * width or not _reducible(line, ax):
+                continue
+            y = np.asarray(line.get_ydata(), dtype=float)
+            if y.shape != x.shape or not np.all(np.diff(x) >= 0):
+                continue  # not a time series (a path in the plane): left as it is
+            with np.errstate(all="ignore"):
+                pixels = ax.transData.transform(np.column_stack((x, y)))
+            keep = pixel_extremes(pixels[:, 0], pixels[:, 1])
+            if len(keep) < len(x):
+                line.set_data(x[keep], y[keep])
+                reduced += 1
+    return reduced
+
+
+def render_png(fig: Figure, path: Path, dpi: int, *, reduce: bool = True) -> Path:
+    """Lay ``fig`` out once, reduce its long lines (unless ``reduce`` is False), draw it with
+    the Agg canvas at ``dpi`` and write it as PNG to ``path``; returns ``path``.
+
+    The pixels are those of ``fig.savefig(path, dpi=dpi)`` when ``reduce`` is False; with it,
+    the same extremes per pixel column (:func:`pixel_extremes`). The figure keeps the reduced
+    lines and no layout engine afterwards (it was made to be written)."""
+    canvas = FigureCanvasAgg(fig)
+    fig.set_dpi(dpi)
+    engine = fig.get_layout_engine()
+    if engine is not None:
+        for ax in fig.axes:  # the tick labels bound the layout, not the spines' tick marks
+            for spine in ax.spines.values():
+                spine.set_in_layout(False)
+        canvas.get_renderer()  # the layout measures text with the canvas's renderer
+        engine.execute(fig)
+        fig.set_layout_engine("none")  # laid out: the draw below must not do it again
+    if reduce:
+        reduce_lines(fig)
+    canvas.draw()
+    image = Image.fromarray(np.asarray(canvas.buffer_rgba()))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    image.save(path, format="png", compress_level=PNG_COMPRESS_LEVEL, dpi=(dpi, dpi))
+    return path
