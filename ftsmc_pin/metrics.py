@@ -367,7 +367,9 @@ def format_metrics_table(
 
     "never" marks a time never reached (settling, observer convergence), "—" a value that
     does not apply (no observer, a run that did not complete). The headers name the windows:
-    errors are over the second half of the run (t ≥ T/2), the torque over the whole run.
+    errors are over the second half of the run (t ≥ T/2), the torque over the whole run. The
+    last line explains every column shown (``saturated``, ``|h|<b samples`` and the
+    end-effector columns appear only when a run has them).
 
     Args:
         metrics: metrics per controller (:class:`Metrics` records, or their dicts as
@@ -403,14 +405,35 @@ def format_metrics_table(
     widths = [max(len(r[i]) for r in rows) for i in range(len(cols))]
     lines = ["  ".join(cell.ljust(w) for cell, w in zip(r, widths, strict=True)) for r in rows]
     lines.insert(1, "  ".join("-" * w for w in widths))
-    lines.append(
-        f"settle: max|Ξ1| below {band} rad from then on; "
-        "TV u: total variation of u per second, whole run (chattering index); "
-        "D̂a conv: D̂a[k] within the observer band of D_a[k-1] from then on; "
-        f'"{NEVER}": not reached by the end of the run; "{INCONCLUSIVE}": in the band only '
-        f"over the last {MIN_DWELL_FRACTION:.0%} of the run, too short to tell; "
-        f'"{NOT_APPLICABLE}": does not apply.'
-    )
-    if any(m.get("ee_rms_error_mm") is not None for m in metrics.values()):
-        lines.append("EE: distance between the end effector and its task-space path.")
+    headers = {c for c, _ in cols}
+    notes = [
+        "status: completed, diverged or interrupted (a run that stopped early keeps its "
+        "samples up to there)",
+        f"settle: max|Ξ1| below {band} rad from then on",
+        "RMS err, max err: Ξ1 over all joints, second half of the run (rad; m for a "
+        "prismatic joint)",
+    ]
+    if "EE RMS t≥T/2 [mm]" in headers:
+        notes.append("EE RMS, EE max: distance between the end effector and its task-space path")
+    notes += [
+        f"max|u|, RMS u: the applied input over all joints, whole run ({u}"
+        + ("; N for a prismatic joint)" if u == "N·m" else ")"),
+        "TV u: total variation of u per second, whole run (chattering index)",
+        "D̂a conv: D̂a[k] within the observer band of D_a[k-1] from then on",
+    ]
+    if "|h|<b samples" in headers:
+        notes.append("|h|<b samples: samples where |h(x)| < b (Assumption 1 fails)")
+    if "saturated" in headers:
+        notes.append(
+            "saturated: fraction of the samples where some joint's commanded input exceeded "
+            "its limit (the applied input was clipped to it; 0 = never)"
+        )
+    notes += [
+        "wall: wall-clock time of the simulation",
+        f'"{NEVER}": not reached by the end of the run',
+        f'"{INCONCLUSIVE}": in the band only over the last {MIN_DWELL_FRACTION:.0%} of the '
+        "run, too short to tell",
+        f'"{NOT_APPLICABLE}": does not apply.',
+    ]
+    lines.append("; ".join(notes))
     return "\n".join(lines)
