@@ -9,7 +9,9 @@ is not told to be quiet (``--quiet``), so logs, pipes, notebooks and tests see n
 - :meth:`Reporter.sweep_bar` — runs done out of the total with elapsed time, ETA, rate and the
   failures so far (diverged runs, runs that did not settle);
 - :meth:`Reporter.writing` — a context manager that prints ``writing <what> ... <s> s`` around
-  an output being written (figures and ``animation.html`` take seconds).
+  an output being written (figures and ``animation.html`` take seconds);
+- :meth:`Reporter.compiling` — a line ``numba: compiling ... 4.5 s`` whose elapsed time counts
+  up while numba compiles (nothing else moves meanwhile), ended by ``compiled in 6.2 s``.
 """
 
 from __future__ import annotations
@@ -17,8 +19,9 @@ from __future__ import annotations
 import math
 import shutil
 import sys
+import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import Any, TextIO
 
@@ -59,14 +62,24 @@ class RunBar:
         enabled: draw it (a disabled bar only counts).
     """
 
-    def __init__(self, label: str, stream: TextIO, enabled: bool) -> None:
+    def __init__(
+        self,
+        label: str,
+        stream: TextIO,
+        enabled: bool,
+        before_first: Callable[[], None] | None = None,
+    ) -> None:
         self.label = label
         self._stream = stream
         self._enabled = enabled
         self._bar: tqdm | None = None
         self._finished = False  # a call after the last step must not draw a second bar
+        self._before_first = before_first  # called once, at the first step (compiled by then)
 
     def __call__(self, k: int, n: int) -> None:
+        if self._before_first is not None:
+            first, self._before_first = self._before_first, None
+            first()
         if not self._enabled or self._finished:
             return
         if self._bar is None:
@@ -150,6 +163,63 @@ class SweepBar:
             self._bar = None
 
 
+class CompileTicker:
+    """A line that counts the seconds while numba compiles: ``numba: compiling ... 4.5 s``,
+    redrawn in place every :attr:`INTERVAL` seconds by a thread that only writes it, then
+    ``numba: compiled in 6.2 s`` when :meth:`stop` is called (at the first simulated step).
+
+    Disabled (not a terminal, ``--quiet``) it writes nothing: the command line's own notice
+    before the run and its compile time after it are the plain lines of a log.
+
+    Args:
+        stream: where the line is drawn.
+        enabled: draw it.
+    """
+
+    #: Seconds between two redraws of the elapsed time.
+    INTERVAL = 0.25
+
+    def __init__(self, stream: TextIO, enabled: bool) -> None:
+        self._stream = stream
+        self._enabled = enabled
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._start = time.perf_counter()
+        self._lock = threading.Lock()
+
+    @property
+    def elapsed(self) -> float:
+        """Seconds since :meth:`start`."""
+        return time.perf_counter() - self._start
+
+    def _draw(self, text: str, end: str = "") -> None:
+        with self._lock:
+            self._stream.write(f"\r  numba: {text}\x1b[K{end}")
+            self._stream.flush()
+
+    def _tick(self) -> None:
+        while not self._stop.wait(self.INTERVAL):
+            self._draw(f"compiling ... {self.elapsed:.1f} s")
+
+    def start(self) -> CompileTicker:
+        """Start counting (and drawing, when enabled)."""
+        self._start = time.perf_counter()
+        if self._enabled and self._thread is None:
+            self._draw("compiling ... 0.0 s")
+            self._thread = threading.Thread(target=self._tick, name="compile-ticker", daemon=True)
+            self._thread.start()
+        return self
+
+    def stop(self) -> None:
+        """Stop the line, ending it with the time it took (once; later calls do nothing)."""
+        if self._thread is None:
+            return
+        self._stop.set()
+        self._thread.join()
+        self._thread = None
+        self._draw(f"compiled in {self.elapsed:.1f} s", end="\n")
+
+
 class Reporter:
     """Where progress goes, and whether it is shown at all.
 
@@ -165,9 +235,14 @@ class Reporter:
         self.stream = stream if stream is not None else sys.stderr
         self.enabled = (not quiet and _is_terminal(self.stream)) if enabled is None else enabled
 
-    def run_bar(self, label: str) -> RunBar:
-        """A progress callback ``(k, n)`` for one simulated run, labelled ``label``."""
-        return RunBar(label, self.stream, self.enabled)
+    def run_bar(self, label: str, before_first: Callable[[], None] | None = None) -> RunBar:
+        """A progress callback ``(k, n)`` for one simulated run, labelled ``label``;
+        ``before_first`` is called once, before its first step is drawn."""
+        return RunBar(label, self.stream, self.enabled, before_first)
+
+    def compiling(self) -> CompileTicker:
+        """A [`CompileTicker`][ftsmc_pin.progress.CompileTicker], not started."""
+        return CompileTicker(self.stream, self.enabled)
 
     def sweep_bar(self, total: int) -> SweepBar:
         """A callback counting the ``total`` runs of a sweep as they finish."""

@@ -147,8 +147,16 @@ def _run_and_write_locked(
     with critical():
         _remove_previous_run(folder)
 
+    # While numba compiles (the first run, on a cold cache) a line counts the seconds; it
+    # stops at the first simulated step, when everything is compiled.
+    from .simulate.loop import to_compile
+
+    ticker = reporter.compiling()
+    if to_compile(prep.controllers):
+        ticker.start()
+
     def simulate_one(name: str, label: str, **initial: np.ndarray) -> Result:
-        bar = reporter.run_bar(label)
+        bar = reporter.run_bar(label, before_first=ticker.stop)
         # The run and the writing of its result form one section that a signal cannot cut: a
         # signal ends the simulation at its next progress call (kept as 'interrupted'), the
         # result and its metrics entry are written, then the signal takes effect.
@@ -156,6 +164,7 @@ def _run_and_write_locked(
             try:
                 res = run_prepared(prep, name, progress=stoppable(bar), **initial)
             finally:
+                ticker.stop()
                 bar.close()
             if initial:
                 res.meta["initial_condition"] = label
