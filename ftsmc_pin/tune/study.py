@@ -1,0 +1,446 @@
+"""The Optuna study of a tuning: ask, evaluate on the campaign's executor, tell.
+
+The study lives in ``DIR/study.db`` (SQLite): ``--trials N`` is its total of finished trials, so
+the same command run again after an interrupt finishes the same study, and a larger N extends
+it. Trial 0 is the scenario's own gains (enqueued). The driver asks trials as workers free
+up, submits each trial's runs to the executor (a local process pool or a Dask cluster), and
+tells a trial once all its runs are back: only the driver writes the database. The spec is
+told as Optuna constraints (``Trial.set_constraint``: ≤ 0 is met), never as a penalty.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from concurrent.futures import Executor, ProcessPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ..campaign.runs import drain
+from ..campaign.spec import Campaign, campaign_from_data
+from ..errors import ScenarioError, UsageError
+from ..scenario import Scenario, prepare
+from ..scenario.overrides import parse_overridden, read_scenario_data
+from .evaluate import RunOutcome, TrialScore, check_capabilities, run_task, score_trial, trial_tasks
+from .space import SearchSpace, build_space
+from .spec import TUNE_TABLE, TuneSpec, parse_tune
+
+#: The study database in the output folder.
+STUDY_FILE = "study.db"
+
+#: Runs kept in flight per worker.
+RUNS_PER_WORKER = 2
+
+#: Most trials one study accepts.
+MAX_TRIALS = 100_000
+
+#: The trial user attribute the driver writes when it tells a trial (one write: each is a
+#: database commit), a dict of the keys below.
+ATTR_RESULT = "tune"
+KEY_GAINS = "gains"  # the gains evaluated (the law's admissible point), by gain name
+KEY_REPAIRED = "repaired"  # why the law refused the sampled point ("" if it did not)
+KEY_KEPT = "segment_kept"  # fraction of the segment from trial 0 kept by the repair
+KEY_NOMINAL = "nominal_metrics"  # every metric of the nominal run (inf written "inf")
+KEY_MARGINS = "margins"  # bound − score of each constraint
+KEY_SIM_WALL = "sim_wall_s"  # wall time of the trial's simulations [s]
+KEY_BOUND = "t_bound_s"  # the law's proven settling-time bound for the gains [s]
+#: The user attribute of an enqueued trial saying where its point comes from.
+ATTR_ORIGIN = "origin"
+
+
+@dataclass(frozen=True)
+class TuneSetup:
+    """Everything a study needs, checked before the first trial.
+
+    Attributes:
+        name: the scenario's name.
+        path: the scenario file.
+        data: the raw scenario without ``[tune]`` and ``[campaign]``.
+        raw: the raw scenario as read (with both tables).
+        campaign: the scenario's campaign (None: nominal runs only).
+        spec: the ``[tune]`` table.
+        space: the controller's search space.
+        scenario: the nominal scenario.
+        digest: identifies the study (the table, the scenario, the controller).
+    """
+
+    name: str
+    path: Path | None
+    data: Mapping[str, Any]
+    raw: Mapping[str, Any]
+    campaign: Campaign | None
+    spec: TuneSpec
+    space: SearchSpace
+    scenario: Scenario
+    digest: str
+
+    @property
+    def controller(self) -> str:
+        """The tuned controller's name."""
+        return self.space.controller
+
+    @property
+    def study_name(self) -> str:
+        """The study's name in the database."""
+        return f"{self.name}-{self.controller}"
+
+    def tasks(
+        self, trial: int, gains: Mapping[str, Any], seed: int | None = None,
+        draws: int | None = None,
+    ) -> list:  # fmt: skip
+        """The runs of one trial with ``gains`` (default: the study's draws and seed)."""
+        return trial_tasks(
+            trial, self.data, self.path, self.campaign, self.space.assignments(gains),
+            self.controller, self.spec.seed if seed is None else seed,
+            self.spec.draws if draws is None else draws,
+        )  # fmt: skip
+
+
+def setup_from_data(raw: Mapping[str, Any], path: Path | None, controller: str) -> TuneSetup:
+    """Read and check a tuning scenario for one controller.
+
+    Raises:
+        ScenarioError: a bad ``[tune]`` or ``[campaign]`` table, an unknown controller, a
+            metric the controller does not have (one line naming the key).
+    """
+    where = f"{path.name}: " if path is not None else ""
+    try:
+        has_campaign = "campaign" in raw
+        spec = parse_tune(raw, has_campaign)
+        base = {k: v for k, v in raw.items() if k != TUNE_TABLE}
+        campaign = campaign_from_data(base, path) if has_campaign else None
+        data = {k: v for k, v in base.items() if k != "campaign"}
+        sc = parse_overridden(data, path, [])
+        names = sc.controller_names
+        if controller not in names:
+            raise ScenarioError(
+                f"--controller {controller!r}: the scenario's controllers are {', '.join(names)}"
+            )
+        unknown = [k for k in spec.gains if k not in names]
+        if unknown:
+            raise ScenarioError(
+                f"[tune.gains] {unknown[0]!r} is not a controller of the scenario "
+                f"({', '.join(names)})"
+            )
+        prep = prepare(sc.with_duration(sc.options.dt), controllers=[controller])
+        ctrl_spec = next(s for s in sc.controllers if s.name == controller)
+        space = build_space(
+            ctrl_spec, prep.controllers[controller], prep.system.model.nv, sc.options.dt,
+            spec.gains.get(controller), campaign.keys if campaign is not None else (),
+        )  # fmt: skip
+        check_capabilities(spec, sc, controller)
+    except ScenarioError as exc:
+        message = str(exc)
+        raise ScenarioError(message if message.startswith(where) else where + message) from None
+    digest = spec.digest(repr(sorted(data.items(), key=str)), controller,
+                         repr(campaign.variables if campaign else None))  # fmt: skip
+    name = sc.name
+    return TuneSetup(name, path, data, raw, campaign, spec, space, sc, digest)
+
+
+def read_setup(name_or_path: str | Path, controller: str) -> TuneSetup:
+    """[`setup_from_data`][ftsmc_pin.tune.study.setup_from_data] of a scenario file or a
+    shipped scenario's name."""
+    path, raw = read_scenario_data(name_or_path)
+    return setup_from_data(raw, path, controller)
+
+
+def _ignore_sigint() -> None:
+    """Initializer of the local pool's workers: Ctrl-C goes to the driver, which stops them."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def local_pool(workers: int) -> ProcessPoolExecutor:
+    """A local process pool whose workers leave Ctrl-C to the driver."""
+    return ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint)
+
+
+def _sampler(spec: TuneSpec):
+    import optuna
+
+    if spec.sampler == "nsga2":
+        return optuna.samplers.NSGAIISampler(seed=spec.sampler_seed)
+    return optuna.samplers.TPESampler(seed=spec.sampler_seed, multivariate=True)
+
+
+def study_storage(path: Path):
+    """Optuna's RDB storage of the SQLite file ``path``, in write-ahead-log mode with normal
+    synchronization: a commit does not wait for the disk (each of a trial's parameters and
+    attributes is one), and the file stays consistent whatever stops the process; a power
+    loss may cost the last trials told, which a rerun evaluates again."""
+    import sqlite3
+
+    import optuna
+
+    file = str(path.resolve())
+
+    def connect() -> sqlite3.Connection:
+        connection = sqlite3.connect(file, check_same_thread=False)
+        connection.execute("PRAGMA journal_mode=WAL")
+        connection.execute("PRAGMA synchronous=NORMAL")
+        return connection
+
+    return optuna.storages.RDBStorage(f"sqlite:///{file}", engine_kwargs={"creator": connect})
+
+
+def open_study(setup: TuneSetup, out: Path):
+    """Create or load the study in ``out/study.db``; trial 0 (the scenario's gains) is
+    enqueued in a new study; trials left running by an interrupt are marked failed and their
+    points enqueued again.
+
+    Raises:
+        UsageError: the database holds a study of another table, scenario or controller.
+    """
+    import optuna
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    out.mkdir(parents=True, exist_ok=True)
+    storage = study_storage(out / STUDY_FILE)
+    names = optuna.study.get_all_study_names(storage)
+    if names and setup.study_name not in names:
+        raise UsageError(
+            f"{out / STUDY_FILE} holds the study {names[0]!r}, not {setup.study_name!r}: give "
+            "another --out for another scenario or controller"
+        )
+    study = optuna.create_study(
+        storage=storage,
+        study_name=setup.study_name,
+        sampler=_sampler(setup.spec),
+        directions=["minimize"] * len(setup.spec.objectives),
+        load_if_exists=True,
+    )
+    digest = study.user_attrs.get("digest")
+    if digest is None:
+        study.set_user_attr("digest", setup.digest)
+        study.set_user_attr("objectives", list(setup.spec.objectives))
+        study.set_user_attr("controller", setup.controller)
+        study.enqueue_trial(setup.space.base_point(), user_attrs={ATTR_ORIGIN: "scenario"})
+    elif digest != setup.digest:
+        raise UsageError(
+            f"{out / STUDY_FILE} holds a study of another [tune] table or scenario: the "
+            "trials would not be comparable; give another --out (or remove the folder)"
+        )
+    recover_interrupted(study)
+    return study
+
+
+def recover_interrupted(study) -> int:
+    """Mark the trials an interrupt left running as failed and enqueue their points again;
+    returns how many."""
+    from optuna.trial import TrialState
+
+    stale = study.get_trials(deepcopy=False, states=(TrialState.RUNNING,))
+    for t in stale:
+        study.tell(t.number, state=TrialState.FAIL, skip_if_finished=True)
+        study.enqueue_trial(dict(t.params), user_attrs={ATTR_ORIGIN: f"retry of {t.number}"})
+    return len(stale)
+
+
+def completed(study) -> int:
+    """Finished trials of a study."""
+    from optuna.trial import TrialState
+
+    return len(study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,)))
+
+
+@dataclass
+class _Pending:
+    trial: Any
+    expected: int
+    asked: dict[str, Any]
+    outcomes: list[RunOutcome] = field(default_factory=list)
+
+
+def _tell(study, setup: TuneSetup, pending: _Pending) -> TrialScore:
+    score = score_trial(setup.spec, pending.outcomes)
+    trial = pending.trial
+    for name, value in score.constraints.items():
+        trial.set_constraint(name, value)
+    trial.set_user_attr(ATTR_RESULT, {
+        **pending.asked,
+        KEY_NOMINAL: {k: _json_float(v) for k, v in score.nominal.items()},
+        KEY_MARGINS: {k: _json_float(v) for k, v in score.margins.items()},
+        KEY_SIM_WALL: score.sim_wall_s,
+        KEY_BOUND: score.t_bound,
+    })  # fmt: skip
+    study.tell(trial, list(score.objectives))
+    return score
+
+
+def _json_float(x: float) -> float | str:
+    """A float as the study's JSON attributes hold it (inf as a string)."""
+    return x if math.isfinite(x) else repr(x)
+
+
+def ask(study, setup: TuneSetup) -> tuple[Any, dict[str, Any]]:
+    """Ask a trial and fix its gains: the law's admissible point for the sampled one.
+    Returns the trial and what its result attribute will record of it (the gains first)."""
+    trial = study.ask(setup.space.distributions())
+    point, kept, why = setup.space.admissible(trial.params)
+    return trial, {KEY_GAINS: setup.space.gains(point), KEY_REPAIRED: why or "", KEY_KEPT: kept}
+
+
+def run_trials(
+    study,
+    setup: TuneSetup,
+    total: int,
+    executor: Executor | None = None,
+    workers: int = 1,
+    on_trial: Callable[[Any, TrialScore], None] | None = None,
+) -> int:
+    """Run trials until the study holds ``total`` finished ones; returns how many ran here.
+
+    Args:
+        study: the study ([`open_study`][ftsmc_pin.tune.study.open_study]).
+        setup: the tuning.
+        total: the study's total of finished trials.
+        executor: where the runs go (a Dask cluster's executor); None: a local pool of
+            ``workers`` processes (1: this process).
+        workers: local processes (or the cluster's workers, for the window of runs in flight).
+        on_trial: called with each trial told and its score.
+
+    Raises:
+        KeyboardInterrupt: Ctrl-C; the trials in flight are marked failed and enqueued again
+            (the next run evaluates them first).
+    """
+    if isinstance(total, bool) or not isinstance(total, int) or not 1 <= total <= MAX_TRIALS:
+        raise UsageError(f"--trials must be an integer from 1 to {MAX_TRIALS}, got {total!r}")
+    todo = total - completed(study)
+    if todo <= 0:
+        return 0
+    pending: dict[int, _Pending] = {}
+    told = 0
+
+    def tasks() -> Iterator[Any]:
+        for _ in range(todo):
+            trial, asked = ask(study, setup)
+            runs = setup.tasks(trial.number, asked[KEY_GAINS])
+            pending[trial.number] = _Pending(trial, len(runs), asked)
+            yield from runs
+
+    def keep(outcome: RunOutcome) -> None:
+        nonlocal told
+        p = pending[outcome.trial]
+        p.outcomes.append(outcome)
+        if len(p.outcomes) == p.expected:
+            del pending[outcome.trial]
+            score = _tell(study, setup, p)
+            told += 1
+            if on_trial is not None:
+                on_trial(p.trial, score)
+
+    pool = None
+    try:
+        if executor is None and workers <= 1:
+            for task in tasks():
+                keep(run_task(task))
+            return told
+        if executor is None:
+            pool = executor = local_pool(workers)
+        drain(executor, run_task, tasks(), RUNS_PER_WORKER * max(workers, 1), keep)
+        return told
+    except BaseException:
+        if pool is not None:
+            pool.shutdown(wait=True, cancel_futures=True)
+            pool = None
+        recover_interrupted(study)
+        raise
+    finally:
+        if pool is not None:
+            pool.shutdown(wait=True)
+
+
+def default_workers() -> int:
+    """Local processes by default: the CPUs."""
+    return os.cpu_count() or 1
+
+
+def check_workers(workers: object) -> int:
+    """``--workers`` as an integer >= 1.
+
+    Raises:
+        UsageError: not such an integer.
+    """
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise UsageError(f"--workers must be an integer >= 1, got {workers!r}")
+    return workers
+
+
+def evaluate_gains(
+    setup: TuneSetup,
+    gains: Mapping[str, Any],
+    seed: int,
+    draws: int,
+    executor: Executor | None = None,
+    workers: int = 1,
+) -> list[RunOutcome]:
+    """Run gains on the nominal scenario and ``draws`` draws of ``seed`` (the verification
+    of the chosen gains); returns the outcomes, nominal first."""
+    runs = setup.tasks(-1, gains, seed=seed, draws=draws)
+    out: list[RunOutcome] = []
+    if executor is None and workers <= 1:
+        return [run_task(t) for t in runs]
+    pool = None
+    try:
+        if executor is None:
+            pool = executor = local_pool(workers)
+        drain(executor, run_task, iter(runs), RUNS_PER_WORKER * max(workers, 1), out.append)
+    finally:
+        if pool is not None:
+            pool.shutdown(wait=True, cancel_futures=True)
+    return sorted(out, key=lambda o: o.index)
+
+
+def trial_gains(trial) -> dict[str, Any]:
+    """The gains a finished trial evaluated."""
+    return dict(trial.user_attrs[ATTR_RESULT][KEY_GAINS])
+
+
+def feasible(trial) -> bool:
+    """Whether a finished trial met every constraint."""
+    values = [v for k, v in trial.system_attrs.items() if k.startswith("constraints:")]
+    return all(v <= 0 for v in values)
+
+
+def violation(trial) -> float:
+    """Sum of a trial's positive constraint values (0: feasible)."""
+    values = [v for k, v in trial.system_attrs.items() if k.startswith("constraints:")]
+    return float(sum(max(v, 0.0) for v in values))
+
+
+def choose(study, spec: TuneSpec) -> tuple[Any, list[Any]]:
+    """The trial whose gains become best.toml, and the feasible Pareto front (the best
+    feasible trials; empty if none met the spec, then the least violating trial is chosen).
+    """
+    from optuna.trial import TrialState
+
+    trials = study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))
+    if not trials:
+        raise UsageError("the study holds no finished trial")
+    front = [t for t in study.best_trials if feasible(t)]
+    if not front:
+        return min(trials, key=lambda t: (violation(t), t.number)), []
+    k = len(spec.objectives)
+    if spec.choose != "balanced":
+        i = spec.objectives.index(spec.choose)
+        return min(front, key=lambda t: (t.values[i], t.number)), front
+    lows = [min(t.values[i] for t in front) for i in range(k)]
+    highs = [max(t.values[i] for t in front) for i in range(k)]
+
+    def distance(t) -> float:
+        return math.fsum(
+            ((t.values[i] - lows[i]) / (highs[i] - lows[i])) ** 2
+            for i in range(k)
+            if highs[i] > lows[i]
+        )
+
+    return min(front, key=lambda t: (distance(t), t.number)), front
+
+
+__all__: Sequence[str] = (
+    "TuneSetup", "choose", "evaluate_gains", "open_study", "read_setup", "run_trials",
+    "setup_from_data",
+)  # fmt: skip

@@ -1,0 +1,335 @@
+"""ftsmc_pin.tune: the [tune] table, the search space from the laws' gain records, the Optuna
+study (trial 0, constraints, resume), and the outputs (best.toml reproduces its trial)."""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import optuna
+import pytest
+
+from ftsmc_pin.errors import ScenarioError, UsageError
+from ftsmc_pin.metrics import compute_metrics
+from ftsmc_pin.scenario import load_scenario, prepare, run_prepared
+from ftsmc_pin.scenario.overrides import read_scenario_data
+from ftsmc_pin.tune.command import add_parser, run_tune_cli
+from ftsmc_pin.tune.evaluate import NOMINAL
+from ftsmc_pin.tune.outputs import BEST_NAME, HISTORY_NAME, SUMMARY_NAME, write_outputs
+from ftsmc_pin.tune.spec import TuneSpec, metric_names, parse_tune
+from ftsmc_pin.tune.study import (
+    ATTR_RESULT,
+    KEY_NOMINAL,
+    KEY_REPAIRED,
+    STUDY_FILE,
+    choose,
+    feasible,
+    open_study,
+    read_setup,
+    run_trials,
+    setup_from_data,
+    trial_gains,
+)
+
+ROOT = Path(__file__).resolve().parents[1]
+EX1 = "paper_example1_tune"
+
+#: Example 1's spec (its [tune] table): settle within 1.5 s with a chattering index <= 1000
+#: N·m/s. Verified feasible by hand: ν1 = 0.01, ϑ1 = 3, c1 = 0.1 settle at 1.06 s with 551 N·m/s;
+#: the printed gains settle at 1.34 s with about 9400 N·m/s.
+SPEC_TRIALS = 12
+
+
+def _raw(name: str) -> tuple[Path, dict]:
+    path, raw = read_scenario_data(name)
+    return path, copy.deepcopy(raw)
+
+
+@pytest.fixture(scope="module")
+def ex1_study(tmp_path_factory):
+    """Example 1's shipped tuning, 12 trials, in this process."""
+    out = tmp_path_factory.mktemp("tune-ex1")
+    setup = read_setup(EX1, "ftsmc")
+    study = open_study(setup, out)
+    run_trials(study, setup, SPEC_TRIALS, workers=1)
+    return setup, study, out
+
+
+def test_small_study_meets_a_spec_the_papers_gains_miss(ex1_study):
+    """Trial 0 is the scenario's printed gains and misses the spec; the 12-trial study finds
+    gains that meet it (every margin >= 0 on the nominal run)."""
+    setup, study, _ = ex1_study
+    trials = study.get_trials(states=(optuna.trial.TrialState.COMPLETE,))
+    assert len(trials) == SPEC_TRIALS
+    first = study.trials[0]
+    assert first.params == setup.space.base_point()
+    assert first.user_attrs["origin"] == "scenario"
+    assert not feasible(first)
+    assert first.user_attrs[ATTR_RESULT][KEY_NOMINAL]["chattering"] > 1000.0
+    chosen, front = choose(study, setup.spec)
+    assert front and feasible(chosen)
+    nominal = chosen.user_attrs[ATTR_RESULT][KEY_NOMINAL]
+    assert nominal["settling_time_s"] <= 1.5 and nominal["chattering"] <= 1000.0
+    assert chosen.values[0] == min(t.values[0] for t in trials if feasible(t))
+
+
+def test_the_study_is_an_optuna_sqlite_study(ex1_study):
+    """optuna.load_study reads DIR/study.db; its constraints are Optuna's, not penalties."""
+    setup, study, out = ex1_study
+    loaded = optuna.load_study(study_name=setup.study_name, storage=f"sqlite:///{out / STUDY_FILE}")
+    assert len(loaded.trials) == len(study.trials)
+    for t in loaded.trials:
+        names = {k for k in t.system_attrs if k.startswith("constraints:")}
+        assert names == {"constraints:settling_time_s", "constraints:chattering",
+                         "constraints:diverged_runs"}  # fmt: skip
+        assert t.values[0] == pytest.approx(
+            t.user_attrs[ATTR_RESULT][KEY_NOMINAL]["chattering"], rel=0, abs=0
+        )
+
+
+def test_every_evaluated_trial_passes_the_laws_validation(ex1_study):
+    """The gains each trial ran with are accepted by the law (the controller builds)."""
+    setup, study, _ = ex1_study
+    for t in study.trials:
+        assert setup.space.refusal(trial_gains(t)) is None
+
+
+def test_infeasible_gains_are_never_sampled(tmp_path):
+    """On the FTSMC's whole space (λ1 > p1·μ1, λ2 > p2·μ2, c1 < 1/c4 between gains), the
+    sampler proposes points the law refuses; no trial runs them: each trial's gains pass the
+    law's validation, and a refused proposal is mapped onto the segment towards trial 0."""
+    path, raw = _raw(EX1)
+    raw["duration"] = 0.2  # short runs: the test is about the gains, not the metrics
+    del raw["tune"]["gains"]
+    setup = setup_from_data(raw, path, "ftsmc")
+    assert len(setup.space.dimensions) == 25  # every Gain field but L (off: None)
+    study = open_study(setup, tmp_path)
+    run_trials(study, setup, 15, workers=1)
+    repaired = [t for t in study.trials if t.user_attrs[ATTR_RESULT][KEY_REPAIRED]]
+    assert repaired, "the sampler proposed no refused point: the test would not test the repair"
+    for t in study.trials:
+        assert setup.space.refusal(trial_gains(t)) is None
+        assert setup.space.refusal(setup.space.gains(t.params)) is None or t in repaired
+
+
+def test_the_repair_is_deterministic_and_keeps_accepted_points():
+    """admissible() returns an accepted point as it is, and maps a refused one the same way
+    every time, onto an accepted point between it and the scenario's gains."""
+    path, raw = _raw(EX1)
+    del raw["tune"]["gains"]
+    space = setup_from_data(raw, path, "ftsmc").space
+    rng = np.random.default_rng(7)
+    refused = 0
+    for _ in range(20):
+        point = {}
+        for d in space.dimensions:
+            u = rng.random()
+            lo, hi = (math.log10(d.low), math.log10(d.high)) if d.log else (d.low, d.high)
+            x = lo + u * (hi - lo)
+            point[d.name] = 10**x if d.log else x
+        fixed, kept, why = space.admissible(point)
+        assert space.refusal(space.gains(fixed)) is None
+        if why is None:
+            assert fixed == point and kept == 1.0
+        else:
+            refused += 1
+            assert 0.0 <= kept < 1.0
+            assert space.admissible(point) == (fixed, kept, why)
+    assert refused > 0
+
+
+def test_best_toml_reproduces_its_trials_nominal_metrics(ex1_study):
+    """best.toml, read by the scenario reader and run, gives the chosen trial's nominal
+    metrics to 1e-12 (the same gains, written to the last bit)."""
+    setup, study, out = ex1_study
+    chosen, front = choose(study, setup.spec)
+    write_outputs(setup, study, out, chosen, front, None)
+    sc = load_scenario(out / BEST_NAME)
+    prep = prepare(sc, controllers=["ftsmc"])
+    m = compute_metrics(run_prepared(prep, "ftsmc"), sc.band, sc.observer_band)
+    expected = chosen.user_attrs[ATTR_RESULT][KEY_NOMINAL]
+    for name in metric_names():
+        got = getattr(m, name)
+        want = expected[name]
+        if got is None or want == "inf":
+            assert (got is None) == (want == "inf"), name
+        else:
+            assert got == pytest.approx(want, rel=1e-12, abs=1e-12), name
+    summary = json.loads((out / SUMMARY_NAME).read_text())
+    assert summary["chosen"]["number"] == chosen.number
+    assert summary["met_spec"] is True
+    assert all(v >= 0 for v in summary["chosen"]["margins"].values())
+    assert (out / HISTORY_NAME).stat().st_size > 0
+
+
+def _refusal(raw: dict, path: Path, controller: str = "ftsmc") -> str:
+    with pytest.raises(ScenarioError) as info:
+        setup_from_data(raw, path, controller)
+    message = str(info.value)
+    assert "\n" not in message
+    return message
+
+
+@pytest.mark.parametrize(
+    ("edit", "key"),
+    [
+        (lambda t: t.update(objectives=["chatter"]), "chatter"),
+        (lambda t: t["constraints"].update(settle=1.0), "settle"),
+        (lambda t: t["gains"]["ftsmc"].update({"sliding.theta9": [1.0, 2.0]}), "sliding.theta9"),
+        (lambda t: t["gains"]["ftsmc"].update({"sliding.theta1": [2.0, 1.0]}), "sliding.theta1"),
+        (lambda t: t["gains"]["ftsmc"].update({"sliding.c1": [0.5, 1.5]}), "sliding.c1"),
+        (lambda t: t.update(drawz=3), "drawz"),
+        (lambda t: t.update(score=1.5), "score"),
+        (lambda t: t["constraints"].update(settling_time_s="fast"), "settling_time_s"),
+    ],
+)
+def test_a_bad_tune_table_is_refused_in_one_line_naming_the_key(edit, key):
+    """An unknown metric, key or gain, an empty range or one outside the gain's valid range,
+    a bad value: one line that names the key."""
+    path, raw = _raw(EX1)
+    edit(raw["tune"])
+    assert key in _refusal(raw, path)
+
+
+def test_a_constraint_on_a_metric_the_law_does_not_have_is_refused():
+    """Li & Cai has no disturbance observer: a constraint on its convergence is refused."""
+    path, raw = _raw(EX1)
+    raw["tune"]["constraints"]["observer_convergence_time_s"] = 1.0
+    message = _refusal(raw, path, "li_cai")
+    assert "observer_convergence_time_s" in message and "observer" in message
+
+
+def test_scores_worst_and_quantile():
+    """ "worst" is the largest value over the runs, a quantile the order statistic above it
+    (never an interpolation with a run that did not settle: inf stays inf)."""
+    spec = parse_tune({"tune": {"objectives": ["chattering"], "score": 0.5}}, False)
+    assert isinstance(spec, TuneSpec)
+    assert spec.score_of([1.0, 2.0, 3.0, math.inf]) == 3.0
+    worst = parse_tune({"tune": {"objectives": ["chattering"]}}, False)
+    assert worst.score_of([1.0, 2.0]) == 2.0
+    assert worst.score_of([1.0, math.inf]) == math.inf
+
+
+def test_another_table_in_the_same_folder_is_refused(ex1_study, tmp_path):
+    """A study folder belongs to one [tune] table: another one is refused, not mixed in."""
+    setup, _, out = ex1_study
+    path, raw = _raw(EX1)
+    raw["tune"]["constraints"]["settling_time_s"] = 1.4
+    with pytest.raises(UsageError, match="another"):
+        open_study(setup_from_data(raw, path, "ftsmc"), out)
+
+
+def test_the_command_registers_and_writes_its_outputs(tmp_path, capsys):
+    """add_parser adds ``tune`` with run_tune_cli; a 3-trial run writes best.toml,
+    history.png and summary.json, and a larger --trials extends the same study."""
+    parser = argparse.ArgumentParser(prog="ftsmc-pin")
+    add_parser(parser.add_subparsers(dest="command", required=True))
+    out = tmp_path / "t"
+    args = parser.parse_args(
+        [
+            "tune",
+            EX1,
+            "--controller",
+            "ftsmc",
+            "--trials",
+            "3",
+            "--workers",
+            "1",
+            "--out",
+            str(out),
+            "--quiet",
+        ]  # fmt: skip
+    )
+    assert args.func is run_tune_cli
+    assert args.func(args) == 0
+    for name in (BEST_NAME, HISTORY_NAME, SUMMARY_NAME, STUDY_FILE):
+        assert (out / name).is_file()
+    assert "optuna-dashboard" in capsys.readouterr().out
+    args = parser.parse_args(["tune", EX1, "--controller", "ftsmc", "--trials", "5",
+                              "--workers", "1", "--out", str(out), "--quiet"])  # fmt: skip
+    assert args.func(args) == 0
+    study = optuna.load_study(study_name=f"{EX1}-ftsmc", storage=f"sqlite:///{out / STUDY_FILE}")
+    assert len(study.trials) == 5
+
+
+def _complete(out: Path) -> int:
+    try:
+        study = optuna.load_study(
+            study_name=f"{EX1}-ftsmc", storage=f"sqlite:///{out / STUDY_FILE}"
+        )
+    except Exception:  # noqa: BLE001 - the file or the study does not exist yet
+        return 0
+    return len(study.get_trials(states=(optuna.trial.TrialState.COMPLETE,)))
+
+
+@pytest.mark.slow
+def test_resume_after_sigint_keeps_the_done_trials_and_reaches_the_total(tmp_path):
+    """Ctrl-C stops the study with its finished trials in study.db (exit 130); the same
+    command then finishes it: the trials done before keep their values, the total is N."""
+    out = tmp_path / "t"
+    total = 40
+    cmd = [sys.executable, str(ROOT / "tests" / "_tune_cli.py"), "tune", EX1, "--controller",
+           "ftsmc", "--trials", str(total), "--workers", "1", "--out", str(out),
+           "--quiet"]  # fmt: skip
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    deadline = time.monotonic() + 240
+    while _complete(out) < 3 and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert proc.poll() is None, proc.communicate()
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err.decode()
+    done = _complete(out)
+    assert 3 <= done < total
+    study = optuna.load_study(study_name=f"{EX1}-ftsmc", storage=f"sqlite:///{out / STUDY_FILE}")
+    before = {t.number: t.values for t in study.trials if t.values is not None}
+    assert not [t for t in study.trials if t.state == optuna.trial.TrialState.RUNNING]
+    again = subprocess.run(cmd, env=env, capture_output=True, timeout=600)
+    assert again.returncode == 0, again.stderr.decode()
+    study = optuna.load_study(study_name=f"{EX1}-ftsmc", storage=f"sqlite:///{out / STUDY_FILE}")
+    complete = study.get_trials(states=(optuna.trial.TrialState.COMPLETE,))
+    assert len(complete) == total
+    assert {t.number: t.values for t in complete if t.number in before} == before
+    assert study.trials[0].user_attrs["origin"] == "scenario"
+
+
+@pytest.mark.slow
+def test_example2_on_a_campaign_with_two_workers(tmp_path):
+    """Example 2 on 2 campaign draws, trials run by a pool of 2 processes: every trial holds
+    its nominal run and draws, best.toml (which keeps [campaign]) reproduces the nominal
+    metrics to 1e-12, and the verification runs on fresh draws."""
+    path, raw = _raw("paper_example2_tune")
+    raw["duration"] = 1.0
+    raw["tune"].update(draws=2, verify_draws=2)
+    raw["tune"]["constraints"] = {"max_torque_nm": 200.0}
+    raw["tune"]["gains"]["boukattaya"] = {"others": "frozen", "k": [0.5, 8.0], "xi": [0.5, 8.0]}
+    setup = setup_from_data(raw, path, "boukattaya")
+    assert [d.name for d in setup.space.dimensions] == ["k", "xi"]
+    study = open_study(setup, tmp_path)
+    run_trials(study, setup, 4, workers=2)
+    assert len(study.trials) == 4
+    chosen, front = choose(study, setup.spec)
+    from ftsmc_pin.tune.study import evaluate_gains
+
+    ver = evaluate_gains(setup, trial_gains(chosen), setup.spec.verify_seed, 2, workers=2)
+    assert [o.index for o in ver] == [NOMINAL, 0, 1]
+    write_outputs(setup, study, tmp_path, chosen, front, ver)
+    sc = load_scenario(tmp_path / BEST_NAME)
+    m = compute_metrics(run_prepared(prepare(sc, controllers=["boukattaya"]), "boukattaya"),
+                        sc.band, sc.observer_band)  # fmt: skip
+    want = chosen.user_attrs[ATTR_RESULT][KEY_NOMINAL]
+    assert m.max_torque_nm == pytest.approx(want["max_torque_nm"], rel=1e-12)
+    assert m.chattering == pytest.approx(want["chattering"], rel=1e-12)
+    summary = json.loads((tmp_path / SUMMARY_NAME).read_text())
+    assert summary["verification"]["draws"] == 2
+    assert summary["verification"]["seed"] == 1
