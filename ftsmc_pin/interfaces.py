@@ -6,6 +6,9 @@
 * :class:`Plant` is the *true* system the simulator integrates (perturbed model, friction).
   Only the simulator and validation plots use it; controllers never see it. A
   :class:`SteppingPlant` advances itself over each control period (MuJoCo's ``mj_step``).
+* A plant or model may declare a faster path for the simulator: ``Plant.fast_path()``
+  returns a [`FastPath`][ftsmc_pin.interfaces.FastPath] and ``ControlModel.fast_terms()`` a
+  [`PinocchioBody`][ftsmc_pin.interfaces.PinocchioBody] (both optional; see their docs).
 * :class:`Reference` gives y_des, ẏ_des, ÿ_des (Assumption 3).
 * :class:`Measurement` is what the controller receives every control period.
 
@@ -15,8 +18,9 @@ in rad for revolute and continuous joints, a position in m for prismatic ones).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import NamedTuple, Protocol, runtime_checkable
+from typing import Any, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import NDArray
@@ -38,9 +42,99 @@ class NominalTerms(NamedTuple):
     h_inv: FloatArray
 
 
+def uses_own(obj: object, owner: type, name: str) -> bool:
+    """Whether ``obj``'s class runs ``owner``'s method ``name`` (no subclass overrode it): a
+    fast path describes the physics of that method, so a plant offers it only then."""
+    return getattr(type(obj), name, None) is getattr(owner, name)
+
+
+@dataclass(frozen=True)
+class PinocchioBody:
+    """A Pinocchio model the simulator may call directly (``pin.aba`` for a plant; ``crba``,
+    ``nonLinearEffects`` and the Cholesky M⁻¹ for a model's terms), with how the nv joint
+    coordinates map to its configuration.
+
+    Attributes:
+        model: the ``pin.Model``.
+        data: its ``pin.Data`` (the simulator overwrites it).
+        nq: size of the configuration.
+        tables: (simple_q, simple_v, cont_q, cont_v) int arrays: the configuration index and
+            joint coordinate of each joint copied as is, then of each continuous joint (whose
+            angle θ becomes cos θ, sin θ at cont_q, cont_q + 1).
+    """
+
+    model: Any
+    data: Any
+    nq: int
+    tables: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+
+
+@dataclass(frozen=True)
+class Friction:
+    """Joint friction τ_f = −viscous·q̇ − coulomb·tanh(q̇/ε) that the simulator adds to the
+    torque before the plant's q̈ (see [`add_friction`][ftsmc_pin.friction.add_friction]).
+
+    Attributes:
+        viscous: (nv,) [N·m·s/rad].
+        coulomb: (nv,) [N·m].
+        smoothing: ε [rad/s] (0: the exact sign).
+    """
+
+    viscous: FloatArray
+    coulomb: FloatArray
+    smoothing: float
+
+
+@dataclass(frozen=True)
+class FastPath:
+    """What a plant tells the simulator through its optional ``fast_path()`` method.
+
+    A plant without the method (or whose record leaves ``pinocchio`` and ``dynamics`` unset)
+    runs the generic path: its ``forward_dynamics`` at every RK4 stage, which includes
+    whatever friction the plant has. With ``pinocchio`` or ``dynamics`` the simulator skips
+    ``forward_dynamics``, so the record must describe the same physics.
+
+    **Friction has one owner.** ``friction`` set: the simulator adds it to the torque and then
+    calls ``pinocchio`` or ``dynamics``, which must not add it again; ``friction`` None: the
+    plant's own dynamics includes its friction (or it has none).
+
+    **Subclasses.** The library's plants (the Pinocchio plant, the MuJoCo plant, the
+    pendulum) offer ``pinocchio``/``dynamics``/``friction`` only while ``forward_dynamics``
+    is their own: a subclass that overrides ``forward_dynamics`` runs the generic path
+    through its override (and keeps ``steps_itself``, ``actuator_limit`` and ``engine``); a
+    subclass that changes nothing inherits the fast path and its physics. A wrapper that
+    forwards ``fast_path()`` gets the same path as the plant it wraps.
+
+    Attributes:
+        pinocchio: the plant's q̈ is ``pin.aba`` of this body (armature included).
+        dynamics: a faster ``forward_dynamics(q, v, tau) -> q̈`` for the simulator's
+            requests: it gets float64 (nv,) arrays it must not keep, may return a buffer of
+            its own (read before the next call) and returns NaN rather than raise for a
+            non-finite input.
+        friction: the friction the simulator adds (see above), or None.
+        steps_itself: the plant advances itself over a period (``advance``, MuJoCo's
+            ``mj_step``): the simulator then asks q̈ at t_k only, for the log.
+        actuator_limit: the plant's own symmetric torque limits (nv,) [N·m] (inf: none);
+            the simulator applies the stricter of these and its ``torque_limit``.
+        engine: what computes the dynamics, for the run's info (``"pinocchio"``, ...).
+    """
+
+    pinocchio: PinocchioBody | None = None
+    dynamics: Callable[[FloatArray, FloatArray, FloatArray], FloatArray] | None = None
+    friction: Friction | None = None
+    steps_itself: bool = False
+    actuator_limit: FloatArray | None = None
+    engine: str = ""
+
+
 @runtime_checkable
 class ControlModel(Protocol):
-    """What a controller may know: the nominal model of Eq. (1)."""
+    """What a controller may know: the nominal model of Eq. (1).
+
+    Optional: ``fast_terms() -> PinocchioBody | None``, a Pinocchio body whose ``crba``,
+    ``nonLinearEffects`` and Cholesky M⁻¹ give exactly ``terms`` (g = −M⁻¹·nle, h = M⁻¹,
+    h⁻¹ = M); the simulator then calls Pinocchio itself instead of ``terms``.
+    """
 
     @property
     def nv(self) -> int:
@@ -54,7 +148,11 @@ class ControlModel(Protocol):
 
 @runtime_checkable
 class Plant(Protocol):
-    """The true system the simulator integrates."""
+    """The true system the simulator integrates.
+
+    Optional: ``fast_path() -> FastPath``, what the simulator may use instead of
+    ``forward_dynamics`` (see [`FastPath`][ftsmc_pin.interfaces.FastPath]).
+    """
 
     @property
     def nv(self) -> int:

@@ -37,7 +37,7 @@ from numpy.typing import ArrayLike
 
 from ._jit import jit
 from .errors import InvalidParameter, StateError
-from .interfaces import FloatArray, NominalTerms
+from .interfaces import FastPath, FloatArray, NominalTerms, uses_own
 from .validation import ParamSet, flag
 
 #: Initial values of Example 1 (x1 [rad], x2 [rad/s]), paper §4.1 and Figures 7–8.
@@ -179,6 +179,20 @@ class Pendulum:
         """
         x1, x2, u = _scalar(q, "q"), _scalar(v, "v"), _scalar(tau, "tau")
         return np.array([forward_dynamics(x1, x2, u, self.constants)])
+
+    def fast_path(self) -> FastPath:
+        """The simulator's path (see [`FastPath`][ftsmc_pin.interfaces.FastPath]): the compiled
+        Eq. 42 without the checks and copies of :meth:`forward_dynamics` (NaN in, NaN out). A
+        subclass that overrides :meth:`forward_dynamics` gets its override called instead."""
+        if not uses_own(self, Pendulum, "forward_dynamics"):
+            return FastPath(engine="analytic")
+        constants, out = self.constants, np.empty(1)
+
+        def dynamics(q: FloatArray, v: FloatArray, tau: FloatArray) -> FloatArray:
+            out[0] = forward_dynamics(q[0], v[0], tau[0], constants)
+            return out
+
+        return FastPath(dynamics=dynamics, engine="analytic")
 
     def assumption1_violated(self, q: ArrayLike, b: float, strict: bool = False) -> bool:
         """Whether Assumption 1 fails at angle ``q`` [rad] for the bound ``b`` > 0.

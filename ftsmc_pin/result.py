@@ -31,7 +31,12 @@ ARRAY_FIELDS = (
     "d_hat",
     "d_true",
     "obs_error",
+    "q_meas",
 )
+
+#: Fields of :data:`ARRAY_FIELDS` that a result may lack (a file saved before they existed,
+#: a result built by hand): they are then all NaN.
+OPTIONAL_FIELDS = ("q_meas",)
 
 
 @dataclass(frozen=True)
@@ -108,14 +113,18 @@ class Result:
         t: sample times [s], shape (N,).
         q, v: true joint positions [rad] and velocities [rad/s] of the plant, (N, nv).
         q_des, v_des, a_des: reference y_des, ẏ_des, ÿ_des, (N, nv).
-        tau: torque applied to the plant after saturation [N·m], (N, nv).
-        tau_cmd: torque commanded by the controller before saturation [N·m], (N, nv).
+        tau: torque applied to the plant at the sample instant [N·m], (N, nv): the command
+            after saturation, delay and actuator lag.
+        tau_cmd: torque commanded by the controller (the law's output, before saturation)
+            [N·m], (N, nv).
         tau_d: external disturbance torque τ_d(t) [N·m], (N, nv).
         a: true joint acceleration q̈ at the sample instant [rad/s²], (N, nv).
         s: sliding variable (NaN for controllers without one), (N, nv).
         d_hat: observer estimate D̂a [rad/s²] (NaN without an observer), (N, nv).
         d_true: exact lumped disturbance D_a = q̈ − g(x) − h(x)τ [rad/s²], (N, nv).
         obs_error: observer error Θ̃1 [rad/s] (NaN without an observer), (N, nv).
+        q_meas: the joint positions the controller received [rad], (N, nv): q plus the
+            measurement noise, rounded to the encoder's counts (NaN where not recorded).
         controller: controller name.
         scenario: scenario name.
         joint_names: names of the controlled joints.
@@ -140,6 +149,7 @@ class Result:
     d_hat: FloatArray
     d_true: FloatArray
     obs_error: FloatArray
+    q_meas: FloatArray | None = None
     controller: str = ""
     scenario: str = ""
     joint_names: tuple[str, ...] = ()
@@ -151,6 +161,8 @@ class Result:
 
     def __post_init__(self) -> None:
         n = len(self.t)
+        if self.q_meas is None:
+            self.q_meas = np.full(np.shape(self.q), np.nan)
         for name in ARRAY_FIELDS[1:]:
             arr = getattr(self, name)
             if arr.ndim != 2 or arr.shape[0] != n:
@@ -219,6 +231,10 @@ class Result:
             raise FileNotFoundError(f"result file {path} does not exist")
         with np.load(path, allow_pickle=False) as data:
             header = json.loads(str(data["header"]))
-            arrays = {name: np.array(data[name]) for name in ARRAY_FIELDS}
+            arrays = {
+                name: np.array(data[name])
+                for name in ARRAY_FIELDS
+                if name in data.files or name not in OPTIONAL_FIELDS
+            }
         header["joint_names"] = tuple(header.get("joint_names", ()))
         return cls(**arrays, **header)

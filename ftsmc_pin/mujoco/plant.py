@@ -13,7 +13,7 @@ from .._jit import jit
 from ..errors import InvalidParameter, PerturbationError, ScenarioError, StateError
 from ..friction import add_friction
 from ..functions import smooth_sign
-from ..interfaces import FloatArray
+from ..interfaces import FastPath, FloatArray, uses_own
 from ..robot.perturbation import Perturbation
 from .model import BuiltModel, build_model
 from .options import MujocoOptions
@@ -178,6 +178,17 @@ class MujocoPlant:
         """True with an mj_step integrator: the simulator then calls :meth:`advance` once per
         control period instead of integrating RK4 stages."""
         return self.options.steps_itself
+
+    def fast_path(self) -> FastPath:
+        """The simulator's path (see [`FastPath`][ftsmc_pin.interfaces.FastPath]): MuJoCo's
+        q̈ without copies; the plant owns its friction (MuJoCo's damping and this plant's
+        tanh law); mj_step when :attr:`steps_itself`; the MJCF's actuator limits. A subclass
+        that overrides :meth:`forward_dynamics` gets its override called instead."""
+        own = uses_own(self, MujocoPlant, "forward_dynamics")
+        return FastPath(
+            dynamics=self._stage_dynamics if own else None, steps_itself=self.steps_itself,
+            actuator_limit=self.actuator_limit, engine=self.engine,
+        )  # fmt: skip
 
     def _stage_dynamics(self, q: FloatArray, v: FloatArray, tau: FloatArray) -> FloatArray:
         """:meth:`forward_dynamics` for the simulator's requests: no copy, NaN (which stops

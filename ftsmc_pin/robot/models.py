@@ -21,7 +21,7 @@ from ..errors import (
     UnsupportedJoint,
 )
 from ..friction import add_friction
-from ..interfaces import FloatArray
+from ..interfaces import FastPath, FloatArray, Friction, uses_own
 from .inertia import _link_inertias, _link_table, _per_joint, perturbed_link_inertias
 from .perturbation import Perturbation
 from .rigid_body import _NO_LIMIT, _as_vector, _joint_kind, _RigidBody
@@ -235,6 +235,18 @@ class PerturbedRobot(_RigidBody):
 
     def __repr__(self) -> str:
         return f"PerturbedRobot({self.nominal_name!r}, perturbation={self.perturbation.name!r})"
+
+    def fast_path(self) -> FastPath:
+        """The simulator's path (see [`FastPath`][ftsmc_pin.interfaces.FastPath]): ``pin.aba``
+        of this model, the friction added by the simulator. A subclass that overrides
+        :meth:`forward_dynamics` gets the generic path through its override instead."""
+        if not uses_own(self, PerturbedRobot, "forward_dynamics"):
+            return FastPath(engine="pinocchio")
+        friction = None
+        if self._has_friction:
+            friction = Friction(self.viscous_friction, self.coulomb_friction,
+                                self.coulomb_smoothing)  # fmt: skip
+        return FastPath(pinocchio=self.pinocchio_body(), friction=friction, engine="pinocchio")
 
     def friction_torque(self, v: FloatArray) -> FloatArray:
         """τ_f = −viscous·q̇ − coulomb·tanh(q̇/ε) (nv,) [N·m]; sign(q̇) when ε = 0

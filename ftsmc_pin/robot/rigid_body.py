@@ -12,7 +12,7 @@ from ..errors import (
     FrameNotFound,
     StateError,
 )
-from ..interfaces import FloatArray, NominalTerms
+from ..interfaces import FloatArray, NominalTerms, PinocchioBody, uses_own
 
 _REVOLUTE = frozenset(
     {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"}
@@ -112,6 +112,17 @@ class _RigidBody:
         q_pin[self._cont_q] = np.cos(angles)
         q_pin[self._cont_q + 1] = np.sin(angles)
         return q_pin
+
+    def pinocchio_body(self) -> PinocchioBody:
+        """The model, its data and the configuration's index tables, for the simulator."""
+        tables = (self._simple_q, self._simple_v, self._cont_q, self._cont_v)
+        return PinocchioBody(self.model, self.data, self.nq, tables)
+
+    def fast_terms(self) -> PinocchioBody | None:
+        """The Pinocchio body whose ``crba``, ``nonLinearEffects`` and Cholesky M⁻¹ are
+        :meth:`terms` (the simulator calls them itself), or None when a subclass overrides
+        :meth:`terms` (the simulator then calls the override)."""
+        return self.pinocchio_body() if uses_own(self, _RigidBody, "terms") else None
 
     @property
     def nv(self) -> int:

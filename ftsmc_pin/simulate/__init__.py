@@ -51,7 +51,7 @@ from ..errors import InvalidParameter, MemoryBudgetError, StateError
 from ..interfaces import ControlModel, FloatArray, Plant, Reference
 from ..outputs import format_bytes, memory_budget
 from ..result import Result
-from .loop import _check_vector, _Loop
+from .loop import _check_vector, _Loop, plant_path
 from .options import (
     AUTO_SAMPLES,
     AUTO_STEP_RATE,
@@ -75,20 +75,6 @@ __all__ = [
     "log_bytes",
     "simulate",
 ]
-
-
-def _plant_info(plant: Plant) -> dict[str, str]:
-    """The engine and the integrator of a plant, as the run's info records them."""
-    from ..pendulum import Pendulum
-    from ..robot import PerturbedRobot
-
-    if isinstance(plant, PerturbedRobot):
-        engine = "pinocchio"
-    elif isinstance(plant, Pendulum):
-        engine = "analytic"
-    else:
-        engine = str(getattr(plant, "engine", type(plant).__name__))
-    return {"plant_engine": engine, "plant_integrator": str(getattr(plant, "integrator", "rk4"))}
 
 
 def simulate(
@@ -150,20 +136,6 @@ def simulate(
         )
     for name in ("encoder_resolution", "actuator_time_constant"):
         options.per_joint(name, nv)  # a tuple of the wrong length: a clear error now
-    not_yet = [
-        name
-        for name, ideal in (
-            ("delay_periods", 0),
-            ("encoder_resolution", None),
-            ("actuator_time_constant", None),
-        )
-        if getattr(options, name) != ideal
-    ]
-    if not_yet:
-        raise InvalidParameter(
-            not_yet[0], getattr(options, not_yet[0]),
-            "this version of the simulator does not model it yet: leave it at its ideal default",
-        )  # fmt: skip
     q = _check_vector("initial q", q0, nv).copy()
     v = _check_vector("initial v", v0, nv).copy()
     tau_d_signal = disturbance if disturbance is not None else _ZeroSignal(nv)
@@ -171,7 +143,8 @@ def simulate(
         limit = None
     else:
         limit = np.broadcast_to(np.asarray(options.torque_limit, dtype=float), (nv,)).copy()
-    actuator = getattr(plant, "actuator_limit", None)  # a plant's own actuator limits (MJCF)
+    path = plant_path(plant)
+    actuator = path.actuator_limit  # a plant's own actuator limits (MJCF)
     if actuator is not None and np.any(np.isfinite(actuator)):
         actuator = np.broadcast_to(np.asarray(actuator, dtype=float), (nv,))
         limit = actuator.copy() if limit is None else np.minimum(limit, actuator)
@@ -179,7 +152,13 @@ def simulate(
         sub, rate = auto_substeps(plant, reference, q, options)
         extra = {**options.extra, "substeps_auto": True, "plant_friction_rate": rate}
         options = replace(options, substeps=sub, extra=extra)
-    options = replace(options, extra={**options.extra, **_plant_info(plant)})
-    return _Loop(plant, model, controller, reference, tau_d_signal, q, v, options, limit).run(
+    if not path.steps_itself and getattr(plant, "steps_itself", False) is True:
+        path = replace(path, steps_itself=True)  # a SteppingPlant without a fast path
+    info = {
+        "plant_engine": path.engine or str(getattr(plant, "engine", type(plant).__name__)),
+        "plant_integrator": str(getattr(plant, "integrator", "rk4")),
+    }
+    options = replace(options, extra={**options.extra, **info})
+    return _Loop(plant, model, controller, reference, tau_d_signal, q, v, options, limit, path).run(
         progress, scenario, tuple(joint_names)
     )

@@ -225,7 +225,7 @@ def auto_substeps(
             needs more than :data:`MAX_AUTO_SUBSTEPS` steps; give ``substeps`` explicitly.
     """
     rate_of = getattr(plant, "friction_rate", None)
-    if rate_of is None or not getattr(plant, "_has_friction", True):
+    if rate_of is None:
         return 1, 0.0
     times = np.linspace(0.0, options.duration, AUTO_SAMPLES)
     many = getattr(reference, "sample_many", None)
