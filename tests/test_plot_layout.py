@@ -4,6 +4,7 @@ of any figure overlap, as matplotlib's renderer lays them out."""
 from __future__ import annotations
 
 import itertools
+import re
 from unittest import mock
 
 import numpy as np
@@ -120,3 +121,134 @@ def test_many_joints_get_a_row_each():
     for fig, columns in ((disturbance, 3), (panels, 2)):
         lefts = {round(ax.get_position().x0, 3) for ax in fig.axes}
         assert len(lefts) == columns, (width, lefts)
+
+
+# ---------------------------------------------------------------------------------------------
+# Figures of any robot: one legend entry per kind of line, units by joint type, no offset text
+# ---------------------------------------------------------------------------------------------
+
+#: The figures plot_all writes for a robot run, the velocity variants included (they carry
+#: other units), drawn with a given style.
+STYLED = {
+    "tracking_position": lambda runs, style: plots.tracking_figure(runs, "position", style=style),
+    "tracking_velocity": lambda runs, style: plots.tracking_figure(runs, "velocity", style=style),
+    "error_position": lambda runs, style: plots.error_figure(runs, "position", style=style),
+    "error_velocity": lambda runs, style: plots.error_figure(runs, "velocity", style=style),
+    "disturbance_ftsmc": lambda runs, style: plots.disturbance_figure(runs[0], style=style),
+    "torque_ftsmc": lambda runs, style: plots.torque_figure(runs[0], style=style),
+    "comparison": lambda runs, style: plots.overlay_figure(runs, style=style),
+    "comparison_torque": lambda runs, style: plots.torque_panels_figure(runs, style=style),
+}
+
+
+def legend_labels(fig) -> list[str]:
+    """The entries of the figure's legend(s), in order."""
+    return [t.get_text() for legend in fig.legends for t in legend.get_texts()]
+
+
+def offset_texts(fig) -> list[str]:
+    """Every non-empty offset text (``1e-8``, ``+1.549e1``) of every axis, after a draw."""
+    FigureCanvasAgg(fig).draw()
+    return [
+        axis.get_offset_text().get_text()
+        for ax in fig.axes
+        for axis in (ax.xaxis, ax.yaxis)
+        if axis.get_offset_text().get_visible() and axis.get_offset_text().get_text()
+    ]
+
+
+def joint_axes_labels(fig, joint: str) -> list[str]:
+    """The y labels of the axes whose title names ``joint`` (the panel shows that joint)."""
+    out = []
+    for ax in fig.axes:
+        title = ax.get_title(loc="left")
+        if re.search(rf"(^|\n|, ){re.escape(joint)}(\b|$)", title):
+            out.append(ax.get_ylabel())
+    return out
+
+
+def check_robot_figures(runs, style, prismatic: set[str]) -> None:
+    """Every figure of ``runs``: legend entries unique (one per kind of line), no offset text,
+    and each labelled joint panel in m / m/s / N for the ``prismatic`` joints, rad / rad/s /
+    N·m for the others."""
+    names = runs[0].joint_names
+    problems = []
+    for name, make in STYLED.items():
+        fig = make(runs, style)
+        labels = legend_labels(fig)
+        if len(labels) != len(set(labels)):
+            problems.append((name, "repeated legend entries", labels))
+        if sum("torque limit" in lab for lab in labels) > 1:
+            problems.append((name, "several torque-limit entries", labels))
+        offsets = offset_texts(fig)
+        if offsets:
+            problems.append((name, "offset text", offsets))
+        for joint in names:
+            for label in joint_axes_labels(fig, joint):
+                if not label:
+                    continue
+                units = re.findall(r"\[([^\]]+)\]", label)
+                if not units:
+                    continue
+                unit = units[-1]
+                if joint in prismatic:
+                    ok = unit in ("m", "m/s", "m/s²", "N")
+                else:
+                    ok = unit in ("rad", "rad/s", "rad/s²", "N·m")
+                if not ok:
+                    problems.append((name, joint, label))
+    assert not problems, problems[:10]
+
+
+def test_prismatic_joints_get_m_and_n_in_every_figure():
+    """A synthetic 7-joint run whose first joint is prismatic (the style says so): that
+    joint's panels read m, m/s, m/s² and N, the others rad and N·m; one legend entry per kind
+    of line (one torque limit entry for all joints); no offset text."""
+    runs = [synthetic_run(7, "ftsmc", True, 1), synthetic_run(7, "computed_torque", False, 2)]
+    style = plots.PlotStyle(prismatic=(True,) + (False,) * 6)
+    check_robot_figures(runs, style, {NAMES[7][0]})
+    torque = plots.torque_figure(runs[0], style=style)
+    assert torque.axes[0].get_ylabel() == r"$\tau$ [N]"
+    assert torque.axes[1].get_ylabel() == r"$\tau$ [N·m]"
+
+
+def test_zoom_panels_and_small_errors_have_no_offset_text():
+    """The torque zoom spans a few ms at t ≈ 2 s and the errors are ~1e-8: matplotlib would
+    write '+1.998' and '1e-8' apart; every tick label carries its own value instead."""
+    run = synthetic_run(2, "ftsmc", True, 1)
+    tiny = Result(**{**run.__dict__, "q": run.q_des + 1e-8 * np.sin(run.t)[:, None]})
+    for fig in (plots.torque_figure(tiny), plots.error_figure([tiny], "position")):
+        assert offset_texts(fig) == []
+    zoom = plots.torque_figure(tiny).axes[2]
+    FigureCanvasAgg(zoom.figure).draw()
+    labels = [t.get_text() for t in zoom.get_xticklabels() if t.get_text()]
+    values = [float(lab.replace("\N{MINUS SIGN}", "-")) for lab in labels]
+    lo, hi = zoom.get_xlim()  # the last 78 ms of the run: each label is a time in it
+    assert len(set(labels)) == len(labels) >= 2 and all(1.8 < v < 2.1 for v in values)
+    assert hi - lo < 0.1
+
+
+@pytest.fixture(scope="module", params=["tiago", "panda"])
+def robot_runs(request):
+    """Both default controllers on the robot's default scenario, 0.3 s, with the style the
+    runner gives its figures."""
+    from ftsmc_pin.runner import joint_is_prismatic, plot_style
+    from ftsmc_pin.scenario import prepare, run_prepared
+    from ftsmc_pin.scenario.robot_default import robot_scenario
+
+    prep = prepare(robot_scenario(request.param, duration=0.3))
+    runs = [run_prepared(prep, name) for name in prep.controllers]
+    return request.param, runs, plot_style(prep), joint_is_prismatic(prep)
+
+
+@pytest.mark.slow
+def test_tiago_and_panda_figures_follow_the_figure_rules(robot_runs):
+    """tiago (prismatic torso_lift_joint, many joints) and the Panda (revolute joints): one
+    legend entry per kind of line, units by joint type, no offset text, no overlapping text."""
+    robot, runs, style, prismatic = robot_runs
+    names = runs[0].joint_names
+    flagged = {n for n, p in zip(names, prismatic, strict=True) if p}
+    assert flagged == ({"torso_lift_joint"} if robot == "tiago" else set())
+    check_robot_figures(runs, style, flagged)
+    for name in FIGURES:
+        assert not overlapping_texts(STYLED[name](runs, style)), (robot, name)
