@@ -70,7 +70,7 @@ from numpy.typing import ArrayLike
 
 from ._jit import jit
 from .bounds import settling_integral
-from .controllers.base import float_dtype, record
+from .controllers.base import float_dtype, record, word_dtype, words
 from .errors import InvalidParameter, StateError
 from .functions import backward_euler_start, backward_euler_step, chi_pow_phi_sign, sig
 from .interfaces import FloatArray
@@ -102,25 +102,30 @@ OBSERVER_DTYPE = float_dtype(*OBSERVER_FIELDS)
 
 #: The observer's status, one record for all joints: ``started`` once the first update has set
 #: the initial states, and ``given_xi2_hat0`` when Ξ̂2(0) was given (else Ξ̂2(0) = Ξ2(0)).
-OBSERVER_STATUS_DTYPE = np.dtype([("started", np.bool_), ("given_xi2_hat0", np.bool_)])
+OBSERVER_STATUS_FIELDS: list[tuple[str, type]] = [
+    ("started", np.bool_), ("given_xi2_hat0", np.bool_)
+]  # fmt: skip
+OBSERVER_STATUS_DTYPE = word_dtype(OBSERVER_STATUS_FIELDS)
 
 #: The observer's state of one joint, by name: its own states Ξ̂2 (Eq. 8) and Θ̂1 (Eq. 10);
 #: Θ1 = Ξ2 − Ξ̂2 (Eq. 9), Θ̃1 = Θ1 − Θ̂1 and D̂a (Eq. 10) of the last update; Ξ2 and G(x) of the
 #: previous instant (where the finite-difference estimate refers to); the initial states
 #: Ξ̂2(0) and Θ̂1(0) of the next reset. All in rad/s, D̂a and G in rad/s².
-OBSERVER_JOINT_DTYPE = float_dtype(
+OBSERVER_JOINT_FIELDS: tuple[str, ...] = (
     "xi2_hat", "theta1_hat", "theta1", "theta1_tilde", "d_hat", "xi2_prev", "drift_prev",
     "xi2_hat0", "theta1_hat0",
 )  # fmt: skip
+OBSERVER_JOINT_DTYPE = float_dtype(*OBSERVER_JOINT_FIELDS)
 
 
 class ObserverState(NamedTuple):
-    """The FVECDO's state for ``nv`` joints, each part by name (what :func:`fvecdo_step` reads
-    and updates in place).
+    """The observer's state for ``nv`` joints, by name. `fvecdo_step` takes the three as a
+    plain tuple; its records may hold more fields than the observer's (the FTSMC keeps its
+    own beside them, in the same records: `FTSMC.state`).
 
     Attributes:
-        status: one record of :data:`OBSERVER_STATUS_DTYPE` (an array of one).
-        joints: one record of :data:`OBSERVER_JOINT_DTYPE` per joint.
+        status: one record with the fields of :data:`OBSERVER_STATUS_DTYPE` (an array of one).
+        joints: one record with the fields of :data:`OBSERVER_JOINT_DTYPE` per joint.
         h_prev: h(x_{k−1}) of the previous update (nv × nv), for Eq. 8 over the last period.
     """
 
@@ -129,12 +134,20 @@ class ObserverState(NamedTuple):
     h_prev: np.ndarray
 
 
-def observer_state(nv: int) -> ObserverState:
-    """A new, zeroed observer state for ``nv`` joints (not started)."""
+def state_size(nv: int) -> int:
+    """Number of float64 elements of a standalone observer's state array for ``nv`` joints:
+    the status record, one joint record per joint, h(x_{k−1}) (nv × nv)."""
+    return words(OBSERVER_STATUS_DTYPE) + nv * words(OBSERVER_JOINT_DTYPE) + nv * nv
+
+
+def observer_view(state: FloatArray, nv: int) -> ObserverState:
+    """The parts of a standalone observer's state array, by name (views, not copies)."""
+    a = words(OBSERVER_STATUS_DTYPE)
+    b = a + nv * words(OBSERVER_JOINT_DTYPE)
     return ObserverState(
-        status=np.zeros(1, dtype=OBSERVER_STATUS_DTYPE),
-        joints=np.zeros(nv, dtype=OBSERVER_JOINT_DTYPE),
-        h_prev=np.zeros((nv, nv)),
+        state[:a].view(OBSERVER_STATUS_DTYPE),
+        state[a:b].view(OBSERVER_JOINT_DTYPE),
+        state[b : b + nv * nv].reshape(nv, nv),
     )
 
 
@@ -187,8 +200,10 @@ def fvecdo_reset(state: ObserverState, xi2_hat0: FloatArray, given_xi2_hat0: boo
                  theta1_hat0: FloatArray) -> None:  # fmt: skip
     """Forget the past: Ξ̂2(0) = ``xi2_hat0`` (or Ξ2(0) at the first update when
     ``given_xi2_hat0`` is False) and Θ̂1(0) = ``theta1_hat0``."""
-    state.status[0] = (False, bool(given_xi2_hat0))
-    state.joints[:] = 0.0
+    state.status["started"] = False
+    state.status["given_xi2_hat0"] = given_xi2_hat0
+    for name in OBSERVER_JOINT_FIELDS:
+        state.joints[name] = 0.0
     state.joints["xi2_hat0"] = xi2_hat0
     state.joints["theta1_hat0"] = theta1_hat0
     state.joints["theta1_hat"] = theta1_hat0
@@ -205,7 +220,8 @@ def fvecdo_step(p, state, xi2, drift, h, tau_applied, xi2_dot, measured, dt, imp
 
     Args:
         p: gains, one record per joint (fields of :data:`OBSERVER_FIELDS`).
-        state: the observer's state (:class:`ObserverState`).
+        state: the observer's state, (status, joints, h_prev) (`ObserverState`), updated in
+            place.
         xi2: Ξ2 = q̇ − ẏ_des at t_k [rad/s].
         drift: G(x_k) = g(x_k) − ÿ_des(t_k) [rad/s²].
         h: h(x_k) = M0⁻¹ (nv × nv).
@@ -218,22 +234,23 @@ def fvecdo_step(p, state, xi2, drift, h, tau_applied, xi2_dot, measured, dt, imp
             explicit Euler (the paper's scheme).
     """
     nv = xi2.size
-    first = not state.status[0].started
-    state.status[0].started = True
+    status, joints, h_prev = state
+    first = not status[0].started
+    status[0].started = True
     for i in range(nv):
         g = p[i]
-        o = state.joints[i]
+        o = joints[i]
         theta1_prev = o.theta1
         theta1_hat_prev = o.theta1_hat
         theta1_tilde_prev = o.theta1_tilde
         if first:  # the initial states (FVECDO.reset)
-            o.xi2_hat = o.xi2_hat0 if state.status[0].given_xi2_hat0 else xi2[i]
+            o.xi2_hat = o.xi2_hat0 if status[0].given_xi2_hat0 else xi2[i]
             o.theta1 = xi2[i] - o.xi2_hat  # Eq. 9
             o.theta1_hat = o.theta1_hat0
         else:
             hu_prev = 0.0  # h(x_{k−1}) u over the last period
             for j in range(nv):
-                hu_prev += state.h_prev[i, j] * tau_applied[j]
+                hu_prev += h_prev[i, j] * tau_applied[j]
             # Eq. 8, dΞ̂2/dt = −ℓ1 Ξ̂2 + h(x) u: explicit Euler over [t_{k−1}, t_k].
             o.xi2_hat = o.xi2_hat + dt * (-g.l1 * o.xi2_hat + hu_prev)
             # Eq. 9: Θ1 = Ξ2 − Ξ̂2 (and Θ2 = ℓ2 Θ1).
@@ -270,7 +287,7 @@ def fvecdo_step(p, state, xi2, drift, h, tau_applied, xi2_dot, measured, dt, imp
         o.drift_prev = drift[i]
     for i in range(nv):
         for j in range(nv):
-            state.h_prev[i, j] = h[i, j]
+            h_prev[i, j] = h[i, j]
 
 
 @jit
@@ -355,6 +372,11 @@ class FVECDO:
             (a supplied acceleration error at the current instant).
         discretization: ``"explicit"`` (default, the paper's explicit Euler correction) or
             ``"implicit"`` (Θ̃1[k] = z with z + dt·F(z) ∋ Θ̃1[k−1], Sgn set-valued).
+
+    Attributes:
+        state: the float64 array that holds the state (the FTSMC's whole state array when
+            this is an FTSMC's observer).
+        parts: the state by name (`ObserverState`): views of ``state``.
     """
 
     def __init__(
@@ -385,7 +407,8 @@ class FVECDO:
         self.discretization = check_discretization(discretization)
         self.gains = params.broadcast(self.nv)
         self.law_params = observer_record(self.gains)
-        self.state = observer_state(self.nv)
+        self.state = np.zeros(state_size(self.nv))
+        self.parts = observer_view(self.state, self.nv)
         self._no_xi2_dot = np.zeros(self.nv)
         self.reset()
 
@@ -402,10 +425,10 @@ class FVECDO:
         zeros = np.zeros(self.nv)
         x0 = zeros if xi2_hat0 is None else self._vec("xi2_hat0", xi2_hat0)
         t0 = zeros if theta1_hat0 is None else self._vec("theta1_hat0", theta1_hat0)
-        fvecdo_reset(self.state, x0, xi2_hat0 is not None, t0)
+        fvecdo_reset(self.parts, x0, xi2_hat0 is not None, t0)
 
     def _field(self, name: str) -> FloatArray:
-        return self.state.joints[name].copy()
+        return self.parts.joints[name].copy()
 
     @property
     def xi2_hat(self) -> FloatArray:
@@ -488,7 +511,7 @@ class FVECDO:
             acc = self._no_xi2_dot
         implicit = self.discretization == "implicit"
         fvecdo_step(
-            self.law_params, self.state, xi2, drift, h, tau, acc, measured, self.dt, implicit
+            self.law_params, tuple(self.parts), xi2, drift, h, tau, acc, measured, self.dt, implicit
         )
         return ObserverOutput(
             d_hat=self.d_hat,

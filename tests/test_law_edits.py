@@ -139,8 +139,8 @@ EDITS = {
     ),
     "observer_F_doubled": (
         "observer.py",
-        "    return (\n        (p.l2 * p.l3 + p.alpha2) * x",
-        "    return 2.0 * (\n        (p.l2 * p.l3 + p.alpha2) * x",
+        "    return linear + variable_exponent + proportional + finite_time",
+        "    return 2.0 * (linear + variable_exponent + proportional + finite_time)",
         5.0,  # Θ̃1(0) = −5 rad/s: F acts from the first period
     ),
 }

@@ -365,6 +365,27 @@ def float_dtype(*names: str) -> np.dtype:
     return np.dtype([(name, np.float64) for name in names])
 
 
+#: Bytes of one element of a law's state array (float64).
+WORD = np.dtype(np.float64).itemsize
+
+
+def word_dtype(fields: list[tuple[str, Any]]) -> np.dtype:
+    """An aligned record dtype padded to a whole number of float64 words, so that records of
+    it can live in a law's float64 state array as a named view (``state[a:b].view(dtype)``,
+    in compiled code too). A law's state stays one float64 array, the cheapest argument for
+    numba to dispatch on, and the law reads it by name."""
+    d = np.dtype(fields, align=True)
+    return np.dtype({
+        "names": list(d.names), "formats": [d.fields[n][0] for n in d.names],
+        "offsets": [d.fields[n][1] for n in d.names], "itemsize": -(-d.itemsize // WORD) * WORD,
+    })  # fmt: skip
+
+
+def words(dtype: np.dtype) -> int:
+    """Number of float64 words one record of ``dtype`` (a `word_dtype`) takes."""
+    return dtype.itemsize // WORD
+
+
 def per_joint(fn: Callable[..., float], params: np.ndarray, *values: ArrayLike) -> FloatArray:
     """``fn(x_i, ..., params[i])`` for every joint i, from Python: a compiled one-joint piece
     of a law applied to arrays of shape (nv,) (scalars are broadcast)."""

@@ -51,6 +51,8 @@ from ..functions import backward_euler_start, backward_euler_step, chi_pow_phi, 
 from ..observer import (
     FVECDO,
     OBSERVER_FIELDS,
+    OBSERVER_JOINT_FIELDS,
+    OBSERVER_STATUS_FIELDS,
     AccelerationSource,
     Discretization,
     ObserverState,
@@ -58,7 +60,6 @@ from ..observer import (
     fvecdo_reset,
     fvecdo_step,
     implicit_error_periods,
-    observer_state,
 )
 from ..params import ObserverParams, SlidingParams, preset
 from .base import (
@@ -70,6 +71,8 @@ from .base import (
     io_outputs,
     record,
     torque,
+    word_dtype,
+    words,
 )
 
 #: Sliding gains of one joint, as the compiled law reads them (fields of SlidingParams).
@@ -100,36 +103,56 @@ LAW_DTYPE = np.dtype([
 ])  # fmt: skip
 
 
-class ReturnCode(IntEnum):
-    """What [`ftsmc_step`][ftsmc_pin.controllers.ftsmc.ftsmc_step] returns."""
+#: Return code of `ftsmc_step` when the measured acceleration is missing (0: no error). A
+#: plain int: an IntEnum member returned to Python would be boxed at every call.
+NEEDS_ACCELERATION = 1
 
-    OK = 0
-    NEEDS_ACCELERATION = 1  # acceleration="measured" and the io holds no acceleration
+#: The law's status, one record for all joints: the observer's (`OBSERVER_STATUS_DTYPE`),
+#: then the Eq. 19 clock, ``clock_started`` at the first update since the reset, at the time
+#: ``t0`` [s].
+STATUS_DTYPE = word_dtype([
+    *OBSERVER_STATUS_FIELDS, ("clock_started", np.bool_), ("t0", np.float64)
+])  # fmt: skip
+#: What the law keeps of each joint, one record per joint: α6 (Eq. 19) [rad/s²] and the two
+#: parts of the command, u_a (Eq. 21) and u_b (Eq. 30 or 22) [rad/s²], of the last update;
+#: then the observer's state of the joint (`OBSERVER_JOINT_DTYPE`).
+JOINT_DTYPE = float_dtype("alpha6", "u_a", "u_b", *OBSERVER_JOINT_FIELDS)
 
 
-#: Return code of :func:`ftsmc_step` when the measured acceleration is missing.
-NEEDS_ACCELERATION = ReturnCode.NEEDS_ACCELERATION
+def ftsmc_state_size(nv: int) -> int:
+    """Number of float64 elements of the FTSMC's state array for ``nv`` joints: the status
+    record, one joint record per joint, h(x_{k−1}) (nv × nv) for the observer."""
+    return words(STATUS_DTYPE) + nv * words(JOINT_DTYPE) + nv * nv
 
-#: The Eq. 19 clock, one record for all joints: ``started`` at the first update since the
-#: reset, at the time ``t0`` [s].
-CLOCK_DTYPE = np.dtype([("started", np.bool_), ("t0", np.float64)])
-#: What the law keeps of its last update, one record per joint: α6 (Eq. 19) [rad/s²] and the
-#: two parts of the command, u_a (Eq. 21) and u_b (Eq. 30 or 22) [rad/s²].
-FTSMC_JOINT_DTYPE = float_dtype("alpha6", "u_a", "u_b")
+
+# The float64 words of the status record and of one joint record (numba folds the constants).
+_STATUS_WORDS, _JOINT_WORDS = words(STATUS_DTYPE), words(JOINT_DTYPE)
+
+
+@jit
+def ftsmc_parts(state, nv):
+    """The FTSMC's state array by name: (status, joints, h_prev) (`FTSMCState`), views of the
+    same memory. The observer reads the same three (its fields are among theirs)."""
+    a = _STATUS_WORDS
+    b = a + nv * _JOINT_WORDS
+    return (state[:a].view(STATUS_DTYPE), state[a:b].view(JOINT_DTYPE),
+            state[b : b + nv * nv].reshape((nv, nv)))  # fmt: skip
 
 
 class FTSMCState(NamedTuple):
-    """The FTSMC's state, each part by name (what `ftsmc_step` reads and updates in place).
+    """The FTSMC's state by name: views of its one float64 array (`ftsmc_parts`), which is
+    what `ftsmc_step` is given (one float64 array is the cheapest argument for numba to
+    dispatch on).
 
     Attributes:
-        clock: one record of :data:`CLOCK_DTYPE` (an array of one).
-        joints: one record of :data:`FTSMC_JOINT_DTYPE` per joint.
-        observer: the FVECDO's state (`ObserverState`).
+        status: one record of :data:`STATUS_DTYPE` (an array of one).
+        joints: one record of :data:`JOINT_DTYPE` per joint.
+        h_prev: h(x_{k−1}) (nv × nv), for the observer's Eq. 8.
     """
 
-    clock: np.ndarray
+    status: np.ndarray
     joints: np.ndarray
-    observer: ObserverState
+    h_prev: np.ndarray
 
 
 @jit
@@ -230,11 +253,11 @@ def ftsmc_step(params, state, io):
     Args:
         params: (options, gains): one record of :data:`LAW_DTYPE` (in an array of one) and
             one record of :data:`FTSMC_DTYPE` per joint.
-        state: the law's state (`FTSMCState`), updated in place.
+        state: the law's state array (by name: `ftsmc_parts`), updated in place.
         io: inputs and outputs (`IOBuffer`).
 
     Returns:
-        ``ReturnCode.OK``, or ``ReturnCode.NEEDS_ACCELERATION``.
+        0, or :data:`NEEDS_ACCELERATION`.
     """
     options, gains = params
     law = options[0]
@@ -242,26 +265,26 @@ def ftsmc_step(params, state, io):
     q, v, q_des, v_des, a_des, g, h, h_inv, tau_applied, a_meas = io_inputs(io, nv)
     tau, s_out, d_hat_out, obs_error_out = io_outputs(io, nv)
     if law.measured and not has_acceleration(io):
-        return ReturnCode.NEEDS_ACCELERATION
+        return NEEDS_ACCELERATION
+    status, joints, h_prev = ftsmc_parts(state, nv)
     xi2 = v - v_des
     drift = g - a_des  # G(x) = g(x) − ÿ_des
     xi2_dot = a_meas - a_des
     fvecdo_step(
-        gains, state.observer, xi2, drift, h, tau_applied, xi2_dot, law.measured, law.dt,
+        gains, (status, joints, h_prev), xi2, drift, h, tau_applied, xi2_dot, law.measured, law.dt,
         law.implicit,
     )  # fmt: skip
-    clock = state.clock[0]
+    clock = status[0]
     t = io[IO_TIME]
-    if not clock.started:
-        clock.started = True
+    if not clock.clock_started:
+        clock.clock_started = True
         clock.t0 = t
     elapsed = t - clock.t0
     accel = np.empty(nv)
     for i in range(nv):
         p = gains[i]
-        mine = state.joints[i]
-        observer = state.observer.joints[i]
-        d_hat = observer.d_hat
+        mine = joints[i]  # the FTSMC's fields and the observer's of joint i
+        d_hat = mine.d_hat
         xi1 = q[i] - q_des[i]
         mine.alpha6 = switching_gain(elapsed, d_hat, p, law.t_obs)
         s = sliding_variable(xi1, xi2[i], p)
@@ -273,16 +296,19 @@ def ftsmc_step(params, state, io):
         accel[i] = mine.u_a + mine.u_b
         s_out[i] = s
         d_hat_out[i] = d_hat
-        obs_error_out[i] = observer.theta1_tilde
+        obs_error_out[i] = mine.theta1_tilde
     torque(h_inv, accel, -1.0, tau)  # Eq. 20
-    return ReturnCode.OK
+    return 0
 
 
 def _ftsmc_reset(state: FTSMCState, theta1_hat0: np.ndarray) -> None:
-    state.clock[0] = (False, 0.0)
-    state.joints[:] = 0.0
+    observer = ObserverState(*state)  # the observer's fields are among the FTSMC's
+    fvecdo_reset(observer, np.zeros(theta1_hat0.size), False, theta1_hat0)  # Ξ̂2(0) = Ξ2(0)
+    state.status["clock_started"] = False
+    state.status["t0"] = 0.0
     state.joints["alpha6"] = np.nan  # before the first update
-    fvecdo_reset(state.observer, np.zeros(theta1_hat0.size), False, theta1_hat0)  # Ξ̂2(0) = Ξ2(0)
+    state.joints["u_a"] = 0.0
+    state.joints["u_b"] = 0.0
 
 
 class FTSMC(CompiledController):
@@ -384,14 +410,12 @@ class FTSMC(CompiledController):
             self.t_bound = bounds.t_total(self.sliding_params)
         else:
             self.t_bound = bounds.t_total_practical(self.sliding_params)
-        self.law_state = FTSMCState(
-            clock=np.zeros(1, dtype=CLOCK_DTYPE),
-            joints=np.zeros(self.nv, dtype=FTSMC_JOINT_DTYPE),
-            observer=observer_state(self.nv),
-        )
+        self.law_state = np.zeros(ftsmc_state_size(self.nv))
+        self.state = FTSMCState(*ftsmc_parts.py_func(self.law_state, self.nv))
         # The observer's state is the law's: ``self.observer`` shows the live FVECDO (Θ̃1, D̂a,
         # ...) of this controller, not a second copy.
-        self.observer.state = self.law_state.observer
+        self.observer.state = self.law_state
+        self.observer.parts = ObserverState(*self.state)
         self._build_params()
         self.reset()
 
@@ -458,13 +482,13 @@ class FTSMC(CompiledController):
         """Reset the observer (Ξ̂2(0) = Ξ2(0), Θ̂1(0) = ``theta1_hat0`` or 0) and the Eq. 19
         clock."""
         hat0 = np.zeros(self.nv) if self.theta1_hat0 is None else self.theta1_hat0
-        _ftsmc_reset(self.law_state, hat0)
+        _ftsmc_reset(self.state, hat0)
         self.signals.s[:] = np.nan
         self.signals.d_hat[:] = np.nan
         self.signals.obs_error[:] = np.nan
 
     def _field(self, name: str) -> np.ndarray:
-        return self.law_state.joints[name].copy()
+        return self.state.joints[name].copy()
 
     @property
     def alpha6(self) -> np.ndarray:
