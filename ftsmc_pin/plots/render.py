@@ -1,13 +1,15 @@
 """Writing a figure as PNG in one pass, with each long line reduced to what its pixels show.
 
 ``Figure.savefig`` with a layout engine draws the figure twice (once to lay it out, once to
-render it) and draws every sample of every line. :func:`render_png` lays the figure out once,
-reduces each long time-series line to at most four samples per pixel column of its axes
-(:func:`pixel_extremes`: the first, the lowest, the highest and the last sample of the column,
-in their order), draws once with the Agg canvas and encodes the pixels with a light zlib
-level. Within every pixel column the reduced line reaches the same lowest and highest pixel
-as the full line, and it enters and leaves the column at the same samples, so the picture is
-the same as the full-resolution render up to anti-aliasing inside a column.
+render it) and draws every sample of every line. [`render_png`][ftsmc_pin.plots.render.render_png]
+lays the figure out once, reduces each long time-series line to at most eight samples per
+pixel column of its axes ([`pixel_extremes`][ftsmc_pin.plots.render.pixel_extremes]: the
+first and the last sample of the column, its lowest and its highest, and the samples next to
+those two, in their order), draws once with the Agg canvas and encodes the pixels with a light
+zlib level. In every pixel column the reduced line reaches exactly the data's lowest and
+highest value, enters and leaves the column at the same samples, and draws the segments into
+and out of each extreme as the full line does; the topmost and bottommost ink of each column
+of the picture matches the full-resolution render's (tests/test_render.py rasterizes both).
 """
 
 from __future__ import annotations
@@ -29,8 +31,9 @@ PNG_COMPRESS_LEVEL = 1
 #: axes: below, drawing it costs little and the reduction would keep nearly every sample.
 REDUCE_ABOVE_PER_COLUMN = 2.0
 
-#: Samples kept per pixel column at most: first, lowest, highest, last.
-KEPT_PER_COLUMN = 4
+#: Samples kept per pixel column at most: first, last, lowest, highest, and the lowest's and
+#: the highest's neighbours.
+KEPT_PER_COLUMN = 8
 
 
 def pixel_extremes(x_px: np.ndarray, y_px: np.ndarray) -> np.ndarray:
@@ -38,8 +41,9 @@ def pixel_extremes(x_px: np.ndarray, y_px: np.ndarray) -> np.ndarray:
 
     The samples are cut into groups of consecutive samples that fall in one pixel column
     (``floor(x_px)``) and are all finite or all non-finite (a gap). Of each group of finite
-    samples the first, the one with the lowest ``y_px``, the one with the highest and the last
-    are kept; of a gap its first and last sample (so the line still breaks there). The indices
+    samples the first, the one with the lowest ``y_px``, the one with the highest, the samples
+    next to those two, and the last are kept; of a gap its first and last sample (so the line
+    still breaks there). The indices
     come back sorted, so the kept samples are drawn in their original order.
 
     Args:
@@ -65,7 +69,11 @@ def pixel_extremes(x_px: np.ndarray, y_px: np.ndarray) -> np.ndarray:
     lowest = order[starts]
     n_finite = np.add.reduceat(finite.astype(np.int64), starts)
     highest = order[starts + np.maximum(n_finite, 1) - 1]
-    return np.unique(np.concatenate((starts, ends, lowest, highest)))
+    # The samples next to each extreme too: the segments into and out of an extreme are then
+    # the full line's, so their stroke spills into the neighbouring columns the same way.
+    around = np.concatenate((lowest - 1, lowest + 1, highest - 1, highest + 1))
+    around = around[(around >= 0) & (around < n)]
+    return np.unique(np.concatenate((starts, ends, lowest, highest, around)))
 
 
 def _reducible(line: Line2D, ax: Axes) -> bool:
@@ -92,9 +100,14 @@ def reduce_lines(fig: Figure) -> int:
             y = np.asarray(line.get_ydata(), dtype=float)
             if y.shape != x.shape or not np.all(np.diff(x) >= 0):
                 continue  # not a time series (a path in the plane): left as it is
+            ax.get_xlim(), ax.get_ylim()  # the view limits, autoscaled if they are stale
+            inside = np.full_like(x, ax.get_ylim()[0])  # a y the axis maps (log: positive)
             with np.errstate(all="ignore"):
-                pixels = ax.transData.transform(np.column_stack((x, y)))
-            keep = pixel_extremes(pixels[:, 0], pixels[:, 1])
+                x_px = ax.transData.transform(np.column_stack((x, inside)))[:, 0]
+                y_px = ax.transData.transform(np.column_stack((x, y)))[:, 1]
+            if not np.all(np.isfinite(x_px)):
+                continue
+            keep = pixel_extremes(x_px, y_px)
             if len(keep) < len(x):
                 line.set_data(x[keep], y[keep])
                 reduced += 1
@@ -112,9 +125,6 @@ def render_png(fig: Figure, path: Path, dpi: int, *, reduce: bool = True) -> Pat
     fig.set_dpi(dpi)
     engine = fig.get_layout_engine()
     if engine is not None:
-        for ax in fig.axes:  # the tick labels bound the layout, not the spines' tick marks
-            for spine in ax.spines.values():
-                spine.set_in_layout(False)
         canvas.get_renderer()  # the layout measures text with the canvas's renderer
         engine.execute(fig)
         fig.set_layout_engine("none")  # laid out: the draw below must not do it again
