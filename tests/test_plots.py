@@ -11,9 +11,9 @@ import pytest
 from matplotlib.figure import Figure
 
 from ftsmc_pin import plots
+from ftsmc_pin.errors import InvalidParameter
 from ftsmc_pin.plots.style import BOUND_IN_VIEW
 from ftsmc_pin.plots.torque import LIMIT_LABEL
-from ftsmc_pin.errors import InvalidParameter
 from ftsmc_pin.result import Result
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -562,3 +562,23 @@ def test_sweep_figure_x_label_names_the_mixed_norm():
     fig = plots.sweep_figure([{"controller": "ftsmc", "initial_error": 1.0, "settling_time_s": 1}])
     label = fig.axes[0].get_xlabel()
     assert "Ξ1 in rad" in label and "Ξ2 in rad/s" in label and label != "initial error [rad]"
+
+
+def test_a_far_off_sweep_bound_is_written_not_drawn():
+    """The bound T' = 21.3 s above settling times of about 1-2 s would squeeze the points into
+    the bottom tenth: no line, a note above the points says where it is, and the y-axis ends
+    within the points' range (plus the room kept for the crosses). A bound within
+    BOUND_IN_VIEW times the highest point is drawn."""
+    records = [
+        {"controller": "ftsmc", "initial_error": e, "settling_time_s": 1.0 + 0.2 * i}
+        for i, e in enumerate((0.01, 0.1, 1.0, 10.0))
+    ]
+    fig = plots.sweep_figure(records, bound=21.3)
+    ax = fig.axes[0]
+    assert not any("bound" in ln.get_label() for ln in ax.get_lines())
+    (note,) = ax.texts
+    assert "bound T' = 21.3 s" in note.get_text() and "off scale" in note.get_text()
+    assert ax.get_ylim()[1] < 1.6 / 0.85 + 1e-9
+    near = plots.sweep_figure(records, bound=2.0).axes[0]
+    assert any(ln.get_label() == "bound T' = 2 s" for ln in near.get_lines())
+    assert near.get_ylim()[1] == pytest.approx(2.0 / 0.85) and not near.texts
