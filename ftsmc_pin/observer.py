@@ -48,9 +48,14 @@ torque τ_{k−1} computed at t_{k−1} was held over [t_{k−1}, t_k] and arriv
   period (so produced by τ_{k−1}), and D̂a[k] = ℓ1 Θ̂1[k] + Θ̇1(t_k) − ℓ1 Ξ2[k] − G(x_k)
   = Ξ̇2(t_k) − G(x_k) − h(x_k) τ_{k−1} − ℓ1 Θ̃1[k]: **the estimate refers to t_k**.
 
-The whole sampled step is one compiled function, :func:`fvecdo_step`; the
-:class:`FVECDO` class validates and holds its state, and the FTSMC's compiled law calls the same
-function.
+The whole sampled step is one compiled function, `fvecdo_step`, written in the paper's order
+so that it can be read beside Eq. 8–10: Eq. 8 (Ξ̂2), Eq. 9 (Θ1), Eq. 10's dΘ̂1/dt as its
+ℓ2⁻¹Θ̇2 term (integrated exactly) plus F(Θ̃1) (`error_rate_scalar`, its other terms one by
+one), then the acceleration Θ̇1, decided once for the chosen source, and d̂*, D̂a. The implicit
+variant solves with the same F. Its state is named: the observer's own states Ξ̂2 and Θ̂1 and
+what it keeps of the last period are fields of one record per joint (`ObserverState`); the
+`FVECDO` class validates and holds it, and the FTSMC's compiled law calls the same function
+on the observer's fields of its own records.
 
 Initialization (:meth:`FVECDO.reset`): by default Ξ̂2(0) = Ξ2(0), so Θ1(0) = 0, and
 Θ̂1(0) = 0, so Θ̃1(0) = 0 and Θ̃1 stays 0: D̂a is the model inversion from the first
