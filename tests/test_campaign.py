@@ -532,6 +532,31 @@ def test_sigint_then_resume_gives_the_records_of_an_uninterrupted_campaign(
     assert sorted(json.loads(line)["index"] for line in lines) == list(range(8))
 
 
+@pytest.mark.slow
+def test_a_local_worker_killed_mid_campaign_costs_only_the_draws_it_held():
+    """SIGKILL of one worker of the local pool after the first draw: the pool is started
+    again, the draws it held are run again, every draw is handed over exactly once, and the
+    records equal those of a campaign run in this process."""
+    import multiprocessing
+
+    camp = read_campaign(CAMPAIGN)
+    args = dict(controllers=CONTROLLERS, duration=5.0)
+    reference = run_campaign(camp, 6, seed=4, workers=1, **args)
+    seen: list[int] = []
+    killed: list[int] = []
+
+    def on_draw(records) -> None:
+        seen.append(records[0].index)
+        if not killed:
+            victim = multiprocessing.active_children()[0]
+            os.kill(victim.pid, signal.SIGKILL)
+            killed.append(victim.pid)
+
+    records = run_campaign(camp, 6, seed=4, workers=2, on_draw=on_draw, **args)
+    assert killed and sorted(seen) == list(range(6))
+    assert json_lines(records) == json_lines(reference)
+
+
 class DaskCluster:
     """A Dask scheduler and two single-threaded workers on 127.0.0.1 (their own process
     groups, so that one worker can be killed whole: its nanny with it)."""

@@ -267,13 +267,14 @@ class _Progress:
 
 
 def _resimulate(campaign: Campaign, record: CampaignRecord, duration: float | None):
-    """The full result of one run of the campaign (for the figure of the worst runs)."""
+    """The full result of one run of the campaign (for the figure of the worst runs), and its
+    settling band [rad]."""
     from ..scenario import prepare, run_prepared
     from .spec import scenario_of_draw
 
     sc = scenario_of_draw(campaign, record.values, record.index, duration)
     prep = prepare(sc, controllers=[record.controller])
-    return run_prepared(prep, record.controller)
+    return run_prepared(prep, record.controller), sc.band
 
 
 def write_outputs(
@@ -315,9 +316,11 @@ def write_outputs(
                     }
                 )
         with reporter.writing("figures"), staging(folder) as tmp:
-            strip = [(r, _resimulate(campaign, r, settings.duration)) for r in worst]
-            band = float(campaign.data.get("metrics", {}).get("band", 1e-3))
-            duration = settings.duration or float(campaign.data.get("duration", 0.0)) or None
+            runs = [_resimulate(campaign, r, settings.duration) for r in worst]
+            strip = [(r, result) for r, (result, _) in zip(worst, runs, strict=True)]
+            band = runs[0][1] if runs else None
+            ends = [r.simulated_time_s for r in records if math.isfinite(r.simulated_time_s)]
+            duration = max(ends) if ends else None
             for p in write_figures(records, tmp, duration=duration, worst=strip, band=band):
                 written.append(atomic_move(p, folder / p.name))
     summary = {

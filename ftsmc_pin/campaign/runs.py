@@ -14,6 +14,7 @@ import math
 import os
 from collections.abc import Callable, Collection, Iterator, Mapping, Sequence
 from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -28,6 +29,10 @@ MAX_DRAWS = 1_000_000
 
 #: Tasks kept in flight per worker (the next draw is ready when one ends).
 TASKS_PER_WORKER = 2
+
+#: Times the local pool is started again after a worker died, before the campaign gives up
+#: (a draw that kills its worker every time must not loop forever).
+MAX_POOL_RESTARTS = 3
 
 #: The metrics a record keeps, all floats (NaN: not reached, or does not apply).
 METRIC_FIELDS = (
@@ -232,7 +237,11 @@ def run_campaign(
         duration: duration override of every run [s].
         done: indices of draws already run (``--resume``): skipped.
         on_draw: called with the records of each draw as soon as it ends (the CLI journals
-            them there).
+            them there), once per draw.
+
+    A worker of the default pool that dies costs the draws it held: the pool is started again
+    (at most ``MAX_POOL_RESTARTS`` times) and runs them; a Dask cluster does the same by
+    itself.
 
     Returns:
         The records of the draws run here, ordered by draw, then controller.
@@ -251,14 +260,20 @@ def run_campaign(
     todo = [k for k in range(n) if k not in done]
     records: list[CampaignRecord] = []
 
+    finished: set[int] = set()
+
     def keep(draw: list[CampaignRecord]) -> None:
+        if not draw or draw[0].index in finished:  # a draw run twice counts once
+            return
+        finished.add(draw[0].index)
         if on_draw is not None:
             on_draw(draw)
         records.extend(draw)
 
     def tasks() -> Iterator[DrawTask]:
         for k in todo:
-            yield DrawTask(campaign, seed, k, names, duration)
+            if k not in finished:
+                yield DrawTask(campaign, seed, k, names, duration)
 
     def ordered() -> list[CampaignRecord]:
         return sort_records(records)
@@ -278,8 +293,21 @@ def run_campaign(
             check_memory(first.options, first.system.model.nv, first.scenario.log_every, workers)
             pool = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint)
             executor = pool
-        drain(executor, run_draw, tasks(), TASKS_PER_WORKER * (workers or os.cpu_count() or 1),
-              keep)  # fmt: skip
+        window = TASKS_PER_WORKER * (workers or os.cpu_count() or 1)
+        restarts = 0
+        while True:
+            try:
+                drain(executor, run_draw, tasks(), window, keep)
+                break
+            except BrokenProcessPool:
+                # a worker died (killed, out of memory): the draws it held are run again on
+                # a new pool; the finished ones are kept
+                if pool is None or restarts >= MAX_POOL_RESTARTS:
+                    raise
+                restarts += 1
+                _stop_pool(pool)
+                pool = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint)
+                executor = pool
         if pool is not None:
             pool.shutdown(wait=True)
         return ordered()
