@@ -129,8 +129,8 @@ class ObserverState(NamedTuple):
     own beside them, in the same records: `FTSMC.state`).
 
     Attributes:
-        status: one record with the fields of :data:`OBSERVER_STATUS_DTYPE` (an array of one).
-        joints: one record with the fields of :data:`OBSERVER_JOINT_DTYPE` per joint.
+        status: one record with the fields of `OBSERVER_STATUS_DTYPE` (an array of one).
+        joints: one record with the fields of `OBSERVER_JOINT_DTYPE` per joint.
         h_prev: h(x_{k−1}) of the previous update (nv × nv), for Eq. 8 over the last period.
     """
 
@@ -235,7 +235,7 @@ def fvecdo_step(p, state, xi2, drift, h, tau_applied, xi2_dot, measured, dt, imp
         xi2_dot: Ξ̇2(t_k) [rad/s²] when ``measured``, else unused.
         measured: Θ̇1 from the measured acceleration (else from the difference of Θ1).
         dt: control period [s].
-        implicit: the terms F(Θ̃1) by backward Euler (:func:`implicit_error_step`), else by
+        implicit: the terms F(Θ̃1) by backward Euler (`implicit_error_step`), else by
             explicit Euler (the paper's scheme).
     """
     nv = xi2.size

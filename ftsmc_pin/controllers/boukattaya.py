@@ -161,7 +161,7 @@ def equivalent_term(e, e_dot, p):
 @jit
 def boukattaya_step(params, state, io):
     """One control period of Eq. 55–57 for every joint: the torque of Eq. 56 at b̂(t_k), then
-    one Euler step of Eq. 57 (``state``: one record of :data:`B_HAT_DTYPE` per joint)."""
+    one Euler step of Eq. 57 (``state``: one record of `B_HAT_DTYPE` per joint)."""
     nv = params.size
     q, v, q_des, v_des, a_des, g, h, h_inv, tau_applied, a_meas = io_inputs(io, nv)
     tau, s_out, d_hat_out, obs_error_out = io_outputs(io, nv)

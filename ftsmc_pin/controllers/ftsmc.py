@@ -145,8 +145,8 @@ class FTSMCState(NamedTuple):
     dispatch on).
 
     Attributes:
-        status: one record of :data:`STATUS_DTYPE` (an array of one).
-        joints: one record of :data:`JOINT_DTYPE` per joint.
+        status: one record of `STATUS_DTYPE` (an array of one).
+        joints: one record of `JOINT_DTYPE` per joint.
         h_prev: h(x_{k−1}) (nv × nv), for the observer's Eq. 8.
     """
 

@@ -65,7 +65,7 @@ from .li_cai import check_reaching_gains, smooth_reaching
 
 class Variant(IntEnum):
     """The equivalent terms offered for Eq. 47 (module docstring), as ``equivalent_term``
-    reads them (``variant`` of :data:`YANG_YANG_LAW_DTYPE`)."""
+    reads them (``variant`` of `YANG_YANG_LAW_DTYPE`)."""
 
     DERIVED = 0
     AS_PRINTED = 1
