@@ -346,6 +346,8 @@ class FTSMC(CompiledController):
             joint (sliding and observer gains, by name).
         law_options: the law's options, one record of :data:`LAW_DTYPE` (in an array of one).
         law_params: (``law_options``, ``law_gains``), what :func:`ftsmc_step` is called with.
+        law_state: the law's state, one float64 array (what `ftsmc_step` updates).
+        state: the same state by name (`FTSMCState`: records viewing ``law_state``).
         t_bound: the proven bound of the law in use [s]: Eq. 24 (with the derived T'_s) for
             the Eq. 22 law, T'_r of Eq. 41 plus T'_s for the Eq. 30 law (practical fixed
             time, δ0 = 0.5).
