@@ -20,6 +20,12 @@ exponents below are V-exponents, as in Lemma 1.
 
 Gains may be per joint; every function of parameters returns the worst joint (the largest
 time, the largest residual radius).
+
+This module holds the closed forms, functions of the parameters only, and imports no law. The
+settling times that the compiled laws themselves give live with those laws
+(`observer.observer_settling_time`, `controllers.ftsmc.reaching_settling_time`,
+`controllers.ftsmc.implicit_periods`, which integrate or iterate the laws' own F and R), and
+`ftsmc_pin.settling` reports them beside these bounds.
 """
 
 from __future__ import annotations
