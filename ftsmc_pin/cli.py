@@ -1,4 +1,4 @@
-"""Command line: ``ftsmc-pin run | bounds | view | sweep``."""
+"""Command line: ``ftsmc-pin run | bounds | view | sweep | campaign | tune``."""
 
 from __future__ import annotations
 
@@ -22,6 +22,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if args.robot is not None:
         from .scenario import robot_scenario
 
+        if args.set:
+            raise UsageError(
+                "--set overrides keys of a scenario file, and --robot reads none (it would be "
+                "ignored): run a scenario file, or leave --set out"
+            )
         sc = robot_scenario(
             args.robot, lock=args.lock, package_dirs=args.package_dir,
             torque_limit=args.torque_limit or "urdf", circle=args.circle,
@@ -47,7 +52,12 @@ def _cmd_run(args: argparse.Namespace) -> int:
                     "package_dirs / repair_inertia / [reference] type = 'circle' in the "
                     "scenario file"
                 )
-        sc = load_scenario(args.scenario)
+        if args.set:
+            from .scenario.overrides import load_scenario_with_overrides
+
+            sc = load_scenario_with_overrides(args.scenario, args.set)
+        else:
+            sc = load_scenario(args.scenario)
     sc = _with_plant(sc, args)
     sc = _with_sensors(sc, args)
     _check_out(args.out)
@@ -347,8 +357,26 @@ def _add_sensor_options(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of ``ftsmc-pin``."""
+#: The commands whose parser is built here.
+COMMANDS = ("run", "bounds", "view", "sweep")
+
+#: The commands whose parser their package builds (``add_parser(subparsers)`` of the module),
+#: with a one-line help: the package is imported only when its command (or the full help)
+#: is asked for, so that the other commands start as fast as before.
+PACKAGE_COMMANDS: dict[str, tuple[str, str]] = {
+    "campaign": ("ftsmc_pin.campaign.command", "robustness campaign over drawn scenario keys"),
+    "tune": ("ftsmc_pin.tune.command", "tune gains against a [tune] spec (Optuna)"),
+}
+
+
+def build_parser(packages: bool | str = True) -> argparse.ArgumentParser:
+    """The argument parser of ``ftsmc-pin``.
+
+    Args:
+        packages: True: build every command's full parser (importing the packages of
+            `PACKAGE_COMMANDS`); the name of one of them: that one only; False: list them
+            only (for a run of a command of `COMMANDS`).
+    """
     parser = argparse.ArgumentParser(
         prog="ftsmc-pin",
         description="Fixed-time sliding mode control with a fixed-time disturbance observer "
@@ -432,6 +460,14 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="PATH",
         type=_path_type("the path of an MJCF file (.xml)"),
         help="with --plant mujoco: an MJCF file as the plant, joints matched to the URDF's by name",
+    )
+    run.add_argument(
+        "--set",
+        action="append",
+        default=None,
+        metavar="KEY=VALUE",
+        help="override a key of the scenario by its dotted path, VALUE in TOML (repeatable), "
+        "e.g. --set simulation.noise_q=1e-4 --set controllers.ftsmc.sliding.beta=2.0",
     )
     run.add_argument(
         "--controller",
@@ -571,12 +607,23 @@ def build_parser() -> argparse.ArgumentParser:
     _add_sensor_options(sweep)
     sweep.add_argument("--quiet", action="store_true", help="no progress bar (off unless a tty)")
     sweep.set_defaults(func=_cmd_sweep)
+    import importlib
+
+    for name, (module, summary) in PACKAGE_COMMANDS.items():
+        if packages is True or packages == name:
+            importlib.import_module(module).add_parser(sub)
+        else:  # listed; its parser is built when it is the command given
+            sub.add_parser(name, help=f"{summary} (ftsmc-pin {name} --help)")
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``ftsmc-pin`` console script."""
-    parser = build_parser()
+    words = list(sys.argv[1:] if argv is None else argv)
+    command = next((w for w in words if not w.startswith("-")), None)
+    parser = build_parser(
+        False if command in COMMANDS else command if command in PACKAGE_COMMANDS else True
+    )
     try:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # argparse's own error (usage and one line) or --help

@@ -138,7 +138,9 @@ class RobotDefaults:
         out = [f"default scenario for {self.robot}: {len(self.joints)} joints controlled"]
         out += [f"  {line}" for line in self.readings]
         if self.locked:
-            out.append(f"  locked (grippers, hands, wheels, massless): {', '.join(self.locked)}")
+            out.append(
+                f"  locked (grippers, hands, wheels, massless, <mimic>): {', '.join(self.locked)}"
+            )
         if self.free_joints:
             out.append(
                 f"  joints without limits, given home ± {FREE_RANGE:.3g}: "
@@ -262,8 +264,13 @@ def robot_defaults(
     """
     if lock is None:
         full = load_robot(source, lock=[] if str(source).lower() != "panda" else None,
-                          package_dirs=package_dirs, repair_inertia=repair_inertia)  # fmt: skip
-        lock = sorted(set(default_lock(full)) | set(_default_locked(source)))
+                          package_dirs=package_dirs, repair_inertia=repair_inertia,
+                          lock_mimics=True)  # fmt: skip
+        lock = sorted(set(default_lock(full)) | set(_default_locked(source)) | _mimics(full))
+    else:  # the joints given, and the <mimic> joints (which cannot be controlled on their own)
+        full = load_robot(source, lock=lock, package_dirs=package_dirs,
+                          repair_inertia=repair_inertia, lock_mimics=True)  # fmt: skip
+        lock = sorted(set(lock) | _mimics(full))
     robot = load_robot(source, lock=lock, package_dirs=package_dirs, repair_inertia=repair_inertia)
     nv = robot.nv
     lower, upper, free = _limits(robot)
@@ -384,6 +391,17 @@ def robot_defaults(
         repair_inertia=repair_inertia,
         repaired_links=tuple(r.link for r in robot.inertia_repairs),
     )
+
+
+def _mimics(robot: Robot) -> set[str]:
+    """The ``<mimic>`` joints of the robot's URDF (the default scenario locks them)."""
+    if robot.urdf_path is None:
+        return set()
+    import xml.etree.ElementTree as ET
+
+    from .robot.urdf_data import mimic_joints_xml
+
+    return set(mimic_joints_xml(ET.parse(robot.urdf_path).getroot()))
 
 
 def _default_locked(source: str) -> tuple[str, ...]:

@@ -116,7 +116,9 @@ class ModelConfigError(FtsmcError, ValueError):
 
 class MjcfMismatch(FtsmcError, ValueError):
     """An MJCF model's joints do not match the URDF's (a missing joint, an extra joint that
-    is neither controlled nor locked, or a different joint type); the message names them."""
+    is neither controlled nor locked, or a different joint type), or an actuator gives a
+    controlled joint no torque in one direction (a zero gear, a one-sided ``ctrlrange``); the
+    message names them."""
 
 
 class TrajectoryError(FtsmcError, ValueError):

@@ -236,9 +236,10 @@ def test_panda_fingers_are_locked(panda):
     assert panda.nv == 7
     assert panda.joint_names == tuple(f"panda_joint{i}" for i in range(1, 8))
     assert load_robot("panda").joint_names == panda.joint_names
-    # The locked fingers' mass moved onto joint 7: same total mass as the full model.
-    full = load_robot("panda", lock=[])
-    assert full.nv == 9
+    # The locked fingers' mass moved onto joint 7: same total mass as the model with the
+    # first finger free (the second one mimics it: a <mimic> joint cannot be controlled).
+    full = load_robot("panda", lock=["panda_finger_joint2"])
+    assert full.nv == 8
     total = sum(i.mass for i in panda.model.inertias)
     assert total == pytest.approx(sum(i.mass for i in full.model.inertias), rel=1e-12)
     assert len(panda.visual_model.geometryObjects) == len(full.visual_model.geometryObjects)

@@ -191,6 +191,75 @@ def _bake_locked(spec: mujoco.MjSpec, compiled: mujoco.MjModel, name: str, value
     spec.delete(spec.joint(name))
 
 
+def _one_sided(low: float, high: float) -> bool:
+    """Whether the range [low, high] leaves zero force in one direction (it does not hold
+    values of both signs), which a symmetric torque limit ±min(|low|, |high|) reads as 0."""
+    return not (low < 0.0 < high)
+
+
+def _check_actuators(compiled: mujoco.MjModel, path: Path, controlled: set[str]) -> None:
+    """Refuse an actuator that gives a controlled joint no torque in one direction, in one
+    line naming the actuator, the joint and the field: a zero gear or motor gain, a
+    ``forcerange`` or a motor's ``ctrlrange`` that does not hold both signs (e.g. "0 1000",
+    legal in MuJoCo), or such a joint ``actuatorfrcrange``. The simulator's torque limit is
+    symmetric (the smallest of |low|, |high|), so each would hold the joint at 0 N·m for the
+    whole run.
+
+    Raises:
+        MjcfMismatch: such an actuator or joint range.
+    """
+    joint_obj, actuator_obj = mujoco.mjtObj.mjOBJ_JOINT, mujoco.mjtObj.mjOBJ_ACTUATOR
+    fix = 'give a range around 0 (e.g. ctrlrange="-1000 1000"), or remove the actuator'
+    for a in range(compiled.nu):
+        if int(compiled.actuator_trntype[a]) != int(mujoco.mjtTrn.mjTRN_JOINT):
+            continue
+        joint = mujoco.mj_id2name(compiled, joint_obj, int(compiled.actuator_trnid[a, 0]))
+        if joint not in controlled:
+            continue
+        name = mujoco.mj_id2name(compiled, actuator_obj, a) or f"#{a} (unnamed)"
+        where = f"MJCF {path.name}: actuator {name!r} on joint {joint!r}"
+        gear = float(compiled.actuator_gear[a, 0])
+        if gear == 0.0:
+            raise MjcfMismatch(
+                f"{where} has gear = 0: it applies no torque at all; give it a gear "
+                '(e.g. gear="1"), or remove the actuator'
+            )
+        if compiled.actuator_forcelimited[a]:
+            low, high = (float(x) for x in compiled.actuator_forcerange[a])
+            if _one_sided(low, high):
+                raise MjcfMismatch(
+                    f'{where} has forcerange = "{low:g} {high:g}", which leaves the joint '
+                    "0 N·m in one direction (the torque limit is symmetric: ±min(|low|, "
+                    f"|high|)); {fix.replace('ctrlrange', 'forcerange')}"
+                )
+        motor = int(compiled.actuator_gaintype[a]) == int(mujoco.mjtGain.mjGAIN_FIXED) and int(
+            compiled.actuator_biastype[a]
+        ) == int(mujoco.mjtBias.mjBIAS_NONE)
+        if motor and float(compiled.actuator_gainprm[a, 0]) == 0.0:
+            raise MjcfMismatch(
+                f'{where} has gain = 0: it applies no torque at all; give it a gain (e.g. gear="1" '
+                "on a <motor>), or remove the actuator"
+            )
+        if motor and compiled.actuator_ctrllimited[a]:
+            low, high = (float(x) for x in compiled.actuator_ctrlrange[a])
+            if _one_sided(low, high):
+                raise MjcfMismatch(
+                    f'{where} has ctrlrange = "{low:g} {high:g}", which leaves the joint '
+                    "0 N·m in one direction (the torque limit is symmetric: ±gear·min(|low|, "
+                    f"|high|)); {fix}"
+                )
+    for j in range(compiled.njnt):
+        joint = mujoco.mj_id2name(compiled, joint_obj, j)
+        if joint in controlled and compiled.jnt_actfrclimited[j]:
+            low, high = (float(x) for x in compiled.jnt_actfrcrange[j])
+            if _one_sided(low, high):
+                raise MjcfMismatch(
+                    f'MJCF {path.name}: joint {joint!r} has actuatorfrcrange = "{low:g} '
+                    f'{high:g}", which leaves it 0 N·m in one direction (the torque limit is '
+                    'symmetric); give a range around 0, e.g. actuatorfrcrange="-100 100"'
+                )
+
+
 def _urdf_joint_names(robot) -> tuple[str, ...]:
     """Every joint of the robot's URDF (locked ones included)."""
     if robot.urdf_path is None:
@@ -244,6 +313,7 @@ def spec_from_mjcf(
             f"MJCF {path.name} does not match robot {robot.name!r}: {'; '.join(parts)}; the "
             f"controlled joints are {', '.join(robot.joint_names)}"
         )
+    _check_actuators(compiled, path, set(controlled))
     values = dict(locked_configuration or {})
     locked = [n for n in names if n not in controlled]
     for key in list(spec.keys):

@@ -9,13 +9,12 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from types import MappingProxyType
 
-import numpy as np
-
 from ..errors import (
+    InvalidParameter,
     ModelConfigError,
     PerturbationError,
 )
-from ..validation import reject_unknown_keys
+from ..validation import real_array, reject_unknown_keys
 from .perturbation import Perturbation
 
 if sys.version_info >= (3, 11):
@@ -53,11 +52,12 @@ def _read_model_toml(path: Path) -> _ModelConfig:
                 )
             gravity = (0.0, 0.0, -float(gravity))
         else:
-            array = np.asarray(gravity, dtype=float)
-            if array.shape != (3,) or not np.all(np.isfinite(array)):
+            try:  # a boolean or a string is not a number
+                array = real_array("gravity", gravity, size=3)
+            except InvalidParameter:
                 raise ModelConfigError(
                     f"{path}: gravity must be a magnitude [m/s²] or [gx, gy, gz], got {gravity!r}"
-                )
+                ) from None
             gravity = tuple(float(x) for x in array)
     armature = data.get("armature")
     if armature is not None:

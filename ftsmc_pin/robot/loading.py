@@ -22,6 +22,7 @@ from ..errors import (
     MeshNotFound,
     ModelConfigError,
     RobotNotFound,
+    UnsupportedJoint,
     UnsupportedRobot,
     UrdfError,
 )
@@ -30,7 +31,13 @@ from .config import _ModelConfig, _read_model_toml
 from .inertia import InertiaRepair, _check_urdf_inertias, _link_inertias, _repair_inertias
 from .models import Robot
 from .rigid_body import _joint_kind
-from .urdf_data import check_inertial_xml, check_joints_xml
+from .urdf_data import (
+    axes_out_of_range,
+    check_inertial_xml,
+    check_joints_xml,
+    mimic_joints_xml,
+    normalize_axes,
+)
 
 ROBOTS_ENV_VAR = "FTSMC_PIN_ROBOTS"
 """Environment variable: extra folders (``os.pathsep``-separated) searched for robot folders."""
@@ -218,9 +225,14 @@ def _load_urdf(
         if missing:
             raise MeshNotFound(f"package folder(s) not found: {', '.join(missing)}")
     readings = _check_urdf(urdf, dirs)
+    root = _urdf_root(urdf)
     try:
         with _stderr_captured() as parser_output:
-            model = pin.buildModelFromUrdf(str(urdf))
+            if axes_out_of_range(root):  # Pinocchio gets unit axes (geometry: from the file)
+                normalize_axes(root)
+                model = pin.buildModelFromXML(ET.tostring(root, encoding="unicode"))
+            else:
+                model = pin.buildModelFromUrdf(str(urdf))
     except (RuntimeError, ValueError) as error:
         cause = _urdfdom_message(parser_output) or _urdfdom_message(
             str(error).split("model.", 1)[-1].splitlines()
@@ -297,6 +309,19 @@ def _reduce(
     return reduced, list(reduced_geometry)
 
 
+def _refuse_mimics(coupled: Sequence[str], mimics: Mapping[str, str], name: str) -> None:
+    """A ``<mimic>`` joint left controlled is refused, naming it and its leader: the
+    controllers drive every joint independently, so the coupling would be lost without a
+    word. A locked mimic joint is fine."""
+    pairs = ", ".join(f"{j!r} mimics {mimics[j]!r}" for j in coupled)
+    locks = ", ".join(repr(j) for j in coupled)
+    raise UnsupportedJoint(
+        f"robot {name!r}: {pairs} (<mimic> in the URDF): ftsmc_pin controls each joint "
+        "independently and cannot keep a joint coupled to another; lock it ([system] "
+        f"lock = [{locks}], --lock, or lock=[...])"
+    )
+
+
 def load_robot(
     source: str | os.PathLike[str],
     joints: Sequence[str] | None = None,
@@ -304,6 +329,7 @@ def load_robot(
     locked_configuration: Mapping[str, float] | None = None,
     package_dirs: Sequence[str | os.PathLike[str]] | None = None,
     repair_inertia: bool = False,
+    lock_mimics: bool = False,
 ) -> Robot:
     """Load a fixed-base robot as the nominal :class:`Robot`.
 
@@ -319,11 +345,15 @@ def load_robot(
         repair_inertia: make a link inertia that violates the triangle inequality physical
             (its two smallest principal moments raised just enough, ``robot/inertia``) instead
             of refusing it; each change is in ``Robot.readings``.
+        lock_mimics: lock every ``<mimic>`` joint left controlled (at its neutral value;
+            said in ``Robot.readings``) instead of refusing the robot (the default scenario
+            of ``--robot`` does). Not with ``joints``: a selected joint is never locked.
 
     Raises:
         RobotNotFound: no such file, folder or robot name (valid names listed).
         UrdfError: malformed URDF or joint data (one line naming the joint and the field);
-            :class:`UnsupportedJoint` for a joint that is not 1-DoF.
+            `UnsupportedJoint` for a joint that is not 1-DoF, or a ``<mimic>`` joint left
+            controlled (lock it).
         NonPhysicalInertia: a link inertia violates the triangle inequality (without
             ``repair_inertia``).
         MeshNotFound: a mesh or a package folder cannot be found.
@@ -422,9 +452,26 @@ def load_robot(
         if repairs:
             link_inertias = _link_inertias(model)
     _check_urdf_inertias(link_inertias, name)
-    model, (visual, collision) = _reduce(
-        model, [visual, collision], joints, lock, locked_configuration
+    mimics = mimic_joints_xml(_urdf_root(urdf_path)) if urdf_path is not None else {}
+    full = model
+    model, (visual_r, collision_r) = _reduce(
+        full, [visual, collision], joints, lock, locked_configuration
     )
+    coupled = [j for j in model.names[1:] if j in mimics]
+    if coupled and lock_mimics and joints is None:
+        lock = [*(lock or ()), *coupled]
+        model, (visual_r, collision_r) = _reduce(
+            full, [visual, collision], joints, lock, locked_configuration
+        )
+        readings = [
+            *readings,
+            f"URDF reading: mimic joint(s) {', '.join(coupled)} locked (coupled to "
+            f"{', '.join(sorted({mimics[j] for j in coupled}))} by <mimic>, which independent "
+            "joint control cannot keep)",
+        ]
+    elif coupled:
+        _refuse_mimics(coupled, mimics, name)
+    visual, collision = visual_r, collision_r
     return Robot(
         model,
         visual,

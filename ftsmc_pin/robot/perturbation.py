@@ -12,9 +12,10 @@ from typing import Any
 import numpy as np
 
 from ..errors import (
+    InvalidParameter,
     PerturbationError,
 )
-from ..validation import reject_unknown_keys
+from ..validation import real_array, reject_unknown_keys
 
 
 def _finite_float(name: str, value: object) -> float:
@@ -60,11 +61,13 @@ def _scalar_or_sequence(
 
 
 def _vector3(name: str, value: object) -> tuple[float, float, float]:
-    array = np.asarray(value, dtype=float) if not isinstance(value, (str, bytes)) else None
-    if array is None or array.shape != (3,) or not np.all(np.isfinite(array)):
+    """Three finite numbers (a boolean or a string is not a number)."""
+    try:
+        array = real_array(name, value, size=3)
+    except InvalidParameter:
         raise PerturbationError(
             f"{name} must be three finite numbers [x, y, z] in metres, got {value!r}"
-        )
+        ) from None
     return (float(array[0]), float(array[1]), float(array[2]))
 
 

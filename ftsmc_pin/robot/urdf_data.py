@@ -13,8 +13,13 @@ a line that the run prints, and ``docs/your-robot.md`` lists them):
   move), as is ``lower > upper``;
 * ``effort = 0``: **no effort limit given**; ``velocity = 0``: **no velocity limit given**.
   Negative or non-finite values are refused;
-* an axis that is not of unit length: **normalized** (as Pinocchio does), and said so. A zero
-  or non-finite axis is refused.
+* an axis that is not of unit length: **normalized** (as Pinocchio does; one so small or so
+  large that its squared length under- or overflows, e.g. ``0 0 1e-300``, is scaled first, and
+  Pinocchio is handed the unit axis), and said so. Only the exact zero vector, or a
+  non-finite axis, is refused;
+* a ``<mimic>`` joint (one coupled to another, e.g. a gripper's second finger) that is
+  controlled: **refused**, naming the joint and its leader (ftsmc_pin controls each joint
+  independently and cannot keep the coupling); lock it. A locked mimic joint is fine.
 
 Links: a mass must be finite and ≥ 0 and a rotational inertia finite and positive
 semi-definite (the triangle inequality is checked on the built model, ``robot/inertia``).
@@ -136,19 +141,65 @@ def _check_axis(urdf: Path, joint: str, text: str) -> list[str]:
             f"{urdf}: joint {joint!r}: <axis xyz={text!r}> has {len(parts)} components; {fix}"
         )
     axis = np.array([_number(urdf, joint, "<axis xyz", p, fix) for p in parts])
-    norm = float(np.linalg.norm(axis))
-    if norm == 0.0:
+    largest = float(np.max(np.abs(axis)))
+    if largest == 0.0:
         raise UrdfError(
             f"{urdf}: joint {joint!r}: <axis xyz={text!r}> is the zero vector, which is no "
             'direction; give the joint\'s axis, e.g. xyz="0 0 1"'
         )
+    norm = largest * float(np.linalg.norm(axis / largest))  # scaled first: 1e-300 is no zero
     if abs(norm - 1.0) > AXIS_TOLERANCE:
-        unit = " ".join(f"{x:.6g}" for x in axis / norm)
+        unit = " ".join(f"{x:.6g}" for x in unit_axis(axis))
         return [
             f"URDF reading: joint {joint!r} axis {text!r} has length {norm:.6g}; normalized to "
             f"{unit!r}"
         ]
     return []
+
+
+def unit_axis(axis: np.ndarray) -> np.ndarray:
+    """A non-zero finite 3-vector scaled to unit length, divided by its largest entry first so
+    that neither a tiny (1e-300) nor a huge (1e300) vector under- or overflows."""
+    scaled = axis / float(np.max(np.abs(axis)))
+    return scaled / float(np.linalg.norm(scaled))
+
+
+def axes_out_of_range(root: ET.Element) -> bool:
+    """Whether a moving joint's axis has a squared length that underflows to 0 or overflows
+    to inf (e.g. ``"0 0 1e-300"``): Pinocchio's own normalization would then leave it as
+    given (a joint that moves nothing) or make it zero, so `normalize_axes` must be applied
+    first. The joints have passed `check_joints_xml`."""
+    for joint in root.findall("joint"):
+        axis_el = joint.find("axis")
+        if joint.get("type", "") not in _MOVING or axis_el is None:
+            continue
+        axis = np.array([float(p) for p in axis_el.get("xyz", "1 0 0").split()])
+        with np.errstate(over="ignore", under="ignore"):  # what Pinocchio's sum would give
+            squared = float(axis @ axis)
+        if squared == 0.0 or not math.isfinite(squared):
+            return True
+    return False
+
+
+def normalize_axes(root: ET.Element) -> None:
+    """Write every moving joint's axis of ``root`` at unit length (in place), in full
+    precision, so that Pinocchio reads the direction the URDF gives."""
+    for joint in root.findall("joint"):
+        axis_el = joint.find("axis")
+        if joint.get("type", "") not in _MOVING or axis_el is None:
+            continue
+        axis = np.array([float(p) for p in axis_el.get("xyz", "1 0 0").split()])
+        axis_el.set("xyz", " ".join(repr(float(x)) for x in unit_axis(axis)))
+
+
+def mimic_joints_xml(root: ET.Element) -> dict[str, str]:
+    """The joints with a ``<mimic joint="leader">`` element: name -> leader's name."""
+    out = {}
+    for joint in root.findall("joint"):
+        mimic = joint.find("mimic")
+        if mimic is not None and joint.get("type", "") in _MOVING:
+            out[joint.get("name", "?")] = mimic.get("joint", "?")
+    return out
 
 
 def check_inertial_xml(urdf: Path, link: ET.Element) -> None:
@@ -193,4 +244,12 @@ def check_inertial_xml(urdf: Path, link: ET.Element) -> None:
         )
 
 
-__all__ = ["AXIS_TOLERANCE", "check_inertial_xml", "check_joints_xml"]
+__all__ = [
+    "AXIS_TOLERANCE",
+    "axes_out_of_range",
+    "check_inertial_xml",
+    "check_joints_xml",
+    "mimic_joints_xml",
+    "normalize_axes",
+    "unit_axis",
+]

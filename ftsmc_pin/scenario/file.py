@@ -278,7 +278,8 @@ def parse_scenario(data: Mapping[str, Any], default_name: str = "scenario") -> S
             raise ScenarioError(f"missing required key {key!r} at the top level")
     for key in ("system", "reference", "disturbance", "initial", "simulation", "metrics"):
         _table(data, key)
-    _table(data, "campaign")  # read by ftsmc-pin campaign (ftsmc_pin.campaign); run ignores it
+    for key in ("campaign", "tune"):  # read by ftsmc-pin campaign / tune; run ignores them
+        _table(data, key)
     system = _table(data, "system")
     _check_keys(system, _SYSTEM_KEYS, "system")
     kind = system.get("kind", "robot")

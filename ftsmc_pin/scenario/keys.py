@@ -56,6 +56,13 @@ TABLES: dict[str, tuple[Key, ...]] = {
             "none",
             "read by `ftsmc-pin campaign` (dotted key -> distribution); `run` ignores it",
         ),
+        Key(
+            "tune",
+            "table",
+            "-",
+            "none",
+            "read by `ftsmc-pin tune` (the gains to tune and the spec); `run` ignores it",
+        ),
     ),
     "system": (
         Key("kind", "string", "-", '"robot"', '"robot" or "pendulum"'),
