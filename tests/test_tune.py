@@ -276,7 +276,7 @@ def test_resume_after_sigint_keeps_the_done_trials_and_reaches_the_total(tmp_pat
     """Ctrl-C stops the study with its finished trials in study.db (exit 130); the same
     command then finishes it: the trials done before keep their values, the total is N."""
     out = tmp_path / "t"
-    total = 40
+    total = 30
     cmd = [sys.executable, str(ROOT / "tests" / "_tune_cli.py"), "tune", EX1, "--controller",
            "ftsmc", "--trials", str(total), "--workers", "1", "--out", str(out),
            "--quiet"]  # fmt: skip

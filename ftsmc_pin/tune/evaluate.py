@@ -9,7 +9,10 @@ trial once all its runs are back.
 
 from __future__ import annotations
 
+import hashlib
 import math
+import time
+from collections import OrderedDict
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -20,7 +23,7 @@ import numpy as np
 from ..campaign.spec import Campaign, draw_values, scenario_of_draw
 from ..errors import ScenarioError
 from ..metrics import Metrics, metrics_or_not
-from ..scenario import Scenario, prepare, run_prepared
+from ..scenario import Prepared, Scenario, build_controller, prepare, run_prepared
 from ..scenario.overrides import apply_overrides, parse_overridden
 from .spec import CAPABILITY, LIMIT, TuneSpec
 
@@ -67,6 +70,8 @@ class RunOutcome:
         torque_peak: max |τ| commanded per joint [N·m].
         torque_limit: the run's torque limit per joint [N·m] (None: none).
         sim_wall_s: wall time of the simulation itself [s].
+        run_wall_s: wall time of the whole run: its scenario, plant and controller built, the
+            simulation, the metrics [s].
         t_bound: the law's proven settling-time bound for these gains [s] (None: none).
     """
 
@@ -78,6 +83,7 @@ class RunOutcome:
     torque_peak: tuple[float, ...]
     torque_limit: tuple[float, ...] | None
     sim_wall_s: float
+    run_wall_s: float
     t_bound: float | None
 
 
@@ -92,6 +98,42 @@ def scenario_of_task(task: RunTask) -> Scenario:
     return scenario_of_draw(campaign, values, task.index)
 
 
+#: Built systems (model, plant, reference, τ_d) kept per process, at most this many: every
+#: trial runs on the same draws, and a draw's system does not depend on the gains.
+SYSTEM_CACHE_SIZE = 64
+
+_systems: OrderedDict[str, tuple[Any, Any]] = OrderedDict()
+
+
+def _system_key(task: RunTask) -> str:
+    """What a run's system depends on: the scenario without its controllers, the draw."""
+    rest = {k: v for k, v in task.data.items() if k != "controllers"}
+    variables = task.campaign.variables if task.campaign is not None else None
+    text = repr((sorted(rest.items(), key=str), str(task.path), variables, task.seed, task.index))
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def prepare_task(task: RunTask) -> tuple[Scenario, Prepared]:
+    """The validated scenario of a run and its prepared controller, on the system built for
+    the same draw by an earlier trial in this process when there is one (a draw's model,
+    plant and reference are the same for every trial; only the controller's gains differ)."""
+    sc = scenario_of_task(task)
+    key = _system_key(task)
+    built = _systems.get(key)
+    if built is None:
+        prep = prepare(sc, controllers=[task.controller])
+        _systems[key] = (prep.system, prep.options)
+        while len(_systems) > SYSTEM_CACHE_SIZE:
+            _systems.popitem(last=False)
+        return sc, prep
+    _systems.move_to_end(key)
+    system, options = built
+    spec = next(s for s in sc.controllers if s.name == task.controller)
+    controller = build_controller(spec, system.model.nv, sc.options.dt)
+    return sc, Prepared(scenario=sc, system=system, controllers={spec.name: controller},
+                        options=options)  # fmt: skip
+
+
 def _value(x: Any) -> float:
     return math.inf if x is None else float(x)
 
@@ -104,8 +146,8 @@ def run_task(task: RunTask) -> RunOutcome:
     """
     from .spec import metric_names
 
-    sc = scenario_of_task(task)
-    prep = prepare(sc, controllers=[task.controller])
+    start = time.perf_counter()
+    sc, prep = prepare_task(task)
     result = run_prepared(prep, task.controller)
     if result.status == "interrupted":
         raise KeyboardInterrupt
@@ -127,6 +169,7 @@ def run_task(task: RunTask) -> RunOutcome:
         torque_peak=peak,
         torque_limit=limit,
         sim_wall_s=float(result.wall_time),
+        run_wall_s=time.perf_counter() - start,
         t_bound=None if bound is None else float(bound),
     )
 
@@ -174,6 +217,7 @@ class TrialScore:
         nominal: every metric of the nominal run.
         feasible: every constraint met.
         sim_wall_s: simulation wall time of all its runs [s].
+        run_wall_s: wall time of all its runs, each built and measured [s].
         t_bound: the law's proven settling-time bound [s] (None: none).
         diverged: runs that did not complete.
     """
@@ -184,6 +228,7 @@ class TrialScore:
     nominal: Mapping[str, float]
     feasible: bool
     sim_wall_s: float
+    run_wall_s: float
     t_bound: float | None
     diverged: int
 
@@ -230,6 +275,7 @@ def score_trial(spec: TuneSpec, outcomes: Sequence[RunOutcome]) -> TrialScore:
         nominal=dict(nominal.metrics),
         feasible=all(v <= 0 for v in constraints.values()),
         sim_wall_s=sum(o.sim_wall_s for o in outcomes),
+        run_wall_s=sum(o.run_wall_s for o in outcomes),
         t_bound=nominal.t_bound,
         diverged=diverged,
     )

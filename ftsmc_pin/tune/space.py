@@ -41,8 +41,8 @@ DEFAULT_DECADES = 1.0
 DEFAULT_LINEAR_SPAN = 10.0
 
 #: Bisection steps of the repair of a refused point (the admissible fraction of the segment
-#: is found to 2⁻⁴⁰).
-REPAIR_STEPS = 40
+#: is found to 2⁻²⁰, about 1e-6).
+REPAIR_STEPS = 20
 
 #: Where the gain records of a controller type live: the sub-table of its scenario entry and
 #: the attribute of the built controller that holds the record. A type not listed has one

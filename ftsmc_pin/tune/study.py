@@ -46,6 +46,7 @@ KEY_KEPT = "segment_kept"  # fraction of the segment from trial 0 kept by the re
 KEY_NOMINAL = "nominal_metrics"  # every metric of the nominal run (inf written "inf")
 KEY_MARGINS = "margins"  # bound − score of each constraint
 KEY_SIM_WALL = "sim_wall_s"  # wall time of the trial's simulations [s]
+KEY_RUN_WALL = "run_wall_s"  # ... and of its runs, each with its scenario built [s]
 KEY_BOUND = "t_bound_s"  # the law's proven settling-time bound for the gains [s]
 #: The user attribute of an enqueued trial saying where its point comes from.
 ATTR_ORIGIN = "origin"
@@ -264,6 +265,7 @@ def _tell(study, setup: TuneSetup, pending: _Pending) -> TrialScore:
         KEY_NOMINAL: {k: _json_float(v) for k, v in score.nominal.items()},
         KEY_MARGINS: {k: _json_float(v) for k, v in score.margins.items()},
         KEY_SIM_WALL: score.sim_wall_s,
+        KEY_RUN_WALL: score.run_wall_s,
         KEY_BOUND: score.t_bound,
     })  # fmt: skip
     study.tell(trial, list(score.objectives))
