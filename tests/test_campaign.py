@@ -357,8 +357,9 @@ def finished(tmp_path_factory) -> Path:
 
 def test_the_command_writes_the_table_the_summary_the_figures_and_the_worst(finished):
     """campaign.csv has a row per draw and controller with every drawn value; summary.json
-    the fractions and quantiles per controller; the three figures; worst/ two scenario files
-    each with its replay line; the journal one line per draw."""
+    the fractions and quantiles per controller; the three figures; worst/ the two worst runs
+    of each controller as scenario files, each with its replay line; the journal one line per
+    draw."""
     rows = read_csv(finished / "campaign.csv")
     assert [(int(r["index"]), r["controller"]) for r in rows] == [
         (k, c) for k in range(4) for c in CONTROLLERS
@@ -382,7 +383,8 @@ def test_the_command_writes_the_table_the_summary_the_figures_and_the_worst(fini
     for name in ("settling_cdf.png", "settling_driver.png", "worst_runs.png"):
         assert (finished / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     worst = summary["worst"]
-    assert len(worst) == 2 and len(list((finished / "worst").glob("*.toml"))) == 2
+    assert [w["controller"] for w in worst] == ["ftsmc", "ftsmc", "boukattaya", "boukattaya"]
+    assert len(list((finished / "worst").glob("*.toml"))) == 4
     for entry in worst:
         text = (finished / entry["file"]).read_text()
         assert entry["replay"] in text and entry["replay"].startswith("ftsmc-pin run ")

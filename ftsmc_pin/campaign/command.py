@@ -64,7 +64,7 @@ class CampaignSettings:
         seed: the campaign's seed.
         controllers: controller names, in order.
         duration: duration override [s] (None: the scenario's).
-        worst: worst runs exported.
+        worst: worst runs exported per controller.
     """
 
     scenario: str
@@ -173,7 +173,7 @@ def add_parser(subparsers: Any) -> None:
         type=int,
         default=DEFAULT_WORST,
         metavar="K",
-        help=f"worst runs exported to DIR/worst (default {DEFAULT_WORST})",
+        help=f"worst runs of each controller exported to DIR/worst (default {DEFAULT_WORST})",
     )
     p.add_argument("--out", metavar="DIR", help="output folder (default runs/campaign-NAME-TIME)")
     p.add_argument(

@@ -101,24 +101,36 @@ def driver_figure(records: Sequence[CampaignRecord], duration: float | None = No
 
 
 def worst_figure(worst: Sequence[tuple[CampaignRecord, Any]], band: float | None = None) -> Figure:
-    """A strip of the worst runs: max over joints of |Ξ1| against time, one panel each (the
-    results are re-simulated from their draws)."""
-    fig = Figure(figsize=(3.2 * max(len(worst), 1), 3.0), layout="constrained")
-    axes = fig.subplots(1, max(len(worst), 1), squeeze=False, sharey=True)[0]
-    for ax, (record, result) in zip(axes, worst, strict=False):
-        err = np.max(np.abs(result.error), axis=1)
-        ax.semilogy(result.t, np.maximum(err, 1e-12), linewidth=0.9)
-        if band is not None:
-            ax.axhline(band, color="k", linestyle="--", linewidth=0.8)
-        state = (
-            record.status
-            if record.status != "completed"
-            else (f"T = {record.settling_time_s:.3g} s" if record.settled else "never settled")
-        )
-        ax.set_title(f"draw {record.index}, {record.controller}\n{state}", fontsize="small")
-        ax.set_xlabel("t [s]")
-        ax.grid(True, alpha=0.3)
-    axes[0].set_ylabel("max |Ξ1| [rad]")
+    """A strip of the worst runs, one row per controller: max over joints of |Ξ1| against
+    time, one panel each (the results are re-simulated from their draws)."""
+    rows: dict[str, list[tuple[CampaignRecord, Any]]] = {}
+    for record, result in worst:
+        rows.setdefault(record.controller, []).append((record, result))
+    n_cols = max((len(v) for v in rows.values()), default=1)
+    fig = Figure(figsize=(3.0 * n_cols, 2.6 * max(len(rows), 1)), layout="constrained")
+    axes = fig.subplots(max(len(rows), 1), n_cols, squeeze=False, sharey=True)
+    for i, runs in enumerate(rows.values()):
+        for j in range(n_cols):
+            ax = axes[i][j]
+            if j >= len(runs):
+                ax.set_visible(False)
+                continue
+            record, result = runs[j]
+            err = np.max(np.abs(result.error), axis=1)
+            ax.semilogy(result.t, np.maximum(err, 1e-12), linewidth=0.9)
+            if band is not None:
+                ax.axhline(band, color="k", linestyle="--", linewidth=0.8)
+            if record.status != "completed":
+                state = record.status
+            elif record.settled:
+                state = f"T = {record.settling_time_s:.3g} s"
+            else:
+                state = "never settled"
+            ax.set_title(f"{record.controller}, draw {record.index}: {state}", fontsize="small")
+            ax.grid(True, alpha=0.3)
+            if i == len(rows) - 1:
+                ax.set_xlabel("t [s]")
+        axes[i][0].set_ylabel("max |Ξ1| [rad]")
     return fig
 
 

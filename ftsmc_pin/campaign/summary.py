@@ -173,10 +173,15 @@ def badness(record: CampaignRecord) -> tuple[float, float, float]:
 
 
 def worst_records(records: Sequence[CampaignRecord], k: int) -> list[CampaignRecord]:
-    """The ``k`` worst runs (see [`badness`][ftsmc_pin.campaign.summary.badness]); ties by
-    draw index."""
-    ranked = sorted(records, key=lambda r: (tuple(-x for x in badness(r)), r.index))
-    return ranked[: max(0, k)]
+    """The ``k`` worst runs of each controller (see
+    [`badness`][ftsmc_pin.campaign.summary.badness]; ties by draw index), controller by
+    controller in their order, worst first."""
+    out: list[CampaignRecord] = []
+    for name in dict.fromkeys(r.controller for r in records):
+        rs = [r for r in records if r.controller == name]
+        ranked = sorted(rs, key=lambda r: (tuple(-x for x in badness(r)), r.index))
+        out.extend(ranked[: max(0, k)])
+    return out
 
 
 def _fraction(x: float | None) -> str:
