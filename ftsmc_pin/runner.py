@@ -9,10 +9,10 @@ from __future__ import annotations
 
 import json
 import sys
-from contextlib import ExitStack
+from contextlib import ExitStack, nullcontext
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import TextIO
+from typing import TYPE_CHECKING, TextIO
 
 import numpy as np
 
@@ -39,6 +39,9 @@ from .progress import Reporter
 from .result import Result
 from .scenario import Prepared, run_prepared
 from .simulate.loop import law_job
+
+if TYPE_CHECKING:
+    from .figure_workers import FigurePool
 
 
 @dataclass
@@ -141,6 +144,26 @@ def run_and_write(
 def _run_and_write_locked(
     prep: Prepared, folder: Path, *, plots: bool, html: bool, progress: bool, log: TextIO
 ) -> RunOutput:
+    # The figures' worker processes are forked now, so that they import matplotlib while the
+    # simulation runs (where the machine has cores to spare; see ftsmc_pin.figure_workers).
+    from .figure_workers import FigurePool
+
+    with FigurePool() if plots else nullcontext() as pool:
+        return _simulate_and_write(
+            prep, folder, plots=plots, html=html, progress=progress, log=log, pool=pool
+        )
+
+
+def _simulate_and_write(
+    prep: Prepared,
+    folder: Path,
+    *,
+    plots: bool,
+    html: bool,
+    progress: bool,
+    log: TextIO,
+    pool: FigurePool | None,
+) -> RunOutput:
     sc = prep.scenario
     run = RunOutput(out=folder)
     reporter = Reporter(quiet=not progress)
@@ -200,26 +223,20 @@ def _run_and_write_locked(
     kind = prep.system.kind
     target = task_space_target(prep, results)
     with ExitStack() as stack:
-        # The figures are written by worker processes (where there are cores to spare) while
-        # this process writes the animation; each finished file is moved into the folder.
-        batch, figure_tmp = None, None
-        if plots and results:
-            from .plots.parallel import FigureBatch
-            from .plots.writers import figure_jobs, task_space_job
-
+        # The figures are written by the worker processes (where there are cores to spare)
+        # while this process writes the animation; each finished file is moved into the folder.
+        planned, figure_tmp = None, None
+        if plots and results and pool is not None:
             figure_tmp = stack.enter_context(staging(folder))
-            jobs = figure_jobs(
-                results,
+            planned = pool.plan(
                 figure_tmp,
+                results=results,
                 kind="pendulum" if kind == "pendulum" else "arm",
                 markers=_markers(run.results),
                 band=sc.band,
                 initial_conditions=cases or None,
-                style=plot_style(prep),
+                prismatic=joint_is_prismatic(prep),
             )
-            if target is not None:  # a task-space reference: commanded vs followed path
-                jobs.append(task_space_job(results, prep.system.reference, figure_tmp))
-            batch = stack.enter_context(FigureBatch(jobs))
         if html and results:
             from .viewer import export_animation
 
@@ -233,9 +250,13 @@ def _run_and_write_locked(
                 raise
             except FtsmcError as exc:
                 print(f"animation not written: {exc}", file=log)
-        if batch is not None and figure_tmp is not None:
-            with reporter.writing(f"{len(batch.jobs)} figures"):
-                written = batch.wait()
+        if planned is not None and figure_tmp is not None:
+            with reporter.writing("figures"):
+                written = planned.wait()
+                if target is not None:  # a task-space reference: commanded vs followed path
+                    from .plots.writers import task_space_job
+
+                    written.append(task_space_job(results, prep.system.reference, figure_tmp).run())
             run.files += [atomic_move(p, folder / p.relative_to(figure_tmp)) for p in written]
     return run
 

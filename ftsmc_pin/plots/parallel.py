@@ -15,8 +15,6 @@ so that its error is raised here, as it would be without workers.
 from __future__ import annotations
 
 import multiprocessing
-import os
-import signal
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,8 +22,7 @@ from typing import Any
 
 from matplotlib.figure import Figure
 
-#: Environment variable: the number of worker processes that write figures (0 or 1: none).
-WORKERS_ENV = "FTSMC_PIN_PLOT_WORKERS"
+from ..figure_workers import ignore_interrupts, worker_count
 
 
 @dataclass(frozen=True)
@@ -45,45 +42,11 @@ class FigureJob:
 _JOBS: list[FigureJob] = []
 
 
-def _worker_init() -> None:  # pragma: no cover  (runs in the worker processes)
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
-
-
 def _worker_run(index: int) -> tuple[int, str | None]:  # pragma: no cover  (in a worker)
     try:
         return index, str(_JOBS[index].run())
     except Exception:  # raised again in the parent, where the job is run once more
         return index, None
-
-
-def spare_cores() -> int:
-    """Cores this process may use that the machine's other work leaves free: the cores, less
-    the 1-minute load average beyond this process's own core (at least 1)."""
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1
-    try:
-        others = max(0.0, os.getloadavg()[0] - 1.0)
-    except OSError:  # no load average on this system
-        others = 0.0
-    return max(1, min(cores, int(round(cores - others))))
-
-
-def worker_count(n_jobs: int) -> int:
-    """Worker processes for ``n_jobs`` figures: ``FTSMC_PIN_PLOT_WORKERS`` if set, else the
-    spare cores ([`spare_cores`][ftsmc_pin.plots.parallel.spare_cores]); never more than the
-    jobs; 0 means none (write here: with one spare core, workers would only add work)."""
-    text = os.environ.get(WORKERS_ENV, "").strip()
-    if text:
-        try:
-            wanted = int(text)
-        except ValueError:
-            wanted = 1
-    else:
-        wanted = spare_cores()
-    if "fork" not in multiprocessing.get_all_start_methods():
-        wanted = 1
-    wanted = min(wanted, n_jobs)
-    return wanted if wanted >= 2 else 0
 
 
 class FigureBatch:
@@ -101,7 +64,7 @@ class FigureBatch:
         if count >= 2:
             _JOBS[:] = self.jobs
             context = multiprocessing.get_context("fork")
-            self._pool = context.Pool(count, initializer=_worker_init)
+            self._pool = context.Pool(count, initializer=ignore_interrupts)
             self._pending = self._pool.map_async(_worker_run, range(len(self.jobs)), chunksize=1)
 
     def wait(self) -> list[Path]:

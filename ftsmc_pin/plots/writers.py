@@ -266,15 +266,19 @@ def figure_jobs(
     sweep: Sequence[Any] | None = None,
     sweep_bound: float | None = None,
     style: PlotStyle | None = None,
+    prismatic: tuple[bool, ...] = (),
 ) -> list[FigureJob]:
     """The figures [`plot_all`][ftsmc_pin.plots.plot_all] writes, as jobs not yet run (for a
     [`FigureBatch`][ftsmc_pin.plots.parallel.FigureBatch]); the arguments are plot_all's, and
-    ``style`` replaces the kind's style (the runner's carries the joints' types)."""
+    ``style`` replaces the kind's style; ``prismatic`` (per joint, whether it is prismatic)
+    is set on it, for units in m and N."""
     if kind not in ("arm", "pendulum"):
         raise InvalidParameter("kind", kind, "use 'arm' (Example 2) or 'pendulum' (Example 1)")
     out = Path(out)
     base = style or (ARM_STYLE if kind == "arm" else PENDULUM_STYLE)
     style = replace(base, labels={**base.labels, **labels}) if labels else base
+    if prismatic:
+        style = replace(style, prismatic=tuple(prismatic))
     jobs = _tracking_jobs(results, out, style)
     jobs += _error_jobs(results, out, band, None, markers, style)
     jobs += _disturbance_jobs(results, out, markers, style)

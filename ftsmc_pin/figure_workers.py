@@ -1,0 +1,194 @@
+"""Figure worker processes forked ahead of the figures, before a run's simulation.
+
+Matplotlib is not thread-safe, so figures are written by forked worker processes: one per
+core that the machine's load leaves free ([`spare_cores`][ftsmc_pin.figure_workers.spare_cores];
+``FTSMC_PIN_PLOT_WORKERS`` to choose, 0 or 1 for none). ``ftsmc-pin run`` forks them before
+it simulates: they import matplotlib and warm up (fonts, mathtext) on a spare core while the
+simulation runs, so the run's own process never imports matplotlib. Once the results exist,
+[`FigurePool.plan`][ftsmc_pin.figure_workers.FigurePool.plan] pickles the figures' arguments
+once into the figures' folder and each worker writes a share of the PNGs, one at a time, as
+it becomes free. A worker ignores SIGINT (the parent, which receives it too, stops the
+workers and keeps what it wrote) and dies on SIGTERM; a figure that fails in a worker is built
+again in the parent, where its error is raised. This module does not import matplotlib.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import signal
+from pathlib import Path
+from typing import Any
+
+#: Environment variable: the number of worker processes that write figures (0 or 1: none).
+WORKERS_ENV = "FTSMC_PIN_PLOT_WORKERS"
+
+
+def spare_cores() -> int:
+    """Cores this process may use that the machine's other work leaves free: the cores, less
+    the 1-minute load average beyond this process's own core (at least 1)."""
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1
+    try:
+        others = max(0.0, os.getloadavg()[0] - 1.0)
+    except OSError:  # no load average on this system
+        others = 0.0
+    return max(1, min(cores, int(round(cores - others))))
+
+
+def worker_count(n_jobs: int) -> int:
+    """Worker processes for ``n_jobs`` figures: ``FTSMC_PIN_PLOT_WORKERS`` if set, else the
+    spare cores ([`spare_cores`][ftsmc_pin.figure_workers.spare_cores]); never more than the
+    jobs; 0 means none (write here: with one spare core, workers would only add work)."""
+    text = os.environ.get(WORKERS_ENV, "").strip()
+    if text:
+        try:
+            wanted = int(text)
+        except ValueError:
+            wanted = 1
+    else:
+        wanted = spare_cores()
+    if "fork" not in multiprocessing.get_all_start_methods():
+        wanted = 1
+    wanted = min(wanted, n_jobs)
+    return wanted if wanted >= 2 else 0
+
+
+def ignore_interrupts() -> None:  # pragma: no cover  (runs in the worker processes)
+    """A worker's signals: SIGINT ignored (the parent stops the workers), SIGTERM kills."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+# ---------------------------------------------------------------------------------------------
+# Workers started ahead: forked before the simulation, they import matplotlib meanwhile
+# ---------------------------------------------------------------------------------------------
+
+#: The jobs of each figure plan a worker has read (plan file -> jobs), so that a worker builds
+#: them once however many of their figures it writes.
+_PLANS: dict[str, list[Any]] = {}
+
+
+def _warm_worker() -> None:  # pragma: no cover  (runs in the worker processes)
+    """Ignore SIGINT, then import matplotlib and draw a small figure (fonts, mathtext), so
+    that the first real figure does not pay for them."""
+    ignore_interrupts()
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    from .plots.style import _plain_ticks
+
+    fig = Figure(figsize=(2, 1))
+    ax = fig.add_subplot()
+    ax.semilogy([0.0, 1.0], [1e-3, 1.0], label=r"$|\Xi_1|$")
+    ax.set_ylabel(r"$\tau$ [N·m]")
+    _plain_ticks(fig)
+    FigureCanvasAgg(fig).draw()
+
+
+def _plan_jobs(plan: str) -> list[Any]:
+    """The jobs of a plan file (the keyword arguments of
+    [`figure_jobs`][ftsmc_pin.plots.writers.figure_jobs], pickled)."""
+    if plan not in _PLANS:
+        import pickle
+
+        from .plots.writers import figure_jobs
+
+        with open(plan, "rb") as f:
+            _PLANS[plan] = figure_jobs(**pickle.load(f))
+    return _PLANS[plan]
+
+
+def _plan_count(plan: str) -> int:  # pragma: no cover  (runs in a worker)
+    return len(_plan_jobs(plan))
+
+
+def _plan_run(task: tuple[str, int]) -> tuple[int, str | None]:  # pragma: no cover  (worker)
+    plan, index = task
+    try:
+        return index, str(_plan_jobs(plan)[index].run())
+    except Exception:  # raised again in the parent, where the job is run once more
+        return index, None
+
+
+class FigurePool:
+    """Worker processes forked early (before a run's simulation), which import matplotlib
+    and warm up while the simulation runs on another core; later, [`plan`][ftsmc_pin.plots.
+    parallel.FigurePool.plan] has them write a run's figures. Without spare cores (see
+    [`worker_count`][ftsmc_pin.plots.parallel.worker_count]) there are no workers and the
+    figures are written in the calling process. Close it (or use it as a context manager).
+
+    Args:
+        expected_jobs: about how many figures will be asked for (caps the workers).
+    """
+
+    def __init__(self, expected_jobs: int = 8) -> None:
+        count = worker_count(expected_jobs)
+        self._pool: Any = None
+        if count >= 2:
+            context = multiprocessing.get_context("fork")
+            self._pool = context.Pool(count, initializer=_warm_worker)
+
+    @property
+    def workers(self) -> bool:
+        """Whether there are worker processes."""
+        return self._pool is not None
+
+    def plan(self, folder: Path, **figure_args: Any) -> PlannedFigures:
+        """Start writing the figures [`figure_jobs`][ftsmc_pin.plots.writers.figure_jobs]
+        makes of ``figure_args`` (its keyword arguments; ``out`` is set to ``folder``). The
+        arguments are pickled once into ``folder`` for the workers."""
+        return PlannedFigures(self, Path(folder), {**figure_args, "out": Path(folder)})
+
+    def close(self) -> None:
+        """Stop the workers."""
+        if self._pool is not None:
+            self._pool.terminate()
+            self._pool.join()
+            self._pool = None
+
+    def __enter__(self) -> FigurePool:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+class PlannedFigures:
+    """The figures of one plan being written (see [`FigurePool.plan`][ftsmc_pin.plots.parallel.
+    FigurePool.plan]); [`wait`][ftsmc_pin.plots.parallel.PlannedFigures.wait] for them."""
+
+    #: Name of the pickled plan in the figures' folder.
+    PLAN_FILE = ".figure-plan.pickle"
+
+    def __init__(self, pool: FigurePool, folder: Path, figure_args: dict[str, Any]) -> None:
+        self._args = figure_args
+        self._pending: Any = None
+        self._pool = pool
+        if pool.workers:
+            import pickle
+
+            plan = folder / self.PLAN_FILE
+            with open(plan, "wb") as f:
+                pickle.dump(figure_args, f, protocol=pickle.HIGHEST_PROTOCOL)
+            self._plan = str(plan)
+            count = pool._pool.apply(_plan_count, (self._plan,))
+            tasks = [(self._plan, i) for i in range(count)]
+            self._pending = pool._pool.map_async(_plan_run, tasks, chunksize=1)
+
+    def wait(self) -> list[Path]:
+        """The paths written, in the plan's order (a figure the workers could not write is
+        written here, where its error is raised)."""
+        if self._pending is None:
+            from .plots.writers import figure_jobs
+
+            return [job.run() for job in figure_jobs(**self._args)]
+        done = dict(self._pending.get())
+        self._pending = None
+        missing = [i for i, path in done.items() if path is None]
+        if missing:
+            from .plots.writers import figure_jobs
+
+            jobs = figure_jobs(**self._args)
+            for i in missing:
+                done[i] = str(jobs[i].run())
+        return [Path(done[i]) for i in sorted(done)]

@@ -1,0 +1,68 @@
+"""ftsmc-pin run's figure workers: forked before the simulation, they write the figures, and
+the run's own process never imports matplotlib; the files are those written without them."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+from ftsmc_pin.figure_workers import WORKERS_ENV, spare_cores, worker_count
+
+_RUN = textwrap.dedent(
+    """
+    import json, sys
+    from ftsmc_pin.runner import run_and_write
+    from ftsmc_pin.scenario import load_scenario, prepare
+    prep = prepare(load_scenario("paper_example2"), duration=0.5)
+    out = run_and_write(prep, sys.argv[1], html=False, progress=False)
+    print(json.dumps({
+        "matplotlib": any(m == "matplotlib" or m.startswith("matplotlib.") for m in sys.modules),
+        "files": sorted(p.name for p in out.files),
+    }))
+    """
+)
+
+
+def _run(folder, workers: int) -> dict:
+    env = {**os.environ, WORKERS_ENV: str(workers)}
+    done = subprocess.run(
+        [sys.executable, "-c", _RUN, str(folder)],
+        env=env, capture_output=True, text=True, check=True, timeout=600,
+    )  # fmt: skip
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+@pytest.mark.slow
+def test_workers_write_the_figures_the_run_would_write_itself(tmp_path):
+    """With two workers the run's process does not import matplotlib, and it writes the same
+    PNG files, byte for byte, as a run without workers (which imports it)."""
+    with_workers = _run(tmp_path / "workers", 2)
+    alone = _run(tmp_path / "alone", 0)
+    assert with_workers["matplotlib"] is False and alone["matplotlib"] is True
+    assert with_workers["files"] == alone["files"]
+    pngs = [name for name in alone["files"] if name.endswith(".png")]
+    assert len(pngs) >= 8
+    for name in pngs:
+        mine, theirs = tmp_path / "workers" / name, tmp_path / "alone" / name
+        assert mine.read_bytes() == theirs.read_bytes(), name
+    assert not list((tmp_path / "workers").glob(".*"))  # no staging folder or plan left
+
+
+def test_worker_count_follows_the_environment_and_the_jobs(monkeypatch):
+    """FTSMC_PIN_PLOT_WORKERS decides when set (0 or 1: none, as one worker would only add a
+    process); never more workers than figures; unset, the spare cores decide."""
+    monkeypatch.setenv(WORKERS_ENV, "3")
+    assert worker_count(9) == 3 and worker_count(2) == 2
+    monkeypatch.setenv(WORKERS_ENV, "1")
+    assert worker_count(9) == 0
+    monkeypatch.setenv(WORKERS_ENV, "0")
+    assert worker_count(9) == 0
+    monkeypatch.delenv(WORKERS_ENV)
+    spare = spare_cores()
+    assert 1 <= spare <= len(os.sched_getaffinity(0))
+    assert worker_count(9) == (min(spare, 9) if spare >= 2 else 0)
