@@ -1,31 +1,31 @@
 """The default robot scenario, scaled to the robot (``ftsmc-pin run --robot NAME``).
 
 One fixed scenario (a 1 kg payload, 0.5 N·m·s/rad of friction, 0.3 rad of motion) does not fit
-a finger and a 30 kg arm alike. :func:`robot_defaults` chooses every value from the robot's own
+a finger and a 30 kg arm alike. `robot_defaults` chooses every value from the robot's own
 model and says why, so the run is reproducible from what it prints:
 
 * **locked joints**: grippers, fingers, wheels, casters and suspensions (by joint name) when
   the robot has other joints, and joints that carry no mass (a singular M(q));
 * **joint ranges**: the URDF's limits; a joint without limits (continuous, or a URDF with
-  lower = upper = 0, the reading ``robot/urdf_data`` states) gets home ± :data:`FREE_RANGE`;
-* **payload**: :data:`PAYLOAD_FRACTION` of the mass of the last moving link of the controlled
+  lower = upper = 0, the reading ``robot/urdf_data`` states) gets home ± `FREE_RANGE`;
+* **payload**: `PAYLOAD_FRACTION` of the mass of the last moving link of the controlled
   chain (the deepest joint's body, locked joints merged), at that link's centre of mass, so it
-  adds mass and inertia in proportion; reduced until λ_max(M0⁻¹M) ≤ :data:`MAX_INERTIA_RATIO`;
+  adds mass and inertia in proportion; reduced until λ_max(M0⁻¹M) ≤ `MAX_INERTIA_RATIO`;
 * **friction**: viscous 0.5 N·m·s/rad and Coulomb 0.2 N·m (tanh(q̇/0.05)), scaled down per
-  joint where its damping rate (viscous + Coulomb/ε)·(M⁻¹)_ii exceeds :data:`FRICTION_RATE`,
-  then all together until λ_max(M⁻¹D) ≤ :data:`FRICTION_RATE` at home (on a 1e-4 kg·m² wrist
+  joint where its damping rate (viscous + Coulomb/ε)·(M⁻¹)_ii exceeds `FRICTION_RATE`,
+  then all together until λ_max(M⁻¹D) ≤ `FRICTION_RATE` at home (on a 1e-4 kg·m² wrist
   the fixed values would stop the joint in 20 µs, which no real joint does);
 * **home**: the middle of the ranges or the neutral configuration moved inside them, the one
-  that needs less torque at rest; when both need more than :data:`TORQUE_FRACTION` of an
-  effort limit, a search of the ranges (:func:`_search_home`: local minima of the gravity
-  torque over the effort limits from :data:`HOME_STARTS` starts, the one whose reference needs
+  that needs less torque at rest; when both need more than `TORQUE_FRACTION` of an
+  effort limit, a search of the ranges (`_search_home`: local minima of the gravity
+  torque over the effort limits from `HOME_STARTS` starts, the one whose reference needs
   the least torque);
 * **reference**: sinusoids of amplitude 0.3 rad around home, scaled down until the plant's
   inverse dynamics (RNEA with payload and friction) along the whole reference stays within
-  :data:`TORQUE_FRACTION` of the URDF effort limits.
+  `TORQUE_FRACTION` of the URDF effort limits.
 
 When the reference cannot be made feasible (the torque at rest at the best home found already
-exceeds the limit), :class:`~ftsmc_pin.errors.InfeasibleReference` names the joint, the needed
+exceeds the limit), `InfeasibleReference` names the joint, the needed
 and the available torque and how to proceed.
 """
 
@@ -179,7 +179,7 @@ def _span(values: tuple[float, ...]) -> str:
 
 
 def default_lock(robot: Robot) -> list[str]:
-    """Joints the default scenario locks: names of :data:`LOCK_PATTERN` (unless that would
+    """Joints the default scenario locks: names of `LOCK_PATTERN` (unless that would
     lock every joint), and joints whose subtree has no mass."""
     names = list(robot.joint_names)
     by_name = [n for n in names if LOCK_PATTERN.search(n)]
@@ -253,7 +253,7 @@ def robot_defaults(
 
     Args:
         source: robots/ folder, URDF path or example-robot-data name.
-        lock: joints to lock (default: :func:`default_lock`).
+        lock: joints to lock (default: `default_lock`).
         package_dirs: folders holding the URDF's ``package://`` packages.
         torque_limit: "urdf" (the URDF's effort limits) or "none".
         amplitude: requested reference amplitude [rad or m].

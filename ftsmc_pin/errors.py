@@ -1,6 +1,6 @@
 """Exception hierarchy of ftsmc_pin.
 
-Every error the package raises on purpose derives from :class:`FtsmcError`; each subclass also
+Every error the package raises on purpose derives from `FtsmcError`; each subclass also
 derives from the matching builtin so that ``except ValueError`` keeps working. Messages say what
 is wrong *and* how to fix it.
 """
@@ -168,7 +168,7 @@ class SimulationDiverged(FtsmcError, RuntimeError):
     """A closed-loop run produced NaN or blew up. The partial result is attached.
 
     Attributes:
-        result: the :class:`~ftsmc_pin.result.Result` computed up to the failure.
+        result: the `Result` computed up to the failure.
     """
 
     def __init__(self, message: str, result: object = None) -> None:

@@ -2,17 +2,17 @@
 
 One place for what every ``XParams.__post_init__`` and ``XParams.from_dict`` needs:
 
-* :func:`is_real`: whether a value is a real number (booleans and strings are not);
-* :func:`real`, :func:`flag`, :func:`gain`: turn a value into a finite float, a bool, or a gain
+* `is_real`: whether a value is a real number (booleans and strings are not);
+* `real`, `flag`, `gain`: turn a value into a finite float, a bool, or a gain
   (one number for every joint, or a tuple with one number per joint), raising
-  :class:`~ftsmc_pin.errors.InvalidParameter` naming the field otherwise;
-* :func:`require`, :func:`positive`: a constraint on a value (or on every entry of a gain),
+  `InvalidParameter` naming the field otherwise;
+* `require`, `positive`: a constraint on a value (or on every entry of a gain),
   with a message that names the constraint and why it holds;
-* :func:`values`, :func:`broadcast`: a gain's entries as a 1-D array, or as an array of
+* `values`, `broadcast`: a gain's entries as a 1-D array, or as an array of
   shape (nv,);
-* :class:`ParamSet`: the mixin giving :meth:`ParamSet.from_dict`, which rejects unknown keys
-  with :class:`~ftsmc_pin.errors.ScenarioError` listing the valid ones (unknown keys are a
-  malformed scenario table; bad values are :class:`~ftsmc_pin.errors.InvalidParameter`).
+* `ParamSet`: the mixin giving `ParamSet.from_dict`, which rejects unknown keys
+  with `ScenarioError` listing the valid ones (unknown keys are a
+  malformed scenario table; bad values are `InvalidParameter`).
 """
 
 from __future__ import annotations
@@ -66,7 +66,7 @@ def gain(name: str, value: object) -> Gain:
     """``value`` (a number, or a flat list/tuple/array of numbers, one per joint) as a gain.
 
     A one-entry list becomes a plain float. Entries are not checked for sign: use
-    :func:`positive` or :func:`require` with the constraint the gain must meet.
+    `positive` or `require` with the constraint the gain must meet.
 
     Raises:
         InvalidParameter: not a number nor a non-empty flat list of numbers, or not finite.
@@ -101,7 +101,7 @@ def values(value: Gain) -> FloatArray:
 
 
 def require(name: str, value: object, ok: bool, reason: str) -> None:
-    """Raise :class:`InvalidParameter` ``invalid name = value: reason`` unless ``ok``.
+    """Raise `InvalidParameter` ``invalid name = value: reason`` unless ``ok``.
 
     ``reason`` names the violated constraint and why the method needs it, e.g.
     ``"must be >= 1, or Eq. 44 is singular at zero error"``.
@@ -323,7 +323,7 @@ def nonnegative(name: str, value: object, reason: str = "must be >= 0") -> float
 class ParamSet:
     """Mixin for a frozen parameter dataclass built from a scenario table.
 
-    Subclasses set :attr:`_what` to the name scenario files use for them.
+    Subclasses set `_what` to the name scenario files use for them.
     """
 
     #: What the parameters configure, as scenario files name it (used in messages).
@@ -331,7 +331,7 @@ class ParamSet:
 
     @classmethod
     def field_names(cls) -> tuple[str, ...]:
-        """Names accepted by :meth:`from_dict`, in declaration order."""
+        """Names accepted by `from_dict`, in declaration order."""
         return tuple(f.name for f in fields(cls))  # type: ignore[arg-type]
 
     @classmethod
@@ -355,15 +355,15 @@ class ParamSet:
             self._store(name, real(name, getattr(self, name)))
 
     def _gains(self, *names: str) -> None:
-        """Store each named field (every field if none is named) as a :data:`Gain`."""
+        """Store each named field (every field if none is named) as a `Gain`."""
         for name in names or self.field_names():
             self._store(name, gain(name, getattr(self, name)))
 
     def _check(self, name: str, ok: bool, reason: str) -> None:
-        """:func:`require` on field ``name``."""
+        """`require` on field ``name``."""
         require(name, getattr(self, name), ok, reason)
 
     def _positive(self, names: Iterable[str], reason: str = "must be > 0") -> None:
-        """:func:`positive` on each named field."""
+        """`positive` on each named field."""
         for name in names:
             positive(name, getattr(self, name), reason)

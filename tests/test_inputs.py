@@ -473,3 +473,25 @@ def test_a_circle_out_of_a_planar_arms_plane_is_unreachable(arm):
     ref = TaskSpaceReference(arm, CirclePath(0.05, plane="xz"), duration=0.2, start=[0.3, 0.6],
                              orientation_cost=0.0)  # fmt: skip
     assert ref.residual <= ref.tolerance
+
+
+@pytest.mark.parametrize(
+    ("system", "reference", "named"),
+    [
+        ({"source": ""}, {"type": "paper_eq51"}, "[system] source must be a robots/ folder"),
+        ({"source": "ur5", "package_dirs": [""]}, {"type": "paper_eq51"}, "package_dirs"),
+        (
+            {"source": "two_link_arm", "plant": {"engine": "mujoco", "mjcf": ""}},
+            {"type": "paper_eq51"},
+            "[system.plant] mjcf must be the path of an MJCF file",
+        ),
+        ({"source": "two_link_arm"}, {"type": "csv", "path": " "}, "is not a file path"),
+    ],
+)
+def test_an_empty_path_in_a_scenario_is_refused(system, reference, named):
+    """The scenario file's path keys refuse an empty string as the command line does."""
+    from ftsmc_pin.scenario import prepare
+
+    data = {**PENDULUM, "system": system, "reference": reference}
+    with pytest.raises(ScenarioError, match=re.escape(named)):
+        prepare(parse_scenario(data))

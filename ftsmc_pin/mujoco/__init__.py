@@ -1,10 +1,10 @@
 """A second, independent plant engine: the same controller (its nominal model stays
 Pinocchio's) on a MuJoCo plant built from the same URDF or read from an MJCF file.
 
-Modules: ``options`` (:class:`MujocoOptions`, the scenario's ``[system] plant``; imports no
+Modules: ``options`` (`MujocoOptions`, the scenario's ``[system] plant``; imports no
 MuJoCo), ``model`` (the MuJoCo model from the Pinocchio model, or an MJCF matched to the URDF),
-``perturb`` (a :class:`~ftsmc_pin.robot.Perturbation` on MuJoCo's fields), ``plant``
-(:class:`MujocoPlant` and :func:`mujoco_plant`).
+``perturb`` (a `Perturbation` on MuJoCo's fields), ``plant``
+(`MujocoPlant` and `mujoco_plant`).
 """
 
 from __future__ import annotations

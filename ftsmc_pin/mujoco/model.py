@@ -73,7 +73,7 @@ def _set_inertial(body: mujoco.MjsBody, mass: float, lever, rotational: np.ndarr
     """The body's inertial. MuJoCo refuses principal moments with I3 > I1 + I2 by any amount;
     the robot loader accepts an excess up to 1e-6 of their sum as rounding of the URDF's
     printed values (finger_edu's finger_lower_link), so such an excess is removed here by
-    raising I1 and I2 by half of it (the repair's own rule, :func:`_physical_moments`; a change of
+    raising I1 and I2 by half of it (the repair's own rule, `_physical_moments`; a change of
     the link's inertia below 1e-6 of its sum), plus 1e-12·I3 each so that the rounding of
     I1 + I2 cannot leave an excess."""
     moments, quat = _principal(rotational)
@@ -87,7 +87,7 @@ def _set_inertial(body: mujoco.MjsBody, mass: float, lever, rotational: np.ndarr
 
 
 def spec_from_robot(robot) -> mujoco.MjSpec:
-    """An MjSpec of a (reduced) :class:`~ftsmc_pin.robot.Robot`: one body per moving joint at
+    """An MjSpec of a (reduced) `Robot`: one body per moving joint at
     Pinocchio's joint placement, with a hinge or slide joint along Pinocchio's axis, the
     nominal armature and the URDF's position limits (MuJoCo enforces them with ``mj_step``
     only); each link of the robot a body welded to its joint's body, named as the link, with

@@ -1,4 +1,4 @@
-"""How a MuJoCo plant integrates and applies friction: :class:`MujocoOptions`, and the
+"""How a MuJoCo plant integrates and applies friction: `MujocoOptions`, and the
 ``[system] plant`` value of a scenario file (which does not import MuJoCo)."""
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ ENGINES = ("pinocchio", "mujoco")
 
 @dataclass(frozen=True)
 class MujocoOptions:
-    """Options of a :class:`~ftsmc_pin.mujoco.plant.MujocoPlant`.
+    """Options of a `MujocoPlant`.
 
     Attributes:
         integrator: ``"rk4"`` (default): the simulator's own RK4 stages, each q̈ from
@@ -99,7 +99,7 @@ def plant_options(value: Any, base_dir: Path | None = None) -> MujocoOptions | N
 
     Args:
         value: ``None``, ``"pinocchio"``, ``"mujoco"``, or a table with ``engine`` and the
-            fields of :class:`MujocoOptions` (``integrator``, ``timestep``, ``coulomb``,
+            fields of `MujocoOptions` (``integrator``, ``timestep``, ``coulomb``,
             ``mjcf``).
         base_dir: folder against which a relative ``mjcf`` path is read (the scenario's).
 
@@ -133,8 +133,11 @@ def plant_options(value: Any, base_dir: Path | None = None) -> MujocoOptions | N
         return None
     mjcf = value.get("mjcf")
     if mjcf is not None:
-        if not isinstance(mjcf, str):
-            raise ScenarioError(f"[system.plant] mjcf must be a path (string), got {mjcf!r}")
+        if not isinstance(mjcf, str) or not mjcf.strip():
+            raise ScenarioError(
+                f"[system.plant] mjcf must be the path of an MJCF file (a non-empty string), got "
+                f"{mjcf!r}; leave it out to build the plant from the URDF"
+            )
         path = Path(mjcf).expanduser()
         if base_dir is not None and not path.is_absolute():
             path = base_dir / path

@@ -1,8 +1,8 @@
-"""A :class:`~ftsmc_pin.robot.Perturbation` applied to MuJoCo's own fields: ``body_mass``,
+"""A `Perturbation` applied to MuJoCo's own fields: ``body_mass``,
 ``body_ipos``, ``body_inertia`` and ``body_iquat`` (mass and inertia scales, moved centres of
 mass, random inertial error, the payload), ``dof_armature`` (armature scale), ``dof_damping``
 (viscous friction) and ``dof_frictionloss`` (Coulomb friction, when MuJoCo's own model is
-chosen). The rules are those of :class:`~ftsmc_pin.robot.PerturbedRobot`, in the same order,
+chosen). The rules are those of `PerturbedRobot`, in the same order,
 with the same random draws; bodies are found by the URDF's link names."""
 
 from __future__ import annotations

@@ -4,32 +4,32 @@ Assumption 3 of the paper asks for a reference y_des that is twice differentiabl
 ẏ_des and ÿ_des known: the sliding variable (Eq. 16) uses Ξ1 = y − y_des and
 Ξ2 = ẏ − ẏ_des, and the drift of the error dynamics is G(x) = g(x) − ÿ_des (Eq. 2). Every
 class here gives the three **exactly** (closed-form or spline derivatives, never finite
-differences) through :meth:`sample`, which the simulator calls once per control period (1 ms):
+differences) through `sample`, which the simulator calls once per control period (1 ms):
 
-* :class:`Sinusoids` — offset + Σ a·sin(ω t + φ) per joint. Presets: Example 1's
-  y_des = sin(πt/2) (:meth:`Sinusoids.paper_example1`), Example 2's y_des of Eq. 51
-  (:meth:`Sinusoids.paper_eq51`). The same class is the external torque τ_d(t) of Eq. 50
-  (:meth:`Sinusoids.paper_eq50_disturbance`, read with :meth:`Sinusoids.value`).
-* :func:`sinusoids_within_limits` — sinusoids around a home configuration that provably stay
+* `Sinusoids` — offset + Σ a·sin(ω t + φ) per joint. Presets: Example 1's
+  y_des = sin(πt/2) (`Sinusoids.paper_example1`), Example 2's y_des of Eq. 51
+  (`Sinusoids.paper_eq51`). The same class is the external torque τ_d(t) of Eq. 50
+  (`Sinusoids.paper_eq50_disturbance`, read with `Sinusoids.value`).
+* `sinusoids_within_limits` — sinusoids around a home configuration that provably stay
   within the joint limits (minus a margin), for arbitrary URDF robots.
-* :class:`QuinticWaypoints` — minimum-jerk segments through waypoints, at rest at each one (C2).
-* :class:`CsvTrajectory` — a recorded trajectory, interpolated by a C2 cubic spline.
-* :class:`ConstantReference` — regulation to a fixed configuration.
-* :class:`TaskSpaceReference` — a path of the end effector (:class:`CirclePath`,
-  :class:`LinePath`, :class:`WaypointPath`) turned into joints by pink's inverse kinematics
+* `QuinticWaypoints` — minimum-jerk segments through waypoints, at rest at each one (C2).
+* `CsvTrajectory` — a recorded trajectory, interpolated by a C2 cubic spline.
+* `ConstantReference` — regulation to a fixed configuration.
+* `TaskSpaceReference` — a path of the end effector (`CirclePath`,
+  `LinePath`, `WaypointPath`) turned into joints by pink's inverse kinematics
   and a quintic spline, checked within 1e-5 m of the path.
 
-Scenario files build them with :func:`reference_from_dict` and :func:`signal_from_dict`.
+Scenario files build them with `reference_from_dict` and `signal_from_dict`.
 
 Modules: ``base`` (the interface), ``sinusoids``, ``waypoints`` (quintic, constant),
 ``csv_file``, ``frame_paths`` (circle, line, waypoints of a frame), ``task_space`` (their
 IK), ``parse`` (scenario tables).
 
 Units: positions in rad (revolute/continuous joints) or m (prismatic), velocities in rad/s,
-accelerations in rad/s², time in s. When a :class:`Sinusoids` is used as a torque signal its
+accelerations in rad/s², time in s. When a `Sinusoids` is used as a torque signal its
 values are in N·m.
 
-Thread safety: :meth:`sample` keeps no scratch state (each call allocates its few small
+Thread safety: `sample` keeps no scratch state (each call allocates its few small
 temporaries, about 1 µs in all), so one object may be shared between threads.
 """
 

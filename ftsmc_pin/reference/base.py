@@ -55,7 +55,7 @@ def _fmt(x: float) -> str:
 
 
 class Trajectory(ABC):
-    """Base of every reference here: the :class:`~ftsmc_pin.interfaces.Reference` protocol
+    """Base of every reference here: the `Reference` protocol
     (``nv``, ``sample``) plus ``sample_many`` (plots, the viewer's ghost), ``describe`` and
     ``to_csv``."""
 
@@ -83,7 +83,7 @@ class Trajectory(ABC):
         self, path: str | Path, t: ArrayLike, joint_names: Sequence[str] | None = None
     ) -> Path:
         """Write the positions sampled at times ``t`` [s] to a CSV file readable by
-        :meth:`CsvTrajectory.from_csv`.
+        `CsvTrajectory.from_csv`.
 
         The header is ``t`` then one column per joint (``joint_names`` or ``q0, q1, ...``);
         numbers are written as Python float repr (shortest exact form), so reading it back gives the

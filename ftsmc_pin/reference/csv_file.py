@@ -36,11 +36,11 @@ class CsvTrajectory(Trajectory):
     Args:
         times: node times, strictly increasing, shape (N,) [s], N ≥ 4.
         positions: node positions, shape (N, nv) [rad or m].
-        joint_names: column names (for :meth:`describe` and :meth:`to_csv`).
+        joint_names: column names (for `describe` and `to_csv`).
         bc_type: spline end condition: "not-a-knot", "natural" (ÿ = 0 at the ends) or
             "clamped" (ẏ = 0 at the ends).
         outside: "hold" or "extrapolate".
-        source: where the data came from (for :meth:`describe`).
+        source: where the data came from (for `describe`).
 
     Raises:
         TrajectoryError: too few rows, non-increasing times, NaN, wrong shapes, bad option.
@@ -183,8 +183,8 @@ class CsvTrajectory(Trajectory):
             joint_names: if given, the columns to use, in this order (others are ignored).
             nv: if given, the number of joint columns the file must have (without
                 ``joint_names``) or the number of names (with them).
-            bc_type: the spline's end conditions, see :class:`CsvTrajectory`.
-            outside: what happens beyond the file's times, see :class:`CsvTrajectory`.
+            bc_type: the spline's end conditions, see `CsvTrajectory`.
+            outside: what happens beyond the file's times, see `CsvTrajectory`.
 
         Raises:
             TrajectoryFileNotFound: the file does not exist.

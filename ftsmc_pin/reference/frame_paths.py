@@ -1,8 +1,8 @@
 r"""Paths of one frame in SE(3): a circle, a back-and-forth line, minimum-jerk waypoints.
 
-Each :class:`FramePath` gives the frame's target pose T*(t) at any time t [s], knowing the
+Each `FramePath` gives the frame's target pose T*(t) at any time t [s], knowing the
 pose the frame has at the start (t = 0): positions in m, angles in rad. They are the input of
-:class:`~ftsmc_pin.reference.task_space.TaskSpaceReference`, which turns one into joints.
+`TaskSpaceReference`, which turns one into joints.
 """
 
 from __future__ import annotations
@@ -180,7 +180,7 @@ class WaypointPath(FramePath):
     r"""Minimum-jerk segments through poses, at rest at each one.
 
     On [t_k, t_{k+1}], with σ(τ) = 10τ³ − 15τ⁴ + 6τ⁵ and τ = (t − t_k)/(t_{k+1} − t_k) (the
-    timing of :class:`~ftsmc_pin.reference.QuinticWaypoints`):
+    timing of `QuinticWaypoints`):
 
         p(t) = p_k + σ(τ) (p_{k+1} − p_k),   R(t) = R_k exp(σ(τ) log(R_kᵀ R_{k+1})).
 

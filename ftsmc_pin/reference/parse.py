@@ -92,17 +92,17 @@ def reference_from_dict(
 
     Types and their keys (anything else is an error that lists the valid keys):
 
-    * ``sinusoids``: see :meth:`Sinusoids.from_dict` (offset, nv, terms, name).
+    * ``sinusoids``: see `Sinusoids.from_dict` (offset, nv, terms, name).
     * ``paper_eq51``, ``paper_example1``: no other key.
     * ``within_limits``: home, lower, upper, amplitude, periods, margin, detune (see
-      :func:`sinusoids_within_limits`); lower/upper default to ``robot_limits``, home to the
-      ``home`` argument, else :func:`default_home`.
+      `sinusoids_within_limits`); lower/upper default to ``robot_limits``, home to the
+      ``home`` argument, else `default_home`.
     * ``quintic``: times, waypoints.
     * ``csv``: path (relative to ``base_dir``), joint_names, bc_type, outside.
     * ``constant``: q (defaults to the ``home`` argument).
     * ``circle``, ``line``, ``waypoints``: a path of one frame (the end effector by default),
       turned into joint space by inverse kinematics (see
-      :func:`~ftsmc_pin.reference.task_space.task_space_from_dict`); they need ``robot``,
+      `task_space_from_dict`); they need ``robot``,
       ``duration`` and ``dt``.
 
     Args:
@@ -161,7 +161,12 @@ def reference_from_dict(
             _check_keys(where, rest, REFERENCE_KEYS[kind])
             if "path" not in rest:
                 raise ScenarioError(f"{where}: missing 'path' (valid keys: {', '.join(CSV_KEYS)})")
-            path = Path(str(rest["path"]))
+            if not isinstance(rest["path"], str) or not rest["path"].strip():
+                raise ScenarioError(
+                    f"{where}: path = {rest['path']!r} is not a file path: give the CSV file "
+                    "(relative to the scenario's folder), e.g. path = 'trajectory.csv'"
+                )
+            path = Path(rest["path"])
             if base_dir is not None and not path.is_absolute():
                 path = Path(base_dir) / path
             ref = CsvTrajectory.from_csv(
@@ -191,7 +196,7 @@ def reference_from_dict(
 def signal_from_dict(d: Mapping[str, object], nv: int | None = None) -> Sinusoids:
     """Build the external torque τ_d(t) [N·m] from a scenario table keyed by ``type``.
 
-    * ``sinusoids``: see :meth:`Sinusoids.from_dict`.
+    * ``sinusoids``: see `Sinusoids.from_dict`.
     * ``paper_eq50``: Eq. (50), two channels; no other key.
     * ``zero``: no disturbance; optional ``nv`` key (else the ``nv`` argument).
 

@@ -28,7 +28,7 @@ from .base import (
 
 @dataclass(frozen=True)
 class SineTerm:
-    """One term a·sin(ω t + φ) of a :class:`Sinusoids` (a cosine is φ + π/2).
+    """One term a·sin(ω t + φ) of a `Sinusoids` (a cosine is φ + π/2).
 
     Attributes:
         amplitude: a [rad], [m] or [N·m] (the unit of the signal).
@@ -52,15 +52,15 @@ class Sinusoids(Trajectory):
 
     Derivatives are exact: ẏ_i = Σ a ω cos(ω t + φ), ÿ_i = −Σ a ω² sin(ω t + φ). The terms of
     all joints are stored as flat arrays and evaluated together (one sin and one cos over all
-    terms, then three small matrix-vector products), so :meth:`sample` costs a few µs.
+    terms, then three small matrix-vector products), so `sample` costs a few µs.
 
-    Also used for the external torque τ_d(t) (Eq. 50), of which only :meth:`value` is read.
+    Also used for the external torque τ_d(t) (Eq. 50), of which only `value` is read.
 
     Args:
-        terms: one list per joint of :class:`SineTerm` or (amplitude, omega, phase) tuples; a
+        terms: one list per joint of `SineTerm` or (amplitude, omega, phase) tuples; a
             joint with an empty list is constant. ``len(terms)`` is nv.
         offset: c, shape (nv,) [rad] (zeros by default).
-        name: short label for :meth:`describe` (e.g. "paper Eq. 51").
+        name: short label for `describe` (e.g. "paper Eq. 51").
 
     Raises:
         InvalidParameter: no joints, wrong offset length, non-finite values.
@@ -181,9 +181,9 @@ class Sinusoids(Trajectory):
             name="paper Eq. 50",
         )
 
-    #: Keys of :meth:`from_dict`.
+    #: Keys of `from_dict`.
     DICT_KEYS = ("offset", "nv", "terms", "name")
-    #: Keys of one entry of ``terms`` in :meth:`from_dict`.
+    #: Keys of one entry of ``terms`` in `from_dict`.
     TERM_KEYS = ("joint", "amplitude", "omega", "phase", "kind")
 
     @classmethod
@@ -334,7 +334,7 @@ def sinusoids_within_limits(
         A_i = min(amplitude_i, home_i − lower_i − margin, upper_i − margin − home_i)
 
     guarantees the limits at all times (up to floating-point rounding). Absent limits (±inf,
-    or |limit| ≥ :data:`UNBOUNDED_LIMIT`, as Pinocchio stores continuous joints) impose no
+    or |limit| ≥ `UNBOUNDED_LIMIT`, as Pinocchio stores continuous joints) impose no
     bound, so A_i = amplitude_i there. y(0) = home.
 
     Args:

@@ -1,9 +1,9 @@
 r"""A path of one frame (the end effector) turned into a joint reference by inverse kinematics.
 
 The controllers of the paper act in joint space (Ξ1 = y − y_des, Eq. 2); a manipulator's task
-is usually stated for the tool. :class:`TaskSpaceReference` bridges the two before the run:
+is usually stated for the tool. `TaskSpaceReference` bridges the two before the run:
 
-1. **The path.** A :class:`CirclePath`, :class:`LinePath` or :class:`WaypointPath` gives the
+1. **The path.** A `CirclePath`, `LinePath` or `WaypointPath` gives the
    frame's target pose T*(t) ∈ SE(3) at any time, in the world frame or relative to the pose
    the frame has at the start configuration (orientation held at the start's by default).
 2. **Inverse kinematics, offline, at the control rate.** At every sample t_k = k·dt, pink's
@@ -18,7 +18,7 @@ is usually stated for the tool. :class:`TaskSpaceReference` bridges the two befo
    quintic spline (C4), which gives y_des, ẏ_des and ÿ_des exactly (Assumption 3).
 4. **A check.** At every sample and at every midpoint between samples, the frame's position
    at the spline's q is compared with the path: farther than ``tolerance`` (1e-5 m) and the
-   reference is refused with :class:`~ftsmc_pin.errors.PathNotFollowed`, which gives the
+   reference is refused with `PathNotFollowed`, which gives the
    time, the distance and the cause (unreachable, a joint limit or a singularity).
 
 Units: positions in m, angles in rad, times in s.
@@ -57,7 +57,7 @@ ACTIVE_SLACK = 1e-6
 #: Time constant of the posture task's pull toward the start configuration [s].
 POSTURE_TIME = 1.0
 
-#: Fraction of each joint's range kept free at both ends by :func:`ready_configuration`.
+#: Fraction of each joint's range kept free at both ends by `ready_configuration`.
 READY_MARGIN = 0.15
 
 #: Jacobian whose smallest singular value is below this fraction of its largest is singular.
@@ -150,13 +150,13 @@ class TaskSpaceReference(Trajectory):
     circle in 4 s at 1 ms on a UR5: 1.2–2.7 s measured here, more on a loaded machine).
 
     Args:
-        robot: the nominal :class:`~ftsmc_pin.robot.Robot` (its kinematics and limits).
-        path: a :class:`FramePath` (circle, line, waypoints).
+        robot: the nominal `Robot` (its kinematics and limits).
+        path: a `FramePath` (circle, line, waypoints).
         duration: the run's length [s]; the IK covers [0, duration + 5·dt].
         dt: the sample period [s] (the control period).
         frame: the tracked frame (default: the robot's end effector).
         start: the configuration the IK starts from at t = 0 and the posture task's target
-            [rad or m] (default: :func:`ready_configuration` of the robot's neutral
+            [rad or m] (default: `ready_configuration` of the robot's neutral
             configuration). The path's relative positions are taken from the frame's pose
             there.
         posture_cost: weight of the posture task relative to the frame task [cost/rad].
@@ -413,7 +413,7 @@ class TaskSpaceReference(Trajectory):
         (a planar arm: its position Jacobians at every configuration span fewer than 3
         directions) and ``target`` [m] lies off it; else None.
 
-        The span is that of the Jacobians at :data:`MOTION_SAMPLES` configurations drawn
+        The span is that of the Jacobians at `MOTION_SAMPLES` configurations drawn
         (seeded) within the joint limits and at the start: a direction none of them moves
         along is one no configuration does, unless it is tried by none of the samples.
         """
@@ -511,12 +511,12 @@ def task_space_from_dict(
     dt: float | None,
     home: Sequence[float] | None = None,
 ) -> TaskSpaceReference:
-    """A :class:`TaskSpaceReference` from a scenario's ``[reference]`` table.
+    """A `TaskSpaceReference` from a scenario's ``[reference]`` table.
 
     ``type = "circle"`` (radius, period, plane, centre), ``"line"`` (length, period,
     direction, centre) or ``"waypoints"`` (times, positions, orientations); ``path_frame`` is
     ``start`` (default) or ``world``; and for all: frame, start (the IK's start configuration,
-    default: ``home`` if given, else :func:`ready_configuration`), posture_cost,
+    default: ``home`` if given, else `ready_configuration`), posture_cost,
     orientation_cost, tolerance.
     """
     valid = TASK_SPACE_KEYS[kind]

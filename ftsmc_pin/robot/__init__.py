@@ -10,21 +10,21 @@ and, with x = (q, q̇), as the control-affine system of Eq. (2) with (after Eq. 
     D_a  = M0⁻¹ (τ_d − ΔM q̈ − ΔC q̇ − ΔG)   (plus friction, here),
 
 where M = M0 + ΔM etc. split the true dynamics into a nominal part the controller knows and an
-unknown part. :class:`Robot` is the nominal model (a :class:`~ftsmc_pin.interfaces.ControlModel`)
-and :class:`PerturbedRobot` the true plant (a :class:`~ftsmc_pin.interfaces.Plant`), built from
-the nominal by a :class:`Perturbation` (scaled masses and inertias, moved centres of mass, a
+unknown part. `Robot` is the nominal model (a `ControlModel`)
+and `PerturbedRobot` the true plant (a `Plant`), built from
+the nominal by a `Perturbation` (scaled masses and inertias, moved centres of mass, a
 payload, scaled armature, joint friction, random inertial errors).
 
 Coordinates. Every vector in this module has length ``nv``: one coordinate per 1-DoF joint, an
 angle [rad] for revolute and continuous joints (continuous ones as an unwrapped angle) and a
 position [m] for prismatic ones. Pinocchio stores a continuous joint as (cos θ, sin θ), so its
-configuration has ``nq ≥ nv`` entries; :meth:`Robot.configuration` and
-:meth:`Robot.joint_coordinates` convert, and :meth:`Robot.integrate` is ``q + v·dt``, which is
+configuration has ``nq ≥ nv`` entries; `Robot.configuration` and
+`Robot.joint_coordinates` convert, and `Robot.integrate` is ``q + v·dt``, which is
 what ``pin.integrate`` does in these coordinates.
 
 Modules: ``loading`` (robot sources, URDF checks, locked joints), ``config`` (``model.toml``),
 ``perturbation``, ``rigid_body`` (the model in nv coordinates), ``inertia`` (link inertias and
-their checks), ``models`` (:class:`Robot`, :class:`PerturbedRobot`).
+their checks), ``models`` (`Robot`, `PerturbedRobot`).
 
 Armature. Pinocchio never reads rotor inertia from a URDF; ``model.toml`` beside the URDF can
 set ``model.armature`` (the J̄1, J̄2 of Eq. 49 are armature, see PAPER-NOTES) and the gravity.

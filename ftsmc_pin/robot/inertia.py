@@ -122,7 +122,7 @@ def _check_urdf_inertias(links: Mapping[str, pin.Inertia], name: str) -> None:
 
 @dataclass(frozen=True)
 class InertiaRepair:
-    """One link's rotational inertia made physical by :func:`_repair_inertias`.
+    """One link's rotational inertia made physical by `_repair_inertias`.
 
     Attributes:
         link: the URDF link.
@@ -158,11 +158,11 @@ def _physical_moments(moments: FloatArray) -> FloatArray:
 
 def _repair_inertias(model: pin.Model, links: Mapping[str, pin.Inertia]) -> list[InertiaRepair]:
     """Make every link whose own inertia violates the triangle inequality (beyond
-    :data:`TRIANGLE_TOLERANCE`) physical, in ``model`` (in place): its rotational inertia
-    about its centre of mass gets the moments of :func:`_physical_moments` on the same
+    `TRIANGLE_TOLERANCE`) physical, in ``model`` (in place): its rotational inertia
+    about its centre of mass gets the moments of `_physical_moments` on the same
     principal axes; mass and centre of mass are kept. The joint inertia that carries the link
     changes by the difference (dynamic parameters are linear in the inertia), and so does the
-    copy on the link's FIXED_JOINT frame, so :func:`_link_inertias` reads the repaired link.
+    copy on the link's FIXED_JOINT frame, so `_link_inertias` reads the repaired link.
     Must run on a model fresh from the URDF parser, before any reduction."""
     repairs = []
     for frame in model.frames:
@@ -202,7 +202,7 @@ def _repair_inertias(model: pin.Model, links: Mapping[str, pin.Inertia]) -> list
 def _check_physical(link: str, mass: float, rotational: FloatArray, slack: float = 0.0) -> None:
     """Mass > 0, rotational inertia PSD, principal moments satisfy the triangle inequality
     (up to ``slack``, the relative excess the URDF's own inertia of the link already has,
-    within :data:`TRIANGLE_TOLERANCE`)."""
+    within `TRIANGLE_TOLERANCE`)."""
     if not (mass > 0.0 and math.isfinite(mass)):
         raise PerturbationError(
             f"link {link!r}: perturbed mass {mass} kg is not physical (must be > 0)"
@@ -252,15 +252,15 @@ def perturbed_link_inertias(
     start: Mapping[str, tuple[float, FloatArray, FloatArray]] | None = None,
 ) -> dict[str, tuple[float, FloatArray, FloatArray]]:
     """The inertia of every link with mass under ``perturbation``, the one rule for every
-    plant engine (Pinocchio's :class:`~ftsmc_pin.robot.PerturbedRobot` and the MuJoCo plant).
+    plant engine (Pinocchio's `PerturbedRobot` and the MuJoCo plant).
 
     Each link's mass is multiplied by its ``mass_scale``, its centre of mass moved by its
     ``com_offset`` and its rotational inertia multiplied by its ``inertia_scale``; then, with
-    ``random_percent`` > 0, the random inertial error of :func:`_random_inertia`, drawn link by
+    ``random_percent`` > 0, the random inertial error of `_random_inertia`, drawn link by
     link in the table's order from ``default_rng(seed)``, so that every engine draws the same.
 
     Args:
-        perturbation: the :class:`~ftsmc_pin.robot.Perturbation` applied.
+        perturbation: the `Perturbation` applied.
         links: the robot's link table (link name -> its own inertia and attachment).
         start: per link, the (mass [kg], lever (3,) [m], rotational (3, 3) [kg·m²]) to perturb
             instead of the link's own URDF inertia (an MJCF body's); default: the URDF's.

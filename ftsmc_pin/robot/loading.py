@@ -331,7 +331,7 @@ def load_robot(
     repair_inertia: bool = False,
     lock_mimics: bool = False,
 ) -> Robot:
-    """Load a fixed-base robot as the nominal :class:`Robot`.
+    """Load a fixed-base robot as the nominal `Robot`.
 
     Args:
         source: a folder name under robots/ (or under a folder of ``$FTSMC_PIN_ROBOTS``), a path

@@ -89,7 +89,7 @@ class Perturbation:
 
     The joint armature is multiplied by ``armature_scale``; the joints get the friction torque
     τ_f = −viscous·q̇ − coulomb·tanh(q̇/ε) with ε = ``coulomb_smoothing`` (see
-    :meth:`PerturbedRobot.friction_torque`).
+    `PerturbedRobot.friction_torque`).
 
     Attributes:
         name: label for reports and plots.
@@ -107,7 +107,7 @@ class Perturbation:
         coulomb_friction: Coulomb friction torque, one for all or one per joint [N·m].
         coulomb_smoothing: velocity scale ε of tanh(q̇/ε) replacing sign(q̇) [rad/s]; 0 means
             the discontinuous sign(q̇). Near q̇ = 0 the friction acts like a damper of rate
-            up to (viscous + coulomb/ε)/λ_min(M) (:meth:`PerturbedRobot.friction_rate`), and
+            up to (viscous + coulomb/ε)/λ_min(M) (`PerturbedRobot.friction_rate`), and
             RK4 with step dt is stable while dt·rate < 2.78. The default 0.05 rad/s keeps
             Coulomb 0.2 N·m below that at 1 ms even for the Panda's wrist (λ_min(M) ≈ 0.0045
             kg·m²: rate ≈ 0.9 /ms); the two-link arm (λ_min ≈ 5 kg·m²) can use 0.01.
@@ -205,7 +205,7 @@ class Perturbation:
         return cls(**values)
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain TOML/JSON-friendly fields (inverse of :meth:`from_dict`)."""
+        """Plain TOML/JSON-friendly fields (inverse of `from_dict`)."""
         out: dict[str, Any] = {}
         for item in fields(self):
             value = getattr(self, item.name)

@@ -132,12 +132,20 @@ def build_system(sc: Scenario) -> System:
         from ..robot import load_robot
 
         source = system["source"]
-        if not isinstance(source, str):
+        if not isinstance(source, str) or not source.strip():
             raise ScenarioError(
-                f"[system] source must be a string (robots/ folder, URDF path or "
-                f"example-robot-data name), got {source!r}"
+                f"[system] source must be a robots/ folder, a URDF path or an "
+                f"example-robot-data name (a non-empty string), got {source!r}"
             )
         package_dirs = system.get("package_dirs")
+        if package_dirs is not None and (
+            not isinstance(package_dirs, list)
+            or not all(isinstance(p, str) and p.strip() for p in package_dirs)
+        ):
+            raise ScenarioError(
+                "[system] package_dirs must be a list of folders (non-empty strings), got "
+                f"{package_dirs!r}"
+            )
         if sc.path is not None:  # relative paths of a scenario file: from the scenario's folder
             base = Path(sc.path).resolve().parent
             looks_like_path = "/" in source or source.startswith(".") or bool(Path(source).suffix)

@@ -1,4 +1,4 @@
-"""Reading a scenario file: its keys, the typed :class:`Scenario`, and every check that can be
+"""Reading a scenario file: its keys, the typed `Scenario`, and every check that can be
 made before anything is built."""
 
 from __future__ import annotations
@@ -72,8 +72,8 @@ class Scenario:
         initial_conditions: extra (label, q0, v0) cases run for the first controller
             (the paper's IV1-IV3 of Figures 7-8).
         log_every: record every this many control periods (``[simulation] log_every``).
-        defaults: for :func:`robot_scenario`, what it chose and why
-            (:class:`~ftsmc_pin.defaults.RobotDefaults`); None otherwise.
+        defaults: for `robot_scenario`, what it chose and why
+            (`RobotDefaults`); None otherwise.
     """
 
     name: str
@@ -101,7 +101,7 @@ class Scenario:
 
     @property
     def duration(self) -> float:
-        """Simulated time [s] (held by :attr:`options`; change it with :meth:`with_duration`)."""
+        """Simulated time [s] (held by `options`; change it with `with_duration`)."""
         return self.options.duration
 
     def with_duration(self, duration: float) -> Scenario:
@@ -109,7 +109,7 @@ class Scenario:
 
         This is the supported way to shorten a run from Python (or ``prepare(scenario,
         duration=...)``): ``dataclasses.replace(scenario, duration=...)`` does not apply, the
-        duration being a field of :attr:`options`, not of the scenario.
+        duration being a field of `options`, not of the scenario.
         """
         return self.with_options(duration=duration)
 

@@ -1,11 +1,11 @@
 """The keys of a scenario file's fixed tables: one data table that the reader checks against
 and the documentation's key reference is generated from, so that the two cannot drift.
 
-Each :class:`Key` states the TOML type, the unit, the default and the check the reader
-(:func:`ftsmc_pin.scenario.file.parse_scenario`) applies. The tables whose keys depend on a
+Each `Key` states the TOML type, the unit, the default and the check the reader
+(`ftsmc_pin.scenario.file.parse_scenario`) applies. The tables whose keys depend on a
 ``type`` (``[reference]``, ``[disturbance]``, ``[[controllers]]``) keep their keys beside the
-code that builds them: :data:`ftsmc_pin.reference.parse.REFERENCE_KEYS`,
-:data:`~ftsmc_pin.reference.parse.SIGNAL_KEYS`, `ftsmc_pin.scenario.registry.FTSMC_KEYS` and
+code that builds them: `ftsmc_pin.reference.parse.REFERENCE_KEYS`,
+`SIGNAL_KEYS`, `ftsmc_pin.scenario.registry.FTSMC_KEYS` and
 each controller's parameter dataclass.
 """
 
@@ -166,5 +166,5 @@ TABLES: dict[str, tuple[Key, ...]] = {
 
 
 def key_names(table: str) -> set[str]:
-    """The keys of one table of :data:`TABLES` (``"top level"``, ``"system"`` …)."""
+    """The keys of one table of `TABLES` (``"top level"``, ``"system"`` …)."""
     return {k.name for k in TABLES[table]}

@@ -70,7 +70,7 @@ def check_memory(
         nv: number of joints.
         log_every: periods between two recorded samples.
         runs: runs held in memory at once (a sweep's workers).
-        budget: bytes available (default :func:`~ftsmc_pin.outputs.memory_budget`).
+        budget: bytes available (default `memory_budget`).
 
     Raises:
         MemoryBudgetError: the log would not fit; the message names the ``log_every`` that
@@ -106,7 +106,7 @@ def prepare(
         log_every: override of ``[simulation] log_every`` (record every k-th period).
 
     Raises:
-        ScenarioError: an invalid scenario (see :func:`parse_scenario`).
+        ScenarioError: an invalid scenario (see `parse_scenario`).
         MemoryBudgetError: the log of one run would not fit in memory.
     """
     if duration is not None:

@@ -27,7 +27,7 @@ class ControllerSpec:
 
 #: The keys of a ``[[controllers]]`` table of type ``ftsmc`` (besides ``type`` and ``name``),
 #: with what each one takes; ``observer`` and ``sliding`` take the fields of
-#: :class:`~ftsmc_pin.params.ObserverParams` and :class:`~ftsmc_pin.params.SlidingParams`.
+#: `ObserverParams` and `SlidingParams`.
 FTSMC_KEYS: dict[str, str] = {
     "preset": 'the gains to start from: "example1", "example2" (default), "example2_printed"',
     "observer": "a table of ObserverParams fields overriding the preset",

@@ -22,18 +22,18 @@ def robot_scenario(
     repair_inertia: bool = False,
 ) -> Scenario:
     """The default tracking scenario for any fixed-base robot (``ftsmc-pin run --robot``),
-    scaled to the robot by :func:`ftsmc_pin.defaults.robot_defaults` (locked grippers and
+    scaled to the robot by `ftsmc_pin.defaults.robot_defaults` (locked grippers and
     hands, payload, friction, ranges, amplitude, torque limits: every choice is explicit in the
     scenario and listed by ``Scenario.defaults.lines()``).
 
     ``package_dirs`` name folders holding the URDF's ``package://`` packages (default: the
     URDF's folder and its parents); ``torque_limit`` is "urdf" or "none"; ``repair_inertia``
     makes non-physical link inertias physical (``[system] repair_inertia``, ``load_robot``)
-    instead of refusing the robot (:class:`~ftsmc_pin.errors.NonPhysicalInertia`). With
+    instead of refusing the robot (`NonPhysicalInertia`). With
     ``circle`` = r [m], the reference is instead the end effector's circle of radius r in the
     world xy plane through its start position, one turn per ``circle_period`` [s], turned into
-    joints by inverse kinematics (:class:`~ftsmc_pin.reference.TaskSpaceReference`, started
-    from :func:`~ftsmc_pin.reference.ready_configuration`). Start 0.1 rad off the
+    joints by inverse kinematics (`TaskSpaceReference`, started
+    from `ready_configuration`). Start 0.1 rad off the
     reference; the plant is integrated with automatic RK4 substeps. Controllers: the FTSMC
     with Example 2's gains (in acceleration units, so they carry over to any arm once
     multiplied by M0), sampled with ``discretization = "implicit"`` (backward Euler: no
@@ -41,7 +41,7 @@ def robot_scenario(
 
     Raises:
         InfeasibleReference: the reference needs more than a joint's effort limit at rest, at
-            the best home found (:func:`ftsmc_pin.defaults.robot_defaults`).
+            the best home found (`ftsmc_pin.defaults.robot_defaults`).
         NonPhysicalInertia: a link inertia violates the triangle inequality (without
             ``repair_inertia``).
     """
@@ -71,6 +71,7 @@ def robot_scenario(
             **({"package_dirs": [str(p) for p in package_dirs]} if package_dirs else {}),
             **({"repair_inertia": True} if repair_inertia else {}),
             "perturbation": {
+                "name": "robot defaults",
                 "payload_mass": chosen.payload_mass,
                 "payload_frame": chosen.payload_frame,
                 "payload_offset": list(chosen.payload_offset),

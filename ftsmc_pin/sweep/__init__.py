@@ -1,7 +1,7 @@
 """The fixed-time study: settling time over many initial states.
 
 A sweep runs one scenario from a grid or a seeded random set of initial states, for each
-controller, through any :class:`concurrent.futures.Executor` (a process pool by default; Dask's
+controller, through any `concurrent.futures.Executor` (a process pool by default; Dask's
 ``Client.get_executor()`` or Ray's executor unchanged on a cluster). It keeps each run's
 metrics, never its trajectories, so memory stays flat however many runs it holds.
 

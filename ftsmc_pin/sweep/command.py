@@ -96,10 +96,10 @@ class SweepSettings:
 
 
 def _record_to_json(record: SweepRecord) -> str:
-    """One journal line, strict JSON (:func:`~ftsmc_pin.outputs.strict_json`, as
+    """One journal line, strict JSON (`strict_json`, as
     ``metrics.json`` and ``sweep.json``): a non-finite float (NaN: never settled, not
     completed) is written as ``null``, so ``jq`` and ``json.loads(parse_constant=...)`` read
-    every line; :func:`_record_from_json` reads ``null`` back as NaN."""
+    every line; `_record_from_json` reads ``null`` back as NaN."""
     return strict_json(asdict(record))
 
 

@@ -55,7 +55,7 @@ class SweepRecord:
         status: completed / diverged / interrupted.
         assumption1_violations: samples with |h(x)| < b, when monitored (else -1).
         settling_inconclusive_s: the instant the error entered the band for good when that
-            was in the last :data:`~ftsmc_pin.metrics.MIN_DWELL_FRACTION` of the run, too late
+            was in the last `MIN_DWELL_FRACTION` of the run, too late
             to count as settled [s]; NaN otherwise.
     """
 
@@ -119,7 +119,7 @@ def _ignore_sigint() -> None:
     by the parent, which stops the workers itself (SIGTERM ends a worker at once, whatever
     handler it inherited from the parent); a worker prints no traceback. The pool already
     runs one process per core, so a worker compiles on its own, without a compile worker
-    (:func:`ftsmc_pin._jit.warm_up`)."""
+    (`ftsmc_pin._jit.warm_up`)."""
     os.environ[WORKER_ENV] = "0"
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
@@ -131,10 +131,10 @@ def check_sweep_size(runs: int, nv: int, budget: int | None = None) -> None:
     Args:
         runs: initial states × controllers.
         nv: number of joints.
-        budget: bytes available (default :func:`~ftsmc_pin.outputs.memory_budget`).
+        budget: bytes available (default `memory_budget`).
 
     Raises:
-        SweepError: more than :data:`MAX_SWEEP_RUNS` runs.
+        SweepError: more than `MAX_SWEEP_RUNS` runs.
         MemoryBudgetError: the records would not fit in memory.
     """
     if runs > MAX_SWEEP_RUNS:

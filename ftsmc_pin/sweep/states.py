@@ -55,7 +55,7 @@ def iter_random_initial_states(
     max_error: float = DEFAULT_MAX_ERROR,
     velocity_ratio: float = 0.5,
 ) -> Iterator[InitialState]:
-    """The states of :func:`random_initial_states`, one at a time (memory stays flat for
+    """The states of `random_initial_states`, one at a time (memory stays flat for
     any ``n``); the arguments are checked at the call, before the first state."""
     _check_random_args(n, min_error, max_error)
     return _random_states(q_des0, v_des0, int(n), seed, min_error, max_error, velocity_ratio)
@@ -105,7 +105,7 @@ def random_initial_states(
 def iter_uniform_initial_states(
     lower: Sequence[float], upper: Sequence[float], n: int, seed: int = 0
 ) -> Iterator[InitialState]:
-    """The states of :func:`uniform_initial_states`, one at a time; arguments checked first."""
+    """The states of `uniform_initial_states`, one at a time; arguments checked first."""
     lo = np.asarray(lower, dtype=float)
     hi = np.asarray(upper, dtype=float)
     if isinstance(n, bool) or int(n) != n or n < 1:
