@@ -495,3 +495,26 @@ def test_an_empty_path_in_a_scenario_is_refused(system, reference, named):
     data = {**PENDULUM, "system": system, "reference": reference}
     with pytest.raises(ScenarioError, match=re.escape(named)):
         prepare(parse_scenario(data))
+
+
+def test_a_locked_joint_value_is_a_number():
+    """``locked_configuration = { joint2 = true }`` used to lock the joint at 1 rad."""
+    with pytest.raises(InvalidParameter, match=r"locked_configuration\['joint2'\] = True"):
+        fp.load_robot("two_link_arm", lock=["joint2"], locked_configuration={"joint2": True})
+    assert fp.load_robot("two_link_arm", lock=["joint2"], locked_configuration={"joint2": 0.5})
+
+
+@pytest.mark.parametrize("workers", ["0", "-3"])
+def test_sweep_workers_below_one_are_refused_before_the_folder_is_made(workers, capsys, tmp_path):
+    argv = [
+        "sweep",
+        "paper_example1",
+        "--n",
+        "2",
+        "--workers",
+        workers,
+        "--out",
+        str(tmp_path / "s"),
+    ]
+    assert f"--workers {workers}: give a number of processes >= 1" in _error(argv, capsys)
+    assert not (tmp_path / "s").exists()

@@ -27,6 +27,7 @@ from ..errors import (
     UrdfError,
 )
 from ..interfaces import FloatArray
+from ..validation import real
 from .config import _ModelConfig, _read_model_toml
 from .inertia import InertiaRepair, _check_urdf_inertias, _link_inertias, _repair_inertias
 from .models import Robot
@@ -303,7 +304,8 @@ def _reduce(
         return model, geometry
     reference = pin.neutral(model)
     for joint, value in (locked_configuration or {}).items():
-        _set_joint_value(model, reference, model.getJointId(joint), float(value), joint)
+        number = real(f"locked_configuration[{joint!r}]", value)  # a boolean is no angle
+        _set_joint_value(model, reference, model.getJointId(joint), number, joint)
     ids = sorted(model.getJointId(joint) for joint in to_lock)
     reduced, reduced_geometry = pin.buildReducedModel(model, geometry, ids, reference)
     return reduced, list(reduced_geometry)

@@ -309,7 +309,11 @@ def run_sweep_cli(args) -> int:
     check_sweep_size(runs, prep.system.model.nv)
     states = _states_of(settings, prep)  # checks n, seed and the ranges before anything runs
     workers = args.workers
-    if workers is not None and not isinstance(workers, bool) and workers > runs:
+    if workers is not None and (isinstance(workers, bool) or workers < 1):
+        raise SweepError(
+            f"--workers {workers}: give a number of processes >= 1 (or leave it out: one per CPU)"
+        )
+    if workers is not None and workers > runs:
         print(f"ftsmc-pin sweep: --workers {workers} capped to {runs} (one per run)")
         workers = runs
     folder = make_output_dir(folder)
