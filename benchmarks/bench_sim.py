@@ -92,7 +92,7 @@ def bench_floor(prep, n_steps: int, repeats: int) -> list[float]:
     qp = plant.configuration(q)
     qn = model.configuration(q)
     tau = np.full(q.size, 1.0)
-    if getattr(plant, "_has_friction", False):
+    if plant.fast_path().friction is not None:  # the kernel adds it before each pin.aba
         tau = tau + plant.friction_torque(v)
     pm, pd = plant.model, plant.data
     nm, nd = model.model, model.data

@@ -8,7 +8,7 @@
   :class:`SteppingPlant` advances itself over each control period (MuJoCo's ``mj_step``).
 * A plant or model may declare a faster path for the simulator: ``Plant.fast_path()``
   returns a [`FastPath`][ftsmc_pin.interfaces.FastPath] and ``ControlModel.fast_terms()`` a
-  [`PinocchioBody`][ftsmc_pin.interfaces.PinocchioBody] (both optional; see their docs).
+  [`FastTerms`][ftsmc_pin.interfaces.FastTerms] (both optional; see their docs).
 * :class:`Reference` gives y_des, ẏ_des, ÿ_des (Assumption 3).
 * :class:`Measurement` is what the controller receives every control period.
 
@@ -127,13 +127,31 @@ class FastPath:
     engine: str = ""
 
 
+@dataclass(frozen=True)
+class FastTerms:
+    """What a model tells the simulator through its optional ``fast_terms()`` method: how to
+    get exactly its ``terms`` faster (none set: the simulator calls ``terms``).
+
+    Attributes:
+        pinocchio: a body whose ``crba``, ``nonLinearEffects`` and Cholesky M⁻¹ are the terms
+            (g = −M⁻¹·nle, h = M⁻¹, h⁻¹ = M); the simulator calls Pinocchio itself.
+        terms: ``terms(q, v) -> (h⁻¹, g, h)`` as C-contiguous float64 arrays of shapes
+            (nv, nv), (nv,), (nv, nv), which may be buffers of its own (read before the next
+            call); it gets arrays it must not keep.
+    """
+
+    pinocchio: PinocchioBody | None = None
+    terms: Callable[[FloatArray, FloatArray], tuple[FloatArray, FloatArray, FloatArray]] | None = (
+        None
+    )
+
+
 @runtime_checkable
 class ControlModel(Protocol):
     """What a controller may know: the nominal model of Eq. (1).
 
-    Optional: ``fast_terms() -> PinocchioBody | None``, a Pinocchio body whose ``crba``,
-    ``nonLinearEffects`` and Cholesky M⁻¹ give exactly ``terms`` (g = −M⁻¹·nle, h = M⁻¹,
-    h⁻¹ = M); the simulator then calls Pinocchio itself instead of ``terms``.
+    Optional: ``fast_terms() -> FastTerms``, a faster way to the same ``terms`` (see
+    [`FastTerms`][ftsmc_pin.interfaces.FastTerms]).
     """
 
     @property

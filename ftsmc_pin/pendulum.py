@@ -37,7 +37,7 @@ from numpy.typing import ArrayLike
 
 from ._jit import jit
 from .errors import InvalidParameter, StateError
-from .interfaces import FastPath, FloatArray, NominalTerms, uses_own
+from .interfaces import FastPath, FastTerms, FloatArray, NominalTerms, uses_own
 from .validation import ParamSet, flag
 
 #: Initial values of Example 1 (x1 [rad], x2 [rad/s]), paper §4.1 and Figures 7–8.
@@ -111,6 +111,22 @@ def lumped_disturbance(x1, x2, c):
 def forward_dynamics(x1, x2, u, c):
     """True ẍ1 = g(x) + h(x)·u + D_a (Eq. 1–2 with Eq. 42) [rad/s²]."""
     return lumped_disturbance(x1, x2, c) + (drift(x1, x2, c) + input_gain(x1, c) * u)
+
+
+@jit
+def _acceleration_into(q, v, tau, c, out):
+    """out[0] = ẍ1 of Eq. 42 at q[0], v[0] under tau[0] (the simulator's requests)."""
+    out[0] = forward_dynamics(q[0], v[0], tau[0], c)
+    return out
+
+
+@jit
+def _terms_into(q, v, c, h_inv, g, h):
+    """(h⁻¹, g, h) of Eq. 42 at q[0], v[0] into 1 × 1 buffers; h⁻¹ = 1/h unclipped."""
+    h[0, 0] = input_gain(q[0], c)
+    g[0] = drift(q[0], v[0], c)
+    h_inv[0, 0] = 1.0 / h[0, 0]
+    return h_inv, g, h
 
 
 def _scalar(x: ArrayLike, what: str) -> float:
@@ -189,10 +205,24 @@ class Pendulum:
         constants, out = self.constants, np.empty(1)
 
         def dynamics(q: FloatArray, v: FloatArray, tau: FloatArray) -> FloatArray:
-            out[0] = forward_dynamics(q[0], v[0], tau[0], constants)
-            return out
+            return _acceleration_into(q, v, tau, constants, out)
 
         return FastPath(dynamics=dynamics, engine="analytic")
+
+    def fast_terms(self) -> FastTerms:
+        """The simulator's way to :meth:`terms` (see
+        [`FastTerms`][ftsmc_pin.interfaces.FastTerms]): the same compiled g, h and 1/h into
+        buffers, without the checks and copies; nothing for a subclass that overrides
+        :meth:`terms`."""
+        if not uses_own(self, Pendulum, "terms"):
+            return FastTerms()
+        c = self.constants
+        h_inv, g, h = np.empty((1, 1)), np.empty(1), np.empty((1, 1))
+
+        def terms(q: FloatArray, v: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+            return _terms_into(q, v, c, h_inv, g, h)
+
+        return FastTerms(terms=terms)
 
     def assumption1_violated(self, q: ArrayLike, b: float, strict: bool = False) -> bool:
         """Whether Assumption 1 fails at angle ``q`` [rad] for the bound ``b`` > 0.

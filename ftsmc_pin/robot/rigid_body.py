@@ -12,7 +12,7 @@ from ..errors import (
     FrameNotFound,
     StateError,
 )
-from ..interfaces import FloatArray, NominalTerms, PinocchioBody, uses_own
+from ..interfaces import FastTerms, FloatArray, NominalTerms, PinocchioBody, uses_own
 
 _REVOLUTE = frozenset(
     {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"}
@@ -118,11 +118,12 @@ class _RigidBody:
         tables = (self._simple_q, self._simple_v, self._cont_q, self._cont_v)
         return PinocchioBody(self.model, self.data, self.nq, tables)
 
-    def fast_terms(self) -> PinocchioBody | None:
+    def fast_terms(self) -> FastTerms:
         """The Pinocchio body whose ``crba``, ``nonLinearEffects`` and Cholesky M⁻¹ are
-        :meth:`terms` (the simulator calls them itself), or None when a subclass overrides
-        :meth:`terms` (the simulator then calls the override)."""
-        return self.pinocchio_body() if uses_own(self, _RigidBody, "terms") else None
+        `terms` (the simulator calls them itself), or nothing when a subclass overrides
+        `terms` (the simulator then calls the override)."""
+        own = uses_own(self, _RigidBody, "terms")
+        return FastTerms(pinocchio=self.pinocchio_body() if own else None)
 
     @property
     def nv(self) -> int:

@@ -1,42 +1,53 @@
 """Sampled-data closed-loop simulation, as on a real robot.
 
-Every control period ``dt`` the controller reads the measured state (optionally noisy), its
-torque is saturated and held (zero-order hold) while the true plant plus the external torque
-τ_d(t) is integrated by fixed-step RK4 (``substeps`` steps per period; one step of 1 ms is the
-paper's setting). ``substeps = "auto"`` (the default) takes as many RK4 steps per period as the
-plant's fastest dissipative mode needs (:func:`auto_substeps`): joint friction on a light link
-is stiff, and RK4 is stable only for h·rate < 2.785. The simulator owns time, hold,
-integration, noise, saturation, the NaN and blow-up guard and logging; it knows nothing of the
-paper's mathematics.
+Every control period ``dt`` the controller reads the measured state, its command goes through
+the actuator, and the true plant plus the external torque τ_d(t) is integrated by fixed-step
+RK4 (``substeps`` steps per period; one step of 1 ms is the paper's setting).
+``substeps = "auto"`` (the default) takes as many RK4 steps per period as the plant's fastest
+dissipative mode needs ([`auto_substeps`][ftsmc_pin.simulate.auto_substeps]): joint friction
+on a light link is stiff, and RK4 is stable only for h·rate < 2.785. The simulator owns time,
+hold, integration, the sensors and the actuator, the NaN and blow-up guard and logging; it
+knows nothing of the paper's mathematics.
+
+**Sensors and actuator** sit between the law and the plant, and the law never knows about
+them ([`SimulationOptions`][ftsmc_pin.simulate.SimulationOptions], all ideal by default): the
+measured position gets its noise (``noise_q``) and is then rounded to encoder counts
+(``encoder_resolution``), the measured velocity is then the backward difference of the counts
+over the period, plus ``noise_v``; the command is saturated (``torque_limit``, and the plant's
+own actuator limits), waits ``delay_periods`` periods (zero torque before) and is followed by
+the applied torque through a first-order lag (``actuator_time_constant``, exact for the held
+command inside the RK4 stages). The controller is told the torque actually applied (its mean
+over the last period), which its observer integrates.
 
 A run that produces NaN, blows up or is interrupted (Ctrl-C) stops early and returns what it
 computed so far, with ``Result.status`` saying why.
 
 **One loop for every plant and controller.** The period is a compiled state machine
-(:func:`~ftsmc_pin.simulate.kernel.advance`) that stops only when it needs something it cannot
-compute itself, and the Python loop of :func:`simulate` provides it:
+([`advance`][ftsmc_pin.simulate.kernel.advance], laid out by the tables of
+[`ftsmc_pin.simulate.layout`][ftsmc_pin.simulate.layout]) that stops only when it needs
+something it cannot compute itself, and the Python loop of `simulate` provides it:
 
 * the nominal terms g(x), h(x), h(x)⁻¹ of the controller's model: four Pinocchio calls for a
-  :class:`~ftsmc_pin.robot.Robot` (``crba``, ``nonLinearEffects``, Cholesky ``decompose`` and
-  ``computeMinv``), ``model.terms(q, v)`` for any other model;
-* the true acceleration of each RK4 stage: ``pin.aba`` for a
-  :class:`~ftsmc_pin.robot.PerturbedRobot` (its friction is added by the kernel),
-  ``plant.forward_dynamics`` for any other plant;
-* the command: a :class:`~ftsmc_pin.controllers.base.CompiledController`'s law is called
-  directly on the loop's io array; any other controller (a user's plain Python class, or a
-  subclass that overrides ``update``) through ``update(measurement, reference, model)``;
+  model that declares its Pinocchio body (``fast_terms()``, a
+  [`Robot`][ftsmc_pin.robot.Robot]), ``model.terms(q, v)`` for any other model;
+* the true acceleration of each RK4 stage, as the plant declares through its optional
+  ``fast_path()`` ([`FastPath`][ftsmc_pin.interfaces.FastPath]): ``pin.aba`` of its body (the
+  Pinocchio plant, whose friction the kernel then adds), its own fast q̈ (MuJoCo, the
+  pendulum), or ``plant.forward_dynamics`` (any other plant, and a subclass that overrides
+  it); a plant that advances itself (mj_step) is asked its state once per period;
+* the command: a [`CompiledController`][ftsmc_pin.controllers.base.CompiledController]'s law
+  is called directly on the loop's io array; any other controller (a user's plain Python
+  class, or a subclass that overrides ``update``) through ``update(measurement, reference,
+  model)``;
 * the reference and τ_d, sampled in chunks of periods ahead (``sample_many`` where the
   object has it), and the measurement noise;
 * the full-rate metrics of a run that records every k-th period: the kernel keeps the rows of
-  the current chunk, and Python passes them to :func:`ftsmc_pin.streaming.stream_rows`.
+  the current chunk, and Python passes them to
+  [`stream_rows`][ftsmc_pin.streaming.stream_rows].
 
-Modules: ``options`` (:class:`SimulationOptions`, automatic substeps), ``kernel`` (the
-compiled period), ``loop`` (its Python side and the :class:`~ftsmc_pin.result.Result`).
-
-The analytic pendulum of Example 1 needs no Pinocchio call: its terms and dynamics are
-compiled, so its period runs in the kernel but for the controller's law. The model's and the
-plant's constants are two separate blocks: a controller always gets the terms of its own
-model, never the plant's.
+Modules: ``options`` (`SimulationOptions`, automatic substeps), ``layout`` (the one table of
+the kernel's slots, buffers and logged columns), ``kernel`` (the compiled period), ``loop``
+(its Python side and the [`Result`][ftsmc_pin.result.Result]).
 """
 
 from __future__ import annotations
@@ -107,7 +118,7 @@ def simulate(
         joint_names: joint names stored in the result.
 
     Returns:
-        The :class:`~ftsmc_pin.result.Result`; ``status`` is ``"completed"``, ``"diverged"``
+        The [`Result`][ftsmc_pin.result.Result]; ``status`` is ``"completed"``, ``"diverged"``
         (NaN or blow-up: ``message`` says when and what) or ``"interrupted"``.
     """
     nv = plant.nv

@@ -42,7 +42,19 @@ from ..controllers.base import (
     io_offsets,
 )
 from ..friction import add_friction
-from .layout import I_TABLES, LAYOUT_ID, LOGGED, F, I, W, switches
+from .layout import (
+    HALVES,
+    I_TABLES,
+    LAYOUT_ID,
+    LOGGED,
+    NOISE_ROWS,
+    REFERENCE_ROWS,
+    STAGES,
+    F,
+    I,
+    W,
+    switches,
+)
 
 #: Logged columns.
 N_LOGGED = len(LOGGED)
@@ -54,8 +66,7 @@ S_RUNNING, S_COMPLETED, S_BAD_COMMAND, S_NAN_STATE, S_BLOWUP, S_BAD_TERMS = rang
 # Phases of the state machine.
 (P_START, P_ACCEL0, P_MEASURE, P_TERMS, P_TRUE_TERMS, P_GAIN, P_CONTROL, P_STAGE,
  P_ACCEL, P_IDLE) = range(10)  # fmt: skip
-#: The RK4 stages of a step, and the "stage" of a plant that advanced itself.
-STAGES = 4
+#: The "stage" of a plant that advanced itself.
 ADVANCED = STAGES
 
 
@@ -161,8 +172,8 @@ def _measure(ws, iv, sw):
     ws[io + IO_TIME] = k * ws[iv[I.AT_SCALARS] + W.DT]
     ws[io + IO_HAS_ACCELERATION] = 1.0 if sw[F.ACCELEROMETER] else 0.0
     row = k - iv[I.CHUNK0]
-    ref = iv[I.AT_REF] + row * 3 * nv
-    noise = iv[I.AT_NOISE] + row * 2 * nv
+    ref = iv[I.AT_REF] + row * REFERENCE_ROWS * nv
+    noise = iv[I.AT_NOISE] + row * NOISE_ROWS * nv
     for i in range(nv):
         ws[io + o[IO_Q_DES] + i] = ws[ref + i]
         ws[io + o[IO_V_DES] + i] = ws[ref + nv + i]
@@ -187,7 +198,7 @@ def _actuate(ws, iv, sw):
     torque on the plant (applied, through the lag, plus τ_d) at the period's half-steps."""
     nv, k, d = iv[I.NV], iv[I.K], iv[I.DELAY]
     cmd = iv[I.AT_IO] + io_offsets(nv)[IO_TAU]
-    width = 2 * iv[I.SUB] + 1
+    width = iv[I.WIDTH]
     td = iv[I.AT_TD] + (k - iv[I.CHUNK0]) * width * nv
     for i in range(nv):
         command = ws[cmd + i]
@@ -232,8 +243,8 @@ def _stop(iv, status):
 
 @jit
 def advance(ws, iv, a):
-    """Run the loop until it needs Python (returns the request) or ends (:data:`R_DONE`).
-    ``a``: the true q̈ of the stage Python was asked for (:data:`R_FD`), else empty."""
+    """Run the loop until it needs Python (returns the request) or ends (``R_DONE``).
+    ``a``: the true q̈ of the stage Python was asked for (``R_FD``), else empty."""
     if iv[I.LAYOUT] != LAYOUT_ID:  # laid out by other tables than this kernel was compiled for
         return R_DONE
     sw = switches(iv)
@@ -251,7 +262,7 @@ def advance(ws, iv, a):
     )
     hstep = ws[iv[I.AT_SCALARS] + W.H]
     half, sixth = 0.5 * hstep, hstep / 6.0
-    width = 2 * iv[I.SUB] + 1
+    width = iv[I.WIDTH]
     while True:
         phase, k = iv[I.PHASE], iv[I.K]
         if phase == P_IDLE:  # compile or load the kernel without running anything
@@ -278,7 +289,11 @@ def advance(ws, iv, a):
             _request(ws, iv, sw, io + o[IO_Q], io + o[IO_V], -1, sw[F.PIN_TERMS])
             return R_TERMS
         elif phase == P_TERMS:
-            if not (_finite(ws, io + o[IO_G], nv) and _finite(ws, io + o[IO_H], 2 * nv * nv)):
+            if not (
+                _finite(ws, io + o[IO_G], nv)
+                and _finite(ws, io + o[IO_H], nv * nv)
+                and _finite(ws, io + o[IO_H_INV], nv * nv)
+            ):
                 return _stop(iv, S_BAD_TERMS)
             iv[I.PHASE] = P_GAIN
             if not sw[F.EXACT]:
@@ -320,14 +335,14 @@ def advance(ws, iv, a):
                     ws[qs + i] = ws[q + i] + step * v_prev
                     ws[vs + i] = ws[v + i] + step * ws[acc + stage * nv + i]
                 iv[I.STAGE] = stage + 1
-                _request(ws, iv, sw, qs, vs, u_at + (2 * sub + later) * nv, sw[F.PIN_PLANT])
+                _request(ws, iv, sw, qs, vs, u_at + (HALVES * sub + later) * nv, sw[F.PIN_PLANT])
                 return R_FD
             # The fourth stage is in: combine (v2 = v + h/2 a1, v3 = v + h/2 a2, v4 = v + h a3).
             bound = ws[iv[I.AT_SCALARS] + W.BLOWUP]
             blown = False
             for i in range(nv if stage == STAGES - 1 else 0):
                 a1, a2 = ws[acc + i], ws[acc + nv + i]
-                a3, a4 = ws[acc + 2 * nv + i], ws[acc + 3 * nv + i]
+                a3, a4 = ws[acc + 2 * nv + i], ws[acc + 3 * nv + i]  # stages 1 to 4
                 v0 = ws[v + i]
                 v2, v3, v4 = v0 + half * a1, v0 + half * a2, v0 + hstep * a3
                 ws[q + i] = ws[q + i] + sixth * (v0 + 2.0 * v2 + 2.0 * v3 + v4)
@@ -341,7 +356,7 @@ def advance(ws, iv, a):
                 return _stop(iv, S_BLOWUP)
             iv[I.STAGE], iv[I.SUBSTEP] = 0, sub + 1
             if sub + 1 < iv[I.SUB]:
-                _request(ws, iv, sw, q, v, u_at + 2 * (sub + 1) * nv, sw[F.PIN_PLANT])
+                _request(ws, iv, sw, q, v, u_at + HALVES * (sub + 1) * nv, sw[F.PIN_PLANT])
                 return R_FD
             _end_of_period(ws, iv, sw)
             if sw[F.ACCELEROMETER]:

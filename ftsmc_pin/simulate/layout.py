@@ -1,11 +1,11 @@
 """The one layout table of the simulator's compiled period.
 
-The kernel (:mod:`ftsmc_pin.simulate.kernel`) works on two arrays: ``iv`` (int64: the run's
-sizes and counters, where each buffer starts, where each logged column comes from, the
-switches, and the Pinocchio configuration's index tables) and the float workspace ``ws``
-(every buffer of the run one after the other, the scalars among them). The switches are
-booleans: ``sw = switches(iv)`` is a bool view of their slots. Every
-slot has a name from the tables below: the kernel reads ``iv[I.NV]``, ``sw[F.NOISY]``,
+The kernel ([`ftsmc_pin.simulate.kernel`][ftsmc_pin.simulate.kernel]) works on two arrays:
+``iv`` (int64: the run's sizes and counters, where each buffer starts, where each logged
+column comes from, the switches, and the Pinocchio configuration's index tables) and the
+float workspace ``ws`` (every buffer of the run one after the other, the scalars among them).
+The switches are booleans: ``sw = switches(iv)`` is a bool view of their slots. Every slot has
+a name from the tables below: the kernel reads ``iv[I.NV]``, ``sw[F.NOISY]``,
 ``ws[iv[I.AT_Q] + j]``, ``ws[iv[I.AT_SCALARS] + W.DT]``; Python reads and writes the same
 slots by name through [`State`][ftsmc_pin.simulate.layout.State]. So
 
@@ -57,6 +57,7 @@ FIELDS: tuple[tuple[str, type, str], ...] = (
     ("nq", _I, "Pinocchio configuration size"),
     ("n", _I, "control periods of the run"),
     ("sub", _I, "RK4 steps per period"),
+    ("width", _I, "τ_d samples per period: HALVES·sub + 1 half-steps, both ends"),
     ("chunk", _I, "periods sampled ahead (reference, τ_d, noise)"),
     ("rows", _I, "rows of the log"),
     ("log_every", _I, "log every this many periods"),
@@ -99,6 +100,11 @@ FIELDS: tuple[tuple[str, type, str], ...] = (
 
 _SCALAR_NAMES = tuple(name for name, kind, _ in FIELDS if kind is float)
 
+#: Stages of an RK4 step; half-steps of a step (the stages' times are t, t + h/2, t + h).
+STAGES, HALVES = 4, 2
+#: Rows sampled per period: the reference (y_des, ẏ_des, ÿ_des) and the noise (q, q̇).
+REFERENCE_ROWS, NOISE_ROWS = 3, 2
+
 
 class Dims(NamedTuple):
     """The dimensions that size a run's buffers."""
@@ -106,7 +112,7 @@ class Dims(NamedTuple):
     nv: int
     nq: int
     chunk: int
-    width: int  # τ_d samples per period: the half-steps of its RK4 steps, both ends included
+    width: int  # τ_d samples per period (the "width" slot)
     rows: int
     delay: int
     stats: int  # floats of the streamed metrics' block (0 when not streamed)
@@ -123,7 +129,7 @@ BUFFERS: tuple[tuple[str, Callable[[Dims], int]], ...] = (
     ("q_req", lambda d: max(d.nq, d.nv)),  # a request: configuration, velocity, torque
     ("v_req", lambda d: d.nv),
     ("u_req", lambda d: d.nv),
-    ("acc", lambda d: 4 * d.nv),  # q̈ of the four RK4 stages [rad/s²]
+    ("acc", lambda d: STAGES * d.nv),  # q̈ of the RK4 stages [rad/s²]
     ("a_prev", lambda d: d.nv),  # the accelerometer's reading
     ("tau", lambda d: d.nv),  # torque applied at t_k [N·m]
     ("tau_mean", lambda d: d.nv),  # mean applied torque over the last period
@@ -141,9 +147,9 @@ BUFFERS: tuple[tuple[str, Callable[[Dims], int]], ...] = (
     ("time_constant", lambda d: d.nv),
     ("true_g", lambda d: d.nv),  # nominal terms at the true state
     ("true_h", lambda d: d.nv * d.nv),
-    ("ref", lambda d: d.chunk * 3 * d.nv),  # sampled chunk: reference, τ_d, noise
+    ("ref", lambda d: d.chunk * REFERENCE_ROWS * d.nv),  # sampled chunk: reference, τ_d, noise
     ("td", lambda d: d.chunk * d.width * d.nv),
-    ("noise", lambda d: d.chunk * 2 * d.nv),
+    ("noise", lambda d: d.chunk * NOISE_ROWS * d.nv),
     ("scalars", lambda d: len(_SCALAR_NAMES)),
     ("log_t", lambda d: d.rows),  # the log (not zeroed: it is written before it is read)
     ("log", lambda d: len(LOGGED) * d.rows * d.nv),

@@ -17,17 +17,17 @@ from ..errors import StateError
 from ..interfaces import (
     ControlModel,
     FastPath,
+    FastTerms,
     FloatArray,
     Measurement,
     NominalTerms,
-    PinocchioBody,
     Plant,
     Reference,
     ReferenceSample,
 )
 from ..result import Result
 from . import kernel as K
-from .layout import LOG_COLUMN, LOGGED, Dims, I, State
+from .layout import HALVES, LOG_COLUMN, LOGGED, NOISE_ROWS, REFERENCE_ROWS, Dims, I, State
 from .options import CHUNK, ProgressCallback, SimulationOptions
 
 
@@ -54,7 +54,7 @@ def to_compile(controllers: dict[str, Controller]) -> list[str]:
 
 def law_job(controller: Controller) -> Job | None:
     """What compiles the compiled law of ``controller`` for the simulator's types, or None if
-    the simulator runs it in Python (:func:`ftsmc_pin._jit.warm_up`)."""
+    the simulator runs it in Python ([`warm_up`][ftsmc_pin._jit.warm_up])."""
     if not (isinstance(controller, CompiledController) and controller.runs_compiled()):
         return None
     io = np.zeros(IOBuffer.size(controller.nv))
@@ -68,10 +68,11 @@ def plant_path(plant: Plant) -> FastPath:
     return declare() if declare is not None else FastPath()
 
 
-def model_body(model: ControlModel) -> PinocchioBody | None:
-    """The Pinocchio body a model declares for its terms (``fast_terms()``), or None."""
+def model_path(model: ControlModel) -> FastTerms:
+    """What a model declares for its terms through its optional ``fast_terms()`` (nothing:
+    the simulator calls ``terms``)."""
     declare = getattr(model, "fast_terms", None)
-    return declare() if declare is not None else None
+    return declare() if declare is not None else FastTerms()
 
 
 class _LoopModel:
@@ -146,7 +147,8 @@ class _Loop:
         self.plant, self.model, self.controller = plant, model, controller
         self.options, self.limit, self.path = options, limit, path
         self.pin_plant = path.pinocchio
-        self.pin_model = model_body(model)
+        terms_path = model_path(model)
+        self.pin_model, self.fast_terms = terms_path.pinocchio, terms_path.terms
         if self.pin_plant is not None and self.pin_model is not None:
             # One configuration table serves both: the model asks its own terms from Python
             # unless its joints map to Pinocchio coordinates as the plant's do.
@@ -160,7 +162,7 @@ class _Loop:
         self.streams = options.log_every > 1  # a full log holds the metrics already
         stats = streaming.block_size(nv, n + 1) if self.streams else 0
         self.dims = Dims(
-            nv=nv, nq=body.nq if body else nv, chunk=chunk, width=2 * sub + 1,
+            nv=nv, nq=body.nq if body else nv, chunk=chunk, width=HALVES * sub + 1,
             rows=options.n_logged, delay=options.delay_periods, stats=stats,
             recent=chunk if self.streams else 0,
         )  # fmt: skip
@@ -169,9 +171,10 @@ class _Loop:
         resolution = options.per_joint("encoder_resolution", nv)
         lag = options.per_joint("actuator_time_constant", nv)
         for name, value in dict(
-            nv=nv, nq=self.dims.nq, n=n, sub=sub, chunk=chunk, rows=options.n_logged,
-            log_every=options.log_every, progress_every=options.progress_every,
-            delay=options.delay_periods, n_simple=body.tables[0].size if body else 0,
+            nv=nv, nq=self.dims.nq, n=n, sub=sub, width=self.dims.width, chunk=chunk,
+            rows=options.n_logged, log_every=options.log_every,
+            progress_every=options.progress_every, delay=options.delay_periods,
+            n_simple=body.tables[0].size if body else 0,
             n_cont=body.tables[2].size if body else 0,
             noisy=options.noise_q > 0 or options.noise_v > 0, encoder=resolution is not None,
             accelerometer=options.accelerometer, limited=limit is not None, lag=lag is not None,
@@ -227,14 +230,14 @@ class _Loop:
         k0 = max(s["chunk0"] + d.chunk if s["chunk0"] >= 0 else 0, s["k"])
         m = min(d.chunk, opts.n_steps + 1 - k0)
         times = (k0 + np.arange(m)) * opts.dt
-        ref = self._view("ref", d.chunk * 3 * d.nv).reshape(-1, 3, d.nv)
+        ref = self._view("ref", d.chunk * REFERENCE_ROWS * d.nv).reshape(-1, REFERENCE_ROWS, d.nv)
         ref[:m, 0], ref[:m, 1], ref[:m, 2] = self.sample_reference(times)
         half = 0.5 * opts.dt / opts.substeps
         stage_times = (times[:, None] + np.arange(d.width)[None, :] * half).reshape(-1)
         td = self._view("td", d.chunk * d.width * d.nv).reshape(-1, d.nv)
         td[: m * d.width] = self.sample_tau_d(stage_times).reshape(m * d.width, d.nv)
         if s["noisy"]:
-            noise = self._view("noise", d.chunk * 2 * d.nv).reshape(-1, 2, d.nv)
+            noise = self._view("noise", d.chunk * NOISE_ROWS * d.nv).reshape(-1, NOISE_ROWS, d.nv)
             noise[:m, 0] = self.rng.normal(0.0, opts.noise_q, (m, d.nv))
             noise[:m, 1] = self.rng.normal(0.0, opts.noise_v, (m, d.nv))
         s["chunk0"] = k0
@@ -318,6 +321,7 @@ class _Loop:
         qreq, vreq = self._view("q_req", self.dims.nq), self._view("v_req", nv)
         ureq, qreq_nv = self._view("u_req", nv), self._view("q_req", nv)
         pin_plant, pin_model, model = self.pin_plant, self.pin_model, self.model
+        fast_terms = self.fast_terms
         aba, crba, nle = pin.aba, pin.crba, pin.nonLinearEffects
         decompose, minv = pin.cholesky.decompose, pin.cholesky.computeMinv
         pm, pd = (pin_plant.model, pin_plant.data) if pin_plant else (None, None)
@@ -348,6 +352,8 @@ class _Loop:
                             bias = nle(nm, nd, qreq, vreq)
                             decompose(nm, nd)
                             store_terms(ws, iv, mass, bias, minv(nm, nd))
+                        elif fast_terms is not None:
+                            store_terms(ws, iv, *fast_terms(qreq_nv, vreq))
                         else:
                             terms = model.terms(qreq_nv.copy(), vreq.copy())
                             store_terms(ws, iv, *_python_terms(terms, nv))
@@ -396,7 +402,7 @@ class _Loop:
         """Compile (or load from the cache) every kernel the run calls, with the types of the
         run, timing it; nothing of the run is changed. The kernel and the law are independent
         groups: on a cold cache a worker process compiles the kernel meanwhile
-        (:func:`ftsmc_pin._jit.warm_up`)."""
+        ([`warm_up`][ftsmc_pin._jit.warm_up])."""
         timer = CompileTimer()
         nv = self.dims.nv
         idle = self.state.iv.copy()
