@@ -67,6 +67,7 @@ difference on. Pass ``xi2_hat0`` (and/or ``theta1_hat0``) to start with an obser
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal, NamedTuple
 
@@ -381,7 +382,8 @@ class FVECDO:
     Attributes:
         state: the float64 array that holds the state (the FTSMC's whole state array when
             this is an FTSMC's observer).
-        parts: the state by name (`ObserverState`): views of ``state``.
+        parts: the state by name (`ObserverState`): views of ``state``, made afresh at each
+            access (so a copy or a pickle of the observer stays consistent).
     """
 
     def __init__(
@@ -413,7 +415,7 @@ class FVECDO:
         self.gains = params.broadcast(self.nv)
         self.law_params = observer_record(self.gains)
         self.state = np.zeros(state_size(self.nv))
-        self.parts = observer_view(self.state, self.nv)
+        self._parts_of: Callable[[FloatArray, int], ObserverState] = observer_view
         self._no_xi2_dot = np.zeros(self.nv)
         self.reset()
 
@@ -434,6 +436,18 @@ class FVECDO:
 
     def _field(self, name: str) -> FloatArray:
         return self.parts.joints[name].copy()
+
+    @property
+    def parts(self) -> ObserverState:
+        """The state by name (`ObserverState`), views of ``state``."""
+        return self._parts_of(self.state, self.nv)
+
+    def share(self, state: FloatArray, parts_of: Callable[[FloatArray, int], ObserverState]):
+        """Show another law's observer: its state array ``state``, whose observer parts
+        ``parts_of(state, nv)`` gives (a module-level function, so that the observer pickles).
+        The FTSMC makes its observer so."""
+        self.state = state
+        self._parts_of = parts_of
 
     @property
     def xi2_hat(self) -> FloatArray:

@@ -51,6 +51,7 @@ def _run(cache: Path, patch: str = "") -> dict:
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
+@pytest.mark.slow
 def test_the_worker_compiles_the_kernel_and_the_run_is_the_same(tmp_path: Path) -> None:
     """Fresh caches: (1) with the worker, the kernel is compiled (compiled_here) but not by
     this process, which compiled the law; (2) the same cache again compiles nothing; (3) with

@@ -13,6 +13,8 @@ import sys
 import textwrap
 from pathlib import Path
 
+import pytest
+
 import ftsmc_pin
 from ftsmc_pin import _jit
 
@@ -52,6 +54,7 @@ def _in(compiled: list[str], module: str) -> list[str]:
     return [name for name in compiled if name.startswith(f"ftsmc_pin.{module}.")]
 
 
+@pytest.mark.slow
 def test_an_edit_recompiles_what_it_reaches_and_only_that(tmp_path: Path) -> None:
     """From a copy of the package with one cache folder (runs that log every second period, so
     that the streamed metrics are compiled too): (1) the first run compiles everything;

@@ -78,3 +78,18 @@ def test_boukattaya_b_hat_by_name() -> None:
         _update(ctrl, k)
     np.testing.assert_array_equal(ctrl.adaptive_gains[0], ctrl.law_state["b0_hat"])
     assert np.all(ctrl.law_state["b0_hat"] > 0)
+
+
+def test_a_copied_or_pickled_controller_keeps_one_state() -> None:
+    """The named views are made from the state array at each access, so a copy (or a pickle
+    sent to a worker) reads and steps its own array, not a detached leftover."""
+    import copy
+    import pickle
+
+    for ctrl in (copy.deepcopy(FTSMC(NV, DT)), pickle.loads(pickle.dumps(FTSMC(NV, DT)))):
+        _update(ctrl, 0)
+        _update(ctrl, 1)
+        assert np.shares_memory(ctrl.state.joints, ctrl.law_state)
+        assert np.shares_memory(ctrl.observer.parts.joints, ctrl.law_state)
+        assert ctrl.state.status["clock_started"][0]
+        np.testing.assert_array_equal(ctrl.observer.theta1, ctrl.state.joints["theta1"])

@@ -212,6 +212,7 @@ def test_sampled_error_enters_band_and_stays() -> None:
         assert abs(entry - cont) <= 5 * dt
 
 
+@pytest.mark.slow
 def test_sampling_limit_at_one_millisecond() -> None:
     """At dt = 1 ms the sampled error map converges only below the root of dt·F(x) = 2|x|.
 

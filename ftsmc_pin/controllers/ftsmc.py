@@ -155,6 +155,16 @@ class FTSMCState(NamedTuple):
     h_prev: np.ndarray
 
 
+def ftsmc_view(state: np.ndarray, nv: int) -> FTSMCState:
+    """The FTSMC state array ``state`` by name (views, not copies)."""
+    return FTSMCState(*ftsmc_parts.py_func(state, nv))
+
+
+def observer_of_ftsmc(state: np.ndarray, nv: int) -> ObserverState:
+    """The observer's parts of an FTSMC state array (its fields are among the FTSMC's)."""
+    return ObserverState(*ftsmc_parts.py_func(state, nv))
+
+
 @jit
 def sliding_variable(xi1, xi2, p):
     r"""s = Ξ2 + ϑ1 sig(Ξ1)^Ω + ϑ2 tanh(Ξ1/ν1) (Eq. 16) [rad/s], one joint.
@@ -413,11 +423,9 @@ class FTSMC(CompiledController):
         else:
             self.t_bound = bounds.t_total_practical(self.sliding_params)
         self.law_state = np.zeros(ftsmc_state_size(self.nv))
-        self.state = FTSMCState(*ftsmc_parts.py_func(self.law_state, self.nv))
         # The observer's state is the law's: ``self.observer`` shows the live FVECDO (Θ̃1, D̂a,
         # ...) of this controller, not a second copy.
-        self.observer.state = self.law_state
-        self.observer.parts = ObserverState(*self.state)
+        self.observer.share(self.law_state, observer_of_ftsmc)
         self._build_params()
         self.reset()
 
@@ -488,6 +496,11 @@ class FTSMC(CompiledController):
         self.signals.s[:] = np.nan
         self.signals.d_hat[:] = np.nan
         self.signals.obs_error[:] = np.nan
+
+    @property
+    def state(self) -> FTSMCState:
+        """The law's state by name (`FTSMCState`), views of ``law_state``."""
+        return ftsmc_view(self.law_state, self.nv)
 
     def _field(self, name: str) -> np.ndarray:
         return self.state.joints[name].copy()
