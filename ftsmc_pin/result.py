@@ -54,6 +54,12 @@ class RunInfo:
         substeps: RK4 substeps of the plant per control period.
         noise_q, noise_v: standard deviations of the measurement noise [rad], [rad/s].
         accelerometer: whether the controller measured the acceleration.
+        delay_periods: control periods between a measurement and its command reaching the
+            plant (0: none).
+        encoder_resolution: the encoder's count [rad or m], one value or one per joint; None:
+            exact positions.
+        actuator_time_constant: the actuator lag's T [s], one value or one per joint; None:
+            none.
         log_every: every how many periods a sample was recorded.
         compiled_law: whether the simulator called the compiled law directly.
         compile_seconds: time spent compiling or loading compiled code in this run [s].
@@ -78,6 +84,9 @@ class RunInfo:
     noise_q: float = 0.0
     noise_v: float = 0.0
     accelerometer: bool = False
+    delay_periods: int = 0
+    encoder_resolution: float | tuple[float, ...] | None = None
+    actuator_time_constant: float | tuple[float, ...] | None = None
     log_every: int = 1
     compiled_law: bool = False
     compile_seconds: float = 0.0
@@ -101,6 +110,8 @@ class RunInfo:
             if key in ("torque_limit", "assumption1_violation_times"):
                 # a saved file holds null for an infinite limit (strict JSON)
                 value = tuple(np.inf if x is None else float(x) for x in np.ravel(value))
+            elif isinstance(value, list):  # a tuple saved as JSON
+                value = tuple(value)
             values[key] = value
         return cls(**values)
 

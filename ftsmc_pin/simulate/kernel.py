@@ -62,7 +62,8 @@ N_LOGGED = len(LOGGED)
 # Requests the kernel returns (what Python must provide before resuming).
 R_TERMS, R_FD, R_CONTROL, R_REFILL, R_PROGRESS, R_GAIN, R_DONE, R_ADVANCE = range(8)
 # Final status.
-S_RUNNING, S_COMPLETED, S_BAD_COMMAND, S_NAN_STATE, S_BLOWUP, S_BAD_TERMS = range(6)
+(S_RUNNING, S_COMPLETED, S_BAD_COMMAND, S_NAN_STATE, S_BLOWUP, S_BAD_TERMS,
+ S_BAD_LAYOUT) = range(7)  # fmt: skip
 # Phases of the state machine.
 (P_START, P_ACCEL0, P_MEASURE, P_TERMS, P_TRUE_TERMS, P_GAIN, P_CONTROL, P_STAGE,
  P_ACCEL, P_IDLE) = range(10)  # fmt: skip
@@ -147,10 +148,10 @@ def _record(ws, iv, sw, log):
     the log if ``log``."""
     _lumped_disturbance(ws, iv, sw)
     if sw[F.STREAM]:
-        if iv[I.RECENT] == 0:
+        if iv[I.RECENT_ROWS] == 0:
             iv[I.RECENT_K0] = iv[I.K]
-        _write_row(ws, iv, sw, iv[I.AT_RECENT_T], iv[I.AT_RECENT], iv[I.CHUNK], iv[I.RECENT])
-        iv[I.RECENT] += 1
+        _write_row(ws, iv, sw, iv[I.AT_RECENT_T], iv[I.AT_RECENT], iv[I.CHUNK], iv[I.RECENT_ROWS])
+        iv[I.RECENT_ROWS] += 1
     if log:
         _write_row(ws, iv, sw, iv[I.AT_LOG_T], iv[I.AT_LOG], iv[I.ROWS], iv[I.ROW])
         iv[I.ROW] += 1
@@ -246,7 +247,7 @@ def advance(ws, iv, a):
     """Run the loop until it needs Python (returns the request) or ends (``R_DONE``).
     ``a``: the true q̈ of the stage Python was asked for (``R_FD``), else empty."""
     if iv[I.LAYOUT] != LAYOUT_ID:  # laid out by other tables than this kernel was compiled for
-        return R_DONE
+        return _stop(iv, S_BAD_LAYOUT)
     sw = switches(iv)
     nv = iv[I.NV]
     for i in range(a.size):

@@ -90,7 +90,7 @@ FIELDS: tuple[tuple[str, type, str], ...] = (
     ("substep", _I, "RK4 step within the period"),
     ("row", _I, "next row of the log"),
     ("chunk0", _I, "first period of the sampled chunk"),
-    ("recent", _I, "rows in the recent table"),
+    ("recent_rows", _I, "rows in the recent table"),
     ("recent_k0", _I, "period of the first recent row"),
     ("status", _I, "final status"),
     ("status_k", _I, "period the status refers to"),

@@ -211,7 +211,7 @@ class _Loop:
     def _stream(self) -> None:
         """Feed the recent rows to the streamed metrics (before they are overwritten)."""
         s = self.state
-        count = s["recent"]
+        count = s["recent_rows"]
         if not self.streams or count == 0:
             return
         nv, chunk, at = self.dims.nv, self.dims.chunk, s.at("recent")
@@ -221,7 +221,7 @@ class _Loop:
             column["q_des"], column["tau"], column["tau_cmd"], column["d_hat"],
             column["d_true"], s.at("limit"), self.limit is not None,
         )  # fmt: skip
-        s["recent"] = 0
+        s["recent_rows"] = 0
 
     def _refill(self) -> None:
         """Sample the reference, τ_d and the noise for the next chunk of periods."""
@@ -432,6 +432,12 @@ class _Loop:
         t = s["status_k"] * opts.dt
         if code == K.S_COMPLETED:
             return "completed", ""
+        if code == K.S_BAD_LAYOUT:
+            raise StateError(
+                "the compiled kernel was built for other layout tables than "
+                "ftsmc_pin/simulate/layout.py has now: delete the numba cache folder "
+                "(ftsmc_pin._jit.CACHE_DIR) and run again"
+            )
         if code == K.S_BAD_TERMS:
             where = "the initial state" if at_start else f"t = {t:.4f} s"
             text = (
