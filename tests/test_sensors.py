@@ -3,12 +3,17 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
+from ftsmc_pin.controllers.base import Controller
 from ftsmc_pin.errors import InvalidParameter
-from ftsmc_pin.simulate import SimulationOptions
+from ftsmc_pin.interfaces import NominalTerms, ReferenceSample
+from ftsmc_pin.mujoco import MujocoOptions, mujoco_plant
+from ftsmc_pin.scenario import load_scenario, prepare, run_prepared
+from ftsmc_pin.simulate import SimulationOptions, simulate
 
 
 @pytest.mark.parametrize(
@@ -55,14 +60,6 @@ def test_sensor_options_are_normalized_and_broadcast_per_joint():
 
 # --------------------------------------------------------------------------------------------
 # The effects, against closed forms, on every plant kind and with a plain Python controller
-
-from dataclasses import replace  # noqa: E402
-
-from ftsmc_pin.controllers.base import Controller  # noqa: E402
-from ftsmc_pin.interfaces import NominalTerms, ReferenceSample  # noqa: E402
-from ftsmc_pin.mujoco import MujocoOptions, mujoco_plant  # noqa: E402
-from ftsmc_pin.scenario import load_scenario, prepare, run_prepared  # noqa: E402
-from ftsmc_pin.simulate import simulate  # noqa: E402
 
 DT = 1e-3
 
