@@ -4,8 +4,9 @@ the same motion, on every plant kind, and friction is counted once.
 The three runs of each test make the same arithmetic (the same compiled friction, the same
 Pinocchio, MuJoCo or Eq. 42 calls on the same numbers) in a different order of Python calls, so
 their trajectories agree to rounding: 1e-12 rad over the run is far below any physical effect
-(counting Coulomb friction of 1 N·m twice moves q by 1e-3 rad in 2 s) and well above the
-rounding of a few thousand RK4 steps (measured: 0 or a few 1e-16 rad)."""
+(counting the friction twice, as the guessed seam did for a plain subclass, moved q by
+1.4e-3 rad in 2 s) and well above the
+rounding of a few thousand RK4 steps (measured: exactly 0)."""
 
 from __future__ import annotations
 
@@ -81,7 +82,9 @@ def arm():
     """Example 2 for 2 s, its perturbed plant with viscous 2 and Coulomb 1 on both joints."""
     prep = prepare(load_scenario("paper_example2"), controllers=["ftsmc"], duration=2.0)
     robot = prep.system.robot
-    library = robot.perturbed(prep.system.perturbation, viscous_friction=2.0, coulomb_friction=1.0)
+    library = robot.perturbed(
+        prep.system.plant.perturbation, viscous_friction=2.0, coulomb_friction=1.0
+    )
     return prep, robot, library
 
 
