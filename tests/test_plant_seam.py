@@ -5,8 +5,8 @@ The three runs of each test make the same arithmetic (the same compiled friction
 Pinocchio, MuJoCo or Eq. 42 calls on the same numbers) in a different order of Python calls, so
 their trajectories agree to rounding: 1e-12 rad over the run is far below any physical effect
 (counting the friction twice, as the guessed seam did for a plain subclass, moved q by
-1.4e-3 rad in 2 s) and well above the
-rounding of a few thousand RK4 steps (measured: exactly 0)."""
+1.4e-3 rad in 2 s) and well above the rounding of a few thousand RK4 steps (measured: exactly
+0)."""
 
 from __future__ import annotations
 
