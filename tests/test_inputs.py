@@ -518,3 +518,23 @@ def test_sweep_workers_below_one_are_refused_before_the_folder_is_made(workers, 
     ]
     assert f"--workers {workers}: give a number of processes >= 1" in _error(argv, capsys)
     assert not (tmp_path / "s").exists()
+
+
+def test_a_perturbation_describes_each_change():
+    """The run header's line: the name and every field that differs from the model."""
+    pert = fp.Perturbation(name="x", mass_scale={"link2": 1.2}, payload_mass=0.5,
+                           payload_frame="tool", viscous_friction=(0.5, 0.25),
+                           random_percent=5, seed=3)  # fmt: skip
+    assert pert.describe() == (
+        "'x': mass ×{link2 1.2}, payload 0.5 kg on tool, viscous friction [0.5, 0.25], ±5 % "
+        "random inertial error (seed 3)"
+    )
+    assert fp.Perturbation(name="none").describe() == "'none': no change"
+
+
+@pytest.mark.parametrize("frame", ["", 3, True])
+def test_a_path_frame_name_is_a_string(arm, frame):
+    """``frame = ""`` (or a number) used to fall back to the end effector without a word."""
+    with pytest.raises(ScenarioError, match="must be a frame name"):
+        reference_from_dict({"type": "circle", "radius": 0.05, "frame": frame}, nv=2, robot=arm,
+                            duration=1.0, dt=1e-3)  # fmt: skip

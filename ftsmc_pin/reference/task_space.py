@@ -527,6 +527,9 @@ def task_space_from_dict(
             f"{where}: a task-space path needs a robot ([system] kind = 'robot'), "
             "the run's duration and dt"
         )
+    for key in ("frame", "path_frame"):  # an empty or non-string name would pick the default
+        if key in d and not (isinstance(d[key], str) and d[key].strip()):
+            raise ScenarioError(f"{where}: {key} = {d[key]!r} must be a frame name (a string)")
     required = {"circle": ("radius",), "line": ("length",), "waypoints": ("times", "positions")}
     for key in required[kind]:
         if key not in d:

@@ -236,9 +236,9 @@ class Perturbation:
         def amount(value: object, unit: str = "") -> str:
             if isinstance(value, Mapping):
                 return "{" + ", ".join(f"{k} {amount(v, unit)}" for k, v in value.items()) + "}"
-            if isinstance(value, tuple):
-                return "[" + ", ".join(f"{x:g}" for x in value) + "]" + unit
-            return f"{value:g}{unit}"
+            if isinstance(value, tuple):  # one per joint: 4 digits each
+                return "[" + ", ".join(f"{x:.4g}" for x in value) + "]" + unit
+            return f"{value:.4g}{unit}"
 
         parts = []
         for key, label in (("mass_scale", "mass ×"), ("inertia_scale", "inertia ×"),
@@ -250,7 +250,7 @@ class Perturbation:
             parts.append(f"centre of mass moved on {', '.join(self.com_offset)}")
         if self.payload_mass > 0.0:
             where = self.payload_frame or "the end effector"
-            parts.append(f"payload {self.payload_mass:g} kg on {where}")
+            parts.append(f"payload {self.payload_mass:.4g} kg on {where}")
         for key, label in (("viscous_friction", "viscous friction "),
                            ("coulomb_friction", "Coulomb friction ")):  # fmt: skip
             value = getattr(self, key)
