@@ -315,6 +315,16 @@ EXTENSION_POINTS: tuple[tuple[str, tuple[str, ...]], ...] = (
         ),
     ),
     (
+        "Gains, their ranges and the settling times they prove",
+        (
+            "ftsmc_pin.gains.GainRange",
+            "ftsmc_pin.gains.GainField",
+            "ftsmc_pin.gains.gain_fields",
+            "ftsmc_pin.gains.gain_names",
+            "ftsmc_pin.settling.settling_time_report",
+        ),
+    ),
+    (
         "Scenario files",
         (
             "ftsmc_pin.scenario.build.build_controller",
