@@ -7,8 +7,8 @@
   Only the simulator and validation plots use it; controllers never see it. A
   :class:`SteppingPlant` advances itself over each control period (MuJoCo's ``mj_step``).
 * A plant or model may declare a faster path for the simulator: ``Plant.fast_path()``
-  returns a [`FastPath`][ftsmc_pin.interfaces.FastPath] and ``ControlModel.fast_terms()`` a
-  [`FastTerms`][ftsmc_pin.interfaces.FastTerms] (both optional; see their docs).
+  returns a `ftsmc_pin.interfaces.FastPath` and ``ControlModel.fast_terms()`` a
+  `ftsmc_pin.interfaces.FastTerms` (both optional; see their docs).
 * :class:`Reference` gives y_des, ẏ_des, ÿ_des (Assumption 3).
 * :class:`Measurement` is what the controller receives every control period.
 
@@ -151,7 +151,7 @@ class ControlModel(Protocol):
     """What a controller may know: the nominal model of Eq. (1).
 
     Optional: ``fast_terms() -> FastTerms``, a faster way to the same ``terms`` (see
-    [`FastTerms`][ftsmc_pin.interfaces.FastTerms]).
+    `ftsmc_pin.interfaces.FastTerms`).
     """
 
     @property
@@ -169,7 +169,7 @@ class Plant(Protocol):
     """The true system the simulator integrates.
 
     Optional: ``fast_path() -> FastPath``, what the simulator may use instead of
-    ``forward_dynamics`` (see [`FastPath`][ftsmc_pin.interfaces.FastPath]).
+    ``forward_dynamics`` (see `ftsmc_pin.interfaces.FastPath`).
     """
 
     @property

@@ -197,7 +197,7 @@ class Pendulum:
         return np.array([forward_dynamics(x1, x2, u, self.constants)])
 
     def fast_path(self) -> FastPath:
-        """The simulator's path (see [`FastPath`][ftsmc_pin.interfaces.FastPath]): the compiled
+        """The simulator's path (see `ftsmc_pin.interfaces.FastPath`): the compiled
         Eq. 42 without the checks and copies of :meth:`forward_dynamics` (NaN in, NaN out). A
         subclass that overrides :meth:`forward_dynamics` gets its override called instead."""
         if not uses_own(self, Pendulum, "forward_dynamics"):
@@ -211,7 +211,7 @@ class Pendulum:
 
     def fast_terms(self) -> FastTerms:
         """The simulator's way to :meth:`terms` (see
-        [`FastTerms`][ftsmc_pin.interfaces.FastTerms]): the same compiled g, h and 1/h into
+        `ftsmc_pin.interfaces.FastTerms`): the same compiled g, h and 1/h into
         buffers, without the checks and copies; nothing for a subclass that overrides
         :meth:`terms`."""
         if not uses_own(self, Pendulum, "terms"):

@@ -180,7 +180,7 @@ class MujocoPlant:
         return self.options.steps_itself
 
     def fast_path(self) -> FastPath:
-        """The simulator's path (see [`FastPath`][ftsmc_pin.interfaces.FastPath]): MuJoCo's
+        """The simulator's path (see `ftsmc_pin.interfaces.FastPath`): MuJoCo's
         q̈ without copies; the plant owns its friction (MuJoCo's damping and this plant's
         tanh law); mj_step when :attr:`steps_itself`; the MJCF's actuator limits. A subclass
         that overrides :meth:`forward_dynamics` gets its override called instead."""

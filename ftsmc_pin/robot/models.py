@@ -237,7 +237,7 @@ class PerturbedRobot(_RigidBody):
         return f"PerturbedRobot({self.nominal_name!r}, perturbation={self.perturbation.name!r})"
 
     def fast_path(self) -> FastPath:
-        """The simulator's path (see [`FastPath`][ftsmc_pin.interfaces.FastPath]): ``pin.aba``
+        """The simulator's path (see `ftsmc_pin.interfaces.FastPath`): ``pin.aba``
         of this model, the friction added by the simulator. A subclass that overrides
         :meth:`forward_dynamics` gets the generic path through its override instead."""
         if not uses_own(self, PerturbedRobot, "forward_dynamics"):
