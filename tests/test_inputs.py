@@ -538,3 +538,18 @@ def test_a_path_frame_name_is_a_string(arm, frame):
     with pytest.raises(ScenarioError, match="must be a frame name"):
         reference_from_dict({"type": "circle", "radius": 0.05, "frame": frame}, nv=2, robot=arm,
                             duration=1.0, dt=1e-3)  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "named"),
+    [
+        ({"lock": "joint2"}, "invalid lock = 'joint2': must be a list of joint names"),
+        ({"joints": ["joint1", 3]}, "invalid joints = ['joint1', 3]"),
+        ({"lock": ["joint2"], "locked_configuration": [0.1]}, "must be a table joint name"),
+    ],
+)
+def test_joint_lists_are_lists_of_names(kwargs, named):
+    """``lock = "joint2"`` used to be read letter by letter ("joint 'j' not found"), and a
+    list for locked_configuration crashed."""
+    with pytest.raises(InvalidParameter, match=re.escape(named)):
+        fp.load_robot("two_link_arm", **kwargs)

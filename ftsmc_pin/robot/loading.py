@@ -278,6 +278,19 @@ def _reduce(
     locked_configuration: Mapping[str, float] | None,
 ) -> tuple[pin.Model, list[pin.GeometryModel]]:
     names = list(model.names[1:])
+    for label, given in (("joints", joints), ("lock", lock)):
+        if isinstance(given, str) or (
+            given is not None and not all(isinstance(j, str) for j in given)
+        ):
+            raise InvalidParameter(
+                label, given, f"must be a list of joint names, e.g. {label}=[{names[-1]!r}]"
+            )
+    if locked_configuration is not None and not isinstance(locked_configuration, Mapping):
+        raise InvalidParameter(
+            "locked_configuration",
+            locked_configuration,
+            f"must be a table joint name -> value [rad or m], e.g. {{{names[-1]!r}: 0.0}}",
+        )
     for given in (joints or ()), (lock or ()), (locked_configuration or {}):
         for joint in given:
             if joint not in names:

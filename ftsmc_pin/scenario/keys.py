@@ -78,10 +78,10 @@ TABLES: dict[str, tuple[Key, ...]] = {
         Key("lock", "list of string", "-", "[]", "joint names of the model"),
         Key(
             "locked_configuration",
-            "list of float",
+            "table: joint name = float",
             "rad or m",
             "neutral",
-            "one value per locked joint",
+            "locked joints only, e.g. { joint2 = 0.4 }",
         ),
         Key("package_dirs", "list of string", "-", "[]", "folders holding ROS packages"),
         Key(
