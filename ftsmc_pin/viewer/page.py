@@ -36,6 +36,10 @@ def player_js() -> str:
     return resources.files(__package__).joinpath("animation.js").read_text(encoding="utf-8")
 
 
+#: zlib level of the page's blobs: 1 compresses about 2.5 times faster than 6, for a page
+#: about 5 % larger (measured on tiago's page).
+_GZIP_LEVEL = 1
+
 #: Strings and byte strings at least this long inside a recorded command (mesh files, texture
 #: images, vertex buffers) are stored once per page however many actors and ghosts use them.
 _SHARED_MIN_BYTES = 4096
@@ -176,7 +180,7 @@ class _SceneRecorder:
         main_js = (Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js").read_text()
         blobs, commands = self.packed_page_data()
         blob_text = ",\n".join(
-            '"' + base64.b64encode(gzip.compress(b, 6, mtime=0)).decode("ascii") + '"'
+            '"' + base64.b64encode(gzip.compress(b, _GZIP_LEVEL, mtime=0)).decode("ascii") + '"'
             for b in blobs
         )
         t0 = "null" if time_offset is None else repr(float(time_offset))

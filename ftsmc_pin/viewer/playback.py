@@ -78,7 +78,8 @@ def record_html(
     """Write a self-contained HTML animation of the runs (no server, works offline).
 
     The runs are resampled at ``fps`` [1/s] (linear interpolation of q and q_des), which keeps
-    the file small; the end-effector paths are drawn from the full-rate samples. The page plays
+    the file small, and so are the end-effector paths (the page shows the robot at those
+    frames only). The page plays
     once on opening; ``animation.html#t=2.5`` opens it paused at t = 2.5 s. ``target``: the
     commanded end-effector path (N, 3) [m] of a task-space reference, drawn as the desired
     path (default: the end effector at y_des). Returns the path.
@@ -88,15 +89,15 @@ def record_html(
     times, qs, qds = _frames(results, fps)
     recorder = _SceneRecorder()
     vis = meshcat.Visualizer(window=recorder)
+    # The paths at the frames the page plays (the animation shows nothing in between).
     paths = []
-    for result in results:
-        step = max(1, len(result.t) // 2000)  # ≤ 2000 points per path
+    for q, qd in zip(qs, qds, strict=True):
         desired = (
-            _tips(body, result.q_des[::step])
+            _tips(body, qd)
             if target is None
-            else _target(target)[:: max(1, len(target) // 2000)]
+            else _target(target)[:: max(1, len(target) // len(times))]
         )
-        paths.append((_tips(body, result.q[::step]), desired))
+        paths.append((_tips(body, q), desired))
     scene = _result_scene(vis, results, body, [p for pair in paths for p in pair])
     for k, (actual, desired) in enumerate(paths):
         scene.set_traces(k, actual, desired)
