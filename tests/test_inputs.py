@@ -553,3 +553,14 @@ def test_joint_lists_are_lists_of_names(kwargs, named):
     list for locked_configuration crashed."""
     with pytest.raises(InvalidParameter, match=re.escape(named)):
         fp.load_robot("two_link_arm", **kwargs)
+
+
+@pytest.mark.parametrize("line", ["end_effector_frame = 3", 'end_effector_frame = ""'])
+def test_model_toml_names_are_strings(tmp_path, line):
+    folder = tmp_path / "arm"
+    shutil.copytree(ARM, folder)
+    toml = folder / "model.toml"
+    text = "\n".join(x for x in toml.read_text().splitlines() if "end_effector_frame" not in x)
+    toml.write_text(f"{line}\n{text}\n")
+    with pytest.raises(ModelConfigError, match="end_effector_frame must be a non-empty string"):
+        fp.load_robot(folder)

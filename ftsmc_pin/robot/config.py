@@ -43,6 +43,10 @@ def _read_model_toml(path: Path) -> _ModelConfig:
         raise ModelConfigError(f"{path}: not valid TOML: {error}") from None
     known = {f.name for f in fields(_ModelConfig)}
     reject_unknown_keys("", data, known, where=str(path), error=ModelConfigError)
+    for key in ("description", "end_effector_frame", "default_perturbation"):
+        value = data.get(key)
+        if value is not None and not (isinstance(value, str) and (key == "description" or value)):
+            raise ModelConfigError(f"{path}: {key} must be a non-empty string, got {value!r}")
     gravity = data.get("gravity")
     if gravity is not None:
         if isinstance(gravity, (int, float)) and not isinstance(gravity, bool):
