@@ -75,6 +75,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
             print(f"  {line}")
     if prep.system.plant_note is not None:  # the model error the run has, or why it has none
         print(f"  {prep.system.plant_note}")
+    sensors = _sensor_line(prep.options)
+    if sensors:
+        print(f"  {sensors}")
     stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
     out = Path(args.out) if args.out else Path("runs") / f"{sc.name}-{stamp}"
     print(
@@ -179,6 +182,25 @@ def _with_sensors(sc, args: argparse.Namespace):
         return sc.with_options(**changes)
     except InvalidParameter as exc:
         raise UsageError(f"--{exc.name.replace('_', '-')}: {exc}") from None
+
+
+def _sensor_line(options) -> str:
+    """The run header's line on non-ideal sensors and actuators ("" when all are ideal)."""
+
+    def values(value, unit: str) -> str:
+        if isinstance(value, tuple):
+            return "[" + ", ".join(f"{x:.3g}" for x in value) + f"] {unit}"
+        return f"{value:.3g} {unit}"
+
+    parts = []
+    if options.delay_periods:
+        s = "s" if options.delay_periods > 1 else ""
+        parts.append(f"delay {options.delay_periods} period{s}")
+    if options.encoder_resolution is not None:
+        parts.append(f"encoder counts of {values(options.encoder_resolution, 'rad (m)')}")
+    if options.actuator_time_constant is not None:
+        parts.append(f"actuator lag {values(options.actuator_time_constant, 's')}")
+    return "sensors and actuators: " + ", ".join(parts) if parts else ""
 
 
 def _with_plant(sc, args: argparse.Namespace):

@@ -152,6 +152,21 @@ def test_sweep_passes_the_sensor_options_to_its_runs():
     assert SweepSettings.from_json(settings.to_json(), "here") == settings
 
 
+def test_the_run_header_names_non_ideal_sensors():
+    from ftsmc_pin.cli import _sensor_line
+    from ftsmc_pin.simulate import SimulationOptions
+
+    assert _sensor_line(SimulationOptions(duration=1.0)) == ""
+    line = _sensor_line(
+        SimulationOptions(duration=1.0, delay_periods=1, encoder_resolution=(1e-4, 2e-4),
+                          actuator_time_constant=0.002)
+    )  # fmt: skip
+    assert line == (
+        "sensors and actuators: delay 1 period, encoder counts of [0.0001, 0.0002] rad (m), "
+        "actuator lag 0.002 s"
+    )
+
+
 @pytest.mark.parametrize(
     ("argv", "named"),
     [
