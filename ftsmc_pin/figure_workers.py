@@ -4,7 +4,8 @@ Matplotlib is not thread-safe, so figures are written by forked worker processes
 core that the machine's load leaves free ([`spare_cores`][ftsmc_pin.figure_workers.spare_cores];
 ``FTSMC_PIN_PLOT_WORKERS`` to choose, 0 or 1 for none). ``ftsmc-pin run`` forks them before
 it simulates: they import matplotlib and warm up (fonts, mathtext) on a spare core while the
-simulation runs, so the run's own process never imports matplotlib. Once the results exist,
+simulation runs, so that the run's own process need not import it (it does for a task-space
+run's path figure, drawn there, and when there are no workers). Once the results exist,
 [`FigurePool.plan`][ftsmc_pin.figure_workers.FigurePool.plan] pickles the figures' arguments
 once into the figures' folder and each worker writes a share of the PNGs, one at a time, as
 it becomes free. A worker ignores SIGINT (the parent, which receives it too, stops the
@@ -99,7 +100,12 @@ def _plan_jobs(plan: str) -> list[Any]:
 
 
 def _plan_count(plan: str) -> int:  # pragma: no cover  (runs in a worker)
-    return len(_plan_jobs(plan))
+    """The number of figures of a plan; -1 if its jobs cannot be made (the parent then makes
+    them itself, and raises the error)."""
+    try:
+        return len(_plan_jobs(plan))
+    except Exception:
+        return -1
 
 
 def _plan_run(task: tuple[str, int]) -> tuple[int, str | None]:  # pragma: no cover  (worker)
@@ -112,10 +118,11 @@ def _plan_run(task: tuple[str, int]) -> tuple[int, str | None]:  # pragma: no co
 
 class FigurePool:
     """Worker processes forked early (before a run's simulation), which import matplotlib
-    and warm up while the simulation runs on another core; later, [`plan`][ftsmc_pin.plots.
-    parallel.FigurePool.plan] has them write a run's figures. Without spare cores (see
-    [`worker_count`][ftsmc_pin.plots.parallel.worker_count]) there are no workers and the
-    figures are written in the calling process. Close it (or use it as a context manager).
+    and warm up while the simulation runs on another core; later,
+    [`plan`][ftsmc_pin.figure_workers.FigurePool.plan] has them write a run's figures.
+    Without spare cores (see [`worker_count`][ftsmc_pin.figure_workers.worker_count]) there
+    are no workers and the figures are written in the calling process. Close it (or use it
+    as a context manager).
 
     Args:
         expected_jobs: about how many figures will be asked for (caps the workers).
@@ -154,8 +161,9 @@ class FigurePool:
 
 
 class PlannedFigures:
-    """The figures of one plan being written (see [`FigurePool.plan`][ftsmc_pin.plots.parallel.
-    FigurePool.plan]); [`wait`][ftsmc_pin.plots.parallel.PlannedFigures.wait] for them."""
+    """The figures of one plan being written (see
+    [`FigurePool.plan`][ftsmc_pin.figure_workers.FigurePool.plan]);
+    [`wait`][ftsmc_pin.figure_workers.PlannedFigures.wait] for them."""
 
     #: Name of the pickled plan in the figures' folder.
     PLAN_FILE = ".figure-plan.pickle"
@@ -168,12 +176,16 @@ class PlannedFigures:
             import pickle
 
             plan = folder / self.PLAN_FILE
-            with open(plan, "wb") as f:
-                pickle.dump(figure_args, f, protocol=pickle.HIGHEST_PROTOCOL)
+            try:
+                data = pickle.dumps(figure_args, protocol=pickle.HIGHEST_PROTOCOL)
+            except (pickle.PicklingError, TypeError, AttributeError):
+                return  # something the workers cannot receive: written here, by wait()
+            plan.write_bytes(data)
             self._plan = str(plan)
             count = pool._pool.apply(_plan_count, (self._plan,))
-            tasks = [(self._plan, i) for i in range(count)]
-            self._pending = pool._pool.map_async(_plan_run, tasks, chunksize=1)
+            if count >= 0:
+                tasks = [(self._plan, i) for i in range(count)]
+                self._pending = pool._pool.map_async(_plan_run, tasks, chunksize=1)
 
     def wait(self) -> list[Path]:
         """The paths written, in the plan's order (a figure the workers could not write is
