@@ -1,4 +1,9 @@
-"""Command line: ``ftsmc-pin run | bounds | view | sweep | campaign | tune``."""
+"""Command line: ``ftsmc-pin run | bounds | view | sweep | campaign | tune``.
+
+Long module: the parsers of every command, their help texts and the checks of option
+combinations (an option given without the one it needs, an empty path) are kept together so
+that the whole command line is read and checked in one place.
+"""
 
 from __future__ import annotations
 
