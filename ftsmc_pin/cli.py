@@ -24,6 +24,13 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from .scenario import check_log_every, load_scenario, prepare
 
     _check_dependent_options(args, RUN_NEEDS)
+    if args.robot is not None and args.scenario is not None:
+        raise UsageError(
+            f"--robot runs the default scenario of the robot, so scenario {args.scenario!r} "
+            "would be ignored: give either a scenario or --robot NAME"
+        )
+    if args.robot is None and args.scenario is None:
+        args.scenario = DEFAULT_SCENARIO
     if args.robot is not None:
         from .scenario import robot_scenario
 
@@ -142,6 +149,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
             viewer.close()  # always stops the server child
     return 0
 
+
+#: The scenario ``ftsmc-pin run`` runs when given none (and no --robot).
+DEFAULT_SCENARIO = "paper_example2"
 
 #: Options of ``run`` that apply only with another one: option -> (the option it needs, a
 #: test of ``args`` saying whether that one is given). A dependent option's parser default
@@ -415,15 +425,16 @@ def build_parser(packages: bool | str = True) -> argparse.ArgumentParser:
     run.add_argument(
         "scenario",
         nargs="?",
-        default="paper_example2",
+        default=None,
         type=_path_type("a shipped scenario name or a .toml path"),
-        help="a shipped scenario name (paper_example2, paper_example1, ...) or a .toml path",
+        help="a shipped scenario name (paper_example2, the default; paper_example1, ...) or a "
+        ".toml path; not with --robot",
     )
     run.add_argument(
         "--robot",
         type=_path_type("a robot: ur5, panda, a robots/ folder name or a .urdf path"),
         help="run the default scenario on a robot: ur5, panda, a robots/ "
-        "folder name or a .urdf path (ignores SCENARIO)",
+        "folder name or a .urdf path (instead of a SCENARIO)",
     )
     run.add_argument(
         "--lock",

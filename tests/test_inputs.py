@@ -80,6 +80,7 @@ def test_an_empty_path_is_refused(argv, named, capsys):
         (["run", "--lock", "joint1"], "--lock applies only with --robot"),
         (["run", "--mjcf", "a.xml"], "--integrator and --mjcf need --plant mujoco"),
         (["run", "--robot", "ur5", "--set", "duration=1"], "--set overrides keys of a scenario"),
+        (["run", "paper_example1", "--robot", "ur5"], "scenario 'paper_example1' would be ignored"),
         (["sweep", "paper_example2", "--min-error", "0.1"], "--min-error applies to --mode log"),
         (["sweep", "--resume", "x", "--max-error", "1"], "leave out --max-error"),
     ],
