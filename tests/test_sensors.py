@@ -251,3 +251,16 @@ def test_delay_and_lag_compose_and_saturation_acts_on_the_command():
     expected = target[: -d - 1] + (res.tau[d:-1] - target[: -d - 1]) * np.exp(-DT / T)
     assert np.max(np.abs(res.tau[d + 1 :] - expected)) <= 1e-12
     assert np.max(np.abs(res.tau)) <= limit
+
+
+def test_a_non_finite_command_stops_the_run_when_it_is_computed_not_when_it_arrives():
+    """With a delay the bad command is still caught at its own period."""
+
+    class Bad(Recorder):
+        def update(self, measurement, reference, model):
+            return np.full(self.nv, np.nan) if measurement.t >= 0.05 else np.zeros(self.nv)
+
+    plant = UnitMass(2)
+    options = SimulationOptions(0.2, delay_periods=3)
+    res = simulate(plant, plant, Bad(2), Still(2), [0.0, 0.0], [0.0, 0.0], options)
+    assert res.status == "diverged" and "t = 0.0500" in res.message

@@ -309,7 +309,7 @@ def advance(ws, iv, a):
         elif phase == P_CONTROL:
             _actuate(ws, iv, sw)
             iv[I.SUBSTEP], iv[I.STAGE], iv[I.PHASE] = 0, 0, P_STAGE
-            if not _finite(ws, u_at, width * nv):
+            if not (_finite(ws, iv[I.AT_TAU_CMD], nv) and _finite(ws, u_at, width * nv)):
                 for i in range(nv):
                     ws[acc + i] = np.nan
                 _record(ws, iv, sw, k >= 0)  # always logged (computed: numba compiles one version)
