@@ -96,7 +96,7 @@ def driver_figure(records: Sequence[CampaignRecord], duration: float | None = No
             ax.scatter(x[~ok], np.full((~ok).sum(), top), marker="x", color="C3", s=14,
                        label="never settled")  # fmt: skip
             ax.legend(fontsize="small", frameon=False)
-        ax.set_xlabel(f"{column}  (Spearman ρ = {rho:+.2f})")
+        ax.set_xlabel(f"{column}\n(Spearman ρ = {rho:+.2f})")
     return fig
 
 
