@@ -329,7 +329,7 @@ def scenario_of_draw(
     """
     assignments = draw_assignments(values)
     try:
-        sc = parse_overridden(campaign.data, campaign.path, assignments, what=f"draw {index}")
+        sc = parse_overridden(campaign.data, campaign.path, assignments, what=None)
         return sc if duration is None else sc.with_duration(duration)
     except FtsmcError as exc:
         raise draw_error(campaign, values, index, exc, duration) from None
@@ -347,22 +347,24 @@ def draw_error(
     first whose value alone breaks the scenario), or every drawn value if none alone does."""
     from ..scenario import prepare
 
-    def bad(assignments: list[str]) -> bool:
+    def refusal(assignments: list[str]) -> str | None:
+        """The reader's message for these assignments alone (None: accepted)."""
         try:
-            sc = parse_overridden(campaign.data, campaign.path, assignments)
+            sc = parse_overridden(campaign.data, campaign.path, assignments, what=None)
             if duration is not None:
                 sc = sc.with_duration(duration)
             prepare(sc, controllers=list(controllers) if controllers else None)
-        except FtsmcError:
-            return True
-        return False
+        except FtsmcError as err:
+            return str(err).splitlines()[0] if str(err) else type(err).__name__
+        return None
 
     message = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
     for assignment in draw_assignments(values):
-        if bad([assignment]):
+        alone = refusal([assignment])
+        if alone is not None:
             return ScenarioError(
                 f"[campaign] draw {index} sets {assignment}, which the scenario refuses: "
-                f"{message}; fix that key or narrow its distribution"
+                f"{alone}; fix that key or narrow its distribution"
             )
     given = ", ".join(draw_assignments(values))
     return ScenarioError(f"[campaign] draw {index} ({given}) is refused: {message}")

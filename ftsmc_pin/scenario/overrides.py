@@ -181,7 +181,10 @@ def read_scenario_data(name_or_path: str | Path) -> tuple[Path, dict]:
 
 
 def parse_overridden(
-    data: Mapping[str, Any], path: Path | None, assignments: Sequence[str], what: str = "--set"
+    data: Mapping[str, Any],
+    path: Path | None,
+    assignments: Sequence[str],
+    what: str | None = "--set",
 ) -> Scenario:
     """Validate the raw scenario ``data`` of the file ``path`` with ``assignments`` applied.
 
@@ -192,7 +195,7 @@ def parse_overridden(
         data: the parsed TOML.
         path: the file it was read from (relative paths are read from its folder), or None.
         assignments: ``KEY=VALUE`` overrides.
-        what: how messages name the overrides (``--set``, ``draw 7``).
+        what: how messages name the overrides (``--set``, ``draw 7``); None: not at all.
 
     Raises:
         ScenarioError: the overridden scenario is invalid; the message names the file and
@@ -205,7 +208,7 @@ def parse_overridden(
         sc = parse_scenario(merged, default_name=name)
     except FtsmcError as exc:
         prefix = f"{path.name}: " if path is not None else ""
-        given = f" (with {what} {', '.join(assignments)})" if assignments else ""
+        given = f" (with {what} {', '.join(assignments)})" if assignments and what else ""
         raise ScenarioError(f"{prefix}{exc}{given}") from exc
     return replace(sc, path=path)
 
