@@ -190,10 +190,18 @@ def test_viewer_draws_the_commanded_path(tmp_path, monkeypatch):
         return original(self, k, actual, desired)
 
     monkeypatch.setattr(Scene, "set_traces", spy)
-    viewer.export_animation([result], robot, tmp_path / "a.html", target=target)
+    fps = 25.0  # export_animation's frame rate: the page shows the robot at these frames only
+    viewer.export_animation([result], robot, tmp_path / "a.html", target=target, fps=fps)
     ((actual, desired),) = drawn
-    np.testing.assert_array_equal(desired, target)
-    tip = np.array([robot.frame_position(x) for x in q])
+    # the drawn target is the given one, thinned to about one point per frame: its rows are
+    # target rows in order, from the first to within one thinning step of the last
+    rows = [int(np.flatnonzero((target == p).all(axis=1))[0]) for p in desired]
+    step = rows[1] - rows[0]
+    assert rows[0] == 0 and np.all(np.diff(rows) == step) and len(target) - 1 - rows[-1] < step
+    # the traced end effector: at each frame t_i = i / fps, q linearly interpolated there
+    frames = np.arange(int(math.ceil(t[-1] * fps - 1e-9)) + 1) / fps
+    q_frames = np.column_stack([np.interp(frames, t, q[:, j]) for j in range(q.shape[1])])
+    tip = np.array([robot.frame_position(x) for x in q_frames])
     np.testing.assert_allclose(actual, tip, atol=1e-12)
     # the live view draws it too (a recording window stands in for the meshcat server)
     import meshcat
