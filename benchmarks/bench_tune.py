@@ -57,8 +57,9 @@ def main() -> None:
         start = time.perf_counter()
         run_trials(study, setup, args.trials, workers=args.workers)
         wall = time.perf_counter() - start
-        sims = sum(t.user_attrs[ATTR_RESULT][KEY_SIM_WALL] for t in study.trials)
-        whole = sum(t.user_attrs[ATTR_RESULT][KEY_RUN_WALL] for t in study.trials)
+        trials = study.record.trials
+        sims = sum(t.user_attrs[ATTR_RESULT][KEY_SIM_WALL] for t in trials)
+        whole = sum(t.user_attrs[ATTR_RESULT][KEY_RUN_WALL] for t in trials)
     runs = args.trials * (args.draws + 1)
     print(
         f"{args.controller} on paper_example2_tune: {args.trials} trials x ({args.draws} draws "

@@ -45,7 +45,7 @@ def main() -> None:
     studies = []
     for law in args.laws:
         setup = read_setup(SCENARIO, law)
-        study = open_study(setup, out / law)
+        study = open_study(setup, out / law).record
         chosen, _ = choose(study, setup.spec)
         studies.append((law, study, chosen))
     labels = ["worst max |τ| over 16 draws [N·m]", "worst chattering over 16 draws [N·m/s]"]

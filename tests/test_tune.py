@@ -61,7 +61,7 @@ def ex1_study(tmp_path_factory):
     setup = read_setup(EX1, "ftsmc")
     study = open_study(setup, out)
     run_trials(study, setup, SPEC_TRIALS, workers=1)
-    return setup, study, out
+    return setup, study.record, out
 
 
 def test_small_study_meets_a_spec_the_papers_gains_miss(ex1_study):
@@ -112,8 +112,9 @@ def test_infeasible_gains_are_never_sampled(tmp_path):
     del raw["tune"]["gains"]
     setup = setup_from_data(raw, path, "ftsmc")
     assert len(setup.space.dimensions) == 25  # every Gain field but L (off: None)
-    study = open_study(setup, tmp_path)
-    run_trials(study, setup, 15, workers=1)
+    tuning = open_study(setup, tmp_path)
+    run_trials(tuning, setup, 15, workers=1)
+    study = tuning.record
     repaired = [t for t in study.trials if t.user_attrs[ATTR_RESULT][KEY_REPAIRED]]
     assert repaired, "the sampler proposed no refused point: the test would not test the repair"
     for t in study.trials:
@@ -273,8 +274,9 @@ def _complete(out: Path) -> int:
 
 @pytest.mark.slow
 def test_resume_after_sigint_keeps_the_done_trials_and_reaches_the_total(tmp_path):
-    """Ctrl-C stops the study with its finished trials in study.db (exit 130); the same
-    command then finishes it: the trials done before keep their values, the total is N."""
+    """Ctrl-C stops the study with its finished trials in study.db (exit 130, nothing half
+    written); the same command then finishes it: the trials done before keep their values, the
+    total is N."""
     out = tmp_path / "t"
     total = 30
     cmd = [sys.executable, str(ROOT / "tests" / "_tune_cli.py"), "tune", EX1, "--controller",
@@ -293,7 +295,7 @@ def test_resume_after_sigint_keeps_the_done_trials_and_reaches_the_total(tmp_pat
     assert 3 <= done < total
     study = optuna.load_study(study_name=f"{EX1}-ftsmc", storage=f"sqlite:///{out / STUDY_FILE}")
     before = {t.number: t.values for t in study.trials if t.values is not None}
-    assert not [t for t in study.trials if t.state == optuna.trial.TrialState.RUNNING]
+    assert all(t.state == optuna.trial.TrialState.COMPLETE for t in study.trials)
     again = subprocess.run(cmd, env=env, capture_output=True, timeout=600)
     assert again.returncode == 0, again.stderr.decode()
     study = optuna.load_study(study_name=f"{EX1}-ftsmc", storage=f"sqlite:///{out / STUDY_FILE}")
@@ -315,8 +317,9 @@ def test_example2_on_a_campaign_with_two_workers(tmp_path):
     raw["tune"]["gains"]["boukattaya"] = {"others": "frozen", "k": [0.5, 8.0], "xi": [0.5, 8.0]}
     setup = setup_from_data(raw, path, "boukattaya")
     assert [d.name for d in setup.space.dimensions] == ["k", "xi"]
-    study = open_study(setup, tmp_path)
-    run_trials(study, setup, 4, workers=2)
+    tuning = open_study(setup, tmp_path)
+    run_trials(tuning, setup, 4, workers=2)
+    study = tuning.record
     assert len(study.trials) == 4
     chosen, front = choose(study, setup.spec)
     from ftsmc_pin.tune.study import evaluate_gains

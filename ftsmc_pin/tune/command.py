@@ -102,14 +102,14 @@ def run_tune_cli(args: Any) -> int:
                 file=sys.stderr,
             )
             return 130
-        chosen, front = choose(study, setup.spec)
+        chosen, front = choose(study.record, setup.spec)
         verification = None
         if setup.spec.verify_draws:
             verification = evaluate_gains(
                 setup, trial_gains(chosen), setup.spec.verify_seed, setup.spec.verify_draws,
                 executor=executor, workers=workers,
             )  # fmt: skip
-        paths = write_outputs(setup, study, out, chosen, front, verification)
+        paths = write_outputs(setup, study.record, out, chosen, front, verification)
     finally:
         if client is not None:
             client.close()

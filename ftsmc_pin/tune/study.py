@@ -4,7 +4,8 @@ The study lives in ``DIR/study.db`` (SQLite): ``--trials N`` is its total of fin
 the same command run again after an interrupt finishes the same study, and a larger N extends
 it. Trial 0 is the scenario's own gains (enqueued). The driver asks trials as workers free
 up, submits each trial's runs to the executor (a local process pool or a Dask cluster), and
-tells a trial once all its runs are back: only the driver writes the database. The spec is
+tells a trial once all its runs are back: only the driver writes the database (each finished
+trial in one transaction, [`TuneStudy`][ftsmc_pin.tune.study.TuneStudy]). The spec is
 told as Optuna constraints (``Trial.set_constraint``: ≤ 0 is met), never as a penalty.
 """
 
@@ -187,15 +188,52 @@ def study_storage(path: Path):
     return optuna.storages.RDBStorage(f"sqlite:///{file}", engine_kwargs={"creator": connect})
 
 
-def open_study(setup: TuneSetup, out: Path):
-    """Create or load the study in ``out/study.db``; trial 0 (the scenario's gains) is
-    enqueued in a new study; trials left running by an interrupt are marked failed and their
-    points enqueued again.
+@dataclass
+class TuneStudy:
+    """A tuning's study: its record in ``DIR/study.db`` and the copy the sampler works on.
+
+    The sampler asks and is told in memory (``live``); each finished trial is then written to
+    the SQLite study (``record``) in one transaction, in the order the trials were asked, so
+    the two number their trials alike and the record holds finished trials only (an
+    interrupt loses the trials in flight, which a rerun asks again). Writing every parameter
+    and attribute as it is set costs about ten times as much (one commit each).
+
+    Attributes:
+        record: the Optuna study of ``DIR/study.db`` (what ``optuna.load_study`` and
+            ``optuna-dashboard`` read).
+        live: the in-memory study the sampler runs on (the record's trials, then the new ones).
+        written: trials of ``live`` written to the record (its first ones).
+    """
+
+    record: Any
+    live: Any
+    written: int
+
+    def flush(self) -> int:
+        """Write to the record the finished trials that follow its last one, in order;
+        returns how many."""
+        from optuna.trial import TrialState
+
+        trials = self.live.get_trials(deepcopy=False)
+        count = 0
+        for t in trials[self.written :]:
+            if t.state != TrialState.COMPLETE:
+                break
+            self.record.add_trial(t)
+            self.written += 1
+            count += 1
+        return count
+
+
+def open_study(setup: TuneSetup, out: Path) -> TuneStudy:
+    """Create or load the study in ``out/study.db``: a new study starts with trial 0, the
+    scenario's gains (enqueued); a study run before goes on from its finished trials.
 
     Raises:
         UsageError: the database holds a study of another table, scenario or controller.
     """
     import optuna
+    from optuna.trial import TrialState
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     out.mkdir(parents=True, exist_ok=True)
@@ -206,45 +244,36 @@ def open_study(setup: TuneSetup, out: Path):
             f"{out / STUDY_FILE} holds the study {names[0]!r}, not {setup.study_name!r}: give "
             "another --out for another scenario or controller"
         )
-    study = optuna.create_study(
-        storage=storage,
-        study_name=setup.study_name,
-        sampler=_sampler(setup.spec),
-        directions=["minimize"] * len(setup.spec.objectives),
-        load_if_exists=True,
+    directions = ["minimize"] * len(setup.spec.objectives)
+    record = optuna.create_study(
+        storage=storage, study_name=setup.study_name, directions=directions, load_if_exists=True
     )
-    digest = study.user_attrs.get("digest")
+    digest = record.user_attrs.get("digest")
     if digest is None:
-        study.set_user_attr("digest", setup.digest)
-        study.set_user_attr("objectives", list(setup.spec.objectives))
-        study.set_user_attr("controller", setup.controller)
-        study.enqueue_trial(setup.space.base_point(), user_attrs={ATTR_ORIGIN: "scenario"})
+        record.set_user_attr("digest", setup.digest)
+        record.set_user_attr("objectives", list(setup.spec.objectives))
+        record.set_user_attr("controller", setup.controller)
     elif digest != setup.digest:
         raise UsageError(
             f"{out / STUDY_FILE} holds a study of another [tune] table or scenario: the "
             "trials would not be comparable; give another --out (or remove the folder)"
         )
-    recover_interrupted(study)
-    return study
+    live = optuna.create_study(sampler=_sampler(setup.spec), directions=directions)
+    done = record.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))
+    if len(done) != len(record.get_trials(deepcopy=False)):
+        raise UsageError(
+            f"{out / STUDY_FILE} holds trials that did not finish: it was not written by "
+            "ftsmc-pin tune; give another --out"
+        )
+    live.add_trials(done)
+    if not done:
+        live.enqueue_trial(setup.space.base_point(), user_attrs={ATTR_ORIGIN: "scenario"})
+    return TuneStudy(record=record, live=live, written=len(done))
 
 
-def recover_interrupted(study) -> int:
-    """Mark the trials an interrupt left running as failed and enqueue their points again;
-    returns how many."""
-    from optuna.trial import TrialState
-
-    stale = study.get_trials(deepcopy=False, states=(TrialState.RUNNING,))
-    for t in stale:
-        study.tell(t.number, state=TrialState.FAIL, skip_if_finished=True)
-        study.enqueue_trial(dict(t.params), user_attrs={ATTR_ORIGIN: f"retry of {t.number}"})
-    return len(stale)
-
-
-def completed(study) -> int:
-    """Finished trials of a study."""
-    from optuna.trial import TrialState
-
-    return len(study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,)))
+def completed(study: TuneStudy) -> int:
+    """Finished trials of a study, as its record holds them."""
+    return study.written
 
 
 @dataclass
@@ -255,7 +284,7 @@ class _Pending:
     outcomes: list[RunOutcome] = field(default_factory=list)
 
 
-def _tell(study, setup: TuneSetup, pending: _Pending) -> TrialScore:
+def _tell(study: TuneStudy, setup: TuneSetup, pending: _Pending) -> tuple[Any, TrialScore]:
     score = score_trial(setup.spec, pending.outcomes)
     trial = pending.trial
     for name, value in score.constraints.items():
@@ -268,8 +297,9 @@ def _tell(study, setup: TuneSetup, pending: _Pending) -> TrialScore:
         KEY_RUN_WALL: score.run_wall_s,
         KEY_BOUND: score.t_bound,
     })  # fmt: skip
-    study.tell(trial, list(score.objectives))
-    return score
+    frozen = study.live.tell(trial, list(score.objectives))
+    study.flush()
+    return frozen, score
 
 
 def _json_float(x: float) -> float | str:
@@ -277,16 +307,16 @@ def _json_float(x: float) -> float | str:
     return x if math.isfinite(x) else repr(x)
 
 
-def ask(study, setup: TuneSetup) -> tuple[Any, dict[str, Any]]:
+def ask(study: TuneStudy, setup: TuneSetup) -> tuple[Any, dict[str, Any]]:
     """Ask a trial and fix its gains: the law's admissible point for the sampled one.
     Returns the trial and what its result attribute will record of it (the gains first)."""
-    trial = study.ask(setup.space.distributions())
+    trial = study.live.ask(setup.space.distributions())
     point, kept, why = setup.space.admissible(trial.params)
     return trial, {KEY_GAINS: setup.space.gains(point), KEY_REPAIRED: why or "", KEY_KEPT: kept}
 
 
 def run_trials(
-    study,
+    study: TuneStudy,
     setup: TuneSetup,
     total: int,
     executor: Executor | None = None,
@@ -305,8 +335,8 @@ def run_trials(
         on_trial: called with each trial told and its score.
 
     Raises:
-        KeyboardInterrupt: Ctrl-C; the trials in flight are marked failed and enqueued again
-            (the next run evaluates them first).
+        KeyboardInterrupt: Ctrl-C; the record keeps every trial finished in order, the
+            trials in flight are dropped (a rerun asks again).
     """
     if isinstance(total, bool) or not isinstance(total, int) or not 1 <= total <= MAX_TRIALS:
         raise UsageError(f"--trials must be an integer from 1 to {MAX_TRIALS}, got {total!r}")
@@ -329,10 +359,10 @@ def run_trials(
         p.outcomes.append(outcome)
         if len(p.outcomes) == p.expected:
             del pending[outcome.trial]
-            score = _tell(study, setup, p)
+            frozen, score = _tell(study, setup, p)
             told += 1
             if on_trial is not None:
-                on_trial(p.trial, score)
+                on_trial(frozen, score)
 
     pool = None
     try:
@@ -348,7 +378,6 @@ def run_trials(
         if pool is not None:
             pool.shutdown(wait=True, cancel_futures=True)
             pool = None
-        recover_interrupted(study)
         raise
     finally:
         if pool is not None:
@@ -443,6 +472,6 @@ def choose(study, spec: TuneSpec) -> tuple[Any, list[Any]]:
 
 
 __all__: Sequence[str] = (
-    "TuneSetup", "choose", "evaluate_gains", "open_study", "read_setup", "run_trials",
+    "TuneSetup", "TuneStudy", "choose", "evaluate_gains", "open_study", "read_setup", "run_trials",
     "setup_from_data",
 )  # fmt: skip
