@@ -296,6 +296,16 @@ def test_keys_the_reader_refuses_deeper_are_named_before_anything_runs(data):
         assert "\n" not in str(info.value), str(info.value)
 
 
+def test_the_documented_campaign_table_is_valid(data):
+    """The [campaign] example of docs/campaign.md passes every check on the shipped scenario
+    (keys, types, draw 0 built with its plant and controllers)."""
+    text = (ROOT / "docs" / "campaign.md").read_text(encoding="utf-8")
+    table = tomllib.loads(text.split("```toml\n", 1)[1].split("```", 1)[0])["campaign"]
+    camp = campaign_from_data(with_table(data, table))
+    assert set(camp.keys) == set(table)
+    check_campaign(camp, duration=SHORT)
+
+
 def test_a_bad_draw_names_the_draw_and_its_key(data):
     """A distribution whose draws can leave the key's valid range: the draw that does is
     refused with its index, the key and the value."""
