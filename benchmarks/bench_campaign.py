@@ -114,7 +114,7 @@ def overhead(draws: int, repeats: int) -> None:
         written = time.perf_counter() - start
         share = (checked + written) / (1000 * timer.seconds / draws)
         print(f"  once per campaign: checking draw 0 {checked:.2f} s, outputs (table, summary, "
-              f"figures, 5 worst runs re-simulated) {written:.2f} s: "
+              f"figures, 5 worst runs of each controller re-simulated) {written:.2f} s: "
               f"{share:.1%} of the simulations of 1000 draws")  # fmt: skip
 
 
