@@ -336,3 +336,41 @@ def test_example2_on_a_campaign_with_two_workers(tmp_path):
     summary = json.loads((tmp_path / SUMMARY_NAME).read_text())
     assert summary["verification"]["draws"] == 2
     assert summary["verification"]["seed"] == 1
+
+
+def test_a_torque_limit_constraint_needs_a_limit_and_reads_the_command():
+    """``max_torque_nm = "limit"`` is refused on a scenario without a torque limit; with one,
+    its constraint is the commanded torque's largest excess over the limit, joint by joint."""
+    path, raw = _raw(EX1)
+    raw["tune"]["constraints"]["max_torque_nm"] = "limit"
+    assert "torque limit" in _refusal(raw, path)
+    from ftsmc_pin.tune.evaluate import RunOutcome, limit_excess
+
+    def outcome(peak, limit):
+        return RunOutcome(0, NOMINAL, "completed", "", {}, peak, limit, 0.0, 0.0, None)
+
+    runs = [outcome((90.0, 10.0), (100.0, 5.0)), outcome((120.0, 1.0), (100.0, 5.0))]
+    assert limit_excess(runs, "max_torque_nm") == 20.0
+    assert limit_excess(runs[:1], "max_torque_nm") == 5.0
+
+
+@pytest.mark.slow
+def test_trials_run_on_a_dask_cluster(tmp_path):
+    """With a Dask cluster's executor (two worker processes on 127.0.0.1) the study runs to its
+    total, and trial 0 (the scenario's gains, the same in both) scores as in this process: a
+    run is a pure function of its task (1e-12: the same code on the same CPU)."""
+    distributed = pytest.importorskip("distributed")
+    path, raw = _raw(EX1)
+    raw["duration"] = 1.0
+    setup = setup_from_data(raw, path, "ftsmc")
+    here = open_study(setup, tmp_path / "here")
+    run_trials(here, setup, 3, workers=1)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  host="127.0.0.1", dashboard_address=None) as cluster:  # fmt: skip
+        with distributed.Client(cluster) as client:
+            there = open_study(setup, tmp_path / "there")
+            run_trials(there, setup, 3, executor=client.get_executor(), workers=2)
+    a, b = here.record.trials, there.record.trials
+    assert trial_gains(a[0]) == trial_gains(b[0])
+    assert b[0].values == pytest.approx(a[0].values, rel=1e-12)
+    assert len(b) == 3 and all(t.values is not None for t in b)

@@ -27,7 +27,7 @@ from ..scenario import Scenario, prepare
 from ..scenario.overrides import parse_overridden, read_scenario_data
 from .evaluate import RunOutcome, TrialScore, check_capabilities, run_task, score_trial, trial_tasks
 from .space import SearchSpace, build_space
-from .spec import TUNE_TABLE, TuneSpec, parse_tune
+from .spec import LIMIT, TUNE_TABLE, TuneSpec, parse_tune
 
 #: The study database in the output folder.
 STUDY_FILE = "study.db"
@@ -128,6 +128,12 @@ def setup_from_data(raw: Mapping[str, Any], path: Path | None, controller: str) 
                 f"({', '.join(names)})"
             )
         prep = prepare(sc.with_duration(sc.options.dt), controllers=[controller])
+        limited = [n for n, b in spec.constraints.items() if b == LIMIT]
+        if limited and prep.options.torque_limit is None:
+            raise ScenarioError(
+                f'[tune.constraints] {limited[0]} = "limit": the scenario sets no torque limit '
+                "and the robot's URDF gives none; set [simulation] torque_limit or give a number"
+            )
         ctrl_spec = next(s for s in sc.controllers if s.name == controller)
         space = build_space(
             ctrl_spec, prep.controllers[controller], prep.system.model.nv, sc.options.dt,
