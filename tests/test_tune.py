@@ -168,6 +168,9 @@ def test_best_toml_reproduces_its_trials_nominal_metrics(ex1_study):
     summary = json.loads((out / SUMMARY_NAME).read_text())
     assert summary["chosen"]["number"] == chosen.number
     assert summary["met_spec"] is True
+    bound = summary["settling_bound"]
+    assert bound["proven_bound_s"] == pytest.approx(prep.controllers["ftsmc"].t_bound, rel=1e-12)
+    assert bound["worst_settling_time_s"] == pytest.approx(m.settling_time_s, rel=1e-12)
     assert all(v >= 0 for v in summary["chosen"]["margins"].values())
     assert (out / HISTORY_NAME).stat().st_size > 0
 

@@ -26,7 +26,15 @@ from ..campaign.worst import dumps_toml
 from ..outputs import atomic_write, atomic_write_text, strict_json
 from ..scenario.overrides import apply_overrides
 from .evaluate import NOMINAL, RunOutcome, score_trial
-from .study import ATTR_RESULT, KEY_MARGINS, KEY_NOMINAL, TuneSetup, feasible, trial_gains
+from .study import (
+    ATTR_RESULT,
+    KEY_BOUND,
+    KEY_MARGINS,
+    KEY_NOMINAL,
+    TuneSetup,
+    feasible,
+    trial_gains,
+)
 
 #: Resolution of the figures [dots per inch].
 DPI = 120
@@ -168,6 +176,33 @@ def summary_dict(
         "chosen": _trial_entry(chosen),
         "front": [t.number for t in front],
         "verification": verification,
+        "settling_bound": settling_bound(chosen, spec, verification),
+    }
+
+
+def settling_bound(chosen, spec, verification: Mapping[str, Any] | None) -> dict[str, Any]:
+    """The law's proven settling-time bound for the chosen gains next to the worst settling
+    time measured with them: on the verification's draws, else on the trial's runs (the
+    score of ``settling_time_s`` when the study scored it, else the nominal run)."""
+    result = chosen.user_attrs[ATTR_RESULT]
+    bound = result.get(KEY_BOUND)
+    if verification and verification.get("draws"):
+        worst, where = verification["worst_settling_time_s"], "verification draws"
+    elif "settling_time_s" in spec.objectives:
+        worst = _finite(chosen.values[spec.objectives.index("settling_time_s")])
+        where = "the trial's runs (its score)"
+    elif "settling_time_s" in spec.constraints:
+        margin = float(result[KEY_MARGINS]["settling_time_s"])
+        worst = _finite(float(spec.constraints["settling_time_s"]) - margin)
+        where = "the trial's runs (its score)"
+    else:
+        value = result[KEY_NOMINAL]["settling_time_s"]
+        worst, where = (None if value == "inf" else value), "the nominal run"
+    return {
+        "proven_bound_s": bound,
+        "worst_settling_time_s": worst,
+        "measured_on": where,
+        "within_bound": None if bound is None or worst is None else bool(worst <= bound),
     }
 
 
