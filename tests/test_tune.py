@@ -377,3 +377,23 @@ def test_trials_run_on_a_dask_cluster(tmp_path):
     assert trial_gains(a[0]) == trial_gains(b[0])
     assert b[0].values == pytest.approx(a[0].values, rel=1e-12)
     assert len(b) == 3 and all(t.values is not None for t in b)
+
+
+def test_default_search_intervals_follow_the_gain_ranges():
+    """One decade either side of the value on a log scale (clipped to the range), the range
+    itself when both ends are finite (open ends excluded), ten times the distance from the
+    lower end when there is no upper one, ten times max(|value|, 1) either side without any."""
+    from ftsmc_pin.gains import GainRange
+    from ftsmc_pin.tune.space import GainInfo, default_interval
+
+    def interval(r: GainRange, base: float) -> tuple[float, float]:
+        return default_interval(GainInfo("g", "", "g", r, base), base)
+
+    assert interval(GainRange.positive(), 2.0) == (0.2, 20.0)
+    low, high = interval(GainRange.between(0.0, 1.0, log=True), 0.5)
+    assert (low, high) == (0.05, math.nextafter(1.0, 0.0))
+    low, high = interval(GainRange.between(0.0, 1.0), 0.6)
+    assert low == math.nextafter(0.0, 1.0) and high == math.nextafter(1.0, 0.0)
+    low, high = interval(GainRange.above(1.0), 1.2)
+    assert low == math.nextafter(1.0, 2.0) and high == pytest.approx(3.0, rel=1e-15)
+    assert interval(GainRange(), 0.5) == (-9.5, 10.5)

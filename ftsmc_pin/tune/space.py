@@ -8,7 +8,8 @@ sliding variable's (``sliding.theta1`` ...); a baseline has one, whose gains are
 
 Each searched gain gets a finite interval inside its valid range, around the scenario's own
 value unless the ``[tune]`` table narrows it: one decade either side on a log scale, and up to
-ten times the distance from the range's finite end on a linear one. The study samples a point
+ten times the distance from the range's finite end on a linear one (ten times max(|value|, 1)
+either side of a gain with no bound at all). The study samples a point
 of that box; the law's own validation (building the controller) decides whether the gains are
 admissible. A point the law refuses (λ1 > p1·μ1, c1 < 1/c4, α' > β' ...) is mapped to the
 admissible point furthest from the scenario's gains on the segment between the two (the
@@ -140,12 +141,14 @@ def default_interval(info: GainInfo, base: float) -> tuple[float, float]:
         low = max(base / 10**DEFAULT_DECADES, r.low)
         high = min(base * 10**DEFAULT_DECADES, r.high)
     else:
-        low = r.low if math.isfinite(r.low) else base - DEFAULT_LINEAR_SPAN * max(abs(base), 1.0)
+        scale = max(abs(base), 1.0)
+        low = r.low if math.isfinite(r.low) else base - DEFAULT_LINEAR_SPAN * scale
         if math.isfinite(r.high):
             high = r.high
+        elif math.isfinite(r.low):
+            high = r.low + DEFAULT_LINEAR_SPAN * (base - r.low if base > r.low else scale)
         else:
-            reach = base - low if base > low else max(abs(low), 1.0)
-            high = low + DEFAULT_LINEAR_SPAN * reach
+            high = base + DEFAULT_LINEAR_SPAN * scale
     return _open_low(r, low), _open_high(r, high)
 
 
