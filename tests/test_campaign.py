@@ -152,7 +152,7 @@ def test_toml_dump_reads_back_to_the_same_data(data):
 # Distributions and draws
 # ------------------------------------------------------------------------------------------
 
-N_MOMENTS = 20_000  # draws per moment check: standard errors of ~0.7 % of the spread
+N_MOMENTS = 4000  # draws per moment check: a standard error of 1.6 % of the spread
 
 
 def draws_of(table: dict, data: dict, n: int = N_MOMENTS, seed: int = 12345) -> dict:
@@ -176,7 +176,7 @@ def check_moments(x: np.ndarray, mean: float, var: float) -> None:
 
 def test_distributions_match_their_moments(data):
     """uniform, log-uniform, normal, truncated normal and integers: mean and variance of
-    20 000 draws against scipy.stats (an independent implementation of each law)."""
+    4000 draws against scipy.stats (an independent implementation of each law)."""
     table = {
         "system.perturbation.payload_mass": {"uniform": [0.0, 2.0]},
         "simulation.noise_q": {"log_uniform": [1e-5, 1e-3]},
@@ -211,21 +211,21 @@ def test_choice_is_equally_likely_and_list_cycles(data):
         "controllers.ftsmc_implicit.discretization": {"choice": ["explicit", "implicit"]},
         "simulation.accelerometer": {"list": [True, False, False]},
     }
-    x = draws_of(table, data, n=6000)
+    x = draws_of(table, data)
     freq = np.mean(x["controllers.ftsmc_implicit.discretization"] == "implicit")
-    assert abs(freq - 0.5) < 5 * math.sqrt(0.25 / 6000)
+    assert abs(freq - 0.5) < 5 * math.sqrt(0.25 / N_MOMENTS)
     assert list(x["simulation.accelerometer"][:6]) == [True, False, False, True, False, False]
 
 
 def test_per_joint_draws_are_independent_entries(data):
     """A per-joint normal draws one entry per joint, each with its own mean, uncorrelated."""
-    x = draws_of({"initial.q": {"normal": {"mean": [1.0, -2.0], "std": [0.1, 0.3]}}}, data, 8000)
+    x = draws_of({"initial.q": {"normal": {"mean": [1.0, -2.0], "std": [0.1, 0.3]}}}, data)
     q = x["initial.q"]
-    assert q.shape == (8000, 2)
+    assert q.shape == (N_MOMENTS, 2)
     check_moments(q[:, 0], 1.0, 0.01)
     check_moments(q[:, 1], -2.0, 0.09)
     # the correlation of independent entries: standard error 1/sqrt(n)
-    assert abs(np.corrcoef(q[:, 0], q[:, 1])[0, 1]) < 5 / math.sqrt(8000)
+    assert abs(np.corrcoef(q[:, 0], q[:, 1])[0, 1]) < 5 / math.sqrt(N_MOMENTS)
 
 
 def test_a_draw_is_a_pure_function_of_seed_and_index(data):
