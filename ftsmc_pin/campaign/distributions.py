@@ -2,7 +2,7 @@
 
 Each distribution turns independent uniform numbers u in (0, 1) into one value, through its
 inverse distribution function, so a draw depends only on the uniform stream it is given (see
-[`draw_values`][ftsmc_pin.campaign.spec.draw_values]) and never on NumPy's sampling
+`draw_values`) and never on NumPy's sampling
 algorithms:
 
 | TOML | value | draw |
@@ -66,7 +66,7 @@ class Distribution:
 
     Attributes:
         key: the scenario key it sets, by its dotted path.
-        kind: one of [`NAMES`][ftsmc_pin.campaign.distributions.NAMES].
+        kind: one of `NAMES`.
         params: the numeric parameters as arrays (lo, hi; or mean, std, min, max), each of
             one entry or one per joint; empty for choice and list.
         values: the candidate values of choice and list (TOML values).

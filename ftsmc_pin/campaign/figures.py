@@ -72,7 +72,7 @@ def settling_cdf_figure(records: Sequence[CampaignRecord], duration: float | Non
 
 def driver_figure(records: Sequence[CampaignRecord], duration: float | None = None) -> Figure:
     """Per controller, the settling time against the drawn variable whose rank correlation
-    with it is the largest (see [`most_influential`][ftsmc_pin.campaign.summary.most_influential]);
+    with it is the largest (see `most_influential`);
     runs that never settled are crosses at the top."""
     groups = _by_controller(records)
     fig = Figure(figsize=(4.0 * len(groups), 3.6), layout="constrained")

@@ -1,7 +1,7 @@
 """Running a campaign: one draw per task, through any Executor, keeping only metrics.
 
 A task is one draw: its scenario is built through the validated reader, every controller runs
-on it, and the task returns one [`CampaignRecord`][ftsmc_pin.campaign.runs.CampaignRecord] per
+on it, and the task returns one `CampaignRecord` per
 controller (metrics only: the run's log is dropped as soon as it is measured, so memory stays
 flat in the number of draws). A draw is a pure function of (seed, index), so the records do not
 depend on where or in which order the tasks run.
@@ -227,7 +227,7 @@ def run_campaign(
 
     Args:
         campaign: the campaign (checked first with
-            [`check_campaign`][ftsmc_pin.campaign.spec.check_campaign] by the CLI).
+            `check_campaign` by the CLI).
         n: number of draws.
         seed: the campaign's seed.
         controllers: names of the controllers to run; None = the scenario's.

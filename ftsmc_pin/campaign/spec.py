@@ -238,7 +238,7 @@ def campaign_from_data(
 ) -> Campaign:
     """A campaign from a parsed scenario with a ``[campaign]`` table, its keys and
     distributions checked (not yet its draws: see
-    [`check_campaign`][ftsmc_pin.campaign.spec.check_campaign]).
+    `check_campaign`).
 
     Raises:
         ScenarioError: no ``[campaign]`` table, an unknown key, a distribution that does not
@@ -283,7 +283,7 @@ def campaign_from_data(
 
 def read_campaign(name_or_path: str | Path) -> Campaign:
     """Read a campaign scenario (a path or a shipped name); see
-    [`campaign_from_data`][ftsmc_pin.campaign.spec.campaign_from_data]."""
+    `campaign_from_data`."""
     path, data = read_scenario_data(name_or_path)
     digest = hashlib.sha256(path.read_bytes()).hexdigest()
     return campaign_from_data(data, path=path, digest=digest)
@@ -378,7 +378,7 @@ def check_campaign(
 ):
     """Check a campaign before it runs: draw 0 is built through the validated reader (the
     scenario, the plant and the controllers), and so is each value of every choice and list
-    on its own. Returns the prepared draw 0 ([`Prepared`][ftsmc_pin.scenario.Prepared]).
+    on its own. Returns the prepared draw 0 (`Prepared`).
 
     Raises:
         ScenarioError: a key the reader refuses (one line naming it), or a bad draw 0.

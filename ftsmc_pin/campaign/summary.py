@@ -174,7 +174,7 @@ def badness(record: CampaignRecord) -> tuple[float, float, float]:
 
 def worst_records(records: Sequence[CampaignRecord], k: int) -> list[CampaignRecord]:
     """The ``k`` worst runs of each controller (see
-    [`badness`][ftsmc_pin.campaign.summary.badness]; ties by draw index), controller by
+    `badness`; ties by draw index), controller by
     controller in their order, worst first."""
     out: list[CampaignRecord] = []
     for name in dict.fromkeys(r.controller for r in records):

@@ -9,9 +9,9 @@ a path through a value that is not a table is refused.
 
 ``VALUE`` is a TOML value, parsed as the file's own values are: ``0.5``, ``[1, 2]``, ``true``,
 ``"implicit"`` (a string is quoted), ``{ uniform = [0, 1] }``. The overridden data then go
-through the same validated reader ([`parse_scenario`][ftsmc_pin.scenario.parse_scenario]) as
+through the same validated reader (`parse_scenario`) as
 a file, so a bad value gets the error a bad file gets, with the assignment that caused it.
-[`format_toml_value`][ftsmc_pin.scenario.overrides.format_toml_value] writes a value back as
+`format_toml_value` writes a value back as
 TOML text that reads back to the same value (floats to the last bit): a campaign writes each
 draw as the ``--set`` assignments that replay it.
 """
@@ -145,7 +145,7 @@ def apply_overrides(data: Mapping[str, Any], assignments: Sequence[str]) -> dict
 
     Returns:
         The overridden raw scenario (a new dict); validate it with
-        [`parse_scenario`][ftsmc_pin.scenario.parse_scenario].
+        `parse_scenario`.
 
     Raises:
         ScenarioError: a malformed assignment, or a path through a value that is not a table;
@@ -214,7 +214,7 @@ def parse_overridden(
 
 
 def load_scenario_with_overrides(name_or_path: str | Path, assignments: Sequence[str]) -> Scenario:
-    """Read a scenario file as [`load_scenario`][ftsmc_pin.scenario.load_scenario] does, with
+    """Read a scenario file as `load_scenario` does, with
     each ``"dotted.key=VALUE"`` of ``assignments`` applied before it is validated.
 
     Raises:
