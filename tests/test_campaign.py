@@ -472,6 +472,26 @@ def test_resume_refuses_other_settings_and_a_finished_campaign_resumes_to_the_sa
     assert (finished / "campaign.csv").read_text() == before
 
 
+def test_a_bad_draw_stops_the_command_keeping_the_draws_before_it(data, tmp_path):
+    """The command stops at a bad draw with its one-line error, and writes campaign.csv and
+    summary.json (not complete) from the draws that ran."""
+    path = tmp_path / "noisy.toml"
+    table = {"simulation.noise_q": {"normal": {"mean": 0.0, "std": 1e-3}}}
+    path.write_text(dumps_toml(with_table(data, table)))
+    camp = read_campaign(path)
+    bad = next(k for k in range(50) if draw_values(camp, 0, k)["simulation.noise_q"] < 0)
+    check = next(k for k in range(50) if draw_values(camp, 0, k)["simulation.noise_q"] >= 0)
+    assert check == 0  # draw 0 passes the checks made before anything runs
+    out = tmp_path / "out"
+    argv = [str(path), "--n", str(bad + 1), "--workers", "1", "--duration", str(SHORT),
+            "--controller", "ftsmc", "--out", str(out), "--quiet"]  # fmt: skip
+    with pytest.raises(ScenarioError, match=rf"draw {bad} sets simulation.noise_q=-"):
+        parse_and_run(argv)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["complete"] is False and summary["draws_done"] == bad
+    assert [int(r["index"]) for r in read_csv(out / "campaign.csv")] == list(range(bad))
+
+
 def test_scheduler_without_dask_says_which_extra_to_install(monkeypatch):
     """--scheduler without dask[distributed]: a UsageError naming ftsmc_pin[campaign]."""
     from ftsmc_pin.campaign.command import dask_executor

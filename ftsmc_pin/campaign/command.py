@@ -13,7 +13,7 @@ from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
 
-from ..errors import OutputError, ScenarioError, SweepError, UsageError
+from ..errors import FtsmcError, OutputError, ScenarioError, SweepError, UsageError
 from ..outputs import (
     OutputLock,
     atomic_move,
@@ -438,6 +438,12 @@ def run_campaign_cli(args: Any) -> int:
             )
         except CampaignInterrupted:
             interrupted = True
+        except FtsmcError:  # a bad draw: the finished draws are written, then the error
+            progress.close()
+            journal.close()
+            kept = sort_records([r for rs in journal.read().values() for r in rs])
+            write_outputs(campaign, settings, kept, folder, complete=False)
+            raise
         finally:
             progress.close()
             journal.close()
