@@ -327,8 +327,8 @@ EXTENSION_POINTS: tuple[tuple[str, tuple[str, ...]], ...] = (
     (
         "Scenario files",
         (
-            "ftsmc_pin.scenario.build.build_controller",
-            "ftsmc_pin.scenario.file.ControllerSpec",
+            "ftsmc_pin.scenario.registry.build_controller",
+            "ftsmc_pin.scenario.registry.ControllerSpec",
             "ftsmc_pin.scenario.keys.Key",
         ),
     ),
