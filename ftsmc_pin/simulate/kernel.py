@@ -65,8 +65,8 @@ R_TERMS, R_FD, R_CONTROL, R_REFILL, R_PROGRESS, R_GAIN, R_DONE, R_ADVANCE = rang
 (S_RUNNING, S_COMPLETED, S_BAD_COMMAND, S_NAN_STATE, S_BLOWUP, S_BAD_TERMS,
  S_BAD_LAYOUT) = range(7)  # fmt: skip
 # Phases of the state machine.
-(P_START, P_ACCEL0, P_MEASURE, P_TERMS, P_TRUE_TERMS, P_GAIN, P_CONTROL, P_STAGE,
- P_ACCEL, P_IDLE) = range(10)  # fmt: skip
+(P_START, P_ACCEL0, P_MEASURE, P_TERMS, P_TRUE_TERMS, P_CONTROL, P_STAGE, P_ACCEL,
+ P_IDLE) = range(9)  # fmt: skip
 #: The "stage" of a plant that advanced itself.
 ADVANCED = STAGES
 
@@ -289,23 +289,6 @@ def advance(ws, iv, a):
             iv[I.PHASE] = P_TERMS
             _request(ws, iv, sw, io + o[IO_Q], io + o[IO_V], -1, sw[F.PIN_TERMS])
             return R_TERMS
-        elif phase == P_TERMS:
-            if not (
-                _finite(ws, io + o[IO_G], nv)
-                and _finite(ws, io + o[IO_H], nv * nv)
-                and _finite(ws, io + o[IO_H_INV], nv * nv)
-            ):
-                return _stop(iv, S_BAD_TERMS)
-            iv[I.PHASE] = P_GAIN
-            if not sw[F.EXACT]:
-                iv[I.PHASE] = P_TRUE_TERMS
-                _request(ws, iv, sw, q, v, -1, sw[F.PIN_TERMS])
-                return R_TERMS
-        elif phase == P_TRUE_TERMS:
-            iv[I.PHASE] = P_GAIN
-        elif phase == P_GAIN:
-            iv[I.PHASE] = P_CONTROL
-            return R_GAIN if sw[F.GAIN_CHECK] else R_CONTROL
         elif phase == P_CONTROL:
             _actuate(ws, iv, sw)
             iv[I.SUBSTEP], iv[I.STAGE], iv[I.PHASE] = 0, 0, P_STAGE
@@ -371,13 +354,16 @@ def advance(ws, iv, a):
 
 @jit
 def store_terms(ws, iv, first, second, third):
-    """Store the nominal terms Python computed: (M, nle, M⁻¹) from Pinocchio, or (h⁻¹, g, h)
-    from a model; at the true state only g and h are kept. The loop then resumes
-    [`advance`][ftsmc_pin.simulate.kernel.advance]."""
+    """Store the nominal terms Python computed for the request ``R_TERMS``: (M, nle, M⁻¹) from
+    Pinocchio, or (h⁻¹, g, h) from a model; at the true state only g and h are kept. Returns
+    the next request, as [`advance`][ftsmc_pin.simulate.kernel.advance] does (one call less
+    per period): the terms at the true state (a measurement that is not exact: D_a is logged
+    with them), the command, or the end of a run whose measured terms are not finite."""
     sw = switches(iv)
     nv, io = iv[I.NV], iv[I.AT_IO]
     o = io_offsets(nv)
-    if iv[I.PHASE] == P_TRUE_TERMS:
+    true_state = iv[I.PHASE] == P_TRUE_TERMS
+    if true_state:
         g, h = iv[I.AT_TRUE_G], iv[I.AT_TRUE_H]
     else:
         g, h = io + o[IO_G], io + o[IO_H]
@@ -390,3 +376,16 @@ def store_terms(ws, iv, first, second, third):
             ws[h + i * nv + j] = third[i, j]
             acc += third[i, j] * second[j]
         ws[g + i] = -acc if sw[F.PIN_TERMS] else second[i]  # g = −M⁻¹ nle
+    if not true_state:
+        if not (
+            _finite(ws, io + o[IO_G], nv)
+            and _finite(ws, io + o[IO_H], nv * nv)
+            and _finite(ws, io + o[IO_H_INV], nv * nv)
+        ):
+            return _stop(iv, S_BAD_TERMS)
+        if not sw[F.EXACT]:
+            iv[I.PHASE] = P_TRUE_TERMS
+            _request(ws, iv, sw, iv[I.AT_Q], iv[I.AT_V], -1, sw[F.PIN_TERMS])
+            return R_TERMS
+    iv[I.PHASE] = P_CONTROL
+    return R_GAIN if sw[F.GAIN_CHECK] else R_CONTROL

@@ -15,7 +15,8 @@ slots by name through [`State`][ftsmc_pin.simulate.layout.State]. So
 * a logged field is one row of [`LOGGED`][ftsmc_pin.simulate.layout.LOGGED] (the field of
   [`Result`][ftsmc_pin.result.Result] and the buffer it is copied from each period).
 
-The names are folded into `IntEnum`s, which numba reads as constants. Plain arrays cost the
+The names are folded into namespaces of slot numbers (`I`, `F`, `W`), which numba reads as
+constants and the cache key of each compiled function includes. Plain arrays cost the
 least per call from Python (a structured record, or one more argument, costs more per call,
 and the loop calls the kernel seven times a period; docs/speed.md has the measurements).
 [`LAYOUT_ID`][ftsmc_pin.simulate.layout.LAYOUT_ID] fingerprints the tables; the kernel reads
@@ -25,9 +26,10 @@ laid out by the same tables.
 
 from __future__ import annotations
 
+import sys
+import types
 import zlib
 from collections.abc import Callable
-from enum import IntEnum
 from typing import NamedTuple
 
 import numpy as np
@@ -184,25 +186,40 @@ assert tuple(row[0] for row in LOGGED) == ARRAY_FIELDS[1:], "LOGGED follows ARRA
 #: Where a logged column is: ``LOG_COLUMN["tau"]`` is its index in the log.
 LOG_COLUMN = {name: i for i, (name, _, _) in enumerate(LOGGED)}
 
+
+def _slots(name: str, names: list[str], doc: str) -> types.ModuleType:
+    """A namespace of consecutive slot numbers (``I.NV == 0``...). A module, not an
+    ``IntEnum``: numba freezes a module's int attributes into compiled code as it does an
+    enum's, and the cache key of a compiled function ([`ftsmc_pin._jit`][ftsmc_pin._jit]) holds
+    the value of each module attribute it reads, so that a changed table recompiles every
+    function that reads a moved slot."""
+    namespace = types.ModuleType(f"{__name__}.{name}", doc)
+    for number, slot in enumerate(names):
+        setattr(namespace, slot, number)
+    namespace.NAMES = tuple(names)  # type: ignore[attr-defined]
+    sys.modules[namespace.__name__] = namespace
+    return namespace
+
+
 #: The names of each kind of slot.
 _INTS = tuple(name for name, kind, _ in FIELDS if kind is int)
 _FLAGS = tuple(name for name, kind, _ in FIELDS if kind is bool)
 #: Slots of ``iv``: the int fields, ``AT_<buffer>`` for each buffer, ``LOG_FROM`` (one per
 #: logged column, in order), then the switches and the configuration's index tables.
-I = IntEnum(
+I = _slots(
     "I",
     [n.upper() for n in _INTS] + ["AT_" + name.upper() for name, _ in BUFFERS] + ["LOG_FROM"],
-    start=0,
+    "Slots of iv: the int fields, AT_<buffer>, then LOG_FROM (one per logged column).",
 )
 #: Slots of the switches (in ``sw``, a bool view of these ``iv`` slots).
-F = IntEnum("F", [n.upper() for n in _FLAGS], start=0)
+F = _slots("F", [n.upper() for n in _FLAGS], "Slots of the switches.")
 #: Where the switches' slots start in ``iv`` (after the logged columns' sources), and how many.
-I_SWITCHES = int(I.LOG_FROM) + len(LOGGED)
-SWITCH_SLOTS = -(-len(F) // np.dtype(np.int64).itemsize)
+I_SWITCHES = I.LOG_FROM + len(LOGGED)
+SWITCH_SLOTS = -(-len(_FLAGS) // np.dtype(np.int64).itemsize)
 #: Where the configuration's index tables start in ``iv``.
 I_TABLES = I_SWITCHES + SWITCH_SLOTS
 #: Slots of the ``scalars`` buffer of ``ws``.
-W = IntEnum("W", [n.upper() for n in _SCALAR_NAMES], start=0)
+W = _slots("W", [n.upper() for n in _SCALAR_NAMES], "Slots of the scalars buffer.")
 
 
 @jit
@@ -224,7 +241,7 @@ class State:
         self.sw = self.iv[I_SWITCHES : I_SWITCHES + SWITCH_SLOTS].view(np.bool_)
         size = 0
         for name, size_of in BUFFERS:
-            self.iv[I["AT_" + name.upper()]] = size
+            self.iv[getattr(I, "AT_" + name.upper())] = size
             size += int(size_of(dims))
         self.ws = np.empty(size)
         self.ws[: self.at(FIRST_UNZEROED)] = 0.0
@@ -237,7 +254,7 @@ class State:
 
     def at(self, buffer: str) -> int:
         """Where ``buffer`` starts in ``ws``."""
-        return int(self.iv[I["AT_" + buffer.upper()]])
+        return int(self.iv[getattr(I, "AT_" + buffer.upper())])
 
     def view(self, buffer: str, size: int) -> np.ndarray:
         """The first ``size`` floats of ``buffer``."""
@@ -246,17 +263,17 @@ class State:
 
     def __getitem__(self, name: str) -> int | bool | float:
         key = name.upper()
-        if key in F.__members__:
-            return bool(self.sw[F[key]])
-        if key in W.__members__:
-            return float(self.ws[self.at("scalars") + W[key]])
-        return int(self.iv[I[key]])
+        if key in F.NAMES:
+            return bool(self.sw[getattr(F, key)])
+        if key in W.NAMES:
+            return float(self.ws[self.at("scalars") + getattr(W, key)])
+        return int(self.iv[getattr(I, key)])
 
     def __setitem__(self, name: str, value: object) -> None:
         key = name.upper()
-        if key in F.__members__:
-            self.sw[F[key]] = bool(value)
-        elif key in W.__members__:
-            self.ws[self.at("scalars") + W[key]] = float(value)  # type: ignore[arg-type]
+        if key in F.NAMES:
+            self.sw[getattr(F, key)] = bool(value)
+        elif key in W.NAMES:
+            self.ws[self.at("scalars") + getattr(W, key)] = float(value)  # type: ignore[arg-type]
         else:
-            self.iv[I[key]] = int(value)  # type: ignore[call-overload]
+            self.iv[getattr(I, key)] = int(value)  # type: ignore[call-overload]

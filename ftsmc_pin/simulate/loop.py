@@ -346,18 +346,17 @@ class _Loop:
                             code = advance(ws, iv, aba(pm, pd, qreq, vreq, ureq))
                         else:
                             code = advance(ws, iv, dynamics(qreq_nv, vreq, ureq))
-                    elif code == terms_req:
+                    elif code == terms_req:  # storing them returns the next request
                         if pin_model is not None:
                             mass = crba(nm, nd, qreq)
                             bias = nle(nm, nd, qreq, vreq)
                             decompose(nm, nd)
-                            store_terms(ws, iv, mass, bias, minv(nm, nd))
+                            code = store_terms(ws, iv, mass, bias, minv(nm, nd))
                         elif fast_terms is not None:
-                            store_terms(ws, iv, *fast_terms(qreq_nv, vreq))
+                            code = store_terms(ws, iv, *fast_terms(qreq_nv, vreq))
                         else:
                             terms = model.terms(qreq_nv.copy(), vreq.copy())
-                            store_terms(ws, iv, *_python_terms(terms, nv))
-                        code = advance(ws, iv, none)
+                            code = store_terms(ws, iv, *_python_terms(terms, nv))
                     elif code == control or code == gain:
                         if code == gain:
                             self._check_gain()
