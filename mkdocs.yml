@@ -61,6 +61,8 @@ nav:
       - Change the controller: controller.md
       - End-effector paths: task-space.md
       - Check it on MuJoCo: mujoco.md
+      - Robustness campaigns: campaign.md
+      - Tuning against a spec: tune.md
   - Reference:
       - Scenario files: scenario-reference.md
       - Command line: cli.md
