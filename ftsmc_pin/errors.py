@@ -252,3 +252,12 @@ class SweepInterrupted(KeyboardInterrupt):
     def __init__(self, records: list[Any]) -> None:
         self.records = records
         super().__init__(f"sweep interrupted after {len(records)} runs")
+
+
+class CampaignInterrupted(KeyboardInterrupt):
+    """Ctrl-C or SIGTERM during a campaign; ``records`` holds the runs finished before it
+    (each a ``ftsmc_pin.campaign.CampaignRecord``)."""
+
+    def __init__(self, records: list[Any]) -> None:
+        super().__init__("campaign interrupted")
+        self.records = records

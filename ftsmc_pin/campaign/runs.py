@@ -18,7 +18,7 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import asdict, dataclass
 from typing import Any
 
-from ..errors import FtsmcError, SweepError
+from ..errors import CampaignInterrupted, FtsmcError, SweepError
 from ..outputs import strict_json
 from ..scenario import check_memory, prepare, run_prepared
 from ..sweep.runs import _ignore_sigint, _stop_pool
@@ -46,14 +46,6 @@ METRIC_FIELDS = (
     "t_bound_s",
     "simulated_time_s",
 )
-
-
-class CampaignInterrupted(KeyboardInterrupt):
-    """Ctrl-C or SIGTERM during a campaign; ``records`` holds the runs finished before it."""
-
-    def __init__(self, records: list[CampaignRecord]) -> None:
-        super().__init__("campaign interrupted")
-        self.records = records
 
 
 @dataclass(frozen=True)
