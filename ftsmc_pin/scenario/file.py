@@ -147,8 +147,13 @@ def resolve_scenario_path(name_or_path: str | Path) -> Path:
     )
 
 
-def load_scenario(name_or_path: str | Path) -> Scenario:
-    """Read and validate a scenario file (a path or a shipped scenario's name)."""
+def read_scenario_data(name_or_path: str | Path) -> tuple[Path, dict]:
+    """The file of a scenario (a path or a shipped name) and its parsed TOML, not validated
+    (`load_scenario` validates it; `ftsmc_pin.scenario.overrides` first applies overrides).
+
+    Raises:
+        ScenarioError: not found, not UTF-8 text, holding NUL bytes, or not valid TOML.
+    """
     path = resolve_scenario_path(name_or_path)
     try:
         text = path.read_text(encoding="utf-8")
@@ -162,9 +167,14 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     if "\x00" in text:
         raise ScenarioError(f"{path}: holds NUL bytes, not a TOML text file; give a .toml file")
     try:
-        data = tomllib.loads(text)
+        return path, tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{path}: not valid TOML: {exc}") from exc
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """Read and validate a scenario file (a path or a shipped scenario's name)."""
+    path, data = read_scenario_data(name_or_path)
     try:
         sc = parse_scenario(data, default_name=path.stem)
     except FtsmcError as exc:  # keep the kind of a scenario error (e.g. UnsafeName)

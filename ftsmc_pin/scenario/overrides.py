@@ -29,7 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import FtsmcError, ScenarioError
-from .file import Scenario, parse_scenario, resolve_scenario_path
+from .file import Scenario, parse_scenario, read_scenario_data
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -156,28 +156,6 @@ def apply_overrides(data: Mapping[str, Any], assignments: Sequence[str]) -> dict
         parts, value = parse_assignment(text)
         set_value(out, parts, value, f"--set {text}")
     return out
-
-
-def read_scenario_data(name_or_path: str | Path) -> tuple[Path, dict]:
-    """The file of a scenario (a path or a shipped name) and its parsed TOML, not validated.
-
-    Raises:
-        ScenarioError: not found, not UTF-8 text, or not valid TOML.
-    """
-    path = resolve_scenario_path(name_or_path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError as exc:
-        raise ScenarioError(
-            f"{path}: not a text file in UTF-8 (byte {exc.start}: {exc.reason}); a scenario is "
-            "a TOML text file, save it as UTF-8"
-        ) from None
-    except OSError as exc:
-        raise ScenarioError(f"{path}: cannot be read ({exc.strerror or exc})") from None
-    try:
-        return path, tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
 
 
 def parse_overridden(
