@@ -11,7 +11,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -266,12 +265,7 @@ def test_the_command_registers_and_writes_its_outputs(tmp_path, capsys):
 
 
 def _complete(out: Path) -> int:
-    try:
-        study = optuna.load_study(
-            study_name=f"{EX1}-ftsmc", storage=f"sqlite:///{out / STUDY_FILE}"
-        )
-    except Exception:  # noqa: BLE001 - the file or the study does not exist yet
-        return 0
+    study = optuna.load_study(study_name=f"{EX1}-ftsmc", storage=f"sqlite:///{out / STUDY_FILE}")
     return len(study.get_trials(states=(optuna.trial.TrialState.COMPLETE,)))
 
 
@@ -283,14 +277,18 @@ def test_resume_after_sigint_keeps_the_done_trials_and_reaches_the_total(tmp_pat
     out = tmp_path / "t"
     total = 30
     cmd = [sys.executable, str(ROOT / "tests" / "_tune_cli.py"), "tune", EX1, "--controller",
-           "ftsmc", "--trials", str(total), "--workers", "1", "--out", str(out),
-           "--quiet"]  # fmt: skip
+           "ftsmc", "--trials", str(total), "--workers", "1", "--out", str(out)]  # fmt: skip
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    # the command prints a line per trial told; the database is left alone while it runs
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    deadline = time.monotonic() + 240
-    while _complete(out) < 3 and proc.poll() is None and time.monotonic() < deadline:
-        time.sleep(0.2)
-    assert proc.poll() is None, proc.communicate()
+    told, lines = 0, []
+    while told < 3:
+        line = proc.stderr.readline().decode()
+        if not line:
+            break
+        lines.append(line)
+        told += line.startswith("trial ")
+    assert told == 3 and proc.poll() is None, "".join(lines)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err.decode()
@@ -299,7 +297,7 @@ def test_resume_after_sigint_keeps_the_done_trials_and_reaches_the_total(tmp_pat
     study = optuna.load_study(study_name=f"{EX1}-ftsmc", storage=f"sqlite:///{out / STUDY_FILE}")
     before = {t.number: t.values for t in study.trials if t.values is not None}
     assert all(t.state == optuna.trial.TrialState.COMPLETE for t in study.trials)
-    again = subprocess.run(cmd, env=env, capture_output=True, timeout=600)
+    again = subprocess.run([*cmd, "--quiet"], env=env, capture_output=True, timeout=600)
     assert again.returncode == 0, again.stderr.decode()
     study = optuna.load_study(study_name=f"{EX1}-ftsmc", storage=f"sqlite:///{out / STUDY_FILE}")
     complete = study.get_trials(states=(optuna.trial.TrialState.COMPLETE,))

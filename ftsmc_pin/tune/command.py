@@ -3,7 +3,9 @@
 
 from __future__ import annotations
 
+import signal
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -91,10 +93,18 @@ def run_tune_cli(args: Any) -> int:
             line = _line(trial, score, setup.spec.objectives, start, count, args.trials - before)
             print(line, file=sys.stderr)
 
+    interrupted = threading.Event()
+
+    def on_sigint(signum, frame) -> None:
+        if interrupted.is_set():  # a second Ctrl-C: at once
+            raise KeyboardInterrupt
+        interrupted.set()
+
+    previous = signal.signal(signal.SIGINT, on_sigint)
     try:
         try:
             run_trials(study, setup, args.trials, executor=executor, workers=workers,
-                       on_trial=report)  # fmt: skip
+                       on_trial=report, stop=interrupted.is_set)  # fmt: skip
         except KeyboardInterrupt:
             print(
                 f"interrupted: {completed(study)} of {args.trials} trials are in "
@@ -111,6 +121,7 @@ def run_tune_cli(args: Any) -> int:
             )  # fmt: skip
         paths = write_outputs(setup, study.record, out, chosen, front, verification)
     finally:
+        signal.signal(signal.SIGINT, previous)
         if client is not None:
             client.close()
     met = "meets the spec" if front else "NO trial meets the spec: the least violating one"

@@ -328,6 +328,7 @@ def run_trials(
     executor: Executor | None = None,
     workers: int = 1,
     on_trial: Callable[[Any, TrialScore], None] | None = None,
+    stop: Callable[[], bool] | None = None,
 ) -> int:
     """Run trials until the study holds ``total`` finished ones; returns how many ran here.
 
@@ -339,6 +340,9 @@ def run_trials(
             ``workers`` processes (1: this process).
         workers: local processes (or the cluster's workers, for the window of runs in flight).
         on_trial: called with each trial told and its score.
+        stop: asked between runs; True stops the study as Ctrl-C does (the command's Ctrl-C
+            handler sets it, so that the interrupt is raised here, never inside a library's
+            finalizer where Python would drop it).
 
     Raises:
         KeyboardInterrupt: Ctrl-C; the record keeps every trial finished in order, the
@@ -352,8 +356,13 @@ def run_trials(
     pending: dict[int, _Pending] = {}
     told = 0
 
+    def check() -> None:
+        if stop is not None and stop():
+            raise KeyboardInterrupt
+
     def tasks() -> Iterator[Any]:
         for _ in range(todo):
+            check()
             trial, asked = ask(study, setup)
             runs = setup.tasks(trial.number, asked[KEY_GAINS])
             pending[trial.number] = _Pending(trial, len(runs), asked)
@@ -361,6 +370,7 @@ def run_trials(
 
     def keep(outcome: RunOutcome) -> None:
         nonlocal told
+        check()
         p = pending[outcome.trial]
         p.outcomes.append(outcome)
         if len(p.outcomes) == p.expected:
