@@ -1,7 +1,7 @@
 """The search space of a tuning study, read from the law's own gain records.
 
 A controller's gains are the ``Gain`` fields of its parameter records (found by type with
-[`gain_fields`][ftsmc_pin.gains.gain_fields]), each with the range the law allows and whether
+`gain_fields`), each with the range the law allows and whether
 it spans decades. The FTSMC has two records, the observer's (``observer.l1`` ...) and the
 sliding variable's (``sliding.theta1`` ...); a baseline has one, whose gains are named bare
 (``k``, ``xi``). A gain the scenario gives per joint is searched per joint (``sliding.theta1[1]``).
@@ -52,7 +52,7 @@ RECORDS_BY_TYPE: dict[str, tuple[tuple[str, str], ...]] = {
     "ftsmc": (("observer", "observer_params"), ("sliding", "sliding_params")),
 }
 
-#: The record of a controller type not in [`RECORDS_BY_TYPE`][ftsmc_pin.tune.space.RECORDS_BY_TYPE].
+#: The record of a controller type not in `RECORDS_BY_TYPE`.
 DEFAULT_RECORDS: tuple[tuple[str, str], ...] = (("", "params"),)
 
 
@@ -116,7 +116,7 @@ class GainInfo:
 def controller_gains(spec: ControllerSpec, controller: Controller) -> dict[str, GainInfo]:
     """Every gain of a built controller, by its name in the scenario entry, from the law's
     records (the ``Gain`` fields with their ranges,
-    [`gain_fields`][ftsmc_pin.gains.gain_fields])."""
+    `gain_fields`)."""
     out: dict[str, GainInfo] = {}
     for table, attribute in RECORDS_BY_TYPE.get(spec.type, DEFAULT_RECORDS):
         record = getattr(controller, attribute)

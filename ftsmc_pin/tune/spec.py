@@ -17,7 +17,7 @@ max_torque_nm = "limit"   # the scenario's or the URDF's torque limit, on the co
 observer = "frozen"
 ```
 
-Metric names are the scalar fields of [`Metrics`][ftsmc_pin.metrics.Metrics] that measure
+Metric names are the scalar fields of `Metrics` that measure
 a run (settling time, errors, torques, chattering ...), found from its type hints.
 """
 

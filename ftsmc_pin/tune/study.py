@@ -5,7 +5,7 @@ the same command run again after an interrupt finishes the same study, and a lar
 it. Trial 0 is the scenario's own gains (enqueued). The driver asks trials as workers free
 up, submits each trial's runs to the executor (a local process pool or a Dask cluster), and
 tells a trial once all its runs are back: only the driver writes the database (each finished
-trial in one transaction, [`TuneStudy`][ftsmc_pin.tune.study.TuneStudy]). The spec is
+trial in one transaction, `TuneStudy`). The spec is
 told as Optuna constraints (``Trial.set_constraint``: ≤ 0 is met), never as a penalty.
 """
 
@@ -150,7 +150,7 @@ def setup_from_data(raw: Mapping[str, Any], path: Path | None, controller: str) 
 
 
 def read_setup(name_or_path: str | Path, controller: str) -> TuneSetup:
-    """[`setup_from_data`][ftsmc_pin.tune.study.setup_from_data] of a scenario file or a
+    """`setup_from_data` of a scenario file or a
     shipped scenario's name."""
     path, raw = read_scenario_data(name_or_path)
     return setup_from_data(raw, path, controller)
@@ -333,7 +333,7 @@ def run_trials(
     """Run trials until the study holds ``total`` finished ones; returns how many ran here.
 
     Args:
-        study: the study ([`open_study`][ftsmc_pin.tune.study.open_study]).
+        study: the study (`open_study`).
         setup: the tuning.
         total: the study's total of finished trials.
         executor: where the runs go (a Dask cluster's executor); None: a local pool of
