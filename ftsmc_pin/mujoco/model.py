@@ -261,7 +261,12 @@ def _check_actuators(compiled: mujoco.MjModel, path: Path, controlled: set[str])
 
 
 def _urdf_joint_names(robot) -> tuple[str, ...]:
-    """Every joint of the robot's URDF (locked ones included)."""
+    """Every joint of the robot's URDF, or of its MJCF for an MJCF robot (locked ones
+    included)."""
+    from ..robot.mjcf import MjcfRobot
+
+    if isinstance(robot, MjcfRobot):
+        return robot.mjcf_joint_names
     if robot.urdf_path is None:
         return tuple(robot.joint_names)
     full = pin.buildModelFromUrdf(str(robot.urdf_path))

@@ -30,6 +30,7 @@ from ..interfaces import FloatArray
 from ..validation import real
 from .config import _ModelConfig, _read_model_toml
 from .inertia import InertiaRepair, _check_urdf_inertias, _link_inertias, _repair_inertias
+from .mjcf import MjcfRobot, is_mjcf, load_mjcf_model, mjcf_friction
 from .models import Robot
 from .rigid_body import _joint_kind
 from .urdf_data import (
@@ -379,6 +380,7 @@ def load_robot(
     path = Path(text).expanduser()
     config = _ModelConfig()
     example = None
+    mjcf = False
     named = _named_robot(text)
     if named is not None:  # a bare name: a robots/ folder or an example-robot-data robot
         kind, where = named
@@ -392,10 +394,11 @@ def load_robot(
         path = Path(where) if kind == "robots/ folder" else path
     if named is not None and named[0] == "example-robot-data robot":
         example, name, urdf = text, text, None
-    elif path.suffix == ".urdf" or (path.is_file() and named is None):
+    elif path.suffix in (".urdf", ".xml") or (path.is_file() and named is None):
         if not path.is_file():
             raise RobotNotFound(text)
         urdf, name = path, path.stem
+        mjcf = is_mjcf(path)
     elif path.is_dir() or (
         not path.is_absolute() and any((d / text).is_dir() for d in default_robots_dirs())
     ):
@@ -405,6 +408,9 @@ def load_robot(
             else next(d / text for d in default_robots_dirs() if (d / text).is_dir())
         )
         urdfs = sorted(folder.glob("*.urdf"))
+        xmls = [p for p in sorted(folder.glob("*.xml")) if is_mjcf(p)]
+        if not urdfs and len(xmls) == 1:  # a folder of one MJCF (a URDF beside it wins)
+            urdfs, mjcf = xmls, True
         if len(urdfs) != 1:
             found = ", ".join(p.name for p in urdfs) or "none"
             raise UrdfError(
@@ -433,6 +439,10 @@ def load_robot(
         dirs = tuple(urdf_path.parents) if urdf_path is not None else ()
         if lock is None and joints is None:
             lock = DEFAULT_LOCKED_JOINTS.get(example)
+    elif mjcf:
+        built = load_mjcf_model(urdf.resolve(), repair_inertia)
+        model, visual, collision = built.model, pin.GeometryModel(), pin.GeometryModel()
+        readings, dirs, urdf_path = built.readings, (), None
     else:
         model, visual, collision, dirs, readings = _load_urdf(urdf, package_dirs)
         urdf_path = urdf.resolve()
@@ -456,13 +466,13 @@ def load_robot(
 
     _check_model_inertias(model, name)
     try:
-        link_inertias = _link_inertias(model)
+        link_inertias = built.link_inertias if mjcf else _link_inertias(model)
     except RuntimeError as error:  # Pinocchio refuses a non-physical inertia
         raise UrdfError(
             f"robot {name!r}: a link inertia is not physical ({error}); fix the URDF"
         ) from None
-    repairs: list[InertiaRepair] = []
-    if repair_inertia:
+    repairs: list[InertiaRepair] = built.repairs if mjcf else []
+    if repair_inertia and not mjcf:  # an MJCF's: MuJoCo's balanceinertia (robot/mjcf)
         repairs = _repair_inertias(model, link_inertias)
         if repairs:
             link_inertias = _link_inertias(model)
@@ -487,7 +497,15 @@ def load_robot(
     elif coupled:
         _refuse_mimics(coupled, mimics, name)
     visual, collision = visual_r, collision_r
-    return Robot(
+    perturbations, default = config.perturbations, config.default_perturbation
+    if mjcf:
+        perturbations, default, lines = mjcf_friction(
+            built, model.names[1:], perturbations, default
+        )
+        readings = [*readings, *lines]
+    kind = MjcfRobot if mjcf else Robot
+    extra = {"mjcf_path": urdf.resolve(), "mjcf_joint_names": tuple(full.names[1:])} if mjcf else {}
+    return kind(
         model,
         visual,
         collision,
@@ -495,9 +513,10 @@ def load_robot(
         urdf_path=urdf_path,
         package_dirs=dirs,
         end_effector_frame=config.end_effector_frame,
-        perturbations=config.perturbations,
-        default_perturbation=config.default_perturbation,
+        perturbations=perturbations,
+        default_perturbation=default,
         link_inertias=link_inertias,
         readings=(*readings, *(r.line() for r in repairs)),
         inertia_repairs=tuple(repairs),
+        **extra,
     )

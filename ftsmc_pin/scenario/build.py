@@ -106,6 +106,24 @@ def _perturbation(robot: Any, value: object) -> tuple[Any, str]:
     )
 
 
+def _own_mjcf(robot: Any, engine: Any, perturbation: Any, note: str) -> tuple[Any, Any, str]:
+    """An MJCF robot's MuJoCo plant is its own file unless ``mjcf`` names another. MuJoCo
+    then applies the file's damping and frictionloss itself, so the perturbation that holds
+    them for the Pinocchio plant (``mjcf_friction``) is not added a second time."""
+    from dataclasses import replace
+
+    from ..robot.mjcf import FRICTION_PERTURBATION, MjcfRobot
+
+    if not isinstance(robot, MjcfRobot) or engine.mjcf is not None:
+        return engine, perturbation, note
+    engine = replace(engine, mjcf=robot.mjcf_path)
+    note = f"{note}; MuJoCo plant: the robot's own MJCF {robot.mjcf_path.name}"
+    if perturbation is not None and perturbation.name == FRICTION_PERTURBATION:
+        perturbation = replace(perturbation, viscous_friction=0.0, coulomb_friction=0.0)
+        note += " (its damping and frictionloss are MuJoCo's own, not added again)"
+    return engine, perturbation, note
+
+
 def build_system(sc: Scenario) -> System:
     """Build the nominal model, the plant, the reference and τ_d of a scenario."""
     from ..errors import StateError
@@ -182,6 +200,8 @@ def build_system(sc: Scenario) -> System:
             )  # fmt: skip
         perturbation, plant_note = _perturbation(robot, system.get("perturbation", "default"))
         engine = plant_options(system.get("plant"), base_dir=_base_dir(sc))
+        if engine is not None:
+            engine, perturbation, plant_note = _own_mjcf(robot, engine, perturbation, plant_note)
         if engine is None:
             plant = robot.perturbed(perturbation)
         else:  # the same perturbation, on MuJoCo's fields (ftsmc_pin.mujoco)

@@ -55,7 +55,11 @@ def robot_scenario(
         source, lock=lock, package_dirs=package_dirs, torque_limit=torque_limit,
         repair_inertia=repair_inertia,
     )  # fmt: skip
-    stem = Path(str(source)).stem if str(source).endswith(".urdf") else Path(str(source)).name
+    stem = (
+        Path(str(source)).stem
+        if str(source).endswith((".urdf", ".xml"))
+        else Path(str(source)).name
+    )
     stem = sanitized(stem)
     data: dict[str, Any] = {
         "name": f"{stem}_tracking",

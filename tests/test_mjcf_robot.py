@@ -1,0 +1,212 @@
+"""An MJCF file as a robot (ftsmc_pin.robot.mjcf): MuJoCo's compilation turned into the
+Pinocchio model, the load-time cross-check, the readings and refusals, and the round trip
+URDF -> MuJoCo -> MJCF -> robot."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import math
+import shutil
+from dataclasses import replace
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from ftsmc_pin.errors import MjcfMismatch, NonPhysicalInertia, UnsupportedJoint, UrdfError
+from ftsmc_pin.robot import load_robot
+from ftsmc_pin.robot.mjcf import (
+    FRICTION_PERTURBATION,
+    MjcfRobot,
+    compile_mjcf,
+    cross_check,
+    pinocchio_model,
+)
+
+DATA = Path(__file__).parent / "data"
+ARM = DATA / "mjcf_arm.xml"
+ROBOTS = Path(__file__).resolve().parents[1] / "robots"
+TWO_LINK_XML = ROBOTS / "two_link_arm" / "two_link_arm.xml"
+DENSITY = 1000.0  # kg/m^3, the density of tests/data/mjcf_arm.xml
+
+
+def _capsule(radius, length):
+    return DENSITY * (math.pi * radius**2 * length + 4.0 / 3.0 * math.pi * radius**3)
+
+
+def _sphere(radius):
+    return DENSITY * 4.0 / 3.0 * math.pi * radius**3
+
+
+def _write(tmp_path, body, actuators="", compiler=""):
+    path = tmp_path / "model.xml"
+    path.write_text(
+        f"<mujoco>{compiler}<worldbody>{body}</worldbody><actuator>{actuators}</actuator></mujoco>"
+    )
+    return path
+
+
+LINK = '<inertial pos="0.1 0 0" mass="1" diaginertia="0.01 0.01 0.01"/>'
+
+
+@pytest.fixture(scope="module")
+def arm():
+    return load_robot(ARM)
+
+
+def test_masses_from_geoms_are_the_closed_forms(arm):
+    """inertiafromgeom: each link's mass is density x volume of its capsules and spheres
+    (closed forms; MuJoCo computes the same volumes in double precision: 1e-12 relative)."""
+    expected = {
+        "upper": _capsule(0.03, 0.4),
+        "fore": _capsule(0.025, 0.3) + _sphere(0.04),
+        "slider": _sphere(0.03),
+    }
+    masses = {name: float(link.inertia.mass) for name, link in arm._links.items()}
+    assert set(masses) == set(expected)
+    for name, mass in expected.items():
+        assert masses[name] == pytest.approx(mass, rel=1e-12)
+
+
+def test_degrees_defaults_slide_gear_and_free_object(arm):
+    """angle="degree" ranges in rad; the default class's armature and damping; the slide
+    joint prismatic in metres; gear 2 x ctrlrange 50; two actuators summed; the free object
+    left out with a reading."""
+    assert isinstance(arm, MjcfRobot)
+    assert arm.joint_names == ("shoulder", "elbow", "extend")
+    lower, upper = arm.position_limits
+    np.testing.assert_allclose(lower, [-math.pi / 2, -5 * math.pi / 6, 0.0], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(upper, [2 * math.pi / 3, 5 * math.pi / 6, 0.1], rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(arm.model.armature, [0.1, 0.1, 0.01])
+    assert arm.model.joints[3].shortname() == "JointModelPrismaticUnaligned"
+    np.testing.assert_array_equal(arm.effort_limit, [100.0, 30.0, 30.0])
+    friction = arm.perturbations[FRICTION_PERTURBATION]
+    assert arm.default_perturbation is friction
+    assert friction.viscous_friction == (0.3, 0.3, 0.0)
+    text = "\n".join(arm.readings)
+    assert "'loose_ball' (a free object) is not part of the robot" in text
+    assert "'extend' is driven by 2 actuators (m_extend_a, m_extend_b)" in text
+
+
+def test_dynamics_and_kinematics_equal_mujocos(arm):
+    """At random states: M(q), the bias forces and the site 'tip' of the robot equal MuJoCo's
+    own (mj_fullM, qfrc_bias, site_xpos) within 1e-12 relative: the same rigid bodies (the
+    joint ref, the anchor off the body origin and the Euler angles included)."""
+    mj = mujoco.MjModel.from_xml_path(str(ARM))
+    data = mujoco.MjData(mj)
+    rng = np.random.default_rng(3)
+    adr = [int(mj.jnt_qposadr[mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_JOINT, n)])
+           for n in arm.joint_names]  # fmt: skip
+    dof = [int(mj.jnt_dofadr[mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_JOINT, n)])
+           for n in arm.joint_names]  # fmt: skip
+    for _ in range(5):
+        q = rng.uniform(-1.0, 1.0, 3) * [1.5, 2.5, 0.1]
+        v = rng.uniform(-1.0, 1.0, 3)
+        mujoco.mj_resetData(mj, data)
+        data.qpos[adr], data.qvel[dof] = q, v
+        mujoco.mj_forward(mj, data)
+        full = np.zeros((mj.nv, mj.nv))
+        mujoco.mj_fullM(mj, data, full)
+        mass = arm.mass_matrix(q)
+        np.testing.assert_allclose(
+            mass, full[np.ix_(dof, dof)], rtol=0, atol=1e-12 * abs(mass).max()
+        )
+        bias = arm.nonlinear_effects(q, v)
+        np.testing.assert_allclose(bias, data.qfrc_bias[dof], rtol=0, atol=1e-12 * abs(bias).max())
+        site = mujoco.mj_name2id(mj, mujoco.mjtObj.mjOBJ_SITE, "tip")
+        np.testing.assert_allclose(arm.frame_position(q, "tip"), data.site_xpos[site], atol=1e-13)
+
+
+def test_lock_and_model_toml(tmp_path):
+    """--lock removes a joint of an MJCF robot; a folder holding one MJCF and a model.toml
+    reads both (its default perturbation wins over the file's friction)."""
+    locked = load_robot(ARM, lock=["extend"])
+    assert locked.joint_names == ("shoulder", "elbow")
+    assert locked.mjcf_joint_names == ("shoulder", "elbow", "extend")
+    folder = tmp_path / "two_link_mjcf"
+    folder.mkdir()
+    shutil.copy(TWO_LINK_XML, folder)
+    shutil.copy(ROBOTS / "two_link_arm" / "model.toml", folder)
+    robot = load_robot(folder)
+    assert isinstance(robot, MjcfRobot)
+    assert robot.default_perturbation.name == "heavier_link2_with_friction"
+    assert robot.end_effector_frame == "end_effector"
+    assert FRICTION_PERTURBATION in robot.perturbations
+
+
+def test_cross_check_refuses_a_wrong_model_naming_the_joint():
+    """A Pinocchio model that differs from MuJoCo's compilation (here: the elbow's body 1 %
+    heavier, as a converter that missed part of the body would build) is refused, naming the
+    first joint whose row of M(q) differs (the elbow's mass moves the shoulder's M too, so
+    the first row that differs is the shoulder's)."""
+    mj, _ = compile_mjcf(ARM)
+    built = pinocchio_model(mj, ARM)
+    cross_check(mj, built.model, ARM)  # the right model passes
+    wrong = built.model.copy()
+    inertia = wrong.inertias[3]
+    wrong.inertias[3] = pin.Inertia(1.01 * inertia.mass, inertia.lever, inertia.inertia)
+    with pytest.raises(MjcfMismatch, match="first at joint 'shoulder'"):
+        cross_check(mj, wrong, ARM)
+    wrong = built.model.copy()
+    wrong.armature[2] = 0.02  # only the slide's own diagonal entry changes
+    with pytest.raises(MjcfMismatch, match="M\\(q\\) first at joint 'extend'"):
+        cross_check(mj, wrong, ARM)
+
+
+@pytest.mark.parametrize(
+    ("body", "actuators", "error", "match"),
+    [
+        (f'<body name="base"><freejoint/>{LINK}<body name="l1"><joint name="j1"/>{LINK}</body>'
+         "</body>", "", UnsupportedJoint, "body 'base' has a free joint"),
+        (f'<body name="b"><joint name="ball" type="ball"/>{LINK}</body>', "", UnsupportedJoint,
+         "joint 'ball' is a ball joint"),
+        (f'<body name="b"><freejoint/>{LINK}</body>', "", UnsupportedJoint, "no hinge or slide"),
+        ('<body name="b"><joint name="j1"/><body name="c"><joint name="j2"/>'
+         f"{LINK}</body></body>", "", UrdfError, "body 'b' has a joint and zero mass"),
+        (f'<body name="b"><joint name="j1" range="1 -1"/>{LINK}</body>', "", UrdfError,
+         "joint 'j1' has a range with lower > upper"),
+        ('<body name="b"><joint name="j1"/><inertial pos="0 0 0" mass="1" '
+         'diaginertia="1 1 3"/></body>', "", NonPhysicalInertia, "body 'b' has a non-physical"),
+        (f'<body name="b"><joint name="j1"/>{LINK}</body>',
+         '<motor name="m" joint="j1" ctrlrange="0 10"/>', MjcfMismatch,
+         "actuator 'm' on joint 'j1' has ctrlrange = \"0 10\""),
+    ],
+)  # fmt: skip
+def test_refusals_name_the_element(tmp_path, body, actuators, error, match):
+    """Each refusal is one line naming the body, joint or actuator."""
+    path = _write(tmp_path, body, actuators)
+    with pytest.raises(error, match=match) as caught:
+        load_robot(path)
+    assert "\n" not in str(caught.value)
+
+
+def test_repair_inertia_and_no_actuator(tmp_path):
+    """--repair-inertia applies the URDF loader's rule to an MJCF body (two smallest moments
+    raised by half the excess); a joint without an actuator has no effort limit, stated."""
+    path = _write(
+        tmp_path,
+        '<body name="b"><joint name="j1"/><inertial pos="0 0 0" mass="1" '
+        'diaginertia="1 1 3"/></body>',
+    )
+    robot = load_robot(path, repair_inertia=True)
+    np.testing.assert_allclose(
+        np.linalg.eigvalsh(robot._links["b"].inertia.inertia), [1.5, 1.5, 3.0], rtol=1e-11
+    )
+    assert robot.inertia_repairs[0].link == "b"
+    assert robot.effort_limit[0] == np.inf
+    assert any("no actuator drives joint(s) j1: no effort limit" in r for r in robot.readings)
+
+
+def test_mujoco_plant_uses_the_same_file():
+    """For an MJCF robot, [system] plant = "mujoco" is MuJoCo on the robot's own file."""
+    from ftsmc_pin.scenario import robot_scenario
+    from ftsmc_pin.scenario.build import build_system
+
+    with contextlib.redirect_stderr(io.StringIO()):
+        sc = robot_scenario(str(TWO_LINK_XML), duration=0.1)
+    system = build_system(replace(sc, system={**sc.system, "plant": "mujoco"}))
+    assert Path(system.plant.source) == TWO_LINK_XML.resolve()
+    assert "the robot's own MJCF two_link_arm.xml" in system.plant_note
