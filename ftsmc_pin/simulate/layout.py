@@ -18,7 +18,7 @@ slots by name through [`State`][ftsmc_pin.simulate.layout.State]. So
 The names are folded into namespaces of slot numbers (`I`, `F`, `W`), which numba reads as
 constants and the cache key of each compiled function includes. Plain arrays cost the
 least per call from Python (a structured record, or one more argument, costs more per call,
-and the loop calls the kernel seven times a period; docs/speed.md has the measurements).
+and the loop calls the kernel six times a period; docs/speed.md has the measurements).
 [`LAYOUT_ID`][ftsmc_pin.simulate.layout.LAYOUT_ID] fingerprints the tables; the kernel reads
 it, so that an edit of a table changes the kernel's cache key, and checks that ``iv`` was
 laid out by the same tables.
