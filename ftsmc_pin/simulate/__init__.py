@@ -110,7 +110,8 @@ def simulate(
         reference: the desired trajectory.
         q0: initial joint positions [rad].
         v0: initial joint velocities [rad/s].
-        options: timing, noise, saturation.
+        options: timing, the sensors (noise, encoder) and the actuator (saturation, delay,
+            lag), logging.
         disturbance: external torque τ_d(t) with a ``value(t) -> (nv,)`` method [N·m];
             None = zero.
         progress: optional progress callback.

@@ -47,6 +47,7 @@ class SimulationOptions:
             the fewest steps that keep h·rate ≤ :data:`AUTO_STEP_RATE` for the plant's fastest
             friction mode along the run (:func:`auto_substeps`; 1 for Examples 1 and 2).
         torque_limit: symmetric actuator limit per joint [N·m] (scalar or (nv,)); None = none.
+            It saturates the command, before the delay and the lag.
         noise_q: standard deviation of the position measurement noise [rad].
         noise_v: standard deviation of the velocity measurement noise [rad/s].
         seed: seed of the measurement-noise generator.
@@ -67,12 +68,14 @@ class SimulationOptions:
             from it reaching the plant: the command of t_k is applied over [t_{k+d}, t_{k+d+1})
             and the torque applied before t_d is zero. 0 = ideal (no latency).
         encoder_resolution: one encoder count [rad, or m for a prismatic joint], a scalar or
-            one per joint: the controller sees each position rounded to the nearest count, and
-            a velocity differenced from those counts over the period (see
-            [`simulate`][ftsmc_pin.simulate.simulate]). None = ideal (exact positions).
+            one per joint: the controller sees each position rounded to the nearest count
+            (after ``noise_q`` is added), and, there being no separate velocity sensor, the
+            backward difference of those counts over the period as its velocity (plus
+            ``noise_v``; the true velocity at t_0). None = ideal (exact positions).
         actuator_time_constant: T of a first-order actuator lag [s], a scalar or one per joint:
-            the applied torque follows the (saturated) command through dτ/dt = (u − τ)/T,
-            integrated with the plant. None = ideal (the command is applied at once).
+            the applied torque follows the command (saturated, then delayed) through
+            dτ/dt = (u − τ)/T, integrated exactly for the held command within the RK4 stages,
+            from τ = 0 at t_0. None = ideal (the command is applied at once).
         extra: facts copied into ``Result.meta``.
     """
 
