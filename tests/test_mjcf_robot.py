@@ -8,6 +8,7 @@ import contextlib
 import io
 import math
 import shutil
+import xml.etree.ElementTree as ET
 from dataclasses import replace
 from pathlib import Path
 
@@ -210,3 +211,121 @@ def test_mujoco_plant_uses_the_same_file():
     system = build_system(replace(sc, system={**sc.system, "plant": "mujoco"}))
     assert Path(system.plant.source) == TWO_LINK_XML.resolve()
     assert "the robot's own MJCF two_link_arm.xml" in system.plant_note
+
+
+def _two_link_mjcf_folder(tmp_path):
+    """A robot folder holding the shipped two_link_arm.xml and the arm's model.toml."""
+    folder = tmp_path / "two_link_mjcf"
+    folder.mkdir()
+    shutil.copy(TWO_LINK_XML, folder)
+    shutil.copy(ROBOTS / "two_link_arm" / "model.toml", folder)
+    return folder
+
+
+def test_two_link_xml_reproduces_example_2(tmp_path):
+    """The shipped two_link_arm.xml as the robot (with the arm's model.toml beside it) runs
+    Example 2 as the URDF does: the FTSMC's q(t) agrees within 1e-9 rad over 1 s. The two
+    models differ only by the 1e-12 kg·m² the MJCF gives each point mass (< 1e-12 of M's
+    smallest entry, 5 kg·m²), so 1e-9 rad leaves room for that and for rounding over
+    1000 steps, and a wrong placement, axis, mass or armature would be far outside it."""
+    from ftsmc_pin.scenario import load_scenario, prepare, run_prepared
+
+    urdf = load_scenario("paper_example2")
+    mjcf = replace(urdf, system={**urdf.system, "source": str(_two_link_mjcf_folder(tmp_path))})
+    runs = []
+    for sc in (urdf, mjcf):
+        with contextlib.redirect_stderr(io.StringIO()):
+            prep = prepare(sc, controllers=["ftsmc"], duration=1.0)
+        assert prep.system.plant_note.startswith("plant = model + its default perturbation")
+        runs.append(run_prepared(prep, "ftsmc"))
+    assert isinstance(prep.system.robot, MjcfRobot)
+    assert runs[0].completed and runs[1].completed
+    assert np.abs(runs[0].q).max() > 0.1  # the arm moves: the comparison is not of zeros
+    np.testing.assert_allclose(runs[1].q, runs[0].q, rtol=0, atol=1e-9)
+
+
+def _numbers(values):
+    return " ".join(repr(float(x)) for x in values)
+
+
+def _full_precision(text, compiled):
+    """MuJoCo's XML writer prints 6 significant digits; put back the compiled model's
+    placements, axes and explicit inertials in full precision (17 digits), so that the file
+    holds the model itself rather than a rounding of it."""
+    root = ET.fromstring(text)
+    body_obj, joint_obj = mujoco.mjtObj.mjOBJ_BODY, mujoco.mjtObj.mjOBJ_JOINT
+    for element in root.iter("body"):
+        b = mujoco.mj_name2id(compiled, body_obj, element.get("name"))
+        element.set("pos", _numbers(compiled.body_pos[b]))
+        element.set("quat", _numbers(compiled.body_quat[b]))
+        inertial = element.find("inertial")
+        if inertial is not None:
+            inertial.set("pos", _numbers(compiled.body_ipos[b]))
+            inertial.set("quat", _numbers(compiled.body_iquat[b]))
+            inertial.set("mass", repr(float(compiled.body_mass[b])))
+            inertial.set("diaginertia", _numbers(compiled.body_inertia[b]))
+        for joint in element.findall("joint"):
+            j = mujoco.mj_name2id(compiled, joint_obj, joint.get("name"))
+            joint.set("pos", _numbers(compiled.jnt_pos[j]))
+            joint.set("axis", _numbers(compiled.jnt_axis[j]))
+            joint.set("armature", repr(float(compiled.dof_armature[compiled.jnt_dofadr[j]])))
+    return ET.tostring(root, encoding="unicode")
+
+
+def _round_trip(name, tmp_path):
+    """The robot loaded from its URDF (mimic joints locked, as the default scenario does),
+    MuJoCo's model of it (ftsmc_pin.mujoco.model: explicit inertials) written as MJCF, and that
+    file loaded back as an MJCF robot."""
+    from ftsmc_pin.gallery import NEEDS_INERTIA_REPAIR
+    from ftsmc_pin.mujoco.model import spec_from_robot
+
+    with contextlib.redirect_stderr(io.StringIO()):
+        robot = load_robot(name, repair_inertia=name in NEEDS_INERTIA_REPAIR, lock_mimics=True)
+    spec = spec_from_robot(robot)
+    compiled = spec.compile()
+    path = tmp_path / f"{name}.xml"
+    path.write_text(_full_precision(spec.to_xml(), compiled))
+    with contextlib.redirect_stderr(io.StringIO()):
+        return robot, load_robot(path)
+
+
+def _check_round_trip(robot, back):
+    """M(q) of the MJCF robot equals the URDF robot's within 1e-9 of its largest entry at five
+    random configurations. The MJCF carries the URDF's inertias in MuJoCo's principal form
+    (printed to 17 digits) and MuJoCo's 1e-12 floor on a massless body: both far below 1e-9."""
+    assert back.joint_names == robot.joint_names
+    rng = np.random.default_rng(0)
+    lower, upper = robot.position_limits
+    lo = np.where(np.isfinite(lower), lower, -np.pi)
+    hi = np.where(np.isfinite(upper), upper, np.pi)
+    for _ in range(5):
+        q = rng.uniform(lo, np.maximum(lo, hi))
+        expected = robot.mass_matrix(q)
+        np.testing.assert_allclose(
+            back.mass_matrix(q), expected, rtol=0, atol=1e-9 * np.abs(expected).max()
+        )
+        g = robot.gravity(q)
+        np.testing.assert_allclose(
+            back.gravity(q), g, rtol=0, atol=1e-9 * max(np.abs(g).max(), 1.0)
+        )
+
+
+@pytest.mark.parametrize("name", ["two_link_arm", "ur5"])
+def test_round_trip(name, tmp_path):
+    """URDF -> MuJoCo -> MJCF -> robot keeps M(q) and G(q) (two robots in the fast suite)."""
+    _check_round_trip(*_round_trip(name, tmp_path))
+
+
+@pytest.mark.slow
+def test_round_trip_whole_gallery(tmp_path):
+    """Every robot of the gallery (ftsmc_pin.gallery.fixed_base_robots, with the inertia repair
+    where the gallery needs it) survives URDF -> MuJoCo -> MJCF -> robot with M(q) and G(q)
+    within 1e-9 (_check_round_trip)."""
+    from ftsmc_pin.gallery import fixed_base_robots
+
+    names = fixed_base_robots()
+    assert len(names) == 31
+    for name in names:
+        folder = tmp_path / name
+        folder.mkdir()
+        _check_round_trip(*_round_trip(name, folder))
