@@ -180,12 +180,13 @@ def test_no_worker_without_a_python_interpreter(monkeypatch: pytest.MonkeyPatch)
 
 
 def test_the_processes_of_a_sweep_pool_start_no_worker(monkeypatch: pytest.MonkeyPatch) -> None:
-    """A sweep's pool already runs one process per core: its processes compile alone."""
-    from ftsmc_pin.sweep import runs
+    """A local pool (sweeps, campaigns, tuning) already runs one process per core: its
+    processes compile alone."""
+    from ftsmc_pin import pool
 
-    monkeypatch.setattr(runs.signal, "signal", lambda *args: None)
+    monkeypatch.setattr(pool.signal, "signal", lambda *args: None)
     monkeypatch.delenv(_jit.WORKER_ENV, raising=False)
-    runs._ignore_sigint()  # the pool's initializer
+    pool.worker_init()  # the pool's initializer
     assert not _jit._worker_allowed()
 
 

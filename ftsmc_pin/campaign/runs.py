@@ -13,15 +13,15 @@ import json
 import math
 import os
 from collections.abc import Callable, Collection, Iterator, Mapping, Sequence
-from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
+from concurrent.futures import Executor, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import asdict, dataclass
 from typing import Any
 
 from ..errors import CampaignInterrupted, FtsmcError, SweepError
 from ..outputs import strict_json
+from ..pool import drain, local_pool, stop_pool
 from ..scenario import check_memory, prepare, run_prepared
-from ..sweep.runs import _ignore_sigint, _stop_pool
 from .spec import Campaign, draw_error, draw_values, scenario_of_draw
 
 #: Most draws one campaign accepts (its records stay in memory, about 1 kB each).
@@ -283,7 +283,7 @@ def run_campaign(
                 controllers=list(names) if names else None,
             )
             check_memory(first.options, first.system.model.nv, first.scenario.log_every, workers)
-            pool = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint)
+            pool = local_pool(workers)
             executor = pool
         window = TASKS_PER_WORKER * (workers or os.cpu_count() or 1)
         restarts = 0
@@ -297,56 +297,25 @@ def run_campaign(
                 if pool is None or restarts >= MAX_POOL_RESTARTS:
                     raise
                 restarts += 1
-                _stop_pool(pool)
-                pool = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint)
+                stop_pool(pool)
+                pool = local_pool(workers)
                 executor = pool
         if pool is not None:
             pool.shutdown(wait=True)
         return ordered()
     except KeyboardInterrupt as exc:
         if pool is not None:
-            _stop_pool(pool)
+            stop_pool(pool)
         raise CampaignInterrupted(ordered()) from exc
     except BaseException:
         if pool is not None:
-            _stop_pool(pool)
+            stop_pool(pool)
         raise
 
 
 def sort_records(records: Sequence[CampaignRecord]) -> list[CampaignRecord]:
     """Records by draw index, then in the order their controllers ran (stable)."""
     return sorted(records, key=lambda r: r.index)
-
-
-def drain(
-    executor: Executor,
-    fn: Callable[[Any], Any],
-    tasks: Iterator[Any],
-    window: int,
-    keep: Callable[[Any], None],
-) -> None:
-    """Run ``fn`` on each task through ``executor``, at most ``window`` in flight, and
-    ``keep`` each result as it arrives (out of order). On any exception, including Ctrl-C,
-    the tasks not started are cancelled (an external executor drops what it queued)."""
-    pending: set[Future] = set()
-    exhausted = False
-    try:
-        while True:
-            while not exhausted and len(pending) < window:
-                task = next(tasks, None)
-                if task is None:
-                    exhausted = True
-                    break
-                pending.add(executor.submit(fn, task))
-            if not pending:
-                return
-            finished, pending = wait(pending, return_when=FIRST_COMPLETED)
-            for future in finished:
-                keep(future.result())
-    except BaseException:
-        for future in pending:
-            future.cancel()
-        raise
 
 
 def records_from_json(line: str) -> tuple[int, list[CampaignRecord]] | None:

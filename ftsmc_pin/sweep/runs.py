@@ -7,16 +7,13 @@ import csv
 import io
 import math
 import os
-import signal
 from collections.abc import Callable, Collection, Iterable, Iterator, Sequence, Sized
-from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
+from concurrent.futures import Executor, ProcessPoolExecutor
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
-from .._jit import WORKER_ENV
 from ..errors import MemoryBudgetError, SweepError, SweepInterrupted
 from ..outputs import (
     atomic_write_text,
@@ -25,6 +22,7 @@ from ..outputs import (
     memory_budget,
     strict_json,
 )
+from ..pool import drain, local_pool, stop_pool
 from ..scenario import Scenario, check_memory, prepare, run_prepared
 from .states import InitialState, _validate_state
 
@@ -112,17 +110,6 @@ def _run_one(task: tuple[Scenario, str, int, InitialState, float, float]) -> Swe
             math.nan if m.settling_inconclusive_s is None else m.settling_inconclusive_s
         ),
     )
-
-
-def _ignore_sigint() -> None:
-    """Initializer of the pool's workers: Ctrl-C (sent to the whole process group) is handled
-    by the parent, which stops the workers itself (SIGTERM ends a worker at once, whatever
-    handler it inherited from the parent); a worker prints no traceback. The pool already
-    runs one process per core, so a worker compiles on its own, without a compile worker
-    (`ftsmc_pin._jit.warm_up`)."""
-    os.environ[WORKER_ENV] = "0"
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 def check_sweep_size(runs: int, nv: int, budget: int | None = None) -> None:
@@ -242,60 +229,20 @@ def run_sweep(
                     keep(_run_one(task))
                 return ordered()
             check_memory(prep.options, nv, prep.scenario.log_every, runs=workers)
-            pool = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint)
+            pool = local_pool(workers)
             executor = pool
-        _drain(executor, tasks(), 2 * (workers or os.cpu_count() or 1), keep)
+        drain(executor, _run_one, tasks(), 2 * (workers or os.cpu_count() or 1), keep)
         if pool is not None:
             pool.shutdown(wait=True)
         return ordered()
     except KeyboardInterrupt as exc:
         if pool is not None:
-            _stop_pool(pool)
+            stop_pool(pool)
         raise SweepInterrupted(ordered()) from exc
     except BaseException:
         if pool is not None:
-            _stop_pool(pool)
+            stop_pool(pool)
         raise
-
-
-def _drain(
-    executor: Executor,
-    tasks: Iterator[tuple[Any, ...]],
-    window: int,
-    keep: Callable[[SweepRecord], None],
-) -> None:
-    """Run ``tasks`` on ``executor`` with at most ``window`` in flight; ``keep`` each record
-    as it arrives (out of order)."""
-    pending: set[Future] = set()
-    exhausted = False
-    try:
-        while True:
-            while not exhausted and len(pending) < window:
-                task = next(tasks, None)
-                if task is None:
-                    exhausted = True
-                    break
-                pending.add(executor.submit(_run_one, task))
-            if not pending:
-                return
-            finished, pending = wait(pending, return_when=FIRST_COMPLETED)
-            for future in finished:
-                keep(future.result())
-    except BaseException:
-        for future in pending:  # an external executor (Dask, Ray) drops what is queued
-            future.cancel()
-        raise
-
-
-def _stop_pool(pool: ProcessPoolExecutor) -> None:
-    """Cancel what is queued and stop the workers now (an interrupted sweep does not wait for
-    the runs in flight: they are run again by ``--resume``)."""
-    pool.shutdown(wait=False, cancel_futures=True)
-    for process in list((getattr(pool, "_processes", None) or {}).values()):
-        if process.is_alive():
-            process.terminate()
-    for process in list((getattr(pool, "_processes", None) or {}).values()):
-        process.join(timeout=5.0)
 
 
 def write_records(records: Sequence[SweepRecord], out: Path) -> list[Path]:

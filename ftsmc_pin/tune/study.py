@@ -13,16 +13,15 @@ from __future__ import annotations
 
 import math
 import os
-import signal
 from collections.abc import Callable, Iterator, Mapping, Sequence
-from concurrent.futures import Executor, ProcessPoolExecutor
+from concurrent.futures import Executor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..campaign.runs import drain
 from ..campaign.spec import Campaign, campaign_from_data
 from ..errors import ScenarioError, UsageError
+from ..pool import drain, local_pool
 from ..scenario import Scenario, prepare
 from ..scenario.overrides import parse_overridden, read_scenario_data
 from .evaluate import RunOutcome, TrialScore, check_capabilities, run_task, score_trial, trial_tasks
@@ -154,16 +153,6 @@ def read_setup(name_or_path: str | Path, controller: str) -> TuneSetup:
     shipped scenario's name."""
     path, raw = read_scenario_data(name_or_path)
     return setup_from_data(raw, path, controller)
-
-
-def _ignore_sigint() -> None:
-    """Initializer of the local pool's workers: Ctrl-C goes to the driver, which stops them."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
-def local_pool(workers: int) -> ProcessPoolExecutor:
-    """A local process pool whose workers leave Ctrl-C to the driver."""
-    return ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint)
 
 
 def _sampler(spec: TuneSpec):
