@@ -28,6 +28,7 @@ cross a zero of h to reach y_des = sin(πt/2) ∈ [−1, 1]. Behaviour chosen he
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import ClassVar
@@ -114,14 +115,14 @@ def forward_dynamics(x1, x2, u, c):
 
 
 @jit
-def _acceleration_into(q, v, tau, c, out):
+def _acceleration_into(c, out, q, v, tau):
     """out[0] = ẍ1 of Eq. 42 at q[0], v[0] under tau[0] (the simulator's requests)."""
     out[0] = forward_dynamics(q[0], v[0], tau[0], c)
     return out
 
 
 @jit
-def _terms_into(q, v, c, h_inv, g, h):
+def _terms_into(c, h_inv, g, h, q, v):
     """(h⁻¹, g, h) of Eq. 42 at q[0], v[0] into 1 × 1 buffers; h⁻¹ = 1/h unclipped."""
     h[0, 0] = input_gain(q[0], c)
     g[0] = drift(q[0], v[0], c)
@@ -202,11 +203,7 @@ class Pendulum:
         subclass that overrides :meth:`forward_dynamics` gets its override called instead."""
         if not uses_own(self, Pendulum, "forward_dynamics"):
             return FastPath(engine="analytic")
-        constants, out = self.constants, np.empty(1)
-
-        def dynamics(q: FloatArray, v: FloatArray, tau: FloatArray) -> FloatArray:
-            return _acceleration_into(q, v, tau, constants, out)
-
+        dynamics = functools.partial(_acceleration_into, self.constants, np.empty(1))
         return FastPath(dynamics=dynamics, engine="analytic")
 
     def fast_terms(self) -> FastTerms:
@@ -216,13 +213,8 @@ class Pendulum:
         :meth:`terms`."""
         if not uses_own(self, Pendulum, "terms"):
             return FastTerms()
-        c = self.constants
-        h_inv, g, h = np.empty((1, 1)), np.empty(1), np.empty((1, 1))
-
-        def terms(q: FloatArray, v: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-            return _terms_into(q, v, c, h_inv, g, h)
-
-        return FastTerms(terms=terms)
+        buffers = (np.empty((1, 1)), np.empty(1), np.empty((1, 1)))  # h⁻¹, g, h
+        return FastTerms(terms=functools.partial(_terms_into, self.constants, *buffers))
 
     def assumption1_violated(self, q: ArrayLike, b: float, strict: bool = False) -> bool:
         """Whether Assumption 1 fails at angle ``q`` [rad] for the bound ``b`` > 0.
