@@ -176,3 +176,36 @@ def test_the_loop_tests_no_exact_type_and_reads_no_private_name():
         for private in ("_has_friction", "_stage_dynamics", "_simple_q", "_tables("):
             assert private not in text, (module.__name__, private)
         assert 'getattr(plant, "_' not in text and 'getattr(self.plant, "_' not in text
+
+
+def test_a_model_subclass_keeps_or_drops_the_pinocchio_terms_by_its_override(arm):
+    """A Robot subclass that changes nothing keeps the Pinocchio terms path; one that
+    overrides terms is called through its override (counted), with the same motion when the
+    override returns the library's terms (the kernel's g = −M⁻¹·nle against NumPy's matrix
+    product: rounding only)."""
+    from ftsmc_pin.robot import Robot
+
+    prep, robot, library = arm
+    calls = []
+
+    class Counted(Robot):
+        def terms(self, q, v):
+            calls.append(1)
+            return super().terms(q, v)
+
+    reference = _motion(prep, library)
+    original = prep.system.model
+    try:
+        plain = prep.system.model = type(robot).__new__(type("PlainModel", (Robot,), {}))
+        plain.__dict__.update(robot.__dict__)
+        assert plain.fast_terms().pinocchio is not None
+        same = _motion(prep, library)
+        counted = prep.system.model = type(robot).__new__(Counted)
+        counted.__dict__.update(robot.__dict__)
+        assert counted.fast_terms().pinocchio is None
+        overridden = _motion(prep, library)
+    finally:
+        prep.system.model = original
+    assert np.max(np.abs(same.q - reference.q)) <= TOLERANCE
+    assert len(calls) >= len(reference.t)  # once a period at least
+    assert np.max(np.abs(overridden.q - reference.q)) <= 1e-9
