@@ -326,16 +326,6 @@ def t_total_practical(sliding: SlidingParams, delta0: float = 0.5) -> float:
     return t_reach_practical(sliding, delta0) + t_slide(sliding)
 
 
-def settling_time_report(*args, **kwargs):  # noqa: ANN002, ANN003, ANN201
-    """Moved to [`ftsmc_pin.settling.settling_time_report`][ftsmc_pin.settling.settling_time_report]
-    (it evaluates the compiled laws, which import this module). Kept here only until
-    ``ftsmc_pin/cli.py`` and the tour notebook import it from there; this deferred import is
-    the one import circle left."""
-    from .settling import settling_time_report as report
-
-    return report(*args, **kwargs)
-
-
 #: How each preset's gains relate to the paper's §4 (the first line of ``ftsmc-pin bounds``).
 GAINS_LABELS = {
     "example1": "Gains: example1, as printed in §4 of the paper",

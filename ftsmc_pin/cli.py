@@ -259,8 +259,9 @@ def _interrupted_status(kept: str = "the results finished so far are kept") -> i
 
 def _cmd_bounds(args: argparse.Namespace) -> int:
     from . import params
-    from .bounds import gains_label, settling_time_report
+    from .bounds import gains_label
     from .outputs import strict_json
+    from .settling import settling_time_report
 
     presets = {"example1": params.example1, "example2": params.example2}
     obs, sld = presets[args.example]()
