@@ -89,7 +89,9 @@ FIGURES = {
 }
 
 
-@pytest.mark.parametrize("nv", sorted(NAMES))
+@pytest.mark.parametrize(
+    "nv", [pytest.param(nv, marks=pytest.mark.slow) if nv > 10 else nv for nv in sorted(NAMES)]
+)  # the 17-joint figures take about 20 s to lay out: slow
 def test_no_text_overlaps_in_any_figure(nv):
     """Every figure layout ``plot_all`` writes for a robot run (two controllers, one with an
     observer) has no overlapping text, for 2, 7 and 17 joints."""
