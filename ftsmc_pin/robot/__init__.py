@@ -22,7 +22,8 @@ configuration has ``nq ≥ nv`` entries; `Robot.configuration` and
 `Robot.joint_coordinates` convert, and `Robot.integrate` is ``q + v·dt``, which is
 what ``pin.integrate`` does in these coordinates.
 
-Modules: ``loading`` (robot sources, URDF checks, locked joints), ``config`` (``model.toml``),
+Modules: ``loading`` (robot sources, URDF checks, locked joints), ``mjcf`` (an MJCF file as a
+robot: MuJoCo's compilation, cross-checked at load), ``config`` (``model.toml``),
 ``perturbation``, ``rigid_body`` (the model in nv coordinates), ``inertia`` (link inertias and
 their checks), ``models`` (`Robot`, `PerturbedRobot`).
 
@@ -40,12 +41,14 @@ from .loading import (
     default_robots_dirs,
     load_robot,
 )
+from .mjcf import MjcfRobot
 from .models import PerturbedRobot, Robot
 from .perturbation import Perturbation
 
 __all__ = [
     "DEFAULT_LOCKED_JOINTS",
     "FrameNotFound",
+    "MjcfRobot",
     "ModelConfigError",
     "Perturbation",
     "PerturbedRobot",

@@ -1,5 +1,5 @@
-"""Finding and loading a robot: robot folders, URDF paths, example-robot-data names, meshes,
-URDF checks with urdfdom's messages, locked joints."""
+"""Finding and loading a robot: robot folders, URDF and MJCF paths, example-robot-data names,
+meshes, URDF checks with urdfdom's messages, locked joints."""
 
 from __future__ import annotations
 
@@ -351,14 +351,18 @@ def load_robot(
 
     Args:
         source: a folder name under robots/ (or under a folder of ``$FTSMC_PIN_ROBOTS``), a path
-            to a robot folder (one .urdf, optionally a model.toml), a path to a .urdf file, or an
-            example-robot-data name ("ur5", "panda", ...).
+            to a robot folder (one .urdf, or else one MJCF .xml; optionally a model.toml), a
+            path to a .urdf file or to an MJCF file (root element <mujoco>), or an
+            example-robot-data name ("ur5", "panda", ...). An MJCF file is compiled by MuJoCo
+            and its Pinocchio model built from the compiled model and cross-checked against it
+            (`ftsmc_pin.robot.mjcf`); the result is an `MjcfRobot`.
         joints: names of the joints to control (default: all); the others are locked.
         lock: names of joints to lock (default: none, except the Panda's fingers for "panda").
         locked_configuration: joint name -> value [rad or m] of locked joints (default neutral).
         package_dirs: folders searched for ``package://`` meshes (default: the URDF's folder and
             its parents).
-        repair_inertia: make a link inertia that violates the triangle inequality physical
+        repair_inertia: make a link (MJCF: body) inertia that violates the triangle inequality
+            physical
             (its two smallest principal moments raised just enough, ``robot/inertia``) instead
             of refusing it; each change is in ``Robot.readings``.
         lock_mimics: lock every ``<mimic>`` joint left controlled (at its neutral value;
@@ -375,6 +379,8 @@ def load_robot(
         MeshNotFound: a mesh or a package folder cannot be found.
         JointNotFound: a name in ``joints``, ``lock`` or ``locked_configuration`` is not a joint.
         ModelConfigError: a malformed model.toml.
+        MjcfMismatch: an MJCF's Pinocchio model differs from MuJoCo's compilation at load
+            (naming the joint), or an actuator leaves its joint 0 N·m in one direction.
     """
     text = os.fspath(source)
     path = Path(text).expanduser()

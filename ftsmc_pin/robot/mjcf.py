@@ -9,9 +9,13 @@ Readings (each is one line of ``Robot.readings``, printed in the run header):
   out of the robot. A free joint with hinges or slides below it is a floating-base robot:
   refused, naming the body. Ball joints are refused, naming the joint.
 * Every tree with a hinge or slide joint belongs to the robot; ``--lock`` removes joints that
-  are not arm joints (a goal marker on slides, fingers).
+  are not arm joints (a goal marker on slides, fingers). Bodies welded to the world (no joint
+  between them and it) are the fixed base: their mass does not move.
+* A joint ``ref`` is honoured: the robot's coordinate is MuJoCo's ``qpos`` (the body is where
+  the file puts it at q = ref). A joint stiffness (spring) or a body's ``gravcomp`` is a
+  passive force of MuJoCo's only: said in a reading.
 * The effort limit of a joint is read from the actuators acting on it through a joint
-  transmission: ``gear`` x ``ctrlrange`` (the smaller of |low|, |high|) of a motor,
+  transmission: ``gear`` x gain x ``ctrlrange`` (the smaller of |low|, |high|) of a motor,
   ``forcerange`` of any actuator (the smaller of |low|, |high|), and the joint's
   ``actuatorfrcrange``; the smallest of those that apply. Two or more actuators on one joint:
   the sum of their limits (they can push together). No actuator: no effort limit.
@@ -417,6 +421,18 @@ def pinocchio_model(mj: mujoco.MjModel, path: Path) -> MjcfRobotModel:
                 pin.FrameType.OP_FRAME,
             )
         )
+    springs = [_joint(mj, j) for j in joints if float(mj.jnt_stiffness[j]) != 0.0]
+    if springs:
+        readings.append(
+            f"MJCF reading: joint(s) {', '.join(springs)} have a stiffness (a spring): MuJoCo "
+            "applies it as a passive force; the Pinocchio model and plant have no spring"
+        )
+    compensated = [_body(mj, b) for b in where if b and float(mj.body_gravcomp[b]) != 0.0]
+    if compensated:
+        readings.append(
+            f"MJCF reading: body(ies) {', '.join(compensated)} have gravcomp: MuJoCo applies it "
+            "as a passive force; the Pinocchio model and plant have full gravity"
+        )
     if not joints:
         raise UnsupportedJoint(
             f"MJCF {path.name}: the model has no hinge or slide joint: nothing to control"
@@ -542,11 +558,10 @@ def mjcf_friction(
         if chosen == FRICTION_PERTURBATION
         else f"not the default: model.toml names {default!r}"
     )
-    pairs = ", ".join(
-        f"{j} {v:g} N·m·s/rad, {c:g} N·m" for j, v, c in zip(joints, viscous, coulomb, strict=True)
-    )
+    pairs = ", ".join(f"{j} {v:g}/{c:g}" for j, v, c in zip(joints, viscous, coulomb, strict=True))
     line = (
-        f"MJCF reading: damping and frictionloss ({pairs}) are the viscous and Coulomb friction "
+        f"MJCF reading: damping/frictionloss ({pairs}; N·m·s/rad / N·m, N·s/m / N on a slide) "
+        "are the viscous and Coulomb friction "
         f"of perturbation {FRICTION_PERTURBATION!r} ({which}; Coulomb through tanh(q̇/ε), "
         f"ε = {out[FRICTION_PERTURBATION].coulomb_smoothing:g} rad/s), not of the nominal model"
     )
