@@ -350,6 +350,10 @@ EXTENSION_POINTS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "ftsmc_pin.interfaces.Measurement",
             "ftsmc_pin.interfaces.ReferenceSample",
             "ftsmc_pin.interfaces.NominalTerms",
+            "ftsmc_pin.interfaces.FastPath",
+            "ftsmc_pin.interfaces.FastTerms",
+            "ftsmc_pin.interfaces.PinocchioBody",
+            "ftsmc_pin.interfaces.Friction",
         ),
     ),
 )
