@@ -73,6 +73,8 @@ class RunInfo:
             ``"analytic"`` (the pendulum) or a user plant's class name.
         plant_integrator: what integrated it: ``"rk4"`` (the simulator's, ``substeps`` steps
             per period) or the plant's own (e.g. ``"mj_step implicitfast (...)"``).
+        plant_note: one line saying what the plant is against the controller's model (which
+            perturbation, or that the robot declares none and the plant is the model).
     """
 
     controller_label: str = ""
@@ -98,6 +100,7 @@ class RunInfo:
     initial_condition: str | None = None
     plant_engine: str | None = None
     plant_integrator: str | None = None
+    plant_note: str | None = None
 
     @classmethod
     def from_meta(cls, meta: dict) -> RunInfo:

@@ -22,6 +22,7 @@ from ..errors import (
 )
 from ..friction import add_friction
 from ..interfaces import FastPath, FloatArray, Friction, uses_own
+from ..validation import reject_unknown_keys
 from .inertia import _link_inertias, _link_table, _per_joint, perturbed_link_inertias
 from .perturbation import Perturbation
 from .rigid_body import _NO_LIMIT, _as_vector, _joint_kind, _RigidBody
@@ -169,12 +170,8 @@ class Robot(_RigidBody):
                 f"perturbation must be a Perturbation or a name, got {perturbation!r}"
             )
         if changes:
-            unknown = sorted(set(changes) - {f.name for f in fields(Perturbation)})
-            if unknown:
-                raise PerturbationError(
-                    f"unknown perturbation field(s) {', '.join(unknown)}; valid: "
-                    f"{', '.join(f.name for f in fields(Perturbation))}"
-                )
+            valid = [f.name for f in fields(Perturbation)]
+            reject_unknown_keys("perturbation", changes, valid, error=PerturbationError)
             perturbation = replace(perturbation, **changes)
         return PerturbedRobot(self, perturbation)
 

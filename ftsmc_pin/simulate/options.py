@@ -15,6 +15,7 @@ from ..interfaces import (
     Reference,
 )
 from ..result import ARRAY_FIELDS
+from ..validation import is_real
 
 #: A progress callback ``(k, n)``: called every few hundred steps with the step index and count.
 ProgressCallback = Callable[[int, int], None]
@@ -183,13 +184,11 @@ class SimulationOptions:
 
 def _positive_per_joint(name: str, value: object, unit: str) -> float | tuple[float, ...]:
     """A scalar or a tuple of finite numbers > 0 (a float, or a tuple of floats)."""
-    try:
-        if isinstance(value, bool):
-            raise TypeError
+    entries = value if isinstance(value, list | tuple | np.ndarray) else [value]
+    array = None
+    if all(is_real(x) for x in np.ravel(np.asarray(entries, dtype=object))):
         array = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        array = None
-    if array is None or array.ndim > 1 or array.size == 0 or np.asarray(value).dtype == bool:
+    if array is None or array.ndim > 1 or array.size == 0:
         raise InvalidParameter(
             name, value, f"must be a number > 0 [{unit}] or a list of one per joint; None = ideal"
         )
