@@ -7,7 +7,10 @@ tuner share.
   so memory stays flat in the number of tasks, on a local pool or a Dask cluster's executor
   alike;
 * `stop_pool`: stop a local pool now, without waiting for the runs in flight (an interrupted
-  command runs them again when it resumes).
+  command runs them again when it resumes);
+* `add_executor_arguments`, `dask_executor`: a command's choice between local processes
+  (``--workers W``) and a Dask cluster (``--scheduler tcp://host:port``), and the executor of
+  that cluster.
 """
 
 from __future__ import annotations
@@ -19,6 +22,10 @@ from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExe
 from typing import Any
 
 from ._jit import WORKER_ENV
+from .errors import UsageError
+
+#: How long connecting to a Dask scheduler may take [s].
+CONNECT_TIMEOUT_S = 30.0
 
 
 def worker_init() -> None:
@@ -80,3 +87,40 @@ def stop_pool(pool: ProcessPoolExecutor) -> None:
             process.terminate()
     for process in processes:
         process.join(timeout=5.0)
+
+
+def add_executor_arguments(parser: Any) -> None:
+    """Add ``--workers W`` and ``--scheduler ADDRESS``, one or the other, to an argparse
+    (sub)parser."""
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, default=None, help="local processes (default: CPUs)")
+    where.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run on the Dask cluster of this scheduler (tcp://host:port); needs "
+        "ftsmc_pin[campaign]",
+    )
+
+
+def dask_executor(address: str) -> tuple[Any, Any]:
+    """(client, executor) of the Dask scheduler at ``address``. A scheduler runs whatever code
+    a client sends it: the address is the user's explicit choice, never a default.
+
+    Raises:
+        UsageError: Dask is not installed, or the scheduler cannot be reached.
+    """
+    try:
+        from distributed import Client
+    except ImportError:
+        raise UsageError(
+            "--scheduler runs on a Dask cluster, which needs dask[distributed]: install it "
+            "with pip install 'ftsmc_pin[campaign]' (or use --workers N, local processes)"
+        ) from None
+    try:
+        client = Client(address, timeout=CONNECT_TIMEOUT_S)
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise UsageError(
+            f"--scheduler {address}: cannot reach a Dask scheduler there ({exc}); start one "
+            "with dask scheduler and give its tcp://host:port"
+        ) from None
+    return client, client.get_executor()

@@ -494,7 +494,7 @@ def test_a_bad_draw_stops_the_command_keeping_the_draws_before_it(data, tmp_path
 
 def test_scheduler_without_dask_says_which_extra_to_install(monkeypatch):
     """--scheduler without dask[distributed]: a UsageError naming ftsmc_pin[campaign]."""
-    from ftsmc_pin.campaign.command import dask_executor
+    from ftsmc_pin.pool import dask_executor
 
     monkeypatch.setitem(sys.modules, "distributed", None)
     with pytest.raises(UsageError, match=r"ftsmc_pin\[campaign\]"):

@@ -24,6 +24,7 @@ from ..outputs import (
     staging,
     strict_json,
 )
+from ..pool import add_executor_arguments, dask_executor
 from ..progress import Reporter
 from .runs import (
     CampaignInterrupted,
@@ -47,9 +48,6 @@ DEFAULT_WORST = 5
 
 #: Progress lines printed when stderr is not a terminal (no bar): one per this fraction.
 PROGRESS_STEP = 0.1
-
-#: How long connecting to a Dask scheduler may take [s].
-CONNECT_TIMEOUT_S = 30.0
 
 
 @dataclass(frozen=True)
@@ -157,14 +155,7 @@ def add_parser(subparsers: Any) -> None:
     p.add_argument("scenario", help="campaign scenario (shipped name or .toml path)")
     p.add_argument("--n", type=int, required=True, help="number of draws")
     p.add_argument("--seed", type=int, default=0, help="seed of the draws (default 0)")
-    where = p.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=int, default=None, help="local processes (default: CPUs)")
-    where.add_argument(
-        "--scheduler",
-        metavar="ADDRESS",
-        help="run on the Dask cluster of this scheduler (tcp://host:port); needs "
-        "ftsmc_pin[campaign]",
-    )
+    add_executor_arguments(p)
     p.add_argument("--controller", action="append", metavar="NAME",
                    help="run only this controller (repeatable)")  # fmt: skip
     p.add_argument("--duration", type=float, metavar="S", help="duration of every run [s]")
@@ -211,29 +202,6 @@ def _check_args(args: Any) -> None:
         raise UsageError("--out is empty: give the output folder, e.g. --out runs/campaign")
     if args.resume and args.out is None:
         raise UsageError("--resume needs --out DIR, the folder of the campaign to finish")
-
-
-def dask_executor(address: str) -> tuple[Any, Any]:
-    """(client, executor) of the Dask scheduler at ``address``.
-
-    Raises:
-        UsageError: Dask is not installed, or the scheduler cannot be reached.
-    """
-    try:
-        from distributed import Client
-    except ImportError:
-        raise UsageError(
-            "--scheduler runs on a Dask cluster, which needs dask[distributed]: install it "
-            "with pip install 'ftsmc_pin[campaign]' (or use --workers N, local processes)"
-        ) from None
-    try:
-        client = Client(address, timeout=CONNECT_TIMEOUT_S)
-    except (OSError, TimeoutError, ValueError) as exc:
-        raise UsageError(
-            f"--scheduler {address}: cannot reach a Dask scheduler there ({exc}); start one "
-            "with dask scheduler and give its tcp://host:port"
-        ) from None
-    return client, client.get_executor()
 
 
 class _Progress:

@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import UsageError
+from ..pool import add_executor_arguments, dask_executor
 from .outputs import write_outputs
 from .study import (
     STUDY_FILE,
@@ -40,14 +41,7 @@ def add_parser(subparsers: Any) -> None:
     p.add_argument("--controller", required=True, metavar="NAME", help="the controller to tune")
     p.add_argument("--trials", type=int, required=True, metavar="N",
                    help="the study's total of finished trials")  # fmt: skip
-    where = p.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=int, default=None, help="local processes (default: CPUs)")
-    where.add_argument(
-        "--scheduler",
-        metavar="ADDRESS",
-        help="run on the Dask cluster of this scheduler (tcp://host:port); needs "
-        "ftsmc_pin[campaign]",
-    )
+    add_executor_arguments(p)
     p.add_argument("--out", metavar="DIR", help="output folder (default runs/tune-NAME-CONTROLLER)")
     p.add_argument("--quiet", action="store_true", help="no line per trial")
     p.set_defaults(func=run_tune_cli)
@@ -70,8 +64,6 @@ def run_tune_cli(args: Any) -> int:
     client = executor = None
     workers = default_workers() if args.workers is None else check_workers(args.workers)
     if getattr(args, "scheduler", None):
-        from ..campaign.command import dask_executor
-
         client, executor = dask_executor(args.scheduler)
         workers = max(1, len(client.scheduler_info().get("workers", {})))
     study = open_study(setup, out)
