@@ -250,8 +250,8 @@ def _numbers(values):
 
 def _full_precision(text, compiled):
     """MuJoCo's XML writer prints 6 significant digits; put back the compiled model's
-    placements, axes and explicit inertials in full precision (17 digits), so that the file
-    holds the model itself rather than a rounding of it."""
+    placements, axes, armature, ranges and explicit inertials in full precision (17 digits),
+    so that the file holds the model itself rather than a rounding of it."""
     root = ET.fromstring(text)
     body_obj, joint_obj = mujoco.mjtObj.mjOBJ_BODY, mujoco.mjtObj.mjOBJ_JOINT
     for element in root.iter("body"):
@@ -269,13 +269,15 @@ def _full_precision(text, compiled):
             joint.set("pos", _numbers(compiled.jnt_pos[j]))
             joint.set("axis", _numbers(compiled.jnt_axis[j]))
             joint.set("armature", repr(float(compiled.dof_armature[compiled.jnt_dofadr[j]])))
+            if compiled.jnt_limited[j]:
+                joint.set("range", _numbers(compiled.jnt_range[j]))
     return ET.tostring(root, encoding="unicode")
 
 
 def _round_trip(name, tmp_path):
     """The robot loaded from its URDF (mimic joints locked, as the default scenario does),
-    MuJoCo's model of it (ftsmc_pin.mujoco.model: explicit inertials) written as MJCF, and that
-    file loaded back as an MJCF robot."""
+    MuJoCo's model of it (ftsmc_pin.mujoco.model: explicit inertials) written as MJCF with the
+    URDF's effort limits as motors, and that file loaded back as an MJCF robot."""
     from ftsmc_pin.gallery import NEEDS_INERTIA_REPAIR
     from ftsmc_pin.mujoco.model import spec_from_robot
 
@@ -284,7 +286,15 @@ def _round_trip(name, tmp_path):
     spec = spec_from_robot(robot)
     compiled = spec.compile()
     path = tmp_path / f"{name}.xml"
-    path.write_text(_full_precision(spec.to_xml(), compiled))
+    root = ET.fromstring(_full_precision(spec.to_xml(), compiled))
+    actuators = root.find("actuator")
+    if actuators is None:
+        actuators = ET.SubElement(root, "actuator")
+    for joint, effort in zip(robot.joint_names, robot.effort_limit, strict=True):
+        if np.isfinite(effort) and effort > 0:  # the URDF's effort limit as a motor of gear 1
+            limit = repr(float(effort))
+            ET.SubElement(actuators, "motor", joint=joint, ctrlrange=f"-{limit} {limit}")
+    path.write_text(ET.tostring(root, encoding="unicode"))
     with contextlib.redirect_stderr(io.StringIO()):
         return robot, load_robot(path)
 
@@ -294,6 +304,8 @@ def _check_round_trip(robot, back):
     random configurations. The MJCF carries the URDF's inertias in MuJoCo's principal form
     (printed to 17 digits) and MuJoCo's 1e-12 floor on a massless body: both far below 1e-9."""
     assert back.joint_names == robot.joint_names
+    given = np.where(robot.effort_limit > 0, robot.effort_limit, np.inf)  # 0: none given
+    np.testing.assert_array_equal(back.effort_limit, given)
     rng = np.random.default_rng(0)
     lower, upper = robot.position_limits
     lo = np.where(np.isfinite(lower), lower, -np.pi)
@@ -329,3 +341,54 @@ def test_round_trip_whole_gallery(tmp_path):
         folder = tmp_path / name
         folder.mkdir()
         _check_round_trip(*_round_trip(name, folder))
+
+
+#: How far the settling times may differ [s] when the default scenario's home, found by a
+#: local search (L-BFGS-B), ends a few mrad apart on the two models (baxter: up to 5.4e-3 rad
+#: apart, both runs settle at 0.291 s): 50 control periods.
+SETTLE_SLACK = 0.05
+
+
+def _settles_alike(name, folder):
+    """The default ``--robot`` scenario (2 s, FTSMC) on the URDF robot and on its round-trip
+    MJCF: both complete and settle; with the same home, at the same time and with q(t) within
+    1e-9 rad (the two models agree to rounding, so the runs do: within 1e-15 rad on ur5 and
+    panda here); with a searched home that differs in its last digits' consequences (a local
+    search can end elsewhere), within `SETTLE_SLACK`."""
+    from ftsmc_pin.gallery import NEEDS_INERTIA_REPAIR
+    from ftsmc_pin.metrics import compute_metrics
+    from ftsmc_pin.scenario import prepare, robot_scenario, run_prepared
+
+    _, back = _round_trip(name, folder)
+    runs = []
+    for source, repair in (
+        (name, name in NEEDS_INERTIA_REPAIR),
+        (str(folder / f"{name}.xml"), False),
+    ):
+        with contextlib.redirect_stderr(io.StringIO()):
+            sc = robot_scenario(source, duration=2.0, repair_inertia=repair)
+            prep = prepare(sc, controllers=["ftsmc"])
+        runs.append(run_prepared(prep, "ftsmc"))
+    urdf, mjcf = (compute_metrics(r) for r in runs)
+    assert mjcf.status == urdf.status == "completed", name
+    assert urdf.settling_time_s is not None and mjcf.settling_time_s is not None, name
+    homes = [np.asarray(r.q_des[0]) for r in runs]
+    if np.allclose(homes[0], homes[1], rtol=0, atol=1e-12):
+        assert mjcf.settling_time_s == urdf.settling_time_s, name
+        np.testing.assert_allclose(runs[1].q, runs[0].q, rtol=0, atol=1e-9, err_msg=name)
+    else:  # a home found by a local search may be another minimum: only the settling compares
+        assert abs(mjcf.settling_time_s - urdf.settling_time_s) <= SETTLE_SLACK, name
+
+
+@pytest.mark.slow
+def test_round_trip_default_scenario_settles_as_the_urdf(tmp_path):
+    """The round-trip MJCF of each gallery robot whose default scenario settles runs that
+    scenario as its URDF does (_settles_alike)."""
+    from test_any_robot import EXPECTED
+
+    settles = sorted(name for name, outcome in EXPECTED.items() if outcome.startswith("settles"))
+    assert settles
+    for name in settles:
+        folder = tmp_path / name
+        folder.mkdir()
+        _settles_alike(name, folder)
