@@ -392,3 +392,41 @@ def test_round_trip_default_scenario_settles_as_the_urdf(tmp_path):
         folder = tmp_path / name
         folder.mkdir()
         _settles_alike(name, folder)
+
+
+def test_a_body_with_two_joints_and_the_folder_rule(tmp_path):
+    """A body holding two hinges at different anchors (each placed in the frame the previous
+    one moves) loads, its site where MuJoCo puts it (within 1e-13 m); a folder with a URDF
+    and an MJCF is the URDF's robot."""
+    body = (
+        '<body name="a" pos="0 0 0.2"><joint name="j1" axis="0 0 1" pos="0.05 0 0"/>'
+        '<joint name="j2" axis="0 1 0" pos="0 0.1 0"/>'
+        '<inertial pos="0.3 0 0" mass="2" diaginertia="0.02 0.03 0.04"/>'
+        '<site name="s" pos="0.5 0.1 -0.2"/></body>'
+    )
+    path = _write(tmp_path, body)
+    robot = load_robot(path)
+    mj = mujoco.MjModel.from_xml_path(str(path))
+    data = mujoco.MjData(mj)
+    for q in ([0.4, -0.9], [-2.0, 1.3]):
+        data.qpos[:] = q
+        mujoco.mj_forward(mj, data)
+        np.testing.assert_allclose(robot.frame_position(np.array(q), "s"), data.site_xpos[0],
+                                   atol=1e-13)  # fmt: skip
+    assert not isinstance(load_robot("two_link_arm"), MjcfRobot)
+
+
+def test_mujoco_plant_of_the_own_file_with_a_lock_and_a_free_object():
+    """A locked joint of an MJCF robot is fixed in its MuJoCo plant of the same file; a file
+    holding a free object cannot be that plant (refused, naming the joint and why)."""
+    from ftsmc_pin.mujoco import MujocoOptions, mujoco_plant
+    from ftsmc_pin.scenario.build import _own_mjcf
+
+    robot = load_robot(TWO_LINK_XML, lock=["joint2"])
+    engine, _, _ = _own_mjcf(robot, MujocoOptions(), None, "plant = model")
+    plant = mujoco_plant(robot, None, engine)
+    assert plant.nv == 1 and Path(plant.source) == TWO_LINK_XML.resolve()
+    arm = load_robot(ARM)
+    engine, _, _ = _own_mjcf(arm, MujocoOptions(), None, "plant = model")
+    with pytest.raises(MjcfMismatch, match="not joints of the robot"):
+        mujoco_plant(arm, None, engine)

@@ -292,6 +292,8 @@ def spec_from_mjcf(
     except ValueError as error:
         message = " ".join(str(error).split())
         raise ModelConfigError(f"MuJoCo cannot load {path.name}: {message}") from None
+    from ..robot.mjcf import MjcfRobot
+
     joint = mujoco.mjtObj.mjOBJ_JOINT
     names = [mujoco.mj_id2name(compiled, joint, j) for j in range(compiled.njnt)]
     urdf_names = set(_urdf_joint_names(robot))
@@ -311,7 +313,13 @@ def spec_from_mjcf(
         if missing:
             parts.append(f"missing joint(s) {', '.join(missing)}")
         if extra:
-            parts.append(f"extra joint(s) {', '.join(extra)} (not in the URDF, so not locked)")
+            why = (
+                "not joints of the robot: its MuJoCo plant holds the robot's joints only, "
+                "remove the free object from the file or give another mjcf"
+                if isinstance(robot, MjcfRobot)
+                else "not in the URDF, so not locked"
+            )
+            parts.append(f"extra joint(s) {', '.join(extra)} ({why})")
         if types:
             parts.append("different type: " + "; ".join(types))
         raise MjcfMismatch(
