@@ -651,7 +651,7 @@ def test_perturbation_names_are_checked_against_the_robot(arm):
         arm.perturbed(mass_scale={"end_effector": 2.0})
     with pytest.raises(PerturbationError, match="3 entries but the robot has 2 joints"):
         arm.perturbed(viscous_friction=[0.1, 0.2, 0.3])
-    with pytest.raises(PerturbationError, match="unknown perturbation field"):
+    with pytest.raises(PerturbationError, match=r"unknown perturbation key\(s\) .mass."):
         arm.perturbed(mass=2.0)
     with pytest.raises(PerturbationError, match="no perturbation named 'heavy'"):
         arm.perturbed("heavy")
