@@ -430,3 +430,16 @@ def test_mujoco_plant_of_the_own_file_with_a_lock_and_a_free_object():
     engine, _, _ = _own_mjcf(arm, MujocoOptions(), None, "plant = model")
     with pytest.raises(MjcfMismatch, match="not joints of the robot"):
         mujoco_plant(arm, None, engine)
+
+
+def test_a_locked_joints_actuator_is_not_checked(tmp_path):
+    """A one-sided actuator refuses the robot only while its joint is controlled: locked, the
+    joint needs no torque (the actuator goes with it)."""
+    body = (
+        f'<body name="a"><joint name="j1"/>{LINK}<body name="b" pos="0.2 0 0">'
+        f'<joint name="j2"/>{LINK}</body></body>'
+    )
+    path = _write(tmp_path, body, '<motor name="m2" joint="j2" ctrlrange="0 5"/>')
+    with pytest.raises(MjcfMismatch, match="actuator 'm2' on joint 'j2'"):
+        load_robot(path)
+    assert load_robot(path, lock=["j2"]).joint_names == ("j1",)

@@ -30,7 +30,7 @@ from ..interfaces import FloatArray
 from ..validation import real
 from .config import _ModelConfig, _read_model_toml
 from .inertia import InertiaRepair, _check_urdf_inertias, _link_inertias, _repair_inertias
-from .mjcf import MjcfRobot, is_mjcf, load_mjcf_model, mjcf_friction
+from .mjcf import MjcfRobot, check_actuators, is_mjcf, load_mjcf_model, mjcf_friction
 from .models import Robot
 from .rigid_body import _joint_kind
 from .urdf_data import (
@@ -505,6 +505,7 @@ def load_robot(
     visual, collision = visual_r, collision_r
     perturbations, default = config.perturbations, config.default_perturbation
     if mjcf:
+        check_actuators(built, urdf, model.names[1:])
         perturbations, default, lines = mjcf_friction(
             built, model.names[1:], perturbations, default
         )

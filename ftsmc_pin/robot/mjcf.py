@@ -421,6 +421,14 @@ def pinocchio_model(mj: mujoco.MjModel, path: Path) -> MjcfRobotModel:
                 pin.FrameType.OP_FRAME,
             )
         )
+    if mj.neq:
+        names = ", ".join(
+            _name(mj, mujoco.mjtObj.mjOBJ_EQUALITY, e, "equality#") for e in range(mj.neq)
+        )
+        readings.append(
+            f"MJCF reading: equality constraint(s) {names}: MuJoCo's plant keeps them, the "
+            "Pinocchio model and plant do not (lock joints they couple)"
+        )
     springs = [_joint(mj, j) for j in joints if float(mj.jnt_stiffness[j]) != 0.0]
     if springs:
         readings.append(
@@ -528,9 +536,6 @@ def load_mjcf_model(path: Path, repair_inertia: bool = False) -> MjcfRobotModel:
     mj, repairs = compile_mjcf(path, repair_inertia)
     built = pinocchio_model(mj, path)
     built.repairs = repairs
-    from ..mujoco.model import _check_actuators
-
-    _check_actuators(mj, path, set(built.model.names[1:]))
     cross_check(mj, built.model, path)
     return built
 
@@ -590,3 +595,15 @@ class MjcfRobot(Robot):
         super().__init__(model, visual_model, collision_model, **kwargs)
         self.mjcf_path = Path(mjcf_path)
         self.mjcf_joint_names = tuple(mjcf_joint_names)
+
+
+def check_actuators(built: MjcfRobotModel, path: Path, controlled: Sequence[str]) -> None:
+    """Refuse an actuator that leaves a controlled joint 0 N·m in one direction (the MJCF
+    plant's own check, ``ftsmc_pin.mujoco.model``), once the locked joints are known.
+
+    Raises:
+        MjcfMismatch: such an actuator, in one line naming it and its joint.
+    """
+    from ..mujoco.model import _check_actuators
+
+    _check_actuators(built.mj, path, set(controlled))
