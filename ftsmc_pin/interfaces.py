@@ -72,7 +72,7 @@ class PinocchioBody:
 @dataclass(frozen=True)
 class Friction:
     """Joint friction τ_f = −viscous·q̇ − coulomb·tanh(q̇/ε) that the simulator adds to the
-    torque before the plant's q̈ (see [`add_friction`][ftsmc_pin.friction.add_friction]).
+    torque before the plant's q̈ (see `ftsmc_pin.friction.add_friction`).
 
     Attributes:
         viscous: (nv,) [N·m·s/rad].

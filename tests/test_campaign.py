@@ -251,9 +251,12 @@ def test_a_draw_is_a_pure_function_of_seed_and_index(data):
 @pytest.mark.parametrize(
     ("table", "message"),
     [
-        ({"simulaton.noise_q": {"uniform": [0, 1]}}, r"unknown key 'simulaton'.*'simulation'"),
-        ({"simulation.noise": {"uniform": [0, 1]}}, r"unknown key 'noise' in \[simulation\]"),
-        ({"system.perturbation.mass": {"uniform": [0, 1]}}, "unknown perturbation field 'mass'"),
+        ({"simulaton.noise_q": {"uniform": [0, 1]}}, r"unknown key\(s\) 'simulaton'.*'simulation'"),
+        ({"simulation.noise": {"uniform": [0, 1]}}, r"unknown key\(s\) 'noise' in \[simulation\]"),
+        (
+            {"system.perturbation.mass": {"uniform": [0, 1]}},
+            r"perturbation key\(s\) 'mass'",
+        ),
         ({"controllers.smc.preset": {"choice": ["example2"]}}, "no controllers entry named 'smc'"),
         ({"simulation.seed": {"uniform": [0, 10]}}, "uniform draws a float but simulation.seed"),
         ({"duration": {"uniform": [[1, 2], [3, 4]]}}, "draws a list of floats .* duration takes"),

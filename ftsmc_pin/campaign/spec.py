@@ -28,7 +28,7 @@ from ..scenario.overrides import (
     parse_overridden,
     read_scenario_data,
 )
-from ..validation import closest_keys_hint
+from ..validation import closest_keys_hint, unknown_keys_message
 from .distributions import NAMES, Distribution, parse_distribution
 
 #: The top-level table that holds a campaign's distributions.
@@ -158,10 +158,7 @@ def _key_type(parts: Sequence[str], data: Mapping[str, Any]) -> str | None:
     head = parts[0]
     if head == CAMPAIGN_TABLE or head not in top:
         names = sorted(set(top) - {CAMPAIGN_TABLE})
-        raise ScenarioError(
-            f"[campaign] {key!r}: unknown key {head!r}{closest_keys_hint([head], names)}; a "
-            f"campaign key starts with one of: {', '.join(names)}"
-        )
+        raise ScenarioError(f"[campaign] {key!r}: {unknown_keys_message('', [head], names)}")
     if top[head].type not in ("table", "array of tables"):
         if len(parts) > 1:
             raise ScenarioError(f"[campaign] {key!r}: {head} is a {top[head].type}, not a table")
@@ -171,11 +168,8 @@ def _key_type(parts: Sequence[str], data: Mapping[str, Any]) -> str | None:
     if head in _FIXED_TABLES:
         table = {k.name: k for k in TABLES[head]}
         if parts[1] not in table:
-            raise ScenarioError(
-                f"[campaign] {key!r}: unknown key {parts[1]!r} in [{head}]"
-                f"{closest_keys_hint([parts[1]], table)}; valid keys are: "
-                f"{', '.join(sorted(table))}"
-            )
+            message = unknown_keys_message("", [parts[1]], sorted(table), where=f"[{head}]")
+            raise ScenarioError(f"[campaign] {key!r}: {message}")
         if len(parts) == 2:
             return table[parts[1]].type
         if head == "system" and parts[1] == "perturbation":
@@ -183,11 +177,8 @@ def _key_type(parts: Sequence[str], data: Mapping[str, Any]) -> str | None:
 
             known = {f.name for f in fields(Perturbation)}
             if parts[2] not in known:
-                raise ScenarioError(
-                    f"[campaign] {key!r}: unknown perturbation field {parts[2]!r}"
-                    f"{closest_keys_hint([parts[2]], known)}; valid fields are: "
-                    f"{', '.join(sorted(known))}"
-                )
+                message = unknown_keys_message("perturbation", [parts[2]], sorted(known))
+                raise ScenarioError(f"[campaign] {key!r}: {message}")
             return None
         if head == "system" and parts[1] in _SUBTABLES:
             return None

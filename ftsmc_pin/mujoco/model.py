@@ -52,7 +52,7 @@ class BuiltModel:
     generated: bool
 
 
-def _quat(rotation: np.ndarray) -> np.ndarray:
+def quaternion_of(rotation: np.ndarray) -> np.ndarray:
     """MuJoCo quaternion (w, x, y, z) of a rotation matrix."""
     out = np.empty(4)
     mujoco.mju_mat2Quat(out, np.ascontiguousarray(rotation, dtype=float).reshape(9))
@@ -66,7 +66,7 @@ def _principal(rotational: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         axes[:, 0] = -axes[:, 0]
     tolerance = 1e-14 * max(1.0, float(np.abs(moments).max()))
     moments = np.where(np.abs(moments) <= tolerance, 0.0, moments)
-    return moments, _quat(axes)
+    return moments, quaternion_of(axes)
 
 
 def _set_inertial(body: mujoco.MjsBody, mass: float, lever, rotational: np.ndarray) -> None:
@@ -112,7 +112,7 @@ def spec_from_robot(robot) -> mujoco.MjSpec:
         name = own[0][0] if own else f"{model.names[j]}_frame"
         placement = model.jointPlacements[j]
         body = bodies[int(model.parents[j])].add_body(
-            name=name, pos=placement.translation.copy(), quat=_quat(placement.rotation)
+            name=name, pos=placement.translation.copy(), quat=quaternion_of(placement.rotation)
         )
         bodies[j] = body
         motion = np.asarray(data.joints[j].S).reshape(6)
@@ -134,7 +134,7 @@ def spec_from_robot(robot) -> mujoco.MjSpec:
             else:
                 target = body.add_body(
                     name=link_name, pos=link.placement.translation.copy(),
-                    quat=_quat(link.placement.rotation),
+                    quat=quaternion_of(link.placement.rotation),
                 )  # fmt: skip
             if link.inertia.mass > 0.0:
                 _set_inertial(target, link.inertia.mass, link.inertia.lever, link.inertia.inertia)
@@ -184,7 +184,7 @@ def _bake_locked(spec: mujoco.MjSpec, compiled: mujoco.MjModel, name: str, value
     body = spec.body(mujoco.mj_id2name(compiled, mujoco.mjtObj.mjOBJ_BODY, bid))
     body.pos = compiled.body_pos[bid] + body_mat.reshape(3, 3) @ shift
     body.alt.type = mujoco.mjtOrientation.mjORIENTATION_QUAT
-    body.quat = _quat(body_mat.reshape(3, 3) @ rotation)
+    body.quat = quaternion_of(body_mat.reshape(3, 3) @ rotation)
     for actuator in list(spec.actuators):
         if actuator.target == name:
             spec.delete(actuator)
@@ -197,7 +197,7 @@ def _one_sided(low: float, high: float) -> bool:
     return not (low < 0.0 < high)
 
 
-def _check_actuators(compiled: mujoco.MjModel, path: Path, controlled: set[str]) -> None:
+def check_actuators(compiled: mujoco.MjModel, path: Path, controlled: set[str]) -> None:
     """Refuse an actuator that gives a controlled joint no torque in one direction, in one
     line naming the actuator, the joint and the field: a zero gear or motor gain, a
     ``forcerange`` or a motor's ``ctrlrange`` that does not hold both signs (e.g. "0 1000",
@@ -263,9 +263,7 @@ def _check_actuators(compiled: mujoco.MjModel, path: Path, controlled: set[str])
 def _urdf_joint_names(robot) -> tuple[str, ...]:
     """Every joint of the robot's URDF, or of its MJCF for an MJCF robot (locked ones
     included)."""
-    from ..robot.mjcf import MjcfRobot
-
-    if isinstance(robot, MjcfRobot):
+    if robot.mjcf_path is not None:
         return robot.mjcf_joint_names
     if robot.urdf_path is None:
         return tuple(robot.joint_names)
@@ -292,7 +290,6 @@ def spec_from_mjcf(
     except ValueError as error:
         message = " ".join(str(error).split())
         raise ModelConfigError(f"MuJoCo cannot load {path.name}: {message}") from None
-    from ..robot.mjcf import MjcfRobot
 
     joint = mujoco.mjtObj.mjOBJ_JOINT
     names = [mujoco.mj_id2name(compiled, joint, j) for j in range(compiled.njnt)]
@@ -316,7 +313,7 @@ def spec_from_mjcf(
             why = (
                 "not joints of the robot: its MuJoCo plant holds the robot's joints only, "
                 "remove the free object from the file or give another mjcf"
-                if isinstance(robot, MjcfRobot)
+                if robot.mjcf_path is not None
                 else "not in the URDF, so not locked"
             )
             parts.append(f"extra joint(s) {', '.join(extra)} ({why})")
@@ -326,7 +323,7 @@ def spec_from_mjcf(
             f"MJCF {path.name} does not match robot {robot.name!r}: {'; '.join(parts)}; the "
             f"controlled joints are {', '.join(robot.joint_names)}"
         )
-    _check_actuators(compiled, path, set(controlled))
+    check_actuators(compiled, path, set(controlled))
     values = dict(locked_configuration or {})
     locked = [n for n in names if n not in controlled]
     for key in list(spec.keys):

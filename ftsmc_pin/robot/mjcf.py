@@ -102,7 +102,7 @@ def _repair_spec(spec: mujoco.MjSpec) -> list[InertiaRepair]:
     ``spec`` (in place), by the URDF loader's rule (`_physical_moments`: the two smallest
     principal moments raised by half the excess, same axes; plus 1e-12·I3 each so that the
     rounding of I1 + I2 leaves MuJoCo's check no excess)."""
-    from ..mujoco.model import _quat
+    from ..mujoco.model import quaternion_of
 
     repairs = []
     for body in spec.bodies:
@@ -122,7 +122,7 @@ def _repair_spec(spec: mujoco.MjSpec) -> list[InertiaRepair]:
             axes[:, 0] = -axes[:, 0]
         fixed = _physical_moments(moments) + np.array([1.0, 1.0, 0.0]) * 1e-12 * moments[2]
         body.inertia = fixed
-        body.iquat = _quat(axes)
+        body.iquat = quaternion_of(axes)
         body.fullinertia = np.full(6, np.nan)
         after = axes @ np.diag(fixed) @ axes.T
         change = float(np.linalg.norm(after - rotational) / np.linalg.norm(rotational))
@@ -604,6 +604,6 @@ def check_actuators(built: MjcfRobotModel, path: Path, controlled: Sequence[str]
     Raises:
         MjcfMismatch: such an actuator, in one line naming it and its joint.
     """
-    from ..mujoco.model import _check_actuators
+    from ..mujoco.model import check_actuators as check_plant_actuators
 
-    _check_actuators(built.mj, path, set(controlled))
+    check_plant_actuators(built.mj, path, set(controlled))

@@ -41,6 +41,8 @@ class Robot(_RigidBody):
         data: its ``pin.Data`` (scratch space of every call).
         visual_model, collision_model: reduced geometry models (for the meshcat viewer).
         urdf_path: the URDF file, or ``None``.
+        mjcf_path: the MJCF file of a robot read from one (``ftsmc_pin.robot.mjcf.MjcfRobot``:
+            its MuJoCo plant's default file), ``None`` for any other robot.
         package_dirs: folders searched for ``package://`` paths.
         position_limits: (lower, upper) (nv,) [rad or m]; ±inf for continuous joints and for
             lower = upper = 0 (the stated reading "no position limit", ``robot/urdf_data``).
@@ -89,6 +91,7 @@ class Robot(_RigidBody):
             collision_model if collision_model is not None else pin.GeometryModel()
         )
         self.urdf_path = urdf_path
+        self.mjcf_path: Path | None = None
         self.package_dirs = tuple(package_dirs)
         self.perturbations: Mapping[str, Perturbation] = MappingProxyType(dict(perturbations or {}))
         if default_perturbation is not None and default_perturbation not in self.perturbations:

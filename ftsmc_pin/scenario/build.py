@@ -112,9 +112,9 @@ def _own_mjcf(robot: Any, engine: Any, perturbation: Any, note: str) -> tuple[An
     them for the Pinocchio plant (``mjcf_friction``) is not added a second time."""
     from dataclasses import replace
 
-    from ..robot.mjcf import FRICTION_PERTURBATION, MjcfRobot
+    from ..robot.mjcf import FRICTION_PERTURBATION
 
-    if not isinstance(robot, MjcfRobot) or engine.mjcf is not None:
+    if robot.mjcf_path is None or engine.mjcf is not None:
         return engine, perturbation, note
     engine = replace(engine, mjcf=robot.mjcf_path)
     note = f"{note}; MuJoCo plant: the robot's own MJCF {robot.mjcf_path.name}"

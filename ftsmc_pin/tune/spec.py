@@ -33,7 +33,7 @@ from typing import Any
 
 from ..errors import ScenarioError
 from ..metrics import Metrics
-from ..validation import closest_keys_hint
+from ..validation import closest_keys_hint, unknown_keys_message
 
 #: The top-level table of a tuning scenario.
 TUNE_TABLE = "tune"
@@ -179,11 +179,7 @@ def parse_tune(data: Mapping[str, Any], has_campaign: bool) -> TuneSpec:
         )
     unknown = [k for k in raw if k not in _DEFAULTS and k not in _TABLES]
     if unknown:
-        raise ScenarioError(
-            f"[tune] {unknown[0]!r} is not a key of [tune]"
-            f"{closest_keys_hint(unknown[:1], [*_DEFAULTS, *_TABLES])}; its keys are: "
-            + ", ".join([*_DEFAULTS, *_TABLES])
-        )
+        raise ScenarioError(unknown_keys_message("", unknown, [*_DEFAULTS, *_TABLES], "[tune]"))
     table = {**_DEFAULTS, **{k: v for k, v in raw.items() if k in _DEFAULTS}}
     valid = metric_names()
     objectives = table["objectives"]
