@@ -280,7 +280,7 @@ def _cmd_view(args: argparse.Namespace) -> int:
 
     if args.source is None:
         raise UsageError(
-            "view needs a robot: give a robots/ folder name, a .urdf path or an "
+            "view needs a robot: give a robots/ folder name, a .urdf or MJCF .xml path or an "
             "example-robot-data name, e.g. `ftsmc-pin view ur5` or `ftsmc-pin view "
             "two_link_arm`"
         )
@@ -433,9 +433,9 @@ def build_parser(packages: bool | str = True) -> argparse.ArgumentParser:
     )
     run.add_argument(
         "--robot",
-        type=_path_type("a robot: ur5, panda, a robots/ folder name or a .urdf path"),
+        type=_path_type("a robot: ur5, panda, a robots/ folder name, a .urdf or an MJCF .xml path"),
         help="run the default scenario on a robot: ur5, panda, a robots/ "
-        "folder name or a .urdf path (instead of a SCENARIO)",
+        "folder name, a .urdf or an MJCF .xml path (instead of a SCENARIO)",
     )
     run.add_argument(
         "--lock",
@@ -557,8 +557,10 @@ def build_parser(packages: bool | str = True) -> argparse.ArgumentParser:
     view.add_argument(
         "source",
         nargs="?",
-        type=_path_type("a robots/ folder name, a .urdf path or an example-robot-data name"),
-        help="robots/ folder name, .urdf path or example-robot-data name (e.g. ur5)",
+        type=_path_type(
+            "a robots/ folder name, a .urdf or MJCF .xml path or an example-robot-data name"
+        ),
+        help="robots/ folder name, .urdf or MJCF .xml path, or example-robot-data name (e.g. ur5)",
     )
     view.add_argument(
         "--lock",
