@@ -1,7 +1,7 @@
 """Figure worker processes forked ahead of the figures, before a run's simulation.
 
 Matplotlib is not thread-safe, so figures are written by forked worker processes: one per
-core that the machine's load leaves free ([`spare_cores`][ftsmc_pin.figure_workers.spare_cores];
+core that the machine's load leaves free ([`spare_cores`][ftsmc_pin.pool.spare_cores];
 ``FTSMC_PIN_PLOT_WORKERS`` to choose, 0 or 1 for none). ``ftsmc-pin run`` forks them before
 it simulates: they import matplotlib and warm up (fonts, mathtext) on a spare core while the
 simulation runs, so that the run's own process need not import it (it does for a task-space
@@ -16,49 +16,10 @@ again in the parent, where its error is raised. This module does not import matp
 from __future__ import annotations
 
 import multiprocessing
-import os
-import signal
 from pathlib import Path
 from typing import Any
 
-#: Environment variable: the number of worker processes that write figures (0 or 1: none).
-WORKERS_ENV = "FTSMC_PIN_PLOT_WORKERS"
-
-
-def spare_cores() -> int:
-    """Cores this process may use that the machine's other work leaves free: the cores, less
-    the 1-minute load average beyond this process's own core (at least 1)."""
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1
-    try:
-        others = max(0.0, os.getloadavg()[0] - 1.0)
-    except OSError:  # no load average on this system
-        others = 0.0
-    return max(1, min(cores, int(round(cores - others))))
-
-
-def worker_count(n_jobs: int) -> int:
-    """Worker processes for ``n_jobs`` figures: ``FTSMC_PIN_PLOT_WORKERS`` if set, else the
-    spare cores ([`spare_cores`][ftsmc_pin.figure_workers.spare_cores]); never more than the
-    jobs; 0 means none (write here: with one spare core, workers would only add work)."""
-    text = os.environ.get(WORKERS_ENV, "").strip()
-    if text:
-        try:
-            wanted = int(text)
-        except ValueError:
-            wanted = 1
-    else:
-        wanted = spare_cores()
-    if "fork" not in multiprocessing.get_all_start_methods():
-        wanted = 1
-    wanted = min(wanted, n_jobs)
-    return wanted if wanted >= 2 else 0
-
-
-def ignore_interrupts() -> None:  # pragma: no cover  (runs in the worker processes)
-    """A worker's signals: SIGINT ignored (the parent stops the workers), SIGTERM kills."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
-
+from .pool import worker_count, worker_init
 
 # ---------------------------------------------------------------------------------------------
 # Workers started ahead: forked before the simulation, they import matplotlib meanwhile
@@ -72,7 +33,7 @@ _PLANS: dict[str, list[Any]] = {}
 def _warm_worker() -> None:  # pragma: no cover  (runs in the worker processes)
     """Ignore SIGINT, then import matplotlib and draw a small figure (fonts, mathtext), so
     that the first real figure does not pay for them."""
-    ignore_interrupts()
+    worker_init()
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -120,7 +81,7 @@ class FigurePool:
     """Worker processes forked early (before a run's simulation), which import matplotlib
     and warm up while the simulation runs on another core; later,
     [`plan`][ftsmc_pin.figure_workers.FigurePool.plan] has them write a run's figures.
-    Without spare cores (see [`worker_count`][ftsmc_pin.figure_workers.worker_count]) there
+    Without spare cores (see [`worker_count`][ftsmc_pin.pool.worker_count]) there
     are no workers and the figures are written in the calling process. Close it (or use it
     as a context manager).
 

@@ -8,6 +8,8 @@ tuner share.
   alike;
 * `stop_pool`: stop a local pool now, without waiting for the runs in flight (an interrupted
   command runs them again when it resumes);
+* `spare_cores`, `worker_count`: how many processes may write a run's figures beside it, from
+  the machine's load;
 * `add_executor_arguments`, `dask_executor`: a command's choice between local processes
   (``--workers W``) and a Dask cluster (``--scheduler tcp://host:port``), and the executor of
   that cluster.
@@ -15,6 +17,7 @@ tuner share.
 
 from __future__ import annotations
 
+import multiprocessing
 import os
 import signal
 from collections.abc import Callable, Iterator
@@ -26,6 +29,38 @@ from .errors import UsageError
 
 #: How long connecting to a Dask scheduler may take [s].
 CONNECT_TIMEOUT_S = 30.0
+
+#: Environment variable: the number of worker processes that write figures (0 or 1: none).
+WORKERS_ENV = "FTSMC_PIN_PLOT_WORKERS"
+
+
+def spare_cores() -> int:
+    """Cores this process may use that the machine's other work leaves free: the cores, less
+    the 1-minute load average beyond this process's own core (at least 1)."""
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1
+    try:
+        others = max(0.0, os.getloadavg()[0] - 1.0)
+    except OSError:  # no load average on this system
+        others = 0.0
+    return max(1, min(cores, int(round(cores - others))))
+
+
+def worker_count(n_jobs: int) -> int:
+    """Worker processes for ``n_jobs`` figures: ``FTSMC_PIN_PLOT_WORKERS`` if set, else the
+    spare cores ([`spare_cores`][ftsmc_pin.pool.spare_cores]); never more than the
+    jobs; 0 means none (write here: with one spare core, workers would only add work)."""
+    text = os.environ.get(WORKERS_ENV, "").strip()
+    if text:
+        try:
+            wanted = int(text)
+        except ValueError:
+            wanted = 1
+    else:
+        wanted = spare_cores()
+    if "fork" not in multiprocessing.get_all_start_methods():
+        wanted = 1
+    wanted = min(wanted, n_jobs)
+    return wanted if wanted >= 2 else 0
 
 
 def worker_init() -> None:

@@ -11,7 +11,7 @@ import textwrap
 
 import pytest
 
-from ftsmc_pin.figure_workers import WORKERS_ENV, spare_cores, worker_count
+from ftsmc_pin.pool import WORKERS_ENV, spare_cores, worker_count
 
 _RUN = textwrap.dedent(
     """

@@ -22,7 +22,7 @@ from typing import Any
 
 from matplotlib.figure import Figure
 
-from ..figure_workers import ignore_interrupts, worker_count
+from ..pool import worker_count, worker_init
 
 
 @dataclass(frozen=True)
@@ -64,7 +64,7 @@ class FigureBatch:
         if count >= 2:
             _JOBS[:] = self.jobs
             context = multiprocessing.get_context("fork")
-            self._pool = context.Pool(count, initializer=ignore_interrupts)
+            self._pool = context.Pool(count, initializer=worker_init)
             self._pending = self._pool.map_async(_worker_run, range(len(self.jobs)), chunksize=1)
 
     def wait(self) -> list[Path]:
