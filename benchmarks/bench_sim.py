@@ -22,8 +22,8 @@ smallest and largest ratio in brackets show how noisy the machine was). Also pri
   speed-up;
 * ``FTSMC.update`` called from Python on the two-link arm (nominal terms included);
 * the implicit discretization's cost (issue 17): the compiled implicit step (reaching law and
-  observer correction, :func:`~ftsmc_pin.controllers.ftsmc.implicit_sliding` and
-  :func:`~ftsmc_pin.observer.implicit_error_step`) against the explicit terms it replaces, per
+  observer correction, `implicit_sliding` and
+  `implicit_error_step`) against the explicit terms it replaces, per
   joint and period, on the values of s and Θ̃1 of a recorded Example 2 run and on |x| log-uniform
   in [1e-6, 1e6]; and Example 2's closed loop with each discretization;
 * the first ``ftsmc-pin run`` (the default command, figures and HTML included) in a fresh

@@ -1,4 +1,4 @@
-"""The package data: the shipped robots and scenarios, read through :mod:`importlib.resources`.
+"""The package data: the shipped robots and scenarios, read through `importlib.resources`.
 
 In the repository, ``ftsmc_pin/data/robots`` and ``ftsmc_pin/data/scenarios`` are relative
 symlinks to the top-level ``robots/`` and ``examples/scenarios/`` (the folders users look in

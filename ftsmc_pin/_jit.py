@@ -1,17 +1,17 @@
 """How ftsmc_pin compiles its laws: numba, cached on disk, each function under its own key.
 
 Every control law, the observer, the paper's building blocks and the simulator's kernel are
-written once, as numba functions decorated with :func:`jit` (or :func:`ufunc` for the
+written once, as numba functions decorated with `jit` (or `ufunc` for the
 element-wise building blocks). The Python classes call them, and so does the simulator.
 
-**The cache key of a compiled function** (:func:`function_key`) is a hash of
+**The cache key of a compiled function** (`function_key`) is a hash of
 
 * its own code (bytecode, constants and names, nested code included: not its comments or
   its position in the file), its file (relative to the package) and qualified name;
 * the numba, NumPy and Python versions and the compile options;
 * the keys of the compiled functions it calls: every name its code reads (globals, closure
-  cells, attributes of a module it reads) that is a function compiled by :func:`jit` or
-  :func:`ufunc` (or by numba's own decorators), recursively;
+  cells, attributes of a module it reads) that is a function compiled by `jit` or
+  `ufunc` (or by numba's own decorators), recursively;
 * the value of every other module-level constant its code reads (numba freezes a global
   number, string, tuple, array or ``IntEnum`` into the compiled code; an ``IntEnum`` counts by
   its members' names and values).
@@ -32,14 +32,14 @@ run of ``ftsmc-pin run --no-plots --no-html --duration 1`` compiles 44 functions
 of CPU time on the README's machine; after an edit of the α5 term of the FTSMC's reaching law,
 the next run of Example 2 in both discretizations compiles 3 of them and takes about 4 s,
 where the former single hash of every compiled file recompiled all of them. On a cold cache,
-:func:`warm_up` compiles the kernel in a worker process while this one compiles the laws,
+`warm_up` compiles the kernel in a worker process while this one compiles the laws,
 which brings the first run's compilation from about 10-13 s to about 6-7.5 s on 2 cores.
 
 The cache is one folder, ``$FTSMC_PIN_CACHE_DIR`` if set, else
 ``$XDG_CACHE_HOME/ftsmc_pin/numba`` (by default ``~/.cache/ftsmc_pin/numba``); each version of a
 function has its own index file there (``<module>.<function>-<key>.py<version>.nbi``), so old
 versions stay until the folder is deleted. A compiled law written outside the package with
-this :func:`jit` is cached the same way (its key has its absolute file path).
+this `jit` is cached the same way (its key has its absolute file path).
 """
 
 from __future__ import annotations
@@ -73,7 +73,7 @@ _PACKAGE = Path(__file__).resolve().parent
 
 F = TypeVar("F", bound=Callable[..., Any])
 
-#: Options of every function compiled by :func:`jit` (part of the key).
+#: Options of every function compiled by `jit` (part of the key).
 JIT_OPTIONS: dict[str, Any] = {"error_model": "numpy", "no_cfunc_wrapper": True}
 
 
@@ -98,7 +98,7 @@ REGISTRY: list[Any] = []
 
 
 def _py_func(obj: object) -> types.FunctionType | None:
-    """The Python function of a compiled function (made by :func:`jit`, :func:`ufunc`, or
+    """The Python function of a compiled function (made by `jit`, `ufunc`, or
     numba's own decorators: their code enters a caller's key too), else None."""
     found = getattr(obj, "_ftsmc_py_func", None)
     if found is None and isinstance(obj, (Dispatcher, DUFunc)):
@@ -232,7 +232,7 @@ def function_key(fn: object, _active: tuple[int, ...] = ()) -> str:
 
 
 class _KeyedLocator(_CacheLocator):
-    """Cache files in :data:`CACHE_DIR`, named and stamped by the function's key."""
+    """Cache files in `CACHE_DIR`, named and stamped by the function's key."""
 
     def __init__(self, py_func: types.FunctionType, key: str) -> None:
         self._key = key
@@ -360,7 +360,7 @@ def is_cached(fn: object) -> bool:
 
 def compiled_here() -> list[str]:
     """Qualified names (``module.function``) of the registered functions that this process, or
-    a compile worker it started (:func:`warm_up`), compiled because the cache did not have them
+    a compile worker it started (`warm_up`), compiled because the cache did not have them
     (rather than loaded)."""
     here = [_name(d) for d in REGISTRY if d._ftsmc_cache.misses]
     return here + [name for name in _WORKER_COMPILED if name not in here]
@@ -377,10 +377,10 @@ def _name(fn: Any) -> str:
 #: Set to ``0`` to compile everything in the calling process (no compile worker).
 WORKER_ENV = "FTSMC_PIN_COMPILE_WORKER"
 
-#: How long :func:`warm_up` waits for a worker before it kills it and compiles its share itself.
+#: How long `warm_up` waits for a worker before it kills it and compiles its share itself.
 WORKER_TIMEOUT = 600.0
 
-#: What compile workers started by this process compiled (see :func:`compiled_here`).
+#: What compile workers started by this process compiled (see `compiled_here`).
 _WORKER_COMPILED: list[str] = []
 
 #: A call to make once, for its compiled version: (compiled function, arguments).
@@ -451,7 +451,7 @@ def _worker_main() -> None:  # pragma: no cover  (runs in the worker process)
 
 def _finish_worker(proc: Any) -> None:
     """Wait for the worker and note what it compiled; a worker that failed, or did not finish
-    within :data:`WORKER_TIMEOUT`, is ignored (this process then compiles what is missing, and
+    within `WORKER_TIMEOUT`, is ignored (this process then compiles what is missing, and
     meets any error itself)."""
     import pickle
     import subprocess
@@ -482,14 +482,14 @@ def _importable(fn: Any) -> bool:
     return py is not None and py.__module__ != "__main__" and "<locals>" not in py.__qualname__
 
 
-#: Jobs of runs to come, compiled by the next :func:`warm_up` along with its own (see
-#: :func:`ahead`).
+#: Jobs of runs to come, compiled by the next `warm_up` along with its own (see
+#: `ahead`).
 _AHEAD: list[Job] = []
 
 
 @contextmanager
 def ahead(jobs: list[Job]) -> Iterator[None]:
-    """Within this block, the first :func:`warm_up` also compiles ``jobs`` (the laws of the
+    """Within this block, the first `warm_up` also compiles ``jobs`` (the laws of the
     runs that follow, say), so that they too are compiled while a worker compiles the kernel."""
     _AHEAD[:] = jobs
     try:
@@ -503,7 +503,7 @@ def warm_up(groups: list[list[Job]], timer: CompileTimer) -> None:
     its arguments (nothing is called), adding the time to ``timer`` if anything was missing.
 
     ``groups`` are independent (a function of one never calls a function of another that the
-    cache lacks): the kernel's, then the law's; the jobs given to :func:`ahead` form more
+    cache lacks): the kernel's, then the law's; the jobs given to `ahead` form more
     groups. When two groups have a function the cache lacks and the machine has a second core,
     a worker process compiles the first of them into the cache while this process compiles the
     others, then this process loads it from the cache: a cold start takes about the time of
@@ -549,7 +549,7 @@ def _compile(group: list[Job], optional: bool) -> None:
 
 class CompileTimer:
     """Wall time a run spent compiling, or loading from the cache, what it calls
-    (:func:`warm_up`)."""
+    (`warm_up`)."""
 
     def __init__(self) -> None:
         self.seconds = 0.0

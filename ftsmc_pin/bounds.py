@@ -205,7 +205,7 @@ def t_reach(sliding: SlidingParams) -> float:
 def t_slide(sliding: SlidingParams) -> float:
     r"""T'_s derived from Eq. (29) by Lemma 1: 2/κ2 + 2/(κ1(Ω − 1)) [s] (∞ if Ω ≤ 1).
 
-    PAPER-NOTES item 7: Eq. (24) prints 2/(κ1(Ω + 1)) instead; see :func:`t_slide_printed`.
+    PAPER-NOTES item 7: Eq. (24) prints 2/(κ1(Ω + 1)) instead; see `t_slide_printed`.
     """
     k = sliding_kappas(sliding)
     omega = _arr(sliding.omega)

@@ -1,11 +1,11 @@
 """The paper's building blocks, shared by the observer and every controller.
 
 Each block is written once, as a scalar function compiled into a NumPy ufunc
-(:func:`ftsmc_pin._jit.ufunc`): from Python it broadcasts over arrays like any ufunc, and
+(`ftsmc_pin._jit.ufunc`): from Python it broadcasts over arrays like any ufunc, and
 inside the compiled control laws it is an ordinary scalar function. These are the only places
 where sig, χ, φ, χ^φ and ψ are written.
 
-:func:`backward_euler_start` and :func:`backward_euler_step` are the one solver of the implicit
+`backward_euler_start` and `backward_euler_step` are the one solver of the implicit
 discretization: they sample ṡ = −R(s) by backward Euler for whatever R the caller evaluates,
 and both implicit solves (the FTSMC's reaching law, the FVECDO's error correction) evaluate the
 very function their explicit form calls. The solver needs R's values only, no slope, so an
@@ -89,7 +89,7 @@ def smooth_sign(x, width):
     return sign(x)
 
 
-#: The state of one :func:`backward_euler_step` solve: ``x`` is where R is wanted next (or, once
+#: The state of one `backward_euler_step` solve: ``x`` is where R is wanted next (or, once
 #: ``done``, the signed solution z); the rest is the bracket (lo, hi) and the secant's memory.
 BackwardEuler = namedtuple(
     "BackwardEuler", ("done", "x", "s", "dt", "phase", "lo", "hi", "x_prev", "g_prev", "last")
@@ -101,7 +101,7 @@ def backward_euler_start(s, dt):
     r"""Start the backward-Euler step of ṡ = −R(s) from ``s``: the z with z + dt·R(z) ∋ s.
 
     The caller evaluates R where the state asks (``state.x``) and hands the value to
-    :func:`backward_euler_step` until ``state.done``; then ``state.x`` is z::
+    `backward_euler_step` until ``state.done``; then ``state.x`` is z::
 
         st = backward_euler_start(s, dt)
         while not st.done:
@@ -121,9 +121,9 @@ def backward_euler_start(s, dt):
 
 @jit
 def backward_euler_step(st, r):
-    r"""One step of the solve started by :func:`backward_euler_start`; ``r`` = R(``st.x``).
+    r"""One step of the solve started by `backward_euler_start`; ``r`` = R(``st.x``).
 
-    R(0⁺) is R(:data:`TINY`): when |s| ≤ dt·R(0⁺), z = 0. Otherwise |z| + dt·R(|z|) = |s|
+    R(0⁺) is R(`TINY`): when |s| ≤ dt·R(0⁺), z = 0. Otherwise |z| + dt·R(|z|) = |s|
     is solved inside the bracket (0, |s|): the first trial point is |s| − dt·R(0⁺) (the root
     for a constant R, and above the root since R increases), the second the chord through
     (0⁺, dt·R(0⁺)) and that point; then secant steps on the last two iterates, in

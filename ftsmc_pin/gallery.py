@@ -1,6 +1,6 @@
 """The robot gallery: the default scenario on every fixed-base robot of example-robot-data.
 
-``python benchmarks/robot_gallery.py`` (or :func:`gallery_rows`) runs ``robot_scenario(NAME)``
+``python benchmarks/robot_gallery.py`` (or `gallery_rows`) runs ``robot_scenario(NAME)``
 for each robot, both controllers, and tabulates what the default scenario chose and how the
 controllers did; a robot the default scenario refuses gets its one-line reason.
 """
@@ -87,7 +87,7 @@ def robot_row(
 
 
 def steady_metrics(res, torque_limit) -> dict:
-    """Settling time to :data:`BAND`, RMS error from :data:`STEADY_FROM`, max |τ|/limit,
+    """Settling time to `BAND`, RMS error from `STEADY_FROM`, max |τ|/limit,
     saturated fraction and wall time of one result."""
     m = compute_metrics(res, band=BAND)
     err = res.q - res.q_des

@@ -1,16 +1,19 @@
 """The seams between the blocks of the paper's Figure 1.
 
-* :class:`ControlModel` is what a controller may know about the system: the nominal drift
-  g(x) and input gain h(x) of Eq. (1)-(2). A Pinocchio :class:`~ftsmc_pin.robot.Robot` and the
-  analytic :class:`~ftsmc_pin.pendulum.Pendulum` both provide it.
-* :class:`Plant` is the *true* system the simulator integrates (perturbed model, friction).
+* [`ControlModel`][ftsmc_pin.interfaces.ControlModel] is what a controller may know about the
+  system: the nominal drift
+  g(x) and input gain h(x) of Eq. (1)-(2). A Pinocchio [`Robot`][ftsmc_pin.robot.Robot] and the
+  analytic `Pendulum` both provide it.
+* [`Plant`][ftsmc_pin.interfaces.Plant] is the *true* system the simulator integrates (perturbed
+  model, friction).
   Only the simulator and validation plots use it; controllers never see it. A
-  :class:`SteppingPlant` advances itself over each control period (MuJoCo's ``mj_step``).
+  `SteppingPlant` advances itself over each control period (MuJoCo's ``mj_step``).
 * A plant or model may declare a faster path for the simulator: ``Plant.fast_path()``
   returns a `ftsmc_pin.interfaces.FastPath` and ``ControlModel.fast_terms()`` a
   `ftsmc_pin.interfaces.FastTerms` (both optional; see their docs).
-* :class:`Reference` gives y_des, ẏ_des, ÿ_des (Assumption 3).
-* :class:`Measurement` is what the controller receives every control period.
+* `Reference` gives y_des, ẏ_des, ÿ_des (Assumption 3).
+* [`Measurement`][ftsmc_pin.interfaces.Measurement] is what the controller receives every control
+  period.
 
 All vectors are joint-space arrays of length ``nv`` (one coordinate per 1-DoF joint: an angle
 in rad for revolute and continuous joints, a position in m for prismatic ones).
@@ -186,11 +189,11 @@ class Plant(Protocol):
 class SteppingPlant(Plant, Protocol):
     """A plant that advances itself over a control period (MuJoCo's ``mj_step``): when
     ``steps_itself`` is true, the simulator asks ``forward_dynamics`` for q̈ at t_k (logged)
-    and then calls :meth:`advance` once per period instead of integrating RK4 stages."""
+    and then calls `advance` once per period instead of integrating RK4 stages."""
 
     @property
     def steps_itself(self) -> bool:
-        """True to be advanced by :meth:`advance`."""
+        """True to be advanced by `advance`."""
         ...
 
     def advance(

@@ -1,4 +1,4 @@
-"""Performance metrics of one run, computed from a :class:`~ftsmc_pin.result.Result` only."""
+"""Performance metrics of one run, computed from a [`Result`][ftsmc_pin.result.Result] only."""
 
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ class Metrics:
     Attributes:
         status: ``completed``, ``diverged`` or ``interrupted``.
         settling_time_s: first time after which max_j |Ξ1_j| stays below ``band_rad`` until the
-            end [s], provided it then stays there for at least :data:`MIN_DWELL_FRACTION` of
+            end [s], provided it then stays there for at least `MIN_DWELL_FRACTION` of
             the run; None if it never does, or too late to tell (see
             ``settling_inconclusive_s``).
         band_rad: the settling band [rad].
@@ -45,12 +45,12 @@ class Metrics:
         wall_time_s: wall-clock time of the simulation [s].
         simulated_time_s: simulated time reached [s].
         settling_inconclusive_s: when the error entered the band for good only in the last
-            :data:`MIN_DWELL_FRACTION` of the run, that instant [s] (``settling_time_s`` is
+            `MIN_DWELL_FRACTION` of the run, that instant [s] (``settling_time_s`` is
             then None: a run this short cannot tell a settling from a passage through the
             band); None otherwise.
         ee_rms_error_mm: for a task-space reference, the RMS distance between the end
             effector and its path over t ≥ T/2 [mm] (None otherwise; see
-            :func:`task_space_fields`).
+            `task_space_fields`).
         ee_max_error_mm: the largest such distance over t ≥ T/2 [mm].
     """
 
@@ -102,7 +102,8 @@ class NotMeasured:
 
 
 def metrics_or_not(result: Result, band: float = 1e-3, observer_band: float = 5e-2):
-    """:func:`compute_metrics` of a run, or :class:`NotMeasured` for a run without samples."""
+    """[`compute_metrics`][ftsmc_pin.metrics.compute_metrics] of a run, or
+    [`NotMeasured`][ftsmc_pin.metrics.NotMeasured] for a run without samples."""
     if result.n_samples == 0:
         return NotMeasured(status=result.status, message=result.message)
     return compute_metrics(result, band=band, observer_band=observer_band)
@@ -110,8 +111,9 @@ def metrics_or_not(result: Result, band: float = 1e-3, observer_band: float = 5e
 
 def task_space_fields(result: Result) -> dict[str, float | None]:
     """The end-effector error of a task-space run [mm], from ``meta["task_space"]`` (which
-    :func:`~ftsmc_pin.scenario.run_prepared` writes from the recorded samples and the path,
-    see :meth:`~ftsmc_pin.reference.TaskSpaceReference.run_summary`); None for other runs and
+    [`run_prepared`][ftsmc_pin.scenario.run_prepared] writes from the recorded samples and the path,
+    see [`run_summary`][ftsmc_pin.reference.task_space.TaskSpaceReference.run_summary]); None for
+    other runs and
     for a run that did not complete."""
     summary = result.meta.get("task_space")
     if not isinstance(summary, Mapping) or not result.completed:
@@ -144,7 +146,7 @@ def conclusive_settling(
     """(settling time, inconclusive entry time) of a run from ``t_start`` to ``t_end`` [s].
 
     A settling time ``settling`` [s] (None or NaN: never) is kept when the error then stays in
-    the band for at least :data:`MIN_DWELL_FRACTION` of the run; otherwise it is returned as
+    the band for at least `MIN_DWELL_FRACTION` of the run; otherwise it is returned as
     the second value, the first being None.
     """
     if settling is None or not math.isfinite(settling):
@@ -173,7 +175,7 @@ def compute_metrics(result: Result, band: float = 1e-3, observer_band: float = 5
     """All metrics of a run.
 
     A run recorded every k-th period (``log_every`` > 1) carries the metrics of every period,
-    accumulated while it ran (``meta["full_rate"]``, see :mod:`ftsmc_pin.streaming`); they are
+    accumulated while it ran (``meta["full_rate"]``, see `ftsmc_pin.streaming`); they are
     used when their bands are the ones asked for, so the metrics do not depend on how often
     the run was recorded. Otherwise (other bands, an older file) they come from the recorded
     samples.
@@ -335,7 +337,7 @@ def _observer_time_from_samples(result: Result, observer_band: float) -> float:
 NEVER = "never"
 
 #: What a table shows for a settling time too late in the run to tell (see
-#: :data:`MIN_DWELL_FRACTION`). JSON holds ``null`` for ``settling_time_s`` and the instant in
+#: `MIN_DWELL_FRACTION`). JSON holds ``null`` for ``settling_time_s`` and the instant in
 #: ``settling_inconclusive_s``.
 INCONCLUSIVE = "inconclusive"
 
@@ -345,7 +347,7 @@ NOT_APPLICABLE = "—"
 
 
 def _cell(m: dict, key: str, spec: str = ".3g") -> str:
-    """One table cell, with the conventions :data:`NEVER` and :data:`NOT_APPLICABLE`."""
+    """One table cell, with the conventions `NEVER` and `NOT_APPLICABLE`."""
     x = m.get(key)
     if x is None:
         if key == "settling_time_s" and m.get("settling_inconclusive_s") is not None:
@@ -372,7 +374,8 @@ def format_metrics_table(
     end-effector columns appear only when a run has them).
 
     Args:
-        metrics: metrics per controller (:class:`Metrics` records, or their dicts as
+        metrics: metrics per controller ([`Metrics`][ftsmc_pin.metrics.Metrics] records, or their
+            dicts as
             ``metrics.json`` holds them).
         effort_unit: unit of the control input (N·m for a robot, N for the pendulum's force).
     """

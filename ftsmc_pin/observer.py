@@ -32,7 +32,7 @@ torque τ_{k−1} computed at t_{k−1} was held over [t_{k−1}, t_k] and arriv
   error converges only from |Θ̃1(0)| < 12.51 rad/s (measured, tests/test_observer.py) — the
   default initialization Θ̃1(0) = 0 never goes there.
 * ``discretization="implicit"``: the correction is a backward-Euler step of the set-valued
-  law, Θ̃1[k] = z with z + dt·F(z) ∋ Θ̃1[k−1] (:func:`implicit_error_step`; Sgn(0) = [−1, 1],
+  law, Θ̃1[k] = z with z + dt·F(z) ∋ Θ̃1[k−1] (`implicit_error_step`; Sgn(0) = [−1, 1],
   so z = 0 once |Θ̃1[k−1]| ≤ dt·α1). |Θ̃1| then never increases, reaches 0 exactly and stays
   there, from any initial error (Acary & Brogliato 2010; Polyakov, Efimov & Brogliato 2019).
 * ``acceleration="finite_difference"`` (default): Θ̇1 ≈ ΔΘ1/dt, and D̂a[k] is Eq. (10)
@@ -57,11 +57,12 @@ what it keeps of the last period are fields of one record per joint (`ObserverSt
 `FVECDO` class validates and holds it, and the FTSMC's compiled law calls the same function
 on the observer's fields of its own records.
 
-Initialization (:meth:`FVECDO.reset`): by default Ξ̂2(0) = Ξ2(0), so Θ1(0) = 0, and
+Initialization ([`FVECDO.reset`][ftsmc_pin.observer.FVECDO.reset]): by default Ξ̂2(0) = Ξ2(0), so
+    Θ1(0) = 0, and
 Θ̂1(0) = 0, so Θ̃1(0) = 0 and Θ̃1 stays 0: D̂a is the model inversion from the first
 difference on. Pass ``xi2_hat0`` (and/or ``theta1_hat0``) to start with an observer error
 Θ̃1(0) = Ξ2(0) − Ξ̂2(0) − Θ̂1(0), which the correction terms remove in fixed time
-(bound T_Obs of Eq. 13, :func:`ftsmc_pin.bounds.t_obs`).
+(bound T_Obs of Eq. 13, `ftsmc_pin.bounds.t_obs`).
 """
 
 from __future__ import annotations
@@ -91,7 +92,8 @@ DISCRETIZATIONS: tuple[str, ...] = ("explicit", "implicit")
 
 
 def check_discretization(value: object) -> Discretization:
-    """``value`` if it names a discretization, else :class:`InvalidParameter`."""
+    """``value`` if it names a discretization, else
+    [`InvalidParameter`][ftsmc_pin.errors.InvalidParameter]."""
     if value not in DISCRETIZATIONS:
         raise InvalidParameter(
             "discretization",
@@ -179,10 +181,10 @@ def error_rate_scalar(x, p):
 def implicit_error_step(prev, p, dt):
     r"""Backward-Euler step of dΘ̃1/dt = −F(Θ̃1): the z with z + dt·F(z) ∋ ``prev`` [rad/s].
 
-    F is :func:`error_rate_scalar`, the function of the explicit step, with its sign term read
+    F is `error_rate_scalar`, the function of the explicit step, with its sign term read
     as the set-valued Sgn: z = 0 when |prev| ≤ dt·F(0⁺) = dt·α1; otherwise z has the sign of
     ``prev`` and 0 < |z| < |prev| (F is increasing). Solved by
-    :func:`~ftsmc_pin.functions.backward_euler_step`, the solver of the FTSMC's implicit step.
+    `backward_euler_step`, the solver of the FTSMC's implicit step.
     """
     st = backward_euler_start(prev, dt)
     while not st.done:
@@ -192,7 +194,7 @@ def implicit_error_step(prev, p, dt):
 
 @jit
 def implicit_error_periods(x0, p, dt, band, max_periods):
-    """Periods the implicit error map (:func:`implicit_error_step`) takes from Θ̃1(0) = x0 into
+    """Periods the implicit error map (`implicit_error_step`) takes from Θ̃1(0) = x0 into
     |Θ̃1| ≤ ``band`` (``max_periods`` + 1 if it does not within that many)."""
     x = x0
     for k in range(max_periods + 1):
@@ -225,7 +227,7 @@ def fvecdo_step(p, state, xi2, drift, h, tau_applied, xi2_dot, measured, dt, imp
     each equation is the module docstring's.
 
     Args:
-        p: gains, one record per joint (fields of :data:`OBSERVER_FIELDS`).
+        p: gains, one record per joint (fields of `OBSERVER_FIELDS`).
         state: the observer's state, (status, joints, h_prev) (`ObserverState`), updated in
             place.
         xi2: Ξ2 = q̇ − ẏ_des at t_k [rad/s].
@@ -308,7 +310,7 @@ def observer_record(gains: ObserverArrays) -> np.ndarray:
 
 
 def error_rate(theta_tilde: ArrayLike, gains: ObserverArrays) -> FloatArray:
-    r"""F(Θ̃1), so that dΘ̃1/dt = −F(Θ̃1), joint by joint (:func:`error_rate_scalar`).
+    r"""F(Θ̃1), so that dΘ̃1/dt = −F(Θ̃1), joint by joint (`error_rate_scalar`).
 
     Args:
         theta_tilde: observer error Θ̃1 [rad/s], shape (nv,) or (m, nv) (or any shape for one
@@ -350,7 +352,7 @@ def observer_settling_time(
 
 @dataclass(frozen=True)
 class ObserverOutput:
-    """What one :meth:`FVECDO.update` returns (arrays of shape (nv,)).
+    """What one [`FVECDO.update`][ftsmc_pin.observer.FVECDO.update] returns (arrays of shape (nv,)).
 
     Attributes:
         d_hat: D̂a, estimate of the lumped disturbance (Eq. 10) [rad/s²]; see the module
@@ -367,7 +369,7 @@ class ObserverOutput:
 
 
 class FVECDO:
-    r"""FVECDO, Eq. (8)–(10), one per joint, sampled at ``dt`` (the step: :func:`fvecdo_step`).
+    r"""FVECDO, Eq. (8)–(10), one per joint, sampled at ``dt`` (the step: `fvecdo_step`).
 
     Args:
         nv: number of joints.

@@ -1,17 +1,22 @@
 """Safe outputs: atomic files, a lock per output folder, safe names, signals and memory.
 
-* :func:`atomic_write`, :func:`atomic_write_text`: a file is written under a temporary name in
+* [`atomic_write`][ftsmc_pin.outputs.atomic_write],
+  [`atomic_write_text`][ftsmc_pin.outputs.atomic_write_text]: a file is written under a temporary
+  name in
   its own folder, flushed to disk (``fsync``) and renamed into place (``os.replace``), so a
   reader sees the old file or the new one, never a partial one; on any error (disk full,
   Ctrl-C) the temporary file is removed.
-* :class:`OutputLock`: an exclusive ``fcntl.flock`` on the output folder; a second process is
-  refused with :class:`~ftsmc_pin.errors.OutputInUse` naming the PID of
+* [`OutputLock`][ftsmc_pin.outputs.OutputLock]: an exclusive ``fcntl.flock`` on the output folder;
+  a second process is
+  refused with [`OutputInUse`][ftsmc_pin.errors.OutputInUse] naming the PID of
   the holder.
-* :func:`safe_name`: a name from a scenario file that becomes a file name is checked first.
-* :class:`SignalGuard`: SIGINT and SIGTERM become :class:`KeyboardInterrupt` (SIGTERM as
-  :class:`Terminated`), except inside :func:`critical` sections (writing a result and its
+* [`safe_name`][ftsmc_pin.outputs.safe_name]: a name from a scenario file that becomes a file name
+  is checked first.
+* `SignalGuard`: SIGINT and SIGTERM become `KeyboardInterrupt` (SIGTERM as
+  [`Terminated`][ftsmc_pin.errors.Terminated]), except inside `critical` sections (writing a result
+  and its
   metrics), where they are held until the section ends.
-* :func:`memory_budget`, :func:`format_bytes`: what a run may allocate.
+* `memory_budget`, `format_bytes`: what a run may allocate.
 """
 
 from __future__ import annotations
@@ -48,7 +53,8 @@ MEMORY_ENV_VAR = "FTSMC_PIN_MEMORY_BUDGET"
 
 
 def safe_name(value: object, what: str) -> str:
-    """``value`` if it is safe as a file name, else :class:`UnsafeName` saying why.
+    """``value`` if it is safe as a file name, else [`UnsafeName`][ftsmc_pin.errors.UnsafeName]
+    saying why.
 
     A safe name is 1 to 100 characters among letters, digits, ``_ . + -``, starts with a
     letter or a digit (so never ``..``, a hidden file or an option) and holds no path separator.
@@ -78,7 +84,8 @@ def safe_name(value: object, what: str) -> str:
 
 
 def sanitized(text: str) -> str:
-    """``text`` with every character a :func:`safe_name` refuses replaced by ``_``."""
+    """``text`` with every character a [`safe_name`][ftsmc_pin.outputs.safe_name] refuses replaced
+    by ``_``."""
     out = re.sub(r"[^A-Za-z0-9_.+-]", "_", text).replace("..", "_")
     out = out.lstrip("._+-") or "run"
     return out[:100]
@@ -89,7 +96,8 @@ def sanitized(text: str) -> str:
 
 
 def output_error(exc: OSError, path: Path) -> OutputError:
-    """An :class:`OutputError` saying what went wrong writing ``path`` and how to fix it."""
+    """An [`OutputError`][ftsmc_pin.errors.OutputError] saying what went wrong writing ``path`` and
+    how to fix it."""
     if exc.errno == errno.ENOSPC or exc.errno == errno.EDQUOT:
         fix = "the disk is full: free some space or give an --out on another disk"
     elif exc.errno in (errno.EACCES, errno.EPERM, errno.EROFS):
@@ -133,7 +141,7 @@ def atomic_write(path: str | Path, write: Callable[[BinaryIO], None]) -> Path:
 
 
 def atomic_write_text(path: str | Path, text: str) -> Path:
-    """:func:`atomic_write` of a UTF-8 text."""
+    """[`atomic_write`][ftsmc_pin.outputs.atomic_write] of a UTF-8 text."""
     data = text.encode("utf-8")
     return atomic_write(path, lambda f: f.write(data))
 
@@ -152,9 +160,9 @@ def atomic_move(source: Path, target: Path) -> Path:
 @contextmanager
 def staging(folder: Path) -> Iterator[Path]:
     """A temporary folder inside ``folder`` for files written by code that is not atomic
-    (figures, animation): move each finished file with :func:`atomic_move`; the folder and
+    (figures, animation): move each finished file with `atomic_move`; the folder and
     whatever is left in it are removed at the end. An ``OSError`` inside (disk full) becomes
-    an :class:`~ftsmc_pin.errors.OutputError`."""
+    an [`OutputError`][ftsmc_pin.errors.OutputError]."""
     try:
         tmp = Path(tempfile.mkdtemp(prefix=".staging-", dir=folder))
     except OSError as exc:
@@ -288,13 +296,14 @@ def _lock_holder(fd: int) -> int | None:
 
 
 class SignalGuard:
-    """SIGINT → :class:`KeyboardInterrupt`, SIGTERM → :class:`Terminated`, both held back
-    inside :func:`critical` sections and raised when the outermost one ends.
+    """SIGINT → `KeyboardInterrupt`, SIGTERM → [`Terminated`][ftsmc_pin.errors.Terminated], both
+    held back
+    inside `critical` sections and raised when the outermost one ends.
 
     Install it once, in the main thread (the CLI does), with ``with SignalGuard():``; the
     previous handlers come back on exit, unless ``restore`` is False (the console script,
     which exits right after: a signal arriving then is recorded, not a traceback or a kill).
-    :attr:`received` is the first signal number received (None if none), from which the CLI
+    `received` is the first signal number received (None if none), from which the CLI
     derives the exit status 128 + signal.
     """
 
@@ -355,7 +364,7 @@ class SignalGuard:
         """Inside a critical section, raise a signal received meanwhile now, for a loop that
         ends cleanly on it (the simulator catches it and keeps its samples as
         'interrupted'): the signal is then handled and no longer pending, as when it arrives
-        outside a section. :attr:`received` still tells the exit status."""
+        outside a section. `received` still tells the exit status."""
         if self._pending is not None and not self._silent:
             signum, self._pending = self._pending, None
             raise self._exception(signum)
@@ -374,7 +383,7 @@ class SignalGuard:
 def critical() -> Iterator[None]:
     """A section that SIGINT / SIGTERM cannot cut (writing a result and its metrics): a signal
     received inside is raised when the section ends. Without an installed
-    :class:`SignalGuard` this does nothing."""
+    `SignalGuard` this does nothing."""
     guard = SignalGuard.active
     if guard is None:
         yield
@@ -388,7 +397,7 @@ def critical() -> Iterator[None]:
 
 def stoppable(callback: Callable[[int, int], None] | None) -> Callable[[int, int], None]:
     """A simulator progress callback that also ends the run on a signal held back by the
-    enclosing :func:`critical` section (see :meth:`SignalGuard.stop_if_pending`)."""
+    enclosing `critical` section (see `SignalGuard.stop_if_pending`)."""
 
     def progress(k: int, n: int) -> None:
         guard = SignalGuard.active
@@ -401,7 +410,8 @@ def stoppable(callback: Callable[[int, int], None] | None) -> Callable[[int, int
 
 
 def exit_status_of(exc: BaseException) -> int:
-    """Exit status for an interruption: 143 for :class:`Terminated`, else 130."""
+    """Exit status for an interruption: 143 for [`Terminated`][ftsmc_pin.errors.Terminated], else
+    130."""
     return 128 + (signal.SIGTERM if isinstance(exc, Terminated) else signal.SIGINT)
 
 
@@ -477,6 +487,6 @@ def strict(obj: object) -> object:
 
 
 def strict_json(obj: object, **kwargs) -> str:
-    """``json.dumps`` of :func:`strict` (``obj``) that refuses NaN (``allow_nan=False``): the
+    """``json.dumps`` of `strict` (``obj``) that refuses NaN (``allow_nan=False``): the
     text is standard JSON, readable by any parser. ``kwargs`` go to ``json.dumps``."""
     return json.dumps(strict(obj), allow_nan=False, **kwargs)

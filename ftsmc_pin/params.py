@@ -1,15 +1,18 @@
 """Typed, validated gains of the FVECDO observer (Eq. 8–10) and of the FTSMC law (Eq. 16–30).
 
 Every gain is a scalar (the same for every joint) or a tuple with one value per joint, and
-:meth:`ObserverParams.broadcast` / :meth:`SlidingParams.broadcast` turn them into arrays of
+[`ObserverParams.broadcast`][ftsmc_pin.params.ObserverParams.broadcast] /
+[`SlidingParams.broadcast`][ftsmc_pin.params.SlidingParams.broadcast] turn them into arrays of
 length ``nv``. ``__post_init__`` checks the constraints the paper's proofs need and raises
-:class:`~ftsmc_pin.errors.InvalidParameter` with a message naming the constraint and why it
+[`InvalidParameter`][ftsmc_pin.errors.InvalidParameter] with a message naming the constraint and
+why it
 matters. The checks themselves (numbers, gains, broadcasting, unknown keys raising
-:class:`~ftsmc_pin.errors.ScenarioError`) are those of :mod:`ftsmc_pin.validation`, shared
+[`ScenarioError`][ftsmc_pin.errors.ScenarioError]) are those of `ftsmc_pin.validation`, shared
 with the baselines' parameters.
 
-Presets :func:`example1` and :func:`example2` return the gains printed in §4 of the paper
-(identical for both examples, except Ω; see :func:`example2`).
+Presets [`example1`][ftsmc_pin.params.example1] and [`example2`][ftsmc_pin.params.example2] return
+the gains printed in §4 of the paper
+(identical for both examples, except Ω; see [`example2`][ftsmc_pin.params.example2]).
 """
 
 from __future__ import annotations
@@ -31,10 +34,10 @@ _P = TypeVar("_P", bound="_GainSet")
 
 
 class _GainSet(ParamSet):
-    """What the observer and sliding gains add to :class:`~ftsmc_pin.validation.ParamSet`.
+    """What the observer and sliding gains add to `ParamSet`.
 
-    Gains that may be per joint (all of the same length), :meth:`with_overrides`,
-    :meth:`as_dict` and broadcasting to arrays of shape (nv,).
+    Gains that may be per joint (all of the same length), `with_overrides`,
+    `as_dict` and broadcasting to arrays of shape (nv,).
     """
 
     #: Names of the gains that may be per joint (declared ``Gain`` with a range, found by type:
@@ -42,7 +45,7 @@ class _GainSet(ParamSet):
     _gain_fields: ClassVar[tuple[str, ...]] = ()
 
     def _normalize(self) -> None:
-        """Store every gain field as a :data:`~ftsmc_pin.validation.Gain`; per-joint ones agree."""
+        """Store every gain field as a `Gain`; per-joint ones agree."""
         self._gains(*self._gain_fields)
         per_joint = {
             n: len(getattr(self, n))
@@ -159,7 +162,7 @@ class ObserverParams(_GainSet):
 class SlidingParams(_GainSet):
     r"""Gains of the sliding variable (Eq. 16) and the reaching law (Eq. 18–22, 30).
 
-    Defaults: Example 1 as printed in §4, with η = 2 (see :func:`example1`).
+    Defaults: Example 1 as printed in §4, with η = 2 (see [`example1`][ftsmc_pin.params.example1]).
 
     Attributes:
         theta1: ϑ1 > 0, gain of sig(Ξ1)^Ω in s (Eq. 16) [1/s].
@@ -318,7 +321,7 @@ def _arrays_of(cls: type[_GainSet], name: str) -> type:
     ``broadcast`` returns)."""
     cls._gain_fields = tuple(f.name for f in gain_fields(cls) if f.per_joint)
     arrays = make_dataclass(name, [(n, "FloatArray") for n in cls._gain_fields], frozen=True)
-    arrays.__doc__ = f":class:`{cls.__name__}`'s gains broadcast to arrays of shape (nv,)."
+    arrays.__doc__ = f"`{cls.__name__}`'s gains broadcast to arrays of shape (nv,)."
     arrays.__module__ = __name__
     return arrays
 
@@ -363,17 +366,17 @@ def example2(printed_omega: bool = False) -> tuple[ObserverParams, SlidingParams
 #: Presets by name, for the CLI and scenario files.
 def example2_printed() -> tuple[ObserverParams, SlidingParams]:
     """Example 2 with Ω = 0.4 as printed, with its explicit opt-in ``allow_omega_below_one``
-    (:func:`example2` with ``printed_omega=True``; PAPER-NOTES item 1)."""
+    ([`example2`][ftsmc_pin.params.example2] with ``printed_omega=True``; PAPER-NOTES item 1)."""
     return example2(printed_omega=True)
 
 
 #: The named FTSMC presets: the one table read by scenario files (``preset = "..."``),
-#: :func:`preset` and ``FTSMC.from_preset``.
+#: [`preset`][ftsmc_pin.params.preset] and ``FTSMC.from_preset``.
 PRESETS = {"example1": example1, "example2": example2, "example2_printed": example2_printed}
 
 
 def preset(name: str) -> tuple[ObserverParams, SlidingParams]:
-    """Gains of a named preset (a key of :data:`PRESETS`: ``"example1"``, ``"example2"``,
+    """Gains of a named preset (a key of `PRESETS`: ``"example1"``, ``"example2"``,
     ``"example2_printed"``)."""
     try:
         return PRESETS[name]()

@@ -10,19 +10,19 @@ m_c = 1 kg, pole mass m_p = 0.1 kg, pole half-length l = 0.5 m, gravity 9.8 m/s�
 
 x1 [rad] is the pole angle from the upright position, x2 = ẋ1 [rad/s], and the input u is the
 force on the cart [N] (the interfaces call it "torque"; for this plant it is a force).
-:meth:`Pendulum.terms` is the nominal model a controller may know (g, h); the true plant
-integrated by a simulator (:meth:`Pendulum.forward_dynamics`) adds the lumped disturbance D_a.
+`Pendulum.terms` is the nominal model a controller may know (g, h); the true plant
+integrated by a simulator (`Pendulum.forward_dynamics`) adds the lumped disturbance D_a.
 
 **Assumption 1 fails** (PAPER-NOTES item 2): h(x) ∝ cos x1 vanishes at x1 = ±π/2 (mod π) and is
 negative beyond, so no b > 0 with h(x) > b for all x exists. IV2 = (3, 0) and IV3 = (5, 1) must
 cross a zero of h to reach y_des = sin(πt/2) ∈ [−1, 1]. Behaviour chosen here:
 
-* :meth:`Pendulum.terms` returns h⁻¹ = 1/h unclipped. For every finite double x1, cos x1 is
+* `Pendulum.terms` returns h⁻¹ = 1/h unclipped. For every finite double x1, cos x1 is
   never exactly 0 (its smallest magnitude near π/2 is about 6e-17), so h⁻¹ is finite, if huge
   (≈1e16) next to the zero; an exact zero (impossible from cos, kept for safety) gives ±inf
   without ZeroDivisionError. Controllers then command a huge force; the simulator's torque
   limit and NaN/blow-up guard act on it. Nothing is hidden by a clip.
-* :meth:`Pendulum.assumption1_violated` reports |h(x)| < b (the singularity of u = −h⁻¹(…)),
+* `Pendulum.assumption1_violated` reports |h(x)| < b (the singularity of u = −h⁻¹(…)),
   or, with ``strict=True``, the letter of Assumption 1, h(x) < b (also true wherever h < 0).
 """
 
@@ -57,7 +57,7 @@ class PendulumParams(ParamSet):
         half_length: l, the pole's half-length [m] (Eq. 42: 0.5).
         gravity: gravitational acceleration [m/s²] (Eq. 42: 9.8).
         disturbance: add D_a = sin(10 x1) + cos(x2) of Eq. 42 [rad/s²] to the true plant's
-            acceleration (the nominal :meth:`Pendulum.terms` never includes it).
+            acceleration (the nominal `Pendulum.terms` never includes it).
     """
 
     cart_mass: float = 1.0
@@ -142,8 +142,9 @@ def _scalar(x: ArrayLike, what: str) -> float:
 
 
 class Pendulum:
-    """Single inverted pendulum of Eq. 42: a :class:`~ftsmc_pin.interfaces.ControlModel` and a
-    :class:`~ftsmc_pin.interfaces.Plant` with nv = 1.
+    """Single inverted pendulum of Eq. 42: a [`ControlModel`][ftsmc_pin.interfaces.ControlModel]
+    and a
+    [`Plant`][ftsmc_pin.interfaces.Plant] with nv = 1.
 
     Args:
         params: physical constants; the defaults are Eq. 42's.
@@ -199,18 +200,18 @@ class Pendulum:
 
     def fast_path(self) -> FastPath:
         """The simulator's path (see `ftsmc_pin.interfaces.FastPath`): the compiled
-        Eq. 42 without the checks and copies of :meth:`forward_dynamics` (NaN in, NaN out). A
-        subclass that overrides :meth:`forward_dynamics` gets its override called instead."""
+        Eq. 42 without the checks and copies of `forward_dynamics` (NaN in, NaN out). A
+        subclass that overrides `forward_dynamics` gets its override called instead."""
         if not uses_own(self, Pendulum, "forward_dynamics"):
             return FastPath(engine="analytic")
         dynamics = functools.partial(_acceleration_into, self.constants, np.empty(1))
         return FastPath(dynamics=dynamics, engine="analytic")
 
     def fast_terms(self) -> FastTerms:
-        """The simulator's way to :meth:`terms` (see
+        """The simulator's way to `terms` (see
         `ftsmc_pin.interfaces.FastTerms`): the same compiled g, h and 1/h into
         buffers, without the checks and copies; nothing for a subclass that overrides
-        :meth:`terms`."""
+        `terms`."""
         if not uses_own(self, Pendulum, "terms"):
             return FastTerms()
         buffers = (np.empty((1, 1)), np.empty(1), np.empty((1, 1)))  # h⁻¹, g, h

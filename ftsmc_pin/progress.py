@@ -1,16 +1,17 @@
 """Progress reports for the command line: bars that tell time, and a line per output written.
 
-Built on ``tqdm``. A :class:`Reporter` is enabled only when its stream is a terminal and it
+Built on ``tqdm``. A `Reporter` is enabled only when its stream is a terminal and it
 is not told to be quiet (``--quiet``), so logs, pipes, notebooks and tests see nothing of it:
 
-- :meth:`Reporter.run_bar` — one bar per simulated controller, fed by the ``(k, n)`` progress
-  callback of :func:`ftsmc_pin.simulate.simulate`: percentage, elapsed time, ETA and the rate
+- `Reporter.run_bar` — one bar per simulated controller, fed by the ``(k, n)`` progress
+  callback of [`ftsmc_pin.simulate.simulate`][ftsmc_pin.simulate.simulate]: percentage, elapsed
+  time, ETA and the rate
   in control steps per second;
-- :meth:`Reporter.sweep_bar` — runs done out of the total with elapsed time, ETA, rate and the
+- `Reporter.sweep_bar` — runs done out of the total with elapsed time, ETA, rate and the
   failures so far (diverged runs, runs that did not settle);
-- :meth:`Reporter.writing` — a context manager that prints ``writing <what> ... <s> s`` around
+- `Reporter.writing` — a context manager that prints ``writing <what> ... <s> s`` around
   an output being written (figures and ``animation.html`` take seconds);
-- :meth:`Reporter.compiling` — a line ``numba: compiling ... 4.5 s`` whose elapsed time counts
+- `Reporter.compiling` — a line ``numba: compiling ... 4.5 s`` whose elapsed time counts
   up while numba compiles (nothing else moves meanwhile), ended by ``compiled in 6.2 s``.
 """
 
@@ -109,7 +110,7 @@ class RunBar:
 class SweepBar:
     """Counts the runs of a sweep as they finish and draws runs done / total with an ETA.
 
-    Call it with each finished :class:`~ftsmc_pin.sweep.SweepRecord` (anything with
+    Call it with each finished `SweepRecord` (anything with
     ``status`` and ``settling_time_s``); it counts as failures the runs that did not complete
     (``diverged``) and the completed ones that never settled (``settling_time_s`` NaN).
 
@@ -165,8 +166,8 @@ class SweepBar:
 
 class CompileTicker:
     """A line that counts the seconds while numba compiles: ``numba: compiling ... 4.5 s``,
-    redrawn in place every :attr:`INTERVAL` seconds by a thread that only writes it, then
-    ``numba: compiled in 6.2 s`` when :meth:`stop` is called (at the first simulated step).
+    redrawn in place every `INTERVAL` seconds by a thread that only writes it, then
+    ``numba: compiled in 6.2 s`` when `stop` is called (at the first simulated step).
 
     Disabled (not a terminal, ``--quiet``) it writes nothing: the command line's own notice
     before the run and its compile time after it are the plain lines of a log.
@@ -189,7 +190,7 @@ class CompileTicker:
 
     @property
     def elapsed(self) -> float:
-        """Seconds since :meth:`start`."""
+        """Seconds since `start`."""
         return time.perf_counter() - self._start
 
     def _draw(self, text: str, end: str = "") -> None:

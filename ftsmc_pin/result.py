@@ -1,6 +1,7 @@
 """The typed result of one closed-loop run, saved as one ``.npz`` per controller.
 
-Metrics, plots and the viewer read a :class:`Result`, never the simulator's internals, so a
+Metrics, plots and the viewer read a [`Result`][ftsmc_pin.result.Result], never the simulator's
+internals, so a
 saved run can be re-plotted or re-animated later.
 """
 
@@ -34,14 +35,15 @@ ARRAY_FIELDS = (
     "q_meas",
 )
 
-#: Fields of :data:`ARRAY_FIELDS` that a result may lack (a file saved before they existed,
+#: Fields of `ARRAY_FIELDS` that a result may lack (a file saved before they existed,
 #: a result built by hand): they are then all NaN.
 OPTIONAL_FIELDS = ("q_meas",)
 
 
 @dataclass(frozen=True)
 class RunInfo:
-    """The typed facts of one run, read from :attr:`Result.meta` (see :attr:`Result.info`).
+    """The typed facts of one run, read from `Result.meta` (see
+    [`Result.info`][ftsmc_pin.result.Result.info]).
 
     A fact the run did not record (an older file, a plain Python plant) has its default.
 
@@ -184,7 +186,7 @@ class Result:
 
     @property
     def info(self) -> RunInfo:
-        """The run's facts as a typed record (read from :attr:`meta`)."""
+        """The run's facts as a typed record (read from `meta`)."""
         return RunInfo.from_meta(self.meta)
 
     @property
@@ -239,7 +241,7 @@ class Result:
 
     @classmethod
     def load(cls, path: str | Path) -> Result:
-        """Read a result written by :meth:`save`."""
+        """Read a result written by [`save`][ftsmc_pin.result.Result.save]."""
         path = Path(path)
         if not path.is_file():
             raise FileNotFoundError(f"result file {path} does not exist")

@@ -1,6 +1,7 @@
 """Run a prepared scenario and write everything a run promises, in one place.
 
-``ftsmc-pin run`` and the example scripts call :func:`run_and_write`: one ``.npz`` per
+``ftsmc-pin run`` and the example scripts call [`run_and_write`][ftsmc_pin.runner.run_and_write]:
+one ``.npz`` per
 controller (saved as soon as it is computed, so an interrupted or diverged run keeps what it
 has), the extra initial-condition cases, ``metrics.json``, the figures and ``animation.html``.
 """
@@ -46,13 +47,14 @@ if TYPE_CHECKING:
 
 @dataclass
 class RunOutput:
-    """What :func:`run_and_write` produced.
+    """What [`run_and_write`][ftsmc_pin.runner.run_and_write] produced.
 
     Attributes:
         out: the output folder.
         results: one result per controller, in the scenario's order.
         metrics: metrics per controller (and per ``controller@case``): typed
-            :class:`~ftsmc_pin.metrics.Metrics` records (:class:`~ftsmc_pin.metrics.NotMeasured`
+            [`Metrics`][ftsmc_pin.metrics.Metrics] records
+            ([`NotMeasured`][ftsmc_pin.metrics.NotMeasured]
             for a run stopped before its first sample); ``metrics.json`` holds their dicts.
         cases: results of the extra initial conditions, keyed by their legend label.
         files: every file written.
@@ -114,10 +116,10 @@ def run_and_write(
     """Simulate every controller of a prepared scenario and write all outputs into ``out``.
 
     Every file is written atomically. The output folder is locked for the whole call: a second
-    process writing the same folder is refused with :class:`~ftsmc_pin.errors.OutputInUse`.
+    process writing the same folder is refused with [`OutputInUse`][ftsmc_pin.errors.OutputInUse].
     Each result is saved as soon as it is computed, together with its entry in
     ``metrics.json``, in a section that SIGINT / SIGTERM cannot cut (under the CLI's
-    :class:`~ftsmc_pin.outputs.SignalGuard`): whenever the process is interrupted, every
+    `SignalGuard`): whenever the process is interrupted, every
     ``.npz`` present loads and ``metrics.json`` lists exactly those ``.npz`` files.
 
     Args:
@@ -126,7 +128,7 @@ def run_and_write(
         plots: write the PNG figures.
         html: write ``animation.html``.
         progress: show a progress bar per run and a line per output on stderr (only when it
-            is a terminal, see :class:`~ftsmc_pin.progress.Reporter`).
+            is a terminal, see `Reporter`).
         log: where warnings go (default stderr).
 
     Raises:

@@ -2,16 +2,17 @@ r"""Sampling the fixed-time law: the paper's explicit scheme against the implici
 
 The FTSMC and the FVECDO are continuous-time laws; at the 1 ms control period the paper
 evaluates them explicitly (Eq. 30 at s_k, the observer's correction by explicit Euler). The
-implicit scheme (``discretization="implicit"``, :mod:`ftsmc_pin.controllers.ftsmc`) computes
+implicit scheme (``discretization="implicit"``, `ftsmc_pin.controllers.ftsmc`) computes
 the reaching term from the state it produces instead. This module holds the studies that
 compare the two, run by ``benchmarks/sampling_study.py`` for docs/sampling.md, and its figure:
 
-* :func:`scenario_variant`: a shipped scenario with other controllers (e.g. the FTSMC in both
+* `scenario_variant`: a shipped scenario with other controllers (e.g. the FTSMC in both
   discretizations) and another initial state;
-* :func:`replay_observer`: the FVECDO alone, fed the logged signals of a :class:`Result`, from
+* `replay_observer`: the FVECDO alone, fed the logged signals of a
+  [`Result`][ftsmc_pin.result.Result], from
   a chosen initial observer error Θ̃1(0);
-* :func:`arm_far_field`: the two-link arm of Example 2 from large joint velocities;
-* :func:`sampling_figure`: tracking error (log scale) and torque, with a zoom on the last
+* `arm_far_field`: the two-link arm of Example 2 from large joint velocities;
+* `sampling_figure`: tracking error (log scale) and torque, with a zoom on the last
   samples where the explicit law alternates every period.
 
 The control laws are not here: each exists once, in its compiled module.
@@ -47,7 +48,8 @@ def scenario_variant(
     """A shipped (or given) scenario file with its ``[[controllers]]`` replaced.
 
     Args:
-        name: scenario name or path (as for :func:`ftsmc_pin.scenario.load_scenario`).
+        name: scenario name or path (as for
+            [`ftsmc_pin.scenario.load_scenario`][ftsmc_pin.scenario.load_scenario]).
         controllers: the ``[[controllers]]`` tables, e.g.
             ``[{"type": "ftsmc", "name": "implicit", "discretization": "implicit"}]``.
         duration: another duration [s].

@@ -1,10 +1,11 @@
 """Metrics accumulated at every control period, inside the simulator's compiled loop.
 
 A run that records every k-th period (``SimulationOptions.log_every = k``) still reports the
-metrics of every period: the loop feeds each period to :func:`stream_period` (in chunks of
-periods, :func:`stream_rows`: the simulator's kernel does not compile this code), which keeps
-sums, extrema and times in a small block of floats, and :func:`finish` turns that block into the
-quantities :func:`ftsmc_pin.metrics.compute_metrics` reports, computed as it computes them from
+metrics of every period: the loop feeds each period to `stream_period` (in chunks of
+periods, `stream_rows`: the simulator's kernel does not compile this code), which keeps
+sums, extrema and times in a small block of floats, and `finish` turns that block into the
+quantities [`ftsmc_pin.metrics.compute_metrics`][ftsmc_pin.metrics.compute_metrics] reports,
+computed as it computes them from
 a full-rate log (same windows, same NaN rules).
 
 The observer's convergence time is the one metric whose threshold is known only at the end: it
@@ -12,7 +13,7 @@ is ``observer_band`` × RMS(D_a) over the whole run. It is still exact: the last
 |D̂a[k] − D_a[k−1]| reaches the threshold is one of the periods whose value exceeds every later
 value, so each joint keeps only those (a decreasing stack), and drops the ones below a lower
 bound of the final threshold (the RMS so far over the largest possible sample count). A stack
-that fills up (more than :data:`STACK_CAPACITY` such periods) is reported, and the metric then
+that fills up (more than `STACK_CAPACITY` such periods) is reported, and the metric then
 falls back to the recorded samples.
 """
 

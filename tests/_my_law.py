@@ -1,7 +1,7 @@
 """A compiled controller in one file, as docs/controller.md ("Change the controller") shows it.
 
 s = Ξ2 + c Ξ1 and u = −h⁻¹ [G + c Ξ2 + k s + K tanh(s/ε)]: the law, its gains and the class
-that the simulator calls. :func:`register` names it ``"my_smc"`` in scenario files.
+that the simulator calls. `register` names it ``"my_smc"`` in scenario files.
 """
 
 import math

@@ -5,7 +5,7 @@ vectorized over the joints, in the form the equations are printed in, not in the
 form the compiled code uses:
 
 * the FVECDO keeps Θ2 = ℓ2 Θ1, ℓ2⁻¹ Θ̇2 and d̂* = ℓ2⁻¹(ℓ1ℓ2 Θ̂1 + Θ̇2) of Eq. (9)–(10) (the
-  linear correction grouped on Θ̃1, see :class:`OracleFVECDO`);
+  linear correction grouped on Θ̃1, see `OracleFVECDO`);
 * the FTSMC writes ψ, χ, φ and the sliding variable inline (Eq. 16, 19–21, 22, 30);
 * Li & Cai keep k'(e^(ρ̄s) − 1)/(e^(ρ̄s) + 1) of Eq. (44);
 * Boukattaya et al. keep M0 ÿ_d + C0 q̇ + G0 as −M0 (g − ÿ_d) (Eq. 56) and Eq. (57) per joint.

@@ -227,7 +227,8 @@ _LAYOUT_CHECK = (
     "});</script>"
 )
 
-#: A reST role as Sphinx writes it (``:func:`name` ``; in a page's HTML the backticks have
+#: A reST role as Sphinx writes it (a colon, the role's name, a colon, then the target in
+#: backticks; in a page's HTML the backticks have
 #: become a <code> element): mkdocstrings does not read these, so one in a page means a
 #: docstring that the site shows raw.
 _RAW_ROLE = re.compile(r":(?:func|class|meth|attr|data|mod|exc|obj|const):(?=[\s`<])")

@@ -102,7 +102,7 @@ def _same_extremes(a: Path, b: Path) -> bool:
 def test_reduced_render_has_the_full_renders_extremes_in_every_pixel_column(tmp_path, log):
     """A 20 000-sample chattering line with a gap and a spike, rasterized by Agg in full and
     reduced to about 7 samples per column of 600: each column's topmost and bottommost ink
-    agree (:func:`_same_extremes`, no pixel of tolerance), and the reduced line has exactly the
+    agree (`_same_extremes`, no pixel of tolerance), and the reduced line has exactly the
     raw data's minimum and maximum per pixel column. Keeping every 5th sample instead (as
     many samples) fails the same check: the test sees a lost extreme."""
     t, y = chattering()

@@ -4,11 +4,11 @@ Each function returns Markdown. The MkDocs hook (``hooks.py`` beside this file) 
 a page writes ``<!-- generated: NAME -->``; the tests call the same functions and compare them
 with what the code accepts, so the reference cannot drift from the validator.
 
-* ``scenario_keys``: every key of a scenario file (:mod:`ftsmc_pin.scenario.keys`, the
-  reference and disturbance types of :mod:`ftsmc_pin.reference.parse`, the controllers of
-  :data:`ftsmc_pin.scenario.build.CONTROLLERS` and their parameter dataclasses);
-* ``cli``: the ``ftsmc-pin`` commands and options, from :func:`ftsmc_pin.cli.build_parser`;
-* ``errors``: the exception hierarchy of :mod:`ftsmc_pin.errors`;
+* ``scenario_keys``: every key of a scenario file (`ftsmc_pin.scenario.keys`, the
+  reference and disturbance types of `ftsmc_pin.reference.parse`, the controllers of
+  `ftsmc_pin.scenario.build.CONTROLLERS` and their parameter dataclasses);
+* ``cli``: the ``ftsmc-pin`` commands and options, from `ftsmc_pin.cli.build_parser`;
+* ``errors``: the exception hierarchy of `ftsmc_pin.errors`;
 * ``api``: a mkdocstrings directive for every name of ``ftsmc_pin.__all__``.
 """
 

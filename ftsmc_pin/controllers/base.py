@@ -1,27 +1,29 @@
 r"""The controller interface shared by the FTSMC and every baseline.
 
-A controller sees only a :class:`~ftsmc_pin.interfaces.Measurement`, a
-:class:`~ftsmc_pin.interfaces.ReferenceSample` and the nominal
-:class:`~ftsmc_pin.interfaces.ControlModel`; it never sees the simulator or the true plant,
+A controller sees only a [`Measurement`][ftsmc_pin.interfaces.Measurement], a
+[`ReferenceSample`][ftsmc_pin.interfaces.ReferenceSample] and the nominal
+[`ControlModel`][ftsmc_pin.interfaces.ControlModel]; it never sees the simulator or the true plant,
 so the same object can run on a simulated plant, a recorded log or a real robot.
 
 Two ways to write one:
 
-* a plain Python subclass of :class:`Controller` with a NumPy ``update()`` — it runs in the
+* a plain Python subclass of [`Controller`][ftsmc_pin.controllers.base.Controller] with a NumPy
+  ``update()`` — it runs in the
   simulator's loop as it is, only slower;
-* a :class:`CompiledController`: the law is one compiled function
-  ``law(params, state, io) -> int`` (see :func:`ftsmc_pin._jit.jit`) over
+* a [`CompiledController`][ftsmc_pin.controllers.base.CompiledController]: the law is one compiled
+  function
+  ``law(params, state, io) -> int`` (see `ftsmc_pin._jit.jit`) over
 
   - ``params``: a structured array of shape (nv,), one record of gains per joint (read by
     name: ``params[i].alpha5``), or a tuple (options, gains) for a law with options that hold
     for every joint (the FTSMC: which reaching law, implicit or explicit, T_Obs...), options
     being a structured array of one typed record (bool and integer fields);
   - ``state``: a float64 array, the law's internal state (observer, adaptive gains, clock);
-  - ``io``: a float64 array laid out by :class:`IOBuffer`: inputs t, q, q̇, y_des, ẏ_des,
+  - ``io``: a float64 array laid out by `IOBuffer`: inputs t, q, q̇, y_des, ẏ_des,
     ÿ_des, g(x), h(x), h(x)⁻¹, the torque applied over the last period and (when available)
     the measured acceleration; outputs τ, s, D̂a, Θ̃1;
 
-  it returns 0, or a non-zero code that :attr:`CompiledController.errors` explains.
+  it returns 0, or a non-zero code that `CompiledController.errors` explains.
   ``update()`` fills ``io`` and calls the law; the simulator fills its own ``io`` and calls
   the same law, so the law a reader edits is the law that runs. Every library controller is
   written this way.
@@ -46,7 +48,8 @@ from ..validation import broadcast
 
 @dataclass
 class ControllerSignals:
-    """Internal signals a controller exposes for logging after each :meth:`Controller.update`.
+    """Internal signals a controller exposes for logging after each
+    [`Controller.update`][ftsmc_pin.controllers.base.Controller.update].
 
     Arrays have shape (nv,); a signal a controller does not have is all NaN.
 
@@ -70,8 +73,8 @@ class ControllerSignals:
 class Controller(ABC):
     """Base class: ``reset()`` then one ``update()`` per control period.
 
-    Subclasses set the class attribute :attr:`name` (their default name) and fill
-    :attr:`signals` in :meth:`update`.
+    Subclasses set the class attribute `name` (their default name) and fill
+    `signals` in [`update`][ftsmc_pin.controllers.base.Controller.update].
 
     Args:
         nv: number of controlled joints.
@@ -134,8 +137,8 @@ IO_TIME, IO_HAS_ACCELERATION = 0, 1
 @jit
 def io_offsets(nv):
     """Where each field of an io array starts: (q, q̇, y_des, ẏ_des, ÿ_des, g, τ_applied,
-    q̈_meas, h, h⁻¹, τ, s, D̂a, Θ̃1), after the scalars :data:`IO_TIME` and
-    :data:`IO_HAS_ACCELERATION`; h and h⁻¹ are nv × nv, row by row."""
+    q̈_meas, h, h⁻¹, τ, s, D̂a, Θ̃1), after the scalars `IO_TIME` and
+    `IO_HAS_ACCELERATION`; h and h⁻¹ are nv × nv, row by row."""
     q = IO_HAS_ACCELERATION + 1
     h = q + 8 * nv
     tau = h + 2 * nv * nv
@@ -143,7 +146,7 @@ def io_offsets(nv):
             h, h + nv * nv, tau, tau + nv, tau + 2 * nv, tau + 3 * nv)  # fmt: skip
 
 
-#: Names of the fields of :func:`io_offsets`, in its order: ``io_offsets(nv)[IO_G]`` is where g
+#: Names of the fields of `io_offsets`, in its order: ``io_offsets(nv)[IO_G]`` is where g
 #: starts.
 (IO_Q, IO_V, IO_Q_DES, IO_V_DES, IO_A_DES, IO_G, IO_TAU_APPLIED, IO_A_MEAS, IO_H, IO_H_INV,
  IO_TAU, IO_S, IO_D_HAT, IO_OBS_ERROR) = range(14)  # fmt: skip
@@ -204,7 +207,7 @@ class IOBuffer:
 
     Args:
         nv: number of joints.
-        array: an existing float64 array of :meth:`size` elements to view (default: a new one).
+        array: an existing float64 array of `size` elements to view (default: a new one).
     """
 
     def __init__(self, nv: int, array: FloatArray | None = None) -> None:
@@ -269,9 +272,9 @@ def _joint_vector(name: str, x: object, nv: int) -> FloatArray:
 class CompiledController(Controller):
     """A controller whose law is one compiled function (see the module docstring).
 
-    Subclasses set :attr:`law`, build :attr:`law_params` (a structured array of shape (nv,),
-    or a tuple (options, gains): see the module docstring) and :attr:`law_state` in
-    ``__init__``, and write :meth:`reset`.
+    Subclasses set `law`, build `law_params` (a structured array of shape (nv,),
+    or a tuple (options, gains): see the module docstring) and `law_state` in
+    ``__init__``, and write [`reset`][ftsmc_pin.controllers.base.Controller.reset].
 
     Attributes:
         law_params: the parameters as the law reads them.
@@ -308,7 +311,7 @@ class CompiledController(Controller):
         return self.errors.get(int(code), f"the control law returned error code {code}")
 
     def runs_compiled(self) -> bool:
-        """Whether the simulator may call :attr:`law` directly: ``update`` is the one of this
+        """Whether the simulator may call `law` directly: ``update`` is the one of this
         class (a subclass that overrides ``update`` in Python runs through it instead)."""
         return type(self).update is CompiledController.update
 
@@ -316,15 +319,15 @@ class CompiledController(Controller):
 class StatelessLaw(CompiledController):
     """A compiled law without internal state, whose gains are one parameter dataclass.
 
-    Subclasses set :attr:`law`, :attr:`params_type` (its defaults are the default gains) and
-    :attr:`dtype` (the record the law reads; its fields are read from the parameters by
-    :meth:`record_fields`).
+    Subclasses set `law`, `params_type` (its defaults are the default gains) and
+    `dtype` (the record the law reads; its fields are read from the parameters by
+    [`record_fields`][ftsmc_pin.controllers.base.StatelessLaw.record_fields]).
 
     Args:
         nv: number of controlled joints.
         dt: control period [s] (the law is static; dt is kept for the common interface).
         params: gains; ``params_type()`` by default.
-        name: the instance's name (see :class:`Controller`).
+        name: the instance's name (see [`Controller`][ftsmc_pin.controllers.base.Controller]).
     """
 
     params_type: ClassVar[type]

@@ -18,7 +18,7 @@ The baseline of the paper's Example 2, implemented as printed there, per joint i
 
 with q'_1 = q − y_des and q'_2 = q̇ − ẏ_des the position and velocity tracking errors
 (PAPER-NOTES item 6; the paper's Ξ1, Ξ2). Since Z_0 q̇ + G_0 = −M_0 g(x), Eq. 56 is
-u = M_0 [ÿ_d − g − (…)], which only needs :meth:`ControlModel.terms`.
+u = M_0 [ÿ_d − g − (…)], which only needs `ControlModel.terms`.
 
 Decisions, each checked against the closed loop:
 
@@ -46,7 +46,7 @@ Decisions, each checked against the closed loop:
 * **Adaptation** is integrated by forward Euler once per control period: the torque at t_k
   uses b̂(t_k), then b̂(t_{k+1}) = b̂(t_k) + dt · (Eq. 57 at t_k). The gains never decrease.
 
-The law is one compiled function, :func:`boukattaya_step`; the class validates the gains and
+The law is one compiled function, `boukattaya_step`; the class validates the gains and
 holds the adaptive gains.
 """
 
@@ -196,7 +196,7 @@ def boukattaya_step(params, state, io):
 class Boukattaya(CompiledController):
     """Adaptive nonsingular fast terminal sliding mode control (Eq. 55–57), per joint.
 
-    The law is :func:`boukattaya_step`.
+    The law is `boukattaya_step`.
 
     Args:
         nv: number of controlled joints.

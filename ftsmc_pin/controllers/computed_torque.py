@@ -9,7 +9,7 @@ with Ξ_1 = q − y_des, Ξ_2 = q̇ − ẏ_des (Eq. 2), C_0 q̇ + G_0 = −M_0 
 K_p = ω_n², K_d = 2 ζ ω_n. On the plant q̈ = g + M_0⁻¹τ + D_a (Eq. 2) each joint's error obeys
 the linear system Ξ̈_1 + K_d Ξ̇_1 + K_p Ξ_1 = D_a: exact tracking when the model is exact, and
 for ζ ≥ 1 (non-negative impulse response of integral 1/ω_n²) a steady error bounded by
-sup|D_a| / ω_n². The law is one compiled function, :func:`computed_torque_step`.
+sup|D_a| / ω_n². The law is one compiled function, `computed_torque_step`.
 Not in the paper; it shows what model knowledge alone achieves.
 """
 
@@ -92,7 +92,7 @@ def computed_torque_step(params, state, io):
 
 class ComputedTorquePD(StatelessLaw):
     """Computed torque with PD feedback on the nominal model (no sliding variable); law:
-    :func:`computed_torque_step`.
+    `computed_torque_step`.
 
     Args:
         nv: number of controlled joints.

@@ -8,17 +8,19 @@ Per joint i (Eq. 52–54; the vector form for several joints multiplies by h(x)�
 * reaching part, Eq. (30) (default): u_b = ψ(s) χ(s)^φ(s) sign(s) + α5 s + α6 tanh(s/ν1),
   or Eq. (22): u_b = α4 χ(s)^φ(s) sign(s) + α5 s + α6 sign(s);
 * switching gain (Eq. 19): α6 = α6* + |D̂a| + η for t ≤ T_Obs, α6* after, with t counted
-  from the first update after :meth:`FTSMC.reset` and T_Obs from Eq. (13) unless given;
+  from the first update after [`FTSMC.reset`][ftsmc_pin.controllers.ftsmc.FTSMC.reset] and T_Obs
+  from Eq. (13) unless given;
 * torque (Eq. 20): u = −h(x)⁻¹ (u_a + u_b) = −M0 (u_a + u_b) [N·m].
 
-Options of :class:`~ftsmc_pin.params.SlidingParams` beside the printed law:
+Options of [`SlidingParams`][ftsmc_pin.params.SlidingParams] beside the printed law:
 ``smooth_sign`` (tanh(s/ν1) also in the first term of Eq. 30, PAPER-NOTES item 8) and
 ``high_degree_limit`` (saturation of χ(s)^φ(s), PAPER-NOTES item 9).
 
-Where it lives: :func:`ftsmc_step` is the whole per-period law (observer included), written
-once with the pieces :func:`sliding_variable`, :func:`sliding_rate_terms`,
-:func:`switching_gain` and :func:`reaching_term` (scalar functions of one joint); the
-:class:`FTSMC` class validates the gains, holds the state and calls it in ``update()``, and the
+Where it lives: `ftsmc_step` is the whole per-period law (observer included), written
+once with the pieces `sliding_variable`, `sliding_rate_terms`,
+`switching_gain` and `reaching_term` (scalar functions of one joint); the
+[`FTSMC`][ftsmc_pin.controllers.ftsmc.FTSMC] class validates the gains, holds the state and calls
+it in ``update()``, and the
 simulator calls the same function.
 
 Sampled data (measured in tests/test_ftsmc.py, printed gains, dt = 1 ms, double integrator):
@@ -29,7 +31,7 @@ oscillates with period two (|s| ≈ 2·10⁻³ rad/s before T_Obs, 6.6·10⁻⁴
 
 ``discretization="implicit"`` samples the set-valued law by backward Euler instead (Acary &
 Brogliato 2010; Polyakov, Efimov & Brogliato 2019): with s_k measured, z solves
-z + dt·R(z) ∋ s_k (:func:`implicit_sliding`) and u_b = (s_k − z)/dt, so the nominal
+z + dt·R(z) ∋ s_k (`implicit_sliding`) and u_b = (s_k − z)/dt, so the nominal
 discrete loop lands on s_{k+1} = z: |s| never increases, reaches 0 exactly (z = 0 once
 |s_k| ≤ dt·R(0⁺)) and stays there, from any s(0). The FVECDO's correction is sampled the same
 way. One compiled law: the choice is an option of the law's record (``implicit``).
@@ -172,7 +174,7 @@ def sliding_variable(xi1, xi2, p):
     Args:
         xi1: tracking error Ξ1 = y − y_des [rad].
         xi2: its rate Ξ2 = ẏ − ẏ_des [rad/s].
-        p: the joint's gains (a record of :data:`FTSMC_DTYPE`).
+        p: the joint's gains (a record of `FTSMC_DTYPE`).
     """
     return xi2 + p.theta1 * sig(xi1, p.omega) + p.theta2 * math.tanh(xi1 / p.nu1)
 
@@ -227,11 +229,11 @@ def reaching_term(s, alpha6, p, law):
 def implicit_sliding(s, alpha6, p, law):
     r"""Backward-Euler step of ṡ = −R(s): the z with z + dt·R(z) ∋ ``s`` [rad/s], one joint.
 
-    R(x) = :func:`reaching_term` (x, α6, p, law), the very function the explicit law applies, with
+    R(x) = `reaching_term` (x, α6, p, law), the very function the explicit law applies, with
     its sign read as the set-valued Sgn (Sgn(0) = [−1, 1]); R is odd and increasing, so z is
     unique and lies between 0 and s, and z = 0 when |s| ≤ dt·R(0⁺) (c1c4 for Eq. 30, α4 + α6
     for Eq. 22, 0 with ``smooth_sign``); dt is ``law.dt``. Solved by
-    :func:`~ftsmc_pin.functions.backward_euler_step`, the solver of the observer's implicit
+    `backward_euler_step`, the solver of the observer's implicit
     step too. The applied reaching term is
     u_b = (s − z)/dt, an element of R(z).
     """
@@ -243,7 +245,7 @@ def implicit_sliding(s, alpha6, p, law):
 
 @jit
 def implicit_reaching_periods(s0, alpha6, p, law, band, max_periods):
-    """Periods the implicit reaching map s ↦ z(s) (:func:`implicit_sliding`, α6 fixed) takes
+    """Periods the implicit reaching map s ↦ z(s) (`implicit_sliding`, α6 fixed) takes
     from s0 into |s| ≤ ``band`` (``max_periods`` + 1 if it does not within that many)."""
     s = s0
     for k in range(max_periods + 1):
@@ -261,13 +263,13 @@ def ftsmc_step(params, state, io):
     reaching term, α6 from Eq. (19) with t counted from the first update since the reset.
 
     Args:
-        params: (options, gains): one record of :data:`LAW_DTYPE` (in an array of one) and
-            one record of :data:`FTSMC_DTYPE` per joint.
+        params: (options, gains): one record of `LAW_DTYPE` (in an array of one) and
+            one record of `FTSMC_DTYPE` per joint.
         state: the law's state array (by name: `ftsmc_parts`), updated in place.
         io: inputs and outputs (`IOBuffer`).
 
     Returns:
-        0, or :data:`NEEDS_ACCELERATION`.
+        0, or `NEEDS_ACCELERATION`.
     """
     options, gains = params
     law = options[0]
@@ -325,11 +327,11 @@ class FTSMC(CompiledController):
     r"""The proposed controller: FTSMC (Eq. 20–22/30) with the FVECDO (Eq. 8–10).
 
     With the tracking error Ξ1 = y − y_des and its rate Ξ2 = ẏ − ẏ_des, the sliding variable
-    is s = Ξ2 + ϑ1 sig(Ξ1)^Ω + ϑ2 tanh(Ξ1/ν1) (Eq. 16, :func:`sliding_variable`). The torque
+    is s = Ξ2 + ϑ1 sig(Ξ1)^Ω + ϑ2 tanh(Ξ1/ν1) (Eq. 16, `sliding_variable`). The torque
     is u = −h(x)⁻¹(u_a + u_b) (Eq. 20): u_a is the equivalent term of Eq. 21, which uses the
     observer's estimate D̂a, and u_b the reaching law of Eq. 30,
-    ψ(s) χ^φ(s) sign(s) + α5 s + α6 tanh(s/ν1), or of Eq. 22 (:func:`reaching_term`).
-    The law is :func:`ftsmc_step`.
+    ψ(s) χ^φ(s) sign(s) + α5 s + α6 tanh(s/ν1), or of Eq. 22 (`reaching_term`).
+    The law is `ftsmc_step`.
 
     Args:
         nv: number of controlled joints.
@@ -347,15 +349,15 @@ class FTSMC(CompiledController):
         discretization: how the law is sampled: ``"explicit"`` (default, the paper's scheme:
             Eq. 30/22 evaluated at s_k, the observer's correction by explicit Euler) or
             ``"implicit"`` (backward Euler of the set-valued law: u_b = (s_k − z)/dt with
-            z + dt·R(z) ∋ s_k, :func:`implicit_sliding`, and the observer's correction by
-            :func:`~ftsmc_pin.observer.implicit_error_step`).
+            z + dt·R(z) ∋ s_k, `implicit_sliding`, and the observer's correction by
+            `implicit_error_step`).
         name: the instance's name (files, metrics); ``"ftsmc"`` by default.
 
     Attributes:
-        law_gains: the gains as the law reads them, one record of :data:`FTSMC_DTYPE` per
+        law_gains: the gains as the law reads them, one record of `FTSMC_DTYPE` per
             joint (sliding and observer gains, by name).
-        law_options: the law's options, one record of :data:`LAW_DTYPE` (in an array of one).
-        law_params: (``law_options``, ``law_gains``), what :func:`ftsmc_step` is called with.
+        law_options: the law's options, one record of `LAW_DTYPE` (in an array of one).
+        law_params: (``law_options``, ``law_gains``), what `ftsmc_step` is called with.
         law_state: the law's state, one float64 array (what `ftsmc_step` updates).
         state: the same state by name (`FTSMCState`: records viewing ``law_state``).
         t_bound: the proven bound of the law in use [s]: Eq. 24 (with the derived T'_s) for

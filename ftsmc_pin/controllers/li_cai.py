@@ -17,7 +17,7 @@ Substituting Eq. 44–45 gives exactly
 
 R(s) = c1 sig(s)^o1 + c2 sig(s)^o2 + k' tanh(ρ̄ s/2), a stable law: signs and exponents as
 printed are consistent. b1 ≥ 1 and b2 ≥ 1 keep every power non-singular at Ξ1 = 0, z = 0.
-The law is one compiled function, :func:`li_cai_step`.
+The law is one compiled function, `li_cai_step`.
 No disturbance estimate is used; the k' term (k' ≥ |D_a|) rejects D_a up to its boundary layer.
 Measured on the pendulum (1 ms sampling, IV1, 10 s): |Ξ1| < 2e-2 rad from 1.08 s on, RMS 6.5e-3
 rad over t ≥ 5 s; |Ξ1| < 1e-3 is never held under D_a (the tanh boundary layer), but is from
@@ -58,7 +58,7 @@ def smooth_reaching(s, c1, c2, o1, o2, k, rho):
 
 
 def check_reaching_gains(c1: float, c2: float, o1: float, o2: float, k: float, rho: float) -> None:
-    """Validate the gains of :func:`smooth_reaching` (shared by Eq. 44 and Eq. 47).
+    """Validate the gains of `smooth_reaching` (shared by Eq. 44 and Eq. 47).
 
     Raises:
         InvalidParameter: a gain is not a finite real number or violates its constraint.
@@ -148,7 +148,7 @@ def li_cai_step(params, state, io):
 
 class LiCai(StatelessLaw):
     """Li & Cai's fixed-time SMC (Eq. 43–45), joint by joint for nv >= 1 (law:
-    :func:`li_cai_step`).
+    `li_cai_step`).
 
     Args:
         nv: number of controlled joints.

@@ -20,7 +20,7 @@ since (b+1)/2 < 1). On s = 0 the error decays exponentially, Ξ1(t) =
 Ξ1(t0) e^(−c (t − t0)): the surface is linear, so only the reaching is fixed-time. The k' term
 (k' ≥ |D_a|) rejects D_a up to its boundary layer of width ~ 1/ρ̄.
 
-The law is one compiled function, :func:`variable_exponent_step`.
+The law is one compiled function, `variable_exponent_step`.
 
 Default gains (chosen once, before any simulation, to match the baselines of Example 1 and
 not tuned on results): k1 = k2 = 1, b = 5/9, k' = 2, ρ̄ = 100 as in Eq. 44 and 47; p = 5/3
@@ -130,7 +130,7 @@ def variable_exponent_step(params, state, io):
 
 class VariableExponentStandIn(StatelessLaw):
     """Variable-exponent reaching-law SMC, a labelled stand-in for Moulay et al. (nv >= 1);
-    law: :func:`variable_exponent_step`.
+    law: `variable_exponent_step`.
 
     Args:
         nv: number of controlled joints.

@@ -28,8 +28,8 @@ Variants (``YangYangParams.variant``), all reachable so that each can be reporte
   leaves ṡ a residual Ξ2 (1 + A)(1 − (1 + A)^(−b2+1)), A = ā1 b1 |Ξ1|^(b1−1), unjustified by
   Eq. 46, so it is offered for comparison only.
 
-The law is one compiled function, :func:`yang_yang_step`.
-R(s) is :func:`~ftsmc_pin.controllers.li_cai.smooth_reaching` with k'(e^(ρ̄s) − 1)/(e^(ρ̄s) + 1) =
+The law is one compiled function, `yang_yang_step`.
+R(s) is `smooth_reaching` with k'(e^(ρ̄s) − 1)/(e^(ρ̄s) + 1) =
 k' tanh(ρ̄s/2). b1 ≥ 1 and 1 ≤ b2 < 2 keep every power non-singular.
 
 Measured on the pendulum (1 ms sampling, tests/test_yang_yang.py): as printed it diverges from
@@ -125,7 +125,7 @@ class YangYangParams(ParamSet):
         )
 
 
-#: The options of the whole law (one record): ``variant``, the index in :data:`VARIANTS` of
+#: The options of the whole law (one record): ``variant``, the index in `VARIANTS` of
 #: the equivalent term of Eq. 47.
 YANG_YANG_LAW_DTYPE = np.dtype([("variant", np.int8)])
 DERIVED, AS_PRINTED, SIGN_FIXED = Variant.DERIVED, Variant.AS_PRINTED, Variant.SIGN_FIXED
@@ -142,7 +142,7 @@ def sliding_variable(xi1, xi2, p):
 @jit
 def equivalent_term(xi1, xi2, p, variant):
     """The equivalent-control term of Eq. 47 [rad/s²] for one joint, as ``variant`` says
-    (:data:`DERIVED`, :data:`AS_PRINTED` or :data:`SIGN_FIXED`)."""
+    (`DERIVED`, `AS_PRINTED` or `SIGN_FIXED`)."""
     slope = 1.0 + p.a1 * p.b1 * abs(xi1) ** (p.b1 - 1.0)  # ∂s/∂Ξ1
     if variant == Variant.AS_PRINTED:
         return -sig(xi2 * slope, 2.0 - p.b2) / (p.a2 * p.b2)
@@ -155,8 +155,8 @@ def equivalent_term(xi1, xi2, p, variant):
 def yang_yang_step(params, state, io):
     """u of Eq. 47 for every joint [N·m] (the pendulum: cart force [N]).
 
-    ``params`` is (options, gains): one record of :data:`YANG_YANG_LAW_DTYPE` (in an array of
-    one) and one record of :data:`YANG_YANG_DTYPE` per joint.
+    ``params`` is (options, gains): one record of `YANG_YANG_LAW_DTYPE` (in an array of
+    one) and one record of `YANG_YANG_DTYPE` per joint.
     """
     options, gains = params
     variant = options[0].variant
@@ -183,7 +183,7 @@ def yang_yang_step(params, state, io):
 
 class YangYang(StatelessLaw):
     """Yang & Yang's finite-time SMC (Eq. 46–47), joint by joint for nv >= 1 (law:
-    :func:`yang_yang_step`).
+    `yang_yang_step`).
 
     Args:
         nv: number of controlled joints.

@@ -1,4 +1,4 @@
-"""The true plant on MuJoCo: a :class:`~ftsmc_pin.interfaces.Plant` whose q̈ is MuJoCo's
+"""The true plant on MuJoCo: a [`Plant`][ftsmc_pin.interfaces.Plant] whose q̈ is MuJoCo's
 (``mj_forward``), integrated by the simulator's RK4 or advancing itself with ``mj_step``."""
 
 from __future__ import annotations
@@ -41,7 +41,7 @@ _NO_RESET = int(_D.mjDSBL_AUTORESET)
 @jit
 def _load(q, v, tau, coulomb, smoothing, qpos, qvel, force):
     """qpos = q, qvel = v, force = τ − coulomb·tanh(q̇/ε) (ε = ``smoothing``; the law of
-    :func:`ftsmc_pin.friction.add_friction` with no viscous term, which MuJoCo's dof_damping
+    `ftsmc_pin.friction.add_friction` with no viscous term, which MuJoCo's dof_damping
     holds); False if an input is not finite."""
     finite = True
     for i in range(q.size):
@@ -100,23 +100,27 @@ def _full_mass(model: mujoco.MjModel, data: mujoco.MjData) -> FloatArray:
 
 
 class MujocoPlant:
-    """The true system on MuJoCo: implements :class:`~ftsmc_pin.interfaces.Plant`.
+    """The true system on MuJoCo: implements [`Plant`][ftsmc_pin.interfaces.Plant].
 
-    Build it with :func:`mujoco_plant`. ``forward_dynamics`` is MuJoCo's q̈ (``mj_forward``
+    Build it with [`mujoco_plant`][ftsmc_pin.mujoco.plant.mujoco_plant]. ``forward_dynamics`` is
+    MuJoCo's q̈ (``mj_forward``
     with q, q̇ and the generalized force τ + τ_f set); with an ``mj_step`` integrator the
-    simulator also calls :meth:`advance` once per control period.
+    simulator also calls [`advance`][ftsmc_pin.mujoco.plant.MujocoPlant.advance] once per control
+    period.
 
     Attributes:
         engine: ``"mujoco"``.
-        integrator: what integrates it (:attr:`MujocoOptions.label`).
-        options: the :class:`MujocoOptions`.
+        integrator: what integrates it
+            ([`MujocoOptions.label`][ftsmc_pin.mujoco.options.MujocoOptions.label]).
+        options: the [`MujocoOptions`][ftsmc_pin.mujoco.options.MujocoOptions].
         nv, joint_names: the controlled joints, in the robot's order.
         model, data: the perturbed ``mujoco.MjModel`` and its ``MjData``.
         coulomb_friction: Coulomb coefficients of the toolkit's tanh law [N·m] (zeros with
             MuJoCo's frictionloss); coulomb_smoothing: its ε [rad/s].
-        actuator_limit: the MJCF's actuator torque limits (:func:`actuator_limits`), inf where
+        actuator_limit: the MJCF's actuator torque limits (`actuator_limits`), inf where
             none; the simulator applies the stricter of these and its own torque limit.
-        source: ``"urdf"`` or the MJCF path; perturbation: the :class:`Perturbation` applied.
+        source: ``"urdf"`` or the MJCF path; perturbation: the
+            [`Perturbation`][ftsmc_pin.robot.perturbation.Perturbation] applied.
     """
 
     engine = "mujoco"
@@ -175,15 +179,18 @@ class MujocoPlant:
 
     @property
     def steps_itself(self) -> bool:
-        """True with an mj_step integrator: the simulator then calls :meth:`advance` once per
+        """True with an mj_step integrator: the simulator then calls
+        [`advance`][ftsmc_pin.mujoco.plant.MujocoPlant.advance] once per
         control period instead of integrating RK4 stages."""
         return self.options.steps_itself
 
     def fast_path(self) -> FastPath:
         """The simulator's path (see `ftsmc_pin.interfaces.FastPath`): MuJoCo's
         q̈ without copies; the plant owns its friction (MuJoCo's damping and this plant's
-        tanh law); mj_step when :attr:`steps_itself`; the MJCF's actuator limits. A subclass
-        that overrides :meth:`forward_dynamics` gets its override called instead."""
+        tanh law); mj_step when [`steps_itself`][ftsmc_pin.mujoco.plant.MujocoPlant.steps_itself];
+        the MJCF's actuator limits. A subclass
+        that overrides [`forward_dynamics`][ftsmc_pin.mujoco.plant.MujocoPlant.forward_dynamics]
+        gets its override called instead."""
         own = uses_own(self, MujocoPlant, "forward_dynamics")
         return FastPath(
             dynamics=self._stage_dynamics if own else None, steps_itself=self.steps_itself,
@@ -191,7 +198,8 @@ class MujocoPlant:
         )  # fmt: skip
 
     def _stage_dynamics(self, q: FloatArray, v: FloatArray, tau: FloatArray) -> FloatArray:
-        """:meth:`forward_dynamics` for the simulator's requests: no copy, NaN (which stops
+        """[`forward_dynamics`][ftsmc_pin.mujoco.plant.MujocoPlant.forward_dynamics] for the
+        simulator's requests: no copy, NaN (which stops
         the run) for a non-finite input; returns MuJoCo's own qacc (read it before the next
         call)."""
         if not self._direct:
@@ -206,7 +214,7 @@ class MujocoPlant:
         return self._qacc
 
     def _set(self, q: FloatArray, v: FloatArray, tau: FloatArray) -> None:
-        """qpos, qvel and qfrc_applied = τ + τ_f (the tanh law of :mod:`ftsmc_pin.friction`)."""
+        """qpos, qvel and qfrc_applied = τ + τ_f (the tanh law of `ftsmc_pin.friction`)."""
         if self._tanh:
             add_friction(tau, v, self._zero, self.coulomb_friction, self.coulomb_smoothing,
                          self._total)  # fmt: skip
@@ -297,11 +305,13 @@ def mujoco_plant(
     """The true plant of ``robot`` on MuJoCo, with ``perturbation`` applied to MuJoCo's fields.
 
     Args:
-        robot: the nominal :class:`~ftsmc_pin.robot.Robot` (the controller's model).
-        perturbation: as for :meth:`Robot.perturbed <ftsmc_pin.robot.Robot.perturbed>`: a
-            :class:`Perturbation`, a name of ``robot.perturbations``, or ``None``.
+        robot: the nominal [`Robot`][ftsmc_pin.robot.Robot] (the controller's model).
+        perturbation: as for `Robot.perturbed <ftsmc_pin.robot.Robot.perturbed>`: a
+            [`Perturbation`][ftsmc_pin.robot.perturbation.Perturbation], a name of
+            ``robot.perturbations``, or ``None``.
         options: integrator, timestep, Coulomb model and an optional MJCF file
-            (:class:`MujocoOptions`; default: RK4 on MuJoCo's q̈, the model built from the URDF).
+            ([`MujocoOptions`][ftsmc_pin.mujoco.options.MujocoOptions]; default: RK4 on MuJoCo's
+            q̈, the model built from the URDF).
         locked_configuration: values of the joints the robot locks [rad or m], for an MJCF
             that has them (default 0).
 

@@ -1,4 +1,4 @@
-"""Matplotlib figures of closed-loop runs, read only from :class:`~ftsmc_pin.result.Result`.
+"""Matplotlib figures of closed-loop runs, read only from [`Result`][ftsmc_pin.result.Result].
 
 The figures reproduce those of the paper's two examples:
 
@@ -17,7 +17,7 @@ control input of one controller        –                   Fig. 13, 14
 plus an overlay of all controllers' errors and torques, and the settling-time sweep against
 the size of the initial error (PAPER-NOTES §9), with the bound T' of Eq. 24 as a line.
 
-Every figure is a :class:`matplotlib.figure.Figure` built without pyplot (no global state,
+Every figure is a `matplotlib.figure.Figure` built without pyplot (no global state,
 no display needed; PNGs are written by the Agg canvas). Each ``*_figure`` function returns the
 Figure (tests read its line data back); each ``plot_*`` function writes PNGs into a folder and
 returns the paths written. Runs that diverged or were interrupted (shorter arrays, NaN, inf)
@@ -30,7 +30,7 @@ Modules: ``style`` (what every figure shares), ``tracking``, ``disturbance``, ``
 
 Assumption 1 (|h(x)| ≥ b) fails for the pendulum (PAPER-NOTES §2); when a result's ``meta``
 holds ``"assumption1_violation_times"`` (sample times [s], or ``[start, end]`` pairs) those
-instants are shaded on the tracking and error plots by :func:`mark_events`.
+instants are shaded on the tracking and error plots by `mark_events`.
 """
 
 from __future__ import annotations

@@ -45,7 +45,7 @@ def initial_conditions_figure(
         quantity: ``"position"`` (Ξ1) or ``"velocity"`` (Ξ2).
         band: settling band on the log plot (None: no line).
         markers: named times [s] drawn as vertical lines.
-        style: labels, units and dpi (default :data:`ARM_STYLE`).
+        style: labels, units and dpi (default `ARM_STYLE`).
     """
     style = style or ARM_STYLE
     if quantity not in ("position", "velocity"):
@@ -106,7 +106,7 @@ def sweep_figure(
         duration: the runs' duration [s]; the "did not settle" crosses are drawn there.
         labels: controller name → legend label (default: the style's labels).
         x_label: label of the x axis, with its unit.
-        style: labels, units and dpi (default :data:`ARM_STYLE`).
+        style: labels, units and dpi (default `ARM_STYLE`).
     """
     style = style or ARM_STYLE
     names = labels if labels is not None else style.labels

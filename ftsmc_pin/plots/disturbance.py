@@ -48,7 +48,7 @@ def disturbance_figure(
     """Lumped disturbance D_a against its estimate D̂a (Eq. 10), a zoom, and the estimation error.
 
     Paper: Fig. 12 (arm), Fig. 6 (pendulum). Per joint (a column each up to
-    :data:`~ftsmc_pin.plots.style.MAX_JOINT_COLUMNS` joints, else a row each, with the three
+    `MAX_JOINT_COLUMNS` joints, else a row each, with the three
     panels side by side):
 
     - top: D_a = q̈ − g(x) − h(x)τ (Eq. 2), thin black, drawn over D̂a, wide and translucent,
@@ -60,9 +60,9 @@ def disturbance_figure(
       drive to zero within T_Obs (Eq. 13).
 
     Args:
-        result: a run whose controller has an observer (see :func:`has_observer`).
+        result: a run whose controller has an observer (see `has_observer`).
         markers: named times [s] drawn as vertical lines, e.g. ``{"T_Obs": 4.92}``.
-        style: labels, units and dpi (default :data:`ARM_STYLE`).
+        style: labels, units and dpi (default `ARM_STYLE`).
         zoom_samples: number of samples of the middle row (≥ 2).
     """
     style = style or ARM_STYLE

@@ -50,7 +50,7 @@ def _worker_run(index: int) -> tuple[int, str | None]:  # pragma: no cover  (in 
 
 
 class FigureBatch:
-    """Figures being written by worker processes: start with the jobs, then :meth:`wait`.
+    """Figures being written by worker processes: start with the jobs, then `wait`.
 
     The calling process is free meanwhile (it writes the animation). Used as a context
     manager, the workers are stopped on leaving, whatever happened.

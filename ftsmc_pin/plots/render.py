@@ -89,7 +89,7 @@ def _reducible(line: Line2D, ax: Axes) -> bool:
 
 def reduce_lines(fig: Figure) -> int:
     """Reduce every long time-series line of ``fig`` to its pixel extremes (at the figure's
-    current layout and dpi; :func:`pixel_extremes`). Returns the number of lines reduced."""
+    current layout and dpi; `pixel_extremes`). Returns the number of lines reduced."""
     reduced = 0
     for ax in fig.axes:
         width = max(1.0, ax.get_window_extent().width)
@@ -119,7 +119,7 @@ def render_png(fig: Figure, path: Path, dpi: int, *, reduce: bool = True) -> Pat
     the Agg canvas at ``dpi`` and write it as PNG to ``path``; returns ``path``.
 
     The pixels are those of ``fig.savefig(path, dpi=dpi)`` when ``reduce`` is False; with it,
-    the same extremes per pixel column (:func:`pixel_extremes`). The figure keeps the reduced
+    the same extremes per pixel column (`pixel_extremes`). The figure keeps the reduced
     lines and no layout engine afterwards (it was made to be written)."""
     canvas = FigureCanvasAgg(fig)
     fig.set_dpi(dpi)

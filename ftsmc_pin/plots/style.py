@@ -40,7 +40,7 @@ DEFAULT_LABELS: Mapping[str, str] = MappingProxyType(
 #: x label of the sweep figure: the norm mixes the position error [rad] and the rate [rad/s].
 SWEEP_X_LABEL = "initial error ‖(Ξ1(0), Ξ2(0))‖₂ (Ξ1 in rad, Ξ2 in rad/s)"
 
-#: Key of :attr:`Result.meta` listing the times where Assumption 1 fails (|h(x)| < b).
+#: Key of `Result.meta` listing the times where Assumption 1 fails (|h(x)| < b).
 ASSUMPTION1_KEY = "assumption1_violation_times"
 
 _Quantity = Literal["position", "velocity"]
@@ -215,7 +215,7 @@ def _safe_name(text: str) -> str:
 #: disturbance figure, the torque panels) does so up to this many joints; beyond, each joint
 #: gets a row (the columns would be too narrow for their titles and tick labels).
 MAX_JOINT_COLUMNS = 3
-#: Beyond this many rows (joints), rows are :data:`COMPACT_ROW_FACTOR` × ``row_height`` tall,
+#: Beyond this many rows (joints), rows are `COMPACT_ROW_FACTOR` × ``row_height`` tall,
 #: so a 17-joint robot's figure stays one screen-scrollable page.
 MANY_ROWS, COMPACT_ROW_FACTOR = 8, 0.7
 

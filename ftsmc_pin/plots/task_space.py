@@ -32,9 +32,10 @@ def task_space_figure(
     distance between the end effector and the path over time [mm], log scale.
 
     Args:
-        results: the runs (same robot) of a :class:`~ftsmc_pin.reference.TaskSpaceReference`.
+        results: the runs (same robot) of a
+            [`TaskSpaceReference`][ftsmc_pin.reference.TaskSpaceReference].
         reference: that reference (its path and the robot's kinematics).
-        style: dpi and labels (default :data:`ARM_STYLE`).
+        style: dpi and labels (default `ARM_STYLE`).
     """
     style = style or ARM_STYLE
     if not hasattr(reference, "tracking_error"):
@@ -87,7 +88,7 @@ def task_space_figure(
 def plot_task_space(
     results: Sequence[Result], reference, out: str | Path, *, style: PlotStyle | None = None
 ) -> list[Path]:
-    """Write ``task_space.png`` (:func:`task_space_figure`) into ``out``; returns its path."""
+    """Write ``task_space.png`` (`task_space_figure`) into ``out``; returns its path."""
     style = style or ARM_STYLE
     return [_save(task_space_figure(results, reference, style=style), Path(out) / "task_space.png",
                   style)]  # fmt: skip

@@ -50,7 +50,7 @@ LIMIT_LABEL = "torque limit (value in each panel's title)"
 
 def _limit_in_view(limit: float | None, ys: Sequence[FloatArray]) -> bool:
     """Whether the ±limit lines can be drawn without stretching the axis far beyond the data
-    (:data:`BOUND_IN_VIEW`)."""
+    (`BOUND_IN_VIEW`)."""
     if limit is None:
         return False
     peaks = [float(np.max(np.abs(y[np.isfinite(y)]))) for y in ys if np.isfinite(y).any()]
@@ -61,7 +61,7 @@ def _draw_limit(
     ax: Axes, limit: float | None, unit: str, ys: Sequence[FloatArray]
 ) -> tuple[float | None, str]:
     """Dashed red lines at ±limit (one legend entry for every panel), when they do not
-    stretch the axis far beyond the curves ``ys`` (:data:`BOUND_IN_VIEW`).
+    stretch the axis far beyond the curves ``ys`` (`BOUND_IN_VIEW`).
 
     Returns the limit drawn (None if not drawn) and the note for the panel's title:
     ``"limit ±87 N·m"``, or ``"limit ±2000 N, off scale"`` when the lines are not drawn.
@@ -112,7 +112,7 @@ def _clip_and_annotate(
     unit: str,
     limit: float | None,
 ) -> list[str]:
-    """Set a robust y-range (see :func:`robust_range`) and mark the peaks it cuts off.
+    """Set a robust y-range (see `robust_range`) and mark the peaks it cuts off.
 
     Each curve that leaves the range gets a triangle at the axis edge at the time of its
     largest |value| and a line of text "label: peak P unit at t = T s", in a box at the top
@@ -186,10 +186,10 @@ def torque_panels_figure(
     style: PlotStyle | None = None,
 ) -> Figure:
     """The control input of every controller, one row per controller, one column per joint
-    (up to :data:`~ftsmc_pin.plots.style.MAX_JOINT_COLUMNS` joints; beyond, one column per
+    (up to `MAX_JOINT_COLUMNS` joints; beyond, one column per
     controller and one row per joint).
 
-    Each panel has its own robust range (:func:`robust_range`): a controller's rare spikes
+    Each panel has its own robust range (`robust_range`): a controller's rare spikes
     are cut off, marked at the edge and written out with value and time, so its steady
     torque and chatter stay readable whatever the other controllers do. The torque limit of
     each run (``meta["torque_limit"]``) is drawn as dashed red lines.
@@ -316,7 +316,7 @@ def overlay_figure(
 ) -> Figure:
     """All controllers in one comparison: |Ξ1| in log scale (left) and τ (right) per joint.
 
-    The torque axes keep every controller readable: their range is :func:`robust_range` of
+    The torque axes keep every controller readable: their range is `robust_range` of
     the curves, and the peaks it cuts off (the FTSMC's spikes, Ω = 0.4's thousands of N·m)
     are marked at the edge and written out with their value and time. The first run's torque
     limit is drawn as dashed red lines.

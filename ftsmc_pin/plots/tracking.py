@@ -78,7 +78,7 @@ def tracking_figure(
     Args:
         results: one result per controller, same robot.
         quantity: ``"position"`` (q vs q_des [rad]) or ``"velocity"`` (v vs v_des [rad/s]).
-        style: labels, units and dpi (default :data:`ARM_STYLE`).
+        style: labels, units and dpi (default `ARM_STYLE`).
     """
     style = style or ARM_STYLE
     if quantity not in ("position", "velocity"):
@@ -159,7 +159,7 @@ def error_figure(
         band: settling band drawn as a horizontal line on the log plot [rad] or [rad/s]
             (None: no line).
         markers: named times [s] drawn as vertical lines, e.g. ``{"T_Obs": 4.92}``.
-        style: labels, units and dpi (default :data:`ARM_STYLE`).
+        style: labels, units and dpi (default `ARM_STYLE`).
     """
     style = style or ARM_STYLE
     if quantity not in ("position", "velocity"):

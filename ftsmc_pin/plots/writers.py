@@ -1,5 +1,5 @@
 """The PNG writers: each ``plot_*`` writes its figures into a folder and returns the paths;
-:func:`plot_all` writes every figure of a run."""
+`plot_all` writes every figure of a run."""
 
 from __future__ import annotations
 
@@ -202,7 +202,7 @@ def plot_sweep(
     style: PlotStyle | None = None,
     duration: float | None = None,
 ) -> list[Path]:
-    """Write ``sweep_settling_time.png`` (see :func:`sweep_figure`; ``duration``: the runs'
+    """Write ``sweep_settling_time.png`` (see `sweep_figure`; ``duration``: the runs'
     duration [s], where the "did not settle" crosses are drawn)."""
     style = style or ARM_STYLE
     fig = sweep_figure(records, bound=bound, x_label=x_label, style=style, duration=duration)
@@ -234,9 +234,9 @@ def plot_all(
         kind: ``"arm"`` (Example 2, input τ [N·m]) or ``"pendulum"`` (Example 1, input u [N]).
         markers: named times [s] drawn as vertical lines (T_Obs, T'...).
         band: settling band on the position error plots [rad].
-        labels: controller name → legend label, added to :data:`DEFAULT_LABELS`.
+        labels: controller name → legend label, added to `DEFAULT_LABELS`.
         initial_conditions: optional case → result map for Fig. 7–8.
-        sweep: optional settling-time sweep records (see :func:`sweep_figure`).
+        sweep: optional settling-time sweep records (see `sweep_figure`).
         sweep_bound: the bound T' [s] drawn on the sweep figure.
     """
     jobs = figure_jobs(

@@ -1,4 +1,5 @@
-"""The nominal :class:`Robot` (what the controller believes) and the :class:`PerturbedRobot`
+"""The nominal [`Robot`][ftsmc_pin.robot.models.Robot] (what the controller believes) and the
+[`PerturbedRobot`][ftsmc_pin.robot.models.PerturbedRobot]
 (the true plant the simulator integrates)."""
 
 from __future__ import annotations
@@ -31,7 +32,8 @@ from .rigid_body import _NO_LIMIT, _as_vector, _joint_kind, _RigidBody
 class Robot(_RigidBody):
     """Nominal rigid-body model M0, C0, G0 of a fixed-base robot with 1-DoF joints.
 
-    Implements :class:`~ftsmc_pin.interfaces.ControlModel`. Build it with :func:`load_robot`.
+    Implements [`ControlModel`][ftsmc_pin.interfaces.ControlModel]. Build it with
+    [`load_robot`][ftsmc_pin.robot.load_robot].
 
     Attributes:
         name: robot name (folder, URDF or example-robot-data name).
@@ -52,8 +54,8 @@ class Robot(_RigidBody):
             when only some have).
         readings: how the URDF's data was read where it is not literal (lines the run
             prints: ``robot/urdf_data``), and each inertia repair.
-        inertia_repairs: the :class:`~ftsmc_pin.robot.inertia.InertiaRepair` records.
-        end_effector_frame: frame traced by :meth:`frame_position` by default.
+        inertia_repairs: the `InertiaRepair` records.
+        end_effector_frame: frame traced by `frame_position` by default.
         perturbations: named perturbations of ``model.toml``.
         default_perturbation: the ``model.toml`` default, or ``None``.
 
@@ -153,9 +155,11 @@ class Robot(_RigidBody):
         """The true plant: an independent copy of this model with ``perturbation`` applied.
 
         Args:
-            perturbation: a :class:`Perturbation`, the name of one of :attr:`perturbations`, or
+            perturbation: a [`Perturbation`][ftsmc_pin.robot.perturbation.Perturbation], the name
+                of one of `perturbations`, or
                 ``None`` for no model error (only ``changes`` apply).
-            **changes: fields of :class:`Perturbation` overriding those of ``perturbation``.
+            **changes: fields of [`Perturbation`][ftsmc_pin.robot.perturbation.Perturbation]
+                overriding those of ``perturbation``.
 
         The nominal robot is never modified (the Pinocchio model is deep-copied).
         """
@@ -180,11 +184,11 @@ class Robot(_RigidBody):
 
 
 class PerturbedRobot(_RigidBody):
-    """True plant M, C, G of Eq. (48) with joint friction: a :class:`~ftsmc_pin.interfaces.Plant`.
+    """True plant M, C, G of Eq. (48) with joint friction: a [`Plant`][ftsmc_pin.interfaces.Plant].
 
     Attributes:
         nominal_name: name of the nominal robot it was built from.
-        perturbation: the :class:`Perturbation` applied.
+        perturbation: the [`Perturbation`][ftsmc_pin.robot.perturbation.Perturbation] applied.
         viscous_friction, coulomb_friction: per-joint coefficients (nv,) [N·m·s/rad], [N·m].
         coulomb_smoothing: ε of tanh(q̇/ε) [rad/s] (0: sign).
     """
@@ -239,7 +243,8 @@ class PerturbedRobot(_RigidBody):
     def fast_path(self) -> FastPath:
         """The simulator's path (see `ftsmc_pin.interfaces.FastPath`): ``pin.aba``
         of this model, the friction added by the simulator. A subclass that overrides
-        :meth:`forward_dynamics` gets the generic path through its override instead."""
+        [`forward_dynamics`][ftsmc_pin.robot.models.PerturbedRobot.forward_dynamics] gets the
+        generic path through its override instead."""
         if not uses_own(self, PerturbedRobot, "forward_dynamics"):
             return FastPath(engine="pinocchio")
         friction = None
@@ -250,7 +255,7 @@ class PerturbedRobot(_RigidBody):
 
     def friction_torque(self, v: FloatArray) -> FloatArray:
         """τ_f = −viscous·q̇ − coulomb·tanh(q̇/ε) (nv,) [N·m]; sign(q̇) when ε = 0
-        (:func:`ftsmc_pin.friction.add_friction`)."""
+        (`ftsmc_pin.friction.add_friction`)."""
         v = _as_vector("v", v, self.nv, "rad/s or m/s")
         out = np.empty(self.nv)
         add_friction(
@@ -293,7 +298,8 @@ class PerturbedRobot(_RigidBody):
     def _forward_dynamics_unchecked(
         self, q: FloatArray, v: FloatArray, tau: FloatArray
     ) -> FloatArray:
-        """:meth:`forward_dynamics` for float64 (nv,) arrays known to be finite (the
+        """[`forward_dynamics`][ftsmc_pin.robot.models.PerturbedRobot.forward_dynamics] for float64
+        (nv,) arrays known to be finite (the
         simulator's inner loop: it checks the state itself)."""
         if self._has_friction:
             total = np.empty(self.nv)

@@ -38,7 +38,8 @@ def _joint_kind(joint: pin.JointModel) -> str:
 
 
 def _as_vector(name: str, value: object, size: int, unit: str) -> FloatArray:
-    """``value`` as a finite float array of shape (size,), else :class:`StateError`."""
+    """``value`` as a finite float array of shape (size,), else
+    [`StateError`][ftsmc_pin.errors.StateError]."""
     try:
         array = value if type(value) is np.ndarray else np.asarray(value, dtype=float)
         if array.dtype != np.float64:
@@ -97,7 +98,7 @@ class _RigidBody:
         return np.where(self._upper_mask, upper, upper.T)
 
     def _configuration_unchecked(self, q: FloatArray) -> FloatArray:
-        """:meth:`configuration` of a float64 (nv,) array known to be valid (no copy if no
+        """`configuration` of a float64 (nv,) array known to be valid (no copy if no
         continuous joint: Pinocchio only reads it)."""
         if not self._cont_q.size:
             return q
@@ -230,7 +231,8 @@ class _RigidBody:
     # -- kinematics ---------------------------------------------------------------------------
 
     def frame_id(self, frame: str) -> int:
-        """Index of a frame, or :class:`FrameNotFound` listing the valid names."""
+        """Index of a frame, or [`FrameNotFound`][ftsmc_pin.errors.FrameNotFound] listing the valid
+        names."""
         if not isinstance(frame, str) or not self.model.existFrame(frame):
             raise FrameNotFound(str(frame), [f.name for f in self.model.frames])
         return int(self.model.getFrameId(frame))

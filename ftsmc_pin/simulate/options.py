@@ -45,8 +45,8 @@ class SimulationOptions:
         duration: simulated time [s].
         dt: control period [s] (the paper: 1 ms).
         substeps: RK4 steps per control period (1 = the paper's fixed 1 ms step), or "auto":
-            the fewest steps that keep h·rate ≤ :data:`AUTO_STEP_RATE` for the plant's fastest
-            friction mode along the run (:func:`auto_substeps`; 1 for Examples 1 and 2).
+            the fewest steps that keep h·rate ≤ `AUTO_STEP_RATE` for the plant's fastest
+            friction mode along the run (`auto_substeps`; 1 for Examples 1 and 2).
         torque_limit: symmetric actuator limit per joint [N·m] (scalar or (nv,)); None = none.
             It saturates the command, before the delay and the lag.
         noise_q: standard deviation of the position measurement noise [rad].
@@ -61,8 +61,8 @@ class SimulationOptions:
         progress_every: call the progress callback every this many steps.
         log_every: record every this many control periods (1: every period; the loop still
             runs at every period). With k > 1 the loop also keeps the metrics of every period
-            (``Result.meta["full_rate"]``, see :mod:`ftsmc_pin.streaming`), so that
-            :func:`~ftsmc_pin.metrics.compute_metrics` stays exact.
+            (``Result.meta["full_rate"]``, see `ftsmc_pin.streaming`), so that
+            [`compute_metrics`][ftsmc_pin.metrics.compute_metrics] stays exact.
         band: settling band of the tracking error for those full-rate metrics [rad].
         observer_band: relative settling band of the disturbance estimate, likewise.
         delay_periods: whole control periods d between a measurement and the command computed
@@ -206,7 +206,7 @@ def _positive_per_joint(name: str, value: object, unit: str) -> float | tuple[fl
 AUTO_STEP_RATE = 1.0
 #: Most RK4 steps per period ``substeps = "auto"`` takes before it refuses the plant.
 MAX_AUTO_SUBSTEPS = 1000
-#: Configurations sampled along the reference by :func:`auto_substeps`.
+#: Configurations sampled along the reference by `auto_substeps`.
 AUTO_SAMPLES = 64
 
 
@@ -217,14 +217,15 @@ def auto_substeps(
 
     The stiff part of a robot plant is its dissipation: viscous plus smoothed Coulomb friction
     damp q̇ near zero speed at the rate λ_max(M⁻¹·diag(viscous + coulomb/ε))
-    (:meth:`~ftsmc_pin.robot.PerturbedRobot.friction_rate`), which reaches 10⁴ s⁻¹ on a light
-    wrist. The rate is evaluated at q(0) and at :data:`AUTO_SAMPLES` configurations of the
-    reference over the run; the step h = dt/substeps keeps h·rate ≤ :data:`AUTO_STEP_RATE`.
+    ([`friction_rate`][ftsmc_pin.robot.models.PerturbedRobot.friction_rate]), which reaches 10⁴ s⁻¹
+    on a light
+    wrist. The rate is evaluated at q(0) and at `AUTO_SAMPLES` configurations of the
+    reference over the run; the step h = dt/substeps keeps h·rate ≤ `AUTO_STEP_RATE`.
     A plant without ``friction_rate`` (the pendulum, a user's plant) gets 1 step.
 
     Raises:
         InvalidParameter: the rate is infinite (Coulomb friction with exact sign, ε = 0) or
-            needs more than :data:`MAX_AUTO_SUBSTEPS` steps; give ``substeps`` explicitly.
+            needs more than `MAX_AUTO_SUBSTEPS` steps; give ``substeps`` explicitly.
     """
     rate_of = getattr(plant, "friction_rate", None)
     if rate_of is None:

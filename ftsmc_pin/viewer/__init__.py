@@ -14,7 +14,7 @@ Scene layout (one scene per run, whatever the number of controllers):
   side by side, so they do not hide each other), a 3/4 view for one spatial robot (UR5, Panda)
   and a view of the row from its +x side (azimuth 75°) for several.
 
-The pendulum of Example 1 has no URDF: :class:`PendulumBody` draws it as a box cart and a 1 m
+The pendulum of Example 1 has no URDF: `PendulumBody` draws it as a box cart and a 1 m
 pole (a cylinder and a bob) rotating about the cart's top by the angle x1 from the upright
 (positive x1 tilts the pole towards +x).
 
@@ -28,10 +28,10 @@ an actor draws), ``scene`` (actors, ghosts, traces, labels, camera; runs → fra
 (the self-contained HTML animation; its player is ``animation.js``), ``playback`` (what the
 CLI calls), ``style`` (colors and sizes).
 
-The web server of meshcat 0.3.2 listens on every interface; :class:`MeshcatViewer` therefore
+The web server of meshcat 0.3.2 listens on every interface; `MeshcatViewer` therefore
 starts its own meshcat server process bound to loopback (``127.0.0.1`` by default) on free
-ports, and stops it on :meth:`MeshcatViewer.close`, on leaving its ``with`` block and at exit.
-Every failure raises :class:`~ftsmc_pin.errors.ViewerError` with a message that says how to
+ports, and stops it on `MeshcatViewer.close`, on leaving its ``with`` block and at exit.
+Every failure raises [`ViewerError`][ftsmc_pin.errors.ViewerError] with a message that says how to
 fix it; nothing here catches an error to carry on silently, and nothing here writes or deletes
 result files (the CLI saves results before any viewer starts).
 """

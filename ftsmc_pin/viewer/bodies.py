@@ -21,7 +21,7 @@ if TYPE_CHECKING:
 
 
 class RobotLike(Protocol):
-    """What the viewer needs of :class:`ftsmc_pin.robot.Robot`."""
+    """What the viewer needs of [`ftsmc_pin.robot.Robot`][ftsmc_pin.robot.Robot]."""
 
     name: str
     nv: int
@@ -111,7 +111,7 @@ class _MeshFileGeometry(mg.Geometry):
 class RobotBody(_Body):
     """A Pinocchio robot: visual geometries (collision ones if it has none), one group per joint.
 
-    Geometry is loaded with :class:`pinocchio.visualize.MeshcatVisualizer` (meshes, primitives,
+    Geometry is loaded with `pinocchio.visualize.MeshcatVisualizer` (meshes, primitives,
     materials), each geometry under its parent joint's group at its fixed placement.
     """
 

@@ -34,7 +34,7 @@ def play(
     """Build the scene in ``viewer`` and play the runs live at ``speed`` × real time.
 
     Args:
-        viewer: an open :class:`MeshcatViewer`.
+        viewer: an open `MeshcatViewer`.
         results: one result per controller, all of the same robot.
         robot: the robot they ran on (``None``: the pendulum of Example 1).
         speed: playback rate (2 = twice real time); > 0.
@@ -213,7 +213,8 @@ def view_robot(
 ) -> MeshcatViewer | None:
     """CLI entry of ``ftsmc-pin view SOURCE``: show a robot at its neutral configuration.
 
-    ``source_robot`` is a robot source (for :func:`ftsmc_pin.robot.load_robot`) or a Robot.
+    ``source_robot`` is a robot source (for
+    [`ftsmc_pin.robot.load_robot`][ftsmc_pin.robot.load_robot]) or a Robot.
     With ``block`` it prints the URL and waits for Ctrl-C, then stops the server; otherwise it
     returns the open viewer (close it).
     """

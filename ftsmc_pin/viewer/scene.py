@@ -67,7 +67,7 @@ class CameraPreset:
         margin: float = 1.08,
     ) -> CameraPreset:
         """A camera looking at the box [lower, upper] [m] from a direction, as close as it can
-        be with every corner in view (see :meth:`fit_points`)."""
+        be with every corner in view (see `fit_points`)."""
         lo, hi = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
         corners = np.array(
             [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
@@ -159,7 +159,7 @@ def _polyline_segments(points: FloatArray) -> FloatArray:
 class Scene:
     """Actors (one per controller) placed side by side, their ghosts and traces.
 
-    Built by :func:`build_scene`; works on a live viewer or on an HTML recorder alike.
+    Built by `build_scene`; works on a live viewer or on an HTML recorder alike.
 
     Attributes:
         labels: controller names, in actor order.
@@ -329,7 +329,7 @@ def build_scene(
     All actors must share one robot (``None`` = the pendulum of Example 1). ``bounds`` =
     (lower, upper) corners [m] of the box one actor moves in, in its base frame, which the
     camera frames (default: a box of the robot's reach). Returns the
-    :class:`Scene`, whose :meth:`Scene.display` moves an actor.
+    `Scene`, whose `Scene.display` moves an actor.
     """
     if not actors:
         raise ViewerError("build_scene needs at least one (label, robot) actor")

@@ -1,8 +1,8 @@
 """The meshcat server process of a viewer, bound to loopback, and its client connection.
 
-The web server of meshcat 0.3.2 listens on every interface; :class:`MeshcatViewer` therefore
+The web server of meshcat 0.3.2 listens on every interface; `MeshcatViewer` therefore
 starts its own meshcat server process bound to one address (``127.0.0.1`` by default) on free
-ports, and stops it on :meth:`MeshcatViewer.close`, on leaving its ``with`` block and at exit.
+ports, and stops it on `MeshcatViewer.close`, on leaving its ``with`` block and at exit.
 Every request times out instead of blocking forever, and a blocking wait polls, so SIGINT and
 SIGTERM always end it.
 """
@@ -77,7 +77,7 @@ def _free_port(host: str) -> int:
 
 
 def _check_port_free(host: str, port: int, what: str) -> None:
-    """Raise :class:`ViewerError` if ``host:port`` cannot be bound."""
+    """Raise [`ViewerError`][ftsmc_pin.errors.ViewerError] if ``host:port`` cannot be bound."""
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
         try:
             sock.bind((host, port))
@@ -168,13 +168,13 @@ class MeshcatViewer:
         host: address our server binds, zmq and web ports alike (loopback by default).
         open_browser: open the web page in the default browser once ready.
         zmq_port, web_port: ports for our server; ``None`` = a free port. A given port that is
-            busy raises :class:`ViewerError`.
+            busy raises [`ViewerError`][ftsmc_pin.errors.ViewerError].
         timeout: how long to wait for the server to start or to answer a request [s].
 
     Attributes:
         url: the web page to open.
         zmq_url: the server's command socket.
-        visualizer: the :class:`meshcat.Visualizer` client.
+        visualizer: the `meshcat.Visualizer` client.
     """
 
     def __init__(
@@ -265,7 +265,7 @@ class MeshcatViewer:
         return self._window.get_scene()
 
     def wait_for_browser(self) -> None:
-        """Block until a browser has opened :attr:`url` (Ctrl-C to give up)."""
+        """Block until a browser has opened `url` (Ctrl-C to give up)."""
         self._window.wait()
 
     def close(self) -> None:
