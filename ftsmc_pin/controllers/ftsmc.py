@@ -35,6 +35,9 @@ z + dt·R(z) ∋ s_k (`implicit_sliding`) and u_b = (s_k − z)/dt, so the nomin
 discrete loop lands on s_{k+1} = z: |s| never increases, reaches 0 exactly (z = 0 once
 |s_k| ≤ dt·R(0⁺)) and stays there, from any s(0). The FVECDO's correction is sampled the same
 way. One compiled law: the choice is an option of the law's record (``implicit``).
+
+Long module: the law, its implicit variant and the settling times of its own reaching term
+are one law's functions, compiled and edited together.
 """
 
 from __future__ import annotations
