@@ -22,6 +22,9 @@ Readings (each is one line of ``Robot.readings``, printed in the run header):
 * ``damping`` and ``frictionloss`` become the viscous and Coulomb friction of the named
   perturbation ``mjcf_friction`` (the default perturbation unless ``model.toml`` names one);
   Coulomb friction through tanh(q̇/ε) with the perturbation's default ε.
+
+Long module: reading the compiled model, building Pinocchio's, its checks and the load-time
+cross-check are one conversion, each step relying on the one before.
 """
 
 from __future__ import annotations
