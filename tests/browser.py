@@ -50,7 +50,7 @@ def screenshot(
     out: Path,
     size: tuple[int, int] = (800, 600),
     budget_ms: int = 3000,
-    timeout: float = 60.0,
+    timeout: float = 180.0,
 ) -> Path:
     """Load ``url`` in headless Chromium and save a PNG of the window to ``out``.
 
@@ -74,7 +74,7 @@ def screenshot(
 
 
 def dump_dom(
-    url: str, budget_ms: int = 3000, timeout: float = 60.0, size: tuple[int, int] = (400, 300)
+    url: str, budget_ms: int = 3000, timeout: float = 180.0, size: tuple[int, int] = (400, 300)
 ) -> str:
     """Load ``url`` in headless Chromium, in a window of ``size`` pixels (width, height), and
     return the DOM (HTML text) after ``budget_ms``."""

@@ -146,6 +146,7 @@ EDITS = {
 }
 
 
+@pytest.mark.slow  # a cold compile in a fresh copy of the package per edit
 @pytest.mark.parametrize("edit", sorted(EDITS))
 def test_an_edit_of_the_law_changes_both_discretizations(
     edit: str, tmp_path: Path, shared: Path
@@ -161,6 +162,7 @@ def test_an_edit_of_the_law_changes_both_discretizations(
         assert change > CHANGED, f"{edit}: {name} torque moved by only {change:.3g} N·m"
 
 
+@pytest.mark.slow  # a cold compile in a fresh copy of the package
 def test_add_a_gain_as_the_readme_says(tmp_path: Path, shared: Path) -> None:
     """The recipe of docs/controller.md, literally: one field in SlidingParams, one use in
     reaching_term, set

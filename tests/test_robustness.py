@@ -77,6 +77,7 @@ def test_two_concurrent_runs_on_one_out(tmp_path):
     assert all(r.status == "completed" for r in results.values())
 
 
+@pytest.mark.slow  # subprocess runs, interrupted
 def test_signals_at_20_random_instants_keep_every_result_loadable(tmp_path):
     """SIGINT / SIGTERM at 20 random instants of a run (before, during and after the writes):
     exit status 130 / 143 (0 if it had ended), no traceback, every .npz loads, metrics.json
@@ -125,6 +126,7 @@ def test_signals_at_20_random_instants_keep_every_result_loadable(tmp_path):
     assert seen["interrupted"] >= 2  # the random instants did hit the simulations
 
 
+@pytest.mark.slow  # subprocess runs, interrupted
 def test_sigterm_saves_the_running_controller_with_its_samples(tmp_path):
     """A real `ftsmc-pin run` sent SIGTERM mid-run: exit 143, no traceback, the finished
     controllers are complete, the running one is 'interrupted' with the samples it had."""
@@ -148,6 +150,7 @@ def test_sigterm_saves_the_running_controller_with_its_samples(tmp_path):
     assert 0 < cut.n_samples < 100_001
 
 
+@pytest.mark.slow  # subprocess runs, interrupted
 def test_sigint_during_a_sweep_keeps_each_finished_run_and_resume_is_identical(tmp_path):
     """Ctrl-C (SIGINT to the whole process group, as a terminal sends it) during a sweep:
     exit 130, the partial sweep.csv and summary.json are written from the finished runs, and

@@ -203,6 +203,7 @@ def hidden_robot_copy(html: Path, out: Path) -> Path:
     return out
 
 
+@pytest.mark.slow  # a browser per page
 @needs_chromium
 def test_exported_html_draws_the_arm_and_moves_it(arm, tmp_path):
     """In Chromium the arm's pixels differ from the robot-less page, and t=0 differs from t=3."""
@@ -223,6 +224,7 @@ def test_exported_html_draws_the_arm_and_moves_it(arm, tmp_path):
     assert (moved & ~(robot_pixels | robot_pixels_t3)).sum() < 0.05 * moved.sum()
 
 
+@pytest.mark.slow  # a browser per page
 @needs_chromium
 def test_exported_pendulum_html_draws_the_pole_falling(tmp_path):
     """Example 1's display: the pole drawn upright at t=0 and tilted at t=2 differ in pixels."""
@@ -304,6 +306,7 @@ def test_mesh_ghost_is_the_file_geometry_in_one_translucent_actor_color(tmp_path
     assert robot["object"]["type"] == "_meshfile_object"  # the robot keeps the file's materials
 
 
+@pytest.mark.slow  # a browser per page
 @needs_chromium
 def test_ur5_page_loads_every_command_in_chromium(tmp_path):
     """The UR5 page (multi-material .dae meshes) reports ready, with no failed command."""
@@ -317,6 +320,7 @@ def test_ur5_page_loads_every_command_in_chromium(tmp_path):
     assert '<div id="ftsmc-error"' not in dom
 
 
+@pytest.mark.slow  # a browser per page
 @needs_chromium
 def test_stl_mesh_robot_and_ghost_are_drawn(tmp_path):
     """mixed_arm (package:// STL + cylinder): robot and ghost pixels over the empty page."""
@@ -418,6 +422,7 @@ def test_view_robot_no_block_shows_every_geometry_at_neutral(source, capsys):
 # What a newcomer sees: a time readout, a true side view, labels under their robot, framing
 
 
+@pytest.mark.slow  # a browser per page
 @needs_chromium
 def test_animation_page_shows_its_time_readout_at_two_seek_times(arm, tmp_path):
     """Opened at #t=0.5 and at #t=2.5, headless Chromium's DOM holds the readout of that time
