@@ -76,6 +76,7 @@ def test_every_fixed_base_robot_has_an_expectation():
     assert repaired == set(NEEDS_INERTIA_REPAIR)
 
 
+@pytest.mark.slow  # the gallery: the default scenario on each of the 31 robots
 @pytest.mark.parametrize("name", sorted(EXPECTED))
 def test_default_scenario_on_every_fixed_base_robot(name):
     """2 s of the default scenario: the FTSMC settles to 1e-3 rad within 2 s, RMS error over
