@@ -8,6 +8,8 @@ tuner share.
   alike;
 * `stop_pool`: stop a local pool now, without waiting for the runs in flight (an interrupted
   command runs them again when it resumes);
+* `run_tasks`: all of a command's tasks, in this process, on a local pool it starts (and
+  stops on an interrupt or an error) or on the executor given;
 * `spare_cores`, `worker_count`: how many processes may write a run's figures beside it, from
   the machine's load;
 * `add_executor_arguments`, `dask_executor`: a command's choice between local processes
@@ -22,6 +24,7 @@ import os
 import signal
 from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
 from ._jit import WORKER_ENV
@@ -29,6 +32,9 @@ from .errors import UsageError
 
 #: How long connecting to a Dask scheduler may take [s].
 CONNECT_TIMEOUT_S = 30.0
+
+#: Tasks kept in flight per worker by default (the next one is ready when one ends).
+TASKS_PER_WORKER = 2
 
 #: Environment variable: the number of worker processes that write figures (0 or 1: none).
 WORKERS_ENV = "FTSMC_PIN_PLOT_WORKERS"
@@ -122,6 +128,80 @@ def stop_pool(pool: ProcessPoolExecutor) -> None:
             process.terminate()
     for process in processes:
         process.join(timeout=5.0)
+
+
+def run_tasks(
+    fn: Callable[[Any], Any],
+    tasks: Callable[[], Iterator[Any]],
+    keep: Callable[[Any], None],
+    *,
+    executor: Executor | None = None,
+    workers: int | None = None,
+    count: int | None = None,
+    per_worker: int = TASKS_PER_WORKER,
+    before_pool: Callable[[int], None] | None = None,
+    restarts: int = 0,
+) -> None:
+    """Run ``fn`` on every task of ``tasks()`` and ``keep`` each result as it arrives.
+
+    Where: on ``executor`` when one is given; else on a local pool of ``workers`` processes
+    (`local_pool`; default: the CPUs, never more than ``count`` when the number of tasks is
+    known), or in this process, in order, when that comes to one worker. At most
+    ``per_worker`` tasks per worker are in flight (`drain`).
+
+    The local pool is this function's: it is shut down once every task has run, and stopped
+    at once (`stop_pool`) on any exception, Ctrl-C included, which is then raised again; what
+    ``keep`` received before stays with the caller.
+
+    Args:
+        fn: the task function (module level, so that it pickles).
+        tasks: makes the iterator of the tasks still to run; called once, and again after
+            each restart (it must then skip what ``keep`` received).
+        keep: receives each result.
+        executor: where to run (e.g. Dask's ``Client.get_executor()``); None: see above.
+        workers: processes of the local pool; with an executor, the workers it has (for
+            the window of tasks in flight; default: the CPUs).
+        count: the number of tasks, when known.
+        per_worker: tasks in flight per worker.
+        before_pool: called with the number of workers before a local pool starts (e.g. to
+            refuse a pool the memory cannot hold).
+        restarts: times a local pool whose worker died (`BrokenProcessPool`) is started
+            again to run the tasks it lost, before the error is raised (a task that kills
+            its worker every time must not loop forever).
+    """
+    if executor is None:
+        workers = workers or os.cpu_count() or 1
+        if count is not None:
+            workers = max(1, min(workers, count))
+        if workers == 1:
+            for task in tasks():
+                keep(fn(task))
+            return
+        if before_pool is not None:
+            before_pool(workers)
+    window = per_worker * (workers or os.cpu_count() or 1)
+    if executor is not None:
+        drain(executor, fn, tasks(), window, keep)
+        return
+    pool = local_pool(workers)
+    try:
+        restarted = 0
+        while True:
+            try:
+                drain(pool, fn, tasks(), window, keep)
+                break
+            except BrokenProcessPool:
+                # a worker died (killed, out of memory): the tasks it held run again on a
+                # new pool; the finished ones are kept
+                if restarted >= restarts:
+                    raise
+                restarted += 1
+                stop_pool(pool)
+                pool = local_pool(workers)
+    except BaseException:
+        stop_pool(pool)
+        raise
+    pool.shutdown(wait=True)
 
 
 def add_executor_arguments(parser: Any) -> None:

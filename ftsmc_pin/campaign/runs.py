@@ -11,24 +11,19 @@ from __future__ import annotations
 
 import json
 import math
-import os
 from collections.abc import Callable, Collection, Iterator, Mapping, Sequence
-from concurrent.futures import Executor, ProcessPoolExecutor
-from concurrent.futures.process import BrokenProcessPool
+from concurrent.futures import Executor
 from dataclasses import asdict, dataclass
 from typing import Any
 
 from ..errors import CampaignInterrupted, FtsmcError, SweepError
 from ..outputs import strict_json
-from ..pool import drain, local_pool, stop_pool
+from ..pool import run_tasks
 from ..scenario import check_memory, prepare, run_prepared
 from .spec import Campaign, draw_error, draw_values, scenario_of_draw
 
 #: Most draws one campaign accepts (its records stay in memory, about 1 kB each).
 MAX_DRAWS = 1_000_000
-
-#: Tasks kept in flight per worker (the next draw is ready when one ends).
-TASKS_PER_WORKER = 2
 
 #: Times the local pool is started again after a worker died, before the campaign gives up
 #: (a draw that kills its worker every time must not loop forever).
@@ -267,50 +262,27 @@ def run_campaign(
             if k not in finished:
                 yield DrawTask(campaign, seed, k, names, duration)
 
-    def ordered() -> list[CampaignRecord]:
-        return sort_records(records)
+    def check_first(workers: int) -> None:  # before a local pool: its memory
+        first = prepare(
+            scenario_of_draw(campaign, draw_values(campaign, seed, 0), 0, duration),
+            controllers=list(names) if names else None,
+        )
+        check_memory(first.options, first.system.model.nv, first.scenario.log_every, workers)
 
-    pool: ProcessPoolExecutor | None = None
     try:
-        if executor is None:
-            workers = max(1, min(workers or os.cpu_count() or 1, len(todo) or 1))
-            if workers == 1:
-                for task in tasks():
-                    keep(run_draw(task))
-                return ordered()
-            first = prepare(
-                scenario_of_draw(campaign, draw_values(campaign, seed, 0), 0, duration),
-                controllers=list(names) if names else None,
-            )
-            check_memory(first.options, first.system.model.nv, first.scenario.log_every, workers)
-            pool = local_pool(workers)
-            executor = pool
-        window = TASKS_PER_WORKER * (workers or os.cpu_count() or 1)
-        restarts = 0
-        while True:
-            try:
-                drain(executor, run_draw, tasks(), window, keep)
-                break
-            except BrokenProcessPool:
-                # a worker died (killed, out of memory): the draws it held are run again on
-                # a new pool; the finished ones are kept
-                if pool is None or restarts >= MAX_POOL_RESTARTS:
-                    raise
-                restarts += 1
-                stop_pool(pool)
-                pool = local_pool(workers)
-                executor = pool
-        if pool is not None:
-            pool.shutdown(wait=True)
-        return ordered()
+        run_tasks(
+            run_draw,
+            tasks,
+            keep,
+            executor=executor,
+            workers=workers,
+            count=len(todo),
+            before_pool=check_first,
+            restarts=MAX_POOL_RESTARTS,
+        )
     except KeyboardInterrupt as exc:
-        if pool is not None:
-            stop_pool(pool)
-        raise CampaignInterrupted(ordered()) from exc
-    except BaseException:
-        if pool is not None:
-            stop_pool(pool)
-        raise
+        raise CampaignInterrupted(sort_records(records)) from exc
+    return sort_records(records)
 
 
 def sort_records(records: Sequence[CampaignRecord]) -> list[CampaignRecord]:

@@ -6,9 +6,8 @@ from __future__ import annotations
 import csv
 import io
 import math
-import os
 from collections.abc import Callable, Collection, Iterable, Iterator, Sequence, Sized
-from concurrent.futures import Executor, ProcessPoolExecutor
+from concurrent.futures import Executor
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -22,7 +21,7 @@ from ..outputs import (
     memory_budget,
     strict_json,
 )
-from ..pool import drain, local_pool, stop_pool
+from ..pool import run_tasks
 from ..scenario import Scenario, check_memory, prepare, run_prepared
 from .states import InitialState, _validate_state
 
@@ -217,32 +216,19 @@ def run_sweep(
     def ordered() -> list[SweepRecord]:
         return sorted(records, key=lambda r: (order[r.controller], r.index))
 
-    remaining = None if n_states is None else n_states * len(names) - len(done)
-    pool: ProcessPoolExecutor | None = None
     try:
-        if executor is None:
-            workers = workers or os.cpu_count() or 1
-            if remaining is not None:
-                workers = max(1, min(workers, remaining))
-            if workers == 1:
-                for task in tasks():
-                    keep(_run_one(task))
-                return ordered()
-            check_memory(prep.options, nv, prep.scenario.log_every, runs=workers)
-            pool = local_pool(workers)
-            executor = pool
-        drain(executor, _run_one, tasks(), 2 * (workers or os.cpu_count() or 1), keep)
-        if pool is not None:
-            pool.shutdown(wait=True)
-        return ordered()
+        run_tasks(
+            _run_one,
+            tasks,
+            keep,
+            executor=executor,
+            workers=workers,
+            count=None if n_states is None else n_states * len(names) - len(done),
+            before_pool=lambda w: check_memory(prep.options, nv, prep.scenario.log_every, runs=w),
+        )
     except KeyboardInterrupt as exc:
-        if pool is not None:
-            stop_pool(pool)
         raise SweepInterrupted(ordered()) from exc
-    except BaseException:
-        if pool is not None:
-            stop_pool(pool)
-        raise
+    return ordered()
 
 
 def write_records(records: Sequence[SweepRecord], out: Path) -> list[Path]:
