@@ -11,9 +11,11 @@ import time
 import numpy as np
 import pytest
 
-from ftsmc_pin.errors import OutputError, OutputInUse, UnsafeName
+from ftsmc_pin.errors import OutputError, OutputInUse, SweepError, UnsafeName
 from ftsmc_pin.outputs import (
+    Journal,
     OutputLock,
+    SavedSettings,
     SignalGuard,
     Terminated,
     atomic_write,
@@ -158,6 +160,71 @@ def test_signals_inside_critical_sections_wait_for_the_end():
             time.sleep(0.05)
         assert not isinstance(info.value, Terminated)
     assert signal.getsignal(signal.SIGTERM) == signal.SIG_DFL  # restored
+
+
+def _journal(path, signal_on=None):
+    """A journal of ``{"k": key, "x": value}`` entries, named by ``k``; writing the entry of
+    key ``signal_on`` sends this process SIGTERM first."""
+    import json
+
+    def dump(entry):
+        if entry["k"] == signal_on:
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(0.05)  # the signal arrives here, inside the append
+        return json.dumps(entry)
+
+    def load(line):
+        try:
+            return json.loads(line)
+        except ValueError:
+            return None
+
+    return Journal(path, dump, load, lambda e: e["k"])
+
+
+def test_journal_keeps_a_finished_entry_through_a_signal_and_drops_a_cut_line(tmp_path):
+    """An entry whose append a SIGTERM interrupts is written whole (the signal is raised after
+    it); a line a crash cut is dropped; a key journaled twice counts once, the first wins; and
+    `open` rewrites the file without the cut line."""
+    path = tmp_path / "runs.jsonl"
+    journal = _journal(path, signal_on=2)
+    journal.open([{"k": 0, "x": 1.0}])
+    assert journal.append({"k": 1, "x": 2.0})
+    with SignalGuard():
+        with pytest.raises(Terminated):
+            journal.append({"k": 2, "x": 3.0})
+    assert not journal.append({"k": 1, "x": -1.0})  # journaled already: nothing written
+    journal.close()
+    with open(path, "a", encoding="utf-8") as f:
+        f.write('{"k": 1, "x": -1.0}\n{"k": 3, "x"')  # a second line of key 1, a cut line
+    again = _journal(path)
+    assert again.read() == [{"k": 0, "x": 1.0}, {"k": 1, "x": 2.0}, {"k": 2, "x": 3.0}]
+    again.open(again.read())
+    again.close()
+    assert path.read_text().count("\n") == 3 and '"k": 3' not in path.read_text()
+    assert _journal(tmp_path / "none.jsonl").read() == []
+    assert leftovers(tmp_path) == []
+
+
+def test_saved_settings_round_trip_and_a_foreign_file_is_refused():
+    """Settings read back equal those written (tuples written as JSON lists come back as
+    tuples); a file that is not such settings is refused naming the file and the command."""
+    from dataclasses import dataclass
+
+    @dataclass(frozen=True)
+    class Settings(SavedSettings):
+        name: str
+        sizes: tuple[float, ...]
+        duration: float | None
+
+        KIND = "test"
+
+    settings = Settings("a", (0.5, 2.0), None)
+    assert '"sizes": [\n  0.5,' in settings.to_json()
+    assert Settings.from_json(settings.to_json(), "here.json") == settings
+    for text in ("[1, 2]", '{"name": "a"}', "{", '{"name": "a", "sizes": [], "other": 1}'):
+        with pytest.raises(SweepError, match="here.json is not a test configuration"):
+            Settings.from_json(text, "here.json")
 
 
 def test_byte_sizes():

@@ -207,7 +207,7 @@ def test_journal_is_strict_json_with_unsettled_runs(tmp_path):
     import json
 
     from ftsmc_pin.cli import main
-    from ftsmc_pin.sweep.command import _Journal
+    from ftsmc_pin.sweep.command import run_journal
 
     out = tmp_path / "s"
     argv = ["sweep", "paper_example1", "--n", "2", "--controller", "li_cai", "--duration", "0.2",
@@ -220,14 +220,14 @@ def test_journal_is_strict_json_with_unsettled_runs(tmp_path):
     lines = (out / "runs.jsonl").read_text().splitlines()
     data = [json.loads(line, parse_constant=refuse) for line in lines]
     assert len(data) == 2 and all(d["settling_time_s"] is None for d in data)
-    records = _Journal(out / "runs.jsonl").read()
+    records = run_journal(out / "runs.jsonl").read()
     assert len(records) == 2 and all(math.isnan(r.settling_time_s) for r in records)
     assert all(math.isfinite(r.max_torque_nm) for r in records)
 
 
 def test_journal_still_reads_lines_with_bare_nan(tmp_path):
     """A journal written by an older version (bare NaN) resumes."""
-    from ftsmc_pin.sweep.command import _Journal
+    from ftsmc_pin.sweep.command import run_journal
 
     line = (
         '{"controller": "ftsmc", "index": 0, "q0": [0.1], "v0": [0.0], "initial_error": 0.1, '
@@ -235,5 +235,5 @@ def test_journal_still_reads_lines_with_bare_nan(tmp_path):
         '"max_torque_nm": 3.0, "status": "completed", "assumption1_violations": -1}\n'
     )
     (tmp_path / "runs.jsonl").write_text(line)
-    (record,) = _Journal(tmp_path / "runs.jsonl").read()
+    (record,) = run_journal(tmp_path / "runs.jsonl").read()
     assert math.isnan(record.settling_time_s) and record.q0 == (0.1,)

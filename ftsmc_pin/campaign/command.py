@@ -2,20 +2,20 @@
 
 from __future__ import annotations
 
-import json
 import math
-import os
 import shutil
 import sys
 import time
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, fields
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
-from ..errors import FtsmcError, OutputError, ScenarioError, SweepError, UsageError
+from ..errors import FtsmcError, OutputError, ScenarioError, UsageError
 from ..outputs import (
+    Journal,
     OutputLock,
+    SavedSettings,
     atomic_move,
     atomic_write_text,
     critical,
@@ -51,7 +51,7 @@ PROGRESS_STEP = 0.1
 
 
 @dataclass(frozen=True)
-class CampaignSettings:
+class CampaignSettings(SavedSettings):
     """What determines the runs of a campaign, saved as ``campaign-config.json``; ``--resume``
     continues only a campaign with the same settings (and an unchanged scenario file).
 
@@ -73,74 +73,13 @@ class CampaignSettings:
     duration: float | None
     worst: int
 
-    def to_json(self) -> str:
-        """The settings as JSON."""
-        return json.dumps({**asdict(self), "controllers": list(self.controllers)}, indent=1)
-
-    @classmethod
-    def from_json(cls, text: str, where: str) -> CampaignSettings:
-        """Settings read from ``campaign-config.json`` (``where`` names it in errors)."""
-        try:
-            data = json.loads(text)
-            data["controllers"] = tuple(data["controllers"])
-            return cls(**data)
-        except (ValueError, TypeError, KeyError) as exc:
-            raise SweepError(
-                f"{where} is not a campaign configuration ({exc}); it cannot be resumed"
-            ) from None
+    KIND = "campaign"
 
 
-class Journal:
-    """``runs.jsonl``: one JSON line per finished draw (its records), appended and fsynced
-    at once; read back deduplicated by draw index (a draw run twice counts once)."""
-
-    def __init__(self, path: Path) -> None:
-        self.path = path
-        self._file: Any = None
-        self.indices: set[int] = set()
-
-    def read(self) -> dict[int, list[CampaignRecord]]:
-        """The records of each journaled draw (the first line of a draw wins; a line cut by
-        a crash is dropped)."""
-        if not self.path.is_file():
-            return {}
-        out: dict[int, list[CampaignRecord]] = {}
-        for line in self.path.read_text(encoding="utf-8").splitlines():
-            entry = records_from_json(line)
-            if entry is not None and entry[0] not in out:
-                out[entry[0]] = entry[1]
-        return out
-
-    def open(self, draws: dict[int, list[CampaignRecord]]) -> None:
-        """Rewrite the journal with ``draws`` only, then append to it."""
-        text = "".join(records_to_json(k, rs) + "\n" for k, rs in sorted(draws.items()))
-        atomic_write_text(self.path, text)
-        self.indices = set(draws)
-        try:
-            self._file = open(self.path, "a", encoding="utf-8")
-        except OSError as exc:
-            raise output_error(exc, self.path) from None
-
-    def append(self, records: Sequence[CampaignRecord]) -> bool:
-        """Journal one draw; False (nothing written) if it is journaled already."""
-        index = records[0].index
-        if index in self.indices:
-            return False
-        with critical():
-            try:
-                self._file.write(records_to_json(index, records) + "\n")
-                self._file.flush()
-                os.fsync(self._file.fileno())
-            except OSError as exc:
-                raise output_error(exc, self.path) from None
-            self.indices.add(index)
-        return True
-
-    def close(self) -> None:
-        """Close the file."""
-        if self._file is not None:
-            self._file.close()
-            self._file = None
+def draw_journal(path: Path) -> Journal[tuple[int, list[CampaignRecord]]]:
+    """``runs.jsonl`` of a campaign: one line per finished draw, (its index, its records);
+    a draw journaled twice counts once."""
+    return Journal(path, lambda draw: records_to_json(*draw), records_from_json, lambda d: d[0])
 
 
 def add_parser(subparsers: Any) -> None:
@@ -357,10 +296,10 @@ def run_campaign_cli(args: Any) -> int:
     folder = make_output_dir(folder)
     client = None
     with OutputLock(folder):
-        journal = Journal(folder / JOURNAL_NAME)
+        journal = draw_journal(folder / JOURNAL_NAME)
         if args.resume:
             _resume_settings(folder, settings)
-            previous = {k: rs for k, rs in journal.read().items() if k < settings.n}
+            previous = {k: rs for k, rs in journal.read() if k < settings.n}
         else:
             with critical():
                 for stale in (CSV_NAME, SUMMARY_NAME, JOURNAL_NAME, "settling_cdf.png",
@@ -369,7 +308,7 @@ def run_campaign_cli(args: Any) -> int:
                 shutil.rmtree(folder / WORST_DIR, ignore_errors=True)
                 atomic_write_text(folder / CONFIG_NAME, settings.to_json())
             previous = {}
-        journal.open(previous)
+        journal.open(sorted(previous.items()))
         executor = None
         where = f"{args.workers or 'all'} local workers"
         if args.scheduler is not None:
@@ -386,7 +325,7 @@ def run_campaign_cli(args: Any) -> int:
         progress = _Progress(reporter, todo * len(names), args.quiet)
 
         def on_draw(records: list[CampaignRecord]) -> None:
-            if journal.append(records):
+            if journal.append((records[0].index, records)):
                 for r in records:
                     progress(r)
 
@@ -409,7 +348,7 @@ def run_campaign_cli(args: Any) -> int:
         except FtsmcError:  # a bad draw: the finished draws are written, then the error
             progress.close()
             journal.close()
-            kept = sort_records([r for rs in journal.read().values() for r in rs])
+            kept = sort_records([r for _, rs in journal.read() for r in rs])
             write_outputs(campaign, settings, kept, folder, complete=False)
             raise
         finally:
@@ -418,7 +357,7 @@ def run_campaign_cli(args: Any) -> int:
             if client is not None:
                 client.close()
         elapsed = time.perf_counter() - start
-        records = sort_records([r for rs in journal.read().values() for r in rs])
+        records = sort_records([r for _, rs in journal.read() for r in rs])
         records = [r for r in records if r.index < settings.n]
         done = len({r.index for r in records})
         if interrupted:

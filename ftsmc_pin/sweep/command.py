@@ -4,8 +4,7 @@ from __future__ import annotations
 
 import json
 import math
-import os
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -15,12 +14,13 @@ import numpy as np
 from ..errors import SweepError, SweepInterrupted
 from ..metrics import MIN_DWELL_FRACTION
 from ..outputs import (
+    Journal,
     OutputLock,
+    SavedSettings,
     atomic_move,
     atomic_write_text,
     critical,
     make_output_dir,
-    output_error,
     staging,
     strict_json,
 )
@@ -45,7 +45,7 @@ from .states import (
 
 
 @dataclass(frozen=True)
-class SweepSettings:
+class SweepSettings(SavedSettings):
     """What determines the runs of a CLI sweep, saved as ``sweep-config.json`` so that
     ``--resume DIR`` continues it with identical results.
 
@@ -75,24 +75,7 @@ class SweepSettings:
     encoder_resolution: float | tuple[float, ...] | None = None
     actuator_time_constant: float | tuple[float, ...] | None = None
 
-    def to_json(self) -> str:
-        """The settings as JSON."""
-        return json.dumps({**asdict(self), "controllers": list(self.controllers)}, indent=1)
-
-    @classmethod
-    def from_json(cls, text: str, where: str) -> SweepSettings:
-        """Settings read from ``sweep-config.json`` (``where`` names it in errors)."""
-        try:
-            data = json.loads(text)
-            data["controllers"] = tuple(data["controllers"])
-            for key in ("encoder_resolution", "actuator_time_constant"):
-                if isinstance(data.get(key), list):
-                    data[key] = tuple(data[key])
-            return cls(**data)
-        except (ValueError, TypeError, KeyError) as exc:
-            raise SweepError(
-                f"{where} is not a sweep configuration ({exc}); it cannot be resumed"
-            ) from None
+    KIND = "sweep"
 
 
 def _record_to_json(record: SweepRecord) -> str:
@@ -122,45 +105,10 @@ def _record_from_json(line: str) -> SweepRecord | None:
         return None
 
 
-class _Journal:
-    """``runs.jsonl``: one JSON line per finished run, appended and fsynced at once."""
-
-    def __init__(self, path: Path) -> None:
-        self.path = path
-        self._file: Any = None
-
-    def read(self) -> list[SweepRecord]:
-        if not self.path.is_file():
-            return []
-        records = []
-        for line in self.path.read_text(encoding="utf-8").splitlines():
-            record = _record_from_json(line)
-            if record is not None:
-                records.append(record)
-        return records
-
-    def open(self, records: Sequence[SweepRecord]) -> None:
-        """Rewrite the journal with ``records`` only (drops a line cut by a crash), then
-        append to it."""
-        atomic_write_text(self.path, "".join(_record_to_json(r) + "\n" for r in records))
-        try:
-            self._file = open(self.path, "a", encoding="utf-8")
-        except OSError as exc:
-            raise output_error(exc, self.path) from None
-
-    def append(self, record: SweepRecord) -> None:
-        with critical():
-            try:
-                self._file.write(_record_to_json(record) + "\n")
-                self._file.flush()
-                os.fsync(self._file.fileno())
-            except OSError as exc:
-                raise output_error(exc, self.path) from None
-
-    def close(self) -> None:
-        if self._file is not None:
-            self._file.close()
-            self._file = None
+def run_journal(path: Path) -> Journal[SweepRecord]:
+    """``runs.jsonl`` of a sweep: one line per finished run, named by (controller, initial
+    state index)."""
+    return Journal(path, _record_to_json, _record_from_json, lambda r: (r.controller, r.index))
 
 
 def _settings_from_args(args: Any) -> tuple[SweepSettings, Any]:
@@ -318,7 +266,7 @@ def run_sweep_cli(args) -> int:
         workers = runs
     folder = make_output_dir(folder)
     with OutputLock(folder):
-        journal = _Journal(folder / JOURNAL_NAME)
+        journal = run_journal(folder / JOURNAL_NAME)
         if resume is None:
             with critical():
                 for stale in ("sweep.csv", "sweep.json", "summary.json", JOURNAL_NAME):
@@ -359,7 +307,7 @@ def run_sweep_cli(args) -> int:
             journal.close()
         order = {name: k for k, name in enumerate(names)}
         if interrupted:  # the journal holds exactly the runs finished (a run is journaled first)
-            records = list({(r.controller, r.index): r for r in journal.read()}.values())
+            records = journal.read()
         else:
             records = [*previous, *records]
         records = sorted(records, key=lambda r: (order[r.controller], r.index))
