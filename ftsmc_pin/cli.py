@@ -365,7 +365,7 @@ def _positive_float(text: str) -> float:
     return value
 
 
-def _add_sensor_options(parser: argparse.ArgumentParser) -> None:
+def add_sensor_arguments(parser: argparse.ArgumentParser) -> None:
     """``--delay-periods``, ``--encoder-resolution``, ``--actuator-time-constant``: the
     ``[simulation]`` keys of the same names (default: the scenario's, normally ideal)."""
     parser.add_argument(
@@ -392,6 +392,82 @@ def _add_sensor_options(parser: argparse.ArgumentParser) -> None:
         metavar="T",
         help="first-order actuator lag [s]: one value for every joint or one per joint; the "
         "applied torque follows the command (default: the scenario's, normally none)",
+    )
+
+
+def _add_repeated(
+    parser: argparse.ArgumentParser, flag: str, metavar: str, what: str, help: str
+) -> None:
+    """A repeatable option (a list of its values; None when not given) refusing an empty
+    value (`_path_type`: ``what`` says what to give)."""
+    parser.add_argument(
+        flag, action="append", default=None, metavar=metavar, type=_path_type(what), help=help
+    )
+
+
+def _add_lock(parser: argparse.ArgumentParser, note: str = "") -> None:
+    """``--lock JOINT`` (repeatable); ``note`` ends its help (what it goes with)."""
+    _add_repeated(parser, "--lock", "JOINT", "a joint name",
+                  f"joint to lock at its neutral position (repeatable{note})")  # fmt: skip
+
+
+def _add_controller(parser: argparse.ArgumentParser, help: str) -> None:
+    """``--controller NAME`` (repeatable): a controller of the scenario, or a type."""
+    _add_repeated(parser, "--controller", "NAME", "a controller name or type", help)
+
+
+def _add_zmq_url(parser: argparse.ArgumentParser, when: str = "") -> None:
+    """``--zmq-url``: the meshcat server to connect to; ``when`` starts its help."""
+    parser.add_argument(
+        "--zmq-url",
+        type=_path_type("the ZMQ address of a meshcat server, e.g. tcp://127.0.0.1:6000"),
+        help=f"{when}connect to this meshcat server instead of starting one",
+    )
+
+
+def add_robot_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--robot`` and the options that go with it: ``--lock``, ``--torque-limit``,
+    ``--repair-inertia``, ``--package-dir``, ``--circle`` and ``--circle-period``."""
+    parser.add_argument(
+        "--robot",
+        type=_path_type("a robot: ur5, panda, a robots/ folder name, a .urdf or an MJCF .xml path"),
+        help="run the default scenario on a robot: ur5, panda, a robots/ "
+        "folder name, a .urdf or an MJCF .xml path (instead of a SCENARIO)",
+    )
+    _add_lock(parser, "; with --robot")
+    parser.add_argument(
+        "--torque-limit",
+        choices=["urdf", "none"],
+        default=None,
+        help="with --robot: limit torques to the URDF's effort limits (default) or not at all",
+    )
+    parser.add_argument(
+        "--repair-inertia",
+        action="store_true",
+        help="with --robot: make a URDF link inertia that violates the triangle inequality "
+        "physical (its two smallest principal moments raised just enough; each change printed) "
+        "instead of refusing the robot",
+    )
+    _add_repeated(
+        parser,
+        "--package-dir",
+        "DIR",
+        "a folder holding a package:// package",
+        "folder holding a package:// package of the URDF (repeatable; with --robot)",
+    )
+    parser.add_argument(
+        "--circle",
+        type=_positive_float,
+        metavar="RADIUS",
+        help="with --robot: track an end-effector circle of this radius [m] in the world xy "
+        "plane (inverse kinematics by pink) instead of the joint sinusoids",
+    )
+    parser.add_argument(
+        "--circle-period",
+        type=_positive_float,
+        default=None,
+        metavar="S",
+        help="with --circle: one turn in S seconds (default 4)",
     )
 
 
@@ -431,55 +507,7 @@ def build_parser(packages: bool | str = True) -> argparse.ArgumentParser:
         help="a shipped scenario name (paper_example2, the default; paper_example1, ...) or a "
         ".toml path; not with --robot",
     )
-    run.add_argument(
-        "--robot",
-        type=_path_type("a robot: ur5, panda, a robots/ folder name, a .urdf or an MJCF .xml path"),
-        help="run the default scenario on a robot: ur5, panda, a robots/ "
-        "folder name, a .urdf or an MJCF .xml path (instead of a SCENARIO)",
-    )
-    run.add_argument(
-        "--lock",
-        action="append",
-        default=None,
-        metavar="JOINT",
-        type=_path_type("a joint name"),
-        help="joint to lock at its neutral position (repeatable; with --robot)",
-    )
-    run.add_argument(
-        "--torque-limit",
-        choices=["urdf", "none"],
-        default=None,
-        help="with --robot: limit torques to the URDF's effort limits (default) or not at all",
-    )
-    run.add_argument(
-        "--repair-inertia",
-        action="store_true",
-        help="with --robot: make a URDF link inertia that violates the triangle inequality "
-        "physical (its two smallest principal moments raised just enough; each change printed) "
-        "instead of refusing the robot",
-    )
-    run.add_argument(
-        "--package-dir",
-        action="append",
-        default=None,
-        metavar="DIR",
-        type=_path_type("a folder holding a package:// package"),
-        help="folder holding a package:// package of the URDF (repeatable; with --robot)",
-    )
-    run.add_argument(
-        "--circle",
-        type=_positive_float,
-        metavar="RADIUS",
-        help="with --robot: track an end-effector circle of this radius [m] in the world xy "
-        "plane (inverse kinematics by pink) instead of the joint sinusoids",
-    )
-    run.add_argument(
-        "--circle-period",
-        type=_positive_float,
-        default=None,
-        metavar="S",
-        help="with --circle: one turn in S seconds (default 4)",
-    )
+    add_robot_arguments(run)
     run.add_argument(
         "--plant",
         choices=["pinocchio", "mujoco"],
@@ -508,13 +536,7 @@ def build_parser(packages: bool | str = True) -> argparse.ArgumentParser:
         help="override a key of the scenario by its dotted path, VALUE in TOML (repeatable), "
         "e.g. --set simulation.noise_q=1e-4 --set controllers.ftsmc.sliding.beta=2.0",
     )
-    run.add_argument(
-        "--controller",
-        action="append",
-        metavar="NAME",
-        type=_path_type("a controller name or type"),
-        help="run only this controller (repeatable)",
-    )
+    _add_controller(run, "run only this controller (repeatable)")
     run.add_argument("--duration", type=float, metavar="S", help="simulated time [s]")
     run.add_argument("--out", metavar="DIR", help="output folder (default runs/<scenario>-<time>)")
     run.add_argument(
@@ -524,15 +546,11 @@ def build_parser(packages: bool | str = True) -> argparse.ArgumentParser:
         help="record every K-th control period (long runs; metrics stay exact); default: the "
         "scenario's [simulation] log_every, normally 1",
     )
-    _add_sensor_options(run)
+    add_sensor_arguments(run)
     run.add_argument("--no-plots", action="store_true", help="do not write the PNG figures")
     run.add_argument("--no-html", action="store_true", help="do not write animation.html")
     run.add_argument("--meshcat", action="store_true", help="play the run live in meshcat")
-    run.add_argument(
-        "--zmq-url",
-        type=_path_type("the ZMQ address of a meshcat server, e.g. tcp://127.0.0.1:6000"),
-        help="with --meshcat: connect to this meshcat server instead of starting one",
-    )
+    _add_zmq_url(run, "with --meshcat: ")
     run.add_argument(
         "--speed",
         type=_positive_float,
@@ -562,19 +580,8 @@ def build_parser(packages: bool | str = True) -> argparse.ArgumentParser:
         ),
         help="robots/ folder name, .urdf or MJCF .xml path, or example-robot-data name (e.g. ur5)",
     )
-    view.add_argument(
-        "--lock",
-        action="append",
-        default=None,
-        metavar="JOINT",
-        type=_path_type("a joint name"),
-        help="joint to lock at its neutral position (repeatable)",
-    )
-    view.add_argument(
-        "--zmq-url",
-        type=_path_type("the ZMQ address of a meshcat server, e.g. tcp://127.0.0.1:6000"),
-        help="connect to this meshcat server instead of starting one",
-    )
+    _add_lock(view)
+    _add_zmq_url(view)
     view.add_argument("--no-block", action="store_true", help="return at once (for scripts)")
     view.set_defaults(func=_cmd_view)
 
@@ -599,12 +606,9 @@ def build_parser(packages: bool | str = True) -> argparse.ArgumentParser:
         f"(an integer >= 0, default {SWEEP_DEFAULTS['seed']})",
     )
     sweep.add_argument("--workers", type=int, default=None, help="processes (default: CPUs)")
-    sweep.add_argument(
-        "--controller",
-        action="append",
-        metavar="NAME",
-        type=_path_type("a controller name or type"),
-        help="sweep only this controller of the scenario, or a controller type "
+    _add_controller(
+        sweep,
+        "sweep only this controller of the scenario, or a controller type "
         "(repeatable; default: every controller of the scenario)",
     )
     sweep.add_argument(
@@ -645,7 +649,7 @@ def build_parser(packages: bool | str = True) -> argparse.ArgumentParser:
         help="continue the interrupted sweep in DIR (its settings are read from "
         "DIR/sweep-config.json; only --workers may be given again)",
     )
-    _add_sensor_options(sweep)
+    add_sensor_arguments(sweep)
     sweep.add_argument("--quiet", action="store_true", help="no progress bar (off unless a tty)")
     sweep.set_defaults(func=_cmd_sweep)
     import importlib
