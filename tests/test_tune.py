@@ -395,3 +395,128 @@ def test_default_search_intervals_follow_the_gain_ranges():
     low, high = interval(GainRange.above(1.0), 1.2)
     assert low == math.nextafter(1.0, 2.0) and high == pytest.approx(3.0, rel=1e-15)
     assert interval(GainRange(), 0.5) == (-9.5, 10.5)
+
+
+def _example2_setup(controller: str, duration: float = 0.5, draws: int = 3):
+    path, raw = _raw("paper_example2_tune")
+    raw["duration"] = duration
+    raw["tune"]["draws"] = draws
+    return setup_from_data(raw, path, controller)
+
+
+@pytest.mark.parametrize("controller", ["ftsmc", "ftsmc_implicit", "boukattaya"])
+def test_a_trials_runs_match_runs_built_afresh_from_the_scenario(controller):
+    """A task reuses each draw's prepared system and builds its controller once for all its
+    runs: every run's metrics equal (exactly: the same code on the same inputs) those of the
+    run built from scratch, the trial's gains written into the scenario file's data and the
+    draw applied, whether the trial is one task or one task per run."""
+    from dataclasses import replace as dc_replace
+
+    from ftsmc_pin.campaign.spec import draw_values, scenario_of_draw
+    from ftsmc_pin.metrics import metrics_or_not
+    from ftsmc_pin.scenario.overrides import apply_overrides, parse_overridden
+    from ftsmc_pin.tune.evaluate import run_task
+
+    setup = _example2_setup(controller)
+    rng = np.random.default_rng(3)
+    point = {d.name: d.from_unit(d.to_unit(d.base) + 0.1 * rng.standard_normal())
+             for d in setup.space.dimensions}  # fmt: skip
+    point, _, _ = setup.space.admissible(point)
+    gains = setup.space.gains(point)
+    data = apply_overrides(setup.data, setup.space.assignments(gains))
+    campaign = dc_replace(setup.campaign, data=data)
+    expected = {}
+    for index in [NOMINAL, *range(setup.spec.draws)]:
+        if index == NOMINAL:
+            sc = parse_overridden(data, setup.path, [])
+        else:
+            values = draw_values(campaign, setup.spec.seed, index)
+            sc = scenario_of_draw(campaign, values, index)
+        result = run_prepared(prepare(sc, controllers=[controller]), controller)
+        m = metrics_or_not(result, sc.band, sc.observer_band)
+        expected[index] = {n: math.inf if getattr(m, n) is None else float(getattr(m, n))
+                           for n in metric_names()}  # fmt: skip
+    whole = run_task(setup.tasks(5, gains)[0])
+    per_run = [o for t in setup.tasks(5, gains, parts=setup.spec.draws + 1) for o in run_task(t)]
+    for outcomes in (whole, per_run):
+        assert [o.index for o in outcomes] == [NOMINAL, *range(setup.spec.draws)]
+        for o in outcomes:
+            assert o.trial == 5 and o.status == "completed"
+            assert o.metrics == expected[o.index], o.index
+
+
+def test_trial_tasks_split_a_trials_runs_in_order():
+    """``parts`` tasks of nearly equal size that hold every run once, in order."""
+    from ftsmc_pin.tune.evaluate import split
+
+    assert split([-1, 0, 1, 2, 3, 4, 5, 6, 7], 2) == [(-1, 0, 1, 2, 3), (4, 5, 6, 7)]
+    assert split([-1, 0, 1], 8) == [(-1,), (0,), (1,)]
+    assert split([-1, 0, 1], 1) == [(-1, 0, 1)]
+
+
+def _ftsmc_space(spec_type: str):
+    from ftsmc_pin.scenario import ControllerSpec, build_controller
+    from ftsmc_pin.tune.space import build_space
+
+    spec = ControllerSpec(spec_type, "c", {"preset": "example2"})
+    return build_space(spec, build_controller(spec, 2, 1e-3), 2, 1e-3, None)
+
+
+def test_a_subclass_or_a_wrapper_of_a_law_gets_its_search_space(monkeypatch):
+    """The search space comes from the records a controller declares (gain_records): a
+    subclass of the FTSMC registered under another type, and a controller wrapping an FTSMC,
+    are searched over the FTSMC's own gains, ranges and scales, and the repair validates them
+    with their own builders; a controller that declares no gains is refused in one line."""
+    from ftsmc_pin.controllers.base import Controller
+    from ftsmc_pin.controllers.ftsmc import FTSMC
+    from ftsmc_pin.scenario import ControllerSpec, build_controller
+    from ftsmc_pin.scenario.registry import CONTROLLERS
+    from ftsmc_pin.tune.space import build_space
+
+    class SubFTSMC(FTSMC):
+        pass
+
+    class Wrapper(Controller):
+        def __init__(self, inner: Controller) -> None:
+            super().__init__(inner.nv, inner.dt, name=inner.name)
+            self.inner = inner
+
+        def gain_records(self):
+            return self.inner.gain_records()
+
+        def reset(self) -> None:
+            self.inner.reset()
+
+        def update(self, measurement, reference, model):
+            return self.inner.update(measurement, reference, model)
+
+    class Bare(Wrapper):
+        def gain_records(self):
+            return ()
+
+    ftsmc = CONTROLLERS["ftsmc"]
+
+    def sub(spec, nv, dt):
+        c = ftsmc(spec, nv, dt)
+        return SubFTSMC(nv, dt, observer=c.observer_params, sliding=c.sliding_params,
+                        name=spec.name)  # fmt: skip
+
+    monkeypatch.setitem(CONTROLLERS, "sub_ftsmc", sub)
+    monkeypatch.setitem(CONTROLLERS, "wrapped_ftsmc", lambda s, nv, dt: Wrapper(ftsmc(s, nv, dt)))
+    monkeypatch.setitem(CONTROLLERS, "bare", lambda s, nv, dt: Bare(ftsmc(s, nv, dt)))
+    reference = _ftsmc_space("ftsmc")
+    assert len(reference.dimensions) > 20
+    assert any(d.table == "observer" for d in reference.dimensions)
+    for kind in ("sub_ftsmc", "wrapped_ftsmc"):
+        space = _ftsmc_space(kind)
+        assert space.dimensions == reference.dimensions, kind
+        assert space.frozen == reference.frozen
+        refused = {d.name: d.high for d in space.dimensions}  # every gain at its upper end
+        assert (space.refusal(space.gains(refused)) is None) == (
+            reference.refusal(reference.gains(refused)) is None
+        )
+        assert space.admissible(refused) == reference.admissible(refused)
+    spec = ControllerSpec("bare", "c", {"preset": "example2"})
+    with pytest.raises(ScenarioError, match="declares no gains") as info:
+        build_space(spec, build_controller(spec, 2, 1e-3), 2, 1e-3, None)
+    assert "\n" not in str(info.value)

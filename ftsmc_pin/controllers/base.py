@@ -105,6 +105,24 @@ class Controller(ABC):
         self.dt = float(dt)
         self.signals = ControllerSignals.empty(self.nv)
 
+    def gain_records(self) -> tuple[tuple[str, Any], ...]:
+        """Where this controller's gains live: (sub-table, record) pairs.
+
+        Each record is a parameter dataclass whose ``Gain`` fields are the controller's gains
+        (`ftsmc_pin.gains.gain_fields`); the sub-table is where the record's fields sit in the
+        controller's scenario entry (``"observer"`` gives the keys
+        ``[controllers.observer] l1 = ...``; ``""`` the keys of the entry itself). The tuner
+        builds its search space from these records, so a subclass inherits its parent's space
+        and a wrapper returns the records of the controller it wraps.
+
+        Returns:
+            By default one record, the ``params`` attribute (the convention of every
+            baseline), with its fields at the entry's top level; ``()`` when the controller
+            has no ``params`` and does not override this method (no gains to tune).
+        """
+        params = getattr(self, "params", None)
+        return () if params is None else (("", params),)
+
     @abstractmethod
     def reset(self) -> None:
         """Return to the initial internal state (observer states, adaptive gains...)."""

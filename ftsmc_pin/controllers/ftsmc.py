@@ -493,6 +493,11 @@ class FTSMC(CompiledController):
         ctor = {k: v for k, v in overrides.items() if k in ctor_keys}
         return cls(nv, dt, observer=observer, sliding=sliding, **ctor)
 
+    def gain_records(self) -> tuple[tuple[str, Any], ...]:
+        """The observer's gains under ``observer`` and the sliding variable's and reaching
+        law's under ``sliding`` (the scenario entry's sub-tables)."""
+        return (("observer", self.observer_params), ("sliding", self.sliding_params))
+
     def reset(self) -> None:
         """Reset the observer (Ξ̂2(0) = Ξ2(0), Θ̂1(0) = ``theta1_hat0`` or 0) and the Eq. 19
         clock."""

@@ -13,7 +13,7 @@ ask, run on an executor, tell), ``outputs`` (best.toml, summary.json, figures), 
 
 from __future__ import annotations
 
-from .evaluate import RunOutcome, RunTask, TrialScore, run_task, score_trial
+from .evaluate import RunOutcome, TrialScore, TrialTask, run_task, score_trial
 from .space import Dimension, SearchSpace, build_space, controller_gains
 from .spec import TuneSpec, metric_names, parse_tune
 from .study import (
@@ -29,9 +29,9 @@ from .study import (
 __all__ = [
     "Dimension",
     "RunOutcome",
-    "RunTask",
     "SearchSpace",
     "TrialScore",
+    "TrialTask",
     "TuneSetup",
     "TuneSpec",
     "build_space",

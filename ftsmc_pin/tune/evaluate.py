@@ -2,9 +2,13 @@
 
 A trial runs one controller with its gains on the nominal scenario (what ``best.toml``
 reproduces) and on draws 0 … ``draws``−1 of the scenario's ``[campaign]`` with the study's
-seed, so every trial sees the same draws. Each run is one task, a module-level function of a
-picklable record, so a local process pool and a Dask cluster run it alike; the driver scores a
-trial once all its runs are back.
+seed, so every trial sees the same draws. A task is a trial's runs, or one worker's share of
+them: a module-level function of a picklable record, so a local process pool and a Dask
+cluster run it alike; the driver scores a trial once all its runs are back.
+
+Only the gains change from one trial to the next: a worker prepares each draw (its scenario
+validated, its model, plant, reference and τ_d built) once and keeps it for every later
+trial, and a task builds its controller once for all its runs.
 """
 
 from __future__ import annotations
@@ -13,7 +17,7 @@ import hashlib
 import math
 import time
 from collections import OrderedDict
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -21,10 +25,19 @@ from typing import Any
 import numpy as np
 
 from ..campaign.spec import Campaign, draw_values, scenario_of_draw
+from ..controllers.base import Controller
 from ..errors import ScenarioError
 from ..metrics import Metrics, metrics_or_not
-from ..scenario import Prepared, Scenario, build_controller, prepare, run_prepared
-from ..scenario.overrides import apply_overrides, parse_overridden
+from ..scenario import (
+    ControllerSpec,
+    Prepared,
+    Scenario,
+    build_controller,
+    prepare,
+    run_prepared,
+)
+from ..scenario.overrides import parse_overridden
+from .space import SearchSpace
 from .spec import CAPABILITY, LIMIT, TuneSpec
 
 #: The index of a trial's nominal run (the draws are 0 … draws−1).
@@ -35,26 +48,60 @@ DIVERGED = "diverged_runs"
 
 
 @dataclass(frozen=True)
-class RunTask:
-    """One run of a trial.
+class StudyRuns:
+    """What every run of a tuning shares. Each task carries it (a process pool or a Dask
+    worker needs nothing else); a worker keeps what it builds from it under ``key``.
 
     Attributes:
-        trial: the trial's number.
-        data: the raw scenario with the trial's gains written in (no [tune], no [campaign]).
+        key: identifies the scenario, its file and its campaign (`study_runs`).
+        data: the raw scenario with its own gains (no [tune], no [campaign]).
         path: the scenario's file (relative paths are read from its folder), or None.
-        campaign: the campaign whose draws the trial runs on (None: nominal only).
-        seed: seed of the draws.
-        index: the draw (``NOMINAL``: the nominal scenario).
-        controller: the controller's name.
+        campaign: the campaign whose draws the trials run on (None: nominal runs only).
+        space: the tuned controller's search space (where each gain sits in its entry).
     """
 
-    trial: int
+    key: str
     data: Mapping[str, Any]
     path: Path | None
     campaign: Campaign | None
+    space: SearchSpace
+
+    @property
+    def controller(self) -> str:
+        """The tuned controller's name."""
+        return self.space.controller
+
+
+def study_runs(
+    data: Mapping[str, Any], path: Path | None, campaign: Campaign | None, space: SearchSpace
+) -> StudyRuns:
+    """The shared part of a tuning's tasks, its key a digest of what a run's scenario and
+    system depend on besides the trial's gains: the data, the file, the drawn variables."""
+    variables = campaign.variables if campaign is not None else None
+    text = repr((sorted(data.items(), key=str), str(path), variables))
+    key = hashlib.sha256(text.encode()).hexdigest()
+    if campaign is not None:  # one copy of the data in a pickled task
+        campaign = replace(campaign, data=data)
+    return StudyRuns(key, data, path, campaign, space)
+
+
+@dataclass(frozen=True)
+class TrialTask:
+    """Runs of one trial with its gains: all of them, or one worker's share.
+
+    Attributes:
+        runs: what every run of the tuning shares.
+        trial: the trial's number.
+        gains: the trial's gains by name (``{"sliding.theta1": 1.5, ...}``).
+        seed: seed of the draws.
+        indices: the runs, in order (``NOMINAL``: the nominal scenario; k: draw k).
+    """
+
+    runs: StudyRuns
+    trial: int
+    gains: Mapping[str, Any]
     seed: int
-    index: int
-    controller: str
+    indices: tuple[int, ...]
 
 
 @dataclass(frozen=True)
@@ -87,91 +134,107 @@ class RunOutcome:
     t_bound: float | None
 
 
-def scenario_of_task(task: RunTask) -> Scenario:
-    """The validated scenario of one run."""
-    if task.index == NOMINAL:
-        return parse_overridden(task.data, task.path, [])
-    if task.campaign is None:
+def scenario_of_draw_index(runs: StudyRuns, seed: int, index: int) -> Scenario:
+    """The validated scenario of one run with the scenario's own gains: the nominal one
+    (``NOMINAL``) or draw ``index`` of ``seed``."""
+    if index == NOMINAL:
+        return parse_overridden(runs.data, runs.path, [])
+    if runs.campaign is None:
         raise ScenarioError("a draw of a trial needs the scenario's [campaign]")
-    campaign = replace(task.campaign, data=task.data)
-    values = draw_values(campaign, task.seed, task.index)
-    return scenario_of_draw(campaign, values, task.index)
+    values = draw_values(runs.campaign, seed, index)
+    return scenario_of_draw(runs.campaign, values, index)
 
 
-#: Built systems (model, plant, reference, τ_d) kept per process, at most this many: every
-#: trial runs on the same draws, and a draw's system does not depend on the gains.
+#: Prepared runs (scenario, model, plant, reference, τ_d, options) kept per process, at most
+#: this many: every trial runs on the same draws, and only the controller's gains differ from
+#: one trial to the next.
 SYSTEM_CACHE_SIZE = 64
 
-_systems: OrderedDict[str, tuple[Any, Any]] = OrderedDict()
+_prepared: OrderedDict[tuple[str, int, int], Prepared] = OrderedDict()
 
 
-def _system_key(task: RunTask) -> str:
-    """What a run's system depends on: the scenario without its controllers, the draw."""
-    rest = {k: v for k, v in task.data.items() if k != "controllers"}
-    variables = task.campaign.variables if task.campaign is not None else None
-    text = repr((sorted(rest.items(), key=str), str(task.path), variables, task.seed, task.index))
-    return hashlib.sha256(text.encode()).hexdigest()
+def prepared_run(runs: StudyRuns, seed: int, index: int) -> Prepared:
+    """The prepared run of a draw with the scenario's own gains, built once per process (the
+    scenario validated, the system built, the log's memory checked)."""
+    key = (runs.key, seed, index)
+    prep = _prepared.get(key)
+    if prep is not None:
+        _prepared.move_to_end(key)
+        return prep
+    prep = prepare(scenario_of_draw_index(runs, seed, index), controllers=[runs.controller])
+    _prepared[key] = prep
+    while len(_prepared) > SYSTEM_CACHE_SIZE:
+        _prepared.popitem(last=False)
+    return prep
 
 
-def prepare_task(task: RunTask) -> tuple[Scenario, Prepared]:
-    """The validated scenario of a run and its prepared controller, on the system built for
-    the same draw by an earlier trial in this process when there is one (a draw's model,
-    plant and reference are the same for every trial; only the controller's gains differ)."""
-    sc = scenario_of_task(task)
-    key = _system_key(task)
-    built = _systems.get(key)
-    if built is None:
-        prep = prepare(sc, controllers=[task.controller])
-        _systems[key] = (prep.system, prep.options)
-        while len(_systems) > SYSTEM_CACHE_SIZE:
-            _systems.popitem(last=False)
-        return sc, prep
-    _systems.move_to_end(key)
-    system, options = built
-    spec = next(s for s in sc.controllers if s.name == task.controller)
-    controller = build_controller(spec, system.model.nv, sc.options.dt)
-    return sc, Prepared(scenario=sc, system=system, controllers={spec.name: controller},
-                        options=options)  # fmt: skip
+def trial_entry(runs: StudyRuns, prep: Prepared, gains: Mapping[str, Any]) -> ControllerSpec:
+    """The controller's entry of a run with the trial's gains written in (over the draw's
+    entry: a campaign may draw keys of the entry that the study does not search)."""
+    spec = next(s for s in prep.scenario.controllers if s.name == runs.controller)
+    return ControllerSpec(spec.type, spec.name, runs.space.entry(spec.options, gains))
 
 
 def _value(x: Any) -> float:
     return math.inf if x is None else float(x)
 
 
-def run_task(task: RunTask) -> RunOutcome:
-    """Run one run of a trial and measure it (module level: it pickles to any executor).
+def run_task(task: TrialTask, stop: Callable[[], bool] | None = None) -> tuple[RunOutcome, ...]:
+    """Run the runs of a task and measure each (module level: it pickles to any executor).
+
+    The controller is built once for the task's runs whose entries are the same (the
+    simulator resets it before each run, `Controller.reset`), on the prepared run of each
+    draw (`prepared_run`).
+
+    Args:
+        task: the runs.
+        stop: asked before each run; True raises KeyboardInterrupt (the command's Ctrl-C).
 
     Raises:
-        KeyboardInterrupt: the run was interrupted.
+        KeyboardInterrupt: a run was interrupted, or ``stop`` said so.
     """
     from .spec import metric_names
 
-    start = time.perf_counter()
-    sc, prep = prepare_task(task)
-    result = run_prepared(prep, task.controller)
-    if result.status == "interrupted":
-        raise KeyboardInterrupt
-    m = metrics_or_not(result, sc.band, sc.observer_band)
-    values = {n: (_value(getattr(m, n)) if isinstance(m, Metrics) else math.inf)
-              for n in metric_names()}  # fmt: skip
-    tau = np.asarray(result.tau_cmd, dtype=float)
-    peak = tuple(float(x) for x in np.max(np.abs(tau), axis=0)) if len(tau) else ()
-    limit = prep.options.torque_limit
-    if limit is not None:
-        limit = tuple(float(x) for x in np.broadcast_to(np.asarray(limit, float), (len(peak),)))
-    bound = prep.controllers[task.controller].t_bound
-    return RunOutcome(
-        trial=task.trial,
-        index=task.index,
-        status=result.status,
-        message="" if result.completed else str(result.message),
-        metrics=values,
-        torque_peak=peak,
-        torque_limit=limit,
-        sim_wall_s=float(result.wall_time),
-        run_wall_s=time.perf_counter() - start,
-        t_bound=None if bound is None else float(bound),
-    )
+    runs = task.runs
+    names = metric_names()
+    out = []
+    built: tuple[ControllerSpec, Controller] | None = None
+    for index in task.indices:
+        if stop is not None and stop():
+            raise KeyboardInterrupt
+        start = time.perf_counter()
+        base = prepared_run(runs, task.seed, index)
+        spec = trial_entry(runs, base, task.gains)
+        if built is None or built[0] != spec:
+            built = (spec, build_controller(spec, base.system.model.nv, base.options.dt))
+        ctrl = built[1]
+        prep = replace(base, controllers={spec.name: ctrl})
+        result = run_prepared(prep, spec.name)
+        if result.status == "interrupted":
+            raise KeyboardInterrupt
+        sc = prep.scenario
+        m = metrics_or_not(result, sc.band, sc.observer_band)
+        values = {n: (_value(getattr(m, n)) if isinstance(m, Metrics) else math.inf)
+                  for n in names}  # fmt: skip
+        tau = np.asarray(result.tau_cmd, dtype=float)
+        peak = tuple(float(x) for x in np.max(np.abs(tau), axis=0)) if len(tau) else ()
+        limit = prep.options.torque_limit
+        if limit is not None:
+            limit = tuple(float(x) for x in np.broadcast_to(np.asarray(limit, float), (len(peak),)))
+        bound = ctrl.t_bound
+        out.append(RunOutcome(
+            trial=task.trial,
+            index=index,
+            status=result.status,
+            message="" if result.completed else str(result.message),
+            metrics=values,
+            torque_peak=peak,
+            torque_limit=limit,
+            sim_wall_s=float(result.wall_time),
+            run_wall_s=time.perf_counter() - start,
+            t_bound=None if bound is None else float(bound),
+        ))  # fmt: skip
+    return tuple(out)
 
 
 def capabilities(sc: Scenario, controller: str, periods: int = 20) -> dict[str, bool]:
@@ -281,18 +344,28 @@ def score_trial(spec: TuneSpec, outcomes: Sequence[RunOutcome]) -> TrialScore:
     )
 
 
+def split(indices: Sequence[int], parts: int) -> list[tuple[int, ...]]:
+    """``indices`` in at most ``parts`` consecutive groups of nearly equal size (none empty)."""
+    parts = max(1, min(parts, len(indices)))
+    size, extra = divmod(len(indices), parts)
+    out, at = [], 0
+    for k in range(parts):
+        n = size + (k < extra)
+        out.append(tuple(indices[at : at + n]))
+        at += n
+    return out
+
+
 def trial_tasks(
+    runs: StudyRuns,
     trial: int,
-    data: Mapping[str, Any],
-    path: Path | None,
-    campaign: Campaign | None,
-    assignments: Sequence[str],
-    controller: str,
+    gains: Mapping[str, Any],
     seed: int,
     draws: int,
+    parts: int = 1,
     nominal: bool = True,
-) -> list[RunTask]:
-    """The runs of one trial: the nominal one (if ``nominal``), then draws 0 … draws−1."""
-    with_gains = apply_overrides(data, assignments)
+) -> list[TrialTask]:
+    """The runs of one trial, the nominal one (if ``nominal``) then draws 0 … draws−1, in
+    ``parts`` tasks (one per worker that shares them)."""
     indices = ([NOMINAL] if nominal else []) + list(range(draws))
-    return [RunTask(trial, with_gains, path, campaign, seed, k, controller) for k in indices]
+    return [TrialTask(runs, trial, dict(gains), seed, group) for group in split(indices, parts)]

@@ -1,8 +1,8 @@
 """The search space of a tuning study, read from the law's own gain records.
 
-A controller's gains are the ``Gain`` fields of its parameter records (found by type with
-`gain_fields`), each with the range the law allows and whether
-it spans decades. The FTSMC has two records, the observer's (``observer.l1`` ...) and the
+A controller's gains are the ``Gain`` fields of the parameter records it declares
+(`Controller.gain_records`, read with `gain_fields`), each with the range the law allows and
+whether it spans decades. The FTSMC has two records, the observer's (``observer.l1`` ...) and the
 sliding variable's (``sliding.theta1`` ...); a baseline has one, whose gains are named bare
 (``k``, ``xi``). A gain the scenario gives per joint is searched per joint (``sliding.theta1[1]``).
 
@@ -44,16 +44,6 @@ DEFAULT_LINEAR_SPAN = 10.0
 #: Bisection steps of the repair of a refused point (the admissible fraction of the segment
 #: is found to 2⁻²⁰, about 1e-6).
 REPAIR_STEPS = 20
-
-#: Where the gain records of a controller type live: the sub-table of its scenario entry and
-#: the attribute of the built controller that holds the record. A type not listed has one
-#: record, ``params``, whose fields are keys of the entry itself.
-RECORDS_BY_TYPE: dict[str, tuple[tuple[str, str], ...]] = {
-    "ftsmc": (("observer", "observer_params"), ("sliding", "sliding_params")),
-}
-
-#: The record of a controller type not in `RECORDS_BY_TYPE`.
-DEFAULT_RECORDS: tuple[tuple[str, str], ...] = (("", "params"),)
 
 
 @dataclass(frozen=True)
@@ -114,15 +104,23 @@ class GainInfo:
 
 
 def controller_gains(spec: ControllerSpec, controller: Controller) -> dict[str, GainInfo]:
-    """Every gain of a built controller, by its name in the scenario entry, from the law's
-    records (the ``Gain`` fields with their ranges,
-    `gain_fields`)."""
+    """Every gain of a built controller, by its name in the scenario entry, from the records
+    the controller declares (`Controller.gain_records`: the ``Gain`` fields of each, with
+    their ranges, `gain_fields`).
+
+    Raises:
+        ScenarioError: the controller declares no gains.
+    """
     out: dict[str, GainInfo] = {}
-    for table, attribute in RECORDS_BY_TYPE.get(spec.type, DEFAULT_RECORDS):
-        record = getattr(controller, attribute)
+    for table, record in controller.gain_records():
         for f in gain_fields(type(record)):
             name = f"{table}.{f.name}" if table else f.name
             out[name] = GainInfo(name, table, f.name, f.range, getattr(record, f.name))
+    if not out:
+        raise ScenarioError(
+            f"controller {spec.name!r} ({spec.type}) declares no gains to tune: its gain "
+            "records (Controller.gain_records) hold no Gain fields"
+        )
     return out
 
 
@@ -201,7 +199,12 @@ class SearchSpace:
 
     def options(self, gains: Mapping[str, Any]) -> dict[str, Any]:
         """The controller entry's options with ``gains`` written in."""
-        opts = copy.deepcopy(dict(self.spec.options))
+        return self.entry(self.spec.options, gains)
+
+    def entry(self, options: Mapping[str, Any], gains: Mapping[str, Any]) -> dict[str, Any]:
+        """A copy of the entry's ``options`` with ``gains`` written in (each in its record's
+        sub-table)."""
+        opts = copy.deepcopy(dict(options))
         for d in self.dimensions:
             if d.gain not in gains:
                 continue

@@ -24,15 +24,26 @@ from ..errors import ScenarioError, UsageError
 from ..pool import drain, local_pool
 from ..scenario import Scenario, prepare
 from ..scenario.overrides import parse_overridden, read_scenario_data
-from .evaluate import RunOutcome, TrialScore, check_capabilities, run_task, score_trial, trial_tasks
+from .evaluate import (
+    RunOutcome,
+    StudyRuns,
+    TrialScore,
+    TrialTask,
+    check_capabilities,
+    run_task,
+    score_trial,
+    study_runs,
+    trial_tasks,
+)
 from .space import SearchSpace, build_space
 from .spec import LIMIT, TUNE_TABLE, TuneSpec, parse_tune
 
 #: The study database in the output folder.
 STUDY_FILE = "study.db"
 
-#: Runs kept in flight per worker.
-RUNS_PER_WORKER = 2
+#: Tasks kept in flight per worker (one running, one queued: a worker never waits for the
+#: driver to ask the next trial).
+TASKS_PER_WORKER = 2
 
 #: Most trials one study accepts.
 MAX_TRIALS = 100_000
@@ -66,6 +77,7 @@ class TuneSetup:
         space: the controller's search space.
         scenario: the nominal scenario.
         digest: identifies the study (the table, the scenario, the controller).
+        runs: what every task of the study carries (`study_runs`).
     """
 
     name: str
@@ -77,6 +89,7 @@ class TuneSetup:
     space: SearchSpace
     scenario: Scenario
     digest: str
+    runs: StudyRuns
 
     @property
     def controller(self) -> str:
@@ -90,13 +103,13 @@ class TuneSetup:
 
     def tasks(
         self, trial: int, gains: Mapping[str, Any], seed: int | None = None,
-        draws: int | None = None,
-    ) -> list:  # fmt: skip
-        """The runs of one trial with ``gains`` (default: the study's draws and seed)."""
+        draws: int | None = None, parts: int = 1,
+    ) -> list[TrialTask]:  # fmt: skip
+        """The runs of one trial with ``gains`` (default: the study's draws and seed), in
+        ``parts`` tasks."""
         return trial_tasks(
-            trial, self.data, self.path, self.campaign, self.space.assignments(gains),
-            self.controller, self.spec.seed if seed is None else seed,
-            self.spec.draws if draws is None else draws,
+            self.runs, trial, gains, self.spec.seed if seed is None else seed,
+            self.spec.draws if draws is None else draws, parts,
         )  # fmt: skip
 
 
@@ -144,8 +157,8 @@ def setup_from_data(raw: Mapping[str, Any], path: Path | None, controller: str) 
         raise ScenarioError(message if message.startswith(where) else where + message) from None
     digest = spec.digest(repr(sorted(data.items(), key=str)), controller,
                          repr(campaign.variables if campaign else None))  # fmt: skip
-    name = sc.name
-    return TuneSetup(name, path, data, raw, campaign, spec, space, sc, digest)
+    runs = study_runs(data, path, campaign, space)
+    return TuneSetup(sc.name, path, data, raw, campaign, spec, space, sc, digest, runs)
 
 
 def read_setup(name_or_path: str | Path, controller: str) -> TuneSetup:
@@ -344,26 +357,28 @@ def run_trials(
         return 0
     pending: dict[int, _Pending] = {}
     told = 0
+    here = executor is None and workers <= 1
+    parts = 1 if here else max(workers, 1)  # a trial's runs: one task per worker sharing them
 
     def check() -> None:
         if stop is not None and stop():
             raise KeyboardInterrupt
 
-    def tasks() -> Iterator[Any]:
+    def tasks() -> Iterator[TrialTask]:
         for _ in range(todo):
             check()
             trial, asked = ask(study, setup)
-            runs = setup.tasks(trial.number, asked[KEY_GAINS])
-            pending[trial.number] = _Pending(trial, len(runs), asked)
-            yield from runs
+            share = setup.tasks(trial.number, asked[KEY_GAINS], parts=parts)
+            pending[trial.number] = _Pending(trial, sum(len(t.indices) for t in share), asked)
+            yield from share
 
-    def keep(outcome: RunOutcome) -> None:
+    def keep(outcomes: Sequence[RunOutcome]) -> None:
         nonlocal told
         check()
-        p = pending[outcome.trial]
-        p.outcomes.append(outcome)
+        p = pending[outcomes[0].trial]
+        p.outcomes.extend(outcomes)
         if len(p.outcomes) == p.expected:
-            del pending[outcome.trial]
+            del pending[outcomes[0].trial]
             frozen, score = _tell(study, setup, p)
             told += 1
             if on_trial is not None:
@@ -371,13 +386,13 @@ def run_trials(
 
     pool = None
     try:
-        if executor is None and workers <= 1:
+        if here:
             for task in tasks():
-                keep(run_task(task))
+                keep(run_task(task, stop))
             return told
         if executor is None:
             pool = executor = local_pool(workers)
-        drain(executor, run_task, tasks(), RUNS_PER_WORKER * max(workers, 1), keep)
+        drain(executor, run_task, tasks(), TASKS_PER_WORKER * max(workers, 1), keep)
         return told
     except BaseException:
         if pool is not None:
@@ -415,15 +430,16 @@ def evaluate_gains(
 ) -> list[RunOutcome]:
     """Run gains on the nominal scenario and ``draws`` draws of ``seed`` (the verification
     of the chosen gains); returns the outcomes, nominal first."""
-    runs = setup.tasks(-1, gains, seed=seed, draws=draws)
-    out: list[RunOutcome] = []
     if executor is None and workers <= 1:
-        return [run_task(t) for t in runs]
+        return list(run_task(setup.tasks(-1, gains, seed=seed, draws=draws)[0]))
+    window = TASKS_PER_WORKER * max(workers, 1)
+    tasks = setup.tasks(-1, gains, seed=seed, draws=draws, parts=window)
+    out: list[RunOutcome] = []
     pool = None
     try:
         if executor is None:
             pool = executor = local_pool(workers)
-        drain(executor, run_task, iter(runs), RUNS_PER_WORKER * max(workers, 1), out.append)
+        drain(executor, run_task, iter(tasks), window, out.extend)
     finally:
         if pool is not None:
             pool.shutdown(wait=True, cancel_futures=True)
