@@ -44,6 +44,7 @@ this `jit` is cached the same way (its key has its absolute file path).
 
 from __future__ import annotations
 
+import atexit
 import enum
 import hashlib
 import inspect
@@ -498,6 +499,52 @@ def ahead(jobs: list[Job]) -> Iterator[None]:
         _AHEAD.clear()
 
 
+#: Compile workers started ahead of the `warm_up` that needs them (`compile_soon`), each with
+#: the names of the functions it compiles.
+_SOON: list[tuple[frozenset[str], Any]] = []
+
+
+def _names(jobs: list[Job]) -> frozenset[str]:
+    return frozenset(_name(fn) for fn, _ in jobs)
+
+
+def _kill_soon() -> None:
+    """At exit: end the workers started ahead that no `warm_up` took (a command that failed
+    before its first run)."""
+    while _SOON:
+        _, proc = _SOON.pop()
+        proc.kill()
+        proc.wait()
+
+
+def compile_soon(jobs: list[Job]) -> None:
+    """Start a compile worker for ``jobs`` now, while this process still prepares what it will
+    run, if the cache lacks one of them, a worker is allowed (`warm_up`) and none runs for
+    them yet. The next `warm_up` with a group of exactly these functions waits for this
+    worker instead of starting one; a worker that no `warm_up` takes is ended at exit."""
+    names = _names(jobs)
+    if any(started == names for started, _ in _SOON):
+        return
+    if not (_missing(jobs) and all(_importable(fn) for fn, _ in jobs) and _worker_allowed()):
+        return
+    proc = _start_worker(jobs)
+    if proc is not None:
+        if not _SOON:
+            atexit.register(_kill_soon)
+        _SOON.append((names, proc))
+
+
+def _started_for(groups: list[list[Job]]) -> tuple[list[Job] | None, Any]:
+    """The group of ``groups`` that a worker started by `compile_soon` compiles, and that
+    worker (taken from the list), or (None, None)."""
+    for entry in _SOON:
+        for group in groups:
+            if group and _names(group) == entry[0]:
+                _SOON.remove(entry)
+                return group, entry[1]
+    return None, None
+
+
 def warm_up(groups: list[list[Job]], timer: CompileTimer) -> None:
     """Compile, or load from the cache, the version of each job's function for the types of
     its arguments (nothing is called), adding the time to ``timer`` if anything was missing.
@@ -516,23 +563,25 @@ def warm_up(groups: list[list[Job]], timer: CompileTimer) -> None:
     jobs = [job for group in groups for job in group]
     before = sum(len(fn.signatures) for fn, _ in jobs)
     start = time.perf_counter()
-    missing = [g for g in groups if _missing(g) and all(_importable(fn) for fn, _ in g)]
-    proc = None
-    if missing and any(_missing(g) for g in groups if g is not missing[0]) and _worker_allowed():
-        proc = _start_worker(missing[0])
+    theirs, proc = _started_for(groups)  # a worker started ahead (compile_soon)
+    if proc is None:
+        missing = [g for g in groups if _missing(g) and all(_importable(fn) for fn, _ in g)]
+        if missing and any(_missing(g) for g in groups if g is not missing[0]):
+            if _worker_allowed():
+                theirs, proc = missing[0], _start_worker(missing[0])
     try:
         for group in groups:
-            if proc is None or group is not missing[0]:
+            if proc is None or group is not theirs:
                 _compile(group, optional=any(group is g for g in later))
     except BaseException:  # an error or an interrupt here: the worker's work is not wanted
         if proc is not None:
             proc.kill()
             proc.wait()
         raise
-    if proc is not None:
+    if proc is not None and theirs is not None:
         _finish_worker(proc)
         # Loaded from the cache (compiled here if the worker failed).
-        _compile(missing[0], optional=any(missing[0] is g for g in later))
+        _compile(theirs, optional=any(theirs is g for g in later))
     if sum(len(fn.signatures) for fn, _ in jobs) > before:
         timer.seconds += time.perf_counter() - start
 

@@ -204,3 +204,116 @@ def test_a_later_runs_law_that_fails_to_compile_does_not_stop_this_run(
     broken = _Fake(tmp_path, RuntimeError("a typing error in this run's law"))
     with pytest.raises(RuntimeError, match="this run"):
         _jit.warm_up([[(kernel, (1.0,))], [(broken, (2,))]], _jit.CompileTimer())
+
+
+def _kernel_named() -> None:
+    """Another module-level function, so that a fake kernel and a fake law have other names."""
+
+
+class _FakeKernel(_Fake):
+    def __init__(self, tmp_path: Path) -> None:
+        super().__init__(tmp_path)
+        self._ftsmc_py_func = _kernel_named
+
+
+def test_a_worker_started_ahead_is_the_one_the_warm_up_waits_for(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """compile_soon starts one worker for a group (a second call for the same functions starts
+    none); the warm-up whose group has exactly those functions starts no other worker, waits
+    for that one and loads its group, and the list of workers started ahead is empty again."""
+    report = "import pickle, sys; sys.stdout.buffer.write(pickle.dumps(['pkg.kernel']))"
+    started: list[subprocess.Popen] = []
+
+    def start(jobs: list) -> subprocess.Popen:
+        started.append(subprocess.Popen([sys.executable, "-c", report], stdout=subprocess.PIPE))
+        return started[-1]
+
+    monkeypatch.setattr(_jit, "_start_worker", start)
+    monkeypatch.setattr(_jit, "_worker_allowed", lambda: True)
+    monkeypatch.setattr(_jit, "_WORKER_COMPILED", [])
+    monkeypatch.setattr(_jit, "_SOON", [])
+    kernel, law = _FakeKernel(tmp_path), _Fake(tmp_path)
+    _jit.compile_soon([(kernel, (1.0,))])
+    _jit.compile_soon([(kernel, (1.0,))])
+    assert len(started) == 1
+    _jit.warm_up([[(kernel, (1.0,))], [(law, (2,))]], _jit.CompileTimer())
+    assert len(started) == 1, "the warm-up started a second worker"
+    assert kernel.signatures and law.signatures
+    assert "pkg.kernel" in _jit.compiled_here()
+    assert _jit._SOON == []
+
+
+def test_a_worker_started_ahead_that_no_warm_up_takes_is_ended_at_exit(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A command that fails before its first run leaves no compile worker behind: the exit
+    hook ends it. A warm-up of other functions does not take it."""
+    started: list[subprocess.Popen] = []
+
+    def start(jobs: list) -> subprocess.Popen:
+        started.append(subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"]))
+        return started[-1]
+
+    monkeypatch.setattr(_jit, "_start_worker", start)
+    monkeypatch.setattr(_jit, "_worker_allowed", lambda: False)  # no worker for the warm-up
+    monkeypatch.setattr(_jit, "_SOON", [])
+    _jit.compile_soon([(_FakeKernel(tmp_path), (1.0,))])
+    assert started == [], "a worker started where none is allowed"
+    monkeypatch.setattr(_jit, "_worker_allowed", lambda: True)
+    _jit.compile_soon([(_FakeKernel(tmp_path), (1.0,))])
+    law = _Fake(tmp_path)
+    monkeypatch.setattr(_jit, "_start_worker", lambda jobs: pytest.fail("a worker started"))
+    _jit.warm_up([[(law, (2,))]], _jit.CompileTimer())
+    assert law.signatures and started[0].poll() is None
+    _jit._kill_soon()
+    assert started[0].poll() is not None, "the worker started ahead still runs"
+    assert _jit._SOON == []
+
+
+COLD = """
+import json
+from numba.core import types
+from ftsmc_pin import _jit
+from ftsmc_pin.simulate.loop import compile_kernel_soon
+compile_kernel_soon()
+from ftsmc_pin.scenario import load_scenario, prepare, run_prepared
+prep = prepare(load_scenario({scenario!r}), duration=0.05)
+taus = [run_prepared(prep, name).tau.tolist() for name in prep.controllers]
+versions = {{}}
+for d in _jit.REGISTRY:
+    sigs = getattr(d, "signatures", ())  # a jit function's versions (a ufunc has its loops)
+    versions[_jit._name(d)] = [str(s) for s in sigs]
+literal = [n for n, sigs in versions.items() if len(sigs) > 1 or "Literal" in " ".join(sigs)]
+own = [_jit._name(d) for d in _jit.REGISTRY if d._ftsmc_cache.misses]
+print(json.dumps({{"taus": taus, "compiled": _jit.compiled_here(), "own": own,
+                  "literal": literal}}))
+"""
+
+
+@pytest.mark.slow
+def test_a_cold_start_compiles_the_kernel_ahead_once_per_function(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A cold start that calls compile_kernel_soon first (as the run command does): the kernel
+    comes from that worker, this process compiles the laws, and every compiled function has
+    one version, none for a literal argument (numba compiles one version per constant value
+    passed to a callee: the kernel's rule is that no helper takes one). The torques equal a
+    run that compiled everything in one process, to the last bit."""
+    monkeypatch.delenv(_jit.WORKER_ENV, raising=False)  # as a user's shell has it
+    if not _jit._worker_allowed():
+        pytest.skip("a compile worker needs a second core")
+    env = {**os.environ, "FTSMC_PIN_CACHE_DIR": str(tmp_path / "cache")}
+    env.pop(_jit.WORKER_ENV, None)
+    code = COLD.format(scenario=str(SCENARIO))
+    run = [sys.executable, "-c", code]
+    done = subprocess.run(run, env=env, capture_output=True, text=True, check=True, timeout=900)
+    first = json.loads(done.stdout.strip().splitlines()[-1])
+    assert KERNEL in first["compiled"] and KERNEL not in first["own"], first
+    assert "ftsmc_pin.controllers.ftsmc.ftsmc_step" in first["own"], first["own"]
+    assert first["literal"] == [], first["literal"]
+    env = {**env, "FTSMC_PIN_CACHE_DIR": str(tmp_path / "alone"), _jit.WORKER_ENV: "0"}
+    done = subprocess.run(run, env=env, capture_output=True, text=True, check=True, timeout=900)
+    alone = json.loads(done.stdout.strip().splitlines()[-1])
+    assert KERNEL in alone["own"] and alone["literal"] == [], alone
+    assert alone["taus"] == first["taus"]

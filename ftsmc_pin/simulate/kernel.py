@@ -87,9 +87,9 @@ def _configuration(ws, iv, sw, src, dst):
 
 
 @jit
-def _request(ws, iv, sw, q, v, u, pin):
-    """Fill the request slots with the state at ``ws[q:]``, ``ws[v:]`` (the configuration if
-    ``pin``) and, when ``u`` ≥ 0, the torque at ``ws[u:]`` plus the friction the kernel owns."""
+def _request_state(ws, iv, sw, q, v, pin):
+    """Fill the request's state slots with the state at ``ws[q:]``, ``ws[v:]`` (the
+    configuration if ``pin``)."""
     nv = iv[I.NV]
     for i in range(nv):
         ws[iv[I.AT_V_REQ] + i] = ws[v + i]
@@ -98,8 +98,14 @@ def _request(ws, iv, sw, q, v, u, pin):
     else:
         for i in range(nv):
             ws[iv[I.AT_Q_REQ] + i] = ws[q + i]
-    if u < 0:
-        return
+
+
+@jit
+def _request(ws, iv, sw, q, v, u, pin):
+    """Fill the request slots for the dynamics: the state (`_request_state`) and the torque at
+    ``ws[u:]`` plus the friction the kernel owns."""
+    _request_state(ws, iv, sw, q, v, pin)
+    nv = iv[I.NV]
     if sw[F.FRICTION]:
         viscous, coulomb, out = iv[I.AT_VISCOUS], iv[I.AT_COULOMB], iv[I.AT_U_REQ]
         add_friction(ws[u : u + nv], ws[v : v + nv], ws[viscous : viscous + nv],
@@ -238,6 +244,8 @@ def _end_of_period(ws, iv, sw):
 
 @jit
 def _stop(iv, status):
+    """End the run with ``status`` (an int64 variable, never a bare constant: numba would
+    compile one version per value)."""
     iv[I.STATUS], iv[I.STATUS_K] = status, iv[I.K]
     return R_DONE
 
@@ -246,8 +254,10 @@ def _stop(iv, status):
 def advance(ws, iv, a):
     """Run the loop until it needs Python (returns the request) or ends (``R_DONE``).
     ``a``: the true q̈ of the stage Python was asked for (``R_FD``), else empty."""
-    if iv[I.LAYOUT] != LAYOUT_ID:  # laid out by other tables than this kernel was compiled for
-        return _stop(iv, S_BAD_LAYOUT)
+    # Laid out by other tables than this kernel was compiled for: stop before reading them.
+    status = S_RUNNING if iv[I.LAYOUT] == LAYOUT_ID else S_BAD_LAYOUT
+    if status != S_RUNNING:
+        return _stop(iv, status)
     sw = switches(iv)
     nv = iv[I.NV]
     for i in range(a.size):
@@ -264,7 +274,7 @@ def advance(ws, iv, a):
     hstep = ws[iv[I.AT_SCALARS] + W.H]
     half, sixth = 0.5 * hstep, hstep / 6.0
     width = iv[I.WIDTH]
-    while True:
+    while True:  # a stop sets the status and leaves the loop
         phase, k = iv[I.PHASE], iv[I.K]
         if phase == P_IDLE:  # compile or load the kernel without running anything
             return R_DONE
@@ -287,7 +297,7 @@ def advance(ws, iv, a):
                 return R_REFILL
             _measure(ws, iv, sw)
             iv[I.PHASE] = P_TERMS
-            _request(ws, iv, sw, io + o[IO_Q], io + o[IO_V], -1, sw[F.PIN_TERMS])
+            _request_state(ws, iv, sw, io + o[IO_Q], io + o[IO_V], sw[F.PIN_TERMS])
             return R_TERMS
         elif phase == P_CONTROL:
             _actuate(ws, iv, sw)
@@ -296,7 +306,8 @@ def advance(ws, iv, a):
                 for i in range(nv):
                     ws[acc + i] = np.nan
                 _record(ws, iv, sw, k >= 0)  # always logged (computed: numba compiles one version)
-                return _stop(iv, S_BAD_COMMAND)
+                status = S_BAD_COMMAND
+                break
             _request(ws, iv, sw, q, v, u_at, sw[F.PIN_PLANT])
             return R_FD
         elif phase == P_STAGE:
@@ -305,9 +316,11 @@ def advance(ws, iv, a):
                 good = _finite(ws, iv[I.AT_TAU], nv) and _finite(ws, acc, nv)
                 _record(ws, iv, sw, k % iv[I.LOG_EVERY] == 0 or not good)
                 if not good:
-                    return _stop(iv, S_BAD_COMMAND)
+                    status = S_BAD_COMMAND
+                    break
                 if k == iv[I.N]:
-                    return _stop(iv, S_COMPLETED)
+                    status = S_COMPLETED
+                    break
                 if sw[F.STEPPING]:  # Python writes the state at t_k + dt
                     iv[I.STAGE], iv[I.SUBSTEP] = ADVANCED, iv[I.SUB] - 1
                     return R_ADVANCE
@@ -335,9 +348,11 @@ def advance(ws, iv, a):
                 if abs(ws[q + i]) > bound or abs(ws[v + i]) > bound:
                     blown = True
             if not (_finite(ws, q, nv) and _finite(ws, v, nv)):
-                return _stop(iv, S_NAN_STATE)
+                status = S_NAN_STATE
+                break
             if blown:
-                return _stop(iv, S_BLOWUP)
+                status = S_BLOWUP
+                break
             iv[I.STAGE], iv[I.SUBSTEP] = 0, sub + 1
             if sub + 1 < iv[I.SUB]:
                 _request(ws, iv, sw, q, v, u_at + HALVES * (sub + 1) * nv, sw[F.PIN_PLANT])
@@ -350,6 +365,7 @@ def advance(ws, iv, a):
             iv[I.K], iv[I.PHASE] = k + 1, P_MEASURE
             if (k + 1) % iv[I.PROGRESS_EVERY] == 0:
                 return R_PROGRESS
+    return _stop(iv, status)
 
 
 @jit
@@ -382,10 +398,22 @@ def store_terms(ws, iv, first, second, third):
             and _finite(ws, io + o[IO_H], nv * nv)
             and _finite(ws, io + o[IO_H_INV], nv * nv)
         ):
-            return _stop(iv, S_BAD_TERMS)
+            return _stop(iv, np.int64(S_BAD_TERMS))  # typed as advance's status
         if not sw[F.EXACT]:
             iv[I.PHASE] = P_TRUE_TERMS
-            _request(ws, iv, sw, iv[I.AT_Q], iv[I.AT_V], -1, sw[F.PIN_TERMS])
+            _request_state(ws, iv, sw, iv[I.AT_Q], iv[I.AT_V], sw[F.PIN_TERMS])
             return R_TERMS
     iv[I.PHASE] = P_CONTROL
     return R_GAIN if sw[F.GAIN_CHECK] else R_CONTROL
+
+
+def early_callee_jobs(ws, iv):
+    """The callees of [`advance`][ftsmc_pin.simulate.kernel.advance] that a run compiles
+    itself, first, while a compile worker compiles ``advance``
+    ([`warm_up`][ftsmc_pin._jit.warm_up]): ``advance`` meets them late, so the worker finds
+    them in the cache. Moving about a fifth of the kernel's compilation to the run's process
+    balances the two processes (the laws compile there too): a cold start waits for the larger
+    of the two. A worker that meets one first compiles it itself, with the same result.
+    ``ws``, ``iv``: arrays laid out as a run's (their types are the jobs' types)."""
+    sw = switches.py_func(iv)  # the bool view advance takes, as NumPy makes it
+    return [(_record, (ws, iv, sw, False))]

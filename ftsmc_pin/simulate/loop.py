@@ -11,7 +11,7 @@ import numpy as np
 import pinocchio as pin
 
 from .. import streaming
-from .._jit import CompileTimer, Job, is_cached, warm_up
+from .._jit import CompileTimer, Job, compile_soon, is_cached, warm_up
 from ..controllers.base import CompiledController, Controller, IOBuffer
 from ..errors import StateError
 from ..interfaces import (
@@ -50,6 +50,20 @@ def to_compile(controllers: dict[str, Controller]) -> list[str]:
         if isinstance(ctrl, CompiledController) and not is_cached(type(ctrl).law):
             out.append(f"the law of {name}")
     return out
+
+
+def _advance_job(ws: np.ndarray, iv: np.ndarray, nv: int) -> Job:
+    """The kernel's entry point with a run's types: ``ws`` (float64), ``iv`` (int64) and the
+    acceleration handed back (float64), each one-dimensional and contiguous."""
+    return (K.advance, (ws, iv, np.zeros(nv)))
+
+
+def compile_kernel_soon() -> None:
+    """Start compiling the simulator's kernel in a worker process now, if the cache lacks it
+    ([`compile_soon`][ftsmc_pin._jit.compile_soon]): a command calls this first, so that the
+    kernel compiles while the command builds its models, and its first run waits for that
+    worker instead of starting one. Every run uses the kernel, whatever its plant and law."""
+    compile_soon([_advance_job(np.zeros(0), np.zeros(0, dtype=np.int64), 0)])
 
 
 def law_job(controller: Controller) -> Job | None:
@@ -407,7 +421,7 @@ class _Loop:
         idle = self.state.iv.copy()
         idle[I.PHASE] = K.P_IDLE
         scratch = self.ws[: self.state.at("log_t")].copy()
-        kernel: list[Job] = [(K.advance, (scratch, idle, np.zeros(nv)))]
+        kernel = [_advance_job(scratch, idle, nv)]
         if self.pin_model is not None:  # the types (and memory orders) Pinocchio returns
             m, d = self.pin_model.model, self.pin_model.data
             q = pin.neutral(m)
@@ -416,13 +430,18 @@ class _Loop:
             terms = (mass, bias, pin.cholesky.computeMinv(m, d))
         else:
             terms = (np.eye(nv), np.zeros(nv), np.eye(nv))
-        kernel.append((K.store_terms, (scratch, idle, *terms)))
+        entries: list[Job] = [(K.store_terms, (scratch, idle, *terms))]
         if self.streams:
             block = np.zeros(streaming.block_size(nv, 1))
-            kernel.append((streaming.stream_rows, (block, 0, nv, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0,
-                                                   self.limit is not None)))  # fmt: skip
+            entries.append((streaming.stream_rows, (block, 0, nv, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0,
+                                                    self.limit is not None)))  # fmt: skip
         job = law_job(self.controller) if law is not None else None
-        warm_up([kernel, [job] if job is not None else []], timer)
+        # A worker compiles advance (started ahead by compile_kernel_soon, or now); this
+        # process compiles the rest: advance's late callees (nothing to load when advance is
+        # cached: it holds them), the law, then the other entry points, whose callees the
+        # worker has cached by then.
+        early = [] if is_cached(K.advance) else K.early_callee_jobs(scratch, idle)
+        warm_up([kernel, early, [job] if job is not None else [], entries], timer)
         return timer
 
     def _final_status(self) -> tuple[str, str]:
