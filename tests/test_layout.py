@@ -1,101 +1,119 @@
-"""The simulator's layout table: every slot and buffer named once, the logged columns those of
-Result, the kernel refusing arrays laid out by other tables, and the logged q_meas."""
+"""The figures' layout engine (ftsmc_pin.plots.layout.GridLayout): every text inside the
+figure, the grid's cells in order and aligned, the same layout whatever the first guess, and
+matplotlib's constrained layout for a figure that is not one grid."""
 
 from __future__ import annotations
 
-import dataclasses
+import itertools
+from unittest import mock
 
 import numpy as np
 import pytest
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.text import Text
+from test_plot_layout import FIGURES, synthetic_run
 
-from ftsmc_pin.controllers.computed_torque import ComputedTorquePD
-from ftsmc_pin.errors import InvalidParameter
-from ftsmc_pin.interfaces import NominalTerms, ReferenceSample
-from ftsmc_pin.result import ARRAY_FIELDS, Result
-from ftsmc_pin.simulate import SimulationOptions, kernel, layout, simulate
-from ftsmc_pin.simulate.layout import BUFFERS, FIELDS, LOGGED, Dims, I, State
-
-
-def _dims(nv: int = 3) -> Dims:
-    return Dims(nv=nv, nq=nv + 1, chunk=5, width=3, rows=7, delay=2, stats=11, recent=5)
+from ftsmc_pin.plots import layout
+from ftsmc_pin.plots.layout import GridLayout
 
 
-def test_every_name_is_one_slot_and_the_buffers_tile_the_workspace():
-    """Names are unique; State reads back what it was given, in each kind; the buffers are
-    consecutive, sized by their rows, and end where the workspace ends."""
-    names = [name for name, _, _ in FIELDS] + [name for name, _ in BUFFERS]
-    assert len(names) == len(set(names))
-    tables = (np.array([0, 2]), np.array([0, 1]), np.array([3]), np.array([2]))
-    state = State(_dims(), tables)
-    state["k"], state["noisy"], state["dt"] = 42, True, 1e-3
-    assert state["k"] == 42 and state["noisy"] is True and state["dt"] == 1e-3
-    assert state["encoder"] is False  # switches start off
-    assert np.array_equal(state.iv[layout.I_TABLES :], np.concatenate(tables))
-    at = 0
-    for name, size_of in BUFFERS:
-        assert state.at(name) == at, name
-        at += size_of(_dims())
-    assert at == state.ws.size
-    assert state.iv[I.LAYOUT] == layout.LAYOUT_ID
+def _runs(nv: int):
+    return [synthetic_run(nv, "ftsmc", True, 1), synthetic_run(nv, "computed_torque", False, 2)]
 
 
-def test_the_logged_columns_are_the_result_fields_and_come_from_their_buffers():
-    """One row of LOGGED per array field of Result after t, in order; each column's source is
-    the start of its buffer (plus the io field's offset)."""
-    assert tuple(name for name, _, _ in LOGGED) == ARRAY_FIELDS[1:]
-    result_fields = {f.name for f in dataclasses.fields(Result)}
-    assert set(ARRAY_FIELDS) <= result_fields
-    state = State(_dims(), ())
-    for column, (_, buffer, field) in enumerate(LOGGED):
-        source = int(state.iv[I.LOG_FROM + column])
-        if field is None:
-            assert source == state.at(buffer)
-        else:
-            assert state.at("io") <= source < state.at("io") + state.view("io", 10**6).size
+def _drawn_text_boxes(fig: Figure) -> list[tuple[str, object]]:
+    """The boxes [px] of the texts the renderer draws on ``fig`` (one Agg draw)."""
+    drawn: dict[int, Text] = {}
+    original = Text.draw
+
+    def recording_draw(self, renderer):
+        original(self, renderer)
+        if self.get_visible() and self.get_text().strip():
+            drawn[id(self)] = self
+
+    canvas = FigureCanvasAgg(fig)
+    with mock.patch.object(Text, "draw", recording_draw):
+        canvas.draw()
+    renderer = canvas.get_renderer()
+    return [(t.get_text(), t.get_window_extent(renderer)) for t in drawn.values()]
 
 
-def test_the_kernel_refuses_arrays_laid_out_by_other_tables():
-    """A wrong LAYOUT slot stops the kernel at once with its own status."""
-    state = State(_dims(1), ())
-    state["layout"] = layout.LAYOUT_ID + 1
-    code = kernel.advance(state.ws, state.iv, np.zeros(0))
-    assert code == kernel.R_DONE and state["status"] == kernel.S_BAD_LAYOUT
+def _positions(fig: Figure) -> np.ndarray:
+    return np.array([ax.get_position().extents for ax in fig.axes])
 
 
-class _Mass:
-    nv = 1
-
-    def terms(self, q, v):
-        return NominalTerms(g=np.zeros(1), h=np.eye(1), h_inv=np.eye(1))
-
-    def forward_dynamics(self, q, v, tau):
-        return np.asarray(tau, dtype=float).copy()
-
-
-class _Still:
-    nv = 1
-
-    def sample(self, t):
-        return ReferenceSample(np.zeros(1), np.zeros(1), np.zeros(1))
+@pytest.mark.parametrize("nv", [2, 7])
+def test_every_text_lies_inside_the_figure(nv):
+    """No tick label, axis label, title or legend entry of any figure of a run is cut by the
+    figure's edge (half a pixel of anti-aliasing allowed)."""
+    outside = {}
+    for name, make in FIGURES.items():
+        fig = make(_runs(nv))
+        width, height = fig.bbox.size
+        for text, box in _drawn_text_boxes(fig):
+            if box.x0 < -0.5 or box.y0 < -0.5 or box.x1 > width + 0.5 or box.y1 > height + 0.5:
+                outside.setdefault(name, []).append((text, box.extents.round(1)))
+    assert not outside, outside
 
 
-@pytest.mark.parametrize("noise", [0.0, 1e-3])
-def test_q_meas_is_what_the_controller_received(noise):
-    """Ideal sensors: q_meas equals q exactly; with noise, q_meas − q is the seeded noise
-    (its standard deviation within 10 % over 2001 samples)."""
-    plant = _Mass()
-    options = SimulationOptions(2.0, noise_q=noise, seed=3)
-    res = simulate(plant, plant, ComputedTorquePD(1, 1e-3), _Still(), [0.2], [0.0], options)
-    if noise == 0.0:
-        assert np.array_equal(res.q_meas, res.q)
-    else:
-        assert abs(np.std(res.q_meas - res.q) / noise - 1.0) < 0.1
-    assert res.info.delay_periods == 0 and res.info.encoder_resolution is None
+def test_grid_cells_are_aligned_ordered_and_apart():
+    """The error figure of 7 joints (7 rows, linear and log columns): the axes of a column
+    share their left and right edges, those of a row their top and bottom; rows go down the
+    figure and columns across it; no two axes' tight boxes (frames with their tick labels,
+    labels and titles) overlap."""
+    fig = FIGURES["error_position"](_runs(7))
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    renderer = canvas.get_renderer()
+    grid = np.array([ax.get_position().extents for ax in fig.axes]).reshape(7, 2, 4)
+    np.testing.assert_allclose(grid[:, :, 0], grid[:1, :, 0].repeat(7, axis=0))  # x0 by column
+    np.testing.assert_allclose(grid[:, :, 2], grid[:1, :, 2].repeat(7, axis=0))  # x1 by column
+    np.testing.assert_allclose(grid[:, :, 1], grid[:, :1, 1].repeat(2, axis=1))  # y0 by row
+    assert np.all(np.diff(grid[:, 0, 1]) < 0)  # rows go down
+    assert np.all(grid[:, 0, 2] < grid[:, 1, 0])  # the log column is right of the linear one
+    boxes = [ax.get_tightbbox(renderer).padded(-0.5) for ax in fig.axes]
+    overlaps = [(i, j) for (i, a), (j, b) in itertools.combinations(enumerate(boxes), 2)
+                if a.overlaps(b)]  # fmt: skip
+    assert not overlaps
 
 
-def test_a_per_joint_option_of_the_wrong_length_is_refused_by_simulate():
-    plant = _Mass()
-    options = SimulationOptions(0.1, actuator_time_constant=(1e-3, 2e-3))
+def test_layout_does_not_depend_on_its_first_guess(monkeypatch):
+    """The first guess only places the axes to measure them: guessing margins twice as wide
+    gives the same layout (the axes whose ticks the new sizes change are measured again),
+    and laying out again changes nothing. Within half a pixel: a text's box is measured where
+    its anchor falls, which the renderer snaps to whole pixels, so an overhang measured at
+    another position of the axes can differ by a fraction of a pixel."""
 
-    with pytest.raises(InvalidParameter, match="actuator_time_constant"):
-        simulate(plant, plant, ComputedTorquePD(1, 1e-3), _Still(), [0.0], [0.0], options)
+    def layout_of(fig: Figure) -> np.ndarray:
+        FigureCanvasAgg(fig).draw()
+        return _positions(fig) * fig.bbox.size[[0, 1, 0, 1]]
+
+    runs = _runs(7)
+    for name in ("error_position", "torque_ftsmc", "disturbance_ftsmc"):
+        reference = layout_of(FIGURES[name](runs))
+        fig = FIGURES[name](runs)
+        with monkeypatch.context() as patch:
+            for key in ("GUESS_LEFT", "GUESS_TOP", "GUESS_BOTTOM", "GUESS_LAST_BOTTOM"):
+                patch.setattr(layout, key, 2.0 * getattr(layout, key))
+            patch.setattr(layout, "GUESS_RIGHT", 0.3)
+            np.testing.assert_allclose(layout_of(fig), reference, atol=0.5, err_msg=name)
+        again = layout_of(fig)
+        np.testing.assert_allclose(again, reference, atol=0.5, err_msg=name)
+
+
+def test_a_figure_that_is_not_one_grid_gets_the_constrained_layout():
+    """Axes of two GridSpecs: the engine hands the figure to matplotlib's constrained layout
+    (the positions are those it gives)."""
+
+    def two_grids(engine) -> Figure:
+        fig = Figure(figsize=(6, 4), layout=engine)
+        top, bottom = fig.add_gridspec(2, 1)[0], fig.add_gridspec(2, 2)[1, 1]
+        fig.add_subplot(top).set_ylabel("y [rad]")
+        fig.add_subplot(bottom).set_title("a title")
+        FigureCanvasAgg(fig).draw()
+        return fig
+
+    np.testing.assert_allclose(
+        _positions(two_grids(GridLayout())), _positions(two_grids("constrained"))
+    )

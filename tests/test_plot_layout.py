@@ -67,7 +67,7 @@ def overlapping_texts(fig) -> list[tuple[str, str]]:
 
     canvas = FigureCanvasAgg(fig)  # the canvas the PNG writers use
     with mock.patch.object(Text, "draw", recording_draw):
-        canvas.draw()  # the constrained layout runs at draw time
+        canvas.draw()  # the figure's layout engine runs at draw time
     renderer = canvas.get_renderer()
     boxes = [(t.get_text(), t.get_window_extent(renderer).padded(-0.5)) for t in drawn.values()]
     return [

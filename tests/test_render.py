@@ -129,7 +129,7 @@ def test_reduced_render_has_the_full_renders_extremes_in_every_pixel_column(tmp_
 
 def test_unreduced_render_is_savefig_pixel_for_pixel(tmp_path):
     """Without the reduction the one-pass render is matplotlib's savefig, pixel for pixel
-    (the layout is the same constrained layout, run once instead of twice)."""
+    (the layout is the figure's layout engine, run once instead of at each draw)."""
     runs = [synthetic_run(2, "ftsmc", True, 1), synthetic_run(2, "computed_torque", False, 2)]
     buffer = io.BytesIO()
     plots.error_figure(runs, "position").savefig(buffer, dpi=120, format="png")

@@ -12,6 +12,7 @@ from matplotlib.transforms import blended_transform_factory
 
 from ..errors import InvalidParameter, PlotError
 from ..result import Result
+from .layout import GridLayout
 from .style import (
     ARM_STYLE,
     BOUND_IN_VIEW,
@@ -133,7 +134,7 @@ def sweep_figure(
                 f"initial_error must be finite and > 0 for a log axis, got {x} ({ctrl})"
             )
         by_controller.setdefault(ctrl, []).append((x, y, late))
-    fig = Figure(figsize=(style.width * 0.8, 4.6), layout="constrained")
+    fig = Figure(figsize=(style.width * 0.8, 4.6), layout=GridLayout())
     ax = fig.add_subplot()
     top = blended_transform_factory(ax.transData, ax.transAxes)
     finite_y = []

@@ -10,6 +10,7 @@ from matplotlib.ticker import MaxNLocator
 
 from ..errors import InvalidParameter, PlotError
 from ..result import Result
+from .layout import GridLayout
 from .style import (
     ARM_STYLE,
     MAX_JOINT_COLUMNS,
@@ -78,10 +79,10 @@ def disturbance_figure(
     by_row = len(names) > MAX_JOINT_COLUMNS  # many joints: one row per joint, 3 columns
     if by_row:
         height = 0.9 + _row_height(len(names), style) * len(names)
-        fig = Figure(figsize=(style.width, height), layout="constrained")
+        fig = Figure(figsize=(style.width, height), layout=GridLayout())
         axes = fig.subplots(len(names), 3, squeeze=False, sharex="col").T
     else:
-        fig = Figure(figsize=(style.width, 0.9 + style.row_height * 3), layout="constrained")
+        fig = Figure(figsize=(style.width, 0.9 + style.row_height * 3), layout=GridLayout())
         axes = fig.subplots(3, len(names), squeeze=False)
     fig.suptitle(f"Lumped disturbance and its estimate: {series.label}")
     zoom = _zoom_slice(result, zoom_samples)

@@ -1,11 +1,12 @@
 """Writing a figure as PNG in one pass, with each long line reduced to what its pixels show.
 
-``Figure.savefig`` with a layout engine draws the figure twice (once to lay it out, once to
-render it) and draws every sample of every line. [`render_png`][ftsmc_pin.plots.render.render_png]
-lays the figure out once, reduces each long time-series line to at most eight samples per
-pixel column of its axes ([`pixel_extremes`][ftsmc_pin.plots.render.pixel_extremes]: the
-first and the last sample of the column, its lowest and its highest, and the samples next to
-those two, in their order), draws once with the Agg canvas and encodes the pixels with a light
+``Figure.savefig`` draws every sample of every line.
+[`render_png`][ftsmc_pin.plots.render.render_png] lays the figure out once (with its layout
+engine, [`GridLayout`][ftsmc_pin.plots.layout.GridLayout] for the figures of this package),
+reduces each long time-series line to at most eight samples per pixel column of its axes
+([`pixel_extremes`][ftsmc_pin.plots.render.pixel_extremes]: the first and the last sample
+of the column, its lowest and its highest, and the samples next to those two, in their
+order), draws once with the Agg canvas and encodes the pixels with a light
 zlib level. In every pixel column the reduced line reaches exactly the data's lowest and
 highest value, enters and leaves the column at the same samples, and draws the segments into
 and out of each extreme as the full line does; the topmost and bottommost ink of each column

@@ -20,6 +20,7 @@ from matplotlib.ticker import Formatter
 from ..errors import InvalidParameter, PlotError
 from ..interfaces import FloatArray
 from ..result import Result
+from .layout import GridLayout
 
 #: Nice legend labels for the controller names of this package (unknown names are kept).
 DEFAULT_LABELS: Mapping[str, str] = MappingProxyType(
@@ -226,10 +227,11 @@ def _row_height(n_rows: int, style: PlotStyle) -> float:
 
 
 def _new_figure(n_rows: int, n_cols: int, style: PlotStyle, title: str) -> tuple[Figure, Any]:
-    """A constrained-layout figure with a grid of axes (always a 2-D array) sharing x."""
+    """A figure laid out by [`GridLayout`][ftsmc_pin.plots.layout.GridLayout] with a grid of
+    axes (always a 2-D array) sharing x."""
     fig = Figure(
         figsize=(style.width, 0.9 + _row_height(n_rows, style) * n_rows),
-        layout="constrained",
+        layout=GridLayout(),
     )
     axes = fig.subplots(n_rows, n_cols, sharex=True, squeeze=False)
     fig.suptitle(title)

@@ -10,6 +10,7 @@ from matplotlib.figure import Figure
 
 from ..errors import PlotError
 from ..result import Result
+from .layout import GridLayout
 from .style import ARM_STYLE, PlotStyle, _finite, _legend, _plain_ticks, _save, _series_of
 
 #: World axes' names, for the projection's labels.
@@ -45,7 +46,7 @@ def task_space_figure(
     target = reference.target_positions(t_all)
     origin = target[0] if target.size else np.zeros(3)
     i, j = _projection_axes(target)
-    fig = Figure(figsize=(style.width, 4.2), layout="constrained")
+    fig = Figure(figsize=(style.width, 4.2), layout=GridLayout())
     proj, err_ax = fig.subplots(1, 2, gridspec_kw={"width_ratios": [1.0, 1.4]})
     fig.suptitle(f"End effector {reference.frame!r}: {reference.path.describe()}")
     proj.plot(

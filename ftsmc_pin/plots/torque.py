@@ -15,6 +15,7 @@ from ..errors import InvalidParameter
 from ..interfaces import FloatArray
 from ..result import Result
 from .disturbance import _zoom_slice
+from .layout import GridLayout
 from .style import (
     ARM_STYLE,
     BOUND_IN_VIEW,
@@ -200,11 +201,11 @@ def torque_panels_figure(
     by_row = len(names) > MAX_JOINT_COLUMNS  # many joints: a row per joint, a column each run
     if by_row:
         height = 0.9 + _row_height(len(names), style) * len(names)
-        fig = Figure(figsize=(style.width, height), layout="constrained")
+        fig = Figure(figsize=(style.width, height), layout=GridLayout())
         axes = fig.subplots(len(names), len(series), sharex=True, squeeze=False).T
     else:
         height = 0.9 + 0.75 * style.row_height * len(series)
-        fig = Figure(figsize=(style.width, height), layout="constrained")
+        fig = Figure(figsize=(style.width, height), layout=GridLayout())
         axes = fig.subplots(len(series), len(names), sharex=True, squeeze=False)
     fig.suptitle("Control input of each controller (own scale per panel)")
     for i, s in enumerate(series):
@@ -259,7 +260,7 @@ def torque_figure(
         raise InvalidParameter("zoom_samples", zoom_samples, "must be an integer >= 2")
     names = _joint_names(result)
     limit = _torque_limit(result)
-    fig = Figure(figsize=(style.width, 0.9 + style.row_height * len(names)), layout="constrained")
+    fig = Figure(figsize=(style.width, 0.9 + style.row_height * len(names)), layout=GridLayout())
     grid = fig.add_gridspec(len(names), 2, width_ratios=(3.0, 1.0))
     main = [fig.add_subplot(grid[j, 0]) for j in range(len(names))]
     zooms = [fig.add_subplot(grid[j, 1]) for j in range(len(names))]
