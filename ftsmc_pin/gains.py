@@ -13,10 +13,13 @@ Each [`GainField`][ftsmc_pin.gains.GainField] says:
 
 * ``range``: the interval the paper (or the law's derivation) allows, open or closed at each
   end, and ``log``: whether the gain spans decades, so that a search samples it
-  log-uniformly (over its positive part when 0 is allowed). A range states the constraint on
-  the gain alone; constraints between gains (λ1 > p1·μ1, c1 < 1/c4, α' > β') are checked by the
-  parameter class and named in its messages. The parameter classes reject every value outside
-  a gain's range (tests/test_gains.py checks it for every gain of every law);
+  log-uniformly (over its positive part when 0 is allowed); with the range, why the law needs
+  it (``why``, and the gain's symbol in the paper). A range states the constraint on the gain
+  alone, and it is the only statement of it: every parameter class checks its gains with
+  [`check_ranges`][ftsmc_pin.gains.check_ranges], whose message names the gain, the range and
+  the reason (tests/test_gains.py checks every gain of every law). Constraints between gains
+  (λ1 > p1·μ1, c1 < 1/c4, α' > β') are checked by the parameter class after the ranges and
+  named in its messages;
 * ``per_joint``: whether it may be given one value per joint (declared ``Gain``) or is one
   number for every joint (declared ``float``);
 * ``optional``: whether ``None`` is allowed.
@@ -32,19 +35,29 @@ import functools
 import math
 import types
 import typing
+from collections.abc import Collection
 from dataclasses import dataclass
 from typing import Annotated, Any
 
 import numpy as np
 
+from .errors import InvalidParameter
 from .validation import Gain
 
-__all__ = ["UNBOUNDED", "Annotated", "GainField", "GainRange", "gain_fields", "gain_names"]
+__all__ = [
+    "UNBOUNDED",
+    "Annotated",
+    "GainField",
+    "GainRange",
+    "check_ranges",
+    "gain_fields",
+    "gain_names",
+]
 
 
 @dataclass(frozen=True)
 class GainRange:
-    """The values a gain may take: an interval, and whether it spans decades.
+    """The values a gain may take: an interval, whether it spans decades, and why.
 
     Attributes:
         low: lower end (``-inf``: none).
@@ -52,6 +65,10 @@ class GainRange:
         low_closed: whether ``low`` itself is allowed.
         high_closed: whether ``high`` itself is allowed.
         log: the gain spans decades (sample it log-uniformly, over its positive part).
+        symbol: the gain's symbol in the paper (``"Υ"``); given, a message states the range
+            as ``needs 0 < Υ < 1``, else as ``must lie in (0, 1)`` (`requirement`).
+        why: why the law needs the range, appended to the message (a leading ``,``, ``:``
+            or ``;`` joins it without a space).
     """
 
     low: float = -math.inf
@@ -59,6 +76,8 @@ class GainRange:
     low_closed: bool = False
     high_closed: bool = False
     log: bool = False
+    symbol: str = ""
+    why: str = ""
 
     def __post_init__(self) -> None:
         if not self.low < self.high:
@@ -67,27 +86,30 @@ class GainRange:
             raise ValueError("a log-scale gain range must not extend below 0")
 
     @classmethod
-    def positive(cls, log: bool = True) -> GainRange:
+    def positive(cls, log: bool = True, *, symbol: str = "", why: str = "") -> GainRange:
         """(0, ∞), log scale by default."""
-        return cls(0.0, math.inf, log=log)
+        return cls(0.0, math.inf, log=log, symbol=symbol, why=why)
 
     @classmethod
-    def non_negative(cls, log: bool = True) -> GainRange:
+    def non_negative(cls, log: bool = True, *, symbol: str = "", why: str = "") -> GainRange:
         """[0, ∞) (0 switches the term off), log scale by default."""
-        return cls(0.0, math.inf, low_closed=True, log=log)
+        return cls(0.0, math.inf, low_closed=True, log=log, symbol=symbol, why=why)
 
     @classmethod
-    def above(cls, low: float, closed: bool = False, log: bool = False) -> GainRange:
+    def above(
+        cls, low: float, closed: bool = False, log: bool = False, *, symbol: str = "",
+        why: str = "",
+    ) -> GainRange:  # fmt: skip
         """(low, ∞), or [low, ∞) if ``closed``: an exponent above 1, say."""
-        return cls(low, math.inf, low_closed=closed, log=log)
+        return cls(low, math.inf, low_closed=closed, log=log, symbol=symbol, why=why)
 
     @classmethod
     def between(
         cls, low: float, high: float, low_closed: bool = False, high_closed: bool = False,
-        log: bool = False,
+        log: bool = False, *, symbol: str = "", why: str = "",
     ) -> GainRange:  # fmt: skip
         """An interval with both ends finite: (0, 1) for an exponent of a finite-time term."""
-        return cls(low, high, low_closed, high_closed, log)
+        return cls(low, high, low_closed, high_closed, log, symbol, why)
 
     def contains(self, value: object) -> bool:
         """Whether ``value`` (a number, or every entry of a per-joint gain) lies in the range."""
@@ -96,11 +118,41 @@ class GainRange:
         below = x <= self.high if self.high_closed else x < self.high
         return bool(np.all(above & below))
 
-    def __str__(self) -> str:
+    def interval(self) -> str:
+        """The interval alone: ``(0, 1)``, ``[1, ∞)``."""
         low = "−∞" if self.low == -math.inf else f"{self.low:g}"
         high = "∞" if self.high == math.inf else f"{self.high:g}"
-        text = f"{'[' if self.low_closed else '('}{low}, {high}{']' if self.high_closed else ')'}"
-        return text + (", log scale" if self.log else "")
+        return f"{'[' if self.low_closed else '('}{low}, {high}{']' if self.high_closed else ')'}"
+
+    def requirement(self) -> str:
+        """The range as a requirement: ``needs 0 < Υ < 1``, ``needs η ≥ 0`` (with a symbol),
+        else ``must be > 0``, ``must be >= 1``, ``must lie in [1, 2)`` ("" when unbounded)."""
+        low, high = math.isfinite(self.low), math.isfinite(self.high)
+        if self.symbol:
+            above = f"{'≥' if self.low_closed else '>'} {self.low:g}"
+            below = f"{'≤' if self.high_closed else '<'} {self.high:g}"
+            if low and high:
+                lower = f"{self.low:g} {'≤' if self.low_closed else '<'}"
+                return f"needs {lower} {self.symbol} {below}"
+            if low or high:
+                return f"needs {self.symbol} {above if low else below}"
+            return ""
+        if low and high:
+            return f"must lie in {self.interval()}"
+        if low:
+            return f"must be {'>=' if self.low_closed else '>'} {self.low:g}"
+        if high:
+            return f"must be {'<=' if self.high_closed else '<'} {self.high:g}"
+        return ""
+
+    def message(self) -> str:
+        """What a value outside the range is told: `requirement`, then ``why``."""
+        if not self.why:
+            return self.requirement()
+        return self.requirement() + ("" if self.why[0] in ",:;" else " ") + self.why
+
+    def __str__(self) -> str:
+        return self.interval() + (", log scale" if self.log else "")
 
 
 #: The range of a gain declared ``Gain`` without one: any real number (a search space needs
@@ -177,3 +229,25 @@ def gain_names(cls: type, *, optional: bool | None = None) -> tuple[str, ...]:
     """Names of the gains of ``cls`` (only those that may be None, or only the others, when
     ``optional`` is given)."""
     return tuple(f.name for f in gain_fields(cls) if optional is None or f.optional == optional)
+
+
+def check_ranges(params: object, *, skip: Collection[str] = ()) -> None:
+    """Check every gain of the parameter dataclass instance ``params`` against its declared
+    range: the one check of a single gain's range, called by each parameter class once its
+    fields are numbers. A gain that is None (optional, switched off) passes.
+
+    Args:
+        params: the parameters.
+        skip: gains whose range an explicit option of ``params`` relaxes (the class checks
+            those itself; e.g. Ω ≤ 1 with ``allow_omega_below_one``).
+
+    Raises:
+        InvalidParameter: the first gain outside its range, named with its value, the range
+            and why the law needs it (`GainRange.message`).
+    """
+    for f in gain_fields(type(params)):
+        value = getattr(params, f.name)
+        if value is None or f.name in skip:
+            continue
+        if not f.range.contains(value):
+            raise InvalidParameter(f.name, value, f.range.message())

@@ -3,12 +3,14 @@
 Every gain is a scalar (the same for every joint) or a tuple with one value per joint, and
 [`ObserverParams.broadcast`][ftsmc_pin.params.ObserverParams.broadcast] /
 [`SlidingParams.broadcast`][ftsmc_pin.params.SlidingParams.broadcast] turn them into arrays of
-length ``nv``. ``__post_init__`` checks the constraints the paper's proofs need and raises
-[`InvalidParameter`][ftsmc_pin.errors.InvalidParameter] with a message naming the constraint and
-why it
-matters. The checks themselves (numbers, gains, broadcasting, unknown keys raising
-[`ScenarioError`][ftsmc_pin.errors.ScenarioError]) are those of `ftsmc_pin.validation`, shared
-with the baselines' parameters.
+length ``nv``. Each gain declares its range and why the paper's proofs need it (a
+[`GainRange`][ftsmc_pin.gains.GainRange]); ``__post_init__`` checks every gain against it
+([`check_ranges`][ftsmc_pin.gains.check_ranges]), then the constraints between gains
+(λ1 > p1·μ1, λ2 > p2·μ2, c1 < 1/c4), and raises
+[`InvalidParameter`][ftsmc_pin.errors.InvalidParameter] with a message naming the gain, the
+constraint and why it matters. The checks of numbers, gains, broadcasting and unknown keys
+(raising [`ScenarioError`][ftsmc_pin.errors.ScenarioError]) are those of `ftsmc_pin.validation`,
+shared with the baselines' parameters.
 
 Presets [`example1`][ftsmc_pin.params.example1] and [`example2`][ftsmc_pin.params.example2] return
 the gains printed in §4 of the paper
@@ -23,7 +25,7 @@ from typing import Annotated, Any, ClassVar, Literal, TypeVar
 import numpy as np
 
 from .errors import InvalidParameter
-from .gains import GainRange, gain_fields
+from .gains import GainRange, check_ranges, gain_fields
 from .interfaces import FloatArray
 from .validation import Gain, ParamSet, broadcast, flag, is_real, reject_unknown_keys, values
 
@@ -31,6 +33,22 @@ ReachingLaw = Literal["eq30", "eq22"]
 REACHING_LAWS: tuple[str, ...] = ("eq30", "eq22")
 
 _P = TypeVar("_P", bound="_GainSet")
+
+#: The range of the observer's positive gains, and why (every one enters Eq. 12).
+_OBSERVER_GAIN = GainRange.positive(
+    why="(Eq. 8–10): every observer gain enters the Lyapunov bound Eq. 12 with a positive sign"
+)
+
+#: The range of the sliding variable's and reaching law's positive gains, and why.
+_SLIDING_GAIN = GainRange.positive(
+    why="(Eq. 16–19): every gain of the sliding variable and of the reaching law enters the "
+    "Lyapunov bounds Eq. 27/29 with a positive sign"
+)
+
+#: The range of ψ's rates c2, c3 (Eq. 30), and why.
+_PSI_GAIN = GainRange.positive(
+    why="(after Eq. 30): ψ(s) must rise from c1·c4 at s = 0 to (1 + c1)·c4 far away"
+)
 
 
 class _GainSet(ParamSet):
@@ -112,39 +130,39 @@ class ObserverParams(_GainSet):
         upsilon: Υ ∈ (0, 1), the finite-time exponent.
     """
 
-    l1: Annotated[Gain, GainRange.positive()] = 0.03
-    l2: Annotated[Gain, GainRange.positive()] = 12.0
-    l3: Annotated[Gain, GainRange.positive()] = 21.0
-    alpha1: Annotated[Gain, GainRange.positive()] = 1.0
-    alpha2: Annotated[Gain, GainRange.positive()] = 1.0
-    alpha3: Annotated[Gain, GainRange.positive()] = 1.0
-    p1: Annotated[Gain, GainRange.above(1.0)] = 1.3
-    lambda1: Annotated[Gain, GainRange.positive()] = 0.4
-    mu1: Annotated[Gain, GainRange.positive()] = 0.1
-    upsilon: Annotated[Gain, GainRange.between(0.0, 1.0)] = 0.6
+    l1: Annotated[Gain, _OBSERVER_GAIN] = 0.03
+    l2: Annotated[Gain, _OBSERVER_GAIN] = 12.0
+    l3: Annotated[Gain, _OBSERVER_GAIN] = 21.0
+    alpha1: Annotated[Gain, _OBSERVER_GAIN] = 1.0
+    alpha2: Annotated[Gain, _OBSERVER_GAIN] = 1.0
+    alpha3: Annotated[Gain, _OBSERVER_GAIN] = 1.0
+    p1: Annotated[
+        Gain,
+        GainRange.above(
+            1.0,
+            symbol="p1",
+            why="(after Eq. 10): the 2/(β1(p1 − 1)) term of T_Obs (Eq. 13) is the fixed-time "
+            "part and is infinite for p1 ≤ 1",
+        ),
+    ] = 1.3
+    lambda1: Annotated[Gain, _OBSERVER_GAIN] = 0.4
+    mu1: Annotated[Gain, _OBSERVER_GAIN] = 0.1
+    upsilon: Annotated[
+        Gain,
+        GainRange.between(
+            0.0,
+            1.0,
+            symbol="Υ",
+            why="(Eq. 10): the sig(Θ̃1)^Υ term gives finite-time convergence near the origin "
+            "and the ln term of T_Obs (Eq. 13) requires Υ < 1",
+        ),
+    ] = 0.6
 
     _what: ClassVar[str] = "observer"
 
     def __post_init__(self) -> None:
         self._normalize()
-        self._positive(
-            ("l1", "l2", "l3", "alpha1", "alpha2", "alpha3", "lambda1", "mu1"),
-            "must be > 0 (Eq. 8–10): every observer gain enters the Lyapunov bound Eq. 12 "
-            "with a positive sign",
-        )
-        ups = values(self.upsilon)
-        self._check(
-            "upsilon",
-            bool(np.all((ups > 0) & (ups < 1))),
-            "needs 0 < Υ < 1 (Eq. 10): the sig(Θ̃1)^Υ term gives finite-time convergence near "
-            "the origin and the ln term of T_Obs (Eq. 13) requires Υ < 1",
-        )
-        self._check(
-            "p1",
-            bool(np.all(values(self.p1) > 1)),
-            "needs p1 > 1 (after Eq. 10): the 2/(β1(p1 − 1)) term of T_Obs (Eq. 13) is the "
-            "fixed-time part and is infinite for p1 ≤ 1",
-        )
+        check_ranges(self)
         lam, p, mu = values(self.lambda1), values(self.p1), values(self.mu1)
         self._check(
             "lambda1",
@@ -197,24 +215,85 @@ class SlidingParams(_GainSet):
         allow_omega_below_one: explicit opt-in to Ω ≤ 1 (the printed Ω = 0.4 of Example 2).
     """
 
-    theta1: Annotated[Gain, GainRange.positive()] = 1.5
-    theta2: Annotated[Gain, GainRange.positive()] = 0.3
-    omega: Annotated[Gain, GainRange.above(1.0)] = 1.2
-    nu1: Annotated[Gain, GainRange.between(0.0, 1.0, log=True)] = 0.001
-    alpha4: Annotated[Gain, GainRange.positive()] = 1.0
-    alpha5: Annotated[Gain, GainRange.positive()] = 1.0
-    alpha6_star: Annotated[Gain, GainRange.positive()] = 0.6
-    p2: Annotated[Gain, GainRange.above(1.0)] = 1.25
-    lambda2: Annotated[Gain, GainRange.positive()] = 0.25
-    mu2: Annotated[Gain, GainRange.positive()] = 0.1
-    c1: Annotated[Gain, GainRange.between(0.0, 1.0)] = 0.4
-    c2: Annotated[Gain, GainRange.positive()] = 5.0
-    c3: Annotated[Gain, GainRange.positive(log=False)] = 0.5
-    c4: Annotated[Gain, GainRange.above(1.0)] = 1.5
-    eta: Annotated[Gain, GainRange.non_negative()] = 2.0
+    theta1: Annotated[Gain, _SLIDING_GAIN] = 1.5
+    theta2: Annotated[Gain, _SLIDING_GAIN] = 0.3
+    omega: Annotated[
+        Gain,
+        GainRange.above(
+            1.0,
+            symbol="Ω",
+            why="(after Eq. 16): the term ϑ1·Ω·|Ξ1|^(Ω−1)·Ξ2 of u_a (Eq. 21/53) is unbounded as "
+            "Ξ1 → 0 when Ω < 1 (the singularity the design avoids) and the fixed-time term "
+            "2/(κ1(Ω − 1)) of T'_s is infinite at Ω = 1. Use Ω > 1 (Example 1 uses 1.2); to "
+            "reproduce the printed Example 2 value 0.4 anyway, set allow_omega_below_one = true",
+        ),
+    ] = 1.2
+    nu1: Annotated[
+        Gain,
+        GainRange.between(
+            0.0,
+            1.0,
+            log=True,
+            symbol="ν1",
+            why="(after Eq. 16): ν1 is the width of the tanh boundary layer; the residual set "
+            "grows with ϑ2·ϖ·ν1 (Eq. 29) and α6·ϖ·ν1 (Eq. 31)",
+        ),
+    ] = 0.001
+    alpha4: Annotated[Gain, _SLIDING_GAIN] = 1.0
+    alpha5: Annotated[Gain, _SLIDING_GAIN] = 1.0
+    alpha6_star: Annotated[Gain, _SLIDING_GAIN] = 0.6
+    p2: Annotated[
+        Gain,
+        GainRange.above(
+            1.0,
+            symbol="p2",
+            why="(after Eq. 18): the 2/(β4(p2 − 1)) term of T'_r (Eq. 23) is the fixed-time "
+            "part and is infinite for p2 ≤ 1",
+        ),
+    ] = 1.25
+    lambda2: Annotated[Gain, _SLIDING_GAIN] = 0.25
+    mu2: Annotated[Gain, _SLIDING_GAIN] = 0.1
+    c1: Annotated[
+        Gain,
+        GainRange.between(
+            0.0,
+            1.0,
+            symbol="c1",
+            why="(Eq. 30): ψ(0) = ι = c1·c4 must be positive, it is the gain κ3 of the bounds "
+            "Eq. 33–41, and below 1 (c1 < 1/c4 with c4 > 1)",
+        ),
+    ] = 0.4
+    c2: Annotated[Gain, _PSI_GAIN] = 5.0
+    c3: Annotated[Gain, GainRange.positive(log=False, why=_PSI_GAIN.why)] = 0.5
+    c4: Annotated[
+        Gain,
+        GainRange.above(
+            1.0,
+            symbol="c4",
+            why="(after Eq. 30): far from s = 0, ψ → (1 + c1)·c4 > 1 speeds up the reaching phase",
+        ),
+    ] = 1.5
+    eta: Annotated[
+        Gain,
+        GainRange.non_negative(
+            symbol="η",
+            why=": η bounds |D_a| (Assumption 2) and is added to α6 before T_Obs (Eq. 19)",
+        ),
+    ] = 2.0
     reaching_law: ReachingLaw = "eq30"
     smooth_sign: bool = False
-    high_degree_limit: Annotated[float, GainRange.above(1.0, log=True)] | None = None
+    high_degree_limit: (
+        Annotated[
+            float,
+            GainRange.above(
+                1.0,
+                log=True,
+                why="(χ(s)^φ(s) ≥ 1 for s ≠ 0, so a limit ≤ 1 would replace the whole term by "
+                "a constant); use None for the printed law",
+            ),
+        ]
+        | None
+    ) = None
     allow_omega_below_one: bool = False
 
     _what: ClassVar[str] = "sliding"
@@ -235,43 +314,10 @@ class SlidingParams(_GainSet):
                 "high_degree_limit", is_real(self.high_degree_limit), "must be a number or None"
             )
             self._reals("high_degree_limit")
-            self._check(
-                "high_degree_limit",
-                self.high_degree_limit > 1,
-                "must be > 1 (χ(s)^φ(s) ≥ 1 for s ≠ 0, so a limit ≤ 1 would replace the whole "
-                "term by a constant); use None for the printed law",
-            )
-        self._positive(
-            ("theta1", "theta2", "alpha4", "alpha5", "alpha6_star", "lambda2", "mu2"),
-            "must be > 0 (Eq. 16–19): every gain of the sliding variable and of the "
-            "reaching law enters the Lyapunov bounds Eq. 27/29 with a positive sign",
-        )
-        nu = values(self.nu1)
-        self._check(
-            "nu1",
-            bool(np.all((nu > 0) & (nu < 1))),
-            "needs 0 < ν1 < 1 (after Eq. 16): ν1 is the width of the tanh boundary layer; the "
-            "residual set grows with ϑ2·ϖ·ν1 (Eq. 29) and α6·ϖ·ν1 (Eq. 31)",
-        )
-        omega = values(self.omega)
-        if not self.allow_omega_below_one:
-            self._check(
-                "omega",
-                bool(np.all(omega > 1)),
-                "needs Ω > 1 (after Eq. 16): the term ϑ1·Ω·|Ξ1|^(Ω−1)·Ξ2 of u_a (Eq. 21/53) is "
-                "unbounded as Ξ1 → 0 when Ω < 1 (the singularity the design avoids) and the "
-                "fixed-time term 2/(κ1(Ω − 1)) of T'_s is infinite at Ω = 1. Use Ω > 1 (Example "
-                "1 uses 1.2); to reproduce the printed Example 2 value 0.4 anyway, set "
-                "allow_omega_below_one = true",
-            )
-        else:
-            self._check("omega", bool(np.all(omega > 0)), "must be > 0 even with the opt-in")
-        self._check(
-            "p2",
-            bool(np.all(values(self.p2) > 1)),
-            "needs p2 > 1 (after Eq. 18): the 2/(β4(p2 − 1)) term of T'_r (Eq. 23) is the "
-            "fixed-time part and is infinite for p2 ≤ 1",
-        )
+        # Ω ≤ 1 is allowed with the explicit opt-in only, which relaxes its range to Ω > 0
+        check_ranges(self, skip=("omega",) if self.allow_omega_below_one else ())
+        if self.allow_omega_below_one:
+            self._positive(("omega",), "must be > 0 even with the opt-in")
         lam, p, mu = values(self.lambda2), values(self.p2), values(self.mu2)
         self._check(
             "lambda2",
@@ -279,35 +325,12 @@ class SlidingParams(_GainSet):
             f"needs λ2 > p2·μ2 (= {np.max(p * mu):g}) (after Eq. 18): otherwise φ(s) drops "
             "below p2 away from the origin and the step φ ≥ p2 of Eq. 26/32 fails",
         )
-        self._positive(
-            ("c2", "c3"),
-            "must be > 0 (after Eq. 30): ψ(s) must rise from c1·c4 at s = 0 to (1 + c1)·c4 far "
-            "away",
-        )
-        c4 = values(self.c4)
-        self._check(
-            "c4",
-            bool(np.all(c4 > 1)),
-            "needs c4 > 1 (after Eq. 30): far from s = 0, ψ → (1 + c1)·c4 > 1 speeds up the "
-            "reaching phase",
-        )
-        c1 = values(self.c1)
-        self._check(
-            "c1",
-            bool(np.all(c1 > 0)),
-            "needs c1 > 0 (Eq. 30): ψ(0) = ι = c1·c4 must be positive, it is the gain κ3 of "
-            "the bounds Eq. 33–41",
-        )
+        c1, c4 = values(self.c1), values(self.c4)
         self._check(
             "c1",
             bool(np.all(c1 < 1.0 / c4)),
             f"needs c1 < 1/c4 (= {np.min(1.0 / c4):g}) (after Eq. 30): near s = 0, "
             "ψ → ι = c1·c4 < 1 is what reduces the chattering",
-        )
-        self._check(
-            "eta",
-            bool(np.all(values(self.eta) >= 0)),
-            "needs η ≥ 0: η bounds |D_a| (Assumption 2) and is added to α6 before T_Obs (Eq. 19)",
         )
 
     def broadcast(self, nv: int) -> SlidingArrays:

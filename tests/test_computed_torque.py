@@ -93,7 +93,7 @@ def test_perturbed_arm_error_stays_below_the_linear_bound() -> None:
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
-        ({"omega_n": 0.0}, r"invalid omega_n = 0.0: every entry must be finite and > 0"),
+        ({"omega_n": 0.0}, r"invalid omega_n = 0.0: must be > 0 \(every entry\)"),
         ({"omega_n": (10.0, -1.0)}, r"invalid omega_n"),
         ({"zeta": float("inf")}, r"invalid zeta .* finite"),
         ({"zeta": ()}, r"non-empty list"),

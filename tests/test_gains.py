@@ -83,8 +83,9 @@ def _outside(rng: GainRange) -> list[float]:
 @pytest.mark.parametrize("cls", PARAMS, ids=lambda c: c.__name__)
 def test_every_gain_declares_a_range_its_class_enforces(cls: type) -> None:
     """Each law's gains have ranges; the default lies inside, and the class rejects a value
-    just outside each finite end, naming that gain. So a search space built from the ranges
-    never proposes a value the laws refuse at a single gain's boundary."""
+    just outside each finite end, naming that gain and stating its declared range (the
+    range is the check: `check_ranges`). So a search space built from the ranges never
+    proposes a value the laws refuse at a single gain's boundary."""
     fields = gain_fields(cls)
     assert fields, f"{cls.__name__} has no gains"
     default = cls()
@@ -96,6 +97,7 @@ def test_every_gain_declares_a_range_its_class_enforces(cls: type) -> None:
             with pytest.raises(InvalidParameter) as err:
                 replace(default, **{f.name: bad})
             assert err.value.name == f.name, (f.name, bad, str(err.value))
+            assert f.range.message() in str(err.value), (f.name, bad, str(err.value))
 
 
 def test_no_numeric_field_of_a_law_is_left_without_a_range() -> None:

@@ -92,11 +92,11 @@ def test_name_and_label_say_stand_in():
     ("kwargs", "match"),
     [
         ({"c": 0.0}, "invalid c"),
-        ({"p": 1.0}, "a\\(0\\) = p must be > 1"),
+        ({"p": 1.0}, r"p = 1.0: must be > 1 \(the exponent a\(0\) = p"),
         ({"lam": 0.1}, "must be > p·mu"),
         ({"mu": 0.0}, "invalid mu"),
         ({"b": 1.0}, r"must lie in \(0, 1\)"),
-        ({"k": -1.0}, "k' must be >= 0"),
+        ({"k": -1.0}, r"k = -1.0: must be >= 0 \(choose k'"),
         ({"k1": float("inf")}, "finite real number"),
     ],
 )

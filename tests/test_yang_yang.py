@@ -113,8 +113,8 @@ def test_equivalent_term_closed_forms():
         ({"a2": -0.1}, "invalid a2"),
         ({"b1": 0.5}, "b1 = 0.5: must be >= 1"),
         ({"b2": 2.0}, r"must lie in \[1, 2\)"),
-        ({"o2": 0.0}, r"o2 must lie in \(0, 1\)"),
-        ({"k": -2.0}, "k' must be >= 0"),
+        ({"o2": 0.0}, r"o2 = 0.0: must lie in \(0, 1\)"),
+        ({"k": -2.0}, r"k = -2.0: must be >= 0 \(choose k'"),
         ({"variant": "printed"}, "must be one of 'derived', 'as_printed', 'sign_fixed'"),
     ],
 )

@@ -60,7 +60,7 @@ import numpy as np
 
 from .._jit import jit
 from ..functions import sig, smooth_sign
-from ..gains import GainRange, gain_names
+from ..gains import GainRange, check_ranges, gain_names
 from ..interfaces import FloatArray
 from ..validation import ParamSet
 from .base import (
@@ -73,6 +73,12 @@ from .base import (
     record,
     torque,
 )
+
+#: The range of the gains of Eq. 55–56 that must be positive.
+_POSITIVE = GainRange.positive(why="(Eq. 55–56)")
+
+#: The range of the adaptation rates and initial gains of Eq. 57.
+_ADAPTIVE = GainRange.non_negative(why="(Eq. 57 gains never go negative)")
 
 
 @dataclass(frozen=True)
@@ -93,43 +99,41 @@ class BoukattayaParams(ParamSet):
             The paper gives none; 0.001 matches ν_1 of the proposed controller (Eq. 54).
     """
 
-    alpha: Annotated[float, GainRange.above(1.0)] = 2.0
-    beta: Annotated[float, GainRange.between(1.0, 2.0)] = 5.0 / 3.0
-    b1: Annotated[float, GainRange.positive()] = 1.0
-    b2: Annotated[float, GainRange.positive()] = 1.0
-    k: Annotated[float, GainRange.positive()] = 2.0
-    xi: Annotated[float, GainRange.positive()] = 2.0
-    lambda0: Annotated[float, GainRange.non_negative()] = 1.0
-    lambda1: Annotated[float, GainRange.non_negative()] = 1.0
-    lambda2: Annotated[float, GainRange.non_negative()] = 1.0
-    b0_init: Annotated[float, GainRange.non_negative()] = 0.0
-    b1_init: Annotated[float, GainRange.non_negative()] = 0.0
-    b2_init: Annotated[float, GainRange.non_negative()] = 0.0
-    boundary_layer: Annotated[float, GainRange.non_negative()] = 1e-3
+    alpha: Annotated[
+        float, GainRange.above(1.0, symbol="α'", why="(Eq. 55; α' > β' > 1, choose e.g. 2)")
+    ] = 2.0
+    beta: Annotated[
+        float,
+        GainRange.between(
+            1.0,
+            2.0,
+            symbol="β'",
+            why="(Eq. 55–57: β' >= 2 makes |q'_2|^(2−β')·sign(q'_2) of Eq. 56 discontinuous or "
+            "singular at q'_2 = 0, β' < 1 makes |q'_2|^(β'−1) of Eq. 57 singular, β' = 1 is not "
+            "a terminal surface); choose e.g. 5/3",
+        ),
+    ] = 5.0 / 3.0
+    b1: Annotated[float, _POSITIVE] = 1.0
+    b2: Annotated[float, _POSITIVE] = 1.0
+    k: Annotated[float, _POSITIVE] = 2.0
+    xi: Annotated[float, _POSITIVE] = 2.0
+    lambda0: Annotated[float, _ADAPTIVE] = 1.0
+    lambda1: Annotated[float, _ADAPTIVE] = 1.0
+    lambda2: Annotated[float, _ADAPTIVE] = 1.0
+    b0_init: Annotated[float, _ADAPTIVE] = 0.0
+    b1_init: Annotated[float, _ADAPTIVE] = 0.0
+    b2_init: Annotated[float, _ADAPTIVE] = 0.0
+    boundary_layer: Annotated[
+        float, GainRange.non_negative(why="(the width ε of tanh(s/ε); 0 selects the exact sign)")
+    ] = 1e-3
 
     _what: ClassVar[str] = "boukattaya"
 
     def __post_init__(self) -> None:
         self._reals()
-        self._check(
-            "beta",
-            1.0 < self.beta < 2.0,
-            "Eq. 55–57 need 1 < β' < 2 (β' >= 2 makes |q'_2|^(2−β')·sign(q'_2) of Eq. 56 "
-            "discontinuous or singular at q'_2 = 0, β' < 1 makes |q'_2|^(β'−1) of Eq. 57 "
-            "singular, β' = 1 is not a terminal surface); choose e.g. 5/3",
-        )
+        check_ranges(self)
         self._check(
             "alpha", self.alpha > self.beta, f"Eq. 55 needs α' > β' = {self.beta}; choose e.g. 2"
-        )
-        self._positive(("b1", "b2", "k", "xi"), "must be > 0 (Eq. 55–56)")
-        for name in ("lambda0", "lambda1", "lambda2", "b0_init", "b1_init", "b2_init"):
-            self._check(
-                name, getattr(self, name) >= 0.0, "must be >= 0 (Eq. 57 gains never go negative)"
-            )
-        self._check(
-            "boundary_layer",
-            self.boundary_layer >= 0.0,
-            "the tanh(s/ε) width must be >= 0 (0 selects the exact sign)",
         )
 
 

@@ -21,7 +21,7 @@ from typing import Annotated, ClassVar
 import numpy as np
 
 from .._jit import jit
-from ..gains import GainRange, gain_names
+from ..gains import GainRange, check_ranges, gain_names
 from ..interfaces import FloatArray
 from ..validation import Gain, ParamSet, broadcast
 from .base import (
@@ -46,14 +46,14 @@ class ComputedTorqueParams(ParamSet):
         zeta: damping ratio ζ > 0 (1: critically damped, the default).
     """
 
-    omega_n: Annotated[Gain, GainRange.positive()] = 10.0
-    zeta: Annotated[Gain, GainRange.positive()] = 1.0
+    omega_n: Annotated[Gain, GainRange.positive(why="(every entry)")] = 10.0
+    zeta: Annotated[Gain, GainRange.positive(why="(every entry)")] = 1.0
 
     _what: ClassVar[str] = "computed_torque"
 
     def __post_init__(self) -> None:
         self._gains()
-        self._positive(self.field_names(), "every entry must be finite and > 0")
+        check_ranges(self)
 
     def gains(self, nv: int) -> tuple[FloatArray, FloatArray]:
         """K_p = ω_n² [1/s²] and K_d = 2ζω_n [1/s], each of shape (nv,).

@@ -34,9 +34,9 @@ import numpy as np
 
 from .._jit import jit, ufunc
 from ..functions import sig
-from ..gains import GainRange, gain_names
+from ..gains import GainRange, check_ranges, gain_names
 from ..interfaces import FloatArray
-from ..validation import ParamSet, positive, real, require
+from ..validation import ParamSet
 from .base import (
     StatelessLaw,
     float_dtype,
@@ -57,17 +57,16 @@ def smooth_reaching(s, c1, c2, o1, o2, k, rho):
     return c1 * sig(s, o1) + c2 * sig(s, o2) + k * math.tanh(0.5 * rho * s)
 
 
-def check_reaching_gains(c1: float, c2: float, o1: float, o2: float, k: float, rho: float) -> None:
-    """Validate the gains of `smooth_reaching` (shared by Eq. 44 and Eq. 47).
+#: The ranges of the gains of `smooth_reaching` (shared by Eq. 44 and Eq. 47): c1, c2 and ρ̄
+#: positive, the far-field exponent o1 > 1, the near-field one in (0, 1), k' >= 0.
+POSITIVE = GainRange.positive()
+FAR_EXPONENT = GainRange.above(1.0, why="(the fast far-field term)")
+NEAR_EXPONENT = GainRange.between(0.0, 1.0, why="(the finite-time near term)")
+SWITCHING_GAIN = GainRange.non_negative(why="(choose k' >= the bound of |D_a|)")
 
-    Raises:
-        InvalidParameter: a gain is not a finite real number or violates its constraint.
-    """
-    for name, value in (("c1", c1), ("c2", c2), ("rho", rho)):
-        positive(name, real(name, value))
-    require("k", k, real("k", k) >= 0, "k' must be >= 0 (choose k' >= the bound of |D_a|)")
-    require("o1", o1, real("o1", o1) > 1, "o1 must be > 1 (the fast far-field term)")
-    require("o2", o2, 0 < real("o2", o2) < 1, "o2 must lie in (0, 1) (the finite-time near term)")
+
+#: The range of the exponents b1, b2 of Eq. 43.
+_SURFACE_EXPONENT = GainRange.above(1.0, closed=True, why=", or Eq. 44 is singular at zero error")
 
 
 @dataclass(frozen=True)
@@ -86,27 +85,22 @@ class LiCaiParams(ParamSet):
         rho: ρ̄ > 0, steepness of the smoothed sign.
     """
 
-    a1: Annotated[float, GainRange.positive()] = 3.0
-    a2: Annotated[float, GainRange.positive()] = 0.1
-    b1: Annotated[float, GainRange.above(1.0, closed=True)] = 1.1
-    b2: Annotated[float, GainRange.above(1.0, closed=True)] = 1.1
-    c1: Annotated[float, GainRange.positive()] = 1.0
-    c2: Annotated[float, GainRange.positive()] = 1.0
-    o1: Annotated[float, GainRange.above(1.0)] = 5.0 / 3.0
-    o2: Annotated[float, GainRange.between(0.0, 1.0)] = 5.0 / 9.0
-    k: Annotated[float, GainRange.non_negative()] = 2.0
-    rho: Annotated[float, GainRange.positive()] = 100.0
+    a1: Annotated[float, POSITIVE] = 3.0
+    a2: Annotated[float, POSITIVE] = 0.1
+    b1: Annotated[float, _SURFACE_EXPONENT] = 1.1
+    b2: Annotated[float, _SURFACE_EXPONENT] = 1.1
+    c1: Annotated[float, POSITIVE] = 1.0
+    c2: Annotated[float, POSITIVE] = 1.0
+    o1: Annotated[float, FAR_EXPONENT] = 5.0 / 3.0
+    o2: Annotated[float, NEAR_EXPONENT] = 5.0 / 9.0
+    k: Annotated[float, SWITCHING_GAIN] = 2.0
+    rho: Annotated[float, POSITIVE] = 100.0
 
     _what: ClassVar[str] = "li_cai"
 
     def __post_init__(self) -> None:
         self._reals()
-        self._positive(("a1", "a2"))
-        for name in ("b1", "b2"):
-            self._check(
-                name, getattr(self, name) >= 1, "must be >= 1, or Eq. 44 is singular at zero error"
-            )
-        check_reaching_gains(self.c1, self.c2, self.o1, self.o2, self.k, self.rho)
+        check_ranges(self)
 
 
 #: Gains of one joint as `li_cai_step` reads them: the gains of `LiCaiParams`.

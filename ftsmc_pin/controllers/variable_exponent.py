@@ -38,7 +38,7 @@ from numpy.typing import ArrayLike
 
 from .._jit import jit
 from ..functions import phi, sig
-from ..gains import GainRange, gain_names
+from ..gains import GainRange, check_ranges, gain_names
 from ..interfaces import FloatArray
 from ..validation import ParamSet
 from .base import (
@@ -69,27 +69,26 @@ class VariableExponentParams(ParamSet):
 
     c: Annotated[float, GainRange.positive()] = 5.0
     k1: Annotated[float, GainRange.positive()] = 1.0
-    p: Annotated[float, GainRange.above(1.0)] = 5.0 / 3.0
+    p: Annotated[float, GainRange.above(1.0, why="(the exponent a(0) = p near the surface)")] = (
+        5.0 / 3.0
+    )
     lam: Annotated[float, GainRange.positive()] = 0.25
     mu: Annotated[float, GainRange.positive()] = 0.1
     k2: Annotated[float, GainRange.positive()] = 1.0
-    b: Annotated[float, GainRange.between(0.0, 1.0)] = 5.0 / 9.0
-    k: Annotated[float, GainRange.non_negative()] = 2.0
+    b: Annotated[float, GainRange.between(0.0, 1.0, why="(the near-field exponent)")] = 5.0 / 9.0
+    k: Annotated[float, GainRange.non_negative(why="(choose k' >= the bound of |D_a|)")] = 2.0
     rho: Annotated[float, GainRange.positive()] = 100.0
 
     _what: ClassVar[str] = "ve_standin"
 
     def __post_init__(self) -> None:
         self._reals()
-        self._positive(("c", "k1", "mu", "k2", "rho"))
-        self._check("p", self.p > 1, "the exponent a(0) = p must be > 1")
+        check_ranges(self)
         self._check(
             "lam",
             self.lam > self.p * self.mu,
             f"must be > p·mu = {self.p * self.mu:g} so that a(s) >= p > 1 for every s",
         )
-        self._check("b", 0 < self.b < 1, "the near-field exponent must lie in (0, 1)")
-        self._check("k", self.k >= 0, "k' must be >= 0 (choose k' >= bound of |D_a|)")
 
 
 #: Gains of one joint as `variable_exponent_step` reads them: the gains of

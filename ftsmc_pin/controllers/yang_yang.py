@@ -48,7 +48,7 @@ import numpy as np
 
 from .._jit import jit
 from ..functions import sig
-from ..gains import GainRange, gain_names
+from ..gains import GainRange, check_ranges, gain_names
 from ..interfaces import FloatArray
 from ..validation import ParamSet
 from .base import (
@@ -60,7 +60,7 @@ from .base import (
     per_joint,
     torque,
 )
-from .li_cai import check_reaching_gains, smooth_reaching
+from .li_cai import FAR_EXPONENT, NEAR_EXPONENT, POSITIVE, SWITCHING_GAIN, smooth_reaching
 
 
 class Variant(IntEnum):
@@ -94,30 +94,30 @@ class YangYangParams(ParamSet):
             ``"as_printed"`` or ``"sign_fixed"`` (see the module docstring).
     """
 
-    a1: Annotated[float, GainRange.positive()] = 5.0
-    a2: Annotated[float, GainRange.positive()] = 0.1
-    b1: Annotated[float, GainRange.above(1.0, closed=True)] = 1.1
-    b2: Annotated[float, GainRange.between(1.0, 2.0, low_closed=True)] = 1.1
-    c1: Annotated[float, GainRange.positive()] = 1.0
-    c2: Annotated[float, GainRange.positive()] = 1.0
-    o1: Annotated[float, GainRange.above(1.0)] = 5.0 / 3.0
-    o2: Annotated[float, GainRange.between(0.0, 1.0)] = 5.0 / 9.0
-    k: Annotated[float, GainRange.non_negative()] = 2.0
-    rho: Annotated[float, GainRange.positive()] = 100.0
+    a1: Annotated[float, POSITIVE] = 5.0
+    a2: Annotated[float, POSITIVE] = 0.1
+    b1: Annotated[
+        float, GainRange.above(1.0, closed=True, why=", or Eq. 47 is singular at Ξ1 = 0")
+    ] = 1.1
+    b2: Annotated[
+        float,
+        GainRange.between(
+            1.0, 2.0, low_closed=True, why=": the terminal power 2 − b2 must be in (0, 1]"
+        ),
+    ] = 1.1
+    c1: Annotated[float, POSITIVE] = 1.0
+    c2: Annotated[float, POSITIVE] = 1.0
+    o1: Annotated[float, FAR_EXPONENT] = 5.0 / 3.0
+    o2: Annotated[float, NEAR_EXPONENT] = 5.0 / 9.0
+    k: Annotated[float, SWITCHING_GAIN] = 2.0
+    rho: Annotated[float, POSITIVE] = 100.0
     variant: str = "derived"
 
     _what: ClassVar[str] = "yang_yang"
 
     def __post_init__(self) -> None:
         self._reals(*(name for name in self.field_names() if name != "variant"))
-        self._positive(("a1", "a2"))
-        self._check("b1", self.b1 >= 1, "must be >= 1, or Eq. 47 is singular at Ξ1 = 0")
-        self._check(
-            "b2",
-            1 <= self.b2 < 2,
-            "must lie in [1, 2): the terminal power 2 − b2 must be in (0, 1]",
-        )
-        check_reaching_gains(self.c1, self.c2, self.o1, self.o2, self.k, self.rho)
+        check_ranges(self)
         self._check(
             "variant",
             self.variant in VARIANTS,
