@@ -46,7 +46,6 @@ from .layout import (
     HALVES,
     I_TABLES,
     LAYOUT_ID,
-    LOGGED,
     NOISE_ROWS,
     REFERENCE_ROWS,
     STAGES,
@@ -55,9 +54,6 @@ from .layout import (
     W,
     switches,
 )
-
-#: Logged columns.
-N_LOGGED = len(LOGGED)
 
 # Requests the kernel returns (what Python must provide before resuming).
 R_TERMS, R_FD, R_CONTROL, R_REFILL, R_PROGRESS, R_GAIN, R_DONE, R_ADVANCE = range(8)
@@ -138,10 +134,12 @@ def _lumped_disturbance(ws, iv, sw):
 def _write_row(ws, iv, sw, t_base, base, rows, row):
     """The period's row as row ``row`` of a table of ``rows`` rows: the time at
     ``ws[t_base + row]``, each logged column (``LOG_FROM``) a ``rows`` × nv block from
-    ``ws[base:]``."""
+    ``ws[base:]``. The count of columns is read from ``iv``: a constant one has LLVM unroll
+    the loop into one vectorized copy per column, four times the compiled code of the rest of
+    the kernel for a copy of a few numbers."""
     nv = iv[I.NV]
     ws[t_base + row] = iv[I.K] * ws[iv[I.AT_SCALARS] + W.DT]
-    for column in range(N_LOGGED):
+    for column in range(iv[I.LOGGED]):
         out = base + (column * rows + row) * nv
         src = iv[I.LOG_FROM + column]
         for i in range(nv):
@@ -274,7 +272,10 @@ def advance(ws, iv, a):
     hstep = ws[iv[I.AT_SCALARS] + W.H]
     half, sixth = 0.5 * hstep, hstep / 6.0
     width = iv[I.WIDTH]
-    while True:  # a stop sets the status and leaves the loop
+    # The loop is left for the dynamics at the state (ws[fq:], ws[fv:]) under the torque at
+    # ws[fu:] (R_FD, one call that fills the request), or by a stop that sets the status.
+    fq = fv = fu = 0
+    while True:
         phase, k = iv[I.PHASE], iv[I.K]
         if phase == P_IDLE:  # compile or load the kernel without running anything
             return R_DONE
@@ -282,8 +283,8 @@ def advance(ws, iv, a):
             iv[I.PHASE] = P_MEASURE
             if sw[F.ACCELEROMETER]:  # what the accelerometer reads before the first command
                 iv[I.PHASE], iv[I.STAGE] = P_ACCEL0, 0
-                _request(ws, iv, sw, q, v, iv[I.AT_TD], sw[F.PIN_PLANT])  # τ_d(0): nothing applied
-                return R_FD
+                fq, fv, fu = q, v, iv[I.AT_TD]  # τ_d(0): nothing applied
+                break
         elif phase == P_ACCEL0 or phase == P_ACCEL:
             for i in range(nv):
                 ws[iv[I.AT_A_PREV] + i] = ws[acc + i]
@@ -308,8 +309,8 @@ def advance(ws, iv, a):
                 _record(ws, iv, sw, k >= 0)  # always logged (computed: numba compiles one version)
                 status = S_BAD_COMMAND
                 break
-            _request(ws, iv, sw, q, v, u_at, sw[F.PIN_PLANT])
-            return R_FD
+            fq, fv, fu = q, v, u_at
+            break
         elif phase == P_STAGE:
             stage, sub = iv[I.STAGE], iv[I.SUBSTEP]
             if stage == 0 and sub == 0:  # the acceleration at t_k: log the period
@@ -332,8 +333,8 @@ def advance(ws, iv, a):
                     ws[qs + i] = ws[q + i] + step * v_prev
                     ws[vs + i] = ws[v + i] + step * ws[acc + stage * nv + i]
                 iv[I.STAGE] = stage + 1
-                _request(ws, iv, sw, qs, vs, u_at + (HALVES * sub + later) * nv, sw[F.PIN_PLANT])
-                return R_FD
+                fq, fv, fu = qs, vs, u_at + (HALVES * sub + later) * nv
+                break
             # The fourth stage is in: combine (v2 = v + h/2 a1, v3 = v + h/2 a2, v4 = v + h a3).
             bound = ws[iv[I.AT_SCALARS] + W.BLOWUP]
             blown = False
@@ -355,17 +356,20 @@ def advance(ws, iv, a):
                 break
             iv[I.STAGE], iv[I.SUBSTEP] = 0, sub + 1
             if sub + 1 < iv[I.SUB]:
-                _request(ws, iv, sw, q, v, u_at + HALVES * (sub + 1) * nv, sw[F.PIN_PLANT])
-                return R_FD
+                fq, fv, fu = q, v, u_at + HALVES * (sub + 1) * nv
+                break
             _end_of_period(ws, iv, sw)
             if sw[F.ACCELEROMETER]:
                 iv[I.PHASE] = P_ACCEL
-                _request(ws, iv, sw, q, v, u_at + (width - 1) * nv, sw[F.PIN_PLANT])
-                return R_FD
+                fq, fv, fu = q, v, u_at + (width - 1) * nv
+                break
             iv[I.K], iv[I.PHASE] = k + 1, P_MEASURE
             if (k + 1) % iv[I.PROGRESS_EVERY] == 0:
                 return R_PROGRESS
-    return _stop(iv, status)
+    if status != S_RUNNING:
+        return _stop(iv, status)
+    _request(ws, iv, sw, fq, fv, fu, sw[F.PIN_PLANT])
+    return R_FD
 
 
 @jit

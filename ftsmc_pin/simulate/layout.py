@@ -67,6 +67,7 @@ FIELDS: tuple[tuple[str, type, str], ...] = (
     ("delay", _I, "periods between a measurement and its command reaching the plant"),
     ("n_simple", _I, "joints copied into the Pinocchio configuration"),
     ("n_cont", _I, "continuous joints, (cos, sin) in the configuration"),
+    ("logged", _I, "logged columns: len(LOGGED), a run-time count (see kernel._write_row)"),
     # switches
     ("noisy", _B, "measurement noise"),
     ("encoder", _B, "positions quantized to encoder counts"),
@@ -250,6 +251,7 @@ class State:
             self.iv[I.LOG_FROM + column] = self.at(buffer) + (0 if field is None else io[field])
         if tables:
             self.iv[I_TABLES:] = np.concatenate(tables)
+        self.iv[I.LOGGED] = len(LOGGED)
         self.iv[I.LAYOUT] = LAYOUT_ID
 
     def at(self, buffer: str) -> int:
