@@ -116,10 +116,13 @@ class RunOutcome:
         metrics: every scalar metric; ``inf`` where not reached (never settled).
         torque_peak: max |τ| commanded per joint [N·m].
         torque_limit: the run's torque limit per joint [N·m] (None: none).
-        sim_wall_s: wall time of the simulation itself [s].
-        run_wall_s: wall time of the whole run: its scenario, plant and controller built, the
-            simulation, the metrics [s].
+        sim_wall_s: wall time of the simulation itself (the simulator's stepping loop) [s].
+        run_wall_s: wall time of the whole run: its prepared draw looked up (built by the
+            first trial in this process), its controller built (by the first run of a task),
+            the simulation, the metrics [s].
         t_bound: the law's proven settling-time bound for these gains [s] (None: none).
+        sim_cpu_s: CPU time of the simulator's call (its set-up, the loop and the log) [s].
+        run_cpu_s: CPU time of the whole run [s].
     """
 
     trial: int
@@ -132,6 +135,8 @@ class RunOutcome:
     sim_wall_s: float
     run_wall_s: float
     t_bound: float | None
+    sim_cpu_s: float = 0.0
+    run_cpu_s: float = 0.0
 
 
 def scenario_of_draw_index(runs: StudyRuns, seed: int, index: int) -> Scenario:
@@ -202,14 +207,16 @@ def run_task(task: TrialTask, stop: Callable[[], bool] | None = None) -> tuple[R
     for index in task.indices:
         if stop is not None and stop():
             raise KeyboardInterrupt
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.process_time()
         base = prepared_run(runs, task.seed, index)
         spec = trial_entry(runs, base, task.gains)
         if built is None or built[0] != spec:
             built = (spec, build_controller(spec, base.system.model.nv, base.options.dt))
         ctrl = built[1]
         prep = replace(base, controllers={spec.name: ctrl})
+        sim_cpu = time.process_time()
         result = run_prepared(prep, spec.name)
+        sim_cpu = time.process_time() - sim_cpu
         if result.status == "interrupted":
             raise KeyboardInterrupt
         sc = prep.scenario
@@ -233,6 +240,8 @@ def run_task(task: TrialTask, stop: Callable[[], bool] | None = None) -> tuple[R
             sim_wall_s=float(result.wall_time),
             run_wall_s=time.perf_counter() - start,
             t_bound=None if bound is None else float(bound),
+            sim_cpu_s=sim_cpu,
+            run_cpu_s=time.process_time() - start_cpu,
         ))  # fmt: skip
     return tuple(out)
 
@@ -279,8 +288,10 @@ class TrialScore:
         margins: bound − score of each constrained metric (≥ 0: met).
         nominal: every metric of the nominal run.
         feasible: every constraint met.
-        sim_wall_s: simulation wall time of all its runs [s].
+        sim_wall_s: simulation wall time of all its runs (the stepping loops) [s].
         run_wall_s: wall time of all its runs, each built and measured [s].
+        sim_cpu_s: CPU time of all its runs' simulator calls (each loop and its set-up) [s].
+        run_cpu_s: CPU time of all its runs, each built and measured [s].
         t_bound: the law's proven settling-time bound [s] (None: none).
         diverged: runs that did not complete.
     """
@@ -294,6 +305,8 @@ class TrialScore:
     run_wall_s: float
     t_bound: float | None
     diverged: int
+    sim_cpu_s: float = 0.0
+    run_cpu_s: float = 0.0
 
 
 def limit_excess(outcomes: Sequence[RunOutcome], where: str) -> float:
@@ -341,6 +354,8 @@ def score_trial(spec: TuneSpec, outcomes: Sequence[RunOutcome]) -> TrialScore:
         run_wall_s=sum(o.run_wall_s for o in outcomes),
         t_bound=nominal.t_bound,
         diverged=diverged,
+        sim_cpu_s=sum(o.sim_cpu_s for o in outcomes),
+        run_cpu_s=sum(o.run_cpu_s for o in outcomes),
     )
 
 

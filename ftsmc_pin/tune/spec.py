@@ -23,6 +23,7 @@ a run (settling time, errors, torques, chattering ...), found from its type hint
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import math
@@ -78,9 +79,10 @@ _DEFAULTS: dict[str, Any] = {
 _TABLES = ("constraints", "gains")
 
 
+@functools.cache
 def metric_names() -> tuple[str, ...]:
     """The metrics a [tune] table may name: the scalar fields of Metrics (numbers or None),
-    without the bookkeeping ones."""
+    without the bookkeeping ones (read once per process: every run of a trial reports them)."""
     hints = typing.get_type_hints(Metrics)
     out = []
     for f in fields(Metrics):

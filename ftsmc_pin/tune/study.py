@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 import os
+import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from concurrent.futures import Executor
 from dataclasses import dataclass, field
@@ -58,6 +59,8 @@ KEY_NOMINAL = "nominal_metrics"  # every metric of the nominal run (inf written 
 KEY_MARGINS = "margins"  # bound − score of each constraint
 KEY_SIM_WALL = "sim_wall_s"  # wall time of the trial's simulations [s]
 KEY_RUN_WALL = "run_wall_s"  # ... and of its runs, each with its scenario built [s]
+KEY_SIM_CPU = "sim_cpu_s"  # CPU time of the trial's simulator calls (loop and set-up) [s]
+KEY_RUN_CPU = "run_cpu_s"  # ... and of its runs, each with its scenario built [s]
 KEY_BOUND = "t_bound_s"  # the law's proven settling-time bound for the gains [s]
 #: The user attribute of an enqueued trial saying where its point comes from.
 ATTR_ORIGIN = "origin"
@@ -211,17 +214,25 @@ class TuneStudy:
             ``optuna-dashboard`` read).
         live: the in-memory study the sampler runs on (the record's trials, then the new ones).
         written: trials of ``live`` written to the record (its first ones).
+        seconds: the driver's wall time by phase [s], summed over the trials run here:
+            ``"sample"`` (the sampler's ask), ``"repair"`` (the law's validation of the
+            sampled gains, `SearchSpace.admissible`), ``"tell"`` (scoring, the sampler's
+            tell), ``"record"`` (writing study.db).
     """
 
     record: Any
     live: Any
     written: int
+    seconds: dict[str, float] = field(
+        default_factory=lambda: dict.fromkeys(("sample", "repair", "tell", "record"), 0.0)
+    )
 
     def flush(self) -> int:
         """Write to the record the finished trials that follow its last one, in order;
         returns how many."""
         from optuna.trial import TrialState
 
+        start = time.perf_counter()
         trials = self.live.get_trials(deepcopy=False)
         count = 0
         for t in trials[self.written :]:
@@ -230,6 +241,7 @@ class TuneStudy:
             self.record.add_trial(t)
             self.written += 1
             count += 1
+        self.seconds["record"] += time.perf_counter() - start
         return count
 
 
@@ -293,6 +305,7 @@ class _Pending:
 
 
 def _tell(study: TuneStudy, setup: TuneSetup, pending: _Pending) -> tuple[Any, TrialScore]:
+    start = time.perf_counter()
     score = score_trial(setup.spec, pending.outcomes)
     trial = pending.trial
     for name, value in score.constraints.items():
@@ -303,9 +316,12 @@ def _tell(study: TuneStudy, setup: TuneSetup, pending: _Pending) -> tuple[Any, T
         KEY_MARGINS: {k: _json_float(v) for k, v in score.margins.items()},
         KEY_SIM_WALL: score.sim_wall_s,
         KEY_RUN_WALL: score.run_wall_s,
+        KEY_SIM_CPU: score.sim_cpu_s,
+        KEY_RUN_CPU: score.run_cpu_s,
         KEY_BOUND: score.t_bound,
     })  # fmt: skip
     frozen = study.live.tell(trial, list(score.objectives))
+    study.seconds["tell"] += time.perf_counter() - start
     study.flush()
     return frozen, score
 
@@ -318,8 +334,12 @@ def _json_float(x: float) -> float | str:
 def ask(study: TuneStudy, setup: TuneSetup) -> tuple[Any, dict[str, Any]]:
     """Ask a trial and fix its gains: the law's admissible point for the sampled one.
     Returns the trial and what its result attribute will record of it (the gains first)."""
+    start = time.perf_counter()
     trial = study.live.ask(setup.space.distributions())
+    sampled = time.perf_counter()
     point, kept, why = setup.space.admissible(trial.params)
+    study.seconds["sample"] += sampled - start
+    study.seconds["repair"] += time.perf_counter() - sampled
     return trial, {KEY_GAINS: setup.space.gains(point), KEY_REPAIRED: why or "", KEY_KEPT: kept}
 
 
