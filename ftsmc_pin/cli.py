@@ -250,8 +250,7 @@ def _check_out(out: str | None) -> None:
 def _interrupted_status(kept: str = "the results finished so far are kept") -> int:
     """Exit status after an interruption: 143 after SIGTERM, 130 after SIGINT (Ctrl-C); the
     message ends with ``kept``, what is left (a run's results; for ``view``, nothing)."""
-    guard = SignalGuard.active
-    status = guard.exit_status if guard is not None else 130
+    status = SignalGuard.interrupted_status()
     what = "terminated (SIGTERM)" if status == 143 else "interrupted"
     print(f"ftsmc-pin: {what}; {kept}", file=sys.stderr)
     return status

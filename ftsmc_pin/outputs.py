@@ -347,6 +347,19 @@ class SignalGuard:
         """From now on only record signals (while the process reports and exits)."""
         self._silent = True
 
+    @classmethod
+    def silence_active(cls) -> None:
+        """`silence` the installed guard, if any: an interrupted command calls it before it
+        writes its partial outputs, which a second signal must not cut."""
+        if cls.active is not None:
+            cls.active.silence()
+
+    @classmethod
+    def interrupted_status(cls) -> int:
+        """The exit status of an interrupted command: the installed guard's `exit_status`
+        (143 after SIGTERM, 130 after Ctrl-C), 130 without a guard."""
+        return cls.active.exit_status if cls.active is not None else 128 + signal.SIGINT
+
     def _handle(self, signum: int, frame: FrameType | None) -> None:
         if self.received is None:
             self.received = signum
@@ -589,6 +602,18 @@ class SavedSettings:
     def to_json(self) -> str:
         """The settings as JSON."""
         return json.dumps(asdict(self), indent=1)
+
+    def save(self, path: Path, stale: Iterable[Path] = ()) -> Path:
+        """Start a new run of the command in ``path``'s folder: remove ``stale`` (the outputs
+        of an earlier run there: files or folders), then write the settings to ``path``
+        (atomically), all in one `critical` section; returns ``path``."""
+        with critical():
+            for old in stale:
+                if old.is_dir():
+                    shutil.rmtree(old, ignore_errors=True)
+                else:
+                    old.unlink(missing_ok=True)
+            return atomic_write_text(path, self.to_json())
 
     @classmethod
     def from_json(cls, text: str, where: str) -> Any:

@@ -206,6 +206,37 @@ def test_journal_keeps_a_finished_entry_through_a_signal_and_drops_a_cut_line(tm
     assert leftovers(tmp_path) == []
 
 
+def test_saved_settings_replace_an_earlier_run(tmp_path):
+    """`save` removes the outputs of an earlier run (a file, a folder, one never written) and
+    writes the settings, which read back equal."""
+    from dataclasses import dataclass
+
+    @dataclass(frozen=True)
+    class Settings(SavedSettings):
+        n: int
+
+    (tmp_path / "old.csv").write_text("x")
+    (tmp_path / "worst").mkdir()
+    (tmp_path / "worst" / "a.toml").write_text("x")
+    (tmp_path / "keep.txt").write_text("x")
+    stale = [tmp_path / "old.csv", tmp_path / "worst", tmp_path / "never.json"]
+    path = Settings(3).save(tmp_path / "config.json", stale)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["config.json", "keep.txt"]
+    assert Settings.from_json(path.read_text(), str(path)) == Settings(3)
+
+
+def test_interrupted_status_is_the_signal_received():
+    """143 after SIGTERM under a guard, 130 after Ctrl-C or without a guard."""
+    assert SignalGuard.interrupted_status() == 130
+    SignalGuard.silence_active()  # no guard: nothing to do
+    with SignalGuard() as guard:
+        guard.silence_active()
+        os.kill(os.getpid(), signal.SIGTERM)  # silenced: recorded, not raised
+        time.sleep(0.05)
+        assert SignalGuard.interrupted_status() == 143
+    assert SignalGuard.interrupted_status() == 130
+
+
 def test_saved_settings_round_trip_and_a_foreign_file_is_refused():
     """Settings read back equal those written (tuples written as JSON lists come back as
     tuples); a file that is not such settings is refused naming the file and the command."""

@@ -301,12 +301,9 @@ def run_campaign_cli(args: Any) -> int:
             _resume_settings(folder, settings)
             previous = {k: rs for k, rs in journal.read() if k < settings.n}
         else:
-            with critical():
-                for stale in (CSV_NAME, SUMMARY_NAME, JOURNAL_NAME, "settling_cdf.png",
-                              "settling_driver.png", "worst_runs.png"):  # fmt: skip
-                    (folder / stale).unlink(missing_ok=True)
-                shutil.rmtree(folder / WORST_DIR, ignore_errors=True)
-                atomic_write_text(folder / CONFIG_NAME, settings.to_json())
+            stale = (CSV_NAME, SUMMARY_NAME, JOURNAL_NAME, WORST_DIR, "settling_cdf.png",
+                     "settling_driver.png", "worst_runs.png")  # fmt: skip
+            settings.save(folder / CONFIG_NAME, [folder / name for name in stale])
             previous = {}
         journal.open(sorted(previous.items()))
         executor = None
@@ -361,9 +358,7 @@ def run_campaign_cli(args: Any) -> int:
         records = [r for r in records if r.index < settings.n]
         done = len({r.index for r in records})
         if interrupted:
-            guard = SignalGuard.active
-            if guard is not None:
-                guard.silence()  # the partial outputs are written whatever comes now
+            SignalGuard.silence_active()  # the partial outputs are written whatever comes now
             print(
                 f"ftsmc-pin campaign: interrupted; keeping the {done} of {settings.n} draws "
                 f"finished (finish with the same command and --resume --out {folder})"
@@ -379,7 +374,7 @@ def run_campaign_cli(args: Any) -> int:
                 raise
             raise output_error(exc, folder) from None
     if interrupted:
-        return SignalGuard.active.exit_status if SignalGuard.active is not None else 130
+        return SignalGuard.interrupted_status()
     if not complete:  # pragma: no cover - every draw either ends journaled or raises
         raise ScenarioError(f"the campaign ended with {done} of {settings.n} draws")
     from .summary import format_summary, summarize

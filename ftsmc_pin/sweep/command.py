@@ -19,7 +19,6 @@ from ..outputs import (
     SavedSettings,
     atomic_move,
     atomic_write_text,
-    critical,
     make_output_dir,
     staging,
     strict_json,
@@ -268,10 +267,8 @@ def run_sweep_cli(args) -> int:
     with OutputLock(folder):
         journal = run_journal(folder / JOURNAL_NAME)
         if resume is None:
-            with critical():
-                for stale in ("sweep.csv", "sweep.json", "summary.json", JOURNAL_NAME):
-                    (folder / stale).unlink(missing_ok=True)
-                atomic_write_text(folder / CONFIG_NAME, settings.to_json())
+            stale = ("sweep.csv", "sweep.json", "summary.json", JOURNAL_NAME)
+            settings.save(folder / CONFIG_NAME, [folder / name for name in stale])
             previous: list[SweepRecord] = []
         else:
             previous = journal.read()
@@ -312,9 +309,7 @@ def run_sweep_cli(args) -> int:
             records = [*previous, *records]
         records = sorted(records, key=lambda r: (order[r.controller], r.index))
         if interrupted:
-            guard = SignalGuard.active
-            if guard is not None:
-                guard.silence()  # the partial outputs are written whatever comes now
+            SignalGuard.silence_active()  # the partial outputs are written whatever comes now
             print(
                 f"ftsmc-pin sweep: interrupted; keeping the {len(records)} of {runs} runs "
                 f"finished (continue with --resume {folder})"
@@ -323,7 +318,7 @@ def run_sweep_cli(args) -> int:
             records, folder, prep, complete=not interrupted, runs=runs, reporter=reporter
         )
     if interrupted:
-        return SignalGuard.active.exit_status if SignalGuard.active is not None else 130
+        return SignalGuard.interrupted_status()
     summary = summarize(records)
     late = False
     for name, s in summary.items():
