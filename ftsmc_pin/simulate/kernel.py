@@ -409,15 +409,3 @@ def store_terms(ws, iv, first, second, third):
             return R_TERMS
     iv[I.PHASE] = P_CONTROL
     return R_GAIN if sw[F.GAIN_CHECK] else R_CONTROL
-
-
-def early_callee_jobs(ws, iv):
-    """The callees of [`advance`][ftsmc_pin.simulate.kernel.advance] that a run compiles
-    itself, first, while a compile worker compiles ``advance``
-    ([`warm_up`][ftsmc_pin._jit.warm_up]): ``advance`` meets them late, so the worker finds
-    them in the cache. Moving about a fifth of the kernel's compilation to the run's process
-    balances the two processes (the laws compile there too): a cold start waits for the larger
-    of the two. A worker that meets one first compiles it itself, with the same result.
-    ``ws``, ``iv``: arrays laid out as a run's (their types are the jobs' types)."""
-    sw = switches.py_func(iv)  # the bool view advance takes, as NumPy makes it
-    return [(_record, (ws, iv, sw, False))]

@@ -52,10 +52,12 @@ def to_compile(controllers: dict[str, Controller]) -> list[str]:
     return out
 
 
-def _advance_job(ws: np.ndarray, iv: np.ndarray, nv: int) -> Job:
-    """The kernel's entry point with a run's types: ``ws`` (float64), ``iv`` (int64) and the
-    acceleration handed back (float64), each one-dimensional and contiguous."""
-    return (K.advance, (ws, iv, np.zeros(nv)))
+def _kernel_jobs(ws: np.ndarray, iv: np.ndarray, nv: int, terms: tuple) -> list[Job]:
+    """The kernel's entry points with a run's types: ``ws`` (float64) and ``iv`` (int64), the
+    acceleration handed back to [`advance`][ftsmc_pin.simulate.kernel.advance] (float64),
+    each one-dimensional and contiguous, and the ``terms`` handed to
+    [`store_terms`][ftsmc_pin.simulate.kernel.store_terms] (as the model returns them)."""
+    return [(K.advance, (ws, iv, np.zeros(nv))), (K.store_terms, (ws, iv, *terms))]
 
 
 def compile_kernel_soon() -> None:
@@ -63,7 +65,8 @@ def compile_kernel_soon() -> None:
     ([`compile_soon`][ftsmc_pin._jit.compile_soon]): a command calls this first, so that the
     kernel compiles while the command builds its models, and its first run waits for that
     worker instead of starting one. Every run uses the kernel, whatever its plant and law."""
-    compile_soon([_advance_job(np.zeros(0), np.zeros(0, dtype=np.int64), 0)])
+    ws, iv, square = np.zeros(0), np.zeros(0, dtype=np.int64), np.zeros((0, 0))
+    compile_soon(_kernel_jobs(ws, iv, 0, (square, ws, square)))  # the terms as Pinocchio's
 
 
 def law_job(controller: Controller) -> Job | None:
@@ -421,7 +424,6 @@ class _Loop:
         idle = self.state.iv.copy()
         idle[I.PHASE] = K.P_IDLE
         scratch = self.ws[: self.state.at("log_t")].copy()
-        kernel = [_advance_job(scratch, idle, nv)]
         if self.pin_model is not None:  # the types (and memory orders) Pinocchio returns
             m, d = self.pin_model.model, self.pin_model.data
             q = pin.neutral(m)
@@ -430,18 +432,16 @@ class _Loop:
             terms = (mass, bias, pin.cholesky.computeMinv(m, d))
         else:
             terms = (np.eye(nv), np.zeros(nv), np.eye(nv))
-        entries: list[Job] = [(K.store_terms, (scratch, idle, *terms))]
+        kernel = _kernel_jobs(scratch, idle, nv, terms)
+        streams: list[Job] = []
         if self.streams:
             block = np.zeros(streaming.block_size(nv, 1))
-            entries.append((streaming.stream_rows, (block, 0, nv, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0,
+            streams.append((streaming.stream_rows, (block, 0, nv, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0,
                                                     self.limit is not None)))  # fmt: skip
         job = law_job(self.controller) if law is not None else None
-        # A worker compiles advance (started ahead by compile_kernel_soon, or now); this
-        # process compiles the rest: advance's late callees (nothing to load when advance is
-        # cached: it holds them), the law, then the other entry points, whose callees the
-        # worker has cached by then.
-        early = [] if is_cached(K.advance) else K.early_callee_jobs(scratch, idle)
-        warm_up([kernel, early, [job] if job is not None else [], entries], timer)
+        # A worker compiles the kernel (started ahead by compile_kernel_soon, or now), this
+        # process the law and the streamed metrics.
+        warm_up([kernel, [job] if job is not None else [], streams], timer)
         return timer
 
     def _final_status(self) -> tuple[str, str]:
