@@ -36,9 +36,15 @@ def _validate_state(i: int, st: InitialState, nv: int) -> InitialState:
     return st
 
 
-def _check_random_args(n: int, min_error: float, max_error: float) -> None:
+def _check_count(n: int) -> int:
+    """``n`` as the number of states (an integer >= 1)."""
     if isinstance(n, bool) or int(n) != n or n < 1:
         raise SweepError(f"n must be >= 1, got {n}")
+    return int(n)
+
+
+def _check_random_args(n: int, min_error: float, max_error: float) -> None:
+    _check_count(n)
     if not (0 < min_error <= max_error) or not math.isfinite(max_error):
         raise SweepError(
             f"need 0 < min_error <= max_error < inf, got min_error={min_error}, "
@@ -58,27 +64,19 @@ def iter_random_initial_states(
     """The states of `random_initial_states`, one at a time (memory stays flat for
     any ``n``); the arguments are checked at the call, before the first state."""
     _check_random_args(n, min_error, max_error)
-    return _random_states(q_des0, v_des0, int(n), seed, min_error, max_error, velocity_ratio)
-
-
-def _random_states(
-    q_des0: np.ndarray,
-    v_des0: np.ndarray,
-    n: int,
-    seed: int,
-    min_error: float,
-    max_error: float,
-    velocity_ratio: float,
-) -> Iterator[InitialState]:
     rng = np.random.default_rng(seed)
     nv = len(q_des0)
-    for _ in range(n):
-        mags = np.exp(rng.uniform(np.log(min_error), np.log(max_error), 2))
-        dq = rng.normal(size=nv)
-        dv = rng.normal(size=nv)
-        dq *= mags[0] / np.linalg.norm(dq)
-        dv *= velocity_ratio * mags[1] / np.linalg.norm(dv)
-        yield InitialState(tuple(q_des0 + dq), tuple(v_des0 + dv))
+
+    def states() -> Iterator[InitialState]:
+        for _ in range(int(n)):
+            mags = np.exp(rng.uniform(np.log(min_error), np.log(max_error), 2))
+            dq = rng.normal(size=nv)
+            dv = rng.normal(size=nv)
+            dq *= mags[0] / np.linalg.norm(dq)
+            dv *= velocity_ratio * mags[1] / np.linalg.norm(dv)
+            yield InitialState(tuple(q_des0 + dq), tuple(v_des0 + dv))
+
+    return states()
 
 
 def random_initial_states(
@@ -108,17 +106,12 @@ def iter_uniform_initial_states(
     """The states of `uniform_initial_states`, one at a time; arguments checked first."""
     lo = np.asarray(lower, dtype=float)
     hi = np.asarray(upper, dtype=float)
-    if isinstance(n, bool) or int(n) != n or n < 1:
-        raise SweepError(f"n must be >= 1, got {n}")
+    count = _check_count(n)
     if lo.shape != hi.shape or np.any(~(hi > lo)) or not np.all(np.isfinite(lo + hi)):
         raise SweepError(f"need finite lower < upper of equal length, got {lower} and {upper}")
-    return _uniform_states(lo, hi, int(n), seed)
-
-
-def _uniform_states(lo: np.ndarray, hi: np.ndarray, n: int, seed: int) -> Iterator[InitialState]:
     rng = np.random.default_rng(seed)
-    for _ in range(n):
-        yield InitialState(tuple(rng.uniform(lo, hi)), tuple(np.zeros(lo.size)))
+    rest = tuple(np.zeros(lo.size))
+    return (InitialState(tuple(rng.uniform(lo, hi)), rest) for _ in range(count))
 
 
 def uniform_initial_states(
