@@ -31,6 +31,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
         )
     if args.robot is None and args.scenario is None:
         args.scenario = DEFAULT_SCENARIO
+    from .simulate.loop import compile_kernel_soon
+
+    compile_kernel_soon()  # on a cold cache, while the scenario and its models are built
     if args.robot is not None:
         from .scenario import robot_scenario
 
