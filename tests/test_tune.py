@@ -520,3 +520,23 @@ def test_a_subclass_or_a_wrapper_of_a_law_gets_its_search_space(monkeypatch):
     with pytest.raises(ScenarioError, match="declares no gains") as info:
         build_space(spec, build_controller(spec, 2, 1e-3), 2, 1e-3, None)
     assert "\n" not in str(info.value)
+
+
+def test_a_draw_is_prepared_once_per_thread():
+    """A thread reuses the draw it prepared (every trial runs on the same draws); another
+    thread (a Dask worker's) prepares its own, since a run writes into its plant's data."""
+    import threading
+
+    from ftsmc_pin.tune.evaluate import prepared_run
+
+    setup = _example2_setup("boukattaya", duration=0.05, draws=1)
+    here = prepared_run(setup.runs, setup.spec.seed, 0)
+    assert prepared_run(setup.runs, setup.spec.seed, 0) is here
+    assert prepared_run(setup.runs, setup.spec.seed, NOMINAL) is not here
+    other: list = []
+    thread = threading.Thread(
+        target=lambda: other.append(prepared_run(setup.runs, setup.spec.seed, 0))
+    )
+    thread.start()
+    thread.join()
+    assert other[0] is not here and other[0].system is not here.system

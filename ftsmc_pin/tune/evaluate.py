@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+import threading
 import time
 from collections import OrderedDict
 from collections.abc import Callable, Mapping, Sequence
@@ -150,26 +151,31 @@ def scenario_of_draw_index(runs: StudyRuns, seed: int, index: int) -> Scenario:
     return scenario_of_draw(runs.campaign, values, index)
 
 
-#: Prepared runs (scenario, model, plant, reference, τ_d, options) kept per process, at most
+#: Prepared runs (scenario, model, plant, reference, τ_d, options) kept per thread, at most
 #: this many: every trial runs on the same draws, and only the controller's gains differ from
 #: one trial to the next.
 SYSTEM_CACHE_SIZE = 64
 
-_prepared: OrderedDict[tuple[str, int, int], Prepared] = OrderedDict()
+#: Each thread's prepared runs: a simulation writes into its plant's and model's working
+#: data, so two threads (a Dask worker running tasks in threads) never share one.
+_local = threading.local()
 
 
 def prepared_run(runs: StudyRuns, seed: int, index: int) -> Prepared:
-    """The prepared run of a draw with the scenario's own gains, built once per process (the
+    """The prepared run of a draw with the scenario's own gains, built once per thread (the
     scenario validated, the system built, the log's memory checked)."""
+    cache: OrderedDict[tuple[str, int, int], Prepared] | None = getattr(_local, "prepared", None)
+    if cache is None:
+        cache = _local.prepared = OrderedDict()
     key = (runs.key, seed, index)
-    prep = _prepared.get(key)
+    prep = cache.get(key)
     if prep is not None:
-        _prepared.move_to_end(key)
+        cache.move_to_end(key)
         return prep
     prep = prepare(scenario_of_draw_index(runs, seed, index), controllers=[runs.controller])
-    _prepared[key] = prep
-    while len(_prepared) > SYSTEM_CACHE_SIZE:
-        _prepared.popitem(last=False)
+    cache[key] = prep
+    while len(cache) > SYSTEM_CACHE_SIZE:
+        cache.popitem(last=False)
     return prep
 
 

@@ -22,7 +22,7 @@ from typing import Any
 
 from ..campaign.spec import Campaign, campaign_from_data
 from ..errors import ScenarioError, UsageError
-from ..pool import drain, local_pool
+from ..pool import drain, local_pool, stop_pool
 from ..scenario import Scenario, prepare
 from ..scenario.overrides import parse_overridden, read_scenario_data
 from .evaluate import (
@@ -415,8 +415,8 @@ def run_trials(
         drain(executor, run_task, tasks(), TASKS_PER_WORKER * max(workers, 1), keep)
         return told
     except BaseException:
-        if pool is not None:
-            pool.shutdown(wait=True, cancel_futures=True)
+        if pool is not None:  # the trials in flight are dropped: a rerun asks them again
+            stop_pool(pool)
             pool = None
         raise
     finally:
