@@ -7,6 +7,7 @@ so the dependency goes one way.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -39,6 +40,13 @@ FTSMC_KEYS: dict[str, str] = {
 }
 
 
+@functools.cache
+def _preset_gains(factory: Callable[[], tuple[Any, Any]]) -> tuple[Any, Any]:
+    """The records of a preset's factory (a value of `PRESETS`), built once: they are frozen,
+    and a tuner builds the controller many times from them."""
+    return factory()
+
+
 def _ftsmc(spec: ControllerSpec, nv: int, dt: float) -> Controller:
     from .. import params as P
     from ..controllers.ftsmc import FTSMC
@@ -48,7 +56,7 @@ def _ftsmc(spec: ControllerSpec, nv: int, dt: float) -> Controller:
     preset = opts.get("preset", "example2")
     if preset not in P.PRESETS:  # the one table FTSMC.from_preset also reads
         raise ScenarioError(f"unknown FTSMC preset {preset!r}; valid: {', '.join(P.PRESETS)}")
-    obs, sld = P.preset(preset)
+    obs, sld = _preset_gains(P.PRESETS[preset])
     for key in ("observer", "sliding"):
         if key in opts and not isinstance(opts[key], Mapping):
             raise ScenarioError(
