@@ -117,3 +117,38 @@ def test_a_figure_that_is_not_one_grid_gets_the_constrained_layout():
     np.testing.assert_allclose(
         _positions(two_grids(GridLayout())), _positions(two_grids("constrained"))
     )
+
+
+@pytest.mark.parametrize("scale", ["linear", "log"])
+def test_axes_build_only_the_ticks_they_draw(scale):
+    """InViewLocator keeps exactly the wrapped locator's ticks that lie in the view, ends
+    included (a view from -0.1 to 2.1: the ticks from 0 to 2 stay), and the figure's pixels are
+    those the wrapped locator gives (matplotlib never draws the others)."""
+    from matplotlib.ticker import AutoLocator, LogLocator
+
+    from ftsmc_pin.plots.style import InViewLocator
+
+    def figure(wrap: bool):
+        fig = Figure(figsize=(4, 3), layout=GridLayout())
+        ax = fig.add_subplot()
+        ax.set_yscale(scale)
+        ax.plot([0.0, 2.0], [1e-3, 1.0] if scale == "log" else [0.0, 2.0])
+        ax.set_xlim(-0.1, 2.1)
+        if wrap:
+            for axis in (ax.xaxis, ax.yaxis):
+                axis.set_major_locator(InViewLocator(axis.get_major_locator()))
+        canvas = FigureCanvasAgg(fig)
+        canvas.draw()
+        return fig, np.asarray(canvas.buffer_rgba()).copy()
+
+    (plain, plain_px), (wrapped, wrapped_px) = figure(False), figure(True)
+    base = plain.axes[0].xaxis.get_major_locator()
+    assert isinstance(base, AutoLocator)
+    assert len(base()) > len(wrapped.axes[0].xaxis.get_majorticklocs())  # one beyond each end
+    np.testing.assert_allclose(wrapped.axes[0].xaxis.get_majorticklocs(), np.arange(0.0, 2.01, 0.5))
+    if scale == "log":
+        assert isinstance(plain.axes[0].yaxis.get_major_locator(), LogLocator)
+    lo, hi = wrapped.axes[0].get_ylim()
+    kept = wrapped.axes[0].yaxis.get_majorticklocs()
+    assert np.all((kept >= lo * (1 - 1e-9)) & (kept <= hi * (1 + 1e-9)))
+    np.testing.assert_array_equal(wrapped_px, plain_px)

@@ -84,9 +84,9 @@ def _ticks(ax: Axes) -> list[np.ndarray]:
     """Where the axes' axis put their major and minor ticks (the locators depend on the
     axes' size, and the tick labels on them)."""
     return [
-        locs
+        np.asarray(locator(), dtype=float)
         for axis in (ax.xaxis, ax.yaxis)
-        for locs in (axis.get_majorticklocs(), axis.get_minorticklocs())
+        for locator in (axis.get_major_locator(), axis.get_minor_locator())
     ]
 
 

@@ -15,7 +15,7 @@ from typing import Any, Literal, NamedTuple
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
-from matplotlib.ticker import Formatter
+from matplotlib.ticker import Formatter, Locator
 
 from ..errors import InvalidParameter, PlotError
 from ..interfaces import FloatArray
@@ -315,13 +315,61 @@ def _plain_labels(values: tuple[float, ...]) -> tuple[str, ...]:
     return tuple(minus(f"{v:.{decimals}f}") for v in values)
 
 
+class InViewLocator(Locator):
+    """The ticks of another locator that fall within the axis's view interval.
+
+    Matplotlib's locators also return a tick beyond each end of the view, which the axis
+    builds (a tick is a tick mark, a grid line and a label) but never draws; on a figure of
+    many axes they are about a quarter of all ticks. The ticks in view, and so the figure,
+    are those of the wrapped locator: a tick within a billionth of the view's width (in the
+    axis's scale) of an end is kept, more than matplotlib's own test for drawing one."""
+
+    #: A tick this close to an end of the view [fraction of its width] is in view.
+    TOLERANCE = 1e-9
+
+    def __init__(self, base: Locator) -> None:
+        self.base = base
+
+    def set_axis(self, axis: Any) -> None:
+        super().set_axis(axis)
+        self.base.set_axis(axis)
+
+    def __call__(self) -> Any:
+        locs = np.asarray(self.base(), dtype=float)
+        if locs.size == 0 or self.axis is None:
+            return locs
+        transform = self.axis.get_transform()
+        lo, hi = sorted(transform.transform(np.asarray(self.axis.get_view_interval(), float)))
+        slack = self.TOLERANCE * (hi - lo) if np.isfinite(hi - lo) else 0.0
+        with np.errstate(all="ignore"):
+            where = transform.transform(locs)
+        return locs[~((where < lo - slack) | (where > hi + slack))]  # NaN (log of 0) is kept
+
+    def tick_values(self, vmin: float, vmax: float) -> Any:
+        return self.base.tick_values(vmin, vmax)
+
+    def view_limits(self, vmin: float, vmax: float) -> Any:
+        return self.base.view_limits(vmin, vmax)
+
+    def nonsingular(self, v0: float, v1: float) -> Any:
+        return self.base.nonsingular(v0, v1)
+
+
 def _plain_ticks(fig: Figure) -> None:
     """Give every linear axis of ``fig`` a [`PlainFormatter`][ftsmc_pin.plots.style.PlainFormatter]:
-    no offset or common-factor text anywhere (log axes write powers of ten, without offset)."""
+    no offset or common-factor text anywhere (log axes write powers of ten, without offset).
+    Every axis also builds only the ticks it draws
+    ([`InViewLocator`][ftsmc_pin.plots.style.InViewLocator])."""
     for ax in fig.axes:
         for axis in (ax.xaxis, ax.yaxis):
             if axis.get_scale() == "linear":
                 axis.set_major_formatter(PlainFormatter())
+            for locator, setter in (
+                (axis.get_major_locator(), axis.set_major_locator),
+                (axis.get_minor_locator(), axis.set_minor_locator),
+            ):
+                if not isinstance(locator, InViewLocator):  # shared axes share their locators
+                    setter(InViewLocator(locator))
 
 
 def _save(fig: Figure, path: Path, style: PlotStyle) -> Path:
