@@ -27,13 +27,8 @@ that calls the edited block, which then recompiles. The rule's limit: a value re
 another way than a name of the function's code (an object's attribute read at run time, a
 file) is not part of the key; compiled code in this package reads only its arguments.
 
-What it saves, measured (docs/compile-cache.md, ``benchmarks/compile_profile.py``): the first
-run of ``ftsmc-pin run --no-plots --no-html --duration 1`` compiles 44 functions in about 10 s
-of CPU time on the README's machine; after an edit of the α5 term of the FTSMC's reaching law,
-the next run of Example 2 in both discretizations compiles 3 of them and takes about 4 s,
-where the former single hash of every compiled file recompiled all of them. On a cold cache,
-`warm_up` compiles the kernel in a worker process while this one compiles the laws,
-which brings the first run's compilation from about 10-13 s to about 6-7.5 s on 2 cores.
+What it saves, and the compile worker of a cold start (`warm_up`, `compile_soon`), are
+measured in docs/compile-cache.md.
 
 The cache is one folder, ``$FTSMC_PIN_CACHE_DIR`` if set, else
 ``$XDG_CACHE_HOME/ftsmc_pin/numba`` (by default ``~/.cache/ftsmc_pin/numba``); each version of a

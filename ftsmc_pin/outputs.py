@@ -17,9 +17,9 @@
   and its
   metrics), where they are held until the section ends.
 * `memory_budget`, `format_bytes`: what a run may allocate.
-* `Journal`, `SavedSettings`: what a long command (a sweep, a campaign) keeps so that
-  ``--resume`` finishes it: one JSON line per finished piece of work, and the settings the
-  runs depend on.
+
+What a long command keeps so that ``--resume`` finishes it (its journal and its settings) is
+in [`ftsmc_pin.resume`][ftsmc_pin.resume].
 """
 
 from __future__ import annotations
@@ -34,16 +34,15 @@ import shutil
 import signal
 import tempfile
 import threading
-from collections.abc import Callable, Hashable, Iterable, Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager, suppress
-from dataclasses import asdict
 from pathlib import Path
 from types import FrameType
-from typing import Any, BinaryIO, ClassVar, Generic, TypeVar
+from typing import BinaryIO
 
 import numpy as np
 
-from .errors import FtsmcError, OutputError, OutputInUse, SweepError, Terminated, UnsafeName
+from .errors import FtsmcError, OutputError, OutputInUse, Terminated, UnsafeName
 
 #: Characters a name that becomes a file name may hold (and it starts with a letter or digit).
 NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]{0,99}")
@@ -507,125 +506,3 @@ def strict_json(obj: object, **kwargs) -> str:
     """``json.dumps`` of `strict` (``obj``) that refuses NaN (``allow_nan=False``): the
     text is standard JSON, readable by any parser. ``kwargs`` go to ``json.dumps``."""
     return json.dumps(strict(obj), allow_nan=False, **kwargs)
-
-
-#: An entry of a `Journal`.
-Entry = TypeVar("Entry")
-
-
-class Journal(Generic[Entry]):
-    """A command's journal (``runs.jsonl``): one JSON line per finished entry (a run, a draw),
-    written, flushed and fsynced at once inside a `critical` section, so that Ctrl-C, SIGTERM
-    or a crash never loses a finished entry nor leaves half a line; ``--resume`` reads it back.
-
-    Args:
-        path: the file.
-        dump: an entry's line (no newline).
-        load: the entry of a line, or None for a line a crash cut (dropped).
-        key: what names an entry: a second line of the same key (work run twice, after a
-            worker died) counts once, the first one wins.
-    """
-
-    def __init__(
-        self,
-        path: Path,
-        dump: Callable[[Entry], str],
-        load: Callable[[str], Entry | None],
-        key: Callable[[Entry], Hashable],
-    ) -> None:
-        self.path = path
-        self._dump, self._load, self._key = dump, load, key
-        self._file: Any = None
-        self.keys: set[Hashable] = set()
-
-    def read(self) -> list[Entry]:
-        """The journaled entries in the order written, each key once (none: no file)."""
-        if not self.path.is_file():
-            return []
-        entries: dict[Hashable, Entry] = {}
-        for line in self.path.read_text(encoding="utf-8").splitlines():
-            entry = self._load(line)
-            if entry is not None:
-                entries.setdefault(self._key(entry), entry)
-        return list(entries.values())
-
-    def open(self, entries: Iterable[Entry]) -> None:
-        """Rewrite the journal (atomically) with ``entries`` only, which drops a line cut by
-        a crash, then keep it open to append to.
-
-        Raises:
-            OutputError: the file cannot be written.
-        """
-        entries = list(entries)
-        atomic_write_text(self.path, "".join(self._dump(e) + "\n" for e in entries))
-        self.keys = {self._key(e) for e in entries}
-        try:
-            self._file = open(self.path, "a", encoding="utf-8")
-        except OSError as exc:
-            raise output_error(exc, self.path) from None
-
-    def append(self, entry: Entry) -> bool:
-        """Journal one entry (`open` first); False, and nothing written, if its key is
-        journaled already.
-
-        Raises:
-            OutputError: the file cannot be written (disk full).
-        """
-        key = self._key(entry)
-        if key in self.keys:
-            return False
-        with critical():
-            try:
-                self._file.write(self._dump(entry) + "\n")
-                self._file.flush()
-                os.fsync(self._file.fileno())
-            except OSError as exc:
-                raise output_error(exc, self.path) from None
-            self.keys.add(key)
-        return True
-
-    def close(self) -> None:
-        """Close the file (the entries stay journaled)."""
-        if self._file is not None:
-            self._file.close()
-            self._file = None
-
-
-class SavedSettings:
-    """Base of a frozen dataclass of a command's settings, saved as JSON in its output folder
-    (``--resume`` continues the command with them): its one JSON round trip. A tuple is
-    written as a JSON list and read back as a tuple."""
-
-    #: The command, in errors ("sweep", "campaign").
-    KIND: ClassVar[str] = "command"
-
-    def to_json(self) -> str:
-        """The settings as JSON."""
-        return json.dumps(asdict(self), indent=1)
-
-    def save(self, path: Path, stale: Iterable[Path] = ()) -> Path:
-        """Start a new run of the command in ``path``'s folder: remove ``stale`` (the outputs
-        of an earlier run there: files or folders), then write the settings to ``path``
-        (atomically), all in one `critical` section; returns ``path``."""
-        with critical():
-            for old in stale:
-                if old.is_dir():
-                    shutil.rmtree(old, ignore_errors=True)
-                else:
-                    old.unlink(missing_ok=True)
-            return atomic_write_text(path, self.to_json())
-
-    @classmethod
-    def from_json(cls, text: str, where: str) -> Any:
-        """Settings read from their JSON text (``where`` names the file in errors).
-
-        Raises:
-            SweepError: the text is not such settings.
-        """
-        try:
-            data = json.loads(text)
-            return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in data.items()})
-        except (ValueError, TypeError, KeyError, AttributeError) as exc:
-            raise SweepError(
-                f"{where} is not a {cls.KIND} configuration ({exc}); it cannot be resumed"
-            ) from None

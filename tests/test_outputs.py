@@ -13,9 +13,7 @@ import pytest
 
 from ftsmc_pin.errors import OutputError, OutputInUse, SweepError, UnsafeName
 from ftsmc_pin.outputs import (
-    Journal,
     OutputLock,
-    SavedSettings,
     SignalGuard,
     Terminated,
     atomic_write,
@@ -27,6 +25,7 @@ from ftsmc_pin.outputs import (
     safe_name,
 )
 from ftsmc_pin.result import Result
+from ftsmc_pin.resume import Journal, SavedSettings
 
 
 def leftovers(folder):

@@ -13,9 +13,7 @@ from typing import Any
 
 from ..errors import FtsmcError, OutputError, ScenarioError, UsageError
 from ..outputs import (
-    Journal,
     OutputLock,
-    SavedSettings,
     atomic_move,
     atomic_write_text,
     critical,
@@ -26,6 +24,7 @@ from ..outputs import (
 )
 from ..pool import add_executor_arguments, dask_executor
 from ..progress import Reporter
+from ..resume import Journal, SavedSettings
 from .runs import (
     CampaignInterrupted,
     CampaignRecord,

@@ -14,9 +14,7 @@ import numpy as np
 from ..errors import SweepError, SweepInterrupted
 from ..metrics import MIN_DWELL_FRACTION
 from ..outputs import (
-    Journal,
     OutputLock,
-    SavedSettings,
     atomic_move,
     atomic_write_text,
     make_output_dir,
@@ -24,6 +22,7 @@ from ..outputs import (
     strict_json,
 )
 from ..progress import Reporter
+from ..resume import Journal, SavedSettings
 from ..scenario import Scenario, load_scenario, prepare
 from .runs import (
     CONFIG_NAME,
