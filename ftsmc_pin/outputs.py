@@ -19,7 +19,7 @@
 * `memory_budget`, `format_bytes`: what a run may allocate.
 
 What a long command keeps so that ``--resume`` finishes it (its journal and its settings) is
-in [`ftsmc_pin.resume`][ftsmc_pin.resume].
+in `ftsmc_pin.resume`.
 """
 
 from __future__ import annotations
