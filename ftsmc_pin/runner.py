@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import json
 import sys
-from contextlib import ExitStack, nullcontext
+from contextlib import ExitStack
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, TextIO
@@ -112,6 +112,7 @@ def run_and_write(
     html: bool = True,
     progress: bool = True,
     log: TextIO | None = None,
+    figure_workers: FigurePool | None = None,
 ) -> RunOutput:
     """Simulate every controller of a prepared scenario and write all outputs into ``out``.
 
@@ -130,6 +131,9 @@ def run_and_write(
         progress: show a progress bar per run and a line per output on stderr (only when it
             is a terminal, see `Reporter`).
         log: where warnings go (default stderr).
+        figure_workers: the figures' worker processes, started earlier by
+            [`start_figure_workers`][ftsmc_pin.runner.start_figure_workers] (left open);
+            by default they are started here, before the simulation.
 
     Raises:
         OutputError: ``out`` is a file, not writable, or the disk is full.
@@ -139,18 +143,42 @@ def run_and_write(
     log = log if log is not None else sys.stderr
     with OutputLock(folder):
         return _run_and_write_locked(
-            prep, folder, plots=plots, html=html, progress=progress, log=log
-        )
+            prep, folder, plots=plots, html=html, progress=progress, log=log,
+            workers=figure_workers,
+        )  # fmt: skip
+
+
+def start_figure_workers() -> FigurePool:
+    """Fork the figures' worker processes now (see
+    [`FigurePool`][ftsmc_pin.figure_workers.FigurePool]; none where no core is spare), to
+    pass to [`run_and_write`][ftsmc_pin.runner.run_and_write] as ``figure_workers``.
+
+    Started before the scenario is prepared, the workers import matplotlib while it is
+    (loading a robot takes about as long), instead of while the run's first results are
+    already waiting for them. Close the pool afterwards (it is a context manager)."""
+    from .figure_workers import FigurePool
+
+    return FigurePool()
 
 
 def _run_and_write_locked(
-    prep: Prepared, folder: Path, *, plots: bool, html: bool, progress: bool, log: TextIO
+    prep: Prepared,
+    folder: Path,
+    *,
+    plots: bool,
+    html: bool,
+    progress: bool,
+    log: TextIO,
+    workers: FigurePool | None,
 ) -> RunOutput:
-    # The figures' worker processes are forked now, so that they import matplotlib while the
-    # simulation runs (where the machine has cores to spare; see ftsmc_pin.figure_workers).
-    from .figure_workers import FigurePool
-
-    with FigurePool() if plots else nullcontext() as pool:
+    # The figures' worker processes are forked now (unless the caller started them), so that
+    # they import matplotlib while the simulation runs (where the machine has cores to spare;
+    # see ftsmc_pin.figure_workers).
+    if workers is not None or not plots:
+        return _simulate_and_write(
+            prep, folder, plots=plots, html=html, progress=progress, log=log, pool=workers
+        )
+    with start_figure_workers() as pool:
         return _simulate_and_write(
             prep, folder, plots=plots, html=html, progress=progress, log=log, pool=pool
         )

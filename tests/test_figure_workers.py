@@ -66,3 +66,27 @@ def test_worker_count_follows_the_environment_and_the_jobs(monkeypatch):
     spare = spare_cores()
     assert 1 <= spare <= len(os.sched_getaffinity(0))
     assert worker_count(9) == (min(spare, 9) if spare >= 2 else 0)
+
+
+def test_workers_started_before_the_scenario_is_prepared_write_the_figures(tmp_path, monkeypatch):
+    """start_figure_workers forks the workers before prepare; run_and_write then has them
+    write the figures (the same PNG files, byte for byte, as without workers) and leaves
+    them open for the caller to close."""
+    from ftsmc_pin.runner import run_and_write, start_figure_workers
+    from ftsmc_pin.scenario import load_scenario, prepare
+
+    monkeypatch.setenv(WORKERS_ENV, "2")
+    with start_figure_workers() as workers:
+        assert workers.workers
+        prep = prepare(load_scenario("paper_example2"), duration=0.2)
+        early = run_and_write(prep, tmp_path / "early", html=False, progress=False,
+                              figure_workers=workers)  # fmt: skip
+        assert workers.workers  # still open: the caller's
+    monkeypatch.setenv(WORKERS_ENV, "0")
+    alone = run_and_write(prep, tmp_path / "alone", html=False, progress=False)
+    names = sorted(p.name for p in early.files)
+    assert names == sorted(p.name for p in alone.files)
+    pngs = [n for n in names if n.endswith(".png")]
+    assert len(pngs) >= 8
+    for name in pngs:
+        assert (tmp_path / "early" / name).read_bytes() == (tmp_path / "alone" / name).read_bytes()
