@@ -119,6 +119,9 @@ def main() -> None:
         print(f"    the runs beyond their loops: {share(runs_wall - sims)}")
     else:
         print(f"  speed-up over the simulations run one after the other: {sims / wall:.2f}x")
+        print("  the driver's phases (wall time, while the workers run):")
+        for key, label in PHASES.items():
+            print(f"      {label}: {share(study.seconds[key])}")
     beyond = driver_cpu + runs_cpu - sims_cpu
     print(
         f"  overhead beyond the simulator's calls (CPU time): {share(beyond, sims_cpu)} (the "
