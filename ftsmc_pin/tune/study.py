@@ -3,10 +3,11 @@
 The study lives in ``DIR/study.db`` (SQLite): ``--trials N`` is its total of finished trials, so
 the same command run again after an interrupt finishes the same study, and a larger N extends
 it. Trial 0 is the scenario's own gains (enqueued). The driver asks trials as workers free
-up, submits each trial's runs to the executor (a local process pool or a Dask cluster), and
-tells a trial once all its runs are back: only the driver writes the database (each finished
-trial in one transaction, `TuneStudy`). The spec is
-told as Optuna constraints (``Trial.set_constraint``: ≤ 0 is met), never as a penalty.
+up, submits each trial's runs to the executor (a local process pool or a Dask cluster) as one
+task per worker, keeping one task queued per worker, and tells a trial once all its runs are
+back: only the driver writes the database (each finished trial in one transaction,
+`TuneStudy`). The spec is told as Optuna constraints (``Trial.set_constraint``: ≤ 0 is met),
+never as a penalty.
 """
 
 from __future__ import annotations
@@ -360,11 +361,13 @@ def run_trials(
         total: the study's total of finished trials.
         executor: where the runs go (a Dask cluster's executor); None: a local pool of
             ``workers`` processes (1: this process).
-        workers: local processes (or the cluster's workers, for the window of runs in flight).
+        workers: local processes (or the cluster's workers: a trial's runs are split into
+            one task per worker, `TASKS_PER_WORKER` tasks kept in flight per worker).
         on_trial: called with each trial told and its score.
-        stop: asked between runs; True stops the study as Ctrl-C does (the command's Ctrl-C
-            handler sets it, so that the interrupt is raised here, never inside a library's
-            finalizer where Python would drop it).
+        stop: asked between runs (with a pool: as each task's results arrive); True stops
+            the study as Ctrl-C does (the command's Ctrl-C handler sets it, so that the
+            interrupt is raised here, never inside a library's finalizer where Python would
+            drop it).
 
     Raises:
         KeyboardInterrupt: Ctrl-C; the record keeps every trial finished in order, the
