@@ -469,8 +469,38 @@ def _finish_worker(proc: Any) -> None:
             pass
 
 
+#: The numba types of arguments already typed in this process, by `_arg_key`.
+_TYPED: dict[tuple[Any, ...], tuple[Any, ...]] = {}
+
+
+def _arg_key(a: Any) -> Any:
+    """What numba's type of ``a`` depends on, cheaply (None: not known here): an array's
+    dtype, dimensions, memory order, writeability and alignment; a tuple's items; a NumPy
+    scalar's type and dtype; a Python number's or bool's type."""
+    if isinstance(a, np.ndarray):
+        f = a.flags
+        return (a.dtype, a.dtype.isalignedstruct, a.ndim, f.c_contiguous, f.f_contiguous,
+                f.writeable, f.aligned)  # fmt: skip
+    if isinstance(a, tuple):
+        items = tuple(_arg_key(x) for x in a)
+        return None if None in items else ("tuple", items)
+    if isinstance(a, np.generic):  # a record's type depends on its dtype
+        return (type(a), a.dtype, a.dtype.isalignedstruct)
+    if isinstance(a, (bool, float)) or (isinstance(a, int) and abs(a) < 2**62):
+        return type(a)
+    return None
+
+
 def _signature(args: tuple[Any, ...]) -> tuple[Any, ...]:
-    return tuple(numba.typeof(a) for a in args)
+    """The numba types of ``args`` (``numba.typeof`` of each, remembered by `_arg_key`: a
+    run's warm-up types the same kinds of arguments every time)."""
+    key = tuple(_arg_key(a) for a in args)
+    if None in key:
+        return tuple(numba.typeof(a) for a in args)
+    sig = _TYPED.get(key)
+    if sig is None:
+        sig = _TYPED[key] = tuple(numba.typeof(a) for a in args)
+    return sig
 
 
 def _importable(fn: Any) -> bool:
@@ -556,6 +586,8 @@ def warm_up(groups: list[list[Job]], timer: CompileTimer) -> None:
     _AHEAD.clear()
     groups = [group for group in groups if group] + later
     jobs = [job for group in groups for job in group]
+    if all(_signature(args) in fn.signatures for fn, args in jobs):
+        return  # each compiled or loaded by this process already (its later runs)
     before = sum(len(fn.signatures) for fn, _ in jobs)
     start = time.perf_counter()
     theirs, proc = _started_for(groups)  # a worker started ahead (compile_soon)

@@ -317,3 +317,27 @@ def test_a_cold_start_compiles_the_kernel_ahead_once_per_function(
     alone = json.loads(done.stdout.strip().splitlines()[-1])
     assert KERNEL in alone["own"] and alone["literal"] == [], alone
     assert alone["taus"] == first["taus"]
+
+
+def test_the_remembered_argument_types_are_numbas_own() -> None:
+    """warm_up remembers the numba types of the arguments it has typed (by dtype, dimensions,
+    memory order, writeability, alignment): every kind of argument a run passes gets exactly
+    numba.typeof's type, also when another argument of the same key was typed first, and
+    arguments that differ in any of these get different types."""
+    import numba
+
+    record = np.zeros(1, dtype=[("a", "f8"), ("b", "f8", (2,))])
+    readonly = np.zeros(3)
+    readonly.flags.writeable = False
+    wide = np.zeros((3, 4))
+    cases = [
+        np.zeros(3), np.zeros(5), np.zeros(3, dtype=np.int64), np.zeros(3, dtype=bool),
+        readonly, wide, np.asfortranarray(wide), wide[:, ::2], np.zeros(3)[::2],
+        record, record[0], (np.zeros(2), np.eye(2)), (np.zeros(2), np.zeros(2, np.int64)),
+        1, 2, 1.5, True, False, np.float64(2.0), np.int32(3), 2**63,
+    ]  # fmt: skip
+    for first in (False, True):  # the second pass reads the remembered types
+        for value in cases:
+            assert _jit._signature((value,)) == (numba.typeof(value),), (first, value)
+    kinds = {_jit._signature((value,)) for value in cases}
+    assert len(kinds) == len({(numba.typeof(value),) for value in cases})
