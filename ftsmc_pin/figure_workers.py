@@ -47,16 +47,20 @@ def _warm_worker() -> None:  # pragma: no cover  (runs in the worker processes)
     FigureCanvasAgg(fig).draw()
 
 
-def _plan_jobs(plan: str) -> list[Any]:
+def _plan_jobs(plan: str) -> tuple[list[Any], frozenset[str]]:
     """The jobs of a plan file (the keyword arguments of
-    [`figure_jobs`][ftsmc_pin.plots.writers.figure_jobs], pickled)."""
+    [`figure_jobs`][ftsmc_pin.plots.writers.figure_jobs], pickled, with the file of the
+    earlier plan it follows) and the names of the files that earlier plan writes (left to
+    it)."""
     if plan not in _PLANS:
         import pickle
 
         from .plots.writers import figure_jobs
 
         with open(plan, "rb") as f:
-            _PLANS[plan] = figure_jobs(**pickle.load(f))
+            args, after = pickle.load(f)
+        done = frozenset(job.path.name for job in _plan_jobs(after)[0]) if after else frozenset()
+        _PLANS[plan] = (figure_jobs(**args), done)
     return _PLANS[plan]
 
 
@@ -64,7 +68,7 @@ def _plan_count(plan: str) -> int:  # pragma: no cover  (runs in a worker)
     """The number of figures of a plan; -1 if its jobs cannot be made (the parent then makes
     them itself, and raises the error)."""
     try:
-        return len(_plan_jobs(plan))
+        return len(_plan_jobs(plan)[0])
     except Exception:
         return -1
 
@@ -72,7 +76,9 @@ def _plan_count(plan: str) -> int:  # pragma: no cover  (runs in a worker)
 def _plan_run(task: tuple[str, int]) -> tuple[int, str | None]:  # pragma: no cover  (worker)
     plan, index = task
     try:
-        return index, str(_plan_jobs(plan)[index].run())
+        jobs, skip = _plan_jobs(plan)
+        job = jobs[index]
+        return index, str(job.path if job.path.name in skip else job.run())
     except Exception:  # raised again in the parent, where the job is run once more
         return index, None
 
@@ -92,6 +98,7 @@ class FigurePool:
     def __init__(self, expected_jobs: int = 8) -> None:
         count = worker_count(expected_jobs)
         self._pool: Any = None
+        self._plans = 0
         if count >= 2:
             context = multiprocessing.get_context("fork")
             self._pool = context.Pool(count, initializer=_warm_worker)
@@ -101,11 +108,19 @@ class FigurePool:
         """Whether there are worker processes."""
         return self._pool is not None
 
-    def plan(self, folder: Path, **figure_args: Any) -> PlannedFigures:
+    def plan(
+        self, folder: Path, *, after: PlannedFigures | None = None, **figure_args: Any
+    ) -> PlannedFigures:
         """Start writing the figures [`figure_jobs`][ftsmc_pin.plots.writers.figure_jobs]
         makes of ``figure_args`` (its keyword arguments; ``out`` is set to ``folder``). The
-        arguments are pickled once into ``folder`` for the workers."""
-        return PlannedFigures(self, Path(folder), {**figure_args, "out": Path(folder)})
+        arguments are pickled once into ``folder`` for the workers.
+
+        ``after``: an earlier plan of the same folder (its figures of the first result,
+        written while the next runs simulated) whose files are the same as this plan's of
+        the same names: this plan leaves those to it, and its `wait` waits for them too."""
+        self._plans += 1
+        args = {**figure_args, "out": Path(folder)}
+        return PlannedFigures(self, Path(folder), args, after, self._plans)
 
     def close(self) -> None:
         """Stop the workers."""
@@ -126,19 +141,30 @@ class PlannedFigures:
     [`FigurePool.plan`][ftsmc_pin.figure_workers.FigurePool.plan]);
     [`wait`][ftsmc_pin.figure_workers.PlannedFigures.wait] for them."""
 
-    #: Name of the pickled plan in the figures' folder.
-    PLAN_FILE = ".figure-plan.pickle"
+    #: Name of the pickled plan in the figures' folder (``{}``: the plan's number).
+    PLAN_FILE = ".figure-plan-{}.pickle"
 
-    def __init__(self, pool: FigurePool, folder: Path, figure_args: dict[str, Any]) -> None:
+    def __init__(
+        self,
+        pool: FigurePool,
+        folder: Path,
+        figure_args: dict[str, Any],
+        after: PlannedFigures | None = None,
+        number: int = 1,
+    ) -> None:
         self._args = figure_args
+        self._after = after if after is not None and after.dispatched else None
         self._pending: Any = None
+        self._written: list[Path] | None = None
         self._pool = pool
+        self._plan: str | None = None
         if pool.workers:
             import pickle
 
-            plan = folder / self.PLAN_FILE
+            plan = folder / self.PLAN_FILE.format(number)
+            earlier = self._after._plan if self._after is not None else None
             try:
-                data = pickle.dumps(figure_args, protocol=pickle.HIGHEST_PROTOCOL)
+                data = pickle.dumps((figure_args, earlier), protocol=pickle.HIGHEST_PROTOCOL)
             except (pickle.PicklingError, TypeError, AttributeError):
                 return  # something the workers cannot receive: written here, by wait()
             plan.write_bytes(data)
@@ -148,15 +174,26 @@ class PlannedFigures:
                 tasks = [(self._plan, i) for i in range(count)]
                 self._pending = pool._pool.map_async(_plan_run, tasks, chunksize=1)
 
+    @property
+    def dispatched(self) -> bool:
+        """Whether the workers are writing this plan (else `wait` writes it here)."""
+        return self._pending is not None
+
     def wait(self) -> list[Path]:
         """The paths written, in the plan's order (a figure the workers could not write is
         written here, where its error is raised)."""
+        if self._written is None:
+            self._written = self._wait()
+        return list(self._written)
+
+    def _wait(self) -> list[Path]:
+        if self._after is not None:
+            self._after.wait()
         if self._pending is None:
             from .plots.writers import figure_jobs
 
             return [job.run() for job in figure_jobs(**self._args)]
         done = dict(self._pending.get())
-        self._pending = None
         missing = [i for i, path in done.items() if path is None]
         if missing:
             from .plots.writers import figure_jobs

@@ -229,43 +229,67 @@ def _simulate_and_write(
         run.interrupted = res.status == "interrupted"
         return res
 
-    # The first run compiles the laws of the others too, while a worker compiles the kernel.
-    later = [law_job(c) for c in list(prep.controllers.values())[1:]]
-    with ahead([job for job in later if job is not None]):
-        for name in prep.controllers:
-            run.results[name] = simulate_one(name, name)
-            if run.interrupted:
-                break
-    if sc.initial_conditions and not run.interrupted:
-        first = next(iter(prep.controllers))  # Figures 7-8 show the proposed controller
-        for label, q0, v0 in sc.initial_conditions:
-            res = simulate_one(first, f"{first}@{label}", q0=np.array(q0), v0=np.array(v0))
-            # the figure appends q(0) to the label itself
-            run.cases[f"{label} (v(0) = {', '.join(f'{x:g}' for x in v0)})"] = res
-            if run.interrupted:
-                break
-    metrics_path = folder / "metrics.json"
-    if not metrics_path.is_file():  # no run at all (nothing to list): an empty table
-        atomic_write_text(metrics_path, _metrics_json(run.metrics))
-    run.files.append(metrics_path)
-    results = [r for r in run.results.values() if r.n_samples > 0]
-    cases = {k: r for k, r in run.cases.items() if r.n_samples > 0}
     kind = prep.system.kind
-    target = task_space_target(prep, results)
+    figure_args = {
+        "kind": "pendulum" if kind == "pendulum" else "arm",
+        "band": sc.band,
+        "prismatic": joint_is_prismatic(prep),
+    }
     with ExitStack() as stack:
+        figure_tmp: Path | None = None
+
+        def figures_folder() -> Path:
+            nonlocal figure_tmp
+            if figure_tmp is None:
+                figure_tmp = stack.enter_context(staging(folder))
+            return figure_tmp
+
+        # The first result's own figures (disturbance, torque) are drawn by the workers while
+        # the other runs simulate, when the workers would otherwise wait.
+        early, early_markers = None, None
+        # The first run compiles the laws of the others too, while a worker compiles the kernel.
+        later = [law_job(c) for c in list(prep.controllers.values())[1:]]
+        more_runs = len(prep.controllers) > 1 or bool(sc.initial_conditions)
+        with ahead([job for job in later if job is not None]):
+            for name in prep.controllers:
+                res = run.results[name] = simulate_one(name, name)
+                if run.interrupted:
+                    break
+                if early is None and more_runs and plots and pool is not None and pool.workers:
+                    if res.n_samples > 0:
+                        early_markers = _markers({name: res})
+                        early = pool.plan(
+                            figures_folder(), results=[res], markers=early_markers,
+                            parts="own", **figure_args,
+                        )  # fmt: skip
+        if sc.initial_conditions and not run.interrupted:
+            first = next(iter(prep.controllers))  # Figures 7-8 show the proposed controller
+            for label, q0, v0 in sc.initial_conditions:
+                res = simulate_one(first, f"{first}@{label}", q0=np.array(q0), v0=np.array(v0))
+                # the figure appends q(0) to the label itself
+                run.cases[f"{label} (v(0) = {', '.join(f'{x:g}' for x in v0)})"] = res
+                if run.interrupted:
+                    break
+        metrics_path = folder / "metrics.json"
+        if not metrics_path.is_file():  # no run at all (nothing to list): an empty table
+            atomic_write_text(metrics_path, _metrics_json(run.metrics))
+        run.files.append(metrics_path)
+        results = [r for r in run.results.values() if r.n_samples > 0]
+        cases = {k: r for k, r in run.cases.items() if r.n_samples > 0}
+        target = task_space_target(prep, results)
         # The figures are written by the worker processes (where there are cores to spare)
         # while this process writes the animation; each finished file is moved into the folder.
-        planned, figure_tmp = None, None
+        planned = None
         if plots and results and pool is not None:
-            figure_tmp = stack.enter_context(staging(folder))
+            markers = _markers(run.results)
             planned = pool.plan(
-                figure_tmp,
+                figures_folder(),
+                # the first result's early figures stand if the other runs add no marker
+                after=early if markers == early_markers else None,
                 results=results,
-                kind="pendulum" if kind == "pendulum" else "arm",
-                markers=_markers(run.results),
-                band=sc.band,
+                markers=markers,
                 initial_conditions=cases or None,
-                prismatic=joint_is_prismatic(prep),
+                **figure_args,
             )
         if html and results:
             from .viewer import export_animation

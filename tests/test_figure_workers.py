@@ -90,3 +90,33 @@ def test_workers_started_before_the_scenario_is_prepared_write_the_figures(tmp_p
     assert len(pngs) >= 8
     for name in pngs:
         assert (tmp_path / "early" / name).read_bytes() == (tmp_path / "alone" / name).read_bytes()
+
+
+def test_the_first_result_s_own_figures_are_planned_while_the_others_run(tmp_path, monkeypatch):
+    """With workers, run_and_write plans the first controller's own figures (disturbance,
+    torque) as soon as its result exists, then every figure once all runs are done, leaving
+    those to the first plan; the folder gets each figure once (the files themselves are those
+    of a run without workers: test above)."""
+    from ftsmc_pin.figure_workers import FigurePool
+    from ftsmc_pin.runner import run_and_write
+    from ftsmc_pin.scenario import load_scenario, prepare
+
+    plans = []
+    original = FigurePool.plan
+
+    def recording_plan(self, folder, **kwargs):
+        planned = original(self, folder, **kwargs)
+        plans.append((kwargs, planned))
+        return planned
+
+    monkeypatch.setattr(FigurePool, "plan", recording_plan)
+    monkeypatch.setenv(WORKERS_ENV, "2")
+    prep = prepare(load_scenario("paper_example2"), duration=0.2)
+    out = run_and_write(prep, tmp_path / "run", html=False, progress=False)
+    (early, first), (full, _) = plans
+    assert early["parts"] == "own" and [r.controller for r in early["results"]] == ["ftsmc"]
+    assert full.get("parts", "all") == "all" and full["after"] is first and first.dispatched
+    assert [r.controller for r in full["results"]] == ["ftsmc", "boukattaya"]
+    names = [p.name for p in out.files if p.suffix == ".png"]
+    assert len(names) == len(set(names)) >= 8
+    assert {"disturbance_ftsmc.png", "torque_ftsmc.png", "torque_boukattaya.png"} <= set(names)

@@ -82,17 +82,28 @@ def plot_errors(
     return _run(_error_jobs(results, Path(out), band, velocity_band, markers, style))
 
 
+def _per_result_jobs(results, out: Path, prefix: str, build, keep=None) -> list[FigureJob]:
+    """One figure per result (``keep(result)``: which results get one), written as
+    ``<prefix>_<controller>.png``; two runs of one controller get the second's index too,
+    so that neither file replaces the other. ``build(result)`` is the figure's job builder."""
+    jobs, used = [], set()
+    for i, r in enumerate(results):
+        stem = _safe_name(r.controller)
+        if stem in used:
+            stem = f"{stem}_{i}"
+        used.add(stem)
+        if keep is None or keep(r):
+            jobs.append(build(r, out / f"{prefix}_{stem}.png"))
+    return jobs
+
+
 def _disturbance_jobs(results, out: Path, markers, style) -> list[FigureJob]:
     _series_of(results, style)
-    return [
-        _job(
-            partial(disturbance_figure, r, markers=markers, style=style),
-            out / f"disturbance_{_safe_name(r.controller)}.png",
-            style,
-        )
-        for r in results
-        if has_observer(r)
-    ]
+
+    def build(r: Result, path: Path) -> FigureJob:
+        return _job(partial(disturbance_figure, r, markers=markers, style=style), path, style)
+
+    return _per_result_jobs(results, out, "disturbance", build, keep=has_observer)
 
 
 def plot_disturbance(
@@ -112,14 +123,11 @@ def plot_disturbance(
 
 def _torque_jobs(results, out: Path, style: PlotStyle) -> list[FigureJob]:
     _series_of(results, style)
-    jobs, used = [], set()
-    for i, r in enumerate(results):
-        stem = _safe_name(r.controller)
-        if stem in used:  # two runs of one controller: keep both files
-            stem = f"{stem}_{i}"
-        used.add(stem)
-        jobs.append(_job(partial(torque_figure, r, style=style), out / f"torque_{stem}.png", style))
-    return jobs
+
+    def build(r: Result, path: Path) -> FigureJob:
+        return _job(partial(torque_figure, r, style=style), path, style)
+
+    return _per_result_jobs(results, out, "torque", build)
 
 
 def plot_torques(
@@ -267,27 +275,37 @@ def figure_jobs(
     sweep_bound: float | None = None,
     style: PlotStyle | None = None,
     prismatic: tuple[bool, ...] = (),
+    parts: Literal["all", "own", "shared"] = "all",
 ) -> list[FigureJob]:
     """The figures [`plot_all`][ftsmc_pin.plots.plot_all] writes, as jobs not yet run (for a
     [`FigureBatch`][ftsmc_pin.plots.parallel.FigureBatch]); the arguments are plot_all's, and
     ``style`` replaces the kind's style; ``prismatic`` (per joint, whether it is prismatic)
-    is set on it, for units in m and N."""
+    is set on it, for units in m and N. ``parts``: every figure (``"all"``), only those of
+    one result each (``"own"``: the disturbance and torque figures, which a run can have
+    drawn as soon as its result exists), or only the others (``"shared"``)."""
     if kind not in ("arm", "pendulum"):
         raise InvalidParameter("kind", kind, "use 'arm' (Example 2) or 'pendulum' (Example 1)")
+    if parts not in ("all", "own", "shared"):
+        raise InvalidParameter("parts", parts, "use 'all', 'own' or 'shared'")
     out = Path(out)
     base = style or (ARM_STYLE if kind == "arm" else PENDULUM_STYLE)
     style = replace(base, labels={**base.labels, **labels}) if labels else base
     if prismatic:
         style = replace(style, prismatic=tuple(prismatic))
-    jobs = _tracking_jobs(results, out, style)
-    jobs += _error_jobs(results, out, band, None, markers, style)
-    jobs += _disturbance_jobs(results, out, markers, style)
-    jobs += _torque_jobs(results, out, style)
-    jobs += _overlay_jobs(results, out, band, markers, style)
-    jobs += _panels_jobs(results, out, markers, style)
-    if initial_conditions:
+    own = parts in ("all", "own")
+    shared = parts in ("all", "shared")
+    jobs = _tracking_jobs(results, out, style) if shared else []
+    if shared:
+        jobs += _error_jobs(results, out, band, None, markers, style)
+    if own:
+        jobs += _disturbance_jobs(results, out, markers, style)
+        jobs += _torque_jobs(results, out, style)
+    if shared:
+        jobs += _overlay_jobs(results, out, band, markers, style)
+        jobs += _panels_jobs(results, out, markers, style)
+    if initial_conditions and shared:
         jobs += _initial_conditions_jobs(initial_conditions, out, band, markers, style)
-    if sweep:
+    if sweep and shared:
         build = partial(sweep_figure, sweep, bound=sweep_bound, style=style)
         jobs.append(_job(build, out / "sweep_settling_time.png", style))
     return jobs
