@@ -15,7 +15,7 @@ from typing import Any, Literal, NamedTuple
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
-from matplotlib.ticker import Formatter, Locator
+from matplotlib.ticker import Formatter, Locator, LogLocator, MaxNLocator
 
 from ..errors import InvalidParameter, PlotError
 from ..interfaces import FloatArray
@@ -322,28 +322,47 @@ class InViewLocator(Locator):
     builds (a tick is a tick mark, a grid line and a label) but never draws; on a figure of
     many axes they are about a quarter of all ticks. The ticks in view, and so the figure,
     are those of the wrapped locator: a tick within a billionth of the view's width (in the
-    axis's scale) of an end is kept, more than matplotlib's own test for drawing one."""
+    axis's scale) of an end is kept, more than matplotlib's own test for drawing one.
+
+    An axis asks its locators for the ticks many times while a figure is laid out and drawn
+    (each measurement of the axis, of its label and of its spines); the ticks of
+    matplotlib's linear and log locators depend only on the view interval and on the number
+    of ticks the axis's length leaves room for (``get_tick_space``), so they are computed
+    once for each pair of these (the array returned is read-only)."""
 
     #: A tick this close to an end of the view [fraction of its width] is in view.
     TOLERANCE = 1e-9
 
     def __init__(self, base: Locator) -> None:
         self.base = base
+        self._cached: tuple[Any, np.ndarray] | None = None
 
     def set_axis(self, axis: Any) -> None:
         super().set_axis(axis)
         self.base.set_axis(axis)
+        self._cached = None
 
     def __call__(self) -> Any:
+        if self.axis is None:
+            return self.base()
+        key = None
+        if isinstance(self.base, (MaxNLocator, LogLocator)):
+            key = (*self.axis.get_view_interval(), self.axis.get_tick_space())
+            if self._cached is not None and self._cached[0] == key:
+                return self._cached[1]
         locs = np.asarray(self.base(), dtype=float)
-        if locs.size == 0 or self.axis is None:
-            return locs
-        transform = self.axis.get_transform()
-        lo, hi = sorted(transform.transform(np.asarray(self.axis.get_view_interval(), float)))
-        slack = self.TOLERANCE * (hi - lo) if np.isfinite(hi - lo) else 0.0
-        with np.errstate(all="ignore"):
-            where = transform.transform(locs)
-        return locs[~((where < lo - slack) | (where > hi + slack))]  # NaN (log of 0) is kept
+        if locs.size:
+            transform = self.axis.get_transform()
+            view = np.asarray(self.axis.get_view_interval(), float)
+            lo, hi = sorted(transform.transform(view))
+            slack = self.TOLERANCE * (hi - lo) if np.isfinite(hi - lo) else 0.0
+            with np.errstate(all="ignore"):
+                where = transform.transform(locs)
+            locs = locs[~((where < lo - slack) | (where > hi + slack))]  # NaN (log 0) is kept
+        if key is not None:
+            locs.setflags(write=False)
+            self._cached = (key, locs)
+        return locs
 
     def tick_values(self, vmin: float, vmax: float) -> Any:
         return self.base.tick_values(vmin, vmax)
