@@ -5,12 +5,14 @@ core that the machine's load leaves free ([`spare_cores`][ftsmc_pin.pool.spare_c
 ``FTSMC_PIN_PLOT_WORKERS`` to choose, 0 or 1 for none). ``ftsmc-pin run`` forks them before
 it simulates: they import matplotlib and warm up (fonts, mathtext) on a spare core while the
 simulation runs, so that the run's own process need not import it (it does for a task-space
-run's path figure, drawn there, and when there are no workers). Once the results exist,
+run's path figure, drawn there, and when there are no workers).
 [`FigurePool.plan`][ftsmc_pin.figure_workers.FigurePool.plan] pickles the figures' arguments
 once into the figures' folder and each worker writes a share of the PNGs, one at a time, as
-it becomes free. A worker ignores SIGINT (the parent, which receives it too, stops the
-workers and keeps what it wrote) and dies on SIGTERM; a figure that fails in a worker is built
-again in the parent, where its error is raised. This module does not import matplotlib.
+it becomes free; a run plans its first controller's own figures as soon as that result
+exists, while the other runs simulate, and the rest once they are done. A worker ignores
+SIGINT (the parent, which receives it too, stops the workers and keeps what it wrote) and
+dies on SIGTERM; a figure that fails in a worker is built again in the parent, where its
+error is raised. This module does not import matplotlib.
 """
 
 from __future__ import annotations

@@ -152,3 +152,15 @@ def test_axes_build_only_the_ticks_they_draw(scale):
     kept = wrapped.axes[0].yaxis.get_majorticklocs()
     assert np.all((kept >= lo * (1 - 1e-9)) & (kept <= hi * (1 + 1e-9)))
     np.testing.assert_array_equal(wrapped_px, plain_px)
+
+
+def test_locator_params_reach_the_wrapped_locator():
+    """ax.locator_params on a figure of the package sets the wrapped locator's parameters,
+    and the ticks follow at once (no stale cached ticks)."""
+    fig = FIGURES["tracking_position"](_runs(2))
+    ax = fig.axes[0]
+    FigureCanvasAgg(fig).draw()
+    before = ax.yaxis.get_majorticklocs()
+    ax.locator_params(axis="y", nbins=2)
+    after = ax.yaxis.get_majorticklocs()
+    assert 1 <= len(after) < len(before)

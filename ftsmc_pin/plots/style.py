@@ -346,8 +346,11 @@ class InViewLocator(Locator):
         if self.axis is None:
             return self.base()
         key = None
-        if isinstance(self.base, (MaxNLocator, LogLocator)):
-            key = (*self.axis.get_view_interval(), self.axis.get_tick_space())
+        view = tuple(self.axis.get_view_interval())
+        # (a log locator reads the data's smallest positive value for a view reaching 0)
+        log_at_zero = isinstance(self.base, LogLocator) and min(view) <= 0
+        if isinstance(self.base, (MaxNLocator, LogLocator)) and not log_at_zero:
+            key = (*view, self.axis.get_tick_space())
             if self._cached is not None and self._cached[0] == key:
                 return self._cached[1]
         locs = np.asarray(self.base(), dtype=float)
@@ -363,6 +366,11 @@ class InViewLocator(Locator):
             locs.setflags(write=False)
             self._cached = (key, locs)
         return locs
+
+    def set_params(self, **kwargs: Any) -> None:
+        """Set the wrapped locator's parameters (``ax.locator_params`` reaches it here)."""
+        self.base.set_params(**kwargs)
+        self._cached = None
 
     def tick_values(self, vmin: float, vmax: float) -> Any:
         return self.base.tick_values(vmin, vmax)
