@@ -27,7 +27,7 @@ from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExe
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
-from ._jit import WORKER_ENV
+from ._warm import WORKER_ENV
 from .errors import UsageError
 
 #: How long connecting to a Dask scheduler may take [s].
@@ -74,7 +74,7 @@ def worker_init() -> None:
     handled by the driver, which stops the workers itself (SIGTERM ends a worker at once,
     whatever handler it inherited from the driver); a worker prints no traceback. The pool
     already runs one process per core, so a worker compiles on its own, without a compile
-    worker (`ftsmc_pin._jit.warm_up`)."""
+    worker (`ftsmc_pin._warm.warm_up`)."""
     os.environ[WORKER_ENV] = "0"
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)

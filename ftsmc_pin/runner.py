@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, TextIO
 
 import numpy as np
 
-from ._jit import ahead
+from ._warm import ahead
 from .errors import FtsmcError, OutputError
 from .metrics import (
     Metrics,

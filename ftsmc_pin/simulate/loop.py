@@ -11,7 +11,8 @@ import numpy as np
 import pinocchio as pin
 
 from .. import streaming
-from .._jit import CompileTimer, Job, compile_soon, is_cached, warm_up
+from .._jit import is_cached
+from .._warm import CompileTimer, Job, compile_soon, warm_up
 from ..controllers.base import CompiledController, Controller, IOBuffer
 from ..errors import StateError
 from ..interfaces import (
@@ -62,7 +63,7 @@ def _kernel_jobs(ws: np.ndarray, iv: np.ndarray, nv: int, terms: tuple) -> list[
 
 def compile_kernel_soon() -> None:
     """Start compiling the simulator's kernel in a worker process now, if the cache lacks it
-    ([`compile_soon`][ftsmc_pin._jit.compile_soon]): a command calls this first, so that the
+    ([`compile_soon`][ftsmc_pin._warm.compile_soon]): a command calls this first, so that the
     kernel compiles while the command builds its models, and its first run waits for that
     worker instead of starting one. Every run uses the kernel, whatever its plant and law."""
     ws, iv, square = np.zeros(0), np.zeros(0, dtype=np.int64), np.zeros((0, 0))
@@ -71,7 +72,7 @@ def compile_kernel_soon() -> None:
 
 def law_job(controller: Controller) -> Job | None:
     """What compiles the compiled law of ``controller`` for the simulator's types, or None if
-    the simulator runs it in Python ([`warm_up`][ftsmc_pin._jit.warm_up])."""
+    the simulator runs it in Python ([`warm_up`][ftsmc_pin._warm.warm_up])."""
     if not (isinstance(controller, CompiledController) and controller.runs_compiled()):
         return None
     io = np.zeros(IOBuffer.size(controller.nv))
@@ -418,7 +419,7 @@ class _Loop:
         """Compile (or load from the cache) every kernel the run calls, with the types of the
         run, timing it; nothing of the run is changed. The kernel and the law are independent
         groups: on a cold cache a worker process compiles the kernel meanwhile
-        ([`warm_up`][ftsmc_pin._jit.warm_up])."""
+        ([`warm_up`][ftsmc_pin._warm.warm_up])."""
         timer = CompileTimer()
         nv = self.dims.nv
         idle = self.state.iv.copy()
