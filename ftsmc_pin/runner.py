@@ -132,7 +132,7 @@ def run_and_write(
             is a terminal, see `Reporter`).
         log: where warnings go (default stderr).
         figure_workers: the figures' worker processes, started earlier by
-            [`start_figure_workers`][ftsmc_pin.runner.start_figure_workers] (left open);
+            `start_figure_workers` (left open);
             by default they are started here, before the simulation.
 
     Raises:
