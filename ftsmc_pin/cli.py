@@ -12,7 +12,6 @@ import math
 import sys
 import time
 from collections.abc import Sequence
-from contextlib import nullcontext
 from datetime import datetime
 from pathlib import Path
 
@@ -21,7 +20,8 @@ from .outputs import SignalGuard, critical, exit_status_of
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from .runner import start_figure_workers
+    from .runner import format_metrics_table, run_and_write
+    from .scenario import check_log_every, load_scenario, prepare
 
     _check_dependent_options(args, RUN_NEEDS)
     if args.robot is not None and args.scenario is not None:
@@ -34,17 +34,6 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from .simulate.loop import compile_kernel_soon
 
     compile_kernel_soon()  # on a cold cache, while the scenario and its models are built
-    # The figures' workers start now too (where cores are spare), so that they import
-    # matplotlib while the scenario is prepared.
-    with start_figure_workers() if not args.no_plots else nullcontext() as workers:
-        return _run_scenario(args, workers)
-
-
-def _run_scenario(args: argparse.Namespace, workers) -> int:
-    """``ftsmc-pin run`` once the options are checked: build, run, write, report."""
-    from .runner import format_metrics_table, run_and_write
-    from .scenario import check_log_every, load_scenario, prepare
-
     if args.robot is not None:
         from .scenario import robot_scenario
 
@@ -123,15 +112,8 @@ def _run_scenario(args: argparse.Namespace, workers) -> int:
         print(f"  plant: MuJoCo ({plant.source}), {plant.integrator}")
     print(f"  output: {out}")
     run = run_and_write(
-        prep,
-        out,
-        plots=not args.no_plots,
-        html=not args.no_html,
-        progress=not args.quiet,
-        figure_workers=workers,
+        prep, out, plots=not args.no_plots, html=not args.no_html, progress=not args.quiet
     )
-    if workers is not None:  # the figures are written: no idle workers during --meshcat
-        workers.close()
     compile_seconds = sum(r.info.compile_seconds for r in run.results.values())
     if compile_seconds > 0.5:
         print(

@@ -17,11 +17,10 @@ error is raised. This module does not import matplotlib.
 
 from __future__ import annotations
 
-import multiprocessing
 from pathlib import Path
 from typing import Any
 
-from .pool import worker_count, worker_init
+from .pool import fork_pool, worker_count, worker_init
 
 # ---------------------------------------------------------------------------------------------
 # Workers started ahead: forked before the simulation, they import matplotlib meanwhile
@@ -102,8 +101,7 @@ class FigurePool:
         self._pool: Any = None
         self._plans = 0
         if count >= 2:
-            context = multiprocessing.get_context("fork")
-            self._pool = context.Pool(count, initializer=_warm_worker)
+            self._pool = fork_pool(count, _warm_worker)
 
     @property
     def workers(self) -> bool:

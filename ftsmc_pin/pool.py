@@ -78,6 +78,30 @@ def worker_init() -> None:
     os.environ[WORKER_ENV] = "0"
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)  # blocked by fork_pool
+
+
+#: The signals that stop a command (held back by the CLI's guard) or a pool's worker.
+STOP_SIGNALS = frozenset({signal.SIGINT, signal.SIGTERM})
+
+
+def fork_pool(workers: int, initializer: Callable[[], None]) -> Any:
+    """A ``multiprocessing`` pool of ``workers`` forked processes, each set up by
+    ``initializer``, which must call `worker_init` first.
+
+    The stop signals are blocked while the workers fork (and in the pool's threads, which
+    fork the replacements of workers that end), and `worker_init` unblocks them once it has
+    set their handlers: a worker never runs with the handler it inherited. Inherited, the
+    CLI's guard holds SIGTERM back inside a critical section (or only records it once
+    silenced), so a pool stopped right after it started (an error, Ctrl-C) sent SIGTERM to a
+    worker that kept it and then waited for a task forever, and the pool's ``join`` with it.
+    A signal to this process meanwhile is delivered when the pool is made."""
+    context = multiprocessing.get_context("fork")
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
+    try:
+        return context.Pool(workers, initializer=initializer)
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
 def local_pool(workers: int) -> ProcessPoolExecutor:

@@ -120,3 +120,44 @@ def test_the_first_result_s_own_figures_are_planned_while_the_others_run(tmp_pat
     names = [p.name for p in out.files if p.suffix == ".png"]
     assert len(names) == len(set(names)) >= 8
     assert {"disturbance_ftsmc.png", "torque_ftsmc.png", "torque_boukattaya.png"} <= set(names)
+
+
+def _signal_state() -> tuple[bool, bool]:
+    """In a worker: whether SIGTERM is blocked, whether its handler is the default one."""
+    import signal
+
+    blocked = signal.SIGTERM in signal.pthread_sigmask(signal.SIG_BLOCK, [])
+    return blocked, signal.getsignal(signal.SIGTERM) == signal.SIG_DFL
+
+
+def test_a_forked_worker_never_keeps_the_guard_it_inherited():
+    """A figure worker is forked inside the CLI's guard and a critical section (where the
+    guard holds SIGTERM back): it runs with SIGTERM unblocked and at its default action, so
+    stopping the pool ends it. And a pool stopped right after it started, ten times over,
+    ends each time (it used to hang when SIGTERM reached a worker before its initializer)."""
+    import subprocess
+    import sys
+
+    from ftsmc_pin.outputs import SignalGuard, critical
+    from ftsmc_pin.pool import fork_pool, worker_init
+
+    with SignalGuard(), critical():
+        pool = fork_pool(2, worker_init)
+        try:
+            states = [pool.apply(_signal_state) for _ in range(2)]
+        finally:
+            pool.terminate()
+            pool.join()
+    assert states == [(False, True), (False, True)]
+    code = (
+        "from ftsmc_pin.outputs import SignalGuard, critical\n"
+        "from ftsmc_pin.pool import fork_pool, worker_init\n"
+        "with SignalGuard(), critical():\n"
+        "    for _ in range(10):\n"
+        "        pool = fork_pool(2, worker_init)\n"
+        "        pool.terminate()\n"
+        "        pool.join()\n"
+        "print('stopped')\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.stdout.strip() == "stopped", done.stderr

@@ -14,7 +14,6 @@ so that its error is raised here, as it would be without workers.
 
 from __future__ import annotations
 
-import multiprocessing
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,7 +21,7 @@ from typing import Any
 
 from matplotlib.figure import Figure
 
-from ..pool import worker_count, worker_init
+from ..pool import fork_pool, worker_count, worker_init
 
 
 @dataclass(frozen=True)
@@ -63,8 +62,7 @@ class FigureBatch:
         self._pending: Any = None
         if count >= 2:
             _JOBS[:] = self.jobs
-            context = multiprocessing.get_context("fork")
-            self._pool = context.Pool(count, initializer=worker_init)
+            self._pool = fork_pool(count, worker_init)
             self._pending = self._pool.map_async(_worker_run, range(len(self.jobs)), chunksize=1)
 
     def wait(self) -> list[Path]:
