@@ -30,7 +30,8 @@ from ftsmc_pin.scenario import load_scenario, prepare, run_prepared
 
 DURATION = 0.3  # [s]
 CHANGED = 1e-3  # [N·m], see the module docstring
-ETA = "    eta: Annotated[Gain, GainRange.non_negative()] = 2.0\n"  # the line a new gain follows
+#: The end of the last gain's declaration (η's, with its range), which a new gain follows.
+LAST_GAIN = "    ] = 2.0\n    reaching_law: ReachingLaw"
 
 SCENARIO = """
 name = "edit_check"
@@ -170,7 +171,7 @@ def test_add_a_gain_as_the_readme_says(tmp_path: Path, shared: Path) -> None:
     (the reaching time of the law's own R, the implicit scheme's periods); the closed forms of
     the printed law (Eq. 23, 41) do not contain it."""
     root = _edited_copy(shared, {
-        "params.py": (ETA, ETA + "    beta: Gain = 1.0\n"),
+        "params.py": (LAST_GAIN, LAST_GAIN.replace("\n", "\n    beta: Gain = 1.0\n", 1)),
         "controllers/ftsmc.py": ("first + p.alpha5 * s +", "first + p.beta * p.alpha5 * s +"),
     })  # fmt: skip
     neutral = _scenario(tmp_path, "beta1", sliding="beta = 1.0")
