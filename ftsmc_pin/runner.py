@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import json
 import sys
-from contextlib import ExitStack
+from contextlib import ExitStack, nullcontext
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, TextIO
@@ -174,11 +174,8 @@ def _run_and_write_locked(
     # The figures' worker processes are forked now (unless the caller started them), so that
     # they import matplotlib while the simulation runs (where the machine has cores to spare;
     # see ftsmc_pin.figure_workers).
-    if workers is not None or not plots:
-        return _simulate_and_write(
-            prep, folder, plots=plots, html=html, progress=progress, log=log, pool=workers
-        )
-    with start_figure_workers() as pool:
+    own = workers is None and plots  # the pool is started here, and stopped on leaving
+    with start_figure_workers() if own else nullcontext(workers) as pool:
         return _simulate_and_write(
             prep, folder, plots=plots, html=html, progress=progress, log=log, pool=pool
         )
