@@ -231,12 +231,12 @@ def warm_up(groups: list[list[Job]], timer: CompileTimer) -> None:
     its arguments (nothing is called), adding the time to ``timer`` if anything was missing.
 
     ``groups`` are independent (a function of one never calls a function of another that the
-    cache lacks): the kernel's, then the law's; the jobs given to `ahead` form more
-    groups. When two groups have a function the cache lacks and the machine has a second core,
-    a worker process compiles the first of them into the cache while this process compiles the
-    others, then this process loads it from the cache: a cold start takes about the time of
-    the larger part instead of the sum (the worker's own start, about 1 s, runs meanwhile).
-    ``FTSMC_PIN_COMPILE_WORKER=0`` turns the worker off.
+    cache lacks): the kernel's, the law's, the streamed metrics'; the jobs given to `ahead`
+    form more groups. When two groups have a function the cache lacks and the machine has a
+    second core, a worker process compiles the first of them into the cache (or the worker
+    `compile_soon` started for one of them goes on) while this process compiles the others,
+    then this process loads it from the cache: a cold start takes about the time of the
+    larger part instead of the sum. ``FTSMC_PIN_COMPILE_WORKER=0`` turns the worker off.
     """
     later = [[job] for job in _AHEAD]  # a later run meets its law's errors itself
     _AHEAD.clear()
@@ -261,7 +261,7 @@ def warm_up(groups: list[list[Job]], timer: CompileTimer) -> None:
             proc.kill()
             proc.wait()
         raise
-    if proc is not None and theirs is not None:
+    if proc is not None:
         _finish_worker(proc)
         # Loaded from the cache (compiled here if the worker failed).
         _compile(theirs, optional=any(theirs is g for g in later))
