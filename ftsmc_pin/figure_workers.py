@@ -17,6 +17,7 @@ error is raised. This module does not import matplotlib.
 
 from __future__ import annotations
 
+import gc
 from pathlib import Path
 from typing import Any
 
@@ -33,7 +34,8 @@ _PLANS: dict[str, list[Any]] = {}
 
 def _warm_worker() -> None:  # pragma: no cover  (runs in the worker processes)
     """Ignore SIGINT, then import matplotlib and draw a small figure (fonts, mathtext), so
-    that the first real figure does not pay for them."""
+    that the first real figure does not pay for them; what that made stays too, frozen for
+    the garbage collector like what the worker inherited (see `worker_init`)."""
     worker_init()
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -46,6 +48,9 @@ def _warm_worker() -> None:  # pragma: no cover  (runs in the worker processes)
     ax.set_ylabel(r"$\tau$ [N·m]")
     _plain_ticks(fig)
     FigureCanvasAgg(fig).draw()
+    del fig, ax
+    gc.collect()
+    gc.freeze()
 
 
 def _plan_jobs(plan: str) -> tuple[list[Any], frozenset[str]]:
@@ -154,9 +159,13 @@ class PlannedFigures:
     ) -> None:
         self._args = figure_args
         self._after = after if after is not None and after.dispatched else None
+        # The workers count the plan's figures (they import matplotlib; this process does
+        # not), and the figures are queued from the pool's result thread as soon as that count
+        # arrives: this process goes on meanwhile (the next run, the animation).
+        self._counted: Any = None
         self._pending: Any = None
         self._written: list[Path] | None = None
-        self._pool = pool
+        self._workers: Any = pool._pool
         self._plan: str | None = None
         if pool.workers:
             import pickle
@@ -169,15 +178,25 @@ class PlannedFigures:
                 return  # something the workers cannot receive: written here, by wait()
             plan.write_bytes(data)
             self._plan = str(plan)
-            count = pool._pool.apply(_plan_count, (self._plan,))
-            if count >= 0:
-                tasks = [(self._plan, i) for i in range(count)]
-                self._pending = pool._pool.map_async(_plan_run, tasks, chunksize=1)
+            self._counted = self._workers.apply_async(
+                _plan_count, (self._plan,), callback=self._queue_figures
+            )
+
+    def _queue_figures(self, count: int) -> None:
+        """Queue the plan's ``count`` figures (called in the pool's result thread, before the
+        count's result is set; -1: the workers cannot make them, and `wait` writes them)."""
+        if count < 0:
+            return
+        tasks = [(self._plan, i) for i in range(count)]
+        try:
+            self._pending = self._workers.map_async(_plan_run, tasks, chunksize=1)
+        except ValueError:  # the pool was closed meanwhile: written here, by wait()
+            self._pending = None
 
     @property
     def dispatched(self) -> bool:
-        """Whether the workers are writing this plan (else `wait` writes it here)."""
-        return self._pending is not None
+        """Whether this plan was handed to the workers (else `wait` writes it here)."""
+        return self._counted is not None
 
     def wait(self) -> list[Path]:
         """The paths written, in the plan's order (a figure the workers could not write is
@@ -189,6 +208,8 @@ class PlannedFigures:
     def _wait(self) -> list[Path]:
         if self._after is not None:
             self._after.wait()
+        if self._counted is not None:
+            self._counted.wait()  # its callback has queued the figures (or found none)
         if self._pending is None:
             from .plots.writers import figure_jobs
 

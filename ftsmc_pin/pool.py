@@ -19,6 +19,7 @@ tuner share.
 
 from __future__ import annotations
 
+import gc
 import multiprocessing
 import os
 import signal
@@ -74,7 +75,14 @@ def worker_init() -> None:
     handled by the driver, which stops the workers itself (SIGTERM ends a worker at once,
     whatever handler it inherited from the driver); a worker prints no traceback. The pool
     already runs one process per core, so a worker compiles on its own, without a compile
-    worker (`ftsmc_pin._warm.warm_up`)."""
+    worker (`ftsmc_pin._warm.warm_up`).
+
+    A forked worker also freezes the objects it inherited (`gc.freeze`): they belong to the
+    driver, and without it every full collection of the worker's garbage collector walks
+    them all (the driver's imports: numba, Pinocchio, SciPy) and writes to each, which
+    copies their memory pages. A worker that makes many small objects, as matplotlib does
+    for a figure, pays for that at every full collection (docs/speed.md has the measure)."""
+    gc.freeze()
     os.environ[WORKER_ENV] = "0"
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)

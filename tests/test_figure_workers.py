@@ -161,3 +161,77 @@ def test_a_forked_worker_never_keeps_the_guard_it_inherited():
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert done.stdout.strip() == "stopped", done.stderr
+
+
+def _frozen_objects() -> int:
+    """In a worker: how many objects its garbage collector leaves alone (`gc.freeze`)."""
+    import gc
+
+    return gc.get_freeze_count()
+
+
+def test_a_forked_worker_freezes_what_it_inherited():
+    """A pool worker's garbage collector never walks the objects it inherited from the driver
+    (they are many: numba, Pinocchio, SciPy); a figure worker freezes matplotlib's too, once
+    warmed up."""
+    import gc
+
+    from ftsmc_pin.figure_workers import FigurePool
+    from ftsmc_pin.pool import fork_pool, worker_init
+
+    alive = len(gc.get_objects())
+    pool = fork_pool(2, worker_init)
+    try:
+        frozen = pool.apply(_frozen_objects)
+    finally:
+        pool.terminate()
+        pool.join()
+    assert frozen >= alive // 2
+    os.environ[WORKERS_ENV] = "2"
+    try:
+        with FigurePool() as figures:
+            warmed = figures._pool.apply(_frozen_objects)
+    finally:
+        del os.environ[WORKERS_ENV]
+    assert warmed > frozen  # matplotlib's modules and caches too
+
+
+def _hold_until(path: str) -> None:
+    """In a worker: wait until the file ``path`` exists (at most a minute)."""
+    import time
+    from pathlib import Path
+
+    deadline = time.monotonic() + 60.0
+    while not Path(path).exists() and time.monotonic() < deadline:
+        time.sleep(0.02)
+
+
+def test_planning_figures_does_not_wait_for_a_free_worker(tmp_path, monkeypatch):
+    """`FigurePool.plan` hands the plan to the workers and returns at once, even while every
+    worker is busy (the run's process goes on with the next run and the animation); its
+    figures are written once a worker is free, and `wait` returns them."""
+    import threading
+
+    from ftsmc_pin.figure_workers import FigurePool
+    from ftsmc_pin.scenario import load_scenario, prepare, run_prepared
+
+    prep = prepare(load_scenario("paper_example2"), duration=0.2)
+    res = run_prepared(prep, "ftsmc")
+    monkeypatch.setenv(WORKERS_ENV, "2")
+    release = tmp_path / "release"
+    with FigurePool() as pool:
+        held = [pool._pool.apply_async(_hold_until, (str(release),)) for _ in range(2)]
+        planned = {}
+        thread = threading.Thread(
+            target=lambda: planned.update(p=pool.plan(tmp_path, results=[res], parts="shared"))
+        )
+        thread.start()
+        thread.join(timeout=20.0)
+        returned_while_busy = not thread.is_alive()
+        release.touch()
+        thread.join(timeout=60.0)
+        for h in held:
+            h.get(timeout=60.0)
+        written = planned["p"].wait()
+    assert returned_while_busy
+    assert written and all(path.is_file() for path in written)
