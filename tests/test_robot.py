@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import shutil
 from pathlib import Path
 
@@ -769,3 +770,47 @@ def test_effort_zero_is_refused_instead_of_dropping_every_limit(tmp_path):
     sc = robot_scenario(str(write(tmp_path, two, "two.urdf")), duration=0.1)
     with pytest.raises(ScenarioError, match=r"joint\(s\) j2 an effort limit of 0"):
         prepare(sc)
+
+
+# ---------------------------------------------------------------------------------------------
+# A source read once per process
+# ---------------------------------------------------------------------------------------------
+
+
+def test_a_source_loaded_again_gives_its_own_models(tmp_path):
+    """The second load of a URDF reads nothing again, yet gives a robot of its own: changing
+    its model (armature, a link's mass) leaves the first robot's dynamics as they were, and a
+    repaired load does not make the next plain load take the repaired inertia."""
+    first = load_robot(MIXED_URDF)
+    q = np.full(first.nv, 0.3)
+    before = first.mass_matrix(q).copy()
+    second = load_robot(MIXED_URDF)
+    assert second.model is not first.model
+    assert np.array_equal(second.mass_matrix(q), before)
+    second.model.armature[:] = 1.0
+    second.model.inertias[1].mass = 10.0 * second.model.inertias[1].mass
+    assert np.array_equal(first.mass_matrix(q), before)
+    assert np.array_equal(load_robot(MIXED_URDF).mass_matrix(q), before)
+    from test_urdf_data import arm
+
+    bad = tmp_path / "bad.urdf"
+    bad.write_text(arm(inertia2="0.01 0.01 0.03"))
+    assert load_robot(bad, repair_inertia=True).inertia_repairs
+    with pytest.raises(NonPhysicalInertia):
+        load_robot(bad)
+
+
+def test_an_edited_urdf_is_read_again(tmp_path):
+    """A URDF file changed on disk since its last load (another size or modification time) is
+    read again: the new link mass is the one the robot gets."""
+    from test_urdf_data import arm
+
+    path = tmp_path / "arm.urdf"
+    path.write_text(arm(mass2="1"))
+    light = load_robot(path)
+    path.write_text(arm(mass2="3"))  # the same size: the modification time tells
+    stat = path.stat()
+    os.utime(path, ns=(stat.st_atime_ns, stat.st_mtime_ns + 1_000_000))
+    heavy = load_robot(path)
+    masses = [float(i.mass) for i in light.model.inertias[1:]]
+    assert [float(i.mass) for i in heavy.model.inertias[1:]] != masses

@@ -215,6 +215,35 @@ def _pin_package_dirs(package_dirs: Sequence[Path]) -> list[str]:
     return out
 
 
+#: The models read from each robot source in this process, newest last (at most
+#: `SOURCES_KEPT`): the default scenario of ``--robot`` loads its robot three times (all
+#: joints, to choose the locks; with the locks; and the scenario's system), and parsing the
+#: URDF and building its geometry is most of each load. A URDF file is keyed by its path,
+#: size and modification time, so an edited file is read again.
+_SOURCES: dict[tuple, tuple] = {}
+#: Sources kept in `_SOURCES`.
+SOURCES_KEPT = 8
+
+
+def _read_once(key: tuple, read) -> tuple:
+    """What ``read()`` returns for ``key`` (model, visual model, collision model, then
+    anything else), read once per process; each call gets its own copies of the three models,
+    which the loading then changes (armature, gravity, repaired inertias, locked joints)."""
+    if key not in _SOURCES:
+        value = read()  # an error is raised here, and nothing is kept
+        while len(_SOURCES) >= SOURCES_KEPT:
+            del _SOURCES[next(iter(_SOURCES))]
+        _SOURCES[key] = value
+    model, visual, collision, *rest = _SOURCES[key]
+    return (model.copy(), visual.copy(), collision.copy(), *rest)
+
+
+def _file_key(path: Path) -> tuple:
+    """A file's identity for `_read_once`: its resolved path, size and modification time."""
+    stat = path.stat()
+    return (str(path.resolve()), stat.st_size, stat.st_mtime_ns)
+
+
 def _load_urdf(
     urdf: Path, package_dirs: Sequence[Path] | None
 ) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel, tuple[Path, ...], list[str]]:
@@ -432,15 +461,19 @@ def load_robot(
         import example_robot_data
 
         _check_example_is_urdf(example)
-        try:
-            wrapper = example_robot_data.load(example)
-        except (ImportError, RuntimeError, ValueError, OSError) as error:
-            raise UrdfError(
-                f"example-robot-data robot {example!r} cannot be loaded: {error}; give a URDF "
-                "robot (a robots/ folder, a .urdf path or another name)"
-            ) from None
-        model, visual, collision = wrapper.model, wrapper.visual_model, wrapper.collision_model
-        urdf_path = Path(wrapper.urdf).resolve() if getattr(wrapper, "urdf", None) else None
+
+        def read_example() -> tuple:
+            try:
+                wrapper = example_robot_data.load(example)
+            except (ImportError, RuntimeError, ValueError, OSError) as error:
+                raise UrdfError(
+                    f"example-robot-data robot {example!r} cannot be loaded: {error}; give a "
+                    "URDF robot (a robots/ folder, a .urdf path or another name)"
+                ) from None
+            where = Path(wrapper.urdf).resolve() if getattr(wrapper, "urdf", None) else None
+            return wrapper.model, wrapper.visual_model, wrapper.collision_model, where
+
+        model, visual, collision, urdf_path = _read_once(("example", example), read_example)
         readings = check_joints_xml(urdf_path, _urdf_root(urdf_path)) if urdf_path else []
         dirs = tuple(urdf_path.parents) if urdf_path is not None else ()
         if lock is None and joints is None:
@@ -450,7 +483,11 @@ def load_robot(
         model, visual, collision = built.model, pin.GeometryModel(), pin.GeometryModel()
         readings, dirs, urdf_path = built.readings, (), None
     else:
-        model, visual, collision, dirs, readings = _load_urdf(urdf, package_dirs)
+        dirs_key = None if package_dirs is None else tuple(os.fspath(d) for d in package_dirs)
+        model, visual, collision, dirs, readings = _read_once(
+            ("urdf", *_file_key(urdf), dirs_key), lambda: _load_urdf(urdf, package_dirs)
+        )
+        readings = list(readings)
         urdf_path = urdf.resolve()
 
     full_names = list(model.names[1:])
