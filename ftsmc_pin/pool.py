@@ -9,7 +9,8 @@ tuner share.
 * `stop_pool`: stop a local pool now, without waiting for the runs in flight (an interrupted
   command runs them again when it resumes);
 * `run_tasks`: all of a command's tasks, in this process, on a local pool it starts (and
-  stops on an interrupt or an error) or on the executor given;
+  stops on an interrupt or an error) or on the executor given; the tasks may be made as the
+  results arrive (the tuner asks its next trial once one is told);
 * `spare_cores`, `worker_count`: how many processes may write a run's figures beside it, from
   the machine's load;
 * `add_executor_arguments`, `dask_executor`: a command's choice between local processes
@@ -152,9 +153,9 @@ def drain(
 def stop_pool(pool: ProcessPoolExecutor) -> None:
     """Cancel what is queued and stop the workers now. The standard library offers no public
     way to end a pool's running workers, so this reads the pool's process table (absent: only
-    the shutdown is done)."""
-    pool.shutdown(wait=False, cancel_futures=True)
+    the shutdown is done), before the shutdown, which empties it."""
     processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
     for process in processes:
         if process.is_alive():
             process.terminate()
@@ -173,6 +174,7 @@ def run_tasks(
     per_worker: int = TASKS_PER_WORKER,
     before_pool: Callable[[int], None] | None = None,
     restarts: int = 0,
+    fn_here: Callable[[Any], Any] | None = None,
 ) -> None:
     """Run ``fn`` on every task of ``tasks()`` and ``keep`` each result as it arrives.
 
@@ -181,9 +183,15 @@ def run_tasks(
     known), or in this process, in order, when that comes to one worker. At most
     ``per_worker`` tasks per worker are in flight (`drain`).
 
+    The tasks are taken from the iterator only as they are submitted: at first as many as
+    the window of tasks in flight holds, then one as each result has been kept, so a lazy
+    iterator may make its next task from what ``keep`` received (the tuner's ask and tell).
+
     The local pool is this function's: it is shut down once every task has run, and stopped
     at once (`stop_pool`) on any exception, Ctrl-C included, which is then raised again; what
-    ``keep`` received before stays with the caller.
+    ``keep`` received before stays with the caller. An exception raised by ``keep`` or by the
+    iterator (a caller's stop request, say) stops the run the same way. On the executor
+    given, the tasks not started are cancelled and the executor is left to its owner.
 
     Args:
         fn: the task function (module level, so that it pickles).
@@ -200,14 +208,18 @@ def run_tasks(
         restarts: times a local pool whose worker died (`BrokenProcessPool`) is started
             again to run the tasks it lost, before the error is raised (a task that kills
             its worker every time must not loop forever).
+        fn_here: the task function when the tasks run in this process (default: ``fn``);
+            it need not pickle, e.g. ``fn`` asking the caller's stop flag between the steps
+            of a task.
     """
     if executor is None:
         workers = workers or os.cpu_count() or 1
         if count is not None:
             workers = max(1, min(workers, count))
         if workers == 1:
+            run = fn if fn_here is None else fn_here
             for task in tasks():
-                keep(fn(task))
+                keep(run(task))
             return
         if before_pool is not None:
             before_pool(workers)

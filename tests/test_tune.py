@@ -121,6 +121,35 @@ def test_infeasible_gains_are_never_sampled(tmp_path):
         assert setup.space.refusal(setup.space.gains(t.params)) is None or t in repaired
 
 
+def test_a_stop_cancels_the_trials_not_started_and_keeps_the_told_ones(tmp_path):
+    """The stop flag set as trial 0 is told, on an executor (2 workers: 4 one-run trials in
+    flight): run_trials raises KeyboardInterrupt, the record holds trial 0 alone, every trial
+    submitted but not started is cancelled (none runs afterwards), and the study resumes from
+    the record."""
+    from _held_executor import HeldExecutor
+
+    path, raw = _raw(EX1)
+    raw["duration"] = 0.2  # short runs: the test is about the trials in flight
+    setup = setup_from_data(raw, path, "ftsmc")
+    tuning = open_study(setup, tmp_path)
+    told: list[int] = []
+    executor = HeldExecutor(run_now=1, release_after_s=120.0)  # a failed stop ends the test
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            run_trials(tuning, setup, 10, executor=executor, workers=2,
+                       on_trial=lambda trial, score: told.append(trial.number),
+                       stop=lambda: bool(told))  # fmt: skip
+    finally:
+        executor.shutdown()
+    assert told == [0]
+    assert len(executor.held) == executor.cancelled() == 3
+    assert executor.release() == 0
+    assert [t.number for t in tuning.record.trials] == [0]
+    again = open_study(setup, tmp_path)
+    assert run_trials(again, setup, 2, workers=1) == 1
+    assert [t.number for t in again.record.trials] == [0, 1]
+
+
 def test_the_repair_is_deterministic_and_keeps_accepted_points():
     """admissible() returns an accepted point as it is, and maps a refused one the same way
     every time, onto an accepted point between it and the scenario's gains."""

@@ -4,8 +4,9 @@ The study lives in ``DIR/study.db`` (SQLite): ``--trials N`` is its total of fin
 the same command run again after an interrupt finishes the same study, and a larger N extends
 it. Trial 0 is the scenario's own gains (enqueued). The driver asks trials as workers free
 up, submits each trial's runs to the executor (a local process pool or a Dask cluster) as one
-task per worker, keeping one task queued per worker, and tells a trial once all its runs are
-back: only the driver writes the database (each finished trial in one transaction,
+task per worker, keeping one task queued per worker (`ftsmc_pin.pool.run_tasks`, which starts,
+feeds and stops the pool of the campaign and the sweep too), and tells a trial once all its
+runs are back: only the driver writes the database (each finished trial in one transaction,
 `TuneStudy`). The spec is told as Optuna constraints (``Trial.set_constraint``: ≤ 0 is met),
 never as a penalty.
 """
@@ -18,12 +19,13 @@ import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from concurrent.futures import Executor
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import Any
 
 from ..campaign.spec import Campaign, campaign_from_data
 from ..errors import ScenarioError, UsageError
-from ..pool import drain, local_pool, stop_pool
+from ..pool import TASKS_PER_WORKER, run_tasks
 from ..scenario import Scenario, prepare
 from ..scenario.overrides import parse_overridden, read_scenario_data
 from .evaluate import (
@@ -42,10 +44,6 @@ from .spec import LIMIT, TUNE_TABLE, TuneSpec, parse_tune
 
 #: The study database in the output folder.
 STUDY_FILE = "study.db"
-
-#: Tasks kept in flight per worker (one running, one queued: a worker never waits for the
-#: driver to ask the next trial).
-TASKS_PER_WORKER = 2
 
 #: Most trials one study accepts.
 MAX_TRIALS = 100_000
@@ -362,7 +360,9 @@ def run_trials(
         executor: where the runs go (a Dask cluster's executor); None: a local pool of
             ``workers`` processes (1: this process).
         workers: local processes (or the cluster's workers: a trial's runs are split into
-            one task per worker, `TASKS_PER_WORKER` tasks kept in flight per worker).
+            one task per worker, `TASKS_PER_WORKER` tasks kept in flight per worker, one
+            running and one queued: a worker never waits for the driver to ask the next
+            trial).
         on_trial: called with each trial told and its score.
         stop: asked between runs (with a pool: as each task's results arrive); True stops
             the study as Ctrl-C does (the command's Ctrl-C handler sets it, so that the
@@ -371,7 +371,8 @@ def run_trials(
 
     Raises:
         KeyboardInterrupt: Ctrl-C; the record keeps every trial finished in order, the
-            trials in flight are dropped (a rerun asks again).
+            trials in flight are dropped (a rerun asks again): their tasks not started are
+            cancelled, and a local pool is stopped without waiting for the others.
     """
     if isinstance(total, bool) or not isinstance(total, int) or not 1 <= total <= MAX_TRIALS:
         raise UsageError(f"--trials must be an integer from 1 to {MAX_TRIALS}, got {total!r}")
@@ -380,8 +381,7 @@ def run_trials(
         return 0
     pending: dict[int, _Pending] = {}
     told = 0
-    here = executor is None and workers <= 1
-    parts = 1 if here else max(workers, 1)  # a trial's runs: one task per worker sharing them
+    parts = _parts(executor, workers, max(workers, 1))  # one task per worker sharing them
 
     def check() -> None:
         if stop is not None and stop():
@@ -407,24 +407,16 @@ def run_trials(
             if on_trial is not None:
                 on_trial(frozen, score)
 
-    pool = None
-    try:
-        if here:
-            for task in tasks():
-                keep(run_task(task, stop))
-            return told
-        if executor is None:
-            pool = executor = local_pool(workers)
-        drain(executor, run_task, tasks(), TASKS_PER_WORKER * max(workers, 1), keep)
-        return told
-    except BaseException:
-        if pool is not None:  # the trials in flight are dropped: a rerun asks them again
-            stop_pool(pool)
-            pool = None
-        raise
-    finally:
-        if pool is not None:
-            pool.shutdown(wait=True)
+    # on an exception the trials in flight are dropped: a rerun asks them again
+    run_tasks(run_task, tasks, keep, executor=executor, workers=max(workers, 1),
+              fn_here=partial(run_task, stop=stop))  # fmt: skip
+    return told
+
+
+def _parts(executor: Executor | None, workers: int, parts: int) -> int:
+    """How many tasks a trial's runs are split into: one in this process (no executor, one
+    worker: `run_tasks` then runs the tasks here, in order), else ``parts``."""
+    return 1 if executor is None and workers <= 1 else parts
 
 
 def default_workers() -> int:
@@ -453,19 +445,11 @@ def evaluate_gains(
 ) -> list[RunOutcome]:
     """Run gains on the nominal scenario and ``draws`` draws of ``seed`` (the verification
     of the chosen gains); returns the outcomes, nominal first."""
-    if executor is None and workers <= 1:
-        return list(run_task(setup.tasks(-1, gains, seed=seed, draws=draws)[0]))
-    window = TASKS_PER_WORKER * max(workers, 1)
-    tasks = setup.tasks(-1, gains, seed=seed, draws=draws, parts=window)
+    parts = _parts(executor, workers, TASKS_PER_WORKER * max(workers, 1))
+    tasks = setup.tasks(-1, gains, seed=seed, draws=draws, parts=parts)
     out: list[RunOutcome] = []
-    pool = None
-    try:
-        if executor is None:
-            pool = executor = local_pool(workers)
-        drain(executor, run_task, iter(tasks), window, out.extend)
-    finally:
-        if pool is not None:
-            pool.shutdown(wait=True, cancel_futures=True)
+    run_tasks(run_task, lambda: iter(tasks), out.extend, executor=executor,
+              workers=max(workers, 1))  # fmt: skip
     return sorted(out, key=lambda o: o.index)
 
 
