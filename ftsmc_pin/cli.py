@@ -14,9 +14,13 @@ import time
 from collections.abc import Sequence
 from datetime import datetime
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from .errors import FtsmcError, UsageError
 from .outputs import SignalGuard, critical, exit_status_of
+
+if TYPE_CHECKING:
+    from .scenario import Scenario
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -74,7 +78,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         else:
             sc = load_scenario(args.scenario)
     sc = _with_plant(sc, args)
-    sc = _with_sensors(sc, args)
+    sc, _ = with_sensor_options(sc, args)
     _check_out(args.out)
     log_every = None if args.log_every is None else check_log_every(args.log_every, "--log-every")
     prep = prepare(
@@ -176,30 +180,85 @@ def _check_dependent_options(args: argparse.Namespace, needs: dict) -> None:
             )
 
 
-def _with_sensors(sc, args: argparse.Namespace):
-    """The scenario with the sensor and actuator options of ``--delay-periods``,
-    ``--encoder-resolution`` and ``--actuator-time-constant`` (each replaces the scenario's
-    ``[simulation]`` key of the same name)."""
-    changes: dict = {}
-    if args.delay_periods is not None:
-        if args.delay_periods < 0:
-            raise UsageError(
-                f"--delay-periods {args.delay_periods}: give an integer >= 0 (control periods "
-                "between a measurement and its command reaching the plant; 0 = none)"
-            )
-        changes["delay_periods"] = args.delay_periods
-    for key in ("encoder_resolution", "actuator_time_constant"):
-        values = getattr(args, key)
-        if values is not None:
-            changes[key] = values[0] if len(values) == 1 else tuple(values)
-    if not changes:
-        return sc
-    from .errors import InvalidParameter
+#: The ``[simulation]`` keys that `add_sensor_arguments` declares as options, each as the
+#: option of the same name (``delay_periods`` is ``--delay-periods``).
+SENSOR_KEYS = ("delay_periods", "encoder_resolution", "actuator_time_constant")
 
+
+def with_sensor_options(sc: Scenario, options: object) -> tuple[Scenario, dict[str, Any]]:
+    """The scenario with the sensor and actuator options of `add_sensor_arguments` (each
+    replaces the scenario's ``[simulation]`` key of the same name), and the changes made.
+
+    ``ftsmc-pin run`` and ``ftsmc-pin sweep`` both turn the options into the scenario's
+    settings here, and a sweep's ``--resume`` turns its saved settings back the same way, so
+    a value means the same and a bad value gets the same error in every case.
+
+    Args:
+        sc: the scenario.
+        options: the parsed command line, or anything with attributes named as
+            `SENSOR_KEYS` (a sweep's saved settings). An attribute that is None or missing
+            leaves the scenario's value; a list or tuple of one value gives it to every
+            joint, of several values one to each joint.
+
+    Returns:
+        The scenario, and the changes (key -> value, only the options given; a one-value
+        list is its number, a longer one a tuple): what a sweep saves to be resumed.
+
+    Raises:
+        UsageError: a value the option refuses (named by its option).
+    """
+    from .errors import InvalidParameter
+    from .validation import is_real
+
+    changes: dict[str, Any] = {}
+    for key in SENSOR_KEYS:
+        value = getattr(options, key, None)
+        if isinstance(value, list | tuple):
+            value = value[0] if len(value) == 1 else tuple(value)
+        if value is not None:
+            changes[key] = value
+    delay = changes.get("delay_periods")
+    if is_real(delay) and delay < 0:
+        raise UsageError(
+            f"--delay-periods {delay}: give an integer >= 0 (control periods between a "
+            "measurement and its command reaching the plant; 0 = none)"
+        )
+    if not changes:
+        return sc, changes
     try:
-        return sc.with_options(**changes)
+        return sc.with_options(**changes), changes
     except InvalidParameter as exc:
         raise UsageError(f"--{exc.name.replace('_', '-')}: {exc}") from None
+
+
+def add_sensor_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--delay-periods``, ``--encoder-resolution``, ``--actuator-time-constant``: the
+    ``[simulation]`` keys of the same names (default: the scenario's, normally ideal)."""
+    parser.add_argument(
+        "--delay-periods",
+        type=int,
+        metavar="D",
+        help="control periods between a measurement and its command reaching the plant "
+        "(the command of t_k applied from t_(k+D), zero torque before); default: the "
+        "scenario's [simulation] delay_periods, normally 0",
+    )
+    parser.add_argument(
+        "--encoder-resolution",
+        type=_positive_float,
+        nargs="+",
+        metavar="RHO",
+        help="one encoder count [rad, or m for a prismatic joint]: one value for every joint "
+        "or one per joint; the controller sees positions rounded to the count (default: the "
+        "scenario's, normally exact)",
+    )
+    parser.add_argument(
+        "--actuator-time-constant",
+        type=_positive_float,
+        nargs="+",
+        metavar="T",
+        help="first-order actuator lag [s]: one value for every joint or one per joint; the "
+        "applied torque follows the command (default: the scenario's, normally none)",
+    )
 
 
 def _sensor_line(options) -> str:
@@ -319,9 +378,7 @@ SWEEP_DEFAULTS: dict[str, object] = {
     "duration": None,
     "band": None,
     "out": None,
-    "delay_periods": None,
-    "encoder_resolution": None,
-    "actuator_time_constant": None,
+    **dict.fromkeys(SENSOR_KEYS),
 }
 
 
@@ -365,36 +422,6 @@ def _positive_float(text: str) -> float:
     if not (math.isfinite(value) and value > 0.0):
         raise argparse.ArgumentTypeError(f"{text} must be a finite number > 0")
     return value
-
-
-def add_sensor_arguments(parser: argparse.ArgumentParser) -> None:
-    """``--delay-periods``, ``--encoder-resolution``, ``--actuator-time-constant``: the
-    ``[simulation]`` keys of the same names (default: the scenario's, normally ideal)."""
-    parser.add_argument(
-        "--delay-periods",
-        type=int,
-        metavar="D",
-        help="control periods between a measurement and its command reaching the plant "
-        "(the command of t_k applied from t_(k+D), zero torque before); default: the "
-        "scenario's [simulation] delay_periods, normally 0",
-    )
-    parser.add_argument(
-        "--encoder-resolution",
-        type=_positive_float,
-        nargs="+",
-        metavar="RHO",
-        help="one encoder count [rad, or m for a prismatic joint]: one value for every joint "
-        "or one per joint; the controller sees positions rounded to the count (default: the "
-        "scenario's, normally exact)",
-    )
-    parser.add_argument(
-        "--actuator-time-constant",
-        type=_positive_float,
-        nargs="+",
-        metavar="T",
-        help="first-order actuator lag [s]: one value for every joint or one per joint; the "
-        "applied torque follows the command (default: the scenario's, normally none)",
-    )
 
 
 def _add_repeated(

@@ -97,7 +97,7 @@ def test_lock_and_package_dir_without_robot_are_errors(tmp_path, capsys):
 @pytest.mark.parametrize(
     ("option", "value", "match"),
     [
-        ("--duration", "0", "--duration must be a finite time > 0"),
+        ("--duration", "0", "--duration: invalid duration = 0.0: must be a finite time > 0"),
         ("--band", "0", "--band must be a finite settling band > 0"),
         ("--band", "-1", "--band must be a finite settling band > 0"),
         ("--n", "0", "n must be >= 1"),
@@ -157,6 +157,145 @@ def test_resume_of_a_folder_that_is_not_a_sweep(tmp_path, capsys):
     assert "give a scenario" in capsys.readouterr().err
     assert main(["sweep", "--resume", str(tmp_path), "--n", "5", "--seed", "3"]) == 2
     assert "leave out --n, --seed" in capsys.readouterr().err
+
+
+# --------------------------------------------------------------------------------------------
+# the sensor and actuator options: one conversion for run, sweep and sweep --resume
+
+
+class _Stopped(Exception):
+    """Raised in place of the simulations: a test looks only at what came before them."""
+
+
+def _scenario_prepared(monkeypatch, argv: list[str]):
+    """The scenario ``ftsmc-pin ARGV`` prepares (with the real ``prepare``, so a sweep saves
+    its settings); the command is stopped where its simulations would start."""
+    import ftsmc_pin.runner
+    import ftsmc_pin.scenario
+    import ftsmc_pin.sweep.command
+
+    real = ftsmc_pin.scenario.prepare
+    seen = []
+
+    def record(*args, **kwargs):
+        prep = real(*args, **kwargs)
+        seen.append(prep.scenario)
+        return prep
+
+    def stop(*args, **kwargs):
+        raise _Stopped
+
+    monkeypatch.setattr(ftsmc_pin.scenario, "prepare", record)
+    monkeypatch.setattr(ftsmc_pin.sweep.command, "prepare", record)
+    monkeypatch.setattr(ftsmc_pin.runner, "run_and_write", stop)
+    monkeypatch.setattr(ftsmc_pin.sweep.command, "run_sweep", stop)
+    with pytest.raises(_Stopped):
+        main(argv)
+    assert len(seen) == 1
+    return seen[0]
+
+
+@pytest.mark.parametrize(
+    ("flags", "changes"),
+    [
+        ([], {}),
+        (["--delay-periods", "2"], {"delay_periods": 2}),
+        (["--encoder-resolution", "1e-4"], {"encoder_resolution": 1e-4}),
+        (
+            ["--encoder-resolution", "1e-4", "2e-4", "--actuator-time-constant", "0.002"],
+            {"encoder_resolution": (1e-4, 2e-4), "actuator_time_constant": 0.002},
+        ),
+        (
+            ["--delay-periods", "0", "--actuator-time-constant", "0.002", "0.003"],
+            {"delay_periods": 0, "actuator_time_constant": (0.002, 0.003)},
+        ),
+        (["--duration", "0.5", "--delay-periods", "1"], {"duration": 0.5, "delay_periods": 1}),
+    ],
+)
+def test_run_sweep_and_resume_give_the_sensor_options_the_same_settings(
+    monkeypatch, tmp_path, flags, changes
+):
+    """The same sensor and actuator options (and ``--duration``) give ``run``, ``sweep`` and
+    that sweep's ``--resume`` the same ``[simulation]`` settings: the scenario's, with
+    exactly the flags' values (one value: a number for every joint; several: one per
+    joint). The sweep saves the sensor values, and only those, to be resumed with."""
+    from dataclasses import replace
+
+    from ftsmc_pin.cli import SENSOR_KEYS
+    from ftsmc_pin.scenario import load_scenario
+
+    expected = replace(load_scenario("paper_example2").options, **changes)
+    run = _scenario_prepared(monkeypatch, ["run", "paper_example2", *flags, "--out",
+                                           str(tmp_path / "run")])  # fmt: skip
+    folder = tmp_path / "sweep"
+    sweep = _scenario_prepared(monkeypatch, ["sweep", "paper_example2", *flags, "--n", "1",
+                                             "--out", str(folder)])  # fmt: skip
+    resumed = _scenario_prepared(monkeypatch, ["sweep", "--resume", str(folder)])
+    assert run.options == sweep.options == resumed.options == expected
+    saved = json.loads((folder / "sweep-config.json").read_text())
+    assert {key: saved[key] for key in SENSOR_KEYS} == {
+        key: list(value) if isinstance(value, tuple) else value
+        for key, value in {**dict.fromkeys(SENSOR_KEYS), **changes}.items()
+        if key in SENSOR_KEYS
+    }
+
+
+@pytest.mark.parametrize(
+    ("flags", "message"),
+    [
+        (["--delay-periods", "-1"], "--delay-periods -1: give an integer >= 0"),
+        (["--delay-periods", "-3"], "--delay-periods -3: give an integer >= 0"),
+        (["--encoder-resolution", "1e-3", "2e-3", "3e-3"], "encoder_resolution has 3 entries"),
+        (["--actuator-time-constant", "1", "2", "3"], "actuator_time_constant has 3 entries"),
+        (["--duration", "0"], "--duration: invalid duration = 0.0: must be a finite time > 0"),
+        (["--duration", "nan"], "--duration: invalid duration = nan"),
+        (["--duration", "0.0105"], "is not a whole number of control periods"),
+    ],
+)
+def test_run_and_sweep_refuse_a_bad_override_alike(tmp_path, capsys, flags, message):
+    """A sensor or actuator option (or ``--duration``) that the parser takes but the
+    scenario refuses gets one and the same error from ``run`` and from ``sweep``, and
+    neither writes anything."""
+    assert main(["run", "paper_example2", *flags, "--out", str(tmp_path / "r")]) == 2
+    run = capsys.readouterr().err
+    assert main(["sweep", "paper_example2", *flags, "--out", str(tmp_path / "s")]) == 2
+    sweep = capsys.readouterr().err
+    assert message in run and run == sweep
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_resume_refuses_a_bad_saved_sensor_value_as_run_refuses_the_option(
+    monkeypatch, tmp_path, capsys
+):
+    """A ``sweep-config.json`` edited to ``delay_periods = -1`` is refused by ``--resume``
+    with the error ``run --delay-periods -1`` gets; the options are refused next to
+    ``--resume`` (the saved ones apply)."""
+    folder = tmp_path / "sweep"
+    _scenario_prepared(monkeypatch, ["sweep", "paper_example1", "--n", "1", "--out",
+                                     str(folder)])  # fmt: skip
+    config = folder / "sweep-config.json"
+    config.write_text(json.dumps({**json.loads(config.read_text()), "delay_periods": -1}))
+    monkeypatch.undo()
+    assert main(["sweep", "--resume", str(folder)]) == 2
+    resumed = capsys.readouterr().err
+    assert main(["run", "paper_example1", "--delay-periods", "-1"]) == 2
+    assert resumed == capsys.readouterr().err
+    assert "--delay-periods -1: give an integer >= 0" in resumed
+    assert main(["sweep", "--resume", str(folder), "--delay-periods", "1",
+                 "--encoder-resolution", "1e-3"]) == 2  # fmt: skip
+    assert "leave out --delay-periods, --encoder-resolution" in capsys.readouterr().err
+
+
+def test_the_sensor_keys_are_the_options_declared():
+    """`SENSOR_KEYS`, what the commands convert, is what `add_sensor_arguments` declares: an
+    option added to one and not the other fails here."""
+    import argparse
+
+    from ftsmc_pin.cli import SENSOR_KEYS, add_sensor_arguments
+
+    parser = argparse.ArgumentParser()
+    add_sensor_arguments(parser)
+    assert sorted(vars(parser.parse_args([]))) == sorted(SENSOR_KEYS)
 
 
 def _children(pid: int) -> list[int]:

@@ -127,27 +127,36 @@ def test_every_option_of_every_command_has_help():
 def test_sensor_flags_become_the_simulation_options():
     """``--delay-periods``, ``--encoder-resolution`` and ``--actuator-time-constant`` give
     the run's SimulationOptions those values (one number: every joint; several: one each)."""
-    from ftsmc_pin.cli import _with_sensors
+    from ftsmc_pin.cli import with_sensor_options
 
     args = build_parser().parse_args(
         ["run", "--delay-periods", "2", "--encoder-resolution", "1e-4", "2e-4",
          "--actuator-time-constant", "0.002"]
     )  # fmt: skip
-    options = _with_sensors(load_scenario("paper_example2"), args).options
-    assert options.delay_periods == 2
-    assert options.encoder_resolution == (1e-4, 2e-4)
-    assert options.actuator_time_constant == 0.002
-    untouched = _with_sensors(load_scenario("paper_example2"), build_parser().parse_args(["run"]))
-    assert untouched.options == load_scenario("paper_example2").options
+    sc, changes = with_sensor_options(load_scenario("paper_example2"), args)
+    assert sc.options.delay_periods == 2
+    assert sc.options.encoder_resolution == (1e-4, 2e-4)
+    assert sc.options.actuator_time_constant == 0.002
+    assert changes == {"delay_periods": 2, "encoder_resolution": (1e-4, 2e-4),
+                       "actuator_time_constant": 0.002}  # fmt: skip
+    untouched, none = with_sensor_options(
+        load_scenario("paper_example2"), build_parser().parse_args(["run"])
+    )
+    assert untouched.options == load_scenario("paper_example2").options and none == {}
 
 
 def test_sweep_passes_the_sensor_options_to_its_runs():
     """The sweep's scenario (and so every run of it, and its ``--resume``) has the flags'
     values."""
-    from ftsmc_pin.sweep.command import SweepSettings, _scenario_of
+    from ftsmc_pin.sweep.command import SweepSettings, _prepare
 
-    sc = _scenario_of("paper_example1", None, None, delay_periods=1, encoder_resolution=1e-3)
+    args = build_parser().parse_args(
+        ["sweep", "paper_example1", "--delay-periods", "1", "--encoder-resolution", "1e-3"]
+    )
+    prep, changes = _prepare("paper_example1", None, None, None, args)
+    sc = prep.scenario
     assert sc.options.delay_periods == 1 and sc.options.encoder_resolution == 1e-3
+    assert changes == {"delay_periods": 1, "encoder_resolution": 1e-3}
     settings = SweepSettings("x", ("li_cai",), 2, 0, "log", 0.01, 10.0, None, None, 1,
                              (1e-3, 2e-3), None)  # fmt: skip
     assert SweepSettings.from_json(settings.to_json(), "here") == settings

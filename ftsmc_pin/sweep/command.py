@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from ..cli import with_sensor_options
 from ..errors import SweepError, SweepInterrupted
 from ..metrics import MIN_DWELL_FRACTION
 from ..outputs import (
@@ -23,7 +24,7 @@ from ..outputs import (
 )
 from ..progress import Reporter
 from ..resume import Journal, SavedSettings
-from ..scenario import Scenario, load_scenario, prepare
+from ..scenario import Prepared, load_scenario, prepare
 from .runs import (
     CONFIG_NAME,
     JOURNAL_NAME,
@@ -113,15 +114,11 @@ def _settings_from_args(args: Any) -> tuple[SweepSettings, Any]:
     """Settings of a new sweep from the command line (validated), and the prepared scenario."""
     from ..scenario import resolve_scenario_path
 
-    if args.duration is not None and not (args.duration > 0 and math.isfinite(args.duration)):
-        raise SweepError(f"--duration must be a finite time > 0 s, got {args.duration:g}")
     if args.band is not None and not (args.band > 0 and math.isfinite(args.band)):
         raise SweepError(f"--band must be a finite settling band > 0 rad, got {args.band:g}")
     path = resolve_scenario_path(args.scenario)
     scenario = str(path.resolve())
-    sensors = {key: _given(getattr(args, key, None)) for key in SENSOR_OPTIONS}
-    sc = _scenario_of(scenario, args.duration, args.band, **sensors)
-    prep = prepare(sc, controllers=args.controller)
+    prep, sensors = _prepare(scenario, args.controller, args.duration, args.band, args)
     mode = args.mode
     if mode == "auto":
         mode = "log" if prep.system.kind == "pendulum" else "uniform"
@@ -152,36 +149,25 @@ def _settings_from_args(args: Any) -> tuple[SweepSettings, Any]:
     return settings, prep
 
 
-#: The sensor and actuator options a sweep passes to its scenario (``[simulation]`` keys).
-SENSOR_OPTIONS = ("delay_periods", "encoder_resolution", "actuator_time_constant")
+def _prepare(
+    scenario: str,
+    controllers: list[str] | None,
+    duration: float | None,
+    band: float | None,
+    sensors: object,
+) -> tuple[Prepared, dict[str, Any]]:
+    """The sweep's prepared scenario, and the changes its sensor and actuator options made.
 
-
-def _given(value: Any) -> Any:
-    """A command-line value as a setting: a one-entry list is its number, a list a tuple."""
-    if isinstance(value, list):
-        return value[0] if len(value) == 1 else tuple(value)
-    return value
-
-
-def _scenario_of(
-    scenario: str, duration: float | None, band: float | None, **sensors: Any
-) -> Scenario:
-    """The sweep's scenario with its overrides (duration, band, sensor and actuator options;
-    None leaves the scenario's)."""
-    from ..errors import InvalidParameter
-
+    The overrides are those of ``ftsmc-pin run``, checked alike: ``duration`` is
+    ``prepare``'s (None leaves the scenario's), the sensor and actuator options of
+    ``sensors`` (the command line, or the saved settings of ``--resume``) go through
+    `with_sensor_options`; ``band`` (None: the scenario's) is the sweep's own.
+    """
     sc = load_scenario(scenario)
-    if duration is not None:
-        sc = sc.with_duration(duration)
     if band is not None:
         sc = replace(sc, band=float(band))
-    changes = {k: v for k, v in sensors.items() if v is not None}
-    if changes:
-        try:
-            sc = sc.with_options(**changes)
-        except InvalidParameter as exc:
-            raise SweepError(f"--{exc.name.replace('_', '-')}: {exc}") from None
-    return sc
+    sc, changes = with_sensor_options(sc, sensors)
+    return prepare(sc, controllers=controllers, duration=duration), changes
 
 
 def _states_of(settings: SweepSettings, prep: Any) -> Iterator[InitialState]:
@@ -235,9 +221,8 @@ def run_sweep_cli(args) -> int:
                 f"--resume {resume} continues the sweep of {settings.scenario}, not "
                 f"{args.scenario!r}: leave the scenario out"
             )
-        sensors = {key: getattr(settings, key) for key in SENSOR_OPTIONS}
-        sc = _scenario_of(settings.scenario, settings.duration, settings.band, **sensors)
-        prep = prepare(sc, controllers=list(settings.controllers))
+        saved = (settings.scenario, list(settings.controllers), settings.duration, settings.band)
+        prep, _ = _prepare(*saved, settings)
     else:
         if args.scenario is None:
             raise SweepError("give a scenario (name or .toml path), or --resume DIR")
