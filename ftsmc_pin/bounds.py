@@ -35,7 +35,6 @@ from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy import integrate
 
 from .errors import InvalidParameter
 from .params import ObserverParams, SlidingParams
@@ -111,6 +110,8 @@ def quadrature_bound(
     def integrand(v: float) -> float:
         return 1.0 / float(np.sum(coefs * v**exps))
 
+    from scipy import integrate  # here, not at import: SciPy's integrate takes a while to load
+
     # split at decades around V = 1 so that both the singular and the far end are resolved
     edges = [v_end] + [b for b in (1e-8, 1e-4, 1.0, 1e4) if v_end < b < v0] + [v0]
     total = 0.0
@@ -155,6 +156,8 @@ def t_obs_quadrature(observer: ObserverParams) -> float:
 def settling_integral(rate, x0: float, band: float) -> float:
     """∫_band^x0 dx / rate(x) by adaptive quadrature, split at decades [s]: the time ẋ = −rate(x)
     takes from x0 down to band (rate > 0 there)."""
+    from scipy import integrate  # here, not at import: SciPy's integrate takes a while to load
+
     edges = [band] + [b for b in (1e-8, 1e-4, 1e-2, 1.0, 1e2, 1e4) if band < b < x0] + [x0]
     total = 0.0
     for a, b in zip(edges[:-1], edges[1:], strict=True):

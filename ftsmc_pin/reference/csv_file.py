@@ -9,7 +9,6 @@ from pathlib import Path
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.interpolate import CubicSpline
 
 from ..errors import InvalidParameter, TrajectoryError, TrajectoryFileNotFound
 from ..interfaces import FloatArray, ReferenceSample
@@ -100,6 +99,8 @@ class CsvTrajectory(Trajectory):
         self.bc_type = bc_type
         self.outside = outside
         self.source = source
+        from scipy.interpolate import CubicSpline  # here, not at import: it takes a while to load
+
         self.spline = CubicSpline(t, y, axis=0, bc_type=bc_type, extrapolate=True)
         # c[m, k, j] multiplies (t − t_k)^(3−m) on segment k.
         self._c = np.ascontiguousarray(self.spline.c)
