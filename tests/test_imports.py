@@ -105,3 +105,21 @@ def test_no_import_circle_in_the_package():
     """No module imports, directly or through others, a module that imports it back."""
     found = circles(import_graph())
     assert found == [], "import circles: " + "; ".join(" <-> ".join(c) for c in found)
+
+
+def test_loading_the_package_leaves_the_slow_scipy_modules_out():
+    """What a run imports before it simulates (the CLI, the runner, the scenario, references,
+    bounds, robot defaults) leaves SciPy's interpolate and integrate out: each takes a good
+    part of a second to load, and only a CSV reference, a task-space path or a settling-time
+    integral needs one; those import it where they use it."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "import ftsmc_pin.cli, ftsmc_pin.runner, ftsmc_pin.scenario, ftsmc_pin.reference\n"
+        "import ftsmc_pin.bounds, ftsmc_pin.defaults\n"
+        "print(sorted(m for m in ('scipy.interpolate', 'scipy.integrate') if m in sys.modules))\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert done.stdout.strip() == "[]", done.stdout
