@@ -226,12 +226,19 @@ def make_output_dir(out: str | Path) -> Path:
     return path
 
 
+#: Attempts at an output folder's lock when the refused attempt finds no holder to name (it
+#: released the lock between the attempt and the look-up of its PID).
+LOCK_ATTEMPTS = 3
+
+
 class OutputLock:
     """An exclusive lock on an output folder, held while a run or a sweep writes into it.
 
-    It is an ``fcntl.flock`` on the folder itself: the kernel releases it when the process
-    ends, however it ends, so a killed run never leaves a stale lock, and no lock file is left
-    in the folder. The holder's PID is read from ``/proc/locks`` for the message.
+    It is an ``fcntl.flock`` on the folder itself: the kernel releases it when the last
+    process holding it ends, however it ends, so a killed run leaves no stale lock (the worker
+    processes it forked while holding it share it until they end, as they may still be
+    writing into the folder), and no lock file is left in the folder. The holder's PID is
+    read from ``/proc/locks`` for the message.
 
     Args:
         folder: the output folder (must exist).
@@ -246,19 +253,29 @@ class OutputLock:
         self._fd: int | None = None
 
     def acquire(self) -> OutputLock:
-        """Take the lock (non-blocking); see the class for the errors."""
+        """Take the lock (non-blocking); see the class for the errors.
+
+        A refused attempt whose holder is not found in ``/proc/locks`` is tried again (up
+        to `LOCK_ATTEMPTS` attempts in all): the holder most likely released the lock in
+        between, and the folder is free."""
         try:
             fd = os.open(self.folder, os.O_RDONLY | os.O_DIRECTORY)
         except OSError as exc:
             raise output_error(exc, self.folder) from None
         try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError as exc:
-            pid = _lock_holder(fd)
+            for attempt in range(1, LOCK_ATTEMPTS + 1):
+                try:
+                    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                    break
+                except OSError as exc:
+                    if exc.errno not in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
+                        raise output_error(exc, self.folder) from None
+                    pid = _lock_holder(fd)
+                    if pid is not None or attempt == LOCK_ATTEMPTS:
+                        raise OutputInUse(self.folder, pid) from None
+        except BaseException:
             os.close(fd)
-            if exc.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
-                raise OutputInUse(self.folder, pid) from None
-            raise output_error(exc, self.folder) from None
+            raise
         self._fd = fd
         return self
 
@@ -288,7 +305,8 @@ def _lock_holder(fd: int) -> int | None:
                 if "->" in parts:  # a waiter, not the holder
                     continue
                 if len(parts) >= 6 and parts[1] == "FLOCK" and parts[5] == key:
-                    return int(parts[4])
+                    pid = int(parts[4])
+                    return pid if pid > 0 else None  # 0: the process has ended, or is not visible
     except (OSError, ValueError):
         pass
     return None

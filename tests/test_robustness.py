@@ -4,10 +4,14 @@ at random instants, a full or read-only disk, hostile names. Every check reads t
 
 from __future__ import annotations
 
+import errno
+import fcntl
+import io
 import json
 import os
 import re
 import signal
+import stat
 import subprocess
 import sys
 import time
@@ -15,8 +19,10 @@ from pathlib import Path
 
 import pytest
 
+from ftsmc_pin import outputs
 from ftsmc_pin.cli import main
-from ftsmc_pin.errors import MemoryBudgetError
+from ftsmc_pin.errors import MemoryBudgetError, OutputInUse
+from ftsmc_pin.outputs import OutputLock
 from ftsmc_pin.result import Result
 from ftsmc_pin.scenario import check_memory, load_scenario
 
@@ -59,22 +65,138 @@ def check_folder(out: Path) -> dict[str, Result]:
     return results
 
 
+#: How long the concurrent-runs test waits for the runs to reach the lock, then for the winner
+#: to finish [s] (each takes about a second on an idle machine; a loaded one is far slower).
+CONCURRENT_TIMEOUT_S = 300.0
+
+#: How often the concurrent-runs test looks at the two processes and the pipe [s].
+CONCURRENT_POLL_S = 0.02
+
+
+def open_by(pid: int, path: Path) -> bool:
+    """Whether process ``pid`` has the file ``path`` open (Linux ``/proc/PID/fd``)."""
+    try:
+        return any(os.readlink(fd) == str(path) for fd in Path(f"/proc/{pid}/fd").iterdir())
+    except OSError:  # the process has ended, or closed a file meanwhile: look again later
+        return False
+
+
 def test_two_concurrent_runs_on_one_out(tmp_path):
     """Two runs started together on one --out: one writes everything, the other is refused
-    with a message naming the first one's PID; the folder holds one consistent run."""
+    with a message naming the first one's PID and touches nothing; the folder then holds one
+    consistent run, the earlier run it held being removed.
+
+    The overlap is certain, not left to the scheduler. The folder holds an earlier run whose
+    metrics.json is a named pipe: the run that takes the lock reads it (to remove the results
+    it lists) and waits there, holding the lock, until this test writes into the pipe, which
+    it does only once the other run has ended. Without the pipe, the two runs reach the lock
+    a time apart that depends on the scheduler, and on a loaded machine it can exceed the
+    time a 2 s run holds the lock: both then succeed (right for two runs one after the
+    other), and the lock is not tested. A run that read metrics.json before taking the lock
+    would wait on the pipe too, and fail this test: that race would let a refused run delete
+    the winner's files."""
     out = tmp_path / "shared"
+    out.mkdir()
+    earlier = out / "earlier.npz"
+    earlier_bytes = b"a result of an earlier run"
+    earlier.write_bytes(earlier_bytes)
+    pipe = out / "metrics.json"
+    os.mkfifo(pipe)
     args = ("run", "paper_example1", "--duration", "2.0", "--no-plots", "--no-html")
     procs = [cli(*args, "--out", str(out)) for _ in range(2)]
-    outputs = [p.communicate(timeout=300) for p in procs]
-    codes = [p.returncode for p in procs]
-    assert sorted(codes) == [0, 2], (codes, outputs)
-    loser = codes.index(2)
-    winner_pid = procs[1 - loser].pid
-    assert f"in use by another ftsmc-pin run (process {winner_pid})" in outputs[loser][1]
-    assert "Traceback" not in outputs[loser][1]
+    writer: int | None = None  # the pipe's write end, open once the winner reads it
+    try:
+        deadline = time.monotonic() + CONCURRENT_TIMEOUT_S
+        ended: list[subprocess.Popen] = []
+        while not (writer is not None and ended) and len(ended) < len(procs):
+            assert time.monotonic() < deadline, "no run took the lock, or none was refused"
+            if writer is None:
+                try:  # succeeds once a reader has the pipe open: the winner, lock held
+                    writer = os.open(pipe, os.O_WRONLY | os.O_NONBLOCK)
+                except OSError as exc:
+                    if exc.errno != errno.ENXIO:  # ENXIO: no reader yet
+                        raise
+            ended = [p for p in procs if p.poll() is not None]
+            readers = [p.pid for p in procs if open_by(p.pid, pipe)]
+            assert len(readers) < len(procs), f"both runs read metrics.json, lock or not: {readers}"
+            time.sleep(CONCURRENT_POLL_S)
+        assert writer is not None and len(ended) == 1, [p.communicate() for p in ended]
+        loser = ended[0]
+        winner = procs[1 - procs.index(loser)]
+        loser_out, loser_err = loser.communicate()
+        assert loser.returncode == 2, (loser.returncode, loser_out, loser_err)
+        assert f"in use by another ftsmc-pin run (process {winner.pid})" in loser_err
+        assert "Traceback" not in loser_err
+        assert winner.poll() is None  # the refused run began and ended while the lock was held
+        # the refused run touched nothing
+        assert sorted(p.name for p in out.iterdir()) == ["earlier.npz", "metrics.json"]
+        assert stat.S_ISFIFO(pipe.lstat().st_mode) and earlier.read_bytes() == earlier_bytes
+        os.write(writer, json.dumps({"earlier": {"status": "completed"}}).encode())
+        os.close(writer)
+        writer = None
+        win_out, win_err = winner.communicate(timeout=CONCURRENT_TIMEOUT_S)
+        assert winner.returncode == 0, (winner.returncode, win_out, win_err)
+        assert "Traceback" not in win_err
+    finally:
+        if writer is not None:
+            os.close(writer)
+        for proc in procs:
+            if proc.poll() is None:
+                proc.kill()
+                proc.communicate()
+    assert not earlier.exists()  # removed by the winner, as metrics.json listed it
     results = check_folder(out)
     assert len(results) == 7  # 4 controllers + the 3 initial conditions of the first
     assert all(r.status == "completed" for r in results.values())
+
+
+def test_a_lock_released_while_being_refused_is_taken(tmp_path, monkeypatch):
+    """The holder releases the lock between a refused ``flock`` and the look-up of its PID in
+    /proc/locks: the folder is free by then, so the lock is taken (it was refused, naming no
+    process). The release is injected at that instant, so the race is hit every time."""
+    holder = OutputLock(tmp_path).acquire()
+    real_flock = fcntl.flock
+    refused = []
+
+    def flock_then_holder_ends(fd: int, operation: int) -> None:
+        try:
+            real_flock(fd, operation)
+        except BlockingIOError:
+            refused.append(fd)
+            holder.release()  # the holder ends right after refusing this attempt
+            raise
+
+    monkeypatch.setattr(fcntl, "flock", flock_then_holder_ends)
+    lock = OutputLock(tmp_path).acquire()
+    monkeypatch.undo()
+    try:
+        assert len(refused) == 1  # the first attempt was refused: the race was hit
+        with pytest.raises(OutputInUse) as info:  # and the folder is now this lock's
+            OutputLock(tmp_path).acquire()
+        assert info.value.pid == os.getpid()
+    finally:
+        lock.release()
+
+
+def test_a_holder_shown_as_process_0_is_not_named(tmp_path, monkeypatch):
+    """/proc/locks shows PID 0 for a holder that has ended (its forked workers still hold the
+    lock) or that another PID namespace hides: the refusal names no process, not 'process 0'.
+    The file is replaced by one holding only that line, for the folder's inode."""
+    st = os.stat(tmp_path)
+    key = f"{os.major(st.st_dev):02x}:{os.minor(st.st_dev):02x}:{st.st_ino}"
+    locks = f"1: FLOCK  ADVISORY  WRITE 0 {key} 0 EOF\n"
+    real_open = open
+
+    def open_with_locks(file, *args, **kwargs):
+        if file == "/proc/locks":
+            return io.StringIO(locks)
+        return real_open(file, *args, **kwargs)
+
+    with OutputLock(tmp_path):
+        monkeypatch.setattr(outputs, "open", open_with_locks, raising=False)
+        with pytest.raises(OutputInUse, match=r"\(another process\)") as info:
+            OutputLock(tmp_path).acquire()
+    assert info.value.pid is None
 
 
 @pytest.mark.slow  # subprocess runs, interrupted
@@ -327,8 +449,6 @@ def test_a_second_run_into_the_same_folder_replaces_the_first(tmp_path):
 
 
 def test_lock_held_elsewhere_refuses_the_run(tmp_path, capsys):
-    from ftsmc_pin.outputs import OutputLock
-
     out = tmp_path / "busy"
     out.mkdir()
     with OutputLock(out):
