@@ -14,13 +14,10 @@ import time
 from collections.abc import Sequence
 from datetime import datetime
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
 
 from .errors import FtsmcError, UsageError
 from .outputs import SignalGuard, critical, exit_status_of
-
-if TYPE_CHECKING:
-    from .scenario import Scenario
+from .sensor_options import SENSOR_KEYS, with_sensor_options
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -178,57 +175,6 @@ def _check_dependent_options(args: argparse.Namespace, needs: dict) -> None:
             raise UsageError(
                 f"{flag} applies only with {other} (it would be ignored): give {other}"
             )
-
-
-#: The ``[simulation]`` keys that `add_sensor_arguments` declares as options, each as the
-#: option of the same name (``delay_periods`` is ``--delay-periods``).
-SENSOR_KEYS = ("delay_periods", "encoder_resolution", "actuator_time_constant")
-
-
-def with_sensor_options(sc: Scenario, options: object) -> tuple[Scenario, dict[str, Any]]:
-    """The scenario with the sensor and actuator options of `add_sensor_arguments` (each
-    replaces the scenario's ``[simulation]`` key of the same name), and the changes made.
-
-    ``ftsmc-pin run`` and ``ftsmc-pin sweep`` both turn the options into the scenario's
-    settings here, and a sweep's ``--resume`` turns its saved settings back the same way, so
-    a value means the same and a bad value gets the same error in every case.
-
-    Args:
-        sc: the scenario.
-        options: the parsed command line, or anything with attributes named as
-            `SENSOR_KEYS` (a sweep's saved settings). An attribute that is None or missing
-            leaves the scenario's value; a list or tuple of one value gives it to every
-            joint, of several values one to each joint.
-
-    Returns:
-        The scenario, and the changes (key -> value, only the options given; a one-value
-        list is its number, a longer one a tuple): what a sweep saves to be resumed.
-
-    Raises:
-        UsageError: a value the option refuses (named by its option).
-    """
-    from .errors import InvalidParameter
-    from .validation import is_real
-
-    changes: dict[str, Any] = {}
-    for key in SENSOR_KEYS:
-        value = getattr(options, key, None)
-        if isinstance(value, list | tuple):
-            value = value[0] if len(value) == 1 else tuple(value)
-        if value is not None:
-            changes[key] = value
-    delay = changes.get("delay_periods")
-    if is_real(delay) and delay < 0:
-        raise UsageError(
-            f"--delay-periods {delay}: give an integer >= 0 (control periods between a "
-            "measurement and its command reaching the plant; 0 = none)"
-        )
-    if not changes:
-        return sc, changes
-    try:
-        return sc.with_options(**changes), changes
-    except InvalidParameter as exc:
-        raise UsageError(f"--{exc.name.replace('_', '-')}: {exc}") from None
 
 
 def add_sensor_arguments(parser: argparse.ArgumentParser) -> None:

@@ -221,8 +221,8 @@ def test_run_sweep_and_resume_give_the_sensor_options_the_same_settings(
     joint). The sweep saves the sensor values, and only those, to be resumed with."""
     from dataclasses import replace
 
-    from ftsmc_pin.cli import SENSOR_KEYS
     from ftsmc_pin.scenario import load_scenario
+    from ftsmc_pin.sensor_options import SENSOR_KEYS
 
     expected = replace(load_scenario("paper_example2").options, **changes)
     run = _scenario_prepared(monkeypatch, ["run", "paper_example2", *flags, "--out",
@@ -291,7 +291,8 @@ def test_the_sensor_keys_are_the_options_declared():
     option added to one and not the other fails here."""
     import argparse
 
-    from ftsmc_pin.cli import SENSOR_KEYS, add_sensor_arguments
+    from ftsmc_pin.cli import add_sensor_arguments
+    from ftsmc_pin.sensor_options import SENSOR_KEYS
 
     parser = argparse.ArgumentParser()
     add_sensor_arguments(parser)

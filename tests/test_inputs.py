@@ -127,7 +127,7 @@ def test_every_option_of_every_command_has_help():
 def test_sensor_flags_become_the_simulation_options():
     """``--delay-periods``, ``--encoder-resolution`` and ``--actuator-time-constant`` give
     the run's SimulationOptions those values (one number: every joint; several: one each)."""
-    from ftsmc_pin.cli import with_sensor_options
+    from ftsmc_pin.sensor_options import with_sensor_options
 
     args = build_parser().parse_args(
         ["run", "--delay-periods", "2", "--encoder-resolution", "1e-4", "2e-4",

@@ -11,7 +11,6 @@ from typing import Any
 
 import numpy as np
 
-from ..cli import with_sensor_options
 from ..errors import SweepError, SweepInterrupted
 from ..metrics import MIN_DWELL_FRACTION
 from ..outputs import (
@@ -25,6 +24,7 @@ from ..outputs import (
 from ..progress import Reporter
 from ..resume import Journal, SavedSettings
 from ..scenario import Prepared, load_scenario, prepare
+from ..sensor_options import with_sensor_options
 from .runs import (
     CONFIG_NAME,
     JOURNAL_NAME,
