@@ -150,6 +150,32 @@ def test_a_stop_cancels_the_trials_not_started_and_keeps_the_told_ones(tmp_path)
     assert [t.number for t in again.record.trials] == [0, 1]
 
 
+def test_a_stop_ends_the_verification_and_cancels_its_runs_not_started():
+    """The stop flag (the command's first Ctrl-C) seen when the verification's first results
+    arrive, on an executor (2 workers): evaluate_gains raises KeyboardInterrupt and every
+    task submitted but not started is cancelled; in this process, a stop set before the first
+    run raises before that run."""
+    from _held_executor import HeldExecutor
+
+    from ftsmc_pin.tune.study import evaluate_gains
+
+    setup = _example2_setup("ftsmc", duration=0.2)
+    executor = HeldExecutor(run_now=1, release_after_s=120.0)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            evaluate_gains(setup, {}, seed=3, draws=4, executor=executor, workers=2,
+                           stop=lambda: True)  # fmt: skip
+    finally:
+        executor.shutdown()
+    assert len(executor.held) == executor.cancelled() >= 1
+    assert executor.release() == 0
+    asked: list[int] = []
+    with pytest.raises(KeyboardInterrupt):
+        evaluate_gains(setup, {}, seed=3, draws=1, stop=lambda: not asked.append(1))
+    assert len(asked) == 1
+    assert len(evaluate_gains(setup, {}, seed=3, draws=1)) == 2  # nominal + one draw
+
+
 def test_the_repair_is_deterministic_and_keeps_accepted_points():
     """admissible() returns an accepted point as it is, and maps a refused one the same way
     every time, onto an accepted point between it and the scenario's gains."""
@@ -291,6 +317,41 @@ def test_the_command_registers_and_writes_its_outputs(tmp_path, capsys):
     assert args.func(args) == 0
     study = optuna.load_study(study_name=f"{EX1}-ftsmc", storage=f"sqlite:///{out / STUDY_FILE}")
     assert len(study.trials) == 5
+
+
+def test_the_first_ctrl_c_during_the_verification_stops_the_command(tmp_path, monkeypatch, capsys):
+    """A Ctrl-C while the chosen gains are verified stops the command at once (exit 130, a
+    line saying the trials are kept and a rerun verifies them), and writes no output; the
+    verification is handed the command's stop flag (here a stand-in verification receives
+    SIGINT and returns as soon as that flag is set)."""
+    import dataclasses
+    import os
+    import signal
+
+    from ftsmc_pin.tune import command
+
+    real_setup = command.read_setup
+
+    def with_verification(*args):
+        setup = real_setup(*args)
+        return dataclasses.replace(setup, spec=dataclasses.replace(setup.spec, verify_draws=2))
+
+    def interrupted_verification(*args, stop, **kwargs):
+        os.kill(os.getpid(), signal.SIGINT)  # the command's handler only sets the flag
+        assert stop()
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(command, "read_setup", with_verification)
+    monkeypatch.setattr(command, "evaluate_gains", interrupted_verification)
+    parser = argparse.ArgumentParser(prog="ftsmc-pin")
+    add_parser(parser.add_subparsers(dest="command", required=True))
+    out = tmp_path / "t"
+    args = parser.parse_args(["tune", EX1, "--controller", "ftsmc", "--trials", "1",
+                              "--workers", "1", "--out", str(out), "--quiet"])  # fmt: skip
+    assert args.func(args) == 130
+    assert "interrupted while verifying the chosen gains" in capsys.readouterr().err
+    assert not (out / BEST_NAME).exists() and (out / STUDY_FILE).is_file()
+    assert _complete(out) == 1
 
 
 def _complete(out: Path) -> int:

@@ -107,10 +107,20 @@ def run_tune_cli(args: Any) -> int:
         chosen, front = choose(study.record, setup.spec)
         verification = None
         if setup.spec.verify_draws:
-            verification = evaluate_gains(
-                setup, trial_gains(chosen), setup.spec.verify_seed, setup.spec.verify_draws,
-                executor=executor, workers=workers,
-            )  # fmt: skip
+            try:
+                verification = evaluate_gains(
+                    setup, trial_gains(chosen), setup.spec.verify_seed,
+                    setup.spec.verify_draws, executor=executor, workers=workers,
+                    stop=interrupted.is_set,
+                )  # fmt: skip
+            except KeyboardInterrupt:
+                print(
+                    f"interrupted while verifying the chosen gains: the {completed(study)} "
+                    f"trials are in {out / STUDY_FILE}; run the same command again to verify "
+                    "them and write the outputs",
+                    file=sys.stderr,
+                )
+                return 130
         paths = write_outputs(setup, study.record, out, chosen, front, verification)
     finally:
         signal.signal(signal.SIGINT, previous)

@@ -442,14 +442,30 @@ def evaluate_gains(
     draws: int,
     executor: Executor | None = None,
     workers: int = 1,
+    stop: Callable[[], bool] | None = None,
 ) -> list[RunOutcome]:
     """Run gains on the nominal scenario and ``draws`` draws of ``seed`` (the verification
-    of the chosen gains); returns the outcomes, nominal first."""
+    of the chosen gains); returns the outcomes, nominal first.
+
+    Args:
+        stop: asked as in `run_trials` (between runs, or as each task's results arrive);
+            True stops the verification as Ctrl-C does.
+
+    Raises:
+        KeyboardInterrupt: Ctrl-C or ``stop``; nothing of the verification is kept (the
+            study's record is untouched: a rerun verifies again).
+    """
     parts = _parts(executor, workers, TASKS_PER_WORKER * max(workers, 1))
     tasks = setup.tasks(-1, gains, seed=seed, draws=draws, parts=parts)
     out: list[RunOutcome] = []
-    run_tasks(run_task, lambda: iter(tasks), out.extend, executor=executor,
-              workers=max(workers, 1))  # fmt: skip
+
+    def keep(outcomes: Sequence[RunOutcome]) -> None:
+        if stop is not None and stop():
+            raise KeyboardInterrupt
+        out.extend(outcomes)
+
+    run_tasks(run_task, lambda: iter(tasks), keep, executor=executor,
+              workers=max(workers, 1), fn_here=partial(run_task, stop=stop))  # fmt: skip
     return sorted(out, key=lambda o: o.index)
 
 
