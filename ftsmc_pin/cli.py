@@ -12,8 +12,10 @@ import math
 import sys
 import time
 from collections.abc import Sequence
+from contextlib import nullcontext
 from datetime import datetime
 from pathlib import Path
+from typing import Any
 
 from .errors import FtsmcError, UsageError
 from .outputs import SignalGuard, critical, exit_status_of
@@ -21,8 +23,7 @@ from .sensor_options import SENSOR_KEYS, with_sensor_options
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from .runner import format_metrics_table, run_and_write
-    from .scenario import check_log_every, load_scenario, prepare
+    from .runner import format_metrics_table, run_and_write, start_figure_workers
 
     _check_dependent_options(args, RUN_NEEDS)
     if args.robot is not None and args.scenario is not None:
@@ -35,6 +36,58 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from .simulate.loop import compile_kernel_soon
 
     compile_kernel_soon()  # on a cold cache, while the scenario and its models are built
+    # The figures' worker processes are forked now, before the scenario is read and its models
+    # built: they import matplotlib and warm up meanwhile, on a core this process leaves free.
+    with nullcontext() if args.no_plots else start_figure_workers() as workers:
+        prep, sc, out = _prepare_run(args)
+        run = run_and_write(
+            prep, out, plots=not args.no_plots, html=not args.no_html, progress=not args.quiet,
+            figure_workers=workers,
+        )  # fmt: skip
+    compile_seconds = sum(r.info.compile_seconds for r in run.results.values())
+    if compile_seconds > 0.5:
+        print(
+            f"  numba: compiled or loaded the control laws and the loop in {compile_seconds:.1f} s "
+            "(cached for the next runs)"
+        )
+    print()
+    print(format_metrics_table(run.metrics, "N" if prep.system.kind == "pendulum" else "N·m"))
+    print()
+    if sc.defaults is not None:  # what the robot's default scenario chose, to reproduce it
+        import json
+
+        from .outputs import atomic_write_text
+
+        text = json.dumps(sc.defaults.as_dict(), indent=1)
+        atomic_write_text(out / "default_scenario.json", text)
+    print(f"wrote {len(run.files)} files into {out}")
+    if run.interrupted:
+        return _interrupted_status()
+    if args.meshcat:
+        from .runner import task_space_target
+        from .viewer import MeshcatViewer, watch_live
+
+        with critical():  # a signal during the server's start-up waits for it to be owned
+            viewer = MeshcatViewer(zmq_url=args.zmq_url)
+        try:
+            watch_live(
+                list(run.results.values()),
+                prep.system.robot,
+                speed=1.0 if args.speed is None else args.speed,
+                kind=prep.system.kind,
+                viewer=viewer,
+                target=task_space_target(prep, list(run.results.values())),
+            )
+        finally:
+            viewer.close()  # always stops the server child
+    return 0
+
+
+def _prepare_run(args: argparse.Namespace) -> tuple[Any, Any, Path]:
+    """The prepared scenario of ``ftsmc-pin run``, the scenario and the output folder, with
+    the header lines printed (what the run is and what it chose)."""
+    from .scenario import check_log_every, load_scenario, prepare
+
     if args.robot is not None:
         from .scenario import robot_scenario
 
@@ -112,46 +165,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if getattr(plant, "engine", None) == "mujoco":
         print(f"  plant: MuJoCo ({plant.source}), {plant.integrator}")
     print(f"  output: {out}")
-    run = run_and_write(
-        prep, out, plots=not args.no_plots, html=not args.no_html, progress=not args.quiet
-    )
-    compile_seconds = sum(r.info.compile_seconds for r in run.results.values())
-    if compile_seconds > 0.5:
-        print(
-            f"  numba: compiled or loaded the control laws and the loop in {compile_seconds:.1f} s "
-            "(cached for the next runs)"
-        )
-    print()
-    print(format_metrics_table(run.metrics, "N" if prep.system.kind == "pendulum" else "N·m"))
-    print()
-    if sc.defaults is not None:  # what the robot's default scenario chose, to reproduce it
-        import json
-
-        from .outputs import atomic_write_text
-
-        text = json.dumps(sc.defaults.as_dict(), indent=1)
-        atomic_write_text(out / "default_scenario.json", text)
-    print(f"wrote {len(run.files)} files into {out}")
-    if run.interrupted:
-        return _interrupted_status()
-    if args.meshcat:
-        from .runner import task_space_target
-        from .viewer import MeshcatViewer, watch_live
-
-        with critical():  # a signal during the server's start-up waits for it to be owned
-            viewer = MeshcatViewer(zmq_url=args.zmq_url)
-        try:
-            watch_live(
-                list(run.results.values()),
-                prep.system.robot,
-                speed=1.0 if args.speed is None else args.speed,
-                kind=prep.system.kind,
-                viewer=viewer,
-                target=task_space_target(prep, list(run.results.values())),
-            )
-        finally:
-            viewer.close()  # always stops the server child
-    return 0
+    return prep, sc, out
 
 
 #: The scenario ``ftsmc-pin run`` runs when given none (and no --robot).
