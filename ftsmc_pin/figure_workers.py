@@ -1,11 +1,11 @@
-"""Figure worker processes forked ahead of the figures, before a run's simulation.
+"""Figure worker processes forked ahead of the figures, before a run reads its scenario.
 
 Matplotlib is not thread-safe, so figures are written by forked worker processes: one per
 core that the machine's load leaves free ([`spare_cores`][ftsmc_pin.pool.spare_cores];
 ``FTSMC_PIN_PLOT_WORKERS`` to choose, 0 or 1 for none). ``ftsmc-pin run`` forks them before
-it simulates: they import matplotlib and warm up (fonts, mathtext) on a spare core while the
-simulation runs, so that the run's own process need not import it (it does for a task-space
-run's path figure, drawn there, and when there are no workers).
+it reads the scenario and builds its models: they import matplotlib and warm up (fonts,
+mathtext) on a spare core meanwhile, so that the run's own process need not import it (it
+does for a task-space run's path figure, drawn there, and when there are no workers).
 [`FigurePool.plan`][ftsmc_pin.figure_workers.FigurePool.plan] pickles the figures' arguments
 once into the figures' folder and each worker writes a share of the PNGs, one at a time, as
 it becomes free; a run plans its first controller's own figures as soon as that result
@@ -24,7 +24,7 @@ from typing import Any
 from .pool import fork_pool, worker_count, worker_init
 
 # ---------------------------------------------------------------------------------------------
-# Workers started ahead: forked before the simulation, they import matplotlib meanwhile
+# Workers started ahead: forked before the scenario is prepared, they import matplotlib meanwhile
 # ---------------------------------------------------------------------------------------------
 
 #: The jobs of each figure plan a worker has read (plan file -> jobs), so that a worker builds

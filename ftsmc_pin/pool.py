@@ -42,15 +42,32 @@ TASKS_PER_WORKER = 2
 WORKERS_ENV = "FTSMC_PIN_PLOT_WORKERS"
 
 
+#: The kernel's load figures: the 1-minute load average, and the tasks running right now.
+LOADAVG_FILE = "/proc/loadavg"
+
+
+def _running_elsewhere() -> float:
+    """How many cores the machine's other work occupies: the smaller of the 1-minute load
+    average and the tasks running at this instant (``/proc/loadavg``), this process's own
+    core left out. The average alone lags by a minute: right after a run (of this package's
+    own figure workers, say) it still counts that run's processes, which have ended."""
+    try:
+        average = os.getloadavg()[0]
+    except OSError:  # no load average on this system
+        return 0.0
+    try:
+        with open(LOADAVG_FILE, encoding="ascii") as f:
+            running = float(f.read().split()[3].split("/")[0])  # includes this process
+    except (OSError, ValueError, IndexError):
+        running = average
+    return max(0.0, min(average, running) - 1.0)
+
+
 def spare_cores() -> int:
     """Cores this process may use that the machine's other work leaves free: the cores, less
-    the 1-minute load average beyond this process's own core (at least 1)."""
+    the other work's (`_running_elsewhere`), at least 1."""
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1
-    try:
-        others = max(0.0, os.getloadavg()[0] - 1.0)
-    except OSError:  # no load average on this system
-        others = 0.0
-    return max(1, min(cores, int(round(cores - others))))
+    return max(1, min(cores, int(round(cores - _running_elsewhere()))))
 
 
 def worker_count(n_jobs: int) -> int:

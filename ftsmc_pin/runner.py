@@ -133,7 +133,8 @@ def run_and_write(
         log: where warnings go (default stderr).
         figure_workers: the figures' worker processes, started earlier by
             `start_figure_workers` (left open);
-            by default they are started here, before the simulation.
+            by default they are started here, before the simulation (``ftsmc-pin run``
+            starts them earlier, before it reads the scenario).
 
     Raises:
         OutputError: ``out`` is a file, not writable, or the disk is full.

@@ -235,3 +235,27 @@ def test_planning_figures_does_not_wait_for_a_free_worker(tmp_path, monkeypatch)
         written = planned["p"].wait()
     assert returned_while_busy
     assert written and all(path.is_file() for path in written)
+
+
+@pytest.mark.parametrize(
+    ("average", "running", "spare"),
+    [
+        (2.4, 1, 2),  # the average still counts a run that has ended: nothing runs now
+        (0.2, 3, 2),  # a burst of tasks this instant, on an otherwise idle minute
+        (2.4, 3, 1),  # two other tasks, for a minute and now: one core left (never 0)
+        (1.6, 2, 1),  # one other task: one core left
+    ],
+)
+def test_spare_cores_count_only_the_work_that_is_still_running(
+    tmp_path, monkeypatch, average, running, spare
+):
+    """On a 2-core machine, the cores other work occupies are the smaller of the 1-minute
+    load average and the tasks running now (this process's own core left out)."""
+    import ftsmc_pin.pool as pool
+
+    loadavg = tmp_path / "loadavg"
+    loadavg.write_text(f"{average} 1.0 1.0 {running}/200 12345\n")
+    monkeypatch.setattr(pool, "LOADAVG_FILE", str(loadavg))
+    monkeypatch.setattr(pool.os, "getloadavg", lambda: (average, 1.0, 1.0))
+    monkeypatch.setattr(pool.os, "sched_getaffinity", lambda pid: {0, 1})
+    assert spare_cores() == spare

@@ -9,6 +9,7 @@ import multiprocessing
 import os
 import time
 from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
 
 import pytest
 from _held_executor import HeldExecutor
@@ -20,6 +21,30 @@ BAD_TASK = 3
 
 #: How long the slow task of `_quick_or_slow` sleeps [s]: far longer than stopping a pool.
 SLOW_TASK_S = 30.0
+
+
+def _ended(before: set, timeout: float = SLOW_TASK_S / 4) -> bool:
+    """Whether every child process started since ``before`` has ended within ``timeout`` [s]
+    (exited: a zombie not yet reaped counts as ended). The pool's own thread reaps the workers
+    it shut down at the same time as `stop_pool` waits for them, so Python's view of a child
+    (``active_children``) can still say alive for a moment after it has ended; the kernel's
+    process table says what runs."""
+    pids = {p.pid for p in multiprocessing.active_children()} - {p.pid for p in before}
+    deadline = time.monotonic() + timeout
+    while True:
+        running = {pid for pid in pids if _running(pid)}
+        if not running or time.monotonic() > deadline:
+            return not running
+        time.sleep(0.02)
+
+
+def _running(pid: int) -> bool:
+    """Whether process ``pid`` exists and has not exited (``/proc/PID/stat``'s state)."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return False
+    return stat.rsplit(")", 1)[1].split()[0] not in ("Z", "X")
 
 
 def _square(x: int) -> int:
@@ -51,7 +76,7 @@ def test_an_interrupt_stops_a_local_pool_without_waiting_for_its_running_tasks()
     with pytest.raises(KeyboardInterrupt):
         run_tasks(_quick_or_slow, lambda: iter(range(4)), keep, workers=2, per_worker=1)
     assert time.monotonic() - start < SLOW_TASK_S / 2
-    assert set(multiprocessing.active_children()) <= before
+    assert _ended(before)
 
 
 def test_a_stop_raised_by_keep_cancels_the_tasks_not_started():
@@ -111,7 +136,7 @@ def test_an_error_in_a_worker_is_raised_and_the_results_before_are_kept():
         run_tasks(_square_or_fail, lambda: iter(range(8)), kept.append, workers=2,
                   per_worker=1)  # fmt: skip
     assert len(kept) >= 2 and set(kept) <= {k * k for k in range(8) if k != BAD_TASK}
-    assert set(multiprocessing.active_children()) <= before
+    assert _ended(before)
 
 
 def test_fn_here_runs_in_this_process_and_fn_on_a_pool():
