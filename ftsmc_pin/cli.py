@@ -53,13 +53,6 @@ def _cmd_run(args: argparse.Namespace) -> int:
     print()
     print(format_metrics_table(run.metrics, "N" if prep.system.kind == "pendulum" else "N·m"))
     print()
-    if sc.defaults is not None:  # what the robot's default scenario chose, to reproduce it
-        import json
-
-        from .outputs import atomic_write_text
-
-        text = json.dumps(sc.defaults.as_dict(), indent=1)
-        atomic_write_text(out / "default_scenario.json", text)
     print(f"wrote {len(run.files)} files into {out}")
     if run.interrupted:
         return _interrupted_status()

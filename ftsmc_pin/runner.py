@@ -3,7 +3,8 @@
 ``ftsmc-pin run`` and the example scripts call [`run_and_write`][ftsmc_pin.runner.run_and_write]:
 one ``.npz`` per
 controller (saved as soon as it is computed, so an interrupted or diverged run keeps what it
-has), the extra initial-condition cases, ``metrics.json``, the figures and ``animation.html``.
+has), the extra initial-condition cases, ``metrics.json``, the figures and ``animation.html``,
+and, for a robot's default scenario (``--robot``), ``default_scenario.json``.
 """
 
 from __future__ import annotations
@@ -82,10 +83,16 @@ def _markers(results: dict[str, Result]) -> dict[str, float]:
     return markers
 
 
+#: What a robot's default scenario chose (``ftsmc-pin run --robot``), written beside its
+#: results so that the run can be reproduced from a scenario file.
+DEFAULTS_FILE = "default_scenario.json"
+
+
 def _remove_previous_run(out: Path) -> None:
     """Remove the results of an earlier run in ``out`` (the ``.npz`` files its metrics.json
-    lists, then that metrics.json), so the folder never mixes two runs. Nothing else is
-    touched; figures are overwritten by the new run."""
+    lists, then that metrics.json, and the default scenario it ran), so the folder never
+    mixes two runs. Nothing else is touched; figures are overwritten by the new run."""
+    (out / DEFAULTS_FILE).unlink(missing_ok=True)
     metrics_path = out / "metrics.json"
     try:
         previous = json.loads(metrics_path.read_text(encoding="utf-8"))
@@ -197,6 +204,9 @@ def _simulate_and_write(
     reporter = Reporter(quiet=not progress)
     with critical():
         _remove_previous_run(folder)
+        if sc.defaults is not None:  # what the robot's default scenario chose, to reproduce it
+            text = json.dumps(sc.defaults.as_dict(), indent=1)
+            run.files.append(atomic_write_text(folder / DEFAULTS_FILE, text))
 
     # While numba compiles (the first run, on a cold cache) a line counts the seconds; it
     # stops at the first simulated step, when everything is compiled.

@@ -221,7 +221,8 @@ def test_bad_robot_sources_fail_clearly(tmp_path):
 
 def test_cli_prints_and_writes_the_choices(tmp_path, capsys):
     """`ftsmc-pin run --robot ur5` prints every choice of the default scenario and writes them
-    to default_scenario.json; the payload there is the scenario's."""
+    to default_scenario.json (under the folder's lock, like the results); the payload there is
+    the scenario's. A later run in the same folder removes it with the earlier results."""
     import json
 
     from ftsmc_pin.cli import main
@@ -235,6 +236,12 @@ def test_cli_prints_and_writes_the_choices(tmp_path, capsys):
     sc = robot_scenario("ur5")
     assert chosen["payload_mass"] == sc.system["perturbation"]["payload_mass"]
     assert chosen["payload_frame"] == "wrist_3_link"
+    assert f"wrote 3 files into {out}" in printed  # ftsmc.npz, metrics.json and this file
+    # a later run of a scenario file in the same folder leaves none of this run behind
+    assert main(["run", "paper_example1", "--duration", "0.05", "--no-plots", "--no-html",
+                 "--controller", "ftsmc", "--quiet", "--out", str(out)]) == 0  # fmt: skip
+    names = sorted(p.name for p in out.iterdir())
+    assert "default_scenario.json" not in names and "metrics.json" in names
 
 
 def test_cli_torque_limit_none_and_its_misuse(capsys):
