@@ -134,7 +134,27 @@ def test_unreduced_render_is_savefig_pixel_for_pixel(tmp_path):
     buffer = io.BytesIO()
     plots.error_figure(runs, "position").savefig(buffer, dpi=120, format="png")
     mine = render_png(plots.error_figure(runs, "position"), tmp_path / "e.png", 120, reduce=False)
-    np.testing.assert_array_equal(np.asarray(Image.open(mine)), np.asarray(Image.open(buffer)))
+    with Image.open(mine) as written, Image.open(buffer) as theirs:
+        assert written.mode == "RGB" and theirs.mode == "RGBA"  # opaque: stored without alpha
+        assert written.info["dpi"] == pytest.approx((120, 120), abs=0.0254)  # whole px/m
+        np.testing.assert_array_equal(np.asarray(written.convert("RGBA")), np.asarray(theirs))
+
+
+def test_write_png_stores_the_pixels_it_is_given(tmp_path):
+    """A PNG of `write_png` decodes to exactly its pixels: RGB when all are opaque, RGBA when
+    some are not (a transparent figure), with the given density."""
+    from ftsmc_pin.plots.render import write_png
+
+    rng = np.random.default_rng(7)
+    pixels = rng.integers(0, 256, size=(37, 53, 4), dtype=np.uint8)
+    opaque = pixels.copy()
+    opaque[..., 3] = 255
+    for name, image, mode in (("a.png", pixels, "RGBA"), ("b.png", opaque, "RGB")):
+        path = write_png(tmp_path / name, image, 150)
+        with Image.open(path) as read:
+            assert read.mode == mode and read.size == (53, 37)
+            assert read.info["dpi"] == pytest.approx((150, 150), abs=0.0254)  # whole px/m
+            np.testing.assert_array_equal(np.asarray(read.convert("RGBA")), image)
 
 
 def test_markers_paths_and_short_lines_are_left_as_they_are():

@@ -6,15 +6,18 @@ engine, [`GridLayout`][ftsmc_pin.plots.layout.GridLayout] for the figures of thi
 reduces each long time-series line to at most eight samples per pixel column of its axes
 ([`pixel_extremes`][ftsmc_pin.plots.render.pixel_extremes]: the first and the last sample
 of the column, its lowest and its highest, and the samples next to those two, in their
-order), draws once with the Agg canvas and encodes the pixels with a light
-zlib level. In every pixel column the reduced line reaches exactly the data's lowest and
-highest value, enters and leaves the column at the same samples, and draws the segments into
-and out of each extreme as the full line does; the topmost and bottommost ink of each column
-of the picture matches the full-resolution render's (tests/test_render.py rasterizes both).
+order), draws once with the Agg canvas and writes the pixels as PNG with a light zlib level
+and no row filter ([`write_png`][ftsmc_pin.plots.render.write_png]). In every pixel column
+the reduced line reaches exactly the data's lowest and highest value, enters and leaves the
+column at the same samples, and draws the segments into and out of each extreme as the full
+line does; the topmost and bottommost ink of each column of the picture matches the
+full-resolution render's (tests/test_render.py rasterizes both).
 """
 
 from __future__ import annotations
 
+import struct
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -22,11 +25,14 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
-from PIL import Image
 
 #: zlib level of the PNG files: 1 encodes several times faster than the default 6, for
 #: files about a quarter larger (the pixels are the same).
 PNG_COMPRESS_LEVEL = 1
+#: The PNG file signature, and the colour types of its header: 8-bit RGB and RGBA.
+PNG_SIGNATURE, PNG_RGB, PNG_RGBA = b"\x89PNG\r\n\x1a\n", 2, 6
+#: Metres per inch (a PNG states its pixel density per metre).
+METRES_PER_INCH = 0.0254
 
 #: A line is reduced only when it has more than this many samples per pixel column of its
 #: axes: below, drawing it costs little and the reduction would keep nearly every sample.
@@ -132,7 +138,36 @@ def render_png(fig: Figure, path: Path, dpi: int, *, reduce: bool = True) -> Pat
     if reduce:
         reduce_lines(fig)
     canvas.draw()
-    image = Image.fromarray(np.asarray(canvas.buffer_rgba()))
     path.parent.mkdir(parents=True, exist_ok=True)
-    image.save(path, format="png", compress_level=PNG_COMPRESS_LEVEL, dpi=(dpi, dpi))
+    return write_png(path, np.asarray(canvas.buffer_rgba()), dpi)
+
+
+def _png_chunk(kind: bytes, data: bytes) -> bytes:
+    return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+
+
+def write_png(path: Path, rgba: np.ndarray, dpi: float) -> Path:
+    """Write the pixels ``rgba`` (H, W, 4, uint8) as a PNG file of ``dpi`` to ``path``.
+
+    The image is stored as RGB when every pixel is opaque (a figure's white background), as
+    RGBA otherwise, each row unfiltered and the whole compressed at zlib level
+    `PNG_COMPRESS_LEVEL`. On a figure (large areas of one colour, thin lines) the rows compress
+    about as well unfiltered as with the filters a PNG library tries for each row, and the
+    file is written several times faster; the pixels are the same either way."""
+    rgba = np.ascontiguousarray(rgba, dtype=np.uint8)
+    height, width, _ = rgba.shape
+    opaque = bool(np.all(rgba[..., 3] == 255))
+    pixels = rgba[..., :3] if opaque else rgba
+    rows = np.zeros((height, 1 + pixels.shape[1] * pixels.shape[2]), dtype=np.uint8)
+    rows[:, 1:] = pixels.reshape(height, -1)  # column 0: filter type 0 (none) of each row
+    density = int(dpi / METRES_PER_INCH + 0.5)
+    header = struct.pack(">IIBBBBB", width, height, 8, PNG_RGB if opaque else PNG_RGBA, 0, 0, 0)
+    data = b"".join((
+        PNG_SIGNATURE,
+        _png_chunk(b"IHDR", header),
+        _png_chunk(b"pHYs", struct.pack(">IIB", density, density, 1)),  # 1: per metre
+        _png_chunk(b"IDAT", zlib.compress(rows.tobytes(), PNG_COMPRESS_LEVEL)),
+        _png_chunk(b"IEND", b""),
+    ))  # fmt: skip
+    path.write_bytes(data)
     return path
