@@ -107,11 +107,12 @@ def test_no_import_circle_in_the_package():
     assert found == [], "import circles: " + "; ".join(" <-> ".join(c) for c in found)
 
 
-def test_loading_the_package_leaves_the_slow_scipy_modules_out():
+def test_loading_the_package_leaves_the_slow_scipy_modules_and_mujoco_out():
     """What a run imports before it simulates (the CLI, the runner, the scenario, references,
-    bounds, robot defaults) leaves SciPy's interpolate and integrate out: each takes a good
-    part of a second to load, and only a CSV reference, a task-space path or a settling-time
-    integral needs one; those import it where they use it."""
+    bounds, robot defaults), and loading a URDF robot, leave SciPy's interpolate and
+    integrate and MuJoCo out: each takes a good part of a second to load, and only a CSV
+    reference, a task-space path, a settling-time integral or an MJCF model (or the MuJoCo
+    plant) needs one; those import it where they use it."""
     import subprocess
     import sys
 
@@ -119,7 +120,10 @@ def test_loading_the_package_leaves_the_slow_scipy_modules_out():
         "import sys\n"
         "import ftsmc_pin.cli, ftsmc_pin.runner, ftsmc_pin.scenario, ftsmc_pin.reference\n"
         "import ftsmc_pin.bounds, ftsmc_pin.defaults\n"
-        "print(sorted(m for m in ('scipy.interpolate', 'scipy.integrate') if m in sys.modules))\n"
+        "from ftsmc_pin.robot import load_robot\n"
+        "load_robot('ur5')\n"
+        "slow = ('scipy.interpolate', 'scipy.integrate', 'mujoco')\n"
+        "print(sorted(m for m in slow if m in sys.modules))\n"
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert done.stdout.strip() == "[]", done.stdout

@@ -34,9 +34,8 @@ import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import mujoco
 import numpy as np
 import pinocchio as pin
 
@@ -51,6 +50,9 @@ from .inertia import InertiaRepair, _physical_moments
 from .models import Robot
 from .perturbation import Perturbation
 
+if TYPE_CHECKING:  # MuJoCo itself is imported where an MJCF model is read (see `_mujoco`)
+    import mujoco
+
 #: Relative tolerance of the load-time cross-check: an entry of M(q) (or of the bias forces)
 #: differs when |MuJoCo - Pinocchio| > CROSS_CHECK_TOLERANCE x the largest |entry|. Both are
 #: exact rigid-body algorithms in double precision on the same numbers: they agree to ~1e-14.
@@ -63,8 +65,23 @@ CROSS_CHECK_SEED = 20250
 FRICTION_PERTURBATION = "mjcf_friction"
 
 _NO_LIMIT = np.finfo(float).max
-_HINGE, _SLIDE = int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE)
-_FREE, _BALL = int(mujoco.mjtJoint.mjJNT_FREE), int(mujoco.mjtJoint.mjJNT_BALL)
+
+
+def _mujoco() -> Any:
+    """The ``mujoco`` module, imported by the first function that reads an MJCF model: a
+    robot read from a URDF never needs it, and importing it takes a good part of a second."""
+    import mujoco
+
+    return mujoco
+
+
+def joint_types() -> tuple[int, int, int, int]:
+    """MuJoCo's joint type codes (``mjtJoint``): hinge, slide, free, ball."""
+    kinds = _mujoco().mjtJoint
+    return (
+        int(kinds.mjJNT_HINGE), int(kinds.mjJNT_SLIDE), int(kinds.mjJNT_FREE),
+        int(kinds.mjJNT_BALL),
+    )  # fmt: skip
 
 
 def is_mjcf(path: Path) -> bool:
@@ -160,6 +177,7 @@ def compile_mjcf(
             and inertia, a range with lower > upper, or MuJoCo's own message, naming the
             element.
     """
+    mujoco = _mujoco()
     try:
         spec = mujoco.MjSpec.from_file(str(path))
     except ValueError as error:
@@ -193,18 +211,22 @@ def compile_mjcf(
 
 
 def _name(mj: mujoco.MjModel, kind: mujoco.mjtObj, index: int, what: str) -> str:
+    mujoco = _mujoco()
     return mujoco.mj_id2name(mj, kind, index) or f"{what}{index}"
 
 
 def _body(mj: mujoco.MjModel, b: int) -> str:
+    mujoco = _mujoco()
     return _name(mj, mujoco.mjtObj.mjOBJ_BODY, b, "body")
 
 
 def _joint(mj: mujoco.MjModel, j: int) -> str:
+    mujoco = _mujoco()
     return _name(mj, mujoco.mjtObj.mjOBJ_JOINT, j, "joint")
 
 
 def _rotation(quat: np.ndarray) -> np.ndarray:
+    mujoco = _mujoco()
     mat = np.empty(9)
     mujoco.mju_quat2Mat(mat, np.asarray(quat, dtype=float))
     return mat.reshape(3, 3)
@@ -225,14 +247,15 @@ def _subtree_joint_types(mj: mujoco.MjModel, root: int) -> set[int]:
 def _left_out(mj: mujoco.MjModel, path: Path) -> tuple[set[int], list[str]]:
     """Top-level bodies left out of the robot (free objects), after refusing a floating base
     and ball joints."""
+    hinge, slide, free, ball = joint_types()
     left: set[int] = set()
     readings = []
     for b in range(1, mj.nbody):
         if int(mj.body_parentid[b]) != 0:
             continue
         types = _subtree_joint_types(mj, b)
-        if _FREE in types:
-            if types & {_HINGE, _SLIDE}:
+        if free in types:
+            if types & {hinge, slide}:
                 raise UnsupportedJoint(
                     f"MJCF {path.name}: body {_body(mj, b)!r} has a free joint (a floating "
                     "base) with hinges or slides below it; only fixed-base robots are "
@@ -244,7 +267,7 @@ def _left_out(mj: mujoco.MjModel, path: Path) -> tuple[set[int], list[str]]:
                 "left out of the controlled model"
             )
     for j in range(mj.njnt):
-        if int(mj.jnt_type[j]) == _BALL:
+        if int(mj.jnt_type[j]) == ball:
             raise UnsupportedJoint(
                 f"MJCF {path.name}: joint {_joint(mj, j)!r} is a ball joint; only hinge and "
                 "slide joints are supported (as URDF revolute and prismatic)"
@@ -256,6 +279,7 @@ def _effort_limits(
     mj: mujoco.MjModel, path: Path, joints: Sequence[int]
 ) -> tuple[dict[int, float], list[str]]:
     """The effort limit of each joint from its actuators (module docstring), and the readings."""
+    mujoco = _mujoco()
     trn_joint = int(mujoco.mjtTrn.mjTRN_JOINT)
     fixed, no_bias = int(mujoco.mjtGain.mjGAIN_FIXED), int(mujoco.mjtBias.mjBIAS_NONE)
     acting: dict[int, list[float]] = {j: [] for j in joints}
@@ -314,7 +338,8 @@ def _inertia(mj: mujoco.MjModel, b: int) -> pin.Inertia:
 
 def _joint_model(kind: int, axis: np.ndarray) -> pin.JointModel:
     unit = axis / np.linalg.norm(axis)
-    if kind == _HINGE:
+    hinge = joint_types()[0]
+    if kind == hinge:
         return pin.JointModelRevoluteUnaligned(*unit)
     return pin.JointModelPrismaticUnaligned(*unit)
 
@@ -326,6 +351,8 @@ def pinocchio_model(mj: mujoco.MjModel, path: Path) -> MjcfRobotModel:
         UnsupportedJoint: a floating base, a ball joint, or no hinge or slide at all.
         UrdfError: a body with a joint and zero mass and inertia; a range with lower > upper.
     """
+    mujoco = _mujoco()
+    hinge = joint_types()[0]
     left, readings = _left_out(mj, path)
     model = pin.Model()
     gravity = np.asarray(mj.opt.gravity, dtype=float)
@@ -361,7 +388,7 @@ def pinocchio_model(mj: mujoco.MjModel, path: Path) -> MjcfRobotModel:
             # the file puts it; each joint of a body moves the frame the next one is placed in
             offset = (
                 pin.SE3(pin.exp3(-ref * unit), np.zeros(3))
-                if kind == _HINGE
+                if kind == hinge
                 else pin.SE3(np.eye(3), -ref * unit)
             )
             joint_placement = current * pin.SE3(np.eye(3), anchor) * offset
@@ -472,6 +499,7 @@ def cross_check(mj: mujoco.MjModel, model: pin.Model, path: Path) -> None:
     Raises:
         MjcfMismatch: they differ, naming the joint of the first differing dof.
     """
+    mujoco = _mujoco()
     data = mujoco.MjData(mj)
     pdata = model.createData()
     rng = np.random.default_rng(CROSS_CHECK_SEED)
