@@ -264,6 +264,21 @@ def test_run_and_sweep_refuse_a_bad_override_alike(tmp_path, capsys, flags, mess
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.parametrize("duration", ["0", "-1", "nan", "inf"])
+def test_run_and_campaign_refuse_a_bad_duration_alike(tmp_path, capsys, duration):
+    """``--duration`` that is not a finite time > 0 gets the same one-line error from
+    ``campaign`` (which checks it before it reads its scenario) as from ``run``, and
+    neither writes anything."""
+    assert main(["run", "paper_example2", "--duration", duration, "--out",
+                 str(tmp_path / "r")]) == 2  # fmt: skip
+    run = capsys.readouterr().err
+    assert main(["campaign", "paper_example2_campaign", "--n", "2", "--duration", duration,
+                 "--out", str(tmp_path / "c")]) == 2  # fmt: skip
+    campaign = capsys.readouterr().err
+    assert "--duration: invalid duration" in run and run == campaign
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_resume_refuses_a_bad_saved_sensor_value_as_run_refuses_the_option(
     monkeypatch, tmp_path, capsys
 ):

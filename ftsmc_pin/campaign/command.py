@@ -11,7 +11,7 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
-from ..errors import FtsmcError, OutputError, ScenarioError, UsageError
+from ..errors import FtsmcError, InvalidParameter, OutputError, ScenarioError, UsageError
 from ..outputs import (
     OutputLock,
     atomic_move,
@@ -25,6 +25,8 @@ from ..outputs import (
 from ..pool import add_executor_arguments, dask_executor
 from ..progress import Reporter
 from ..resume import Journal, SavedSettings
+from ..scenario.prepare import duration_error
+from ..simulate.options import check_duration
 from .runs import (
     CampaignInterrupted,
     CampaignRecord,
@@ -132,8 +134,11 @@ def _check_args(args: Any) -> None:
         raise UsageError(f"--seed must be an integer >= 0, got {args.seed!r}")
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers must be an integer >= 1, got {args.workers}")
-    if args.duration is not None and not (args.duration > 0 and math.isfinite(args.duration)):
-        raise UsageError(f"--duration must be a finite time > 0 s, got {args.duration:g}")
+    if args.duration is not None:
+        try:
+            check_duration(args.duration)
+        except InvalidParameter as exc:  # as run and sweep say it (through prepare)
+            raise duration_error(exc) from None
     if args.worst < 0:
         raise UsageError(f"--worst must be an integer >= 0, got {args.worst}")
     if args.out is not None and not args.out.strip():

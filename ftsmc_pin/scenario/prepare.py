@@ -91,6 +91,13 @@ def check_memory(
     )
 
 
+def duration_error(exc: InvalidParameter) -> ScenarioError:
+    """The error of a refused ``--duration`` (``exc``: what the simulation options said),
+    naming the option: ``prepare`` and the commands that check it before they read their
+    scenario give the same."""
+    return ScenarioError(f"--duration: {exc}")
+
+
 def prepare(
     sc: Scenario,
     controllers: list[str] | None = None,
@@ -113,7 +120,7 @@ def prepare(
         try:
             sc = sc.with_duration(duration)
         except InvalidParameter as exc:
-            raise ScenarioError(f"--duration: {exc}") from None
+            raise duration_error(exc) from None
     if log_every is not None:
         sc = _replace(sc, log_every=check_log_every(log_every, "--log-every"))
     check_timing(sc.options)

@@ -37,6 +37,18 @@ class _ZeroSignal:
         return self._zero
 
 
+def check_duration(duration: float) -> float:
+    """A run's duration [s]: a finite time > 0 (what `SimulationOptions` checks, and what a
+    command checks of its ``--duration`` before it reads a scenario).
+
+    Raises:
+        InvalidParameter: not a finite time > 0.
+    """
+    if not (duration > 0 and math.isfinite(duration)):
+        raise InvalidParameter("duration", duration, "must be a finite time > 0 s")
+    return duration
+
+
 @dataclass(frozen=True)
 class SimulationOptions:
     """Options of a closed-loop run.
@@ -100,8 +112,7 @@ class SimulationOptions:
     extra: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        if not (self.duration > 0 and math.isfinite(self.duration)):
-            raise InvalidParameter("duration", self.duration, "must be a finite time > 0 s")
+        check_duration(self.duration)
         if not (self.dt > 0 and self.dt <= self.duration):
             raise InvalidParameter(
                 "dt", self.dt, f"the control period must be > 0 and <= duration ({self.duration} s)"
